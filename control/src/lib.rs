@@ -1,0 +1,30 @@
+//! steady's control core: pure, allocation-free step functions. State + measurement in,
+//! torque out; no IO, no clock. The daemon wraps them with IO, the lab runs them against
+//! the model in-process.
+//!
+//! Terms follow the paper: x_d the desired pose, Km the stiffness, Dm the damping, u the
+//! learned force of gravity iterative learning (Git), gamma and eta its gain and rate,
+//! T_it its iteration period.
+
+pub mod certificate;
+mod controller;
+pub mod deluca;
+mod error;
+mod gains;
+mod git;
+mod impedance;
+pub mod ndob;
+mod reference;
+mod startup;
+mod velocity;
+
+pub use controller::{
+    ControlOutput, ControllerConfig, GitImpedanceController, Measurement, StepFlags,
+};
+pub use error::ControlError;
+pub use gains::ImpedanceGains;
+pub use git::{GitConfig, GitLearner, GravityCompensation};
+pub use impedance::{ImpedanceLaw, ImpedanceTorque, SingularityGuard};
+pub use reference::{ConcaveSquare, RefSample, Reference, SetPoint, StandardReference, Transition};
+pub use startup::StartupInterpolation;
+pub use velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
