@@ -94,6 +94,26 @@ impl ArmDynamics {
         christoffel(&self.mass_matrix_partials(t), qd)
     }
 
+    /// C(q, qd) qd in closed form, without building C: Mdot qd - 1/2 d/dq (qd^T M qd).
+    /// Only M11(q2, q3) and M23(q2 - q3) vary, which makes this a handful of products.
+    #[inline]
+    pub fn coriolis_torque(&self, t: &JointTrig, qd: &Vector3<f64>) -> Vector3<f64> {
+        let sin_2q2 = 2.0 * t.s2 * t.c2;
+        let sin_2q3 = 2.0 * t.s3 * t.c3;
+        let dm11_dq2 = -2.0 * self.a8 * sin_2q2 - self.k * t.s2 * t.s3;
+        let dm11_dq3 = 2.0 * self.b8 * sin_2q3 + self.k * t.c2 * t.c3;
+        // dM23/dq2 = -dM23/dq3 = -K/2 cos(q2 - q3).
+        let dm23 = -0.5 * self.k * t.c23;
+        let (w1, w2, w3) = (qd.x, qd.y, qd.z);
+        let m11_dot = dm11_dq2 * w2 + dm11_dq3 * w3;
+        let m23_dot = dm23 * (w2 - w3);
+        Vector3::new(
+            m11_dot * w1,
+            m23_dot * w3 - 0.5 * dm11_dq2 * w1 * w1 - dm23 * w2 * w3,
+            m23_dot * w2 - 0.5 * dm11_dq3 * w1 * w1 + dm23 * w2 * w3,
+        )
+    }
+
     #[inline]
     pub fn gravity(&self, t: &JointTrig) -> Vector3<f64> {
         Vector3::new(0.0, self.g2 * t.c2, self.g3 * t.s3)

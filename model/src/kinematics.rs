@@ -93,6 +93,13 @@ impl Kinematics {
         )
     }
 
+    /// Jdot qd without forming Jdot: the centripetal and Coriolis part of the tip's
+    /// acceleration.
+    #[inline]
+    pub fn jacobian_dot_qdot(&self, t: &JointTrig, qd: &Vector3<f64>) -> Vector3<f64> {
+        self.jacobian_dot(t, qd) * qd
+    }
+
     /// |det J| / (l1 l2 (l1 + l2)): 0 at a singularity (reach r = 0 or q2 - q3 = +-pi/2),
     /// about 0.56 at q = 0, never above 1.
     #[inline]

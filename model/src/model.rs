@@ -126,6 +126,29 @@ impl PhantomModel {
         0.5 * qd.dot(&(self.mass_matrix(q) * qd))
     }
 
+    /// What forward dynamics needs, and only that: M(q), the bias C(q, qd) qd + G(q),
+    /// and J(q) for mapping an external force. Used by the plant integrator, where it runs
+    /// 4 times per RK4 step.
+    #[inline]
+    pub fn forward_dynamics_terms(
+        &self,
+        q: &Vector3<f64>,
+        qd: &Vector3<f64>,
+    ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+        let t = JointTrig::new(q);
+        let jacobian = self.kinematics.jacobian(&t);
+        let mut mass = self.arm.mass_matrix(&t);
+        let mut bias = self.arm.coriolis_torque(&t, qd) + self.arm.gravity(&t);
+        let m = self.payload_kg;
+        if m > 0.0 {
+            let jt = jacobian.transpose();
+            mass += m * jt * jacobian;
+            let tip_accel = self.kinematics.jacobian_dot_qdot(&t, qd);
+            bias += m * (jt * (tip_accel + Vector3::new(0.0, self.gravity_mps2(), 0.0)));
+        }
+        (mass, bias, jacobian)
+    }
+
     /// All model terms at (q, qd). The payload adds m J^T J to M, m J^T Jdot to C (a
     /// valid factorisation: Mdot - 2C stays skew) and m g J_y^T to G.
     #[inline]

@@ -37,6 +37,28 @@ pub struct IntegrationError {
     pub q_rad: [f64; 3],
 }
 
+/// Solves M a = rhs for a symmetric positive definite 3x3 M by its adjugate: one division
+/// instead of Cholesky's three square roots and dependent divisions, which dominated the
+/// plant step. M here is an inertia matrix with a condition number near 10, where the
+/// adjugate is as accurate as any factorisation.
+#[inline]
+pub fn solve_spd3(m: &Matrix3<f64>, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let (adj_a, adj_b, adj_c) = (d * f - e * e, c * e - b * f, b * e - c * d);
+    let (adj_d, adj_e, adj_f) = (a * f - c * c, b * c - a * e, a * d - b * b);
+    let det = a * adj_a + b * adj_b + c * adj_c;
+    if !det.is_finite() || det <= 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    Some(Vector3::new(
+        (adj_a * rhs.x + adj_b * rhs.y + adj_c * rhs.z) * inv,
+        (adj_b * rhs.x + adj_d * rhs.y + adj_e * rhs.z) * inv,
+        (adj_c * rhs.x + adj_e * rhs.y + adj_f * rhs.z) * inv,
+    ))
+}
+
 /// The PHANTOM integrated with classical RK4, `substeps` steps per call to [`step`].
 ///
 /// Joint torque and the external Cartesian force are held constant over a call (a
@@ -125,17 +147,15 @@ impl PlantSimulator {
         tau_nm: &Vector3<f64>,
         force_ext_n: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        let terms = self.model.terms(q, qd);
-        let mut mass: Matrix3<f64> = terms.mass;
+        let (mut mass, bias, jacobian) = self.model.forward_dynamics_terms(q, qd);
         if let Some(rotor) = self.extras.rotor_inertia_kg_m2 {
             mass += Matrix3::from_diagonal(&rotor);
         }
-        let mut rhs =
-            tau_nm + terms.jacobian.transpose() * force_ext_n - terms.coriolis * qd - terms.gravity;
+        let mut rhs = tau_nm + jacobian.transpose() * force_ext_n - bias;
         if let Some(friction) = &self.extras.friction {
             rhs -= friction.torque(qd);
         }
-        mass.cholesky().map(|c| c.solve(&rhs))
+        solve_spd3(&mass, &rhs)
     }
 
     /// Advances the plant by `dt_s` under joint torque `tau_nm` and an external force at

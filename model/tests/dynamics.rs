@@ -186,3 +186,39 @@ fn payload_can_be_attached_and_detached_at_run_time() {
     model.set_payload_kg(0.0).unwrap();
     assert_eq!(model.mass_matrix(&q), bare);
 }
+
+#[test]
+fn closed_form_forward_dynamics_terms_match_the_full_model() {
+    let qd = Vector3::new(1.3, -0.4, 2.2);
+    for payload in payloads() {
+        let model = model_with(payload);
+        for q in workspace_grid() {
+            let full = model.terms(&q, &qd);
+            let (m, bias, j) = model.forward_dynamics_terms(&q, &qd);
+            assert_eq!(m, full.mass);
+            assert_eq!(j, full.jacobian);
+            let want = full.coriolis * qd + full.gravity;
+            assert!(
+                (bias - want).norm() < 1e-14,
+                "bias {bias:?} vs C qd + G {want:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn adjugate_solve_matches_cholesky_and_refuses_singular_matrices() {
+    let rhs = Vector3::new(0.3, -1.1, 0.7);
+    for q in workspace_grid() {
+        let m = model_with(0.25).mass_matrix(&q);
+        let fast = steady_model::plant::solve_spd3(&m, &rhs).unwrap();
+        let chol = m.cholesky().unwrap().solve(&rhs);
+        assert!(
+            (fast - chol).norm() < 1e-10 * chol.norm(),
+            "{fast:?} vs {chol:?}"
+        );
+    }
+    assert!(steady_model::plant::solve_spd3(&Matrix3::zeros(), &rhs).is_none());
+    let nan = Matrix3::from_element(f64::NAN);
+    assert!(steady_model::plant::solve_spd3(&nan, &rhs).is_none());
+}
