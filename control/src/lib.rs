@@ -13,6 +13,7 @@ mod error;
 mod gains;
 mod git;
 mod impedance;
+pub mod momentum;
 pub mod ndob;
 mod reference;
 mod startup;

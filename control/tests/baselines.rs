@@ -6,6 +6,7 @@ use common::*;
 use nalgebra::Vector3;
 use steady_control::ImpedanceGains;
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
+use steady_control::momentum::MomentumObserver;
 use steady_control::ndob::Ndob;
 use steady_model::{JointState, PhantomModel, PlantExtras, PlantSimulator};
 
@@ -76,4 +77,25 @@ fn de_luca_panzieri_learns_the_payload_in_joint_space() {
     );
     let err = (truth.forward_kinematics(&plant.state().q_rad) - paper_set_point()).norm();
     assert!(err < 1e-4, "De Luca-Panzieri final error {err} m");
+}
+
+#[test]
+fn momentum_observer_converges_to_the_payloads_joint_torque() {
+    let payload = 0.125;
+    let mut lp = ClosedLoop::new(set_point_config(0.0), payload, set_point());
+    let estimated = PhantomModel::default();
+    let mut gmo = MomentumObserver::new(50.0, PERIOD_S).unwrap();
+    for _ in 0..8000 {
+        let s = *lp.plant.state();
+        gmo.update(&estimated, &s.q_rad, &s.qd_rad_per_s, &lp.tau_nm);
+        lp.step(&Vector3::zeros());
+    }
+    let q = lp.plant.state().q_rad;
+    let want = -(estimated.jacobian(&q).transpose() * Vector3::new(0.0, payload * G, 0.0));
+    let got = *gmo.residual_nm();
+    assert!(
+        (got - want).norm() < 0.01 * want.norm(),
+        "r = {got:?}, -J^T m g = {want:?}"
+    );
+    assert!(MomentumObserver::new(2000.0, PERIOD_S).is_err());
 }
