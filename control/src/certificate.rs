@@ -2,10 +2,11 @@
 //! lambda_min(Km) > alpha with alpha >= ||dG/dq||, and gamma >= 2 b with
 //! b >= ||J^-T J^-1||. Sufficient only: the law often converges when it fails.
 
-use crate::error::{ControlError, finite_vector};
+use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
 use nalgebra::{Matrix3, Vector3};
 use steady_model::PhantomModel;
+use steady_model::validate::{InvalidValue, finite_vector};
 
 /// Which gravity the learned term must carry.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,15 +78,16 @@ pub fn certify(
     gamma: f64,
     region: &WorkspaceRegion,
 ) -> Result<Certificate, ControlError> {
-    crate::error::positive("gamma", gamma)?;
+    steady_model::validate::positive("gamma", gamma)?;
     finite_vector("region_min_m", &region.min_m)?;
     finite_vector("region_max_m", &region.max_m)?;
     if region.samples_per_axis < 2 || region.samples_per_axis > 101 {
-        return Err(ControlError::OutOfRange {
+        return Err(InvalidValue::OutOfRange {
             name: "samples_per_axis",
             value: region.samples_per_axis as f64,
             reason: "must be between 2 and 101",
-        });
+        }
+        .into());
     }
     let (payload_kg, arm_too) = match scope {
         GravityScope::PayloadOnly { payload_kg } => (payload_kg, false),

@@ -2,7 +2,7 @@
 //! out. It composes the velocity filter, the reference and start-up interpolation (12),
 //! the pHRI switch of Fig. 1, the impedance law (7)/(9) and the Git update (32).
 
-use crate::error::{ControlError, non_negative, positive};
+use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
 use crate::git::{GitConfig, GitLearner};
 use crate::impedance::{ImpedanceLaw, SingularityGuard};
@@ -11,6 +11,7 @@ use crate::startup::StartupInterpolation;
 use crate::velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
 use nalgebra::Vector3;
 use steady_model::PhantomModel;
+use steady_model::validate::{non_negative, positive};
 
 /// Everything fixed at construction; gains and learning can also change at run time.
 #[derive(Debug, Clone, Copy, PartialEq)]

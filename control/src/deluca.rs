@@ -2,11 +2,12 @@
 //! plus a learned joint torque u, updated u_i = u_(i-1) + gamma eta Kp (q_d - q) every
 //! T_it; at steady state u converges to the gravity torque.
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
 use crate::git::{GravityCompensation, samples_per_iteration};
 use nalgebra::Vector3;
 use steady_model::PhantomModel;
+use steady_model::validate::positive;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeLucaConfig {
@@ -60,7 +61,7 @@ impl DeLucaPanzieri {
             positive("kd_nm_s_per_rad", *d)?;
         }
         positive("gamma", config.gamma)?;
-        crate::error::non_negative("eta", config.eta)?;
+        steady_model::validate::non_negative("eta", config.eta)?;
         Ok(Self {
             samples_per_iteration: samples_per_iteration(config.t_it_s, period_s)?,
             config,

@@ -1,7 +1,8 @@
 //! Impedance gains: the stiffness Km and damping Dm of the desired impedance (6).
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use nalgebra::Vector3;
+use steady_model::validate::positive;
 
 /// Diagonal Km (N/m) and Dm (N s/m), as every parameter set in the paper's Table I is.
 #[derive(Debug, Clone, Copy, PartialEq)]

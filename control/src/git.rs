@@ -1,8 +1,9 @@
 //! Gravity iterative learning (Git): the learned Cartesian force u and its update law (32),
 //! u_i = u_(i-1) + gamma eta Km (x_d - x), run every T_it.
 
-use crate::error::{ControlError, finite_vector, non_negative, positive};
+use crate::error::ControlError;
 use nalgebra::Vector3;
+use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
 
 /// What the learned term compensates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -139,11 +140,12 @@ impl GitLearner {
         if let Some(b) = self.config.bound_n
             && u_n.norm() > b
         {
-            return Err(ControlError::OutOfRange {
+            return Err(InvalidValue::OutOfRange {
                 name: "learned_force_n",
                 value: u_n.norm(),
                 reason: "its magnitude exceeds the learned-force bound",
-            });
+            }
+            .into());
         }
         self.learned_force_n = u_n;
         Ok(())
@@ -194,18 +196,20 @@ pub(crate) fn samples_per_iteration(t_it_s: f64, period_s: f64) -> Result<u64, C
     positive("t_it_s", t_it_s)?;
     let n = (t_it_s / period_s).round();
     if n < 1.0 || ((n * period_s) - t_it_s).abs() > 1e-9 * t_it_s.max(1.0) {
-        return Err(ControlError::OutOfRange {
+        return Err(InvalidValue::OutOfRange {
             name: "t_it_s",
             value: t_it_s,
             reason: "must be a whole number (at least 1) of control periods",
-        });
+        }
+        .into());
     }
     if n > 1e12 {
-        return Err(ControlError::OutOfRange {
+        return Err(InvalidValue::OutOfRange {
             name: "t_it_s",
             value: t_it_s,
             reason: "is absurdly long compared with the control period",
-        });
+        }
+        .into());
     }
     Ok(n as u64)
 }

@@ -1,12 +1,13 @@
 //! The Cartesian impedance law (7), with the learned term of (9): a pure function of the
 //! model terms at the measured state and the desired motion.
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
 use crate::git::GravityCompensation;
 use crate::reference::RefSample;
 use nalgebra::{Matrix3, Vector3};
 use steady_model::ModelTerms;
+use steady_model::validate::positive;
 
 /// How J^-1 is formed near a singularity: exact above `damping_start`, damped least
 /// squares J^T (J J^T + lambda^2 I)^-1 below it, lambda growing to `max_damping` as the

@@ -2,9 +2,10 @@
 //! (tau + C^T qd - G + r) - p0) with p = M qd. Needs no joint acceleration and no M^-1;
 //! r tends to the external (lumped) joint torque with first-order dynamics of gain K_O.
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use nalgebra::Vector3;
 use steady_model::PhantomModel;
+use steady_model::validate::{InvalidValue, positive};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MomentumObserver {
@@ -23,11 +24,12 @@ impl MomentumObserver {
         positive("momentum_observer_gain", gain_per_s)?;
         positive("period_s", period_s)?;
         if gain_per_s * period_s >= 1.0 {
-            return Err(ControlError::OutOfRange {
+            return Err(InvalidValue::OutOfRange {
                 name: "momentum_observer_gain",
                 value: gain_per_s,
                 reason: "gain times period must stay below 1",
-            });
+            }
+            .into());
         }
         Ok(Self {
             gain_per_s,

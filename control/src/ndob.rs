@@ -5,9 +5,10 @@
 //! X^-1 = c I. Backward Euler makes the update (M + Ts c I) z_k = M z_(k-1) + Ts c w:
 //! stable for any c > 0, and no inverse of M is formed.
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use nalgebra::{Matrix3, Vector3};
 use steady_model::PhantomModel;
+use steady_model::validate::positive;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ndob {

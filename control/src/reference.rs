@@ -2,9 +2,10 @@
 //! acceleration; the set-point, the paper's concave square (33) and a smooth transition
 //! between two set-points are provided.
 
-use crate::error::{ControlError, finite_vector, positive};
+use crate::error::ControlError;
 use nalgebra::Vector3;
 use std::f64::consts::TAU;
+use steady_model::validate::{finite_vector, positive};
 
 /// Desired x_d, xdot_d, xddot_d in the paper's frame.
 #[derive(Debug, Clone, Copy, PartialEq)]

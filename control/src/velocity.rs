@@ -1,8 +1,9 @@
 //! Joint velocity from quantised joint angles: a backward difference smoothed by a
 //! first-order low-pass, because the plant speaks encoder counts and has no tachometer.
 
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use nalgebra::Vector3;
+use steady_model::validate::{InvalidValue, positive};
 
 /// One encoder count on joint 1 at 1 kHz is a raw velocity step of 0.115 rad/s; the
 /// filter trades that noise against phase lag. The default cutoff of 100 Hz lags by
@@ -23,11 +24,12 @@ impl VelocityFilter {
         positive("velocity_cutoff_hz", cutoff_hz)?;
         positive("period_s", period_s)?;
         if cutoff_hz * period_s >= 0.5 {
-            return Err(ControlError::OutOfRange {
+            return Err(InvalidValue::OutOfRange {
                 name: "velocity_cutoff_hz",
                 value: cutoff_hz,
                 reason: "must be below the Nyquist frequency 1 / (2 period_s)",
-            });
+            }
+            .into());
         }
         let alpha = 1.0 - (-std::f64::consts::TAU * cutoff_hz * period_s).exp();
         Ok(Self {

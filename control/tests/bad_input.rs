@@ -9,6 +9,7 @@ use steady_control::{
     ImpedanceGains, Measurement, SetPoint, Transition, VelocityFilter,
 };
 use steady_model::PhantomModel;
+use steady_model::validate::InvalidValue;
 
 fn any_f64() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -109,10 +110,10 @@ fn t_it_must_be_a_whole_number_of_periods() {
 fn error_messages_name_the_value_and_the_reason() {
     assert_eq!(
         ImpedanceGains::isotropic(-3.0, 1.0).unwrap_err(),
-        ControlError::NotPositive {
+        ControlError::Invalid(InvalidValue::NotPositive {
             name: "stiffness_n_per_m",
             value: -3.0
-        }
+        })
     );
     assert_eq!(
         GitConfig::new(1.0, f64::NAN, 1.0).unwrap_err().to_string(),

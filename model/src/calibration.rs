@@ -2,7 +2,8 @@
 //! counts and DAC codes. Numbers from a public PHANTOM Premium 1.5 driver; the 1.5A may
 //! differ, which is why they are data here and never constants in the control law.
 
-use crate::error::{ModelError, positive};
+use crate::error::ModelError;
+use crate::validate::{InvalidValue, positive};
 use nalgebra::Vector3;
 
 /// Encoder, capstan and amplifier data of one joint.
@@ -78,19 +79,21 @@ impl Calibration {
             positive("capstan_ratio", j.capstan_ratio)?;
             positive("torque_constant_nm_per_a", j.torque_constant_nm_per_a)?;
             if j.direction != 1 && j.direction != -1 {
-                return Err(ModelError::OutOfRange {
+                return Err(InvalidValue::OutOfRange {
                     name: "direction",
                     value: j.direction as f64,
                     reason: "must be +1 or -1",
-                });
+                }
+                .into());
             }
         }
         if !(2..=32).contains(&self.dac.bits) {
-            return Err(ModelError::OutOfRange {
+            return Err(InvalidValue::OutOfRange {
                 name: "dac_bits",
                 value: self.dac.bits as f64,
                 reason: "must be between 2 and 32",
-            });
+            }
+            .into());
         }
         positive("dac_full_scale_v", self.dac.full_scale_v)?;
         positive("amplifier_a_per_v", self.dac.amplifier_a_per_v)?;

@@ -1,7 +1,8 @@
 //! Plant-realism extras the control model does not know about: joint friction and the
 //! motors' reflected rotor inertia. Both are off unless a plant asks for them.
 
-use crate::error::{ModelError, non_negative, positive};
+use crate::error::ModelError;
+use crate::validate::{non_negative, positive};
 use nalgebra::Vector3;
 
 /// Viscous plus Coulomb friction, with the Coulomb step smoothed by tanh(qd / v_s) so the

@@ -13,6 +13,7 @@ pub mod limits;
 mod model;
 pub mod params;
 pub mod plant;
+pub mod validate;
 
 pub use calibration::{Calibration, DacCodes, DacSpec, JointCalibration};
 pub use error::ModelError;

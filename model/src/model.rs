@@ -1,9 +1,10 @@
 //! The PHANTOM with an optional point payload at the end effector.
 
 use crate::dynamics::ArmDynamics;
-use crate::error::{ModelError, non_negative};
+use crate::error::ModelError;
 use crate::kinematics::{JointTrig, Kinematics};
 use crate::params::PhantomParams;
+use crate::validate::non_negative;
 use nalgebra::{Matrix3, Vector3};
 
 /// Everything a controller or integrator needs at one (q, qd), from one set of trig calls.

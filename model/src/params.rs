@@ -1,6 +1,7 @@
 //! Geometric and inertial parameters of the PHANTOM Premium 1.5A (Cavusoglu et al. 2002).
 
-use crate::error::{ModelError, finite, non_negative, positive};
+use crate::error::ModelError;
+use crate::validate::{InvalidValue, finite, non_negative, positive};
 
 /// Principal inertias of one body about its centre of mass, kg m^2.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,11 +82,12 @@ impl PhantomParams {
     pub fn with_error(fraction: f64) -> Result<Self, ModelError> {
         finite("model_error_fraction", fraction)?;
         if fraction <= -1.0 {
-            return Err(ModelError::OutOfRange {
+            return Err(InvalidValue::OutOfRange {
                 name: "model_error_fraction",
                 value: fraction,
                 reason: "must be greater than -1 so that masses stay positive",
-            });
+            }
+            .into());
         }
         let s = 1.0 + fraction;
         let d = Self::default();

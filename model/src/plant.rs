@@ -3,6 +3,7 @@
 use crate::error::ModelError;
 use crate::friction::JointFriction;
 use crate::model::PhantomModel;
+use crate::validate::InvalidValue;
 use nalgebra::{Matrix3, Vector3};
 
 /// Joint positions and velocities.
@@ -82,10 +83,11 @@ impl PlantSimulator {
         substeps: u32,
     ) -> Result<Self, ModelError> {
         if substeps == 0 {
-            return Err(ModelError::NotPositive {
+            return Err(InvalidValue::NotPositive {
                 name: "substeps",
                 value: 0.0,
-            });
+            }
+            .into());
         }
         if !initial
             .q_rad
@@ -93,10 +95,11 @@ impl PlantSimulator {
             .chain(initial.qd_rad_per_s.iter())
             .all(|v| v.is_finite())
         {
-            return Err(ModelError::NonFinite {
+            return Err(InvalidValue::NonFinite {
                 name: "initial_state",
                 value: f64::NAN,
-            });
+            }
+            .into());
         }
         Ok(Self {
             model,

@@ -1,5 +1,6 @@
 use nalgebra::Vector3;
 use proptest::prelude::*;
+use steady_model::validate::InvalidValue;
 use steady_model::{JointFriction, ModelError, PhantomModel, PhantomParams};
 
 fn any_f64() -> impl Strategy<Value = f64> {
@@ -67,10 +68,10 @@ fn errors_name_the_value_and_the_reason() {
     let err = PhantomModel::default().with_payload(-0.1).unwrap_err();
     assert_eq!(
         err,
-        ModelError::Negative {
+        ModelError::Invalid(InvalidValue::Negative {
             name: "payload_kg",
             value: -0.1
-        }
+        })
     );
     assert_eq!(err.to_string(), "payload_kg = -0.1 must not be negative");
     let err = PhantomParams::with_error(-1.5).unwrap_err();

@@ -1,4 +1,5 @@
 use nalgebra::Vector3;
+use steady_model::validate::InvalidValue;
 use steady_model::{Calibration, JointLimits, ModelError};
 
 #[test]
@@ -70,10 +71,10 @@ fn calibration_validation_names_the_bad_value() {
     let err = cal.validate().unwrap_err();
     assert!(matches!(
         err,
-        ModelError::OutOfRange {
+        ModelError::Invalid(InvalidValue::OutOfRange {
             name: "direction",
             ..
-        }
+        })
     ));
     assert!(err.to_string().contains("+1 or -1"), "{err}");
     let mut cal = Calibration::default();
