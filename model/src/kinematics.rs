@@ -24,6 +24,12 @@ impl JointTrig {
         let (s1, c1) = q.x.sin_cos();
         let (s2, c2) = q.y.sin_cos();
         let (s3, c3) = q.z.sin_cos();
+        Self::from_sin_cos((s1, c1), (s2, c2), (s3, c3))
+    }
+
+    #[inline]
+    fn from_sin_cos(a: (f64, f64), b: (f64, f64), c: (f64, f64)) -> Self {
+        let ((s1, c1), (s2, c2), (s3, c3)) = (a, b, c);
         Self {
             s1,
             c1,
@@ -35,6 +41,48 @@ impl JointTrig {
             c23: c2 * c3 + s2 * s3,
         }
     }
+
+    /// The trig of q + delta from that of q, by the angle-addition formulas with a Taylor
+    /// series for the small increment. The plant's RK4 stages sit a fraction of a
+    /// millisecond's motion away from the step's start, and libm's sin_cos was 40 % of a
+    /// simulation's time. Agrees with `new(q + delta)` to a few ulp.
+    #[inline]
+    pub fn offset_by(&self, delta: &Vector3<f64>) -> Self {
+        let add = |s: f64, c: f64, d: f64| {
+            let (sd, cd) = small_angle_sin_cos(d);
+            (s * cd + c * sd, c * cd - s * sd)
+        };
+        Self::from_sin_cos(
+            add(self.s1, self.c1, delta.x),
+            add(self.s2, self.c2, delta.y),
+            add(self.s3, self.c3, delta.z),
+        )
+    }
+}
+
+/// sin and cos of an angle that is usually tiny: Taylor to the 9th/10th power below
+/// 0.05 rad (truncation under 1e-22), libm above.
+#[inline]
+fn small_angle_sin_cos(d: f64) -> (f64, f64) {
+    if d.abs() > 0.05 {
+        return d.sin_cos();
+    }
+    // Horner form with reciprocal constants: a division per term would cost more than
+    // the libm call this replaces.
+    let d2 = d * d;
+    let sin = d
+        * (1.0
+            - d2 * (1.0 / 6.0)
+                * (1.0
+                    - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) * (1.0 - d2 * (1.0 / 72.0)))));
+    let cos = 1.0
+        - d2 * 0.5
+            * (1.0
+                - d2 * (1.0 / 12.0)
+                    * (1.0
+                        - d2 * (1.0 / 30.0)
+                            * (1.0 - d2 * (1.0 / 56.0) * (1.0 - d2 * (1.0 / 90.0)))));
+    (sin, cos)
 }
 
 /// Link lengths of the kinematic chain.

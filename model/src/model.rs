@@ -136,7 +136,17 @@ impl PhantomModel {
         q: &Vector3<f64>,
         qd: &Vector3<f64>,
     ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
-        let t = JointTrig::new(q);
+        self.forward_dynamics_terms_at(&JointTrig::new(q), qd)
+    }
+
+    /// [`forward_dynamics_terms`](Self::forward_dynamics_terms) from precomputed trig.
+    #[inline]
+    pub fn forward_dynamics_terms_at(
+        &self,
+        t: &JointTrig,
+        qd: &Vector3<f64>,
+    ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+        let t = *t;
         let jacobian = self.kinematics.jacobian(&t);
         let mut mass = self.arm.mass_matrix(&t);
         let mut bias = self.arm.coriolis_torque(&t, qd) + self.arm.gravity(&t);

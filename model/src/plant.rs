@@ -2,6 +2,7 @@
 
 use crate::error::ModelError;
 use crate::friction::JointFriction;
+use crate::kinematics::JointTrig;
 use crate::model::PhantomModel;
 use crate::validate::InvalidValue;
 use nalgebra::{Matrix3, Vector3};
@@ -150,7 +151,18 @@ impl PlantSimulator {
         tau_nm: &Vector3<f64>,
         force_ext_n: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        let (mut mass, bias, jacobian) = self.model.forward_dynamics_terms(q, qd);
+        self.acceleration_at(&JointTrig::new(q), qd, tau_nm, force_ext_n)
+    }
+
+    #[inline]
+    fn acceleration_at(
+        &self,
+        trig: &JointTrig,
+        qd: &Vector3<f64>,
+        tau_nm: &Vector3<f64>,
+        force_ext_n: &Vector3<f64>,
+    ) -> Option<Vector3<f64>> {
+        let (mut mass, bias, jacobian) = self.model.forward_dynamics_terms_at(trig, qd);
         if let Some(rotor) = self.extras.rotor_inertia_kg_m2 {
             mass += Matrix3::from_diagonal(&rotor);
         }
@@ -173,22 +185,26 @@ impl PlantSimulator {
         let fail = |q: &Vector3<f64>| IntegrationError {
             q_rad: [q.x, q.y, q.z],
         };
-        let (mut q, mut v) = (self.state.q_rad, self.state.qd_rad_per_s);
+        let start = self.state.q_rad;
+        let (mut q, mut v) = (start, self.state.qd_rad_per_s);
+        // One exact sin_cos per call; every stage's trig is an offset from it.
+        let base = JointTrig::new(&start);
+        let at = |q: &Vector3<f64>| base.offset_by(&(q - start));
         for _ in 0..self.substeps {
             let a1 = self
-                .acceleration(&q, &v, tau_nm, force_ext_n)
+                .acceleration_at(&at(&q), &v, tau_nm, force_ext_n)
                 .ok_or(fail(&q))?;
             let (q2, v2) = (q + v * (0.5 * h), v + a1 * (0.5 * h));
             let a2 = self
-                .acceleration(&q2, &v2, tau_nm, force_ext_n)
+                .acceleration_at(&at(&q2), &v2, tau_nm, force_ext_n)
                 .ok_or(fail(&q))?;
             let (q3, v3) = (q + v2 * (0.5 * h), v + a2 * (0.5 * h));
             let a3 = self
-                .acceleration(&q3, &v3, tau_nm, force_ext_n)
+                .acceleration_at(&at(&q3), &v3, tau_nm, force_ext_n)
                 .ok_or(fail(&q))?;
             let (q4, v4) = (q + v3 * h, v + a3 * h);
             let a4 = self
-                .acceleration(&q4, &v4, tau_nm, force_ext_n)
+                .acceleration_at(&at(&q4), &v4, tau_nm, force_ext_n)
                 .ok_or(fail(&q))?;
             q += (v + 2.0 * v2 + 2.0 * v3 + v4) * (h / 6.0);
             v += (a1 + 2.0 * a2 + 2.0 * a3 + a4) * (h / 6.0);

@@ -115,3 +115,36 @@ fn singularity_measure_vanishes_at_the_singularities() {
     let on_axis = Vector3::new(0.3, 1.2, q3);
     assert!(model.singularity_measure(&on_axis) < 1e-12);
 }
+
+#[test]
+fn offset_trig_agrees_with_direct_evaluation() {
+    use steady_model::JointTrig;
+    let mut worst = 0.0_f64;
+    for q in workspace_grid().iter().step_by(3) {
+        let base = JointTrig::new(q);
+        for k in 0..40 {
+            // Increments from 1e-9 rad up to 0.2 rad (past the Taylor branch).
+            let d = Vector3::new(
+                1e-9 * 3f64.powi(k / 2),
+                -2e-9 * 2f64.powi(k / 2),
+                0.7e-9 * 2.5f64.powi(k / 2),
+            );
+            let d = d.map(|x| x.clamp(-0.2, 0.2));
+            let a = base.offset_by(&d);
+            let b = JointTrig::new(&(q + d));
+            for (x, y) in [
+                (a.s1, b.s1),
+                (a.c1, b.c1),
+                (a.s2, b.s2),
+                (a.c2, b.c2),
+                (a.s3, b.s3),
+                (a.c3, b.c3),
+                (a.s23, b.s23),
+                (a.c23, b.c23),
+            ] {
+                worst = worst.max((x - y).abs());
+            }
+        }
+    }
+    assert!(worst < 1e-15, "largest difference {worst:e}");
+}

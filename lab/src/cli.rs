@@ -1,0 +1,228 @@
+//! The command line (names and JSON keys are a public interface: keep them).
+
+use crate::error::LabError;
+use crate::scenario::{Learner, Observer, Scenario, Task};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use nalgebra::Vector3;
+use std::path::PathBuf;
+use steady_control::ImpedanceGains;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "steady-lab",
+    version,
+    about = "The Git-impedance controller against the PHANTOM model, faster than real time"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Kinematics and dynamics at one configuration.
+    Model(ModelArgs),
+    /// Simulate one scenario.
+    Run(RunArgs),
+    /// Run every simulation of the paper and write figures, CSVs and report.md.
+    Reproduce(ReproduceArgs),
+    /// Evaluate the paper's sufficient convergence condition over the workspace.
+    Certify(CertifyArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// Joint angles, rad.
+    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    pub q: Vector3<f64>,
+    /// Joint velocities, rad/s.
+    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    pub qd: Option<Vector3<f64>>,
+    /// Point payload at the end effector, kg.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub payload: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ScenarioArg {
+    Setpoint,
+    Track,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LearnerArg {
+    Git,
+    Deluca,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ObserverArg {
+    None,
+    Ndob,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// Table I, simulations: Km = 38.44, Dm = 12.40.
+    Simulation,
+    /// Table I, experiments: Km = 7.29, Dm = 5.40.
+    Experiment,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[arg(long, value_enum)]
+    pub scenario: ScenarioArg,
+    /// Payload at the end effector, kg (attached at --attach-at, else from the start).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub payload: f64,
+    #[arg(long, allow_hyphen_values = true)]
+    pub attach_at: Option<f64>,
+    #[arg(long, value_enum, default_value_t = LearnerArg::Git)]
+    pub learner: LearnerArg,
+    #[arg(long, value_enum, default_value_t = ObserverArg::None)]
+    pub observer: ObserverArg,
+    /// Learning rate per update (0.001 per 1 ms sample by default).
+    #[arg(long, allow_hyphen_values = true)]
+    pub eta: Option<f64>,
+    /// Iteration period T_it, s (one sample by default).
+    #[arg(long, allow_hyphen_values = true)]
+    pub t_it: Option<f64>,
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub gamma: f64,
+    /// Stiffness Km, N/m (isotropic).
+    #[arg(long, allow_hyphen_values = true)]
+    pub km: Option<f64>,
+    /// Damping Dm, N s/m (isotropic).
+    #[arg(long, allow_hyphen_values = true)]
+    pub dm: Option<f64>,
+    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    pub set_point: Option<Vector3<f64>>,
+    /// Simulated time, s (15 for setpoint, four trajectory periods for track).
+    #[arg(long, allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+    /// The controller's masses and inertias off by this fraction.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub model_error: f64,
+    /// Joint friction in the plant.
+    #[arg(long)]
+    pub friction: bool,
+    /// Through encoder counts, DAC codes and the velocity filter, as the hardware path.
+    #[arg(long)]
+    pub encoder: bool,
+    #[arg(long, value_enum, default_value_t = Preset::Simulation)]
+    pub preset: Preset,
+    /// RK4 sub-steps per 1 ms period.
+    #[arg(long, default_value_t = 2)]
+    pub substeps: u32,
+    /// Write the time series (CSV) and plots (PNG) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    #[arg(long, default_value = "runs/reproduce")]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct CertifyArgs {
+    #[arg(long, allow_hyphen_values = true)]
+    pub km: Option<f64>,
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub gamma: f64,
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub payload: f64,
+    /// The learned term carries all gravity, not just the payload.
+    #[arg(long)]
+    pub all_gravity: bool,
+    #[arg(long, value_enum, default_value_t = Preset::Simulation)]
+    pub preset: Preset,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_vector(s: &str) -> Result<Vector3<f64>, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!("'{s}' needs three comma-separated numbers"));
+    }
+    let mut v = Vector3::zeros();
+    for (i, p) in parts.iter().enumerate() {
+        v[i] = p
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{p}' is not a number"))?;
+    }
+    Ok(v)
+}
+
+pub fn preset_gains(
+    preset: Preset,
+    km: Option<f64>,
+    dm: Option<f64>,
+) -> Result<ImpedanceGains, LabError> {
+    let base = match preset {
+        Preset::Simulation => ImpedanceGains::table_i_simulation(),
+        Preset::Experiment => ImpedanceGains::table_i_experiment(),
+    };
+    let km = km.unwrap_or(base.stiffness_n_per_m().x);
+    let dm = dm.unwrap_or(base.damping_n_s_per_m().x);
+    Ok(ImpedanceGains::isotropic(km, dm)?)
+}
+
+impl RunArgs {
+    /// The scenario these arguments describe, validated.
+    pub fn scenario(&self) -> Result<Scenario, LabError> {
+        let task = match self.scenario {
+            ScenarioArg::Setpoint => Task::SetPoint,
+            ScenarioArg::Track => Task::Track,
+        };
+        let defaults = Scenario::default();
+        let duration_s = self.duration.unwrap_or(match task {
+            Task::SetPoint => 15.0,
+            Task::Track => 4.0 * defaults.square.period_s(),
+        });
+        steady_model::validate::non_negative("payload_kg", self.payload)?;
+        let payload_events = match (self.payload > 0.0, self.attach_at) {
+            (false, _) => Vec::new(),
+            (true, None) => vec![(0.0, self.payload)],
+            (true, Some(at)) => vec![(
+                steady_model::validate::non_negative("attach_at_s", at)?,
+                self.payload,
+            )],
+        };
+        let scenario = Scenario {
+            task,
+            learner: match self.learner {
+                LearnerArg::Git => Learner::Git,
+                LearnerArg::Deluca => Learner::DeLuca,
+                LearnerArg::None => Learner::None,
+            },
+            observer: match self.observer {
+                ObserverArg::None => Observer::None,
+                ObserverArg::Ndob => Observer::Ndob,
+            },
+            set_point_m: self.set_point.unwrap_or(defaults.set_point_m),
+            gains: preset_gains(self.preset, self.km, self.dm)?,
+            gamma: self.gamma,
+            eta: self.eta.unwrap_or(defaults.eta),
+            t_it_s: self.t_it.unwrap_or(defaults.t_it_s),
+            duration_s,
+            payload_events,
+            model_error: self.model_error,
+            friction: self.friction,
+            encoder: self.encoder,
+            substeps: self.substeps,
+            ..defaults
+        };
+        scenario.validate()?;
+        Ok(scenario)
+    }
+}

@@ -1,0 +1,153 @@
+//! `model`, `run` and `certify`: each prints one JSON object with --json.
+
+use crate::cli::{CertifyArgs, ModelArgs, RunArgs, preset_gains};
+use crate::error::LabError;
+use crate::metrics::metrics;
+use crate::output::{plot_run, write_csv};
+use nalgebra::{Matrix3, Vector3};
+use serde_json::json;
+use steady_control::certificate::{GravityScope, WorkspaceRegion, certify as evaluate};
+use steady_model::PhantomModel;
+
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+pub fn model(args: &ModelArgs) -> Result<(), LabError> {
+    steady_model::validate::finite_vector("q", &args.q)?;
+    let qd = args.qd.unwrap_or_else(Vector3::zeros);
+    steady_model::validate::finite_vector("qd", &qd)?;
+    let model = PhantomModel::default().with_payload(args.payload)?;
+    let t = model.terms(&args.q, &qd);
+    let out = json!({
+        "x": arr(&t.x_m),
+        "J": rows(&t.jacobian),
+        "M": rows(&t.mass),
+        "C": rows(&t.coriolis),
+        "G": arr(&t.gravity),
+    });
+    if args.json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+    }
+    Ok(())
+}
+
+pub fn run(args: &RunArgs) -> Result<(), LabError> {
+    let scenario = args.scenario()?;
+    let result = crate::sim::run(&scenario)?;
+    let m = metrics(&result);
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|e| LabError::io(dir, e))?;
+        write_csv(&result, &dir.join("run.csv"))?;
+        plot_run(&result, "steady-lab run", &dir.join("run.png"))?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&m).unwrap_or_default());
+    } else {
+        println!(
+            "final error {:.4} mm, steady offset [{:.4}, {:.4}, {:.4}] mm, rmse {:.4} mm",
+            m.final_error_m * 1e3,
+            m.steady_offset_m[0] * 1e3,
+            m.steady_offset_m[1] * 1e3,
+            m.steady_offset_m[2] * 1e3,
+            m.rmse_m * 1e3
+        );
+        println!(
+            "learned force [{:.4}, {:.4}, {:.4}] N: payload estimate {:.1} g (attached {:.1} g)",
+            m.learned_force_n[0],
+            m.learned_force_n[1],
+            m.learned_force_n[2],
+            m.payload_estimate_kg * 1e3,
+            m.payload_attached_kg * 1e3
+        );
+        match m.settle_time_s {
+            Some(t) => println!(
+                "settled within 0.5 mm at {t:.3} s; max error {:.3} mm",
+                m.max_error_m * 1e3
+            ),
+            None => println!(
+                "never settled within 0.5 mm; max error {:.3} mm",
+                m.max_error_m * 1e3
+            ),
+        }
+        println!(
+            "{} steps in {:.3} s: {:.0}x real time",
+            m.steps, m.wall_s, m.realtime_factor
+        );
+    }
+    Ok(())
+}
+
+pub fn certify(args: &CertifyArgs) -> Result<(), LabError> {
+    let gains = preset_gains(args.preset, args.km, None)?;
+    steady_model::validate::non_negative("payload_kg", args.payload)?;
+    let scope = if args.all_gravity {
+        GravityScope::AllGravity {
+            payload_kg: args.payload,
+        }
+    } else {
+        GravityScope::PayloadOnly {
+            payload_kg: args.payload,
+        }
+    };
+    let region = WorkspaceRegion::default();
+    let c = evaluate(&PhantomModel::default(), scope, &gains, args.gamma, &region)?;
+    if args.json {
+        let out = json!({
+            "alpha": c.alpha, "alpha_at_m": arr(&c.alpha_at_m),
+            "b": c.b, "b_at_m": arr(&c.b_at_m),
+            "lambda_min_km": c.lambda_min_stiffness, "gamma": c.gamma,
+            "stiffness_condition_holds": c.stiffness_condition_holds(),
+            "stiffness_margin": c.stiffness_margin,
+            "gamma_condition_holds": c.gamma_condition_holds(),
+            "gamma_margin": c.gamma_margin,
+            "holds": c.holds(), "points": c.points,
+            "region_min_m": arr(&region.min_m), "region_max_m": arr(&region.max_m),
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "region x [{:.3}, {:.3}] y [{:.3}, {:.3}] z [{:.3}, {:.3}] m, {} points",
+            region.min_m.x,
+            region.max_m.x,
+            region.min_m.y,
+            region.max_m.y,
+            region.min_m.z,
+            region.max_m.z,
+            c.points
+        );
+        println!(
+            "lambda_min(Km) = {:.3} > alpha = {:.4} N m/rad: {} (margin {:.3})",
+            c.lambda_min_stiffness,
+            c.alpha,
+            if c.stiffness_condition_holds() {
+                "holds"
+            } else {
+                "fails"
+            },
+            c.stiffness_margin
+        );
+        println!(
+            "gamma = {:.3} >= 2 b = {:.3}: {} (margin {:.3})",
+            c.gamma,
+            2.0 * c.b,
+            if c.gamma_condition_holds() {
+                "holds"
+            } else {
+                "fails"
+            },
+            c.gamma_margin
+        );
+        println!(
+            "the sufficient condition {}; it is only sufficient, and Git may converge without it",
+            if c.holds() { "holds" } else { "does not hold" }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! The numbers a run is judged by (names and JSON keys are a public interface).
+
+use crate::scenario::{PERIOD_S, Task};
+use crate::sim::RunResult;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Error below which a set-point counts as reached.
+pub const SETTLE_BAND_M: f64 = 0.5e-3;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Metrics {
+    /// |x_d - x| at the end.
+    pub final_error_m: f64,
+    /// Mean of x - x_d over the last second.
+    pub steady_offset_m: [f64; 3],
+    /// Final u.
+    pub learned_force_n: [f64; 3],
+    /// u_y / g.
+    pub payload_estimate_kg: f64,
+    pub payload_attached_kg: f64,
+    /// RMS of |x_d - x| over the last full trajectory period (track) or the last second.
+    pub rmse_m: f64,
+    /// First time after which |x_d - x| stays below 0.5 mm; None if it never does.
+    pub settle_time_s: Option<f64>,
+    pub max_error_m: f64,
+    /// Peak u_y over the attached weight m g, minus 1; None without a payload.
+    pub learning_overshoot: Option<f64>,
+    pub steps: usize,
+    pub wall_s: f64,
+    pub realtime_factor: f64,
+}
+
+pub fn metrics(run: &RunResult) -> Metrics {
+    let s = &run.samples;
+    let g = steady_model::PhantomModel::default().gravity_mps2();
+    let n = s.len();
+    let last = s.last().copied();
+    let tail = |seconds: f64| &s[n.saturating_sub((seconds / PERIOD_S).round() as usize)..];
+    let last_second = tail(1.0);
+    let offset = last_second
+        .iter()
+        .map(|x| x.x_m - x.x_d_m)
+        .sum::<Vector3<f64>>()
+        / last_second.len().max(1) as f64;
+    let rms_window = match run.scenario.task {
+        Task::Track => tail(run.scenario.square.period_s()),
+        Task::SetPoint => last_second,
+    };
+    let rmse = (rms_window
+        .iter()
+        .map(|x| (x.x_d_m - x.x_m).norm_squared())
+        .sum::<f64>()
+        / rms_window.len().max(1) as f64)
+        .sqrt();
+    let settle_time_s = match s.iter().rposition(|x| x.error_m() >= SETTLE_BAND_M) {
+        None => Some(0.0),
+        Some(i) if i + 1 < n => Some(s[i + 1].t_s),
+        Some(_) => None,
+    };
+    let u = last.map_or(Vector3::zeros(), |x| x.u_n);
+    let attached = run.scenario.final_payload_kg();
+    let learning_overshoot = (attached > 0.0).then(|| {
+        let peak = s.iter().map(|x| x.u_n.y).fold(f64::MIN, f64::max);
+        peak / (attached * g) - 1.0
+    });
+    let simulated_s = n as f64 * PERIOD_S;
+    Metrics {
+        final_error_m: last.map_or(f64::NAN, |x| x.error_m()),
+        steady_offset_m: offset.into(),
+        learned_force_n: u.into(),
+        payload_estimate_kg: u.y / g,
+        payload_attached_kg: attached,
+        rmse_m: rmse,
+        settle_time_s,
+        max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
+        learning_overshoot,
+        steps: n,
+        wall_s: run.wall_s,
+        realtime_factor: simulated_s / run.wall_s.max(1e-9),
+    }
+}

@@ -1,0 +1,403 @@
+//! PNG figures for the paper: a grid of line-plot panels drawn with plotters.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+use std::sync::OnceLock;
+
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use plotters::style::{FontStyle, register_font};
+
+/// One line on a panel. Points are (x, y); non-finite points are skipped.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Shown in the legend; empty = no legend entry.
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    /// Index into a fixed palette of 10 colours (wraps around).
+    pub color: usize,
+    /// Dashed line, e.g. for references / desired values.
+    pub dashed: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// E.g. "(a) Case #1, 25 g".
+    pub title: String,
+    /// Axis labels with units, e.g. "t [s]".
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Figure {
+    /// Drawn at the top of the whole image.
+    pub title: String,
+    /// Panels are laid out row-major in this many columns (clamped to 1..=panels).
+    pub cols: usize,
+    pub panels: Vec<Panel>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("figure '{0}' has no panels")]
+    Empty(String),
+    #[error("cannot draw {path}: {reason}")]
+    Draw { path: String, reason: String },
+}
+
+const PANEL_W: u32 = 560;
+const PANEL_H: u32 = 380;
+const TITLE_H: u32 = 44;
+/// Guards the u32 pixel-buffer size computation inside plotters-bitmap.
+const MAX_PIXELS: u64 = 400_000_000;
+/// Larger magnitudes are treated like non-finite values: beyond this the axis
+/// span or the pixel mapping could overflow.
+const MAX_ABS: f64 = 1e150;
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Matplotlib's "tab10" colours (0xRRGGBB): distinct and colour-blind friendly.
+const PALETTE: [u32; 10] = [
+    0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22,
+    0x17becf,
+];
+
+/// Renders the figure to a PNG at `path` (about 560 x 380 pixels per panel plus a title band).
+pub fn render_png(figure: &Figure, path: &Path) -> Result<(), PlotError> {
+    let fail = |reason: String| PlotError::Draw {
+        path: path.display().to_string(),
+        reason,
+    };
+    if figure.panels.is_empty() {
+        return Err(PlotError::Empty(figure.title.clone()));
+    }
+    // The encoder picks the format from the extension; anything else would fail late.
+    let is_png = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if !is_png {
+        return Err(fail("the file name must end in .png".into()));
+    }
+    // With the ab_glyph feature plotters only knows registered fonts.
+    static FONT_OK: OnceLock<bool> = OnceLock::new();
+    if !*FONT_OK.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok()) {
+        return Err(fail("the embedded font cannot be parsed".into()));
+    }
+    let cols = figure.cols.clamp(1, figure.panels.len());
+    let rows = figure.panels.len().div_ceil(cols);
+    let w = cols as u64 * u64::from(PANEL_W);
+    let h = u64::from(TITLE_H) + rows as u64 * u64::from(PANEL_H);
+    if w * h > MAX_PIXELS {
+        return Err(fail(format!("{w} x {h} pixels is too large")));
+    }
+    // plotters has internal asserts; a bad figure must not abort a whole batch run.
+    match catch_unwind(AssertUnwindSafe(|| {
+        draw_figure(figure, path, (w as u32, h as u32), rows, cols)
+    })) {
+        Ok(result) => result.map_err(|e| fail(e.to_string())),
+        Err(_) => Err(fail("plotters panicked".into())),
+    }
+}
+
+type DrawResult =
+    Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
+
+fn draw_figure(
+    figure: &Figure,
+    path: &Path,
+    size: (u32, u32),
+    rows: usize,
+    cols: usize,
+) -> DrawResult {
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (band, body) = root.split_vertically(TITLE_H);
+    band.titled(&figure.title, ("sans-serif", 24))?;
+    for (panel, area) in figure.panels.iter().zip(body.split_evenly((rows, cols))) {
+        draw_panel(panel, &area)?;
+    }
+    root.present()
+}
+
+fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
+    let lines: Vec<(&Series, Vec<(f64, f64)>)> = panel
+        .series
+        .iter()
+        .map(|s| {
+            (
+                s,
+                s.points
+                    .iter()
+                    .copied()
+                    .filter(|&(x, y)| usable(x) && usable(y))
+                    .collect(),
+            )
+        })
+        .collect();
+    let all = || lines.iter().flat_map(|(_, pts)| pts.iter());
+    let (x0, x1) = axis_range(all().map(|p| p.0));
+    let (y0, y1) = axis_range(all().map(|p| p.1));
+
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 18))
+        .margin(8)
+        .margin_right(18)
+        .x_label_area_size(46)
+        .y_label_area_size(78)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let fx = |v: &f64| tick_label(*v, x0, x1);
+    let fy = |v: &f64| tick_label(*v, y0, y1);
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_label)
+        .y_desc(&panel.y_label)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_labels(7)
+        .y_labels(7)
+        .max_light_lines(2)
+        .bold_line_style(BLACK.mix(0.12))
+        .light_line_style(BLACK.mix(0.04))
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()?;
+    // mesh draws only the left and bottom axes; close the frame.
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(x0, y0), (x1, y1)],
+        BLACK.stroke_width(1),
+    )))?;
+
+    for (s, pts) in &lines {
+        let rgb = PALETTE[s.color % PALETTE.len()];
+        let style = RGBColor((rgb >> 16) as u8, (rgb >> 8) as u8, rgb as u8).stroke_width(2);
+        let anno = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 8, 5, style))?
+        } else {
+            chart.draw_series(LineSeries::new(pts.iter().copied(), style))?
+        };
+        if !s.label.is_empty() {
+            let dashed = s.dashed;
+            anno.label(s.label.as_str()).legend(move |(x, y)| {
+                let seg = vec![(x, y), (x + 22, y)];
+                if dashed {
+                    DashedPathElement::new(seg, 6, 4, style).into_dyn()
+                } else {
+                    PathElement::new(seg, style).into_dyn()
+                }
+            });
+        }
+    }
+    if panel.series.iter().any(|s| !s.label.is_empty()) {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .legend_area_size(30)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK.mix(0.6))
+            .draw()?;
+    }
+    Ok(())
+}
+
+fn usable(v: f64) -> bool {
+    v.is_finite() && v.abs() <= MAX_ABS
+}
+
+/// Data range padded by 5 %, widened when degenerate so plotters always gets a proper interval.
+fn axis_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    if span <= 1e-12 * lo.abs().max(hi.abs()).max(1.0) {
+        let mid = 0.5 * (lo + hi);
+        let half = (1e-3 * mid.abs()).max(1e-3);
+        return (mid - half, mid + half);
+    }
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+/// Up to 4 significant digits; scientific notation when the axis is tiny or huge,
+/// so 1e-4 m does not print as "0.0001" or "0".
+fn tick_label(v: f64, lo: f64, hi: f64) -> String {
+    let scale = lo.abs().max(hi.abs());
+    // Tick generation can leave round-off like 1e-17 where 0 is meant.
+    if v == 0.0 || v.abs() < 1e-9 * (hi - lo) {
+        return "0".into();
+    }
+    if !(1e-2..1e5).contains(&scale) {
+        let s = format!("{v:.3e}");
+        return match s.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim_zeros(m)),
+            None => s,
+        };
+    }
+    // 4 significant digits, more only if the ticks would otherwise look equal (e.g. 100.001).
+    let digits = (3 - v.abs().log10().floor() as i32).max(2 - (hi - lo).log10().floor() as i32);
+    let decimals = digits.clamp(0, 12) as usize;
+    trim_zeros(&format!("{v:.decimals$}")).to_string()
+}
+
+fn trim_zeros(s: &str) -> &str {
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        s
+    }
+}
+
+/// Keeps every n-th point (and always the last) so long time series plot fast.
+pub fn decimate(points: &[(f64, f64)], max_points: usize) -> Vec<(f64, f64)> {
+    let max_points = max_points.max(1);
+    if points.len() <= max_points {
+        return points.to_vec();
+    }
+    let step = points.len().div_ceil(max_points);
+    let mut out: Vec<_> = points.iter().copied().step_by(step).collect();
+    if (points.len() - 1) % step != 0 {
+        out.extend(points.last().copied());
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_png(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("steady-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(format!("{name}.png"))
+    }
+
+    fn line(label: &str, color: usize, dashed: bool, points: Vec<(f64, f64)>) -> Series {
+        let label = label.to_string();
+        Series {
+            label,
+            points,
+            color,
+            dashed,
+        }
+    }
+
+    fn figure(panels: Vec<(&str, Vec<Series>)>) -> Figure {
+        let panels = panels.into_iter().map(|(title, series)| Panel {
+            title: title.into(),
+            x_label: "t [s]".into(),
+            y_label: "y [m]".into(),
+            series,
+        });
+        Figure {
+            title: "Test figure".into(),
+            cols: 2,
+            panels: panels.collect(),
+        }
+    }
+
+    #[test]
+    fn renders_two_panels_as_png() {
+        let wave = |a: f64, p: f64| {
+            (0..500)
+                .map(|i| i as f64 * 0.01)
+                .map(move |t| (t, a * (2.0 * t - p).sin()))
+        };
+        let desired: Vec<_> = wave(1e-4, 0.0).collect();
+        let fig = figure(vec![
+            (
+                "(a) Case #1, 25 g",
+                vec![
+                    line("desired", 0, true, desired.clone()),
+                    line("measured", 1, false, wave(1.2e-4, 0.3).collect()),
+                ],
+            ),
+            (
+                "(b) Case #2, 50 g",
+                vec![line("", 2, false, decimate(&desired, 100))],
+            ),
+        ]);
+        let path = temp_png("two-panels");
+        render_png(&fig, &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
+        assert!(bytes.len() > 5_000, "only {} bytes", bytes.len());
+    }
+
+    #[test]
+    fn degenerate_data_still_renders() {
+        let fig = figure(vec![
+            (
+                "NaN only",
+                vec![line(
+                    "nan",
+                    0,
+                    false,
+                    vec![(f64::NAN, 1.0), (2.0, f64::INFINITY)],
+                )],
+            ),
+            (
+                "constant",
+                vec![line("c", 1, true, vec![(0.0, 3.0), (1.0, 3.0), (2.0, 3.0)])],
+            ),
+            ("single point", vec![line("", 2, false, vec![(1e-5, 1e-5)])]),
+            ("no series", vec![]),
+            (
+                "huge",
+                vec![line(
+                    "h",
+                    3,
+                    false,
+                    vec![(-1e300, 0.0), (0.0, 1e12), (1.0, -1e12)],
+                )],
+            ),
+        ]);
+        render_png(&fig, &temp_png("degenerate")).unwrap();
+    }
+
+    #[test]
+    fn errors_instead_of_panicking() {
+        let err = render_png(&figure(vec![]), &temp_png("empty")).unwrap_err();
+        assert!(matches!(err, PlotError::Empty(ref t) if t == "Test figure"));
+        let fig = figure(vec![("p", vec![])]);
+        let missing = std::env::temp_dir().join("steady-no-such-dir-7f3a/x.png");
+        assert!(matches!(
+            render_png(&fig, &missing),
+            Err(PlotError::Draw { .. })
+        ));
+        assert!(matches!(
+            render_png(&fig, Path::new("fig.svg")),
+            Err(PlotError::Draw { .. })
+        ));
+    }
+
+    #[test]
+    fn decimate_keeps_ends_and_bounds_count() {
+        for len in 0..60 {
+            let pts: Vec<_> = (0..len).map(|i| (i as f64, 0.0)).collect();
+            for max in 0..12 {
+                let out = decimate(&pts, max);
+                assert!(
+                    out.len() <= max.max(1) + 1,
+                    "len {len} max {max}: {}",
+                    out.len()
+                );
+                assert_eq!((out.first(), out.last()), (pts.first(), pts.last()));
+            }
+        }
+    }
+
+    #[test]
+    fn tick_labels_are_readable() {
+        assert_eq!(tick_label(1e-4, 0.0, 2e-4), "1e-4");
+        assert_eq!(tick_label(1.25e-4, 0.0, 2e-4), "1.25e-4");
+        assert_eq!(tick_label(0.30000000000000004, 0.0, 1.0), "0.3");
+        assert_eq!(tick_label(1e-17, -1.0, 1.0), "0");
+        assert_eq!(tick_label(250.0, 0.0, 1000.0), "250");
+        assert_eq!(tick_label(100.001, 100.0, 100.004), "100.001");
+    }
+}

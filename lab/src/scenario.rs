@@ -1,0 +1,235 @@
+//! What one simulated run is: task, learner, observer, gains, payload events and hands.
+//! Everything is validated here, so the runner never sees a bad value.
+
+use crate::error::LabError;
+use nalgebra::Vector3;
+use steady_control::{ConcaveSquare, ControlError, GitConfig, GravityCompensation, ImpedanceGains};
+use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
+use steady_model::{PhantomModel, PhantomParams};
+
+pub const PERIOD_S: f64 = 0.001;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Task {
+    SetPoint,
+    Track,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Learner {
+    Git,
+    DeLuca,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Observer {
+    None,
+    Ndob,
+}
+
+/// A hand on the tool over [start_s, start_s + duration_s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hand {
+    pub start_s: f64,
+    pub duration_s: f64,
+    pub action: HandAction,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HandAction {
+    /// A constant push, N.
+    Push(Vector3<f64>),
+    /// A hand that pulls the tool toward `target_m` like a spring-damper (a person guiding
+    /// it there), then lets go.
+    Guide {
+        target_m: Vector3<f64>,
+        stiffness_n_per_m: f64,
+        damping_n_s_per_m: f64,
+    },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub task: Task,
+    pub learner: Learner,
+    pub observer: Observer,
+    pub set_point_m: Vector3<f64>,
+    pub square: ConcaveSquare,
+    pub gains: ImpedanceGains,
+    pub gamma: f64,
+    /// Learning rate per update, applied every `t_it_s`.
+    pub eta: f64,
+    pub t_it_s: f64,
+    pub compensation: GravityCompensation,
+    pub duration_s: f64,
+    /// (time, total payload from then on), in time order; the plant starts with none.
+    pub payload_events: Vec<(f64, f64)>,
+    /// Masses and inertias of the controller's model off by this fraction.
+    pub model_error: f64,
+    pub friction: bool,
+    pub encoder: bool,
+    pub hands: Vec<Hand>,
+    /// pHRI switched on over these windows [start, end).
+    pub phri_windows: Vec<(f64, f64)>,
+    pub substeps: u32,
+}
+
+impl Default for Scenario {
+    /// The paper's set-point simulation with Table I's simulation column.
+    fn default() -> Self {
+        Self {
+            task: Task::SetPoint,
+            learner: Learner::Git,
+            observer: Observer::None,
+            set_point_m: Vector3::new(0.01, 0.04, 0.0),
+            square: ConcaveSquare::paper(),
+            gains: ImpedanceGains::table_i_simulation(),
+            gamma: 1.0,
+            eta: 0.001,
+            t_it_s: PERIOD_S,
+            compensation: GravityCompensation::ModelPlusLearned,
+            duration_s: 15.0,
+            payload_events: Vec::new(),
+            model_error: 0.0,
+            friction: false,
+            encoder: false,
+            hands: Vec::new(),
+            phri_windows: Vec::new(),
+            substeps: 2,
+        }
+    }
+}
+
+impl Scenario {
+    /// Table I's experiment column: Km = 7.29 I, Dm = 5.40 I.
+    pub fn with_experiment_preset(mut self) -> Self {
+        self.gains = ImpedanceGains::table_i_experiment();
+        self
+    }
+
+    /// The payload the plant carries at the end of the run.
+    pub fn final_payload_kg(&self) -> f64 {
+        self.payload_events.last().map_or(0.0, |e| e.1)
+    }
+
+    pub fn git_config(&self) -> Result<GitConfig, ControlError> {
+        let eta = if self.learner == Learner::Git {
+            self.eta
+        } else {
+            0.0
+        };
+        Ok(GitConfig::new(self.gamma, eta, self.t_it_s)?.with_compensation(self.compensation))
+    }
+
+    pub fn estimated_params(&self) -> Result<PhantomParams, LabError> {
+        Ok(PhantomParams::with_error(self.model_error)?)
+    }
+
+    pub fn steps(&self) -> usize {
+        (self.duration_s / PERIOD_S).round() as usize
+    }
+
+    /// Checks every value a user can set; the error names it and says why.
+    pub fn validate(&self) -> Result<(), LabError> {
+        positive("duration_s", self.duration_s)?;
+        if self.duration_s > 3600.0 {
+            return Err(out_of_range(
+                "duration_s",
+                self.duration_s,
+                "at most one hour",
+            ));
+        }
+        self.git_config()?;
+        steady_control::ControllerConfig {
+            git: self.git_config()?,
+            gains: self.gains,
+            ..steady_control::ControllerConfig::table_i_simulation(PERIOD_S)?
+        }
+        .validate()?;
+        self.estimated_params()?;
+        finite_vector("set_point_m", &self.set_point_m)?;
+        check_reachable(&self.set_point_m)?;
+        let mut last_t = 0.0;
+        for &(t, kg) in &self.payload_events {
+            non_negative("attach_at_s", t)?;
+            non_negative("payload_kg", kg)?;
+            if kg > 2.0 {
+                return Err(out_of_range(
+                    "payload_kg",
+                    kg,
+                    "above 2 kg, far past the arm's 1.4 N continuous force",
+                ));
+            }
+            if t < last_t {
+                return Err(out_of_range(
+                    "attach_at_s",
+                    t,
+                    "payload events must be in time order",
+                ));
+            }
+            last_t = t;
+        }
+        for hand in &self.hands {
+            non_negative("hand_start_s", hand.start_s)?;
+            positive("hand_duration_s", hand.duration_s)?;
+            match hand.action {
+                HandAction::Push(f) => finite_vector("push_force_n", &f)?,
+                HandAction::Guide {
+                    target_m,
+                    stiffness_n_per_m,
+                    damping_n_s_per_m,
+                } => {
+                    finite_vector("guide_target_m", &target_m)?;
+                    positive("guide_stiffness_n_per_m", stiffness_n_per_m)?;
+                    non_negative("guide_damping_n_s_per_m", damping_n_s_per_m)?;
+                }
+            }
+        }
+        if self.substeps == 0 || self.substeps > 64 {
+            return Err(out_of_range(
+                "substeps",
+                self.substeps as f64,
+                "must be 1 to 64",
+            ));
+        }
+        if self.learner == Learner::DeLuca && self.task == Task::Track {
+            return Err(LabError::Unsupported(
+                "the De Luca-Panzieri baseline is a set-point method: use --scenario setpoint",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn out_of_range(name: &'static str, value: f64, reason: &'static str) -> LabError {
+    LabError::Control(ControlError::Invalid(InvalidValue::OutOfRange {
+        name,
+        value,
+        reason,
+    }))
+}
+
+/// Nearer a singularity than this and the set-point is refused: J^-1 would be damped and
+/// the stiffness seen at the tip would be far from Km.
+pub const MIN_SINGULARITY_MEASURE: f64 = 0.1;
+
+/// The set-point must have an IK solution inside the joint limits, away from singularities.
+pub fn check_reachable(x_m: &Vector3<f64>) -> Result<Vector3<f64>, LabError> {
+    let model = PhantomModel::default();
+    let q = model.inverse_kinematics(x_m)?;
+    if let Some(v) = steady_model::JointLimits::default().violation(&q) {
+        return Err(LabError::Workspace(format!(
+            "set-point [{:.4}, {:.4}, {:.4}] m needs joints outside their range ({v:?})",
+            x_m.x, x_m.y, x_m.z
+        )));
+    }
+    let w = model.singularity_measure(&q);
+    if w < MIN_SINGULARITY_MEASURE {
+        return Err(LabError::Workspace(format!(
+            "set-point [{:.4}, {:.4}, {:.4}] m is near a singularity (measure {w:.3} < {MIN_SINGULARITY_MEASURE})",
+            x_m.x, x_m.y, x_m.z
+        )));
+    }
+    Ok(q)
+}

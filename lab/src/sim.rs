@@ -1,0 +1,238 @@
+//! The closed loop in-process: the true PHANTOM (plant), the controller or the baseline
+//! under test, an optional observer, payload events and hands, one sample per period.
+
+use crate::error::LabError;
+use crate::scenario::{HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
+use nalgebra::Vector3;
+use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
+use steady_control::ndob::Ndob;
+use steady_control::{
+    ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference,
+    VelocityFilter,
+};
+use steady_model::{
+    Calibration, JointFriction, JointState, PhantomModel, PlantExtras, PlantSimulator,
+};
+
+/// The NDOB gain used beside Git (c = X^-1, kg m^2/s): a joint bandwidth of 14-50 rad/s.
+pub const NDOB_GAIN: f64 = 0.05;
+
+/// One control period as it happened.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub t_s: f64,
+    pub x_d_m: Vector3<f64>,
+    /// The true end-effector position (the plant's), not the quantised measurement.
+    pub x_m: Vector3<f64>,
+    /// Learned force u (N); for De Luca-Panzieri its joint torque mapped by J^-T.
+    pub u_n: Vector3<f64>,
+    pub tau_nm: Vector3<f64>,
+    /// The NDOB's estimate as the Cartesian force that cancels it, where an NDOB runs.
+    pub d_hat_n: Option<Vector3<f64>>,
+    pub f_ext_n: Vector3<f64>,
+}
+
+impl Sample {
+    pub fn error_m(&self) -> f64 {
+        (self.x_d_m - self.x_m).norm()
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub scenario: Scenario,
+    pub samples: Vec<Sample>,
+    pub wall_s: f64,
+}
+
+enum Law {
+    Git(Box<GitImpedanceController<StandardReference>>),
+    DeLuca(Box<DeLucaState>),
+}
+
+struct DeLucaState {
+    baseline: DeLucaPanzieri,
+    q_target: Vector3<f64>,
+    q_start: Option<Vector3<f64>>,
+    velocity: VelocityFilter,
+}
+
+/// Runs `scenario` to its end. The plant starts at rest at q = 0 (x = 0).
+pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
+    scenario.validate()?;
+    let wall = std::time::Instant::now();
+    let estimated = PhantomModel::new(scenario.estimated_params()?)?;
+    let extras = PlantExtras {
+        friction: scenario.friction.then(JointFriction::default),
+        rotor_inertia_kg_m2: None,
+    };
+    let mut plant = PlantSimulator::new(
+        PhantomModel::default(),
+        extras,
+        JointState::at_rest(Vector3::zeros()),
+        scenario.substeps,
+    )?;
+    let cal = Calibration::default();
+    let config = ControllerConfig {
+        gains: scenario.gains,
+        git: scenario.git_config()?,
+        ..ControllerConfig::table_i_simulation(PERIOD_S)?
+    };
+    let mut law = match scenario.learner {
+        Learner::DeLuca => {
+            let q_target = estimated.inverse_kinematics(&scenario.set_point_m)?;
+            let dl = DeLucaConfig {
+                compensation: scenario.compensation,
+                ..DeLucaConfig::matching(
+                    &estimated,
+                    &q_target,
+                    &scenario.gains,
+                    scenario.gamma,
+                    scenario.eta,
+                    scenario.t_it_s,
+                )
+            };
+            Law::DeLuca(Box::new(DeLucaState {
+                baseline: DeLucaPanzieri::new(dl, PERIOD_S)?,
+                q_target,
+                q_start: None,
+                velocity: VelocityFilter::new(config.velocity_cutoff_hz, PERIOD_S)?,
+            }))
+        }
+        _ => {
+            let reference = match scenario.task {
+                Task::SetPoint => StandardReference::SetPoint(SetPoint(scenario.set_point_m)),
+                Task::Track => StandardReference::ConcaveSquare(scenario.square),
+            };
+            Law::Git(Box::new(GitImpedanceController::new(
+                config, estimated, reference,
+            )?))
+        }
+    };
+    let mut ndob = match scenario.observer {
+        Observer::Ndob => Some(Ndob::new(NDOB_GAIN, PERIOD_S)?),
+        Observer::None => None,
+    };
+
+    let steps = scenario.steps();
+    let mut samples = Vec::with_capacity(steps);
+    let mut next_payload = 0;
+    let mut phri = false;
+    let mut tau_applied = Vector3::zeros();
+    for k in 0..steps {
+        let t = k as f64 * PERIOD_S;
+        while let Some(&(at, kg)) = scenario.payload_events.get(next_payload)
+            && at <= t
+        {
+            plant.set_payload_kg(kg)?;
+            next_payload += 1;
+        }
+        let state = *plant.state();
+        let (q, qd) = if scenario.encoder {
+            (
+                cal.angle_from_counts(&cal.counts_from_angle(&state.q_rad)),
+                None,
+            )
+        } else {
+            (state.q_rad, Some(state.qd_rad_per_s))
+        };
+
+        let (tau_cmd, x_d, u_n, qd_used) = match &mut law {
+            Law::Git(ctrl) => {
+                let want_phri = scenario.phri_windows.iter().any(|&(a, b)| a <= t && t < b);
+                if want_phri != phri {
+                    ctrl.set_phri_enabled(want_phri);
+                    phri = want_phri;
+                }
+                let out = ctrl.step(&Measurement {
+                    q_rad: q,
+                    qd_rad_per_s: qd,
+                });
+                (
+                    out.tau_nm,
+                    out.desired.x_m,
+                    out.learned_force_n,
+                    out.qd_rad_per_s,
+                )
+            }
+            Law::DeLuca(dl) => {
+                let DeLucaState {
+                    baseline,
+                    q_target,
+                    q_start,
+                    velocity,
+                } = dl.as_mut();
+                let qd = qd.unwrap_or_else(|| velocity.update(&q));
+                let q0 = *q_start.get_or_insert(q);
+                // The start-up interpolation (12), in joint space for this joint-space law.
+                let ratio = (t / config.startup_s).min(1.0);
+                let q_d = q0 + (*q_target - q0) * ratio;
+                let tau = baseline.step(&estimated, &q, &qd, &q_d);
+                let jt_inv = estimated
+                    .jacobian(&q)
+                    .transpose()
+                    .try_inverse()
+                    .unwrap_or_default();
+                (
+                    tau,
+                    estimated.forward_kinematics(&q_d),
+                    jt_inv * baseline.learned_torque_nm(),
+                    qd,
+                )
+            }
+        };
+        let d_hat_n = ndob.as_mut().map(|obs| {
+            obs.update(&estimated, &q, &qd_used, &tau_applied);
+            obs.compensating_force_n(&estimated.jacobian(&q))
+        });
+        tau_applied = if scenario.encoder {
+            cal.torque_from_dac(&cal.dac_from_torque(&tau_cmd).codes)
+        } else {
+            tau_cmd
+        };
+        let x_true = plant.end_effector_m();
+        let f_ext_n = hand_force(scenario, t, &x_true, &plant);
+        samples.push(Sample {
+            t_s: t,
+            x_d_m: x_d,
+            x_m: x_true,
+            u_n,
+            tau_nm: tau_applied,
+            d_hat_n,
+            f_ext_n,
+        });
+        plant.step(PERIOD_S, &tau_applied, &f_ext_n)?;
+    }
+    Ok(RunResult {
+        scenario: scenario.clone(),
+        samples,
+        wall_s: wall.elapsed().as_secs_f64(),
+    })
+}
+
+fn hand_force(
+    scenario: &Scenario,
+    t: f64,
+    x_m: &Vector3<f64>,
+    plant: &PlantSimulator,
+) -> Vector3<f64> {
+    let mut force = Vector3::zeros();
+    for hand in &scenario.hands {
+        if t < hand.start_s || t >= hand.start_s + hand.duration_s {
+            continue;
+        }
+        force += match hand.action {
+            HandAction::Push(f) => f,
+            HandAction::Guide {
+                target_m,
+                stiffness_n_per_m,
+                damping_n_s_per_m,
+            } => {
+                let s = plant.state();
+                let v = plant.model().jacobian(&s.q_rad) * s.qd_rad_per_s;
+                (target_m - x_m) * stiffness_n_per_m - v * damping_n_s_per_m
+            }
+        };
+    }
+    force
+}
