@@ -10,6 +10,11 @@ const PLOT_POINTS: usize = 2500;
 
 /// t, x_d, x, u, tau, f_ext and (where an NDOB ran) d_hat, one row per period.
 pub fn write_csv(run: &RunResult, path: &Path) -> Result<(), LabError> {
+    write_csv_strided(run, path, 1)
+}
+
+/// The same, keeping every `stride`-th period.
+pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<(), LabError> {
     let file = std::fs::File::create(path).map_err(|e| LabError::io(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     let with_ndob = run.samples.first().is_some_and(|s| s.d_hat_n.is_some());
@@ -21,7 +26,7 @@ pub fn write_csv(run: &RunResult, path: &Path) -> Result<(), LabError> {
     }
     let io = |e| LabError::io(path, e);
     writeln!(w, "{header}").map_err(io)?;
-    for s in &run.samples {
+    for s in run.samples.iter().step_by(stride.max(1)) {
         let mut row = format!("{:.3}", s.t_s);
         for v in [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n] {
             for c in v.iter() {

@@ -1,0 +1,3 @@
+pub fn jobs() -> Vec<super::Job> {
+    Vec::new()
+}
