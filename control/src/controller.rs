@@ -254,8 +254,8 @@ impl<R: Reference> GitImpedanceController<R> {
             Some(qd) => qd,
             None => self.velocity.update(&q),
         };
-        let terms = self.estimated_model.terms(&q, &qd);
-        let x = terms.x_m;
+        let pose = self.estimated_model.pose_terms(&q);
+        let x = pose.x_m;
         if self.anchor_pending {
             self.startup = Some((
                 StartupInterpolation::new(x, self.config.startup_s),
@@ -286,7 +286,13 @@ impl<R: Reference> GitImpedanceController<R> {
         }
 
         let law = self.law();
-        let out = law.torque(&terms, &qd, &desired, self.learner.learned_force_n());
+        let out = law.torque(
+            &self.estimated_model,
+            &pose,
+            &qd,
+            &desired,
+            self.learner.learned_force_n(),
+        );
         let error_m = desired.x_m - x;
         let learned_this_step = self
             .learner
@@ -300,7 +306,7 @@ impl<R: Reference> GitImpedanceController<R> {
             error_m,
             learned_force_n: *self.learner.learned_force_n(),
             qd_rad_per_s: qd,
-            singularity_measure: terms.singularity_measure,
+            singularity_measure: pose.singularity_measure,
             flags: StepFlags {
                 startup_active,
                 phri_enabled: self.phri_enabled,

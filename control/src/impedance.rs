@@ -6,8 +6,8 @@ use crate::gains::ImpedanceGains;
 use crate::git::GravityCompensation;
 use crate::reference::RefSample;
 use nalgebra::{Matrix3, Vector3};
-use steady_model::ModelTerms;
 use steady_model::validate::positive;
+use steady_model::{PhantomModel, PoseTerms};
 
 /// How J^-1 is formed near a singularity: exact above `damping_start`, damped least
 /// squares J^T (J J^T + lambda^2 I)^-1 below it, lambda growing to `max_damping` as the
@@ -76,18 +76,20 @@ impl ImpedanceLaw {
     /// tau = M J^-1 (xdd_d - Jdot J^-1 xd_d) + C J^-1 xd_d [+ G]
     ///       + J^T [Dm (xd_d - xd) + gamma Km (x_d - x)] + J^T u
     ///
-    /// `terms` comes from the controller's estimated model at the measured q and the
-    /// estimated qd. G is included with [`GravityCompensation::ModelPlusLearned`]. For a
-    /// set-point (xd_d = xdd_d = 0) this reduces to (8), or to (10) with learning.
+    /// `pose` comes from the controller's estimated `model` at the measured q, `qd` is
+    /// the estimated velocity. M, C and Jdot are evaluated only for a moving reference.
+    /// G is included with [`GravityCompensation::ModelPlusLearned`]. For a set-point
+    /// (xd_d = xdd_d = 0) this reduces to (8), or to (10) with learning.
     #[inline]
     pub fn torque(
         &self,
-        terms: &ModelTerms,
+        model: &PhantomModel,
+        pose: &PoseTerms,
         qd_rad_per_s: &Vector3<f64>,
         desired: &RefSample,
         learned_force_n: &Vector3<f64>,
     ) -> ImpedanceTorque {
-        let j = &terms.jacobian;
+        let j = &pose.jacobian;
         let xd = j * qd_rad_per_s;
         let force = self
             .gains
@@ -96,7 +98,7 @@ impl ImpedanceLaw {
             + self
                 .gains
                 .stiffness_n_per_m()
-                .component_mul(&(desired.x_m - terms.x_m))
+                .component_mul(&(desired.x_m - pose.x_m))
                 * self.gamma
             + learned_force_n;
         let mut tau = j.transpose() * force;
@@ -104,14 +106,15 @@ impl ImpedanceLaw {
         let moving =
             desired.v_m_per_s != Vector3::zeros() || desired.a_m_per_s2 != Vector3::zeros();
         if moving {
-            let (j_inv, damped) = self.guard.inverse(j, terms.singularity_measure);
+            let motion = model.motion_terms(pose, qd_rad_per_s);
+            let (j_inv, damped) = self.guard.inverse(j, pose.singularity_measure);
             let qd_d = j_inv * desired.v_m_per_s;
-            let qdd_d = j_inv * (desired.a_m_per_s2 - terms.jacobian_dot * qd_d);
-            tau += terms.mass * qdd_d + terms.coriolis * qd_d;
+            let qdd_d = j_inv * (desired.a_m_per_s2 - motion.jacobian_dot * qd_d);
+            tau += motion.mass * qdd_d + motion.coriolis * qd_d;
             jacobian_damped = damped;
         }
         if self.compensation == GravityCompensation::ModelPlusLearned {
-            tau += terms.gravity;
+            tau += pose.gravity;
         }
         ImpedanceTorque {
             tau_nm: tau,

@@ -60,28 +60,19 @@ impl JointTrig {
     }
 }
 
-/// sin and cos of an angle that is usually tiny: Taylor to the 9th/10th power below
-/// 0.05 rad (truncation under 1e-22), libm above.
+/// sin and cos of an angle that is usually tiny: Taylor to the 5th/6th power below
+/// 0.01 rad (truncation under 3e-18), libm above. A stage of a 0.5 ms RK4 sub-step moves
+/// a joint by a few milliradians.
 #[inline]
 fn small_angle_sin_cos(d: f64) -> (f64, f64) {
-    if d.abs() > 0.05 {
+    if d.abs() > 0.01 {
         return d.sin_cos();
     }
     // Horner form with reciprocal constants: a division per term would cost more than
     // the libm call this replaces.
     let d2 = d * d;
-    let sin = d
-        * (1.0
-            - d2 * (1.0 / 6.0)
-                * (1.0
-                    - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) * (1.0 - d2 * (1.0 / 72.0)))));
-    let cos = 1.0
-        - d2 * 0.5
-            * (1.0
-                - d2 * (1.0 / 12.0)
-                    * (1.0
-                        - d2 * (1.0 / 30.0)
-                            * (1.0 - d2 * (1.0 / 56.0) * (1.0 - d2 * (1.0 / 90.0)))));
+    let sin = d * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0)));
+    let cos = 1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0)));
     (sin, cos)
 }
 
@@ -145,7 +136,17 @@ impl Kinematics {
     /// acceleration.
     #[inline]
     pub fn jacobian_dot_qdot(&self, t: &JointTrig, qd: &Vector3<f64>) -> Vector3<f64> {
-        self.jacobian_dot(t, qd) * qd
+        let (l1, l2) = (self.l1_m, self.l2_m);
+        let (w1, w2, w3) = (qd.x, qd.y, qd.z);
+        let r_dot = -l1 * t.s2 * w2 + l2 * t.c3 * w3;
+        // Rows x and z share a centripetal part a and a Coriolis part b.
+        let a = self.reach(t) * w1 * w1 + l1 * t.c2 * w2 * w2 + l2 * t.s3 * w3 * w3;
+        let b = 2.0 * w1 * r_dot;
+        Vector3::new(
+            -t.s1 * a + t.c1 * b,
+            l2 * t.c3 * w3 * w3 - l1 * t.s2 * w2 * w2,
+            -t.c1 * a - t.s1 * b,
+        )
     }
 
     /// |det J| / (l1 l2 (l1 + l2)): 0 at a singularity (reach r = 0 or q2 - q3 = +-pi/2),

@@ -20,7 +20,7 @@ pub use error::ModelError;
 pub use friction::{JointFriction, reflected_rotor_inertia};
 pub use kinematics::{JointTrig, Kinematics};
 pub use limits::{JointLimitViolation, JointLimits, TorqueLimits};
-pub use model::{ModelTerms, PhantomModel};
+pub use model::{ForwardTerms, ModelTerms, MotionTerms, PhantomModel, PoseTerms, SymmetricMatrix3};
 pub use params::{Inertia, PhantomParams};
 pub use plant::{IntegrationError, JointState, PlantExtras, PlantSimulator};
 

@@ -19,6 +19,80 @@ pub struct ModelTerms {
     pub singularity_measure: f64,
 }
 
+/// A symmetric 3x3 matrix by its upper triangle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SymmetricMatrix3 {
+    pub m00: f64,
+    pub m01: f64,
+    pub m02: f64,
+    pub m11: f64,
+    pub m12: f64,
+    pub m22: f64,
+}
+
+impl SymmetricMatrix3 {
+    pub fn to_matrix(&self) -> Matrix3<f64> {
+        Matrix3::new(
+            self.m00, self.m01, self.m02, self.m01, self.m11, self.m12, self.m02, self.m12,
+            self.m22,
+        )
+    }
+
+    pub fn add_diagonal(&mut self, d: &Vector3<f64>) {
+        self.m00 += d.x;
+        self.m11 += d.y;
+        self.m22 += d.z;
+    }
+
+    /// Solves M a = rhs for positive definite M by the adjugate: one division instead of
+    /// Cholesky's three square roots and chain of dependent divisions. An inertia matrix
+    /// has a condition number near 10, where the adjugate is as accurate as any
+    /// factorisation. None if M is not positive definite or not finite.
+    #[inline]
+    pub fn solve(&self, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let (a, b, c) = (self.m00, self.m01, self.m02);
+        let (d, e, f) = (self.m11, self.m12, self.m22);
+        let (adj_a, adj_b, adj_c) = (d * f - e * e, c * e - b * f, b * e - c * d);
+        let (adj_d, adj_e, adj_f) = (a * f - c * c, b * c - a * e, a * d - b * b);
+        let det = a * adj_a + b * adj_b + c * adj_c;
+        if !det.is_finite() || det <= 0.0 || a <= 0.0 {
+            return None;
+        }
+        let inv = 1.0 / det;
+        Some(Vector3::new(
+            (adj_a * rhs.x + adj_b * rhs.y + adj_c * rhs.z) * inv,
+            (adj_b * rhs.x + adj_d * rhs.y + adj_e * rhs.z) * inv,
+            (adj_c * rhs.x + adj_e * rhs.y + adj_f * rhs.z) * inv,
+        ))
+    }
+}
+
+/// What the integrator needs at one state: M, C qd + G, and J.
+#[derive(Debug, Clone, Copy)]
+pub struct ForwardTerms {
+    pub mass: SymmetricMatrix3,
+    pub bias: Vector3<f64>,
+    pub jacobian: Matrix3<f64>,
+}
+
+/// The terms that depend on q alone: what a set-point law needs.
+#[derive(Debug, Clone, Copy)]
+pub struct PoseTerms {
+    pub trig: JointTrig,
+    pub x_m: Vector3<f64>,
+    pub jacobian: Matrix3<f64>,
+    pub gravity: Vector3<f64>,
+    pub singularity_measure: f64,
+}
+
+/// The terms a moving reference adds: M(q), C(q, qd) and Jdot(q, qd).
+#[derive(Debug, Clone, Copy)]
+pub struct MotionTerms {
+    pub mass: Matrix3<f64>,
+    pub coriolis: Matrix3<f64>,
+    pub jacobian_dot: Matrix3<f64>,
+}
+
 /// Kinematics and rigid-body dynamics M(q) qdd + C(q, qd) qd + G(q) = tau, including a
 /// point payload of `payload_kg` at the end effector that can change at run time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -127,64 +201,101 @@ impl PhantomModel {
         0.5 * qd.dot(&(self.mass_matrix(q) * qd))
     }
 
-    /// What forward dynamics needs, and only that: M(q), the bias C(q, qd) qd + G(q),
-    /// and J(q) for mapping an external force. Used by the plant integrator, where it runs
-    /// 4 times per RK4 step.
+    /// What forward dynamics needs, and only that: M(q) (packed, symmetric), the bias
+    /// C(q, qd) qd + G(q), and J(q) for mapping an external force. The plant runs this 8
+    /// times per millisecond, so it is written out in scalars: nalgebra's general 3x3
+    /// products spent most of their time shuffling registers here.
     #[inline]
-    pub fn forward_dynamics_terms(
-        &self,
-        q: &Vector3<f64>,
-        qd: &Vector3<f64>,
-    ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+    pub fn forward_dynamics_terms(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> ForwardTerms {
         self.forward_dynamics_terms_at(&JointTrig::new(q), qd)
     }
 
     /// [`forward_dynamics_terms`](Self::forward_dynamics_terms) from precomputed trig.
     #[inline]
-    pub fn forward_dynamics_terms_at(
-        &self,
-        t: &JointTrig,
-        qd: &Vector3<f64>,
-    ) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
-        let t = *t;
-        let jacobian = self.kinematics.jacobian(&t);
-        let mut mass = self.arm.mass_matrix(&t);
-        let mut bias = self.arm.coriolis_torque(&t, qd) + self.arm.gravity(&t);
+    pub fn forward_dynamics_terms_at(&self, t: &JointTrig, qd: &Vector3<f64>) -> ForwardTerms {
+        let jacobian = self.kinematics.jacobian(t);
+        let arm = self.arm.mass_matrix(t);
+        let mut mass = SymmetricMatrix3 {
+            m00: arm[(0, 0)],
+            m01: 0.0,
+            m02: 0.0,
+            m11: arm[(1, 1)],
+            m12: arm[(1, 2)],
+            m22: arm[(2, 2)],
+        };
+        let mut bias = self.arm.coriolis_torque(t, qd) + self.arm.gravity(t);
         let m = self.payload_kg;
         if m > 0.0 {
-            let jt = jacobian.transpose();
-            mass += m * jt * jacobian;
-            let tip_accel = self.kinematics.jacobian_dot_qdot(&t, qd);
-            bias += m * (jt * (tip_accel + Vector3::new(0.0, self.gravity_mps2(), 0.0)));
+            let (c0, c1, c2) = (jacobian.column(0), jacobian.column(1), jacobian.column(2));
+            mass.m00 += m * c0.dot(&c0);
+            mass.m01 += m * c0.dot(&c1);
+            mass.m02 += m * c0.dot(&c2);
+            mass.m11 += m * c1.dot(&c1);
+            mass.m12 += m * c1.dot(&c2);
+            mass.m22 += m * c2.dot(&c2);
+            let mut tip = self.kinematics.jacobian_dot_qdot(t, qd);
+            tip.y += self.gravity_mps2();
+            bias += Vector3::new(c0.dot(&tip), c1.dot(&tip), c2.dot(&tip)) * m;
         }
-        (mass, bias, jacobian)
+        ForwardTerms {
+            mass,
+            bias,
+            jacobian,
+        }
     }
 
-    /// All model terms at (q, qd). The payload adds m J^T J to M, m J^T Jdot to C (a
-    /// valid factorisation: Mdot - 2C stays skew) and m g J_y^T to G.
+    /// Position, J, G and the singularity measure at q.
     #[inline]
-    pub fn terms(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> ModelTerms {
-        let t = JointTrig::new(q);
-        let jacobian = self.kinematics.jacobian(&t);
-        let jacobian_dot = self.kinematics.jacobian_dot(&t, qd);
-        let mut mass = self.arm.mass_matrix(&t);
-        let mut coriolis = self.arm.coriolis_matrix(&t, qd);
-        let mut gravity = self.arm.gravity(&t);
+    pub fn pose_terms(&self, q: &Vector3<f64>) -> PoseTerms {
+        let trig = JointTrig::new(q);
+        let jacobian = self.kinematics.jacobian(&trig);
+        let mut gravity = self.arm.gravity(&trig);
+        if self.payload_kg > 0.0 {
+            gravity += self.payload_kg * self.gravity_mps2() * jacobian.row(1).transpose();
+        }
+        PoseTerms {
+            trig,
+            x_m: self.kinematics.position(&trig),
+            jacobian,
+            gravity,
+            singularity_measure: self.kinematics.singularity_measure(&trig),
+        }
+    }
+
+    /// M, C and Jdot at the pose of `pose` moving with qd. The payload adds m J^T J to M
+    /// and m J^T Jdot to C (a valid factorisation: Mdot - 2C stays skew).
+    #[inline]
+    pub fn motion_terms(&self, pose: &PoseTerms, qd: &Vector3<f64>) -> MotionTerms {
+        let t = &pose.trig;
+        let jacobian_dot = self.kinematics.jacobian_dot(t, qd);
+        let mut mass = self.arm.mass_matrix(t);
+        let mut coriolis = self.arm.coriolis_matrix(t, qd);
         let m = self.payload_kg;
         if m > 0.0 {
-            let jt = jacobian.transpose();
-            mass += m * jt * jacobian;
+            let jt = pose.jacobian.transpose();
+            mass += m * jt * pose.jacobian;
             coriolis += m * jt * jacobian_dot;
-            gravity += m * self.gravity_mps2() * jacobian.row(1).transpose();
         }
-        ModelTerms {
-            x_m: self.kinematics.position(&t),
-            jacobian,
-            jacobian_dot,
+        MotionTerms {
             mass,
             coriolis,
-            gravity,
-            singularity_measure: self.kinematics.singularity_measure(&t),
+            jacobian_dot,
+        }
+    }
+
+    /// All model terms at (q, qd).
+    #[inline]
+    pub fn terms(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> ModelTerms {
+        let pose = self.pose_terms(q);
+        let motion = self.motion_terms(&pose, qd);
+        ModelTerms {
+            x_m: pose.x_m,
+            jacobian: pose.jacobian,
+            jacobian_dot: motion.jacobian_dot,
+            mass: motion.mass,
+            coriolis: motion.coriolis,
+            gravity: pose.gravity,
+            singularity_measure: pose.singularity_measure,
         }
     }
 }

@@ -3,9 +3,9 @@
 use crate::error::ModelError;
 use crate::friction::JointFriction;
 use crate::kinematics::JointTrig;
-use crate::model::PhantomModel;
+use crate::model::{ForwardTerms, PhantomModel};
 use crate::validate::InvalidValue;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 /// Joint positions and velocities.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,28 +39,6 @@ pub struct IntegrationError {
     pub q_rad: [f64; 3],
 }
 
-/// Solves M a = rhs for a symmetric positive definite 3x3 M by its adjugate: one division
-/// instead of Cholesky's three square roots and dependent divisions, which dominated the
-/// plant step. M here is an inertia matrix with a condition number near 10, where the
-/// adjugate is as accurate as any factorisation.
-#[inline]
-pub fn solve_spd3(m: &Matrix3<f64>, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
-    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
-    let (adj_a, adj_b, adj_c) = (d * f - e * e, c * e - b * f, b * e - c * d);
-    let (adj_d, adj_e, adj_f) = (a * f - c * c, b * c - a * e, a * d - b * b);
-    let det = a * adj_a + b * adj_b + c * adj_c;
-    if !det.is_finite() || det <= 0.0 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    Some(Vector3::new(
-        (adj_a * rhs.x + adj_b * rhs.y + adj_c * rhs.z) * inv,
-        (adj_b * rhs.x + adj_d * rhs.y + adj_e * rhs.z) * inv,
-        (adj_c * rhs.x + adj_e * rhs.y + adj_f * rhs.z) * inv,
-    ))
-}
-
 /// The PHANTOM integrated with classical RK4, `substeps` steps per call to [`step`].
 ///
 /// Joint torque and the external Cartesian force are held constant over a call (a
@@ -74,6 +52,8 @@ pub struct PlantSimulator {
     state: JointState,
     substeps: u32,
     time_s: f64,
+    /// Trig of the current q: the next step's base and the end effector's position.
+    trig: JointTrig,
 }
 
 impl PlantSimulator {
@@ -108,6 +88,7 @@ impl PlantSimulator {
             state: initial,
             substeps,
             time_s: 0.0,
+            trig: JointTrig::new(&initial.q_rad),
         })
     }
 
@@ -129,7 +110,7 @@ impl PlantSimulator {
     }
 
     pub fn end_effector_m(&self) -> Vector3<f64> {
-        self.model.forward_kinematics(&self.state.q_rad)
+        self.model.kinematics().position(&self.trig)
     }
 
     /// Total mechanical energy (kinetic, rotor included, plus potential), J.
@@ -162,15 +143,22 @@ impl PlantSimulator {
         tau_nm: &Vector3<f64>,
         force_ext_n: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        let (mut mass, bias, jacobian) = self.model.forward_dynamics_terms_at(trig, qd);
+        let ForwardTerms {
+            mut mass,
+            bias,
+            jacobian,
+        } = self.model.forward_dynamics_terms_at(trig, qd);
         if let Some(rotor) = self.extras.rotor_inertia_kg_m2 {
-            mass += Matrix3::from_diagonal(&rotor);
+            mass.add_diagonal(&rotor);
         }
-        let mut rhs = tau_nm + jacobian.transpose() * force_ext_n - bias;
+        let mut rhs = tau_nm - bias;
+        if *force_ext_n != Vector3::zeros() {
+            rhs += jacobian.transpose() * force_ext_n;
+        }
         if let Some(friction) = &self.extras.friction {
             rhs -= friction.torque(qd);
         }
-        solve_spd3(&mass, &rhs)
+        mass.solve(&rhs)
     }
 
     /// Advances the plant by `dt_s` under joint torque `tau_nm` and an external force at
@@ -188,7 +176,7 @@ impl PlantSimulator {
         let start = self.state.q_rad;
         let (mut q, mut v) = (start, self.state.qd_rad_per_s);
         // One exact sin_cos per call; every stage's trig is an offset from it.
-        let base = JointTrig::new(&start);
+        let base = self.trig;
         let at = |q: &Vector3<f64>| base.offset_by(&(q - start));
         for _ in 0..self.substeps {
             let a1 = self
@@ -216,6 +204,7 @@ impl PlantSimulator {
             q_rad: q,
             qd_rad_per_s: v,
         };
+        self.trig = JointTrig::new(&self.state.q_rad);
         self.time_s += dt_s;
         Ok(())
     }

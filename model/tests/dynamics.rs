@@ -194,13 +194,14 @@ fn closed_form_forward_dynamics_terms_match_the_full_model() {
         let model = model_with(payload);
         for q in workspace_grid() {
             let full = model.terms(&q, &qd);
-            let (m, bias, j) = model.forward_dynamics_terms(&q, &qd);
-            assert_eq!(m, full.mass);
-            assert_eq!(j, full.jacobian);
+            let f = model.forward_dynamics_terms(&q, &qd);
+            assert!(max_abs(&(f.mass.to_matrix() - full.mass)) < 1e-16);
+            assert_eq!(f.jacobian, full.jacobian);
             let want = full.coriolis * qd + full.gravity;
             assert!(
-                (bias - want).norm() < 1e-14,
-                "bias {bias:?} vs C qd + G {want:?}"
+                (f.bias - want).norm() < 1e-14,
+                "bias {:?} vs {want:?}",
+                f.bias
             );
         }
     }
@@ -211,14 +212,34 @@ fn adjugate_solve_matches_cholesky_and_refuses_singular_matrices() {
     let rhs = Vector3::new(0.3, -1.1, 0.7);
     for q in workspace_grid() {
         let m = model_with(0.25).mass_matrix(&q);
-        let fast = steady_model::plant::solve_spd3(&m, &rhs).unwrap();
+        let packed = steady_model::SymmetricMatrix3 {
+            m00: m[(0, 0)],
+            m01: m[(0, 1)],
+            m02: m[(0, 2)],
+            m11: m[(1, 1)],
+            m12: m[(1, 2)],
+            m22: m[(2, 2)],
+        };
+        assert_eq!(packed.to_matrix(), m);
+        let fast = packed.solve(&rhs).unwrap();
         let chol = m.cholesky().unwrap().solve(&rhs);
         assert!(
             (fast - chol).norm() < 1e-10 * chol.norm(),
             "{fast:?} vs {chol:?}"
         );
     }
-    assert!(steady_model::plant::solve_spd3(&Matrix3::zeros(), &rhs).is_none());
-    let nan = Matrix3::from_element(f64::NAN);
-    assert!(steady_model::plant::solve_spd3(&nan, &rhs).is_none());
+    let zero = steady_model::SymmetricMatrix3 {
+        m00: 0.0,
+        m01: 0.0,
+        m02: 0.0,
+        m11: 0.0,
+        m12: 0.0,
+        m22: 0.0,
+    };
+    assert!(zero.solve(&rhs).is_none());
+    let nan = steady_model::SymmetricMatrix3 {
+        m00: f64::NAN,
+        ..zero
+    };
+    assert!(nan.solve(&rhs).is_none());
 }
