@@ -106,11 +106,11 @@ impl ImpedanceLaw {
         let moving =
             desired.v_m_per_s != Vector3::zeros() || desired.a_m_per_s2 != Vector3::zeros();
         if moving {
-            let motion = model.motion_terms(pose, qd_rad_per_s);
             let (j_inv, damped) = self.guard.inverse(j, pose.singularity_measure);
             let qd_d = j_inv * desired.v_m_per_s;
-            let qdd_d = j_inv * (desired.a_m_per_s2 - motion.jacobian_dot * qd_d);
-            tau += motion.mass * qdd_d + motion.coriolis * qd_d;
+            let jdot_qd_d = model.kinematics().jacobian_dot(&pose.trig, qd_rad_per_s) * qd_d;
+            let qdd_d = j_inv * (desired.a_m_per_s2 - jdot_qd_d);
+            tau += model.mass_coriolis_product(pose, qd_rad_per_s, &qd_d, &qdd_d, &jdot_qd_d);
             jacobian_damped = damped;
         }
         if self.compensation == GravityCompensation::ModelPlusLearned {

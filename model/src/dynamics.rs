@@ -114,6 +114,34 @@ impl ArmDynamics {
         )
     }
 
+    /// C(q, qd) v in closed form, for any v (the feed-forward C qd_d of a moving
+    /// reference): with the Christoffel C, C v = 1/2 [Mdot(qd) v + Mdot(v) qd - w] where
+    /// w_k = qd^T (dM/dq_k) v, and Mdot(x) = sum_i dM/dq_i x_i.
+    #[inline]
+    pub fn coriolis_product(
+        &self,
+        t: &JointTrig,
+        qd: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let sin_2q2 = 2.0 * t.s2 * t.c2;
+        let sin_2q3 = 2.0 * t.s3 * t.c3;
+        let a2 = -2.0 * self.a8 * sin_2q2 - self.k * t.s2 * t.s3;
+        let a3 = 2.0 * self.b8 * sin_2q3 + self.k * t.c2 * t.c3;
+        let d = -0.5 * self.k * t.c23;
+        // Mdot(x) has entries (1,1) = a2 x2 + a3 x3 and (2,3) = (3,2) = d (x2 - x3).
+        let m11_dot_qd = a2 * qd.y + a3 * qd.z;
+        let m11_dot_v = a2 * v.y + a3 * v.z;
+        let m23_dot_qd = d * (qd.y - qd.z);
+        let m23_dot_v = d * (v.y - v.z);
+        let cross = d * (qd.y * v.z + qd.z * v.y);
+        Vector3::new(
+            0.5 * (m11_dot_qd * v.x + m11_dot_v * qd.x),
+            0.5 * (m23_dot_qd * v.z + m23_dot_v * qd.z - a2 * qd.x * v.x - cross),
+            0.5 * (m23_dot_qd * v.y + m23_dot_v * qd.y - a3 * qd.x * v.x + cross),
+        )
+    }
+
     #[inline]
     pub fn gravity(&self, t: &JointTrig) -> Vector3<f64> {
         Vector3::new(0.0, self.g2 * t.c2, self.g3 * t.s3)

@@ -67,12 +67,11 @@ impl SymmetricMatrix3 {
     }
 }
 
-/// What the integrator needs at one state: M, C qd + G, and J.
+/// What the integrator needs at one state: M and the bias C qd + G.
 #[derive(Debug, Clone, Copy)]
 pub struct ForwardTerms {
     pub mass: SymmetricMatrix3,
     pub bias: Vector3<f64>,
-    pub jacobian: Matrix3<f64>,
 }
 
 /// The terms that depend on q alone: what a set-point law needs.
@@ -201,19 +200,22 @@ impl PhantomModel {
         0.5 * qd.dot(&(self.mass_matrix(q) * qd))
     }
 
-    /// What forward dynamics needs, and only that: M(q) (packed, symmetric), the bias
-    /// C(q, qd) qd + G(q), and J(q) for mapping an external force. The plant runs this 8
-    /// times per millisecond, so it is written out in scalars: nalgebra's general 3x3
-    /// products spent most of their time shuffling registers here.
+    /// What forward dynamics needs, and only that: M(q) (packed, symmetric) and the bias
+    /// C(q, qd) qd + G(q). The plant runs this 8 times per millisecond, so it is written
+    /// out in scalars: nalgebra's general 3x3 products spent most of their time
+    /// shuffling registers here.
     #[inline]
     pub fn forward_dynamics_terms(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> ForwardTerms {
         self.forward_dynamics_terms_at(&JointTrig::new(q), qd)
     }
 
     /// [`forward_dynamics_terms`](Self::forward_dynamics_terms) from precomputed trig.
+    ///
+    /// The payload's terms use that a rotation about the base axis changes neither
+    /// J^T J nor J^T (Jdot qd + g): J^T J = [[r^2, 0, 0], [0, l1^2, -l1 l2 sin(q2 - q3)],
+    /// [0, -l1 l2 sin(q2 - q3), l2^2]], with r the reach. No Jacobian is formed.
     #[inline]
     pub fn forward_dynamics_terms_at(&self, t: &JointTrig, qd: &Vector3<f64>) -> ForwardTerms {
-        let jacobian = self.kinematics.jacobian(t);
         let arm = self.arm.mass_matrix(t);
         let mut mass = SymmetricMatrix3 {
             m00: arm[(0, 0)],
@@ -226,22 +228,25 @@ impl PhantomModel {
         let mut bias = self.arm.coriolis_torque(t, qd) + self.arm.gravity(t);
         let m = self.payload_kg;
         if m > 0.0 {
-            let (c0, c1, c2) = (jacobian.column(0), jacobian.column(1), jacobian.column(2));
-            mass.m00 += m * c0.dot(&c0);
-            mass.m01 += m * c0.dot(&c1);
-            mass.m02 += m * c0.dot(&c2);
-            mass.m11 += m * c1.dot(&c1);
-            mass.m12 += m * c1.dot(&c2);
-            mass.m22 += m * c2.dot(&c2);
-            let mut tip = self.kinematics.jacobian_dot_qdot(t, qd);
-            tip.y += self.gravity_mps2();
-            bias += Vector3::new(c0.dot(&tip), c1.dot(&tip), c2.dot(&tip)) * m;
+            let (l1, l2) = (self.kinematics.l1_m, self.kinematics.l2_m);
+            let (w1, w2, w3) = (qd.x, qd.y, qd.z);
+            let r = l1 * t.c2 + l2 * t.s3;
+            let r_dot = -l1 * t.s2 * w2 + l2 * t.c3 * w3;
+            mass.m00 += m * r * r;
+            mass.m11 += m * l1 * l1;
+            mass.m12 -= m * l1 * l2 * t.s23;
+            mass.m22 += m * l2 * l2;
+            // Tip acceleration from velocity (Jdot qd) plus gravity, in the arm's vertical
+            // plane: a horizontal centripetal part, a vertical part, and a Coriolis part.
+            let centripetal = r * w1 * w1 + l1 * t.c2 * w2 * w2 + l2 * t.s3 * w3 * w3;
+            let vertical = l2 * t.c3 * w3 * w3 - l1 * t.s2 * w2 * w2 + self.gravity_mps2();
+            bias += Vector3::new(
+                r * 2.0 * w1 * r_dot,
+                l1 * (t.s2 * centripetal + t.c2 * vertical),
+                l2 * (t.s3 * vertical - t.c3 * centripetal),
+            ) * m;
         }
-        ForwardTerms {
-            mass,
-            bias,
-            jacobian,
-        }
+        ForwardTerms { mass, bias }
     }
 
     /// Position, J, G and the singularity measure at q.
@@ -281,6 +286,31 @@ impl PhantomModel {
             coriolis,
             jacobian_dot,
         }
+    }
+
+    /// M(q) a + C(q, qd) v without forming M or C: the feed-forward of a moving reference
+    /// (a = qdd_d, v = qd_d). `jdot_v` is Jdot(q, qd) v, which the caller has already
+    /// formed for the acceleration it needs; the payload's part is m J^T (J a + Jdot v).
+    #[inline]
+    pub fn mass_coriolis_product(
+        &self,
+        pose: &PoseTerms,
+        qd: &Vector3<f64>,
+        v: &Vector3<f64>,
+        a: &Vector3<f64>,
+        jdot_v: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let t = &pose.trig;
+        let arm = self.arm.mass_matrix(t);
+        let mut out = Vector3::new(
+            arm[(0, 0)] * a.x,
+            arm[(1, 1)] * a.y + arm[(1, 2)] * a.z,
+            arm[(1, 2)] * a.y + arm[(2, 2)] * a.z,
+        ) + self.arm.coriolis_product(t, qd, v);
+        if self.payload_kg > 0.0 {
+            out += pose.jacobian.transpose() * (pose.jacobian * a + jdot_v) * self.payload_kg;
+        }
+        out
     }
 
     /// All model terms at (q, qd).

@@ -143,17 +143,13 @@ impl PlantSimulator {
         tau_nm: &Vector3<f64>,
         force_ext_n: &Vector3<f64>,
     ) -> Option<Vector3<f64>> {
-        let ForwardTerms {
-            mut mass,
-            bias,
-            jacobian,
-        } = self.model.forward_dynamics_terms_at(trig, qd);
+        let ForwardTerms { mut mass, bias } = self.model.forward_dynamics_terms_at(trig, qd);
         if let Some(rotor) = self.extras.rotor_inertia_kg_m2 {
             mass.add_diagonal(&rotor);
         }
         let mut rhs = tau_nm - bias;
         if *force_ext_n != Vector3::zeros() {
-            rhs += jacobian.transpose() * force_ext_n;
+            rhs += self.model.kinematics().jacobian(trig).transpose() * force_ext_n;
         }
         if let Some(friction) = &self.extras.friction {
             rhs -= friction.torque(qd);

@@ -196,7 +196,6 @@ fn closed_form_forward_dynamics_terms_match_the_full_model() {
             let full = model.terms(&q, &qd);
             let f = model.forward_dynamics_terms(&q, &qd);
             assert!(max_abs(&(f.mass.to_matrix() - full.mass)) < 1e-16);
-            assert_eq!(f.jacobian, full.jacobian);
             let want = full.coriolis * qd + full.gravity;
             assert!(
                 (f.bias - want).norm() < 1e-14,
@@ -242,4 +241,22 @@ fn adjugate_solve_matches_cholesky_and_refuses_singular_matrices() {
         ..zero
     };
     assert!(nan.solve(&rhs).is_none());
+}
+
+#[test]
+fn closed_form_feed_forward_equals_m_a_plus_c_v() {
+    let qd = Vector3::new(0.8, -1.1, 0.6);
+    let v = Vector3::new(-0.3, 0.9, 1.7);
+    let a = Vector3::new(2.0, -1.0, 0.5);
+    for payload in payloads() {
+        let model = model_with(payload);
+        for q in workspace_grid() {
+            let full = model.terms(&q, &qd);
+            let pose = model.pose_terms(&q);
+            let jdot_v = full.jacobian_dot * v;
+            let got = model.mass_coriolis_product(&pose, &qd, &v, &a, &jdot_v);
+            let want = full.mass * a + full.coriolis * v;
+            assert!((got - want).norm() < 1e-14, "{got:?} vs {want:?} at {q:?}");
+        }
+    }
 }
