@@ -220,7 +220,7 @@ pub fn check_reachable(x_m: &Vector3<f64>) -> Result<Vector3<f64>, LabError> {
     let q = model.inverse_kinematics(x_m)?;
     if let Some(v) = steady_model::JointLimits::default().violation(&q) {
         return Err(LabError::Workspace(format!(
-            "set-point [{:.4}, {:.4}, {:.4}] m needs joints outside their range ({v:?})",
+            "set-point [{:.4}, {:.4}, {:.4}] m needs joints outside their range: {v}",
             x_m.x, x_m.y, x_m.z
         )));
     }

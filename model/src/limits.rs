@@ -25,6 +25,39 @@ pub enum JointLimitViolation {
     },
 }
 
+impl std::fmt::Display for JointLimitViolation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let deg = |rad: f64| rad / DEG;
+        match *self {
+            Self::Range {
+                joint,
+                q_rad,
+                min_rad,
+                max_rad,
+            } => write!(
+                f,
+                "q{} = {:.1} deg is outside [{:.0}, {:.0}] deg",
+                joint + 1,
+                deg(q_rad),
+                deg(min_rad),
+                deg(max_rad)
+            ),
+            Self::Coupling {
+                q2_minus_q3_rad,
+                min_rad,
+                max_rad,
+            } => write!(
+                f,
+                "q2 - q3 = {:.1} deg is outside [{:.0}, {:.0}] deg",
+                deg(q2_minus_q3_rad),
+                deg(min_rad),
+                deg(max_rad)
+            ),
+            Self::NonFinite { joint } => write!(f, "q{} is not a finite number", joint + 1),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
     pub min_rad: Vector3<f64>,

@@ -104,3 +104,17 @@ fn joint_limits_include_home_and_exclude_the_coupling_extremes() {
     assert!(!limits.contains(&Vector3::new(95.0 * deg, 0.0, 0.0)));
     assert!(!limits.contains(&Vector3::new(f64::NAN, 0.0, 0.0)));
 }
+
+#[test]
+fn joint_limit_violations_read_in_degrees() {
+    let limits = JointLimits::default();
+    let deg = std::f64::consts::PI / 180.0;
+    let v = limits
+        .violation(&Vector3::new(100.0 * deg, 0.0, 0.0))
+        .unwrap();
+    assert_eq!(v.to_string(), "q1 = 100.0 deg is outside [-90, 90] deg");
+    let v = limits
+        .violation(&Vector3::new(0.0, 70.0 * deg, 0.0))
+        .unwrap();
+    assert_eq!(v.to_string(), "q2 - q3 = 70.0 deg is outside [-55, 65] deg");
+}

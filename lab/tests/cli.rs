@@ -1,0 +1,400 @@
+//! End to end: spawn the steady-lab binary, parse what it prints.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+const G: f64 = 9.81;
+
+fn lab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_steady-lab"))
+        .args(args)
+        .output()
+        .expect("steady-lab runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = lab(args);
+    assert!(
+        out.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object")
+}
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+fn vec3(v: &Value, key: &str) -> [f64; 3] {
+    let a = v[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"));
+    [
+        a[0].as_f64().unwrap(),
+        a[1].as_f64().unwrap(),
+        a[2].as_f64().unwrap(),
+    ]
+}
+
+#[test]
+fn set_point_with_125_g_learns_m_g() {
+    let v = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.125",
+        "--json",
+    ]);
+    let uy = vec3(&v, "learned_force_n")[1];
+    assert!((uy - 0.125 * G).abs() < 0.01 * 0.125 * G, "u_y = {uy}");
+    assert!((num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125);
+    assert!(num(&v, "final_error_m") < 1e-4);
+    for key in [
+        "steady_offset_m",
+        "rmse_m",
+        "settle_time_s",
+        "max_error_m",
+        "steps",
+        "wall_s",
+    ] {
+        assert!(!v[key].is_null(), "{key} is null in {v}");
+    }
+    assert_eq!(v["steps"].as_u64(), Some(15_000));
+}
+
+#[test]
+fn pure_impedance_offset_is_m_g_over_km() {
+    let v = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.125",
+        "--learner",
+        "none",
+        "--json",
+    ]);
+    let offset = vec3(&v, "steady_offset_m")[1];
+    let want = -0.125 * G / 38.44;
+    assert!(
+        (offset - want).abs() < 0.02 * want.abs(),
+        "offset {offset}, want {want}"
+    );
+    assert!(
+        v["settle_time_s"].is_null(),
+        "a sagging arm never settles: {v}"
+    );
+    // The experiment column of Table I is softer: the same payload sags 5x more.
+    let v = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.025",
+        "--learner",
+        "none",
+        "--preset",
+        "experiment",
+        "--json",
+    ]);
+    let want = -0.025 * G / 7.29;
+    let offset = vec3(&v, "steady_offset_m")[1];
+    assert!(
+        (offset - want).abs() < 0.02 * want.abs(),
+        "experiment preset offset {offset}, want {want}"
+    );
+}
+
+#[test]
+fn concave_square_tracking_with_and_without_learning() {
+    let git = json(&["run", "--scenario", "track", "--payload", "0.125", "--json"]);
+    assert!(
+        num(&git, "rmse_m") < 5e-4,
+        "Git RMSE {}",
+        num(&git, "rmse_m")
+    );
+    let none = json(&[
+        "run",
+        "--scenario",
+        "track",
+        "--payload",
+        "0.125",
+        "--learner",
+        "none",
+        "--json",
+    ]);
+    let want = -0.125 * G / 38.44;
+    let shift = vec3(&none, "steady_offset_m")[1];
+    assert!(
+        (shift - want).abs() < 0.05 * want.abs(),
+        "impedance shift {shift}, want about {want}"
+    );
+    assert!(num(&none, "rmse_m") > 0.9 * want.abs());
+}
+
+#[test]
+fn encoder_path_and_baseline_also_learn() {
+    let v = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.125",
+        "--encoder",
+        "--json",
+    ]);
+    assert!(
+        (num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125,
+        "{v}"
+    );
+    let v = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.125",
+        "--learner",
+        "deluca",
+        "--eta",
+        "1",
+        "--t-it",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        (num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125,
+        "De Luca-Panzieri: {v}"
+    );
+    let v = json(&[
+        "run",
+        "--scenario",
+        "track",
+        "--payload",
+        "0.025",
+        "--observer",
+        "ndob",
+        "--attach-at",
+        "3",
+        "--duration",
+        "12",
+        "--json",
+    ]);
+    assert!(
+        (num(&v, "payload_estimate_kg") - 0.025).abs() < 0.0005,
+        "{v}"
+    );
+}
+
+#[test]
+fn model_output_agrees_with_the_model_crate() {
+    let v = json(&[
+        "model",
+        "--q",
+        "0.1,-0.2,0.3",
+        "--qd",
+        "0.5,-1,2",
+        "--payload",
+        "0.05",
+        "--json",
+    ]);
+    let model = steady_model::PhantomModel::default()
+        .with_payload(0.05)
+        .unwrap();
+    let q = nalgebra::Vector3::new(0.1, -0.2, 0.3);
+    let qd = nalgebra::Vector3::new(0.5, -1.0, 2.0);
+    let t = model.terms(&q, &qd);
+    for (i, x) in vec3(&v, "x").iter().enumerate() {
+        assert!((x - t.x_m[i]).abs() < 1e-15);
+        assert!((vec3(&v, "G")[i] - t.gravity[i]).abs() < 1e-15);
+    }
+    for (key, m) in [("J", t.jacobian), ("M", t.mass), ("C", t.coriolis)] {
+        for r in 0..3 {
+            for c in 0..3 {
+                let got = v[key][r][c].as_f64().unwrap();
+                assert!(
+                    (got - m[(r, c)]).abs() < 1e-15,
+                    "{key}[{r}][{c}] = {got}, want {}",
+                    m[(r, c)]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn certify_reports_the_condition() {
+    let v = json(&["certify", "--payload", "0.125", "--json"]);
+    assert_eq!(v["stiffness_condition_holds"], Value::Bool(true));
+    assert_eq!(v["gamma_condition_holds"], Value::Bool(false));
+    assert!(num(&v, "b") > 30.0 && num(&v, "alpha") < 1.0, "{v}");
+    let text = String::from_utf8(lab(&["certify", "--payload", "0.125"]).stdout).unwrap();
+    assert!(
+        text.contains("does not hold") && text.contains("only sufficient"),
+        "{text}"
+    );
+}
+
+#[test]
+fn run_writes_csv_and_plots() {
+    let dir = std::env::temp_dir().join(format!("steady-lab-run-{}", std::process::id()));
+    let out = lab(&[
+        "run",
+        "--scenario",
+        "track",
+        "--payload",
+        "0.025",
+        "--duration",
+        "2",
+        "--observer",
+        "ndob",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("run.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(
+        header.starts_with("t_s,x_d_x_m")
+            && header.contains("u_y_n")
+            && header.contains("tau_1_nm")
+            && header.contains("d_hat_y_n"),
+        "{header}"
+    );
+    assert_eq!(lines.count(), 2000);
+    let png = std::fs::read(dir.join("run.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn reproduce_writes_every_figure_and_the_report() {
+    let dir = std::env::temp_dir().join(format!("steady-lab-reproduce-{}", std::process::id()));
+    let out = lab(&["reproduce", "--out", dir.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let progress = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        progress.contains("[67/67]") || progress.contains("67/67"),
+        "progress lines: {progress}"
+    );
+    for fig in [
+        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "baseline",
+    ] {
+        let png = std::fs::read(dir.join(format!("{fig}.png")))
+            .unwrap_or_else(|_| panic!("{fig}.png missing"));
+        assert!(png.starts_with(b"\x89PNG"), "{fig}.png is not a PNG");
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for fig in ["fig02", "fig08", "fig10", "baseline"] {
+        assert!(report.contains(&format!("## {fig}")), "report lacks {fig}");
+    }
+    assert!(
+        report.contains("10 of 10 figures show the behaviour the paper reports"),
+        "{report}"
+    );
+    let csvs = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "csv")
+        })
+        .count();
+    assert_eq!(csvs, 67);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = lab(args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{args:?}: '{err}' does not name '{needle}'"
+    );
+    assert!(out.stdout.is_empty(), "nothing on stdout on error");
+}
+
+#[test]
+fn bad_arguments_fail_with_one_line_naming_the_problem() {
+    fails_with(&["run", "--scenario", "circle"], "circle");
+    fails_with(
+        &["run", "--scenario", "setpoint", "--payload", "-0.1"],
+        "payload_kg = -0.1",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--payload", "NaN"],
+        "payload_kg = NaN",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--payload", "inf"],
+        "payload_kg = inf",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--km", "NaN"],
+        "stiffness_n_per_m = NaN",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--dm", "-1"],
+        "damping_n_s_per_m = -1",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--eta", "-1"],
+        "eta = -1",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--t-it", "0.0005"],
+        "t_it_s = 0.0005",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--set-point", "0,0,0.5"],
+        "out of reach",
+    );
+    fails_with(
+        &[
+            "run",
+            "--scenario",
+            "setpoint",
+            "--set-point",
+            "0,0.5188,-0.2035",
+        ],
+        "near a singularity",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--set-point", "0,0.1,-0.2"],
+        "q3 = -108.0 deg is outside [-29, 214] deg",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--set-point", "1,2"],
+        "three comma-separated numbers",
+    );
+    fails_with(
+        &["run", "--scenario", "track", "--learner", "deluca"],
+        "set-point method",
+    );
+    fails_with(
+        &["run", "--scenario", "setpoint", "--duration", "0"],
+        "duration_s = 0",
+    );
+    fails_with(&["model", "--q", "nan,0,0"], "q = NaN");
+    fails_with(&["certify", "--gamma", "0"], "gamma = 0");
+}
