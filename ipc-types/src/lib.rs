@@ -1,0 +1,17 @@
+//! The messages steady's processes exchange over iceoryx2, and the names of the services
+//! that carry them. Every type is `#[repr(C)]`, plain old data, with an explicit iceoryx2
+//! type name and a protocol version as its first field, so that a client in another
+//! language can use them through iceoryx2's own bindings. Byte layouts: docs/ipc.md (a
+//! test checks it against these definitions).
+
+mod messages;
+mod names;
+mod text;
+
+pub use iceoryx2;
+pub use messages::*;
+pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
+pub use text::Reason;
+
+/// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.
+pub const PROTOCOL_VERSION: u32 = 1;

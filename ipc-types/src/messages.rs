@@ -1,0 +1,288 @@
+//! The message types. Units are SI unless a name says otherwise; times are nanoseconds of
+//! CLOCK_MONOTONIC of the sending process; all integers and floats are native-endian
+//! (little-endian on every supported target).
+
+use crate::PROTOCOL_VERSION;
+use crate::text::Reason;
+use iceoryx2::prelude::*;
+
+/// Plant -> daemon, once per period: what the encoders read.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::EncoderSample")]
+#[repr(C)]
+pub struct EncoderSample {
+    pub protocol_version: u32,
+    /// `encoder_status::*` bits.
+    pub status: u32,
+    /// Counts up by one per sample from 1.
+    pub seq: u64,
+    /// `answers_seq` of the DacCommand applied before this sample (0: none yet).
+    pub applied_command_seq: u64,
+    pub plant_time_ns: u64,
+    /// Encoder counts of joints 1..3.
+    pub counts: [i64; 3],
+}
+
+pub mod encoder_status {
+    /// No command arrived within the plant's watchdog time: outputs are at zero.
+    pub const WATCHDOG_TRIPPED: u32 = 1;
+    /// The plant is a simulation (payload and hand commands are accepted).
+    pub const SIMULATED: u32 = 2;
+    /// The last command was clipped at the DAC's full scale.
+    pub const DAC_SATURATED: u32 = 4;
+}
+
+/// Daemon -> plant, once per period: DAC codes for the amplifiers.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::DacCommand")]
+#[repr(C)]
+pub struct DacCommand {
+    pub protocol_version: u32,
+    /// `dac_flags::*` bits.
+    pub flags: u32,
+    /// `seq` of the EncoderSample this command was computed from.
+    pub answers_seq: u64,
+    pub daemon_time_ns: u64,
+    /// Signed DAC codes of joints 1..3.
+    pub dac: [i32; 3],
+    pub reserved: u32,
+}
+
+pub mod dac_flags {
+    /// Amplifiers enabled; without it the plant outputs zero.
+    pub const ENABLE: u32 = 1;
+    /// The daemon's last command before it exits.
+    pub const FINAL: u32 = 2;
+}
+
+/// Daemon -> anyone, every `telemetry_every` cycles.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::Telemetry")]
+#[repr(C)]
+pub struct Telemetry {
+    pub protocol_version: u32,
+    /// `Mode` as u32.
+    pub mode: u32,
+    pub cycle: u64,
+    pub time_ns: u64,
+    pub q_rad: [f64; 3],
+    pub x_m: [f64; 3],
+    pub x_d_m: [f64; 3],
+    pub tau_nm: [f64; 3],
+    pub learned_force_n: [f64; 3],
+    pub payload_estimate_kg: f64,
+    /// `fault_bits::*`.
+    pub fault_bits: u32,
+    /// `status_flags::*`.
+    pub flags: u32,
+    pub wake_latency_ns: i64,
+    pub compute_ns: i64,
+    pub round_trip_ns: i64,
+    pub period_ns: i64,
+}
+
+/// What the daemon is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Mode {
+    /// Waiting for the first encoder sample.
+    Waiting = 0,
+    /// The start-up interpolation (12) is running.
+    Starting = 1,
+    Holding = 2,
+    Tracking = 3,
+    /// pHRI on: the user moves the tool.
+    Interaction = 4,
+    /// A fault latched: torque ramped to zero.
+    Fault = 5,
+    ShuttingDown = 6,
+}
+
+impl Mode {
+    pub fn from_u32(v: u32) -> Option<Self> {
+        Some(match v {
+            0 => Self::Waiting,
+            1 => Self::Starting,
+            2 => Self::Holding,
+            3 => Self::Tracking,
+            4 => Self::Interaction,
+            5 => Self::Fault,
+            6 => Self::ShuttingDown,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Waiting => "waiting",
+            Self::Starting => "starting",
+            Self::Holding => "holding",
+            Self::Tracking => "tracking",
+            Self::Interaction => "interaction",
+            Self::Fault => "fault",
+            Self::ShuttingDown => "shutting-down",
+        }
+    }
+}
+
+pub mod status_flags {
+    pub const PHRI_ENABLED: u32 = 1;
+    pub const LEARNING_ENABLED: u32 = 2;
+    pub const LOCKSTEP: u32 = 4;
+    pub const SCHED_FIFO: u32 = 8;
+    pub const PLANT_SIMULATED: u32 = 16;
+}
+
+pub mod fault_bits {
+    /// Encoder samples stale for longer than the configured number of cycles.
+    pub const STALE_SAMPLES: u32 = 1;
+    /// A measurement or a computed torque was NaN or infinite.
+    pub const NON_FINITE: u32 = 2;
+    /// A message with another protocol version arrived.
+    pub const PROTOCOL: u32 = 4;
+
+    pub fn describe(bits: u32) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        if bits & STALE_SAMPLES != 0 {
+            out.push("encoder samples stale");
+        }
+        if bits & NON_FINITE != 0 {
+            out.push("non-finite value");
+        }
+        if bits & PROTOCOL != 0 {
+            out.push("wrong protocol version");
+        }
+        out
+    }
+}
+
+/// Client -> daemon.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::DaemonRequest")]
+#[repr(C)]
+pub struct DaemonRequest {
+    pub protocol_version: u32,
+    /// `daemon_request::*`.
+    pub kind: u32,
+    /// Arguments, by kind (see docs/ipc.md); NaN means "unchanged" for SET_GAINS.
+    pub values: [f64; 6],
+}
+
+pub mod daemon_request {
+    pub const STATUS: u32 = 1;
+    pub const PHRI_ON: u32 = 2;
+    pub const PHRI_OFF: u32 = 3;
+    pub const HOLD: u32 = 4;
+    /// values: x, y, z (m), transition time (s, 0 = step).
+    pub const SET_POINT: u32 = 5;
+    /// values: radius (m), period (s).
+    pub const TRACK_CONCAVE_SQUARE: u32 = 6;
+    pub const LEARN_ON: u32 = 7;
+    pub const LEARN_OFF: u32 = 8;
+    pub const LEARN_RESET: u32 = 9;
+    /// values: u_x, u_y, u_z (N).
+    pub const LEARN_LOAD: u32 = 10;
+    /// values: km, dm, eta, gamma, t_it (NaN = unchanged).
+    pub const SET_GAINS: u32 = 11;
+    pub const RESET_FAULT: u32 = 12;
+}
+
+impl DaemonRequest {
+    pub fn new(kind: u32, values: [f64; 6]) -> Self {
+        Self {
+            protocol_version: PROTOCOL_VERSION,
+            kind,
+            values,
+        }
+    }
+}
+
+/// Daemon -> client: the answer to every request, with the daemon's state after it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::DaemonStatus")]
+#[repr(C)]
+pub struct DaemonStatus {
+    pub protocol_version: u32,
+    /// 0: done; 1: rejected (see `reason`); nothing changed.
+    pub result: u32,
+    pub reason: Reason,
+    pub mode: u32,
+    pub flags: u32,
+    pub fault_bits: u32,
+    pub reserved: u32,
+    pub cycle: u64,
+    pub overruns: u64,
+    pub stale_samples: u64,
+    pub rejected_messages: u64,
+    pub x_m: [f64; 3],
+    pub x_d_m: [f64; 3],
+    pub set_point_m: [f64; 3],
+    pub learned_force_n: [f64; 3],
+    pub payload_estimate_kg: f64,
+    pub stiffness_n_per_m: f64,
+    pub damping_n_s_per_m: f64,
+    pub eta: f64,
+    pub gamma: f64,
+    pub t_it_s: f64,
+    /// Wake latency p50, p99, p99.9 and max over the run, ns.
+    pub wake_latency_ns: [i64; 4],
+    pub compute_ns: [i64; 4],
+}
+
+pub const RESULT_OK: u32 = 0;
+pub const RESULT_REJECTED: u32 = 1;
+
+/// Client -> plant (simulation events).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::PlantRequest")]
+#[repr(C)]
+pub struct PlantRequest {
+    pub protocol_version: u32,
+    /// `plant_request::*`.
+    pub kind: u32,
+    pub values: [f64; 6],
+}
+
+pub mod plant_request {
+    pub const STATUS: u32 = 1;
+    /// values: mass (kg), the total payload from now on.
+    pub const ATTACH_PAYLOAD: u32 = 2;
+    pub const DETACH_PAYLOAD: u32 = 3;
+    /// values: fx, fy, fz (N), duration (s).
+    pub const PUSH: u32 = 4;
+    /// values: x, y, z (m), duration (s), stiffness (N/m): a hand that pulls the tool to
+    /// the point and lets go.
+    pub const GUIDE: u32 = 5;
+}
+
+impl PlantRequest {
+    pub fn new(kind: u32, values: [f64; 6]) -> Self {
+        Self {
+            protocol_version: PROTOCOL_VERSION,
+            kind,
+            values,
+        }
+    }
+}
+
+/// Plant -> client.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::PlantStatus")]
+#[repr(C)]
+pub struct PlantStatus {
+    pub protocol_version: u32,
+    pub result: u32,
+    pub reason: Reason,
+    /// 1: simulation, 2: hardware.
+    pub backend: u32,
+    /// 1: lockstep, 2: free.
+    pub clock: u32,
+    pub plant_time_ns: u64,
+    pub samples: u64,
+    pub commands: u64,
+    pub watchdog_trips: u64,
+    pub rejected_messages: u64,
+    pub payload_kg: f64,
+    pub q_rad: [f64; 3],
+    pub x_m: [f64; 3],
+}

@@ -1,0 +1,58 @@
+//! Service names, under a configurable prefix so several instances (and parallel tests)
+//! can run side by side on one machine.
+
+use thiserror::Error;
+
+pub const DEFAULT_PREFIX: &str = "steady";
+
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("prefix '{prefix}' is not valid: {reason}")]
+pub struct NameError {
+    pub prefix: String,
+    pub reason: &'static str,
+}
+
+/// `{prefix}/plant/encoder`, `{prefix}/daemon/dac`, `{prefix}/daemon/telemetry`,
+/// `{prefix}/daemon/command`, `{prefix}/plant/command`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    pub prefix: String,
+    /// EncoderSample, plant -> daemon.
+    pub encoder: String,
+    /// DacCommand, daemon -> plant.
+    pub dac: String,
+    /// Telemetry, daemon -> anyone.
+    pub telemetry: String,
+    /// DaemonRequest -> DaemonStatus.
+    pub daemon_command: String,
+    /// PlantRequest -> PlantStatus.
+    pub plant_command: String,
+}
+
+impl ServiceNames {
+    pub fn new(prefix: &str) -> Result<Self, NameError> {
+        let bad = |reason| NameError {
+            prefix: prefix.into(),
+            reason,
+        };
+        if prefix.is_empty() || prefix.len() > 64 {
+            return Err(bad("must be 1 to 64 characters"));
+        }
+        if !prefix
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '.')
+        {
+            return Err(bad(
+                "may contain only ASCII letters, digits, '_', '-' and '.'",
+            ));
+        }
+        Ok(Self {
+            prefix: prefix.into(),
+            encoder: format!("{prefix}/plant/encoder"),
+            dac: format!("{prefix}/daemon/dac"),
+            telemetry: format!("{prefix}/daemon/telemetry"),
+            daemon_command: format!("{prefix}/daemon/command"),
+            plant_command: format!("{prefix}/plant/command"),
+        })
+    }
+}
