@@ -9,4 +9,6 @@ pub enum ControlError {
     Invalid(#[from] InvalidValue),
     #[error(transparent)]
     Model(#[from] ModelError),
+    #[error("{0}")]
+    Workspace(String),
 }

@@ -18,6 +18,7 @@ pub mod ndob;
 mod reference;
 mod startup;
 mod velocity;
+pub mod workspace;
 
 pub use controller::{
     ControlOutput, ControllerConfig, GitImpedanceController, Measurement, StepFlags,

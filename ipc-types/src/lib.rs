@@ -4,8 +4,11 @@
 //! language can use them through iceoryx2's own bindings. Byte layouts: docs/ipc.md (a
 //! test checks it against these definitions).
 
+pub mod client;
 mod messages;
 mod names;
+pub mod rt;
+pub mod services;
 mod text;
 
 pub use iceoryx2;

@@ -210,26 +210,10 @@ fn out_of_range(name: &'static str, value: f64, reason: &'static str) -> LabErro
     }))
 }
 
-/// Nearer a singularity than this and the set-point is refused: J^-1 would be damped and
-/// the stiffness seen at the tip would be far from Km.
-pub const MIN_SINGULARITY_MEASURE: f64 = 0.1;
-
 /// The set-point must have an IK solution inside the joint limits, away from singularities.
 pub fn check_reachable(x_m: &Vector3<f64>) -> Result<Vector3<f64>, LabError> {
-    let model = PhantomModel::default();
-    let q = model.inverse_kinematics(x_m)?;
-    if let Some(v) = steady_model::JointLimits::default().violation(&q) {
-        return Err(LabError::Workspace(format!(
-            "set-point [{:.4}, {:.4}, {:.4}] m needs joints outside their range: {v}",
-            x_m.x, x_m.y, x_m.z
-        )));
-    }
-    let w = model.singularity_measure(&q);
-    if w < MIN_SINGULARITY_MEASURE {
-        return Err(LabError::Workspace(format!(
-            "set-point [{:.4}, {:.4}, {:.4}] m is near a singularity (measure {w:.3} < {MIN_SINGULARITY_MEASURE})",
-            x_m.x, x_m.y, x_m.z
-        )));
-    }
-    Ok(q)
+    Ok(steady_control::workspace::check_set_point(
+        &PhantomModel::default(),
+        x_m,
+    )?)
 }

@@ -1,0 +1,120 @@
+//! steadyd's configuration: TOML, every field optional, Table I's simulation column by
+//! default. See daemon/config/steadyd.toml for a documented example.
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
+use steady_model::validate::positive;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub period_us: u32,
+    /// Core the RT thread is pinned to, and its SCHED_FIFO priority.
+    pub core: Option<usize>,
+    pub priority: i32,
+    pub gains: Gains,
+    pub learning: Learning,
+    pub set_point_m: [f64; 3],
+    pub startup_s: f64,
+    /// Cycles without a new encoder sample before the daemon faults.
+    pub max_stale_cycles: u32,
+    /// Publish telemetry every this many cycles (1 = every cycle).
+    pub telemetry_every: u32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gains {
+    pub stiffness_n_per_m: f64,
+    pub damping_n_s_per_m: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Learning {
+    pub gamma: f64,
+    pub eta: f64,
+    pub t_it_s: f64,
+    pub bound_n: Option<f64>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            period_us: 1000,
+            core: None,
+            priority: 80,
+            gains: Gains::default(),
+            learning: Learning::default(),
+            set_point_m: [0.01, 0.04, 0.0],
+            startup_s: 2.0,
+            max_stale_cycles: 5,
+            telemetry_every: 10,
+        }
+    }
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Self {
+            stiffness_n_per_m: 38.44,
+            damping_n_s_per_m: 12.40,
+        }
+    }
+}
+
+impl Default for Learning {
+    fn default() -> Self {
+        Self {
+            gamma: 1.0,
+            eta: 0.001,
+            t_it_s: 0.001,
+            bound_n: Some(5.0),
+        }
+    }
+}
+
+impl Config {
+    pub fn load(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message()))
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_us as f64 * 1e-6
+    }
+
+    /// The controller's configuration, validated; the error names the value.
+    pub fn controller(&self) -> Result<ControllerConfig, String> {
+        let period_s = self.period_s();
+        positive("period_s", period_s).map_err(|e| e.to_string())?;
+        if !(100..=100_000).contains(&self.period_us) {
+            return Err(format!(
+                "period_us = {} is out of range: 100 to 100000",
+                self.period_us
+            ));
+        }
+        if self.telemetry_every == 0 || self.max_stale_cycles == 0 {
+            return Err("telemetry_every and max_stale_cycles must be at least 1".into());
+        }
+        let gains =
+            ImpedanceGains::isotropic(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
+                .map_err(|e| e.to_string())?;
+        let l = &self.learning;
+        let git = GitConfig::new(l.gamma, l.eta, l.t_it_s)
+            .and_then(|g| g.with_bound_n(l.bound_n))
+            .map_err(|e| e.to_string())?;
+        let config = ControllerConfig {
+            period_s,
+            gains,
+            git,
+            startup_s: self.startup_s,
+            ..ControllerConfig::table_i_simulation(period_s).map_err(|e| e.to_string())?
+        };
+        config.validate().map_err(|e| e.to_string())?;
+        crate::validate::set_point(&Vector3::from(self.set_point_m))?;
+        Ok(config)
+    }
+}

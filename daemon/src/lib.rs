@@ -1,0 +1,11 @@
+//! steadyd: the real-time daemon. A pinned RT thread runs the Git-impedance loop; a
+//! service thread answers commands and publishes telemetry; they share only wait-free
+//! SPSC queues.
+
+pub mod command;
+pub mod config;
+pub mod rt;
+pub mod service;
+pub mod snapshot;
+pub mod timing;
+pub mod validate;

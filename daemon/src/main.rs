@@ -1,0 +1,194 @@
+use clap::{Parser, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use steady_daemon::config::Config;
+use steady_daemon::rt::{self, RtConfig};
+use steady_daemon::service;
+use steady_ipc::ServiceNames;
+use steady_model::Calibration;
+
+#[derive(Parser)]
+#[command(
+    name = "steadyd",
+    version,
+    about = "steady's real-time Git-impedance daemon"
+)]
+struct Cli {
+    /// TOML configuration (see daemon/config/steadyd.toml).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Pin the RT thread to this core.
+    #[arg(long)]
+    core: Option<usize>,
+    /// SCHED_FIFO priority of the RT thread.
+    #[arg(long)]
+    priority: Option<i32>,
+    #[arg(long)]
+    period_us: Option<u32>,
+    #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
+    prefix: String,
+    /// lockstep: wait for the sample that answers each command (deterministic); free: take
+    /// the newest sample at each deadline.
+    #[arg(long, value_enum, default_value_t = ClockArg::Free)]
+    clock: ClockArg,
+    /// Lockstep only: do not pace at the period, run as fast as the plant answers.
+    #[arg(long)]
+    no_pacing: bool,
+    /// Publish telemetry every N cycles.
+    #[arg(long)]
+    telemetry_every: Option<u32>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ClockArg {
+    Lockstep,
+    Free,
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.to_string();
+            eprintln!(
+                "steadyd: {}",
+                text.lines()
+                    .next()
+                    .unwrap_or("invalid arguments")
+                    .trim_start_matches("error: ")
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match start(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("steadyd: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn start(cli: Cli) -> Result<(), String> {
+    let mut config = match &cli.config {
+        Some(path) => Config::load(path)?,
+        None => Config::default(),
+    };
+    if let Some(v) = cli.core {
+        config.core = Some(v);
+    }
+    if let Some(v) = cli.priority {
+        config.priority = v;
+    }
+    if let Some(v) = cli.period_us {
+        config.period_us = v;
+    }
+    if let Some(v) = cli.telemetry_every {
+        config.telemetry_every = v;
+    }
+    let controller = config.controller()?;
+    let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
+    let lockstep = cli.clock == ClockArg::Lockstep;
+    if cli.no_pacing && !lockstep {
+        return Err(
+            "--no-pacing needs --clock lockstep: a free-running loop must keep its period".into(),
+        );
+    }
+
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| e.to_string())?;
+    }
+    let rt_done = Arc::new(AtomicBool::new(false));
+    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(64);
+    let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
+
+    let service_thread = {
+        let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
+        std::thread::Builder::new()
+            .name("steadyd-service".into())
+            .spawn(move || {
+                service::run(names, cmd_tx, out_rx, stop, rt_done).map_err(|e| e.to_string())
+            })
+            .map_err(|e| e.to_string())?
+    };
+
+    let rt_thread = {
+        let stop = Arc::clone(&stop);
+        let core = config.core;
+        let priority = config.priority;
+        let set_point_m = nalgebra::Vector3::from(config.set_point_m);
+        let (max_stale_cycles, telemetry_every) = (config.max_stale_cycles, config.telemetry_every);
+        std::thread::Builder::new()
+            .name("steadyd-rt".into())
+            .spawn(move || {
+                if let Err(e) = steady_ipc::rt::lock_memory() {
+                    eprintln!("steadyd: mlockall refused ({e}); memory is not locked");
+                }
+                if let Some(core) = core
+                    && !steady_ipc::rt::pin_to_core(core)
+                {
+                    eprintln!("steadyd: could not pin the RT thread to core {core}");
+                }
+                let sched_fifo = match steady_ipc::rt::set_fifo_priority(priority) {
+                    Ok(()) => true,
+                    Err(e) => {
+                        eprintln!(
+                            "steadyd: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER"
+                        );
+                        false
+                    }
+                };
+                let cfg = RtConfig {
+                    controller,
+                    set_point_m,
+                    calibration: Calibration::default(),
+                    names,
+                    lockstep,
+                    pacing: !cli.no_pacing,
+                    max_stale_cycles,
+                    telemetry_every,
+                    lockstep_wait_ns: 50_000_000,
+                    ramp_cycles: 200,
+                    sched_fifo,
+                };
+                rt::run(cfg, cmd_rx, out_tx, stop).map_err(|e| e.to_string())
+            })
+            .map_err(|e| e.to_string())?
+    };
+
+    let summary = rt_thread
+        .join()
+        .map_err(|_| "the RT thread panicked".to_string())?;
+    rt_done.store(true, Ordering::Relaxed);
+    let service_result = service_thread
+        .join()
+        .map_err(|_| "the service thread panicked".to_string())?;
+    let summary = summary?;
+    service_result?;
+    let w = steady_daemon::timing::Timing::summary(&summary.timing.wake_latency);
+    let c = steady_daemon::timing::Timing::summary(&summary.timing.compute);
+    eprintln!(
+        "steadyd: stopped after {} cycles; {} overruns, {} stale samples; wake latency p50 {} ns p99 {} ns max {} ns; compute p50 {} ns p99 {} ns; final command {}",
+        summary.cycles,
+        summary.overruns,
+        summary.stale_samples,
+        w[0],
+        w[1],
+        w[3],
+        c[0],
+        c[1],
+        if summary.final_command_zero {
+            "zero torque"
+        } else {
+            "NOT zero"
+        }
+    );
+    Ok(())
+}

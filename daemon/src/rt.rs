@@ -1,0 +1,452 @@
+//! The RT thread: pinned, SCHED_FIFO when permitted, absolute-deadline pacing. Each cycle:
+//! the newest encoder sample, counts -> angles, the control step, torque -> DAC codes,
+//! publish. It allocates nothing after start-up, takes no lock and logs nothing in the
+//! loop; commands arrive and state leaves through wait-free SPSC queues.
+
+use crate::command::{Command, Envelope, Reply};
+use crate::snapshot::{Outbound, Snapshot};
+use crate::timing::Timing;
+use nalgebra::Vector3;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use steady_control::{
+    ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference, Transition,
+};
+use steady_ipc::rt::{now_ns, sleep_until_ns};
+use steady_ipc::services::{self, BoxError};
+use steady_ipc::*;
+use steady_model::{Calibration, PhantomModel};
+
+pub struct RtConfig {
+    pub controller: ControllerConfig,
+    pub set_point_m: Vector3<f64>,
+    pub calibration: Calibration,
+    pub names: ServiceNames,
+    pub lockstep: bool,
+    /// Pace at the period (false only for lockstep runs faster than real time).
+    pub pacing: bool,
+    pub max_stale_cycles: u32,
+    pub telemetry_every: u32,
+    /// How long a lockstep cycle waits for the sample that answers its command.
+    pub lockstep_wait_ns: i64,
+    /// Cycles over which torque ramps to zero on a fault or at shutdown.
+    pub ramp_cycles: u32,
+    pub sched_fifo: bool,
+}
+
+pub struct RtSummary {
+    pub cycles: u64,
+    pub overruns: u64,
+    pub stale_samples: u64,
+    pub timing: Timing,
+    pub final_command_zero: bool,
+}
+
+struct State {
+    mode: Mode,
+    fault_bits: u32,
+    overruns: u64,
+    stale: u64,
+    consecutive_stale: u32,
+    rejected: u64,
+    set_point_m: Vector3<f64>,
+    /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at shutdown.
+    ramp: f64,
+}
+
+pub fn run(
+    cfg: RtConfig,
+    mut commands: rtrb::Consumer<Envelope>,
+    mut out: rtrb::Producer<Outbound>,
+    stop: Arc<AtomicBool>,
+) -> Result<RtSummary, BoxError> {
+    // Ports are created on the thread that uses them (ipc::Service ports are not Send).
+    let node = services::node("steadyd-rt")?;
+    let encoder = services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?;
+    let dac = services::publisher(&services::dac(&node, &cfg.names)?)?;
+
+    let mut controller = GitImpedanceController::new(
+        cfg.controller,
+        PhantomModel::default(),
+        StandardReference::SetPoint(SetPoint(cfg.set_point_m)),
+    )?;
+    let mut timing = Timing::new();
+    let mut st = State {
+        mode: Mode::Waiting,
+        fault_bits: 0,
+        overruns: 0,
+        stale: 0,
+        consecutive_stale: 0,
+        rejected: 0,
+        set_point_m: cfg.set_point_m,
+        ramp: 1.0,
+    };
+    let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
+    let ramp_step = 1.0 / cfg.ramp_cycles.max(1) as f64;
+    let mut last_seq = 0u64;
+    let mut last_tau = Vector3::zeros();
+    let mut last_output = None;
+    let mut cycle = 0u64;
+    let mut deadline = now_ns() + period_ns;
+    let mut last_wake = now_ns();
+    let mut last_send = 0i64;
+    let mut stopping = false;
+    let final_command_zero;
+
+    loop {
+        if stop.load(Ordering::Relaxed) && !stopping {
+            stopping = true;
+            st.mode = Mode::ShuttingDown;
+        }
+        if cfg.pacing {
+            sleep_until_ns(deadline);
+            let wake = now_ns();
+            Timing::record(&mut timing.wake_latency, wake - deadline);
+            Timing::record(&mut timing.period, wake - last_wake);
+            last_wake = wake;
+            deadline += period_ns;
+            if wake > deadline {
+                st.overruns += 1;
+                deadline = wake + period_ns - (wake - deadline) % period_ns;
+            }
+        }
+
+        while let Ok(env) = commands.pop() {
+            let result = apply(&mut controller, &mut st, env.command);
+            let _ = out.push(Outbound::Reply(Reply { id: env.id, result }));
+        }
+
+        let sample = take_sample(&encoder, &cfg, last_seq, &mut st)?;
+        let Some(sample) = sample else {
+            st.stale += 1;
+            st.consecutive_stale += 1;
+            if st.consecutive_stale > cfg.max_stale_cycles && st.mode != Mode::Waiting {
+                st.fault_bits |= fault_bits::STALE_SAMPLES;
+                st.mode = Mode::Fault;
+            }
+            if stopping && (st.mode == Mode::Waiting || st.consecutive_stale > cfg.max_stale_cycles)
+            {
+                send(&dac, 0, &[0; 3], dac_flags::FINAL)?;
+                final_command_zero = true;
+                break;
+            }
+            cycle += 1;
+            if cycle.is_multiple_of(20)
+                && let Some(o) = &last_output
+            {
+                let flags = status_bits(&controller, &cfg);
+                let _ = out.push(Outbound::Snapshot(snapshot(
+                    &controller,
+                    &st,
+                    cycle,
+                    flags,
+                    &timing,
+                    o,
+                )));
+            }
+            continue;
+        };
+        let t0 = now_ns();
+        if last_send > 0 {
+            Timing::record(&mut timing.round_trip, t0 - last_send);
+        }
+        st.consecutive_stale = 0;
+        last_seq = sample.seq;
+        if st.mode == Mode::Waiting {
+            st.mode = Mode::Starting;
+            controller.re_anchor();
+        }
+
+        let q = cfg.calibration.angle_from_counts(&sample.counts);
+        let output = controller.step(&Measurement {
+            q_rad: q,
+            qd_rad_per_s: None,
+        });
+        let finite = output.tau_nm.iter().all(|v| v.is_finite());
+        if output.flags.invalid_measurement || !finite {
+            st.fault_bits |= fault_bits::NON_FINITE;
+            st.mode = Mode::Fault;
+        }
+        let running = st.mode != Mode::Fault && !stopping;
+        let tau = if running {
+            st.ramp = 1.0;
+            last_tau = output.tau_nm;
+            output.tau_nm
+        } else {
+            // A fault or a shutdown never makes the arm jump: the last good torque fades out.
+            st.ramp = (st.ramp - ramp_step).max(0.0);
+            last_tau * st.ramp
+        };
+        let codes = cfg.calibration.dac_from_torque(&tau).codes;
+        let done = stopping && st.ramp <= 0.0;
+        let flags = if done {
+            dac_flags::FINAL
+        } else {
+            dac_flags::ENABLE
+        };
+        send(&dac, sample.seq, &codes, flags)?;
+        last_send = now_ns();
+        Timing::record(&mut timing.compute, last_send - t0);
+        if done {
+            final_command_zero = codes == [0; 3];
+            break;
+        }
+
+        if st.mode != Mode::Fault && st.mode != Mode::ShuttingDown {
+            st.mode = if controller.phri_enabled() {
+                Mode::Interaction
+            } else if output.flags.startup_active {
+                Mode::Starting
+            } else if matches!(controller.reference(), StandardReference::ConcaveSquare(_))
+                && controller.hold_point_m().is_none()
+            {
+                Mode::Tracking
+            } else {
+                Mode::Holding
+            };
+        }
+        let flags = status_bits(&controller, &cfg);
+        cycle += 1;
+        if cycle.is_multiple_of(cfg.telemetry_every as u64) {
+            let _ = out.push(Outbound::Telemetry(Telemetry {
+                protocol_version: PROTOCOL_VERSION,
+                mode: st.mode as u32,
+                cycle,
+                time_ns: t0 as u64,
+                q_rad: q.into(),
+                x_m: output.x_m.into(),
+                x_d_m: output.desired.x_m.into(),
+                tau_nm: tau.into(),
+                learned_force_n: output.learned_force_n.into(),
+                payload_estimate_kg: controller.payload_estimate_kg(),
+                fault_bits: st.fault_bits,
+                flags,
+                wake_latency_ns: 0,
+                compute_ns: last_send - t0,
+                round_trip_ns: 0,
+                period_ns,
+            }));
+        }
+        if cycle.is_multiple_of(20) {
+            let _ = out.push(Outbound::Snapshot(snapshot(
+                &controller,
+                &st,
+                cycle,
+                flags,
+                &timing,
+                &output,
+            )));
+        }
+        last_output = Some(output);
+    }
+    let _ = out.push(Outbound::Snapshot(Snapshot {
+        cycle,
+        ..Snapshot::default()
+    }));
+    Ok(RtSummary {
+        cycles: cycle,
+        overruns: st.overruns,
+        stale_samples: st.stale,
+        timing,
+        final_command_zero,
+    })
+}
+
+/// The newest sample, if it is new. In lockstep, waits (bounded) for the one answering the
+/// last command, so the run is the same whatever the OS does.
+fn take_sample(
+    encoder: &iceoryx2::port::subscriber::Subscriber<services::Ipc, EncoderSample, ()>,
+    cfg: &RtConfig,
+    last_seq: u64,
+    st: &mut State,
+) -> Result<Option<EncoderSample>, BoxError> {
+    let give_up = now_ns()
+        + if cfg.lockstep {
+            cfg.lockstep_wait_ns
+        } else {
+            0
+        };
+    let mut polls = 0u32;
+    loop {
+        let mut newest: Option<EncoderSample> = None;
+        while let Some(s) = encoder.receive()? {
+            let s = *s.payload();
+            if s.protocol_version != PROTOCOL_VERSION {
+                st.rejected += 1;
+                continue;
+            }
+            newest = Some(s);
+        }
+        if let Some(s) = newest
+            && s.seq > last_seq
+        {
+            return Ok(Some(s));
+        }
+        if now_ns() >= give_up {
+            return Ok(None);
+        }
+        // Spin briefly for a fast answer, then yield so that on two cores the plant gets
+        // the CPU it needs to produce the sample.
+        polls += 1;
+        if polls < 200 {
+            std::hint::spin_loop();
+        } else {
+            std::thread::yield_now();
+        }
+    }
+}
+
+fn send(
+    dac: &iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
+    answers_seq: u64,
+    codes: &[i32; 3],
+    flags: u32,
+) -> Result<(), BoxError> {
+    dac.send_copy(DacCommand {
+        protocol_version: PROTOCOL_VERSION,
+        flags,
+        answers_seq,
+        daemon_time_ns: now_ns() as u64,
+        dac: *codes,
+        reserved: 0,
+    })?;
+    Ok(())
+}
+
+fn status_bits(c: &GitImpedanceController, cfg: &RtConfig) -> u32 {
+    let mut f = 0;
+    if c.phri_enabled() {
+        f |= status_flags::PHRI_ENABLED;
+    }
+    if c.learner().is_enabled() {
+        f |= status_flags::LEARNING_ENABLED;
+    }
+    if cfg.lockstep {
+        f |= status_flags::LOCKSTEP;
+    }
+    if cfg.sched_fifo {
+        f |= status_flags::SCHED_FIFO;
+    }
+    f
+}
+
+fn snapshot(
+    c: &GitImpedanceController,
+    st: &State,
+    cycle: u64,
+    flags: u32,
+    timing: &Timing,
+    o: &steady_control::ControlOutput,
+) -> Snapshot {
+    let gains = c.config().gains;
+    let git = c.config().git;
+    Snapshot {
+        mode: st.mode as u32,
+        flags,
+        fault_bits: st.fault_bits,
+        cycle,
+        overruns: st.overruns,
+        stale_samples: st.stale,
+        rejected_messages: st.rejected,
+        x_m: o.x_m.into(),
+        x_d_m: o.desired.x_m.into(),
+        set_point_m: c.hold_point_m().copied().unwrap_or(st.set_point_m).into(),
+        learned_force_n: (*c.learned_force_n()).into(),
+        payload_estimate_kg: c.payload_estimate_kg(),
+        stiffness_n_per_m: gains.stiffness_n_per_m().x,
+        damping_n_s_per_m: gains.damping_n_s_per_m().x,
+        eta: git.eta(),
+        gamma: git.gamma(),
+        t_it_s: git.t_it_s(),
+        wake_latency_ns: Timing::summary(&timing.wake_latency),
+        compute_ns: Timing::summary(&timing.compute),
+    }
+}
+
+/// Applies a validated command at a cycle boundary. Mode checks live here, where the
+/// mode is known; the reasons are static so nothing is formatted on this thread.
+fn apply(
+    c: &mut GitImpedanceController,
+    st: &mut State,
+    command: Command,
+) -> Result<(), &'static str> {
+    let in_fault = st.mode == Mode::Fault;
+    match command {
+        Command::Status => Ok(()),
+        Command::ResetFault => {
+            if !in_fault {
+                return Err("there is no fault to reset");
+            }
+            st.fault_bits = 0;
+            st.mode = Mode::Starting;
+            st.consecutive_stale = 0;
+            c.re_anchor();
+            c.hold();
+            Ok(())
+        }
+        _ if in_fault => Err("a fault is latched: reset it first"),
+        _ if st.mode == Mode::ShuttingDown => Err("the daemon is shutting down"),
+        Command::PhriOn => {
+            c.set_phri_enabled(true);
+            Ok(())
+        }
+        Command::PhriOff => {
+            if !c.phri_enabled() {
+                return Err("pHRI is already off");
+            }
+            c.set_phri_enabled(false);
+            Ok(())
+        }
+        Command::Hold => {
+            c.hold();
+            Ok(())
+        }
+        Command::SetPoint { target_m, over_s } => {
+            if c.phri_enabled() {
+                return Err("pHRI is on: switch it off before moving the set-point");
+            }
+            let from = c.hold_point_m().copied().unwrap_or(st.set_point_m);
+            let reference = if over_s > 0.0 {
+                match Transition::new(from, target_m, over_s) {
+                    Ok(t) => StandardReference::Transition(t),
+                    Err(_) => return Err("invalid transition"),
+                }
+            } else {
+                StandardReference::SetPoint(SetPoint(target_m))
+            };
+            c.set_reference(reference);
+            st.set_point_m = target_m;
+            Ok(())
+        }
+        Command::Track(square) => {
+            if c.phri_enabled() {
+                return Err("pHRI is on: switch it off before tracking");
+            }
+            c.set_reference(StandardReference::ConcaveSquare(square));
+            Ok(())
+        }
+        Command::LearnOn => {
+            c.learner_mut().set_enabled(true);
+            Ok(())
+        }
+        Command::LearnOff => {
+            c.learner_mut().set_enabled(false);
+            Ok(())
+        }
+        Command::LearnReset => {
+            c.learner_mut().reset();
+            Ok(())
+        }
+        Command::LearnLoad(u) => c
+            .learner_mut()
+            .set_learned_force_n(u)
+            .map_err(|_| "learned force exceeds its bound"),
+        Command::SetGains { gains, git } => {
+            // The learning parameters can still be refused (T_it); the gains cannot.
+            c.set_git_config(git)
+                .map_err(|_| "t_it is not a whole number of periods")?;
+            c.set_gains(gains);
+            Ok(())
+        }
+    }
+}

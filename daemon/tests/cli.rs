@@ -1,0 +1,51 @@
+//! steadyd refuses bad configuration with one line that names the problem.
+
+use std::process::Command;
+
+fn steadyd(args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_steadyd"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_configuration_is_one_clear_line() {
+    let dir = std::env::temp_dir().join(format!("steadyd-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = [
+        (
+            "[gains]\nstiffness_n_per_m = -1.0\n",
+            "stiffness_n_per_m = -1 must be greater than zero",
+        ),
+        ("[learning]\nt_it_s = 0.0015\n", "t_it_s = 0.0015"),
+        ("set_point_m = [0.0, 0.0, 0.5]\n", "out of reach"),
+        ("period_us = 10\n", "period_us = 10 is out of range"),
+        ("gainz = 3\n", "unknown field"),
+    ];
+    for (i, (toml, needle)) in cases.iter().enumerate() {
+        let path = dir.join(format!("c{i}.toml"));
+        std::fs::write(&path, toml).unwrap();
+        let (ok, err) = steadyd(&["--config", path.to_str().unwrap(), "--prefix", "cli-test"]);
+        assert!(!ok, "{toml} accepted");
+        assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+        assert!(err.contains(needle), "'{err}' does not name '{needle}'");
+    }
+    let (ok, err) = steadyd(&["--no-pacing", "--prefix", "cli-test"]);
+    assert!(
+        !ok && err.contains("--no-pacing needs --clock lockstep"),
+        "{err}"
+    );
+    let (ok, err) = steadyd(&["--prefix", "bad/prefix"]);
+    assert!(!ok && err.contains("'bad/prefix'"), "{err}");
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/config/steadyd.toml");
+    let config = steady_daemon::config::Config::load(std::path::Path::new(example)).unwrap();
+    config
+        .controller()
+        .expect("the documented example is valid");
+    std::fs::remove_dir_all(&dir).ok();
+}

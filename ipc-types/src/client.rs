@@ -1,0 +1,72 @@
+//! A blocking client for the daemon's and the plant's command services, with a bound on
+//! every wait: no daemon running is an error within the timeout, never a hang.
+
+use crate::messages::*;
+use crate::names::ServiceNames;
+use crate::services::{self, BoxError, Ipc};
+use iceoryx2::port::client::Client as IoxClient;
+use iceoryx2::prelude::*;
+use std::time::{Duration, Instant};
+
+pub struct Clients {
+    _node: Node<Ipc>,
+    daemon: IoxClient<Ipc, DaemonRequest, (), DaemonStatus, ()>,
+    plant: IoxClient<Ipc, PlantRequest, (), PlantStatus, ()>,
+    timeout: Duration,
+}
+
+impl Clients {
+    pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, BoxError> {
+        let node = services::node("steady-client")?;
+        let daemon = services::daemon_command(&node, names)?
+            .client_builder()
+            .create()?;
+        let plant = services::plant_command(&node, names)?
+            .client_builder()
+            .create()?;
+        Ok(Self {
+            _node: node,
+            daemon,
+            plant,
+            timeout,
+        })
+    }
+
+    /// Sends a request to the daemon and waits for its answer.
+    pub fn daemon(&self, kind: u32, values: [f64; 6]) -> Result<DaemonStatus, BoxError> {
+        let pending = self.daemon.send_copy(DaemonRequest::new(kind, values))?;
+        let since = Instant::now();
+        loop {
+            if let Some(r) = pending.receive()? {
+                return Ok(*r.payload());
+            }
+            if since.elapsed() > self.timeout {
+                return Err(format!(
+                    "no answer from steadyd within {} ms: is it running?",
+                    self.timeout.as_millis()
+                )
+                .into());
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+
+    /// Sends a request to the plant and waits for its answer.
+    pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, BoxError> {
+        let pending = self.plant.send_copy(PlantRequest::new(kind, values))?;
+        let since = Instant::now();
+        loop {
+            if let Some(r) = pending.receive()? {
+                return Ok(*r.payload());
+            }
+            if since.elapsed() > self.timeout {
+                return Err(format!(
+                    "no answer from steady-plant within {} ms: is it running?",
+                    self.timeout.as_millis()
+                )
+                .into());
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}

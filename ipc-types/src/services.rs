@@ -1,0 +1,102 @@
+//! One definition of every service's quality of service, used by every process that opens
+//! it, so creators and openers always agree. Publishers never block: a full subscriber
+//! buffer drops the oldest sample ("newest wins", what a control loop wants).
+
+use crate::messages::*;
+use crate::names::ServiceNames;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
+
+pub type Ipc = ipc::Service;
+pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A node with iceoryx2's own signal handling off: each process uses signal-hook.
+pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
+    // iceoryx2 warns on every start that it found no config file: defaults are intended.
+    set_log_level(LogLevel::Error);
+    Ok(NodeBuilder::new()
+        .name(&NodeName::new(name)?)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()?)
+}
+
+fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+    buffer: usize,
+    history: usize,
+) -> Result<PubSubFactory<Ipc, T, ()>, BoxError> {
+    Ok(node
+        .service_builder(&name.try_into()?)
+        .publish_subscribe::<T>()
+        .subscriber_max_buffer_size(buffer)
+        .history_size(history)
+        .enable_safe_overflow(true)
+        .max_publishers(2)
+        .max_subscribers(8)
+        .open_or_create()?)
+}
+
+/// Encoder samples: history 1 so a daemon that starts late sees the plant at once.
+pub fn encoder(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, EncoderSample, ()>, BoxError> {
+    pubsub(node, &names.encoder, 4, 1)
+}
+
+pub fn dac(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, DacCommand, ()>, BoxError> {
+    pubsub(node, &names.dac, 4, 1)
+}
+
+/// Telemetry: a deep buffer so a recorder can take every cycle.
+pub fn telemetry(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+    pubsub(node, &names.telemetry, 4096, 0)
+}
+
+pub fn daemon_command(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<ReqResFactory<Ipc, DaemonRequest, (), DaemonStatus, ()>, BoxError> {
+    Ok(node
+        .service_builder(&names.daemon_command.as_str().try_into()?)
+        .request_response::<DaemonRequest, DaemonStatus>()
+        .max_clients(16)
+        .open_or_create()?)
+}
+
+pub fn plant_command(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<ReqResFactory<Ipc, PlantRequest, (), PlantStatus, ()>, BoxError> {
+    Ok(node
+        .service_builder(&names.plant_command.as_str().try_into()?)
+        .request_response::<PlantRequest, PlantStatus>()
+        .max_clients(16)
+        .open_or_create()?)
+}
+
+pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
+    factory: &PubSubFactory<Ipc, T, ()>,
+) -> Result<Publisher<Ipc, T, ()>, BoxError> {
+    Ok(factory
+        .publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()?)
+}
+
+pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
+    factory: &PubSubFactory<Ipc, T, ()>,
+    buffer: usize,
+) -> Result<Subscriber<Ipc, T, ()>, BoxError> {
+    Ok(factory.subscriber_builder().buffer_size(buffer).create()?)
+}

@@ -1,0 +1,5 @@
+//! steady-plant: a process that speaks only encoder counts and DAC codes over iceoryx2,
+//! backed by the simulated PHANTOM (and, later, a hardware board).
+
+pub mod backend;
+pub mod runner;

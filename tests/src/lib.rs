@@ -1,0 +1,143 @@
+//! Helpers for the cross-process tests: start steady-plant and steadyd as real processes
+//! under a prefix of their own, talk to them, and make sure they die with the test.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+use steady_ipc::client::Clients;
+use steady_ipc::{DaemonStatus, ServiceNames, daemon_request};
+
+/// The workspace's binaries sit next to the test executable's folder (target/<profile>).
+pub fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile>");
+    let path = dir.join(name);
+    assert!(
+        path.exists(),
+        "{} not built: run the tests with `cargo test --workspace`",
+        path.display()
+    );
+    path
+}
+
+/// A prefix no other test (or run) uses.
+pub fn unique_prefix(test: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t{}-{}-{test}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// A child process killed when dropped, so a failing test leaves nothing running.
+pub struct Proc {
+    pub child: Child,
+    pub name: &'static str,
+}
+
+impl Proc {
+    pub fn spawn(name: &'static str, binary_name: &str, args: &[&str]) -> Self {
+        let child = Command::new(binary(binary_name))
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {binary_name}: {e}"));
+        Self { child, name }
+    }
+
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(self.child.id() as i32, signal) };
+    }
+
+    /// Waits for exit (bounded); returns the exit code and stderr.
+    pub fn wait(mut self, timeout: Duration) -> (Option<i32>, String) {
+        let since = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                let mut err = String::new();
+                if let Some(mut e) = self.child.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut err);
+                }
+                return (status.code(), err);
+            }
+            assert!(
+                since.elapsed() < timeout,
+                "{} did not exit within {timeout:?}",
+                self.name
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A plant and a daemon under one prefix.
+pub struct Rig {
+    pub names: ServiceNames,
+    pub plant: Option<Proc>,
+    pub daemon: Option<Proc>,
+    pub clients: Clients,
+}
+
+impl Rig {
+    pub fn start(test: &str, plant_args: &[&str], daemon_args: &[&str]) -> Self {
+        let prefix = unique_prefix(test);
+        let names = ServiceNames::new(&prefix).unwrap();
+        let mut p = vec!["sim", "--prefix", &prefix];
+        p.extend_from_slice(plant_args);
+        let plant = Proc::spawn("steady-plant", "steady-plant", &p);
+        let mut d = vec!["--prefix", prefix.as_str()];
+        d.extend_from_slice(daemon_args);
+        let daemon = Proc::spawn("steadyd", "steadyd", &d);
+        let clients = Clients::new(&names, Duration::from_secs(2)).unwrap();
+        let rig = Self {
+            names,
+            plant: Some(plant),
+            daemon: Some(daemon),
+            clients,
+        };
+        rig.wait_until(Duration::from_secs(20), |s| s.cycle > 0);
+        rig
+    }
+
+    pub fn status(&self) -> DaemonStatus {
+        self.clients
+            .daemon(daemon_request::STATUS, [0.0; 6])
+            .expect("status")
+    }
+
+    /// Polls status until `done` holds; panics after `timeout`.
+    pub fn wait_until(
+        &self,
+        timeout: Duration,
+        done: impl Fn(&DaemonStatus) -> bool,
+    ) -> DaemonStatus {
+        let since = Instant::now();
+        loop {
+            if let Ok(s) = self.clients.daemon(daemon_request::STATUS, [0.0; 6])
+                && done(&s)
+            {
+                return s;
+            }
+            assert!(
+                since.elapsed() < timeout,
+                "condition not met within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! steadyd and steady-plant as real processes over iceoryx2, each test under its own prefix.
+
+use std::time::Duration;
+use steady_ipc::services;
+use steady_ipc::*;
+use steady_tests::Rig;
+
+const G: f64 = 9.81;
+
+/// One rig at a time: two cores cannot host several paced loops without starving them.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+#[test]
+fn lockstep_run_learns_a_125_g_payload() {
+    let _serial = serial();
+    let rig = Rig::start(
+        "learn",
+        &["--payload", "0.125"],
+        &["--clock", "lockstep", "--no-pacing"],
+    );
+    // 15 s of control time: Git at Table I's rate converges in about 5 s.
+    let s = rig.wait_until(Duration::from_secs(60), |s| s.cycle >= 15_000);
+    let mg = 0.125 * G;
+    let uy = s.learned_force_n[1];
+    assert!((uy - mg).abs() < 0.01 * mg, "u_y = {uy} N, m g = {mg} N");
+    assert!(
+        (s.payload_estimate_kg - 0.125).abs() < 0.00125,
+        "estimate {} kg",
+        s.payload_estimate_kg
+    );
+    let err: f64 = (0..3)
+        .map(|i| (s.x_m[i] - s.set_point_m[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(err < 1e-4, "hold error {err} m");
+    assert_eq!(Mode::from_u32(s.mode), Some(Mode::Holding));
+    assert!(s.flags & status_flags::LOCKSTEP != 0);
+}
+
+#[test]
+fn sigterm_ramps_to_zero_torque_and_exits_zero() {
+    let _serial = serial();
+    let mut rig = Rig::start(
+        "sigterm",
+        &["--payload", "0.05"],
+        &["--clock", "lockstep", "--no-pacing"],
+    );
+    rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
+    // Watch the DAC commands from a node of our own.
+    let node = services::node("test-watch").unwrap();
+    let dac = services::subscriber(&services::dac(&node, &rig.names).unwrap(), 4).unwrap();
+    let daemon = rig.daemon.take().unwrap();
+    daemon.signal(libc::SIGTERM);
+    let (code, err) = daemon.wait(Duration::from_secs(10));
+    assert_eq!(code, Some(0), "steadyd exit: {err}");
+    assert!(err.contains("final command zero torque"), "{err}");
+    let mut last = None;
+    while let Some(s) = dac.receive().unwrap() {
+        last = Some(*s.payload());
+    }
+    let last = last.expect("DAC commands were seen");
+    assert_eq!(last.dac, [0; 3], "last command {last:?}");
+    assert!(last.flags & dac_flags::FINAL != 0 && last.flags & dac_flags::ENABLE == 0);
+}
+
+#[test]
+fn killing_the_plant_is_detected_as_stale_samples() {
+    let _serial = serial();
+    let mut rig = Rig::start("killplant", &["--clock", "free"], &["--clock", "free"]);
+    rig.wait_until(Duration::from_secs(10), |s| s.cycle > 500);
+    let before = rig.status();
+    assert_eq!(before.fault_bits, 0);
+    let plant = rig.plant.take().unwrap();
+    plant.signal(libc::SIGKILL);
+    let _ = plant.wait(Duration::from_secs(5));
+    let s = rig.wait_until(Duration::from_secs(2), |s| {
+        s.fault_bits & fault_bits::STALE_SAMPLES != 0
+    });
+    assert_eq!(Mode::from_u32(s.mode), Some(Mode::Fault));
+    // max_stale_cycles = 5: the fault latches on the sixth cycle without a sample.
+    assert!(s.stale_samples >= 6, "stale {}", s.stale_samples);
+    // Commands other than reset are refused while the fault is latched.
+    let r = rig
+        .clients
+        .daemon(daemon_request::PHRI_ON, [0.0; 6])
+        .unwrap();
+    assert_eq!(r.result, RESULT_REJECTED);
+    assert!(
+        r.reason.text().contains("fault is latched"),
+        "{}",
+        r.reason.text()
+    );
+}
+
+#[test]
+fn command_service_answers_status_and_rejects_invalid_commands() {
+    let _serial = serial();
+    let rig = Rig::start("commands", &[], &["--clock", "lockstep", "--no-pacing"]);
+    let s = rig.status();
+    assert_eq!(s.result, RESULT_OK);
+    assert!((s.stiffness_n_per_m - 38.44).abs() < 1e-12 && (s.eta - 0.001).abs() < 1e-15);
+    for (kind, values, needle) in [
+        (
+            daemon_request::SET_POINT,
+            [f64::NAN, 0.04, 0.0, 0.0, 0.0, 0.0],
+            "set_point_m = NaN",
+        ),
+        (
+            daemon_request::SET_POINT,
+            [0.0, 0.0, 0.5, 0.0, 0.0, 0.0],
+            "out of reach",
+        ),
+        (
+            daemon_request::SET_GAINS,
+            [-5.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0],
+            "stiffness_n_per_m = -5",
+        ),
+        (
+            daemon_request::SET_GAINS,
+            [f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0015, 0.0],
+            "t_it",
+        ),
+        (
+            daemon_request::LEARN_LOAD,
+            [0.0, 9.0, 0.0, 0.0, 0.0, 0.0],
+            "at most 5 N",
+        ),
+        (99, [0.0; 6], "kind 99 is unknown"),
+    ] {
+        let r = rig.clients.daemon(kind, values).unwrap();
+        assert_eq!(r.result, RESULT_REJECTED, "kind {kind} {values:?} accepted");
+        assert!(
+            r.reason.text().contains(needle),
+            "'{}' lacks '{needle}'",
+            r.reason.text()
+        );
+        assert!(
+            (r.stiffness_n_per_m - 38.44).abs() < 1e-12,
+            "a refused command changed nothing"
+        );
+    }
+    // A valid change is applied and reported.
+    let r = rig
+        .clients
+        .daemon(
+            daemon_request::SET_GAINS,
+            [50.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0],
+        )
+        .unwrap();
+    assert_eq!(r.result, RESULT_OK, "{}", r.reason.text());
+    rig.wait_until(Duration::from_secs(2), |s| {
+        (s.stiffness_n_per_m - 50.0).abs() < 1e-12
+    });
+    let r = rig
+        .clients
+        .daemon(daemon_request::PHRI_OFF, [0.0; 6])
+        .unwrap();
+    assert_eq!(r.result, RESULT_REJECTED, "pHRI off while already off");
+    // The daemon keeps running after all of it.
+    let c0 = rig.status().cycle;
+    rig.wait_until(Duration::from_secs(5), |s| s.cycle > c0 + 100);
+}
