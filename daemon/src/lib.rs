@@ -2,6 +2,7 @@
 //! service thread answers commands and publishes telemetry; they share only wait-free
 //! SPSC queues.
 
+pub mod alloc_count;
 pub mod command;
 pub mod config;
 pub mod rt;

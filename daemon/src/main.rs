@@ -1,4 +1,8 @@
 use clap::{Parser, ValueEnum};
+
+#[global_allocator]
+static ALLOCATOR: steady_daemon::alloc_count::CountingAllocator =
+    steady_daemon::alloc_count::CountingAllocator;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -174,6 +178,10 @@ fn start(cli: Cli) -> Result<(), String> {
     service_result?;
     let w = steady_daemon::timing::Timing::summary(&summary.timing.wake_latency);
     let c = steady_daemon::timing::Timing::summary(&summary.timing.compute);
+    eprintln!(
+        "steadyd: RT thread allocations after warm-up: {} in project code, {} inside iceoryx2 calls, over {} cycles",
+        summary.project_allocations, summary.ipc_allocations, summary.measured_cycles
+    );
     eprintln!(
         "steadyd: stopped after {} cycles; {} overruns, {} stale samples; wake latency p50 {} ns p99 {} ns max {} ns; compute p50 {} ns p99 {} ns; final command {}",
         summary.cycles,

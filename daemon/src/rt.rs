@@ -3,6 +3,7 @@
 //! publish. It allocates nothing after start-up, takes no lock and logs nothing in the
 //! loop; commands arrive and state leaves through wait-free SPSC queues.
 
+use crate::alloc_count::thread_allocations;
 use crate::command::{Command, Envelope, Reply};
 use crate::snapshot::{Outbound, Snapshot};
 use crate::timing::Timing;
@@ -36,6 +37,10 @@ pub struct RtConfig {
 
 pub struct RtSummary {
     pub cycles: u64,
+    /// Allocations on this thread after warm-up, outside and inside iceoryx2 calls.
+    pub project_allocations: u64,
+    pub ipc_allocations: u64,
+    pub measured_cycles: u64,
     pub overruns: u64,
     pub stale_samples: u64,
     pub timing: Timing,
@@ -92,8 +97,16 @@ pub fn run(
     let mut last_send = 0i64;
     let mut stopping = false;
     let final_command_zero;
+    // Allocation accounting starts after this many cycles (iceoryx2 connects lazily).
+    const WARM_UP_CYCLES: u64 = 1000;
+    let mut ipc_allocations = 0u64;
+    let mut counted_from: Option<(u64, u64)> = None;
 
     loop {
+        if counted_from.is_none() && cycle >= WARM_UP_CYCLES {
+            counted_from = Some((thread_allocations(), cycle));
+            ipc_allocations = 0;
+        }
         if stop.load(Ordering::Relaxed) && !stopping {
             stopping = true;
             st.mode = Mode::ShuttingDown;
@@ -116,7 +129,9 @@ pub fn run(
             let _ = out.push(Outbound::Reply(Reply { id: env.id, result }));
         }
 
+        let a0 = thread_allocations();
         let sample = take_sample(&encoder, &cfg, last_seq, &mut st)?;
+        ipc_allocations += thread_allocations() - a0;
         let Some(sample) = sample else {
             st.stale += 1;
             st.consecutive_stale += 1;
@@ -184,7 +199,9 @@ pub fn run(
         } else {
             dac_flags::ENABLE
         };
+        let a0 = thread_allocations();
         send(&dac, sample.seq, &codes, flags)?;
+        ipc_allocations += thread_allocations() - a0;
         last_send = now_ns();
         Timing::record(&mut timing.compute, last_send - t0);
         if done {
@@ -216,7 +233,8 @@ pub fn run(
                 q_rad: q.into(),
                 x_m: output.x_m.into(),
                 x_d_m: output.desired.x_m.into(),
-                tau_nm: tau.into(),
+                // What the amplifiers are told: the torque after DAC quantisation.
+                tau_nm: cfg.calibration.torque_from_dac(&codes).into(),
                 learned_force_n: output.learned_force_n.into(),
                 payload_estimate_kg: controller.payload_estimate_kg(),
                 fault_bits: st.fault_bits,
@@ -243,8 +261,18 @@ pub fn run(
         cycle,
         ..Snapshot::default()
     }));
+    let (project_allocations, measured_cycles) = match counted_from {
+        Some((start, from_cycle)) => (
+            thread_allocations() - start - ipc_allocations,
+            cycle - from_cycle,
+        ),
+        None => (0, 0),
+    };
     Ok(RtSummary {
         cycles: cycle,
+        project_allocations,
+        ipc_allocations,
+        measured_cycles,
         overruns: st.overruns,
         stale_samples: st.stale,
         timing,

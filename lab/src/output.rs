@@ -8,7 +8,8 @@ use std::path::Path;
 
 const PLOT_POINTS: usize = 2500;
 
-/// t, x_d, x, u, tau, f_ext and (where an NDOB ran) d_hat, one row per period.
+/// t, x_d, x, u, tau, f_ext and (where an NDOB ran) d_hat, one row per period. Values
+/// are written in Rust's shortest round-trip form, so they read back bit for bit.
 pub fn write_csv(run: &RunResult, path: &Path) -> Result<(), LabError> {
     write_csv_strided(run, path, 1)
 }
@@ -30,12 +31,12 @@ pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<
         let mut row = format!("{:.3}", s.t_s);
         for v in [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n] {
             for c in v.iter() {
-                row.push_str(&format!(",{c:.9e}"));
+                row.push_str(&format!(",{c:e}"));
             }
         }
         if let Some(d) = s.d_hat_n {
             for c in d.iter() {
-                row.push_str(&format!(",{c:.9e}"));
+                row.push_str(&format!(",{c:e}"));
             }
         }
         writeln!(w, "{row}").map_err(io)?;

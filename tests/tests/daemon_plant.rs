@@ -58,6 +58,12 @@ fn sigterm_ramps_to_zero_torque_and_exits_zero() {
     let (code, err) = daemon.wait(Duration::from_secs(10));
     assert_eq!(code, Some(0), "steadyd exit: {err}");
     assert!(err.contains("final command zero torque"), "{err}");
+    // The counting allocator: nothing allocated on the RT thread after warm-up outside
+    // iceoryx2's own calls (which are reported separately).
+    assert!(
+        err.contains("allocations after warm-up: 0 in project code"),
+        "{err}"
+    );
     let mut last = None;
     while let Some(s) = dac.receive().unwrap() {
         last = Some(*s.payload());
@@ -163,4 +169,97 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
     // The daemon keeps running after all of it.
     let c0 = rig.status().cycle;
     rig.wait_until(Duration::from_secs(5), |s| s.cycle > c0 + 100);
+}
+
+#[test]
+fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
+    let _serial = serial();
+    // The same scenario in-process: Table I, 125 g from the start, encoder path, 2 sub-steps.
+    let dir = std::env::temp_dir().join(format!("steady-bitexact-{}", std::process::id()));
+    let out = std::process::Command::new(steady_tests::binary("steady-lab"))
+        .args([
+            "run",
+            "--scenario",
+            "setpoint",
+            "--payload",
+            "0.125",
+            "--encoder",
+            "--duration",
+            "5",
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.join("run.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (t1, t2, t3) = (col("tau_1_nm"), col("tau_2_nm"), col("tau_3_nm"));
+    let lab: Vec<[f64; 3]> = lines
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [f[t1], f[t2], f[t3]]
+        })
+        .collect();
+    assert_eq!(lab.len(), 5000);
+
+    // Subscribe to every cycle's telemetry before the daemon starts.
+    let prefix = steady_tests::unique_prefix("bitexact");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let node = services::node("test-telemetry").unwrap();
+    let telemetry =
+        services::subscriber(&services::telemetry(&node, &names).unwrap(), 4096).unwrap();
+    let _plant = steady_tests::Proc::spawn(
+        "steady-plant",
+        "steady-plant",
+        &["sim", "--prefix", &prefix, "--payload", "0.125"],
+    );
+    let _daemon = steady_tests::Proc::spawn(
+        "steadyd",
+        "steadyd",
+        &[
+            "--prefix",
+            &prefix,
+            "--clock",
+            "lockstep",
+            "--no-pacing",
+            "--telemetry-every",
+            "1",
+        ],
+    );
+    let mut daemon_tau = vec![None; 5000];
+    let since = std::time::Instant::now();
+    while daemon_tau.iter().any(Option::is_none) {
+        assert!(
+            since.elapsed() < Duration::from_secs(60),
+            "telemetry incomplete"
+        );
+        while let Some(t) = telemetry.receive().unwrap() {
+            let t = *t.payload();
+            // Cycle k + 1 is the lab's sample k (the lab counts from 0).
+            if (1..=5000).contains(&t.cycle) {
+                daemon_tau[t.cycle as usize - 1] = Some(t.tau_nm);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for (k, (d, l)) in daemon_tau.iter().zip(&lab).enumerate() {
+        let d = d.unwrap();
+        for j in 0..3 {
+            assert!(
+                d[j].to_bits() == l[j].to_bits(),
+                "cycle {k}: joint {} torque {} (daemon) vs {} (lab)",
+                j + 1,
+                d[j],
+                l[j]
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
