@@ -54,6 +54,8 @@ struct State {
     stale: u64,
     consecutive_stale: u32,
     rejected: u64,
+    last_sample_cycle: u64,
+    fault_cycle: u64,
     set_point_m: Vector3<f64>,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at shutdown.
     ramp: f64,
@@ -83,6 +85,8 @@ pub fn run(
         stale: 0,
         consecutive_stale: 0,
         rejected: 0,
+        last_sample_cycle: 0,
+        fault_cycle: 0,
         set_point_m: cfg.set_point_m,
         ramp: 1.0,
     };
@@ -135,9 +139,11 @@ pub fn run(
         let Some(sample) = sample else {
             st.stale += 1;
             st.consecutive_stale += 1;
-            if st.consecutive_stale > cfg.max_stale_cycles && st.mode != Mode::Waiting {
+            // The fault latches on the max_stale_cycles-th cycle in a row without a sample.
+            if st.consecutive_stale >= cfg.max_stale_cycles && st.mode != Mode::Waiting && st.mode != Mode::Fault {
                 st.fault_bits |= fault_bits::STALE_SAMPLES;
                 st.mode = Mode::Fault;
+                st.fault_cycle = cycle;
             }
             if stopping && (st.mode == Mode::Waiting || st.consecutive_stale > cfg.max_stale_cycles)
             {
@@ -166,6 +172,7 @@ pub fn run(
             Timing::record(&mut timing.round_trip, t0 - last_send);
         }
         st.consecutive_stale = 0;
+        st.last_sample_cycle = cycle;
         last_seq = sample.seq;
         if st.mode == Mode::Waiting {
             st.mode = Mode::Starting;
@@ -180,6 +187,9 @@ pub fn run(
         let finite = output.tau_nm.iter().all(|v| v.is_finite());
         if output.flags.invalid_measurement || !finite {
             st.fault_bits |= fault_bits::NON_FINITE;
+            if st.mode != Mode::Fault {
+                st.fault_cycle = cycle;
+            }
             st.mode = Mode::Fault;
         }
         let running = st.mode != Mode::Fault && !stopping;
@@ -376,6 +386,8 @@ fn snapshot(
         overruns: st.overruns,
         stale_samples: st.stale,
         rejected_messages: st.rejected,
+        last_sample_cycle: st.last_sample_cycle,
+        fault_cycle: st.fault_cycle,
         x_m: o.x_m.into(),
         x_d_m: o.desired.x_m.into(),
         set_point_m: c.hold_point_m().copied().unwrap_or(st.set_point_m).into(),
@@ -406,6 +418,7 @@ fn apply(
                 return Err("there is no fault to reset");
             }
             st.fault_bits = 0;
+            st.fault_cycle = 0;
             st.mode = Mode::Starting;
             st.consecutive_stale = 0;
             c.re_anchor();

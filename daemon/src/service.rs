@@ -114,6 +114,8 @@ fn status(s: &Snapshot, result: Result<(), String>, rejected: u64) -> DaemonStat
         overruns: s.overruns,
         stale_samples: s.stale_samples,
         rejected_messages: s.rejected_messages + rejected,
+        last_sample_cycle: s.last_sample_cycle,
+        fault_cycle: s.fault_cycle,
         x_m: s.x_m,
         x_d_m: s.x_d_m,
         set_point_m: s.set_point_m,

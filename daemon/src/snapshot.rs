@@ -12,6 +12,8 @@ pub struct Snapshot {
     pub overruns: u64,
     pub stale_samples: u64,
     pub rejected_messages: u64,
+    pub last_sample_cycle: u64,
+    pub fault_cycle: u64,
     pub x_m: [f64; 3],
     pub x_d_m: [f64; 3],
     pub set_point_m: [f64; 3],

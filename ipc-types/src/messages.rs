@@ -214,6 +214,10 @@ pub struct DaemonStatus {
     pub overruns: u64,
     pub stale_samples: u64,
     pub rejected_messages: u64,
+    /// Cycle of the last fresh encoder sample, and cycle at which the current fault
+    /// latched (0: none).
+    pub last_sample_cycle: u64,
+    pub fault_cycle: u64,
     pub x_m: [f64; 3],
     pub x_d_m: [f64; 3],
     pub set_point_m: [f64; 3],
