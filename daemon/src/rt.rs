@@ -140,7 +140,10 @@ pub fn run(
             st.stale += 1;
             st.consecutive_stale += 1;
             // The fault latches on the max_stale_cycles-th cycle in a row without a sample.
-            if st.consecutive_stale >= cfg.max_stale_cycles && st.mode != Mode::Waiting && st.mode != Mode::Fault {
+            if st.consecutive_stale >= cfg.max_stale_cycles
+                && st.mode != Mode::Waiting
+                && st.mode != Mode::Fault
+            {
                 st.fault_bits |= fault_bits::STALE_SAMPLES;
                 st.mode = Mode::Fault;
                 st.fault_cycle = cycle;

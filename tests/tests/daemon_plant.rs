@@ -89,7 +89,11 @@ fn killing_the_plant_is_detected_as_stale_samples() {
     assert_eq!(Mode::from_u32(s.mode), Some(Mode::Fault));
     // max_stale_cycles = 5: the fault latches on the fifth cycle in a row without a sample.
     let cycles_to_detect = s.fault_cycle - s.last_sample_cycle;
-    assert!((1..=5).contains(&cycles_to_detect), "fault {} cycles after the last sample", cycles_to_detect);
+    assert!(
+        (1..=5).contains(&cycles_to_detect),
+        "fault {} cycles after the last sample",
+        cycles_to_detect
+    );
     // Commands other than reset are refused while the fault is latched.
     let r = rig
         .clients
