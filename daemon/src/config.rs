@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
 use steady_model::validate::positive;
+use steady_model::{Calibration, DacSpec, JointCalibration};
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -21,6 +22,59 @@ pub struct Config {
     pub max_stale_cycles: u32,
     /// Publish telemetry every this many cycles (1 = every cycle).
     pub telemetry_every: u32,
+    pub calibration: CalibrationConfig,
+}
+
+/// Encoder and DAC data per joint (see docs/model.md); defaults are the reference
+/// PHANTOM Premium 1.5 driver's.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationConfig {
+    pub counts_per_motor_rev: [f64; 3],
+    pub capstan_ratio: [f64; 3],
+    pub direction: [i8; 3],
+    pub zero_offset_counts: [i64; 3],
+    pub torque_constant_nm_per_a: [f64; 3],
+    pub dac_bits: u32,
+    pub dac_full_scale_v: f64,
+    pub amplifier_a_per_v: f64,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        let c = Calibration::default();
+        Self {
+            counts_per_motor_rev: c.joints.map(|j| j.counts_per_motor_rev),
+            capstan_ratio: c.joints.map(|j| j.capstan_ratio),
+            direction: c.joints.map(|j| j.direction),
+            zero_offset_counts: c.joints.map(|j| j.zero_offset_counts),
+            torque_constant_nm_per_a: c.joints.map(|j| j.torque_constant_nm_per_a),
+            dac_bits: c.dac.bits,
+            dac_full_scale_v: c.dac.full_scale_v,
+            amplifier_a_per_v: c.dac.amplifier_a_per_v,
+        }
+    }
+}
+
+impl CalibrationConfig {
+    pub fn calibration(&self) -> Result<Calibration, String> {
+        let c = Calibration {
+            joints: std::array::from_fn(|i| JointCalibration {
+                counts_per_motor_rev: self.counts_per_motor_rev[i],
+                capstan_ratio: self.capstan_ratio[i],
+                direction: self.direction[i],
+                zero_offset_counts: self.zero_offset_counts[i],
+                torque_constant_nm_per_a: self.torque_constant_nm_per_a[i],
+            }),
+            dac: DacSpec {
+                bits: self.dac_bits,
+                full_scale_v: self.dac_full_scale_v,
+                amplifier_a_per_v: self.amplifier_a_per_v,
+            },
+        };
+        c.validate().map_err(|e| e.to_string())?;
+        Ok(c)
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -51,6 +105,7 @@ impl Default for Config {
             startup_s: 2.0,
             max_stale_cycles: 5,
             telemetry_every: 10,
+            calibration: CalibrationConfig::default(),
         }
     }
 }
@@ -115,6 +170,7 @@ impl Config {
         };
         config.validate().map_err(|e| e.to_string())?;
         crate::validate::set_point(&Vector3::from(self.set_point_m))?;
+        self.calibration.calibration()?;
         Ok(config)
     }
 }

@@ -11,7 +11,6 @@ use steady_daemon::config::Config;
 use steady_daemon::rt::{self, RtConfig};
 use steady_daemon::service;
 use steady_ipc::ServiceNames;
-use steady_model::Calibration;
 
 #[derive(Parser)]
 #[command(
@@ -97,6 +96,7 @@ fn start(cli: Cli) -> Result<(), String> {
         config.telemetry_every = v;
     }
     let controller = config.controller()?;
+    let calibration = config.calibration.calibration()?;
     let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
     let lockstep = cli.clock == ClockArg::Lockstep;
     if cli.no_pacing && !lockstep {
@@ -152,7 +152,7 @@ fn start(cli: Cli) -> Result<(), String> {
                 let cfg = RtConfig {
                     controller,
                     set_point_m,
-                    calibration: Calibration::default(),
+                    calibration,
                     names,
                     lockstep,
                     pacing: !cli.no_pacing,

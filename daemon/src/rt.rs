@@ -95,6 +95,8 @@ pub fn run(
     let mut last_seq = 0u64;
     let mut last_tau = Vector3::zeros();
     let mut last_output = None;
+    // This cycle's figures, for telemetry (0 where not measured, e.g. unpaced runs).
+    let (mut cycle_wake_latency, mut cycle_round_trip) = (0i64, 0i64);
     let mut cycle = 0u64;
     let mut deadline = now_ns() + period_ns;
     let mut last_wake = now_ns();
@@ -118,6 +120,7 @@ pub fn run(
         if cfg.pacing {
             sleep_until_ns(deadline);
             let wake = now_ns();
+            cycle_wake_latency = wake - deadline;
             Timing::record(&mut timing.wake_latency, wake - deadline);
             Timing::record(&mut timing.period, wake - last_wake);
             last_wake = wake;
@@ -172,7 +175,8 @@ pub fn run(
         };
         let t0 = now_ns();
         if last_send > 0 {
-            Timing::record(&mut timing.round_trip, t0 - last_send);
+            cycle_round_trip = t0 - last_send;
+            Timing::record(&mut timing.round_trip, cycle_round_trip);
         }
         st.consecutive_stale = 0;
         st.last_sample_cycle = cycle;
@@ -252,9 +256,9 @@ pub fn run(
                 payload_estimate_kg: controller.payload_estimate_kg(),
                 fault_bits: st.fault_bits,
                 flags,
-                wake_latency_ns: 0,
+                wake_latency_ns: cycle_wake_latency,
                 compute_ns: last_send - t0,
-                round_trip_ns: 0,
+                round_trip_ns: cycle_round_trip,
                 period_ns,
             }));
         }

@@ -26,6 +26,7 @@ fn bad_configuration_is_one_clear_line() {
         ("set_point_m = [0.0, 0.0, 0.5]\n", "out of reach"),
         ("period_us = 10\n", "period_us = 10 is out of range"),
         ("gainz = 3\n", "unknown field"),
+        ("[calibration]\ndirection = [1, 0, -1]\n", "+1 or -1"),
     ];
     for (i, (toml, needle)) in cases.iter().enumerate() {
         let path = dir.join(format!("c{i}.toml"));
