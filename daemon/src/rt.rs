@@ -386,6 +386,7 @@ fn snapshot(
     let gains = c.config().gains;
     let git = c.config().git;
     Snapshot {
+        protocol_version: PROTOCOL_VERSION,
         mode: st.mode as u32,
         flags,
         fault_bits: st.fault_bits,
@@ -407,6 +408,7 @@ fn snapshot(
         t_it_s: git.t_it_s(),
         wake_latency_ns: Timing::summary(&timing.wake_latency),
         compute_ns: Timing::summary(&timing.compute),
+        ..Snapshot::default()
     }
 }
 

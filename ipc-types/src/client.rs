@@ -35,33 +35,30 @@ impl Clients {
     /// Sends a request to the daemon and waits for its answer.
     pub fn daemon(&self, kind: u32, values: [f64; 6]) -> Result<DaemonStatus, BoxError> {
         let pending = self.daemon.send_copy(DaemonRequest::new(kind, values))?;
-        let since = Instant::now();
-        loop {
-            if let Some(r) = pending.receive()? {
-                return Ok(*r.payload());
-            }
-            if since.elapsed() > self.timeout {
-                return Err(format!(
-                    "no answer from steadyd within {} ms: is it running?",
-                    self.timeout.as_millis()
-                )
-                .into());
-            }
-            std::thread::sleep(Duration::from_micros(500));
-        }
+        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
     }
 
     /// Sends a request to the plant and waits for its answer.
     pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, BoxError> {
         let pending = self.plant.send_copy(PlantRequest::new(kind, values))?;
+        self.wait("steady-plant", || {
+            Ok(pending.receive()?.map(|r| *r.payload()))
+        })
+    }
+
+    fn wait<T>(
+        &self,
+        who: &str,
+        mut poll: impl FnMut() -> Result<Option<T>, BoxError>,
+    ) -> Result<T, BoxError> {
         let since = Instant::now();
         loop {
-            if let Some(r) = pending.receive()? {
-                return Ok(*r.payload());
+            if let Some(answer) = poll()? {
+                return Ok(answer);
             }
             if since.elapsed() > self.timeout {
                 return Err(format!(
-                    "no answer from steady-plant within {} ms: is it running?",
+                    "no answer from {who} within {} ms: is it running?",
                     self.timeout.as_millis()
                 )
                 .into());

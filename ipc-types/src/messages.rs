@@ -198,7 +198,7 @@ impl DaemonRequest {
 }
 
 /// Daemon -> client: the answer to every request, with the daemon's state after it.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("steady::DaemonStatus")]
 #[repr(C)]
 pub struct DaemonStatus {

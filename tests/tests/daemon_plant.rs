@@ -76,7 +76,13 @@ fn sigterm_ramps_to_zero_torque_and_exits_zero() {
 #[test]
 fn killing_the_plant_is_detected_as_stale_samples() {
     let _serial = serial();
-    let mut rig = Rig::start("killplant", &["--clock", "free"], &["--clock", "free"]);
+    // Lockstep, paced at 1 kHz: a cycle only counts as stale after a 50 ms wait, so a busy
+    // two-core machine cannot fake a dead plant; the detection logic is the free mode's.
+    let mut rig = Rig::start(
+        "killplant",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
     rig.wait_until(Duration::from_secs(10), |s| s.cycle > 500);
     let before = rig.status();
     assert_eq!(before.fault_bits, 0);
