@@ -1,0 +1,307 @@
+//! `steadyctl demo`: the paper's use in one scripted session against the simulated plant:
+//! hold, learn one 25 g tool, then a second, move the tool by hand with pHRI, hold there,
+//! and track the concave square. Prints progress and a summary, writes a run folder.
+
+use crate::launcher::Launch;
+use serde_json::json;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use steady_ipc::client::Clients;
+use steady_ipc::services;
+use steady_ipc::*;
+use steady_lab::plot::{Figure, Panel, Series, decimate, render_png};
+
+const G: f64 = 9.81;
+
+fn say(json: bool, text: &str) {
+    if !json {
+        println!("{text}");
+    }
+}
+
+fn ok(s: DaemonStatus) -> Result<DaemonStatus, String> {
+    if s.result == RESULT_OK {
+        Ok(s)
+    } else {
+        Err(format!("refused: {}", s.reason.text()))
+    }
+}
+
+pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
+    // A prefix of its own, so a demo never talks to a daemon someone else is running.
+    let prefix = format!("{prefix}-demo-{}", std::process::id());
+    let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let wall = Instant::now();
+    let launch = Launch {
+        prefix: prefix.clone(),
+        clock: "free".into(),
+        daemon_core: Some(1),
+        plant_core: Some(0),
+        config: None,
+        quiet: true,
+    };
+    let children = launch.start()?;
+    let result = session(&names, out, json, wall);
+    children.stop();
+    result
+}
+
+fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Result<(), String> {
+    let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+    let recording = Arc::new(AtomicBool::new(true));
+    let recorder = {
+        let (names, recording) = (names.clone(), Arc::clone(&recording));
+        std::thread::spawn(move || record(&names, &recording))
+    };
+    let d = |kind, v| c.daemon(kind, v).map_err(|e| e.to_string()).and_then(ok);
+    let p = |kind, v: [f64; 6]| -> Result<PlantStatus, String> {
+        let r = c.plant(kind, v).map_err(|e| e.to_string())?;
+        if r.result == RESULT_OK {
+            Ok(r)
+        } else {
+            Err(format!("plant refused: {}", r.reason.text()))
+        }
+    };
+    let wait_for = |what: &str,
+                    limit_s: f64,
+                    done: &dyn Fn(&DaemonStatus) -> bool|
+     -> Result<DaemonStatus, String> {
+        let since = Instant::now();
+        loop {
+            if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6])
+                && s.result == RESULT_OK
+                && done(&s)
+            {
+                return Ok(s);
+            }
+            if since.elapsed().as_secs_f64() > limit_s {
+                return Err(format!("{what}: not reached within {limit_s} s"));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    let pause = |s: f64| std::thread::sleep(Duration::from_secs_f64(s));
+    let estimate_within = |grams: f64| {
+        move |s: &DaemonStatus| (s.payload_estimate_kg * 1e3 - grams).abs() < 0.02 * grams
+    };
+
+    say(
+        json,
+        "1/6 holding the set-point [10, 40, 0] mm with no payload",
+    );
+    wait_for("daemon start", 10.0, &|s| s.cycle > 0)?;
+    pause(3.0);
+    let hold0 = d(daemon_request::STATUS, [0.0; 6])?;
+
+    say(json, "2/6 attaching a 25 g tool; Git learns its weight");
+    p(
+        plant_request::ATTACH_PAYLOAD,
+        [0.025, 0.0, 0.0, 0.0, 0.0, 0.0],
+    )?;
+    let t = Instant::now();
+    let s25 = wait_for("learning 25 g", 15.0, &estimate_within(25.0))?;
+    let learn25_s = t.elapsed().as_secs_f64();
+    say(
+        json,
+        &format!(
+            "    learned {:.1} g in {learn25_s:.1} s",
+            s25.payload_estimate_kg * 1e3
+        ),
+    );
+
+    say(json, "3/6 attaching a second 25 g tool");
+    p(
+        plant_request::ATTACH_PAYLOAD,
+        [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
+    )?;
+    let t = Instant::now();
+    wait_for("learning 50 g", 15.0, &estimate_within(50.0))?;
+    pause(1.0);
+    let s50 = d(daemon_request::STATUS, [0.0; 6])?;
+    let learn50_s = t.elapsed().as_secs_f64();
+    say(
+        json,
+        &format!(
+            "    learned {:.1} g in {learn50_s:.1} s",
+            s50.payload_estimate_kg * 1e3
+        ),
+    );
+
+    say(
+        json,
+        "4/6 pHRI on: a hand moves the tool to [20, 30, 10] mm",
+    );
+    d(daemon_request::PHRI_ON, [0.0; 6])?;
+    p(plant_request::GUIDE, [0.02, 0.03, 0.01, 2.0, 40.0, 0.0])?;
+    pause(2.5);
+
+    say(json, "5/6 pHRI off: holding the new pose");
+    let released = d(daemon_request::PHRI_OFF, [0.0; 6])?;
+    pause(2.0);
+    let held = d(daemon_request::STATUS, [0.0; 6])?;
+    let hold_error_m = dist(&held.x_m, &held.set_point_m);
+    let drift_m = dist(&held.x_m, &released.x_m);
+    say(
+        json,
+        &format!(
+            "    hold error {:.3} mm, {:.3} mm from where it was released",
+            hold_error_m * 1e3,
+            drift_m * 1e3
+        ),
+    );
+
+    say(
+        json,
+        "6/6 tracking the concave square (R = 20 mm, one period of 6.3 s)",
+    );
+    d(daemon_request::SET_POINT, [0.02, 0.02, 0.0, 1.5, 0.0, 0.0])?;
+    pause(2.0);
+    d(
+        daemon_request::TRACK_CONCAVE_SQUARE,
+        [0.02, std::f64::consts::TAU, 0.0, 0.0, 0.0, 0.0],
+    )?;
+    pause(std::f64::consts::TAU);
+    let last = d(daemon_request::HOLD, [0.0; 6])?;
+
+    recording.store(false, Ordering::Relaxed);
+    let telemetry = recorder
+        .join()
+        .map_err(|_| "the recorder thread panicked".to_string())??;
+    write_run(out, &telemetry)?;
+    let summary = json!({
+        "learned_g": {"after_25g": s25.payload_estimate_kg * 1e3, "after_50g": s50.payload_estimate_kg * 1e3},
+        "attached_g": 50.0,
+        "learn_time_s": {"first_25g": learn25_s, "second_25g": learn50_s},
+        "hold_error_mm": {"no_payload": dist(&hold0.x_m, &hold0.set_point_m) * 1e3, "after_phri": hold_error_m * 1e3},
+        "drift_after_release_mm": drift_m * 1e3,
+        "wake_latency_us": {"p50": last.wake_latency_ns[0] as f64 / 1e3, "p99": last.wake_latency_ns[1] as f64 / 1e3, "p999": last.wake_latency_ns[2] as f64 / 1e3, "max": last.wake_latency_ns[3] as f64 / 1e3},
+        "compute_us": {"p50": last.compute_ns[0] as f64 / 1e3, "p99": last.compute_ns[1] as f64 / 1e3, "max": last.compute_ns[3] as f64 / 1e3},
+        "cycles": last.cycle, "overruns": last.overruns, "stale_samples": last.stale_samples,
+        "faults": fault_bits::describe(last.fault_bits),
+        "telemetry_samples": telemetry.len(),
+        "run_folder": out,
+        "wall_s": wall.elapsed().as_secs_f64(),
+    });
+    let path = out.join("summary.json");
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&summary).unwrap_or_default(),
+    )
+    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    if json {
+        println!("{summary}");
+    } else {
+        println!(
+            "summary: learned {:.1} g for 50 g attached ({:+.1} %); hold error {:.3} mm; wake latency p50 {:.0} us p99 {:.0} us; compute p50 {:.1} us; {} cycles, {} overruns; {:.0} s; run folder {}",
+            s50.payload_estimate_kg * 1e3,
+            (s50.payload_estimate_kg * 1e3 / 50.0 - 1.0) * 100.0,
+            hold_error_m * 1e3,
+            last.wake_latency_ns[0] as f64 / 1e3,
+            last.wake_latency_ns[1] as f64 / 1e3,
+            last.compute_ns[0] as f64 / 1e3,
+            last.cycle,
+            last.overruns,
+            wall.elapsed().as_secs_f64(),
+            out.display()
+        );
+    }
+    if last.fault_bits != 0 {
+        return Err(format!(
+            "the daemon reported faults: {}",
+            fault_bits::describe(last.fault_bits).join(", ")
+        ));
+    }
+    let _ = G;
+    Ok(())
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// Collects the daemon's telemetry until told to stop.
+fn record(names: &ServiceNames, recording: &AtomicBool) -> Result<Vec<Telemetry>, String> {
+    let node = services::node("steadyctl-demo-recorder").map_err(|e| e.to_string())?;
+    let sub = services::subscriber(
+        &services::telemetry(&node, names).map_err(|e| e.to_string())?,
+        4096,
+    )
+    .map_err(|e| e.to_string())?;
+    let mut out = Vec::new();
+    while recording.load(Ordering::Relaxed) {
+        while let Some(t) = sub.receive().map_err(|e| e.to_string())? {
+            out.push(*t.payload());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(out)
+}
+
+fn write_run(out: &Path, t: &[Telemetry]) -> Result<(), String> {
+    let mut csv = String::from(
+        "cycle,mode,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,u_x_n,u_y_n,u_z_n,payload_estimate_kg,tau_1_nm,tau_2_nm,tau_3_nm,fault_bits\n",
+    );
+    for s in t {
+        csv.push_str(&format!(
+            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}\n",
+            s.cycle,
+            s.mode,
+            s.x_m[0],
+            s.x_m[1],
+            s.x_m[2],
+            s.x_d_m[0],
+            s.x_d_m[1],
+            s.x_d_m[2],
+            s.learned_force_n[0],
+            s.learned_force_n[1],
+            s.learned_force_n[2],
+            s.payload_estimate_kg,
+            s.tau_nm[0],
+            s.tau_nm[1],
+            s.tau_nm[2],
+            s.fault_bits
+        ));
+    }
+    let path = out.join("telemetry.csv");
+    std::fs::write(&path, csv).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let time = |s: &Telemetry| s.cycle as f64 * 1e-3;
+    let series = |label: &str, color: usize, dashed: bool, f: &dyn Fn(&Telemetry) -> f64| {
+        let points: Vec<(f64, f64)> = t.iter().map(|s| (time(s), f(s))).collect();
+        Series {
+            label: label.into(),
+            points: decimate(&points, 3000),
+            color,
+            dashed,
+        }
+    };
+    let axis = |i: usize, name: &str| Panel {
+        title: format!("{name} position"),
+        x_label: "t [s]".into(),
+        y_label: format!("{name} [m]"),
+        series: vec![
+            series(&format!("{name}_d"), 7, true, &|s| s.x_d_m[i]),
+            series(name, i, false, &|s| s.x_m[i]),
+        ],
+    };
+    let figure = Figure {
+        title: "steadyctl demo: hold, learn 25 g + 25 g, pHRI move, hold, track".into(),
+        cols: 2,
+        panels: vec![
+            axis(0, "x"),
+            axis(1, "y"),
+            axis(2, "z"),
+            Panel {
+                title: "payload estimate".into(),
+                x_label: "t [s]".into(),
+                y_label: "u_y / g [g]".into(),
+                series: vec![series("estimate", 0, false, &|s| {
+                    s.payload_estimate_kg * 1e3
+                })],
+            },
+        ],
+    };
+    render_png(&figure, &out.join("demo.png")).map_err(|e| e.to_string())
+}

@@ -1,0 +1,111 @@
+//! `steadyctl up`: the plant and the daemon as supervised child processes.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// A binary of the workspace: next to steadyctl's own executable, else on PATH.
+pub fn binary(name: &str) -> PathBuf {
+    std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(|d| d.join(name)))
+        .filter(|p| p.exists())
+        .unwrap_or_else(|| PathBuf::from(name))
+}
+
+pub struct Launch {
+    pub prefix: String,
+    pub clock: String,
+    pub daemon_core: Option<usize>,
+    pub plant_core: Option<usize>,
+    pub config: Option<PathBuf>,
+    pub quiet: bool,
+}
+
+pub struct Children {
+    pub plant: Child,
+    pub daemon: Child,
+}
+
+fn spawn(name: &str, args: &[String], quiet: bool) -> Result<Child, String> {
+    let mut cmd = Command::new(binary(name));
+    cmd.args(args).stdout(Stdio::null());
+    if quiet {
+        cmd.stderr(Stdio::null());
+    }
+    cmd.spawn()
+        .map_err(|e| format!("cannot start {name} ({}): {e}", binary(name).display()))
+}
+
+impl Launch {
+    pub fn start(&self) -> Result<Children, String> {
+        let mut plant_args = vec![
+            "sim".into(),
+            "--prefix".into(),
+            self.prefix.clone(),
+            "--clock".into(),
+            self.clock.clone(),
+        ];
+        if let Some(core) = self.plant_core {
+            plant_args.extend(["--core".into(), core.to_string()]);
+        }
+        let mut plant = spawn("steady-plant", &plant_args, self.quiet)?;
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(Some(status)) = plant.try_wait() {
+            return Err(format!("steady-plant exited at once ({status})"));
+        }
+        let mut daemon_args = vec![
+            "--prefix".into(),
+            self.prefix.clone(),
+            "--clock".into(),
+            self.clock.clone(),
+        ];
+        if let Some(core) = self.daemon_core {
+            daemon_args.extend(["--core".into(), core.to_string()]);
+        }
+        if let Some(config) = &self.config {
+            daemon_args.extend(["--config".into(), config.display().to_string()]);
+        }
+        let daemon = match spawn("steadyd", &daemon_args, self.quiet) {
+            Ok(d) => d,
+            Err(e) => {
+                let _ = plant.kill();
+                let _ = plant.wait();
+                return Err(e);
+            }
+        };
+        Ok(Children { plant, daemon })
+    }
+}
+
+impl Children {
+    /// SIGTERM both (the daemon first, so it ramps to zero while the plant still listens),
+    /// then reap them.
+    pub fn stop(mut self) {
+        for child in [&mut self.daemon, &mut self.plant] {
+            // SAFETY: kill(2) on our own child.
+            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+            for _ in 0..300 {
+                if child.try_wait().ok().flatten().is_some() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+
+    /// Which child died, and how, if one did.
+    pub fn died(&mut self) -> Option<String> {
+        for (name, child) in [
+            ("steadyd", &mut self.daemon),
+            ("steady-plant", &mut self.plant),
+        ] {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some(format!("{name} exited: {status}"));
+            }
+        }
+        None
+    }
+}

@@ -1,0 +1,373 @@
+mod demo;
+mod launcher;
+mod status;
+mod tools;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use steady_ipc::client::Clients;
+use steady_ipc::{
+    DaemonStatus, RESULT_OK, ServiceNames, daemon_request as dr, plant_request as pr,
+};
+
+#[derive(Parser)]
+#[command(
+    name = "steadyctl",
+    version,
+    about = "Talk to steadyd and the simulated plant"
+)]
+struct Cli {
+    #[arg(long, global = true, default_value = steady_ipc::DEFAULT_PREFIX)]
+    prefix: String,
+    /// Print one JSON object.
+    #[arg(long, global = true)]
+    json: bool,
+    /// How long to wait for an answer, ms.
+    #[arg(long, global = true, default_value_t = 2000)]
+    timeout_ms: u64,
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Trajectory {
+    ConcaveSquare,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Mode, pHRI, set-point, position, learned force, faults, timing.
+    Status,
+    /// pHRI on (move the tool by hand) or off (hold where it is).
+    Phri { state: OnOff },
+    /// Hold the current pose.
+    Hold,
+    /// Move the set-point, smoothly over --over seconds.
+    Setpoint {
+        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        x: [f64; 3],
+        #[arg(long, default_value_t = 1.0)]
+        over: f64,
+    },
+    /// Track a trajectory.
+    Track {
+        trajectory: Trajectory,
+        #[arg(long, default_value_t = 0.02)]
+        radius: f64,
+        #[arg(long, default_value_t = std::f64::consts::TAU)]
+        period: f64,
+    },
+    /// Learning on|off|reset, or save/load the learned term of a tool.
+    Learn {
+        action: String,
+        name: Option<String>,
+    },
+    /// Change gains: km=V dm=V eta=V gamma=V t_it=V.
+    Set { assignments: Vec<String> },
+    /// Simulation: attach KG (total payload) or detach.
+    Payload {
+        action: String,
+        #[arg(allow_hyphen_values = true)]
+        kg: Option<f64>,
+    },
+    /// Simulation: push the tool with a force (N) for --for seconds.
+    Push {
+        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        force: [f64; 3],
+        #[arg(long = "for", default_value_t = 1.0)]
+        for_s: f64,
+    },
+    /// Launch the simulated plant and steadyd, pinned, and supervise them.
+    Up {
+        #[arg(long, default_value = "sim")]
+        plant: String,
+        #[arg(long, default_value = "free")]
+        clock: String,
+        #[arg(long, default_value_t = 1)]
+        daemon_core: usize,
+        #[arg(long, default_value_t = 0)]
+        plant_core: usize,
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// The scripted session of the paper's use, with a summary and a run folder.
+    Demo {
+        #[arg(long, default_value = "runs/demo")]
+        out: PathBuf,
+    },
+}
+
+fn parse_vector(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    if v.len() != 3 {
+        return Err(format!("'{s}' needs three comma-separated numbers"));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => {
+            let _ = e.print();
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.to_string();
+            eprintln!(
+                "steadyctl: {}",
+                text.lines()
+                    .next()
+                    .unwrap_or("invalid arguments")
+                    .trim_start_matches("error: ")
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("steadyctl: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn connect(cli: &Cli) -> Result<Clients, String> {
+    let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
+    Clients::new(&names, Duration::from_millis(cli.timeout_ms)).map_err(|e| e.to_string())
+}
+
+/// Prints the daemon's answer; a rejection is the error.
+fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), String> {
+    if s.result != RESULT_OK {
+        return Err(format!("refused: {}", s.reason.text()));
+    }
+    if cli.json {
+        println!("{}", status::to_json(&s));
+    } else if done.is_empty() {
+        println!("{}", status::to_text(&s));
+    } else {
+        println!("{done}");
+    }
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    let nan = f64::NAN;
+    match &cli.command {
+        Cmd::Up {
+            plant,
+            clock,
+            daemon_core,
+            plant_core,
+            config,
+        } => {
+            if plant != "sim" {
+                return Err(format!("--plant {plant}: only 'sim' exists yet"));
+            }
+            if clock != "free" && clock != "lockstep" {
+                return Err(format!("--clock {clock}: use free or lockstep"));
+            }
+            return up(&cli, clock, *daemon_core, *plant_core, config.clone());
+        }
+        Cmd::Demo { out } => return demo::run(&cli.prefix, out, cli.json),
+        _ => {}
+    }
+    let c = connect(&cli)?;
+    let daemon = |kind, v| c.daemon(kind, v).map_err(|e| e.to_string());
+    match &cli.command {
+        Cmd::Status => report(&cli, daemon(dr::STATUS, [0.0; 6])?, ""),
+        Cmd::Phri { state: OnOff::On } => report(
+            &cli,
+            daemon(dr::PHRI_ON, [0.0; 6])?,
+            "pHRI on: move the tool by hand",
+        ),
+        Cmd::Phri { state: OnOff::Off } => report(
+            &cli,
+            daemon(dr::PHRI_OFF, [0.0; 6])?,
+            "pHRI off: holding the pose at the switch",
+        ),
+        Cmd::Hold => report(
+            &cli,
+            daemon(dr::HOLD, [0.0; 6])?,
+            "holding the current pose",
+        ),
+        Cmd::Setpoint { x, over } => report(
+            &cli,
+            daemon(dr::SET_POINT, [x[0], x[1], x[2], *over, 0.0, 0.0])?,
+            "set-point moving",
+        ),
+        Cmd::Track {
+            trajectory: Trajectory::ConcaveSquare,
+            radius,
+            period,
+        } => report(
+            &cli,
+            daemon(
+                dr::TRACK_CONCAVE_SQUARE,
+                [*radius, *period, 0.0, 0.0, 0.0, 0.0],
+            )?,
+            "tracking the concave square",
+        ),
+        Cmd::Learn { action, name } => match (action.as_str(), name) {
+            ("on", None) => report(&cli, daemon(dr::LEARN_ON, [0.0; 6])?, "learning on"),
+            ("off", None) => report(
+                &cli,
+                daemon(dr::LEARN_OFF, [0.0; 6])?,
+                "learning off: u frozen",
+            ),
+            ("reset", None) => report(
+                &cli,
+                daemon(dr::LEARN_RESET, [0.0; 6])?,
+                "learned force reset to zero",
+            ),
+            ("save", Some(n)) => {
+                let s = daemon(dr::STATUS, [0.0; 6])?;
+                let path = tools::save(n, s.learned_force_n)?;
+                if cli.json {
+                    println!(
+                        "{}",
+                        json!({"saved": n, "path": path, "learned_force_n": s.learned_force_n})
+                    );
+                } else {
+                    println!(
+                        "saved tool '{n}' (u_y {:.4} N) to {}",
+                        s.learned_force_n[1],
+                        path.display()
+                    );
+                }
+                Ok(())
+            }
+            ("load", Some(n)) => {
+                let u = tools::load(n)?;
+                report(
+                    &cli,
+                    daemon(dr::LEARN_LOAD, [u[0], u[1], u[2], 0.0, 0.0, 0.0])?,
+                    &format!("loaded tool '{n}' (u_y {:.4} N)", u[1]),
+                )
+            }
+            (a, _) => Err(format!(
+                "learn {a}: use on, off, reset, save NAME or load NAME"
+            )),
+        },
+        Cmd::Set { assignments } => {
+            let mut v = [nan; 6];
+            if assignments.is_empty() {
+                return Err("set needs km=V, dm=V, eta=V, gamma=V or t_it=V".into());
+            }
+            for a in assignments {
+                let (k, x) = a.split_once('=').ok_or(format!("'{a}' is not key=value"))?;
+                let x: f64 = x.parse().map_err(|_| format!("'{x}' is not a number"))?;
+                let slot = match k {
+                    "km" => 0,
+                    "dm" => 1,
+                    "eta" => 2,
+                    "gamma" => 3,
+                    "t_it" => 4,
+                    other => {
+                        return Err(format!(
+                            "unknown gain '{other}': use km, dm, eta, gamma, t_it"
+                        ));
+                    }
+                };
+                v[slot] = x;
+            }
+            report(
+                &cli,
+                daemon(dr::SET_GAINS, v)?,
+                "gains applied at the next cycle",
+            )
+        }
+        Cmd::Payload { action, kg } => {
+            let request = match (action.as_str(), kg) {
+                ("attach", Some(kg)) => (pr::ATTACH_PAYLOAD, [*kg, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                ("detach", None) => (pr::DETACH_PAYLOAD, [0.0; 6]),
+                (a, _) => return Err(format!("payload {a}: use 'attach KG' or 'detach'")),
+            };
+            plant(&cli, &c, request)
+        }
+        Cmd::Push { force, for_s } => plant(
+            &cli,
+            &c,
+            (pr::PUSH, [force[0], force[1], force[2], *for_s, 0.0, 0.0]),
+        ),
+        Cmd::Up { .. } | Cmd::Demo { .. } => unreachable!("handled above"),
+    }
+}
+
+/// Simulation events go to the plant, and only to a simulated one.
+fn plant(cli: &Cli, c: &Clients, (kind, values): (u32, [f64; 6])) -> Result<(), String> {
+    let s = c.plant(pr::STATUS, [0.0; 6]).map_err(|e| e.to_string())?;
+    if s.backend != 1 {
+        return Err("the plant is hardware: payloads and pushes exist only in simulation".into());
+    }
+    let r = c.plant(kind, values).map_err(|e| e.to_string())?;
+    if r.result != RESULT_OK {
+        return Err(format!("refused: {}", r.reason.text()));
+    }
+    if cli.json {
+        println!(
+            "{}",
+            json!({"ok": true, "payload_kg": r.payload_kg, "x_m": r.x_m})
+        );
+    } else {
+        println!("done: payload {:.1} g", r.payload_kg * 1e3);
+    }
+    Ok(())
+}
+
+fn up(
+    cli: &Cli,
+    clock: &str,
+    daemon_core: usize,
+    plant_core: usize,
+    config: Option<PathBuf>,
+) -> Result<(), String> {
+    ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(s, std::sync::Arc::clone(&stop)).map_err(|e| e.to_string())?;
+    }
+    let launch = launcher::Launch {
+        prefix: cli.prefix.clone(),
+        clock: clock.into(),
+        daemon_core: Some(daemon_core),
+        plant_core: Some(plant_core),
+        config,
+        quiet: false,
+    };
+    let mut children = launch.start()?;
+    eprintln!(
+        "steadyctl: plant and daemon up under prefix '{}'; Ctrl-C stops both",
+        cli.prefix
+    );
+    loop {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            children.stop();
+            eprintln!("steadyctl: stopped both");
+            return Ok(());
+        }
+        if let Some(why) = children.died() {
+            children.stop();
+            return Err(format!("{why}; stopped the other"));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -1,0 +1,100 @@
+//! The daemon's status as a person and as a machine read it.
+
+use serde_json::{Value, json};
+use steady_ipc::{DaemonStatus, Mode, fault_bits, status_flags};
+
+pub fn mode_name(s: &DaemonStatus) -> &'static str {
+    Mode::from_u32(s.mode).map_or("unknown", Mode::name)
+}
+
+fn norm(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+pub fn to_json(s: &DaemonStatus) -> Value {
+    json!({
+        "mode": mode_name(s),
+        "phri_enabled": s.flags & status_flags::PHRI_ENABLED != 0,
+        "learning_enabled": s.flags & status_flags::LEARNING_ENABLED != 0,
+        "lockstep": s.flags & status_flags::LOCKSTEP != 0,
+        "sched_fifo": s.flags & status_flags::SCHED_FIFO != 0,
+        "set_point_m": s.set_point_m,
+        "x_m": s.x_m,
+        "x_d_m": s.x_d_m,
+        "error_m": norm(&s.x_d_m, &s.x_m),
+        "learned_force_n": s.learned_force_n,
+        "payload_estimate_g": s.payload_estimate_kg * 1e3,
+        "fault_bits": s.fault_bits,
+        "faults": fault_bits::describe(s.fault_bits),
+        "cycle": s.cycle,
+        "overruns": s.overruns,
+        "stale_samples": s.stale_samples,
+        "rejected_messages": s.rejected_messages,
+        "gains": {"km": s.stiffness_n_per_m, "dm": s.damping_n_s_per_m, "eta": s.eta, "gamma": s.gamma, "t_it": s.t_it_s},
+        "wake_latency_ns": {"p50": s.wake_latency_ns[0], "p99": s.wake_latency_ns[1], "p999": s.wake_latency_ns[2], "max": s.wake_latency_ns[3]},
+        "compute_ns": {"p50": s.compute_ns[0], "p99": s.compute_ns[1], "p999": s.compute_ns[2], "max": s.compute_ns[3]},
+    })
+}
+
+pub fn to_text(s: &DaemonStatus) -> String {
+    let v3 =
+        |a: &[f64; 3], k: f64| format!("[{:8.3}, {:8.3}, {:8.3}]", a[0] * k, a[1] * k, a[2] * k);
+    let faults = fault_bits::describe(s.fault_bits);
+    format!(
+        "mode        {}{}\n\
+         pHRI        {}\n\
+         learning    {}\n\
+         set-point   {} mm\n\
+         x           {} mm\n\
+         x_d         {} mm (error {:.3} mm)\n\
+         learned u   {} N  payload estimate {:.1} g\n\
+         gains       Km {} N/m  Dm {} N s/m  eta {}  gamma {}  T_it {} s\n\
+         faults      {}\n\
+         cycles      {}  overruns {}  stale samples {}  rejected messages {}\n\
+         wake        p50 {:.1} us  p99 {:.1} us  p99.9 {:.1} us  max {:.1} us\n\
+         compute     p50 {:.1} us  p99 {:.1} us  max {:.1} us",
+        mode_name(s),
+        if s.flags & status_flags::LOCKSTEP != 0 {
+            " (lockstep)"
+        } else {
+            ""
+        },
+        if s.flags & status_flags::PHRI_ENABLED != 0 {
+            "on"
+        } else {
+            "off"
+        },
+        if s.flags & status_flags::LEARNING_ENABLED != 0 {
+            "on"
+        } else {
+            "off"
+        },
+        v3(&s.set_point_m, 1e3),
+        v3(&s.x_m, 1e3),
+        v3(&s.x_d_m, 1e3),
+        norm(&s.x_d_m, &s.x_m) * 1e3,
+        v3(&s.learned_force_n, 1.0),
+        s.payload_estimate_kg * 1e3,
+        s.stiffness_n_per_m,
+        s.damping_n_s_per_m,
+        s.eta,
+        s.gamma,
+        s.t_it_s,
+        if faults.is_empty() {
+            "none".to_string()
+        } else {
+            faults.join(", ")
+        },
+        s.cycle,
+        s.overruns,
+        s.stale_samples,
+        s.rejected_messages,
+        s.wake_latency_ns[0] as f64 / 1e3,
+        s.wake_latency_ns[1] as f64 / 1e3,
+        s.wake_latency_ns[2] as f64 / 1e3,
+        s.wake_latency_ns[3] as f64 / 1e3,
+        s.compute_ns[0] as f64 / 1e3,
+        s.compute_ns[1] as f64 / 1e3,
+        s.compute_ns[3] as f64 / 1e3,
+    )
+}
