@@ -239,6 +239,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 "learned force reset to zero",
             ),
             ("save", Some(n)) => {
+                tools::check_name(n)?;
                 let s = daemon(dr::STATUS, [0.0; 6])?;
                 let path = tools::save(n, s.learned_force_n)?;
                 if cli.json {

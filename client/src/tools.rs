@@ -14,7 +14,7 @@ pub fn dir() -> PathBuf {
     home.join(".local/share/steady/tools")
 }
 
-fn check_name(name: &str) -> Result<(), String> {
+pub fn check_name(name: &str) -> Result<(), String> {
     let ok = !name.is_empty()
         && name.len() <= 64
         && name

@@ -1,0 +1,214 @@
+//! steadyctl against real processes: pHRI, pushes, payload learning, tools, the demo.
+
+use std::process::Command;
+use std::time::Duration;
+use steady_ipc::*;
+use steady_tests::{Rig, binary};
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn ctl(rig: &Rig, args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(binary("steadyctl"))
+        .args(args)
+        .args(["--prefix", &rig.names.prefix])
+        .env("STEADY_HOME", home())
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn ok(rig: &Rig, args: &[&str]) -> String {
+    let (ok, out, err) = ctl(rig, args);
+    assert!(ok, "steadyctl {args:?}: {err}");
+    out
+}
+
+/// Saved tools go to a folder of this test run, not the user's.
+fn home() -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("steady-home-{}", std::process::id()))
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// A converged hold with 25 g, in lockstep paced at 1 kHz (deterministic and robust).
+fn converged_rig(test: &str) -> Rig {
+    let rig = Rig::start(test, &["--payload", "0.025"], &["--clock", "lockstep"]);
+    rig.wait_until(Duration::from_secs(30), |s| s.cycle > 8000);
+    rig
+}
+
+#[test]
+fn phri_off_rejects_a_push_and_phri_on_follows_it() {
+    let _s = serial();
+    let rig = converged_rig("ctl-phri");
+    let set_point = rig.status().set_point_m;
+    ok(&rig, &["push", "0.3,0,0", "--for", "0.5"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let during = rig.status();
+    assert!(
+        dist(&during.x_m, &set_point) > 2e-3,
+        "the push moved the tool: {:?}",
+        during.x_m
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    let after = rig.status();
+    assert!(
+        dist(&after.x_m, &set_point) < 0.5e-3,
+        "back within 0.5 mm: {} m",
+        dist(&after.x_m, &set_point)
+    );
+
+    ok(&rig, &["phri", "on"]);
+    ok(&rig, &["push", "0.3,0,0", "--for", "0.5"]);
+    std::thread::sleep(Duration::from_secs(1));
+    let moved = rig.status();
+    assert!(
+        moved.x_m[0] - set_point[0] > 5e-3,
+        "pHRI on follows the hand: {:?}",
+        moved.x_m
+    );
+
+    // Off latches the pose at the switch: no jump in the next 100 ms.
+    let before = rig.status().x_m;
+    ok(&rig, &["phri", "off"]);
+    let mut peak = 0.0_f64;
+    for _ in 0..10 {
+        peak = peak.max(dist(&rig.status().x_m, &before));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(peak < 0.5e-3, "jump of {peak} m after pHRI off");
+    let held = rig.status();
+    assert!(
+        dist(&held.set_point_m, &before) < 0.5e-3,
+        "x* = {:?}",
+        held.set_point_m
+    );
+}
+
+#[test]
+fn payload_attach_is_learned_and_tools_round_trip() {
+    let _s = serial();
+    let rig = Rig::start("ctl-payload", &[], &["--clock", "lockstep", "--no-pacing"]);
+    rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
+    let out = ok(&rig, &["payload", "attach", "0.1", "--json"]);
+    assert!(out.contains("\"payload_kg\":0.1"), "{out}");
+    // 12 s of control time after the attach: Git at Table I converges in about 5 s.
+    let attached_at = rig.status().cycle;
+    let s = rig.wait_until(Duration::from_secs(60), |s| s.cycle > attached_at + 12_000);
+    assert!(
+        (s.payload_estimate_kg - 0.1).abs() < 0.02 * 0.1,
+        "estimate {} kg",
+        s.payload_estimate_kg
+    );
+    let json: serde_json_lite::Value = serde_json_lite::parse(&ok(&rig, &["status", "--json"]));
+    assert!((json.number("payload_estimate_g") - 100.0).abs() < 2.0);
+
+    // Learning off, so that u changes only by our commands while we look at it.
+    ok(&rig, &["learn", "off"]);
+    let saved = rig.status().learned_force_n[1];
+    ok(&rig, &["learn", "save", "scope-a"]);
+    ok(&rig, &["learn", "reset"]);
+    assert!(rig.status().learned_force_n[1].abs() < 0.05);
+    ok(&rig, &["learn", "load", "scope-a"]);
+    let loaded = rig.status().learned_force_n[1];
+    assert_eq!(loaded, saved, "loaded u_y {loaded}, saved {saved}");
+    assert!(home().join("tools/scope-a.toml").exists());
+    std::fs::remove_dir_all(home()).ok();
+}
+
+#[test]
+fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
+    let _s = serial();
+    let rig = Rig::start("ctl-invalid", &[], &["--clock", "lockstep", "--no-pacing"]);
+    for (args, needle) in [
+        (vec!["setpoint", "0,0,0.5"], "out of reach"),
+        (vec!["set", "km=-3"], "stiffness_n_per_m = -3"),
+        (vec!["set", "t_it=0.0015"], "t_it"),
+        (
+            vec!["track", "concave-square", "--radius", "0.2"],
+            "radius_m = 0.2",
+        ),
+        (vec!["payload", "attach", "5"], "at most 2 kg"),
+        (vec!["push", "50,0,0"], "at most 10 N"),
+        (vec!["phri", "off"], "pHRI is already off"),
+    ] {
+        let (ok, _, err) = ctl(&rig, &args);
+        assert!(!ok, "{args:?} accepted");
+        assert!(err.contains(needle), "{args:?}: '{err}' lacks '{needle}'");
+    }
+    let c = rig.status().cycle;
+    rig.wait_until(Duration::from_secs(5), |s| {
+        s.cycle > c + 500 && s.fault_bits == 0
+    });
+    assert_eq!(Mode::from_u32(rig.status().mode), Some(Mode::Holding));
+}
+
+#[test]
+fn the_demo_runs_to_completion() {
+    let _s = serial();
+    let dir = std::env::temp_dir().join(format!("steady-demo-{}", std::process::id()));
+    let out = Command::new(binary("steadyctl"))
+        .args([
+            "demo",
+            "--json",
+            "--prefix",
+            &format!("d{}", std::process::id()),
+            "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
+    let learned = summary.number("learned_g.after_50g");
+    assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
+    assert!(summary.number("wall_s") < 60.0);
+    for f in ["summary.json", "telemetry.csv", "demo.png"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The few JSON reads these tests need, without a JSON dependency in this crate.
+mod serde_json_lite {
+    pub struct Value(String);
+
+    pub fn parse(text: &str) -> Value {
+        assert!(
+            text.trim_start().starts_with('{'),
+            "not a JSON object: {text}"
+        );
+        Value(text.to_string())
+    }
+
+    impl Value {
+        /// A number by dotted path, e.g. "learned_g.after_50g" (keys are unique here).
+        pub fn number(&self, path: &str) -> f64 {
+            let key = path.rsplit('.').next().unwrap();
+            let at = self
+                .0
+                .find(&format!("\"{key}\":"))
+                .unwrap_or_else(|| panic!("{key} missing in {}", self.0));
+            let rest = self.0[at + key.len() + 3..].trim_start();
+            let end = rest.find([',', '}']).unwrap();
+            rest[..end]
+                .trim()
+                .parse()
+                .unwrap_or_else(|_| panic!("{key} is not a number"))
+        }
+    }
+}
