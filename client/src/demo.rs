@@ -165,6 +165,15 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
     )?;
     pause(std::f64::consts::TAU);
     let last = d(daemon_request::HOLD, [0.0; 6])?;
+    let hlog = std::fs::canonicalize(out)
+        .map_err(|e| e.to_string())?
+        .join("timing.hlog");
+    let stats = c
+        .stats(false, Some(&hlog.display().to_string()))
+        .map_err(|e| e.to_string())?;
+    if stats.result != RESULT_OK {
+        return Err(format!("stats refused: {}", stats.reason.text()));
+    }
 
     recording.store(false, Ordering::Relaxed);
     let telemetry = recorder
@@ -180,6 +189,11 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         "wake_latency_us": {"p50": last.wake_latency_ns[0] as f64 / 1e3, "p99": last.wake_latency_ns[1] as f64 / 1e3, "p999": last.wake_latency_ns[2] as f64 / 1e3, "max": last.wake_latency_ns[3] as f64 / 1e3},
         "compute_us": {"p50": last.compute_ns[0] as f64 / 1e3, "p99": last.compute_ns[1] as f64 / 1e3, "max": last.compute_ns[3] as f64 / 1e3},
         "cycles": last.cycle, "overruns": last.overruns, "stale_samples": last.stale_samples,
+        "histograms": {
+            "wake_latency_us": {"p50": stats.wake_latency.p50 as f64 / 1e3, "p90": stats.wake_latency.p90 as f64 / 1e3, "p99": stats.wake_latency.p99 as f64 / 1e3, "p999": stats.wake_latency.p999 as f64 / 1e3, "max": stats.wake_latency.max as f64 / 1e3, "count": stats.wake_latency.count},
+            "compute_us": {"p50": stats.compute.p50 as f64 / 1e3, "p99": stats.compute.p99 as f64 / 1e3, "max": stats.compute.max as f64 / 1e3, "count": stats.compute.count},
+            "hdr_log": hlog,
+        },
         "faults": fault_bits::describe(last.fault_bits),
         "telemetry_samples": telemetry.len(),
         "run_folder": out,

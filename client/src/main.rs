@@ -86,6 +86,15 @@ enum Cmd {
         #[arg(long = "for", default_value_t = 1.0)]
         for_s: f64,
     },
+    /// The daemon's timing histograms: p50, p90, p99, p99.9, max and counts.
+    Stats {
+        /// Clear the histograms after reading them.
+        #[arg(long)]
+        reset: bool,
+        /// Have the daemon write them to FILE in HdrHistogram's interval-log format.
+        #[arg(long)]
+        hdr: Option<PathBuf>,
+    },
     /// Launch the simulated plant and steadyd, pinned, and supervise them.
     Up {
         #[arg(long, default_value = "sim")]
@@ -309,7 +318,73 @@ fn run(cli: Cli) -> Result<(), String> {
             &c,
             (pr::PUSH, [force[0], force[1], force[2], *for_s, 0.0, 0.0]),
         ),
+        Cmd::Stats { reset, hdr } => {
+            // The daemon writes the file, so give it an absolute path.
+            let hdr = match hdr {
+                Some(p) if p.is_absolute() => Some(p.clone()),
+                Some(p) => Some(std::env::current_dir().map_err(|e| e.to_string())?.join(p)),
+                None => None,
+            };
+            let path = hdr.as_ref().map(|p| p.display().to_string());
+            if path.as_ref().is_some_and(|p| p.len() > 119) {
+                return Err("--hdr path is longer than 119 bytes".into());
+            }
+            let st = c
+                .stats(*reset, path.as_deref())
+                .map_err(|e| e.to_string())?;
+            if st.result != RESULT_OK {
+                return Err(format!("refused: {}", st.reason.text()));
+            }
+            print_stats(&cli, &st, path.as_deref());
+            Ok(())
+        }
         Cmd::Up { .. } | Cmd::Demo { .. } => unreachable!("handled above"),
+    }
+}
+
+fn print_stats(cli: &Cli, s: &steady_ipc::DaemonStats, hdr: Option<&str>) {
+    let figures = [
+        ("wake_latency", &s.wake_latency),
+        ("compute", &s.compute),
+        ("round_trip", &s.round_trip),
+        ("period", &s.period),
+    ];
+    if cli.json {
+        let mut obj = serde_json::Map::new();
+        for (name, p) in figures {
+            obj.insert(name.into(), json!({"count": p.count, "p50_ns": p.p50, "p90_ns": p.p90, "p99_ns": p.p99, "p999_ns": p.p999, "p9999_ns": p.p9999, "max_ns": p.max}));
+        }
+        obj.insert("cycles".into(), json!(s.cycles));
+        obj.insert("overruns".into(), json!(s.overruns));
+        obj.insert("stale_samples".into(), json!(s.stale_samples));
+        obj.insert("dropped_records".into(), json!(s.dropped_records));
+        obj.insert("hdr_file".into(), json!(hdr));
+        println!("{}", serde_json::Value::Object(obj));
+        return;
+    }
+    println!(
+        "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+        "figure [us]", "count", "p50", "p90", "p99", "p99.9", "max"
+    );
+    for (name, p) in figures {
+        let us = |v: i64| format!("{:.1}", v as f64 / 1e3);
+        println!(
+            "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            name,
+            p.count,
+            us(p.p50),
+            us(p.p90),
+            us(p.p99),
+            us(p.p999),
+            us(p.max)
+        );
+    }
+    println!(
+        "cycles {}, overruns {}, stale samples {}",
+        s.cycles, s.overruns, s.stale_samples
+    );
+    if let Some(h) = hdr {
+        println!("histograms written to {h}");
     }
 }
 

@@ -112,13 +112,16 @@ fn start(cli: Cli) -> Result<(), String> {
     let rt_done = Arc::new(AtomicBool::new(false));
     let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(64);
     let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
+    // Ten seconds of cycle timings: the service thread drains it every millisecond.
+    let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
 
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
         std::thread::Builder::new()
             .name("steadyd-service".into())
             .spawn(move || {
-                service::run(names, cmd_tx, out_rx, stop, rt_done).map_err(|e| e.to_string())
+                service::run(names, cmd_tx, out_rx, timing_rx, stop, rt_done)
+                    .map_err(|e| e.to_string())
             })
             .map_err(|e| e.to_string())?
     };
@@ -162,7 +165,7 @@ fn start(cli: Cli) -> Result<(), String> {
                     ramp_cycles: 200,
                     sched_fifo,
                 };
-                rt::run(cfg, cmd_rx, out_tx, stop).map_err(|e| e.to_string())
+                rt::run(cfg, cmd_rx, out_tx, timing_tx, stop).map_err(|e| e.to_string())
             })
             .map_err(|e| e.to_string())?
     };

@@ -5,7 +5,7 @@
 
 use crate::alloc_count::thread_allocations;
 use crate::command::{Command, Envelope, Reply};
-use crate::snapshot::{Outbound, Snapshot};
+use crate::snapshot::{CycleTiming, Outbound, Snapshot};
 use crate::timing::Timing;
 use nalgebra::Vector3;
 use std::sync::Arc;
@@ -65,8 +65,10 @@ pub fn run(
     cfg: RtConfig,
     mut commands: rtrb::Consumer<Envelope>,
     mut out: rtrb::Producer<Outbound>,
+    mut timings: rtrb::Producer<CycleTiming>,
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, BoxError> {
+    let mut dropped_timings = 0u64;
     // Ports are created on the thread that uses them (ipc::Service ports are not Send).
     let node = services::node("steadyd-rt")?;
     let encoder = services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?;
@@ -96,7 +98,7 @@ pub fn run(
     let mut last_tau = Vector3::zeros();
     let mut last_output = None;
     // This cycle's figures, for telemetry (0 where not measured, e.g. unpaced runs).
-    let (mut cycle_wake_latency, mut cycle_round_trip) = (0i64, 0i64);
+    let (mut cycle_wake_latency, mut cycle_round_trip, mut cycle_period) = (0i64, 0i64, 0i64);
     let mut cycle = 0u64;
     let mut deadline = now_ns() + period_ns;
     let mut last_wake = now_ns();
@@ -121,6 +123,7 @@ pub fn run(
             sleep_until_ns(deadline);
             let wake = now_ns();
             cycle_wake_latency = wake - deadline;
+            cycle_period = wake - last_wake;
             Timing::record(&mut timing.wake_latency, wake - deadline);
             Timing::record(&mut timing.period, wake - last_wake);
             last_wake = wake;
@@ -273,6 +276,16 @@ pub fn run(
             )));
         }
         last_output = Some(output);
+        let record = CycleTiming {
+            wake_latency_ns: cycle_wake_latency,
+            compute_ns: last_send - t0,
+            round_trip_ns: cycle_round_trip,
+            period_ns: cycle_period,
+            dropped: dropped_timings,
+        };
+        if timings.push(record).is_err() {
+            dropped_timings += 1;
+        }
     }
     let _ = out.push(Outbound::Snapshot(Snapshot {
         cycle,

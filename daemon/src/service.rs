@@ -20,6 +20,7 @@ pub fn run(
     names: ServiceNames,
     mut commands: rtrb::Producer<Envelope>,
     mut inbound: rtrb::Consumer<Outbound>,
+    mut timings: rtrb::Consumer<crate::snapshot::CycleTiming>,
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
 ) -> Result<(), BoxError> {
@@ -28,6 +29,10 @@ pub fn run(
         .server_builder()
         .create()?;
     let telemetry = services::publisher(&services::telemetry(&node, &names)?)?;
+    let stats_server = services::daemon_stats(&node, &names)?
+        .server_builder()
+        .create()?;
+    let mut stats = crate::stats::Stats::default();
     let mut latest = Snapshot::default();
     let mut next_id = 1u64;
     let mut rejected = 0u64;
@@ -52,6 +57,45 @@ pub fn run(
 
     while !rt_done.load(Ordering::Relaxed) {
         drain(&mut inbound, &mut latest, None)?;
+        while let Ok(record) = timings.pop() {
+            stats.record(&record);
+        }
+        while let Some(request) = stats_server.receive()? {
+            let r = *request.payload();
+            let mut reply = DaemonStats {
+                protocol_version: PROTOCOL_VERSION,
+                cycles: latest.cycle,
+                overruns: latest.overruns,
+                stale_samples: latest.stale_samples,
+                dropped_records: stats.dropped,
+                ..DaemonStats::default()
+            };
+            [
+                reply.wake_latency,
+                reply.compute,
+                reply.round_trip,
+                reply.period,
+            ] = stats.percentiles();
+            let path = r.hdr_path.text();
+            let outcome = if r.protocol_version != PROTOCOL_VERSION {
+                rejected += 1;
+                Err(format!(
+                    "protocol_version {} is not {PROTOCOL_VERSION}",
+                    r.protocol_version
+                ))
+            } else if path.is_empty() {
+                Ok(())
+            } else {
+                stats.write_hdr(&path)
+            };
+            if let Err(e) = outcome {
+                reply.result = RESULT_REJECTED;
+                reply.reason = Reason::new(&e);
+            } else if r.reset != 0 {
+                stats.reset();
+            }
+            request.send_copy(reply)?;
+        }
         while let Some(request) = server.receive()? {
             let r = *request.payload();
             let result = match parse(&r, &latest) {

@@ -12,6 +12,7 @@ pub struct Clients {
     _node: Node<Ipc>,
     daemon: IoxClient<Ipc, DaemonRequest, (), DaemonStatus, ()>,
     plant: IoxClient<Ipc, PlantRequest, (), PlantStatus, ()>,
+    stats: IoxClient<Ipc, StatsRequest, (), DaemonStats, ()>,
     timeout: Duration,
 }
 
@@ -24,10 +25,14 @@ impl Clients {
         let plant = services::plant_command(&node, names)?
             .client_builder()
             .create()?;
+        let stats = services::daemon_stats(&node, names)?
+            .client_builder()
+            .create()?;
         Ok(Self {
             _node: node,
             daemon,
             plant,
+            stats,
             timeout,
         })
     }
@@ -44,6 +49,18 @@ impl Clients {
         self.wait("steady-plant", || {
             Ok(pending.receive()?.map(|r| *r.payload()))
         })
+    }
+
+    /// The daemon's timing histograms; `reset` clears them after answering; `hdr_path`
+    /// asks the daemon to write them as an HdrHistogram interval log.
+    pub fn stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<DaemonStats, BoxError> {
+        let request = StatsRequest {
+            protocol_version: crate::PROTOCOL_VERSION,
+            reset: reset as u32,
+            hdr_path: crate::Reason::new(hdr_path.unwrap_or("")),
+        };
+        let pending = self.stats.send_copy(request)?;
+        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
     }
 
     fn wait<T>(

@@ -290,3 +290,49 @@ pub struct PlantStatus {
     pub q_rad: [f64; 3],
     pub x_m: [f64; 3],
 }
+
+/// Client -> daemon, on `{prefix}/daemon/stats`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::StatsRequest")]
+#[repr(C)]
+pub struct StatsRequest {
+    pub protocol_version: u32,
+    /// 1: reset the histograms after answering.
+    pub reset: u32,
+    /// If not empty: a file the daemon writes the histograms to, in HdrHistogram's
+    /// interval-log format (NUL-padded UTF-8 path).
+    pub hdr_path: Reason,
+}
+
+/// Percentiles and count of one timing figure, ns.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("steady::Percentiles")]
+#[repr(C)]
+pub struct Percentiles {
+    pub count: u64,
+    pub p50: i64,
+    pub p90: i64,
+    pub p99: i64,
+    pub p999: i64,
+    pub p9999: i64,
+    pub max: i64,
+}
+
+/// Daemon -> client: the timing histograms since start or the last reset.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("steady::DaemonStats")]
+#[repr(C)]
+pub struct DaemonStats {
+    pub protocol_version: u32,
+    pub result: u32,
+    pub reason: Reason,
+    pub cycles: u64,
+    pub overruns: u64,
+    pub stale_samples: u64,
+    /// Cycle records the service thread could not take (its queue was full).
+    pub dropped_records: u64,
+    pub wake_latency: Percentiles,
+    pub compute: Percentiles,
+    pub round_trip: Percentiles,
+    pub period: Percentiles,
+}

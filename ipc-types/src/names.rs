@@ -25,6 +25,8 @@ pub struct ServiceNames {
     pub telemetry: String,
     /// DaemonRequest -> DaemonStatus.
     pub daemon_command: String,
+    /// StatsRequest -> DaemonStats.
+    pub daemon_stats: String,
     /// PlantRequest -> PlantStatus.
     pub plant_command: String,
 }
@@ -52,6 +54,7 @@ impl ServiceNames {
             dac: format!("{prefix}/daemon/dac"),
             telemetry: format!("{prefix}/daemon/telemetry"),
             daemon_command: format!("{prefix}/daemon/command"),
+            daemon_stats: format!("{prefix}/daemon/stats"),
             plant_command: format!("{prefix}/plant/command"),
         })
     }

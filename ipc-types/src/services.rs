@@ -74,6 +74,17 @@ pub fn daemon_command(
         .open_or_create()?)
 }
 
+pub fn daemon_stats(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<ReqResFactory<Ipc, StatsRequest, (), DaemonStats, ()>, BoxError> {
+    Ok(node
+        .service_builder(&names.daemon_stats.as_str().try_into()?)
+        .request_response::<StatsRequest, DaemonStats>()
+        .max_clients(16)
+        .open_or_create()?)
+}
+
 pub fn plant_command(
     node: &Node<Ipc>,
     names: &ServiceNames,

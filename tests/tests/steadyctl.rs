@@ -212,3 +212,50 @@ mod serde_json_lite {
         }
     }
 }
+
+#[test]
+fn stats_report_histograms_write_hdr_logs_and_reset() {
+    let _s = serial();
+    let rig = Rig::start("ctl-stats", &[], &["--clock", "lockstep"]);
+    rig.wait_until(Duration::from_secs(20), |s| s.cycle > 1500);
+    let dir = home();
+    std::fs::create_dir_all(&dir).unwrap();
+    let hlog = dir.join("timing.hlog");
+    let out = ok(&rig, &["stats", "--json", "--hdr", hlog.to_str().unwrap()]);
+    let v = serde_json_lite::parse(&out);
+    let cycles = v.number("cycles");
+    for figure in ["wake_latency", "compute", "round_trip", "period"] {
+        let at = out
+            .find(&format!("\"{figure}\""))
+            .unwrap_or_else(|| panic!("{figure} missing: {out}"));
+        let part = serde_json_lite::parse(&out[at + figure.len() + 3..]);
+        let count = part.number("count");
+        // One record per cycle with a sample; the stats lag the status by under 100 cycles.
+        assert!(
+            count > 0.9 * cycles - 100.0 && count <= cycles + 100.0,
+            "{figure}: {count} records for {cycles} cycles"
+        );
+        assert!(part.number("p50_ns") > 0.0 && part.number("max_ns") >= part.number("p99_ns"));
+    }
+    let log = std::fs::read_to_string(&hlog).unwrap();
+    for tag in [
+        "Tag=wake_latency",
+        "Tag=compute",
+        "Tag=round_trip",
+        "Tag=period",
+    ] {
+        assert!(log.contains(tag), "{tag} missing in the interval log");
+    }
+    ok(&rig, &["stats", "--reset"]);
+    let after = serde_json_lite::parse(&ok(&rig, &["stats", "--json"]));
+    assert!(
+        after.number("count") < 200.0,
+        "reset did not clear the histograms"
+    );
+    let (ok_bad, _, err) = ctl(&rig, &["stats", "--hdr", "/nonexistent-dir/x.hlog"]);
+    assert!(
+        !ok_bad && err.contains("cannot create /nonexistent-dir/x.hlog"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
