@@ -13,6 +13,39 @@ pub fn binary(name: &str) -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(name))
 }
 
+/// Started by `cargo run`? Then build the daemon and the plant in the same profile first,
+/// so `cargo run -p steady-client -- demo` works from a fresh clone. A no-op when they are
+/// up to date.
+pub fn build_siblings_if_under_cargo() -> Result<(), String> {
+    let Some(cargo) = std::env::var_os("CARGO") else {
+        return Ok(());
+    };
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let release = exe
+        .parent()
+        .and_then(|d| d.file_name())
+        .is_some_and(|n| n == "release");
+    let mut cmd = Command::new(cargo);
+    cmd.args([
+        "build",
+        "--quiet",
+        "-p",
+        "steady-daemon",
+        "-p",
+        "steady-plant",
+    ]);
+    if release {
+        cmd.arg("--release");
+    }
+    let status = cmd
+        .status()
+        .map_err(|e| format!("cannot run cargo build: {e}"))?;
+    if !status.success() {
+        return Err("cargo build of steadyd and steady-plant failed".into());
+    }
+    Ok(())
+}
+
 pub struct Launch {
     pub prefix: String,
     pub clock: String,
@@ -39,6 +72,7 @@ fn spawn(name: &str, args: &[String], quiet: bool) -> Result<Child, String> {
 
 impl Launch {
     pub fn start(&self) -> Result<Children, String> {
+        build_siblings_if_under_cargo()?;
         let mut plant_args = vec![
             "sim".into(),
             "--prefix".into(),

@@ -2,6 +2,7 @@ mod demo;
 mod launcher;
 mod status;
 mod tools;
+mod watch;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
@@ -85,6 +86,12 @@ enum Cmd {
         force: [f64; 3],
         #[arg(long = "for", default_value_t = 1.0)]
         for_s: f64,
+    },
+    /// A live terminal view; keys p (pHRI on/off), h (hold), q (quit).
+    Watch {
+        /// Print one frame as text and exit (for scripts and tests).
+        #[arg(long)]
+        once: bool,
     },
     /// The daemon's timing histograms: p50, p90, p99, p99.9, max and counts.
     Stats {
@@ -318,6 +325,17 @@ fn run(cli: Cli) -> Result<(), String> {
             &c,
             (pr::PUSH, [force[0], force[1], force[2], *for_s, 0.0, 0.0]),
         ),
+        Cmd::Watch { once: true } => {
+            print!("{}", watch::snapshot(&c, 110, 16)?);
+            Ok(())
+        }
+        Cmd::Watch { once: false } => {
+            let mut terminal =
+                ratatui::try_init().map_err(|e| format!("cannot open the terminal: {e}"))?;
+            let result = watch::run(&mut terminal, &c);
+            ratatui::restore();
+            result
+        }
         Cmd::Stats { reset, hdr } => {
             // The daemon writes the file, so give it an absolute path.
             let hdr = match hdr {

@@ -16,6 +16,8 @@ fn ctl(rig: &Rig, args: &[&str]) -> (bool, String, String) {
         .args(args)
         .args(["--prefix", &rig.names.prefix])
         .env("STEADY_HOME", home())
+        // Under cargo, steadyctl would first build its sibling binaries; the test has.
+        .env_remove("CARGO")
         .output()
         .unwrap();
     (

@@ -1,0 +1,197 @@
+//! `steadyctl watch`: a live terminal view of the daemon: position against set-point,
+//! learned force and payload estimate, mode, faults, timing. Keys: p toggles pHRI,
+//! h holds, q quits.
+
+use crate::status::mode_name;
+use crossterm::event::{self, Event, KeyCode};
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+use ratatui::layout::{Constraint, Layout};
+use ratatui::style::{Color, Style};
+use ratatui::text::Line;
+use ratatui::widgets::{Block, Borders, Paragraph, Sparkline};
+use std::collections::VecDeque;
+use std::time::Duration;
+use steady_ipc::client::Clients;
+use steady_ipc::{DaemonStatus, daemon_request, fault_bits, status_flags};
+
+const HISTORY: usize = 200;
+
+/// What the view shows: the last status and a history of the position error.
+pub struct View {
+    pub status: Option<DaemonStatus>,
+    pub error_um: VecDeque<u64>,
+    pub message: String,
+}
+
+impl View {
+    pub fn new() -> Self {
+        Self {
+            status: None,
+            error_um: VecDeque::with_capacity(HISTORY),
+            message: "p: pHRI on/off  h: hold  q: quit".into(),
+        }
+    }
+
+    pub fn update(&mut self, s: DaemonStatus) {
+        let e: f64 = (0..3)
+            .map(|i| (s.x_d_m[i] - s.x_m[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if self.error_um.len() == HISTORY {
+            self.error_um.pop_front();
+        }
+        self.error_um.push_back((e * 1e6) as u64);
+        self.status = Some(s);
+    }
+
+    pub fn draw(&self, frame: &mut ratatui::Frame) {
+        let area = frame.area();
+        let rows = Layout::vertical([
+            Constraint::Length(9),
+            Constraint::Min(4),
+            Constraint::Length(1),
+        ])
+        .split(area);
+        let text = match &self.status {
+            None => vec![Line::from("waiting for steadyd...")],
+            Some(s) => {
+                let mm = |a: &[f64; 3]| {
+                    format!(
+                        "[{:8.3} {:8.3} {:8.3}] mm",
+                        a[0] * 1e3,
+                        a[1] * 1e3,
+                        a[2] * 1e3
+                    )
+                };
+                let faults = fault_bits::describe(s.fault_bits);
+                vec![
+                    Line::from(format!(
+                        "mode {}   pHRI {}   learning {}",
+                        mode_name(s),
+                        if s.flags & status_flags::PHRI_ENABLED != 0 {
+                            "ON"
+                        } else {
+                            "off"
+                        },
+                        if s.flags & status_flags::LEARNING_ENABLED != 0 {
+                            "on"
+                        } else {
+                            "off"
+                        }
+                    )),
+                    Line::from(format!("set-point {}", mm(&s.set_point_m))),
+                    Line::from(format!("x         {}", mm(&s.x_m))),
+                    Line::from(format!("x_d       {}", mm(&s.x_d_m))),
+                    Line::from(format!(
+                        "learned u [{:.4} {:.4} {:.4}] N   payload estimate {:.1} g",
+                        s.learned_force_n[0],
+                        s.learned_force_n[1],
+                        s.learned_force_n[2],
+                        s.payload_estimate_kg * 1e3
+                    )),
+                    Line::from(format!(
+                        "faults    {}",
+                        if faults.is_empty() {
+                            "none".into()
+                        } else {
+                            faults.join(", ")
+                        }
+                    ))
+                    .style(if faults.is_empty() {
+                        Style::default()
+                    } else {
+                        Style::default().fg(Color::Red)
+                    }),
+                    Line::from(format!(
+                        "timing    wake p50 {:.1} us p99 {:.1} us max {:.1} us   compute p50 {:.1} us   cycles {}   overruns {}",
+                        s.wake_latency_ns[0] as f64 / 1e3,
+                        s.wake_latency_ns[1] as f64 / 1e3,
+                        s.wake_latency_ns[3] as f64 / 1e3,
+                        s.compute_ns[0] as f64 / 1e3,
+                        s.cycle,
+                        s.overruns
+                    )),
+                ]
+            }
+        };
+        frame.render_widget(
+            Paragraph::new(text).block(Block::default().borders(Borders::ALL).title(" steady ")),
+            rows[0],
+        );
+        let data: Vec<u64> = self.error_um.iter().copied().collect();
+        frame.render_widget(
+            Sparkline::default()
+                .block(
+                    Block::default()
+                        .borders(Borders::ALL)
+                        .title(" |x_d - x| [um] "),
+                )
+                .data(&data),
+            rows[1],
+        );
+        frame.render_widget(Paragraph::new(self.message.as_str()), rows[2]);
+    }
+}
+
+/// Runs the live view until q or Esc.
+pub fn run<B: Backend>(terminal: &mut Terminal<B>, clients: &Clients) -> Result<(), String> {
+    let mut view = View::new();
+    loop {
+        match clients.daemon(daemon_request::STATUS, [0.0; 6]) {
+            Ok(s) => view.update(s),
+            Err(e) => view.message = format!("{e}  (q: quit)"),
+        }
+        terminal.draw(|f| view.draw(f)).map_err(|e| e.to_string())?;
+        if event::poll(Duration::from_millis(100)).map_err(|e| e.to_string())?
+            && let Event::Key(key) = event::read().map_err(|e| e.to_string())?
+        {
+            let request = match key.code {
+                KeyCode::Char('q') | KeyCode::Esc => return Ok(()),
+                KeyCode::Char('p') => {
+                    let on = view
+                        .status
+                        .is_some_and(|s| s.flags & status_flags::PHRI_ENABLED != 0);
+                    Some(if on {
+                        daemon_request::PHRI_OFF
+                    } else {
+                        daemon_request::PHRI_ON
+                    })
+                }
+                KeyCode::Char('h') => Some(daemon_request::HOLD),
+                _ => None,
+            };
+            if let Some(kind) = request {
+                view.message = match clients.daemon(kind, [0.0; 6]) {
+                    Ok(s) if s.result == steady_ipc::RESULT_OK => {
+                        "done  (p: pHRI  h: hold  q: quit)".into()
+                    }
+                    Ok(s) => format!("refused: {}", s.reason.text()),
+                    Err(e) => e.to_string(),
+                };
+            }
+        }
+    }
+}
+
+/// One frame rendered to text (for `watch --once` and the tests).
+pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, String> {
+    let mut view = View::new();
+    view.update(
+        clients
+            .daemon(daemon_request::STATUS, [0.0; 6])
+            .map_err(|e| e.to_string())?,
+    );
+    let mut terminal = Terminal::new(ratatui::backend::TestBackend::new(width, height))
+        .map_err(|e| e.to_string())?;
+    terminal.draw(|f| view.draw(f)).map_err(|e| e.to_string())?;
+    let buffer = terminal.backend().buffer().clone();
+    let mut out = String::new();
+    for y in 0..buffer.area.height {
+        for x in 0..buffer.area.width {
+            out.push_str(buffer[(x, y)].symbol());
+        }
+        out.push('\n');
+    }
+    Ok(out)
+}
