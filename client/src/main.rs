@@ -325,6 +325,7 @@ fn run(cli: Cli) -> Result<(), String> {
             &c,
             (pr::PUSH, [force[0], force[1], force[2], *for_s, 0.0, 0.0]),
         ),
+        Cmd::Watch { once: true } if cli.json => report(&cli, daemon(dr::STATUS, [0.0; 6])?, ""),
         Cmd::Watch { once: true } => {
             print!("{}", watch::snapshot(&c, 110, 16)?);
             Ok(())
