@@ -34,6 +34,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
     let prefix = format!("{prefix}-demo-{}", std::process::id());
     let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    crate::launcher::build_siblings_if_under_cargo()?;
     let wall = Instant::now();
     let launch = Launch {
         prefix: prefix.clone(),

@@ -72,7 +72,6 @@ fn spawn(name: &str, args: &[String], quiet: bool) -> Result<Child, String> {
 
 impl Launch {
     pub fn start(&self) -> Result<Children, String> {
-        build_siblings_if_under_cargo()?;
         let mut plant_args = vec![
             "sim".into(),
             "--prefix".into(),

@@ -170,7 +170,6 @@ pub fn run(
                     &st,
                     cycle,
                     flags,
-                    &timing,
                     o,
                 )));
             }
@@ -271,7 +270,6 @@ pub fn run(
                 &st,
                 cycle,
                 flags,
-                &timing,
                 &output,
             )));
         }
@@ -393,7 +391,6 @@ fn snapshot(
     st: &State,
     cycle: u64,
     flags: u32,
-    timing: &Timing,
     o: &steady_control::ControlOutput,
 ) -> Snapshot {
     let gains = c.config().gains;
@@ -419,8 +416,8 @@ fn snapshot(
         eta: git.eta(),
         gamma: git.gamma(),
         t_it_s: git.t_it_s(),
-        wake_latency_ns: Timing::summary(&timing.wake_latency),
-        compute_ns: Timing::summary(&timing.compute),
+        // Percentiles are read off the service thread's histograms: scanning a histogram
+        // here would cost this thread hundreds of microseconds every few cycles.
         ..Snapshot::default()
     }
 }

@@ -133,6 +133,9 @@ pub fn run(
             // Let one snapshot after the change arrive so the reply shows the new state.
             std::thread::sleep(Duration::from_millis(if result.is_ok() { 25 } else { 0 }));
             drain(&mut inbound, &mut latest, None)?;
+            let [wake, compute, _, _] = stats.percentiles();
+            latest.wake_latency_ns = [wake.p50, wake.p99, wake.p999, wake.max];
+            latest.compute_ns = [compute.p50, compute.p99, compute.p999, compute.max];
             request.send_copy(status(&latest, result, rejected))?;
         }
         std::thread::sleep(Duration::from_millis(1));

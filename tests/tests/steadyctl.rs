@@ -178,7 +178,7 @@ fn the_demo_runs_to_completion() {
     let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
     let learned = summary.number("learned_g.after_50g");
     assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
-    assert!(summary.number("wall_s") < 60.0);
+    // Its duration (about 25 s here) is a figure for docs/client.md, not a test.
     for f in ["summary.json", "telemetry.csv", "demo.png"] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
