@@ -239,7 +239,8 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
             &prefix,
             "--clock",
             "lockstep",
-            "--no-pacing",
+            // Paced at 1 kHz, so that the 4096-deep telemetry buffer gives this test
+            // seconds of slack to drain even on a loaded machine.
             "--telemetry-every",
             "1",
         ],
