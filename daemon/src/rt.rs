@@ -96,6 +96,7 @@ pub fn run(
     let ramp_step = 1.0 / cfg.ramp_cycles.max(1) as f64;
     let mut last_seq = 0u64;
     let mut last_tau = Vector3::zeros();
+    let mut last_codes = [0i32; 3];
     let mut last_output = None;
     // This cycle's figures, for telemetry (0 where not measured, e.g. unpaced runs).
     let (mut cycle_wake_latency, mut cycle_round_trip, mut cycle_period) = (0i64, 0i64, 0i64);
@@ -160,6 +161,13 @@ pub fn run(
                 final_command_zero = true;
                 break;
             }
+            // In lockstep the plant waits for the command answering its sample; if that
+            // one was lost (a port still connecting), send it again.
+            if cfg.lockstep && last_seq > 0 && st.mode != Mode::Fault {
+                let a0 = thread_allocations();
+                send(&dac, last_seq, &last_codes, dac_flags::ENABLE)?;
+                ipc_allocations += thread_allocations() - a0;
+            }
             cycle += 1;
             if cycle.is_multiple_of(20)
                 && let Some(o) = &last_output
@@ -212,6 +220,7 @@ pub fn run(
             last_tau * st.ramp
         };
         let codes = cfg.calibration.dac_from_torque(&tau).codes;
+        last_codes = codes;
         let done = stopping && st.ramp <= 0.0;
         let flags = if done {
             dac_flags::FINAL

@@ -246,18 +246,21 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
         ],
     );
     let mut daemon_tau = vec![None; 5000];
+    // Telemetry comes once per control step, in order; the n-th received is the lab's
+    // sample n. (Cycle numbers also count cycles spent waiting for a sample.) A lost
+    // message would shift everything and fail the comparison below, never pass it.
+    let mut received = 0usize;
     let since = std::time::Instant::now();
-    while daemon_tau.iter().any(Option::is_none) {
+    while received < 5000 {
         assert!(
             since.elapsed() < Duration::from_secs(60),
-            "telemetry incomplete"
+            "telemetry incomplete: {received} of 5000 control steps received"
         );
         while let Some(t) = telemetry.receive().unwrap() {
-            let t = *t.payload();
-            // Cycle k + 1 is the lab's sample k (the lab counts from 0).
-            if (1..=5000).contains(&t.cycle) {
-                daemon_tau[t.cycle as usize - 1] = Some(t.tau_nm);
+            if received < 5000 {
+                daemon_tau[received] = Some(t.payload().tau_nm);
             }
+            received += 1;
         }
         std::thread::sleep(Duration::from_millis(1));
     }
