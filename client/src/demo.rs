@@ -66,6 +66,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
             Err(format!("plant refused: {}", r.reason.text()))
         }
     };
+    let resets = std::cell::Cell::new(0u32);
     let wait_for = |what: &str,
                     limit_s: f64,
                     done: &dyn Fn(&DaemonStatus) -> bool|
@@ -74,9 +75,26 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         loop {
             if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6])
                 && s.result == RESULT_OK
-                && done(&s)
             {
-                return Ok(s);
+                if s.fault_bits != 0 {
+                    // A fault is a real event: say so, reset it once, and go on; a second
+                    // one ends the demo.
+                    let why = fault_bits::describe(s.fault_bits).join(", ");
+                    if resets.get() > 0 {
+                        return Err(format!("{what}: the daemon faulted again ({why})"));
+                    }
+                    resets.set(resets.get() + 1);
+                    say(
+                        json,
+                        &format!("    the daemon faulted ({why}); resetting and continuing"),
+                    );
+                    c.daemon(daemon_request::RESET_FAULT, [0.0; 6])
+                        .map_err(|e| e.to_string())?;
+                    continue;
+                }
+                if done(&s) {
+                    return Ok(s);
+                }
             }
             if since.elapsed().as_secs_f64() > limit_s {
                 return Err(format!("{what}: not reached within {limit_s} s"));
@@ -103,7 +121,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         [0.025, 0.0, 0.0, 0.0, 0.0, 0.0],
     )?;
     let t = Instant::now();
-    let s25 = wait_for("learning 25 g", 15.0, &estimate_within(25.0))?;
+    let s25 = wait_for("learning 25 g", 25.0, &estimate_within(25.0))?;
     let learn25_s = t.elapsed().as_secs_f64();
     say(
         json,
@@ -119,7 +137,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         [0.05, 0.0, 0.0, 0.0, 0.0, 0.0],
     )?;
     let t = Instant::now();
-    wait_for("learning 50 g", 15.0, &estimate_within(50.0))?;
+    wait_for("learning 50 g", 25.0, &estimate_within(50.0))?;
     pause(1.0);
     let s50 = d(daemon_request::STATUS, [0.0; 6])?;
     let learn50_s = t.elapsed().as_secs_f64();
@@ -196,6 +214,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
             "hdr_log": hlog,
         },
         "faults": fault_bits::describe(last.fault_bits),
+        "fault_resets": resets.get(),
         "telemetry_samples": telemetry.len(),
         "run_folder": out,
         "wall_s": wall.elapsed().as_secs_f64(),
