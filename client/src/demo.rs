@@ -14,6 +14,7 @@ use steady_ipc::*;
 use steady_lab::plot::{Figure, Panel, Series, decimate, render_png};
 
 const G: f64 = 9.81;
+const MAX_FAULT_RESETS: u32 = 3;
 
 fn say(json: bool, text: &str) {
     if !json {
@@ -57,7 +58,34 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         let (names, recording) = (names.clone(), Arc::clone(&recording));
         std::thread::spawn(move || record(&names, &recording))
     };
-    let d = |kind, v| c.daemon(kind, v).map_err(|e| e.to_string()).and_then(ok);
+    // A fault on this non-RT host is a real event: it is reported, reset (at most
+    // MAX_FAULT_RESETS times in a demo) and the demo goes on; the summary counts them.
+    let resets = std::cell::Cell::new(0u32);
+    let reset_fault = |s: &DaemonStatus| -> Result<(), String> {
+        let why = fault_bits::describe(s.fault_bits).join(", ");
+        if resets.get() >= MAX_FAULT_RESETS {
+            return Err(format!(
+                "the daemon faulted {} times ({why})",
+                resets.get() + 1
+            ));
+        }
+        resets.set(resets.get() + 1);
+        say(
+            json,
+            &format!("    the daemon faulted ({why}); resetting and continuing"),
+        );
+        c.daemon(daemon_request::RESET_FAULT, [0.0; 6])
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    };
+    let d = |kind, v| -> Result<DaemonStatus, String> {
+        let s = c.daemon(kind, v).map_err(|e| e.to_string())?;
+        if s.result != RESULT_OK && s.fault_bits != 0 {
+            reset_fault(&s)?;
+            return c.daemon(kind, v).map_err(|e| e.to_string()).and_then(ok);
+        }
+        ok(s)
+    };
     let p = |kind, v: [f64; 6]| -> Result<PlantStatus, String> {
         let r = c.plant(kind, v).map_err(|e| e.to_string())?;
         if r.result == RESULT_OK {
@@ -66,7 +94,6 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
             Err(format!("plant refused: {}", r.reason.text()))
         }
     };
-    let resets = std::cell::Cell::new(0u32);
     let wait_for = |what: &str,
                     limit_s: f64,
                     done: &dyn Fn(&DaemonStatus) -> bool|
@@ -77,19 +104,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
                 && s.result == RESULT_OK
             {
                 if s.fault_bits != 0 {
-                    // A fault is a real event: say so, reset it once, and go on; a second
-                    // one ends the demo.
-                    let why = fault_bits::describe(s.fault_bits).join(", ");
-                    if resets.get() > 0 {
-                        return Err(format!("{what}: the daemon faulted again ({why})"));
-                    }
-                    resets.set(resets.get() + 1);
-                    say(
-                        json,
-                        &format!("    the daemon faulted ({why}); resetting and continuing"),
-                    );
-                    c.daemon(daemon_request::RESET_FAULT, [0.0; 6])
-                        .map_err(|e| e.to_string())?;
+                    reset_fault(&s)?;
                     continue;
                 }
                 if done(&s) {
