@@ -43,7 +43,9 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
         daemon_core: Some(1),
         plant_core: Some(0),
         config: None,
+        priority: None,
         quiet: true,
+        log_dir: None,
     };
     let children = launch.start()?;
     let result = session(&names, out, json, wall);
@@ -334,6 +336,7 @@ fn write_run(out: &Path, t: &[Telemetry]) -> Result<(), String> {
             series(&format!("{name}_d"), 7, true, &|s| s.x_d_m[i]),
             series(name, i, false, &|s| s.x_m[i]),
         ],
+        ..Panel::default()
     };
     let figure = Figure {
         title: "steadyctl demo: hold, learn 25 g + 25 g, pHRI move, hold, track".into(),
@@ -349,6 +352,7 @@ fn write_run(out: &Path, t: &[Telemetry]) -> Result<(), String> {
                 series: vec![series("estimate", 0, false, &|s| {
                     s.payload_estimate_kg * 1e3
                 })],
+                ..Panel::default()
             },
         ],
     };

@@ -52,7 +52,11 @@ pub struct Launch {
     pub daemon_core: Option<usize>,
     pub plant_core: Option<usize>,
     pub config: Option<PathBuf>,
+    /// SCHED_FIFO priority for both loops (the daemon's config decides when None).
+    pub priority: Option<i32>,
     pub quiet: bool,
+    /// Write each child's stderr to `<dir>/<name>.log` (overrides `quiet`).
+    pub log_dir: Option<PathBuf>,
 }
 
 pub struct Children {
@@ -60,18 +64,35 @@ pub struct Children {
     pub daemon: Child,
 }
 
-fn spawn(name: &str, args: &[String], quiet: bool) -> Result<Child, String> {
-    let mut cmd = Command::new(binary(name));
-    cmd.args(args).stdout(Stdio::null());
-    if quiet {
-        cmd.stderr(Stdio::null());
-    }
-    cmd.spawn()
-        .map_err(|e| format!("cannot start {name} ({}): {e}", binary(name).display()))
-}
-
 impl Launch {
+    fn spawn(&self, name: &str, args: &[String]) -> Result<Child, String> {
+        let mut cmd = Command::new(binary(name));
+        cmd.args(args).stdout(Stdio::null());
+        if let Some(dir) = &self.log_dir {
+            let path = dir.join(format!("{name}.log"));
+            let file = std::fs::File::create(&path)
+                .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+            cmd.stderr(file);
+        } else if self.quiet {
+            cmd.stderr(Stdio::null());
+        }
+        cmd.spawn()
+            .map_err(|e| format!("cannot start {name} ({}): {e}", binary(name).display()))
+    }
+
     pub fn start(&self) -> Result<Children, String> {
+        let mut plant = self.start_plant()?;
+        match self.start_daemon() {
+            Ok(daemon) => Ok(Children { plant, daemon }),
+            Err(e) => {
+                stop_child(&mut plant);
+                Err(e)
+            }
+        }
+    }
+
+    /// The plant alone, checked to be still running 200 ms later.
+    pub fn start_plant(&self) -> Result<Child, String> {
         let mut plant_args = vec![
             "sim".into(),
             "--prefix".into(),
@@ -82,11 +103,18 @@ impl Launch {
         if let Some(core) = self.plant_core {
             plant_args.extend(["--core".into(), core.to_string()]);
         }
-        let mut plant = spawn("steady-plant", &plant_args, self.quiet)?;
+        if let Some(priority) = self.priority {
+            plant_args.extend(["--priority".into(), priority.to_string()]);
+        }
+        let mut plant = self.spawn("steady-plant", &plant_args)?;
         std::thread::sleep(Duration::from_millis(200));
         if let Ok(Some(status)) = plant.try_wait() {
             return Err(format!("steady-plant exited at once ({status})"));
         }
+        Ok(plant)
+    }
+
+    pub fn start_daemon(&self) -> Result<Child, String> {
         let mut daemon_args = vec![
             "--prefix".into(),
             self.prefix.clone(),
@@ -99,16 +127,25 @@ impl Launch {
         if let Some(config) = &self.config {
             daemon_args.extend(["--config".into(), config.display().to_string()]);
         }
-        let daemon = match spawn("steadyd", &daemon_args, self.quiet) {
-            Ok(d) => d,
-            Err(e) => {
-                let _ = plant.kill();
-                let _ = plant.wait();
-                return Err(e);
-            }
-        };
-        Ok(Children { plant, daemon })
+        if let Some(priority) = self.priority {
+            daemon_args.extend(["--priority".into(), priority.to_string()]);
+        }
+        self.spawn("steadyd", &daemon_args)
     }
+}
+
+/// SIGTERM, up to 3 s to exit, then SIGKILL; always reaped.
+pub fn stop_child(child: &mut Child) {
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    for _ in 0..300 {
+        if child.try_wait().ok().flatten().is_some() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
 }
 
 impl Children {
@@ -116,16 +153,7 @@ impl Children {
     /// then reap them.
     pub fn stop(mut self) {
         for child in [&mut self.daemon, &mut self.plant] {
-            // SAFETY: kill(2) on our own child.
-            unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-            for _ in 0..300 {
-                if child.try_wait().ok().flatten().is_some() {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = child.kill();
-            let _ = child.wait();
+            stop_child(child);
         }
     }
 

@@ -1,3 +1,4 @@
+mod bench;
 mod demo;
 mod launcher;
 mod status;
@@ -93,8 +94,11 @@ enum Cmd {
         #[arg(long)]
         once: bool,
     },
-    /// The daemon's timing histograms: p50, p90, p99, p99.9, max and counts.
+    /// The daemon's (or the plant's) timing histograms: p50 to p99.99, max and counts.
     Stats {
+        /// The plant loop's figures instead of the daemon's.
+        #[arg(long)]
+        plant: bool,
         /// Clear the histograms after reading them.
         #[arg(long)]
         reset: bool,
@@ -114,6 +118,27 @@ enum Cmd {
         plant_core: usize,
         #[arg(long)]
         config: Option<PathBuf>,
+    },
+    /// Timing: steadyd and the plant pinned for --seconds, against the OS limit (a bare
+    /// clock_nanosleep loop on the daemon's core and priority) before and after.
+    Bench {
+        #[arg(long, default_value_t = 30.0)]
+        seconds: f64,
+        /// The bare loop's run before and after, each (default: half of --seconds).
+        #[arg(long)]
+        bare_seconds: Option<f64>,
+        #[arg(long, value_enum, default_value_t = bench::load::LoadKind::None)]
+        load: bench::load::LoadKind,
+        /// Write HdrHistogram logs, percentiles.csv, PNG plots and bench.json here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        daemon_core: usize,
+        #[arg(long, default_value_t = 0)]
+        plant_core: usize,
+        /// SCHED_FIFO priority of the daemon's RT thread, the plant's loop and the bare loop.
+        #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
+        priority: i32,
     },
     /// The scripted session of the paper's use, with a summary and a run folder.
     Demo {
@@ -204,6 +229,27 @@ fn run(cli: Cli) -> Result<(), String> {
             return up(&cli, clock, *daemon_core, *plant_core, config.clone());
         }
         Cmd::Demo { out } => return demo::run(&cli.prefix, out, cli.json),
+        Cmd::Bench {
+            seconds,
+            bare_seconds,
+            load,
+            out,
+            daemon_core,
+            plant_core,
+            priority,
+        } => {
+            return bench::run(&bench::Options {
+                prefix: cli.prefix.clone(),
+                seconds: *seconds,
+                bare_seconds: *bare_seconds,
+                load: *load,
+                out: out.clone(),
+                daemon_core: *daemon_core,
+                plant_core: *plant_core,
+                priority: *priority,
+                json: cli.json,
+            });
+        }
         _ => {}
     }
     let c = connect(&cli)?;
@@ -337,8 +383,8 @@ fn run(cli: Cli) -> Result<(), String> {
             ratatui::restore();
             result
         }
-        Cmd::Stats { reset, hdr } => {
-            // The daemon writes the file, so give it an absolute path.
+        Cmd::Stats { plant, reset, hdr } => {
+            // The other process writes the file, so give it an absolute path.
             let hdr = match hdr {
                 Some(p) if p.is_absolute() => Some(p.clone()),
                 Some(p) => Some(std::env::current_dir().map_err(|e| e.to_string())?.join(p)),
@@ -348,59 +394,64 @@ fn run(cli: Cli) -> Result<(), String> {
             if path.as_ref().is_some_and(|p| p.len() > 119) {
                 return Err("--hdr path is longer than 119 bytes".into());
             }
-            let st = c
-                .stats(*reset, path.as_deref())
-                .map_err(|e| e.to_string())?;
+            let st = if *plant {
+                c.plant_stats(*reset, path.as_deref())
+            } else {
+                c.stats(*reset, path.as_deref())
+            }
+            .map_err(|e| e.to_string())?;
             if st.result != RESULT_OK {
                 return Err(format!("refused: {}", st.reason.text()));
             }
             print_stats(&cli, &st, path.as_deref());
             Ok(())
         }
-        Cmd::Up { .. } | Cmd::Demo { .. } => unreachable!("handled above"),
+        Cmd::Up { .. } | Cmd::Demo { .. } | Cmd::Bench { .. } => unreachable!("handled above"),
     }
 }
 
-fn print_stats(cli: &Cli, s: &steady_ipc::DaemonStats, hdr: Option<&str>) {
+fn print_stats(cli: &Cli, s: &steady_ipc::LoopStats, hdr: Option<&str>) {
     let figures = [
         ("wake_latency", &s.wake_latency),
         ("compute", &s.compute),
+        ("step", &s.step),
         ("round_trip", &s.round_trip),
         ("period", &s.period),
     ];
     if cli.json {
         let mut obj = serde_json::Map::new();
         for (name, p) in figures {
-            obj.insert(name.into(), json!({"count": p.count, "p50_ns": p.p50, "p90_ns": p.p90, "p99_ns": p.p99, "p999_ns": p.p999, "p9999_ns": p.p9999, "max_ns": p.max}));
+            obj.insert(name.into(), bench::report::percentiles_json(p));
         }
         obj.insert("cycles".into(), json!(s.cycles));
         obj.insert("overruns".into(), json!(s.overruns));
-        obj.insert("stale_samples".into(), json!(s.stale_samples));
+        obj.insert("stale_cycles".into(), json!(s.stale_cycles));
         obj.insert("dropped_records".into(), json!(s.dropped_records));
         obj.insert("hdr_file".into(), json!(hdr));
         println!("{}", serde_json::Value::Object(obj));
         return;
     }
     println!(
-        "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
-        "figure [us]", "count", "p50", "p90", "p99", "p99.9", "max"
+        "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+        "figure [us]", "count", "p50", "p90", "p99", "p99.9", "p99.99", "max"
     );
     for (name, p) in figures {
         let us = |v: i64| format!("{:.1}", v as f64 / 1e3);
         println!(
-            "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
             name,
             p.count,
             us(p.p50),
             us(p.p90),
             us(p.p99),
             us(p.p999),
+            us(p.p9999),
             us(p.max)
         );
     }
     println!(
-        "cycles {}, overruns {}, stale samples {}",
-        s.cycles, s.overruns, s.stale_samples
+        "cycles {}, overruns {}, stale cycles {}, dropped records {}",
+        s.cycles, s.overruns, s.stale_cycles, s.dropped_records
     );
     if let Some(h) = hdr {
         println!("histograms written to {h}");
@@ -446,7 +497,9 @@ fn up(
         daemon_core: Some(daemon_core),
         plant_core: Some(plant_core),
         config,
+        priority: None,
         quiet: false,
+        log_dir: None,
     };
     let mut children = launch.start()?;
     eprintln!(

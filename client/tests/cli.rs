@@ -45,6 +45,20 @@ fn bad_arguments_are_one_line() {
         ),
         (vec!["payload", "attach"], "use 'attach KG' or 'detach'"),
         (vec!["status", "--prefix", "a/b"], "'a/b'"),
+        (
+            vec!["bench", "--seconds", "0"],
+            "--seconds 0 is out of range",
+        ),
+        (
+            vec!["bench", "--seconds", "nan"],
+            "--seconds NaN is out of range",
+        ),
+        (
+            vec!["bench", "--daemon-core", "64"],
+            "--daemon-core 64 does not exist",
+        ),
+        (vec!["bench", "--priority", "100"], "100 is not in 1..=99"),
+        (vec!["bench", "--load", "disk"], "disk"),
     ] {
         let (ok, err, _) = steadyctl(&args);
         assert!(!ok, "{args:?} accepted");

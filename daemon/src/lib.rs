@@ -8,6 +8,4 @@ pub mod config;
 pub mod rt;
 pub mod service;
 pub mod snapshot;
-pub mod stats;
-pub mod timing;
 pub mod validate;

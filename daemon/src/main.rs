@@ -179,8 +179,8 @@ fn start(cli: Cli) -> Result<(), String> {
         .map_err(|_| "the service thread panicked".to_string())?;
     let summary = summary?;
     service_result?;
-    let w = steady_daemon::timing::Timing::summary(&summary.timing.wake_latency);
-    let c = steady_daemon::timing::Timing::summary(&summary.timing.compute);
+    let w = steady_ipc::timing::percentiles(&summary.timing.wake_latency);
+    let c = steady_ipc::timing::percentiles(&summary.timing.compute);
     eprintln!(
         "steadyd: RT thread allocations after warm-up: {} in project code, {} inside iceoryx2 calls, over {} cycles",
         summary.project_allocations, summary.ipc_allocations, summary.measured_cycles
@@ -190,11 +190,11 @@ fn start(cli: Cli) -> Result<(), String> {
         summary.cycles,
         summary.overruns,
         summary.stale_samples,
-        w[0],
-        w[1],
-        w[3],
-        c[0],
-        c[1],
+        w.p50,
+        w.p99,
+        w.max,
+        c.p50,
+        c.p99,
         if summary.final_command_zero {
             "zero torque"
         } else {

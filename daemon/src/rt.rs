@@ -5,8 +5,7 @@
 
 use crate::alloc_count::thread_allocations;
 use crate::command::{Command, Envelope, Reply};
-use crate::snapshot::{CycleTiming, Outbound, Snapshot};
-use crate::timing::Timing;
+use crate::snapshot::{Outbound, Snapshot};
 use nalgebra::Vector3;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,6 +14,7 @@ use steady_control::{
 };
 use steady_ipc::rt::{now_ns, sleep_until_ns};
 use steady_ipc::services::{self, BoxError};
+use steady_ipc::timing::{self as timing_hist, CycleRecord, LoopTiming};
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
 
@@ -43,7 +43,7 @@ pub struct RtSummary {
     pub measured_cycles: u64,
     pub overruns: u64,
     pub stale_samples: u64,
-    pub timing: Timing,
+    pub timing: LoopTiming,
     pub final_command_zero: bool,
 }
 
@@ -65,7 +65,7 @@ pub fn run(
     cfg: RtConfig,
     mut commands: rtrb::Consumer<Envelope>,
     mut out: rtrb::Producer<Outbound>,
-    mut timings: rtrb::Producer<CycleTiming>,
+    mut timings: rtrb::Producer<CycleRecord>,
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, BoxError> {
     let mut dropped_timings = 0u64;
@@ -79,7 +79,7 @@ pub fn run(
         PhantomModel::default(),
         StandardReference::SetPoint(SetPoint(cfg.set_point_m)),
     )?;
-    let mut timing = Timing::new();
+    let mut timing = LoopTiming::default();
     let mut st = State {
         mode: Mode::Waiting,
         fault_bits: 0,
@@ -100,6 +100,7 @@ pub fn run(
     let mut last_output = None;
     // This cycle's figures, for telemetry (0 where not measured, e.g. unpaced runs).
     let (mut cycle_wake_latency, mut cycle_round_trip, mut cycle_period) = (0i64, 0i64, 0i64);
+    let mut cycle_overrun = false;
     let mut cycle = 0u64;
     let mut deadline = now_ns() + period_ns;
     let mut last_wake = now_ns();
@@ -125,11 +126,12 @@ pub fn run(
             let wake = now_ns();
             cycle_wake_latency = wake - deadline;
             cycle_period = wake - last_wake;
-            Timing::record(&mut timing.wake_latency, wake - deadline);
-            Timing::record(&mut timing.period, wake - last_wake);
+            timing_hist::record(&mut timing.wake_latency, wake - deadline);
+            timing_hist::record(&mut timing.period, wake - last_wake);
             last_wake = wake;
             deadline += period_ns;
-            if wake > deadline {
+            cycle_overrun = wake > deadline;
+            if cycle_overrun {
                 st.overruns += 1;
                 deadline = wake + period_ns - (wake - deadline) % period_ns;
             }
@@ -169,6 +171,17 @@ pub fn run(
                 ipc_allocations += thread_allocations() - a0;
             }
             cycle += 1;
+            push_record(
+                &mut timings,
+                CycleRecord {
+                    wake_latency_ns: cycle_wake_latency,
+                    period_ns: cycle_period,
+                    overrun: cycle_overrun,
+                    stale: true,
+                    ..CycleRecord::default()
+                },
+                &mut dropped_timings,
+            );
             if cycle.is_multiple_of(20)
                 && let Some(o) = &last_output
             {
@@ -186,7 +199,7 @@ pub fn run(
         let t0 = now_ns();
         if last_send > 0 {
             cycle_round_trip = t0 - last_send;
-            Timing::record(&mut timing.round_trip, cycle_round_trip);
+            timing_hist::record(&mut timing.round_trip, cycle_round_trip);
         }
         st.consecutive_stale = 0;
         st.last_sample_cycle = cycle;
@@ -197,10 +210,12 @@ pub fn run(
         }
 
         let q = cfg.calibration.angle_from_counts(&sample.counts);
+        let step_start = now_ns();
         let output = controller.step(&Measurement {
             q_rad: q,
             qd_rad_per_s: None,
         });
+        let step_ns = now_ns() - step_start;
         let finite = output.tau_nm.iter().all(|v| v.is_finite());
         if output.flags.invalid_measurement || !finite {
             st.fault_bits |= fault_bits::NON_FINITE;
@@ -231,7 +246,8 @@ pub fn run(
         send(&dac, sample.seq, &codes, flags)?;
         ipc_allocations += thread_allocations() - a0;
         last_send = now_ns();
-        Timing::record(&mut timing.compute, last_send - t0);
+        timing_hist::record(&mut timing.compute, last_send - t0);
+        timing_hist::record(&mut timing.step, step_ns);
         if done {
             final_command_zero = codes == [0; 3];
             break;
@@ -283,16 +299,20 @@ pub fn run(
             )));
         }
         last_output = Some(output);
-        let record = CycleTiming {
-            wake_latency_ns: cycle_wake_latency,
-            compute_ns: last_send - t0,
-            round_trip_ns: cycle_round_trip,
-            period_ns: cycle_period,
-            dropped: dropped_timings,
-        };
-        if timings.push(record).is_err() {
-            dropped_timings += 1;
-        }
+        push_record(
+            &mut timings,
+            CycleRecord {
+                wake_latency_ns: cycle_wake_latency,
+                compute_ns: last_send - t0,
+                step_ns,
+                round_trip_ns: cycle_round_trip,
+                period_ns: cycle_period,
+                overrun: cycle_overrun,
+                stale: false,
+                dropped_total: 0,
+            },
+            &mut dropped_timings,
+        );
     }
     let _ = out.push(Outbound::Snapshot(Snapshot {
         cycle,
@@ -315,6 +335,15 @@ pub fn run(
         timing,
         final_command_zero,
     })
+}
+
+/// Queues one cycle's record for the service thread's histograms; a full queue counts it
+/// as dropped (the loop never waits).
+fn push_record(q: &mut rtrb::Producer<CycleRecord>, mut record: CycleRecord, dropped: &mut u64) {
+    record.dropped_total = *dropped;
+    if q.push(record).is_err() {
+        *dropped += 1;
+    }
 }
 
 /// The newest sample, if it is new. In lockstep, waits (bounded) for the one answering the

@@ -20,7 +20,7 @@ pub fn run(
     names: ServiceNames,
     mut commands: rtrb::Producer<Envelope>,
     mut inbound: rtrb::Consumer<Outbound>,
-    mut timings: rtrb::Consumer<crate::snapshot::CycleTiming>,
+    mut timings: rtrb::Consumer<steady_ipc::timing::CycleRecord>,
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
 ) -> Result<(), BoxError> {
@@ -29,10 +29,10 @@ pub fn run(
         .server_builder()
         .create()?;
     let telemetry = services::publisher(&services::telemetry(&node, &names)?)?;
-    let stats_server = services::daemon_stats(&node, &names)?
+    let stats_server = services::loop_stats(&node, &names.daemon_stats)?
         .server_builder()
         .create()?;
-    let mut stats = crate::stats::Stats::default();
+    let mut stats = steady_ipc::timing::LoopStatsCollector::default();
     let mut latest = Snapshot::default();
     let mut next_id = 1u64;
     let mut rejected = 0u64;
@@ -62,39 +62,14 @@ pub fn run(
         }
         while let Some(request) = stats_server.receive()? {
             let r = *request.payload();
-            let mut reply = DaemonStats {
-                protocol_version: PROTOCOL_VERSION,
-                cycles: latest.cycle,
-                overruns: latest.overruns,
-                stale_samples: latest.stale_samples,
-                dropped_records: stats.dropped,
-                ..DaemonStats::default()
-            };
-            [
-                reply.wake_latency,
-                reply.compute,
-                reply.round_trip,
-                reply.period,
-            ] = stats.percentiles();
-            let path = r.hdr_path.text();
-            let outcome = if r.protocol_version != PROTOCOL_VERSION {
+            if r.protocol_version != PROTOCOL_VERSION {
                 rejected += 1;
-                Err(format!(
-                    "protocol_version {} is not {PROTOCOL_VERSION}",
-                    r.protocol_version
-                ))
-            } else if path.is_empty() {
-                Ok(())
-            } else {
-                stats.write_hdr(&path)
-            };
-            if let Err(e) = outcome {
-                reply.result = RESULT_REJECTED;
-                reply.reason = Reason::new(&e);
-            } else if r.reset != 0 {
-                stats.reset();
             }
-            request.send_copy(reply)?;
+            request.send_copy(steady_ipc::timing::answer(
+                &mut stats,
+                &r,
+                "steadyd RT loop",
+            ))?;
         }
         while let Some(request) = server.receive()? {
             let r = *request.payload();
@@ -133,7 +108,11 @@ pub fn run(
             // Let one snapshot after the change arrive so the reply shows the new state.
             std::thread::sleep(Duration::from_millis(if result.is_ok() { 25 } else { 0 }));
             drain(&mut inbound, &mut latest, None)?;
-            let [wake, compute, _, _] = stats.percentiles();
+            let LoopStats {
+                wake_latency: wake,
+                compute,
+                ..
+            } = stats.stats();
             latest.wake_latency_ns = [wake.p50, wake.p99, wake.p999, wake.max];
             latest.compute_ns = [compute.p50, compute.p99, compute.p999, compute.max];
             request.send_copy(status(&latest, result, rejected))?;

@@ -15,15 +15,3 @@ pub enum Outbound {
     Snapshot(Snapshot),
     Reply(crate::command::Reply),
 }
-
-/// One cycle's timing, ns (0: not measured this cycle), for the service thread's
-/// histograms, which `steadyctl stats` reads and resets.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct CycleTiming {
-    pub wake_latency_ns: i64,
-    pub compute_ns: i64,
-    pub round_trip_ns: i64,
-    pub period_ns: i64,
-    /// Records the RT thread could not queue so far.
-    pub dropped: u64,
-}

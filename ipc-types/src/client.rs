@@ -12,7 +12,8 @@ pub struct Clients {
     _node: Node<Ipc>,
     daemon: IoxClient<Ipc, DaemonRequest, (), DaemonStatus, ()>,
     plant: IoxClient<Ipc, PlantRequest, (), PlantStatus, ()>,
-    stats: IoxClient<Ipc, StatsRequest, (), DaemonStats, ()>,
+    daemon_stats: IoxClient<Ipc, StatsRequest, (), LoopStats, ()>,
+    plant_stats: IoxClient<Ipc, StatsRequest, (), LoopStats, ()>,
     timeout: Duration,
 }
 
@@ -25,14 +26,18 @@ impl Clients {
         let plant = services::plant_command(&node, names)?
             .client_builder()
             .create()?;
-        let stats = services::daemon_stats(&node, names)?
+        let daemon_stats = services::loop_stats(&node, &names.daemon_stats)?
+            .client_builder()
+            .create()?;
+        let plant_stats = services::loop_stats(&node, &names.plant_stats)?
             .client_builder()
             .create()?;
         Ok(Self {
             _node: node,
             daemon,
             plant,
-            stats,
+            daemon_stats,
+            plant_stats,
             timeout,
         })
     }
@@ -52,15 +57,22 @@ impl Clients {
     }
 
     /// The daemon's timing histograms; `reset` clears them after answering; `hdr_path`
-    /// asks the daemon to write them as an HdrHistogram interval log.
-    pub fn stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<DaemonStats, BoxError> {
-        let request = StatsRequest {
-            protocol_version: crate::PROTOCOL_VERSION,
-            reset: reset as u32,
-            hdr_path: crate::Reason::new(hdr_path.unwrap_or("")),
-        };
-        let pending = self.stats.send_copy(request)?;
+    /// (absolute) asks the daemon to write them as an HdrHistogram interval log.
+    pub fn stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<LoopStats, BoxError> {
+        let pending = self
+            .daemon_stats
+            .send_copy(StatsRequest::new(reset, hdr_path))?;
         self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
+    }
+
+    /// The same for the plant's loop.
+    pub fn plant_stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<LoopStats, BoxError> {
+        let pending = self
+            .plant_stats
+            .send_copy(StatsRequest::new(reset, hdr_path))?;
+        self.wait("steady-plant", || {
+            Ok(pending.receive()?.map(|r| *r.payload()))
+        })
     }
 
     fn wait<T>(

@@ -10,6 +10,7 @@ mod names;
 pub mod rt;
 pub mod services;
 mod text;
+pub mod timing;
 
 pub use iceoryx2;
 pub use messages::*;

@@ -291,7 +291,7 @@ pub struct PlantStatus {
     pub x_m: [f64; 3],
 }
 
-/// Client -> daemon, on `{prefix}/daemon/stats`.
+/// Client -> a loop, on `{prefix}/daemon/stats` or `{prefix}/plant/stats`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("steady::StatsRequest")]
 #[repr(C)]
@@ -302,6 +302,16 @@ pub struct StatsRequest {
     /// If not empty: a file the daemon writes the histograms to, in HdrHistogram's
     /// interval-log format (NUL-padded UTF-8 path).
     pub hdr_path: Reason,
+}
+
+impl StatsRequest {
+    pub fn new(reset: bool, hdr_path: Option<&str>) -> Self {
+        Self {
+            protocol_version: PROTOCOL_VERSION,
+            reset: reset as u32,
+            hdr_path: Reason::new(hdr_path.unwrap_or("")),
+        }
+    }
 }
 
 /// Percentiles and count of one timing figure, ns.
@@ -318,21 +328,26 @@ pub struct Percentiles {
     pub max: i64,
 }
 
-/// Daemon -> client: the timing histograms since start or the last reset.
+/// A loop (the daemon's RT thread or the plant's) -> client: its timing since start or the
+/// last reset.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
-#[type_name("steady::DaemonStats")]
+#[type_name("steady::LoopStats")]
 #[repr(C)]
-pub struct DaemonStats {
+pub struct LoopStats {
     pub protocol_version: u32,
     pub result: u32,
     pub reason: Reason,
     pub cycles: u64,
     pub overruns: u64,
-    pub stale_samples: u64,
+    /// The daemon: cycles without a new encoder sample; the plant: ticks without a new
+    /// DAC command.
+    pub stale_cycles: u64,
     /// Cycle records the service thread could not take (its queue was full).
     pub dropped_records: u64,
     pub wake_latency: Percentiles,
     pub compute: Percentiles,
     pub round_trip: Percentiles,
     pub period: Percentiles,
+    /// The daemon: the controller's step alone; the plant: the simulation's step alone.
+    pub step: Percentiles,
 }

@@ -13,7 +13,8 @@ pub struct NameError {
 }
 
 /// `{prefix}/plant/encoder`, `{prefix}/daemon/dac`, `{prefix}/daemon/telemetry`,
-/// `{prefix}/daemon/command`, `{prefix}/plant/command`.
+/// `{prefix}/daemon/command`, `{prefix}/daemon/stats`, `{prefix}/plant/command`,
+/// `{prefix}/plant/stats`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
     pub prefix: String,
@@ -25,8 +26,10 @@ pub struct ServiceNames {
     pub telemetry: String,
     /// DaemonRequest -> DaemonStatus.
     pub daemon_command: String,
-    /// StatsRequest -> DaemonStats.
+    /// StatsRequest -> LoopStats, the daemon's RT loop.
     pub daemon_stats: String,
+    /// StatsRequest -> LoopStats, the plant's loop.
+    pub plant_stats: String,
     /// PlantRequest -> PlantStatus.
     pub plant_command: String,
 }
@@ -56,6 +59,7 @@ impl ServiceNames {
             daemon_command: format!("{prefix}/daemon/command"),
             daemon_stats: format!("{prefix}/daemon/stats"),
             plant_command: format!("{prefix}/plant/command"),
+            plant_stats: format!("{prefix}/plant/stats"),
         })
     }
 }

@@ -74,13 +74,14 @@ pub fn daemon_command(
         .open_or_create()?)
 }
 
-pub fn daemon_stats(
+/// A loop's timing statistics: `names.daemon_stats` or `names.plant_stats`.
+pub fn loop_stats(
     node: &Node<Ipc>,
-    names: &ServiceNames,
-) -> Result<ReqResFactory<Ipc, StatsRequest, (), DaemonStats, ()>, BoxError> {
+    service_name: &str,
+) -> Result<ReqResFactory<Ipc, StatsRequest, (), LoopStats, ()>, BoxError> {
     Ok(node
-        .service_builder(&names.daemon_stats.as_str().try_into()?)
-        .request_response::<StatsRequest, DaemonStats>()
+        .service_builder(&service_name.try_into()?)
+        .request_response::<StatsRequest, LoopStats>()
         .max_clients(16)
         .open_or_create()?)
 }

@@ -109,6 +109,34 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             q_rad,
             x_m
         }),
+        layout!(StatsRequest {
+            protocol_version,
+            reset,
+            hdr_path
+        }),
+        layout!(Percentiles {
+            count,
+            p50,
+            p90,
+            p99,
+            p999,
+            p9999,
+            max
+        }),
+        layout!(LoopStats {
+            protocol_version,
+            result,
+            reason,
+            cycles,
+            overruns,
+            stale_cycles,
+            dropped_records,
+            wake_latency,
+            compute,
+            round_trip,
+            period,
+            step
+        }),
     ]
 }
 
@@ -170,6 +198,8 @@ fn service_names_take_a_prefix_and_refuse_bad_ones() {
     assert_eq!(n.encoder, "test-42/plant/encoder");
     assert_eq!(n.dac, "test-42/daemon/dac");
     assert_eq!(n.daemon_command, "test-42/daemon/command");
+    assert_eq!(n.daemon_stats, "test-42/daemon/stats");
+    assert_eq!(n.plant_stats, "test-42/plant/stats");
     assert!(ServiceNames::new("").is_err());
     assert!(
         ServiceNames::new("a/b")

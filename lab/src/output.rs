@@ -92,6 +92,7 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
             series_t(s, &format!("{name}_d"), 1, true, |x| x.x_d_m[i]),
             series_t(s, name, 0, false, |x| x.x_m[i]),
         ],
+        ..Panel::default()
     };
     let mut force = vec![
         series_t(s, "u_x", 0, false, |x| x.u_n.x),
@@ -115,6 +116,7 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
                 x_label: "t [s]".into(),
                 y_label: "u [N]".into(),
                 series: force,
+                ..Panel::default()
             },
             Panel {
                 title: "joint torque".into(),
@@ -123,6 +125,7 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
                 series: (0..3)
                     .map(|j| series_t(s, &format!("tau_{}", j + 1), j, false, move |x| x.tau_nm[j]))
                     .collect(),
+                ..Panel::default()
             },
             Panel {
                 title: "path in the x-y plane".into(),
@@ -132,6 +135,7 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
                     series_xy(s, "desired", 1, true),
                     series_xy(s, "actual", 0, false),
                 ],
+                ..Panel::default()
             },
         ],
     };

@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::OnceLock;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
@@ -21,7 +22,7 @@ pub struct Series {
     pub dashed: bool,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     /// E.g. "(a) Case #1, 25 g".
     pub title: String,
@@ -29,6 +30,9 @@ pub struct Panel {
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    /// Logarithmic axes (decades); values <= 0 are skipped on a log axis.
+    pub log_x: bool,
+    pub log_y: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -122,6 +126,7 @@ fn draw_figure(
 }
 
 fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
+    let on_axis = |v: f64, log: bool| usable(v) && (!log || v > 0.0);
     let lines: Vec<(&Series, Vec<(f64, f64)>)> = panel
         .series
         .iter()
@@ -131,30 +136,63 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Dr
                 s.points
                     .iter()
                     .copied()
-                    .filter(|&(x, y)| usable(x) && usable(y))
+                    .filter(|&(x, y)| on_axis(x, panel.log_x) && on_axis(y, panel.log_y))
                     .collect(),
             )
         })
         .collect();
     let all = || lines.iter().flat_map(|(_, pts)| pts.iter());
-    let (x0, x1) = axis_range(all().map(|p| p.0));
-    let (y0, y1) = axis_range(all().map(|p| p.1));
+    let (x0, x1) = axis_range(all().map(|p| p.0), panel.log_x);
+    let (y0, y1) = axis_range(all().map(|p| p.1), panel.log_y);
 
-    let mut chart = ChartBuilder::on(area)
+    let mut builder = ChartBuilder::on(area);
+    builder
         .caption(&panel.title, ("sans-serif", 18))
         .margin(8)
         .margin_right(18)
         .x_label_area_size(46)
-        .y_label_area_size(78)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    let fx = |v: &f64| tick_label(*v, x0, x1);
-    let fy = |v: &f64| tick_label(*v, y0, y1);
+        .y_label_area_size(78);
+    let fx = |v: &f64| tick_label(*v, x0, x1, panel.log_x);
+    let fy = |v: &f64| tick_label(*v, y0, y1, panel.log_y);
+    let (fx, fy): Labels<'_> = (&fx, &fy);
+    match (panel.log_x, panel.log_y) {
+        (false, false) => {
+            let chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
+            draw_chart(chart, panel, &lines, (fx, fy))
+        }
+        (true, false) => {
+            let chart = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
+            draw_chart(chart, panel, &lines, (fx, fy))
+        }
+        (false, true) => {
+            let chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
+            draw_chart(chart, panel, &lines, (fx, fy))
+        }
+        (true, true) => {
+            let chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+            draw_chart(chart, panel, &lines, (fx, fy))
+        }
+    }
+}
+
+type Labels<'a> = (&'a dyn Fn(&f64) -> String, &'a dyn Fn(&f64) -> String);
+
+fn draw_chart<'a, X, Y>(
+    mut chart: ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    lines: &[(&Series, Vec<(f64, f64)>)],
+    (fx, fy): Labels<'_>,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
         .y_desc(&panel.y_label)
-        .x_label_formatter(&fx)
-        .y_label_formatter(&fy)
+        .x_label_formatter(fx)
+        .y_label_formatter(fy)
         .x_labels(7)
         .y_labels(7)
         .max_light_lines(2)
@@ -164,12 +202,13 @@ fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> Dr
         .axis_desc_style(("sans-serif", 15))
         .draw()?;
     // mesh draws only the left and bottom axes; close the frame.
+    let (xr, yr) = (chart.x_range(), chart.y_range());
     chart.draw_series(std::iter::once(Rectangle::new(
-        [(x0, y0), (x1, y1)],
+        [(xr.start, yr.start), (xr.end, yr.end)],
         BLACK.stroke_width(1),
     )))?;
 
-    for (s, pts) in &lines {
+    for (s, pts) in lines {
         let rgb = PALETTE[s.color % PALETTE.len()];
         let style = RGBColor((rgb >> 16) as u8, (rgb >> 8) as u8, rgb as u8).stroke_width(2);
         let anno = if s.dashed {
@@ -207,12 +246,17 @@ fn usable(v: f64) -> bool {
 }
 
 /// Data range padded by 5 %, widened when degenerate so plotters always gets a proper interval.
-fn axis_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// A log axis spans whole decades.
+fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     });
     if lo > hi {
-        return (0.0, 1.0);
+        return if log { (1.0, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (a, b) = (lo.log10().floor(), hi.log10().ceil());
+        return (10f64.powf(a), 10f64.powf(if b > a { b } else { a + 1.0 }));
     }
     let span = hi - lo;
     if span <= 1e-12 * lo.abs().max(hi.abs()).max(1.0) {
@@ -225,7 +269,15 @@ fn axis_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Up to 4 significant digits; scientific notation when the axis is tiny or huge,
 /// so 1e-4 m does not print as "0.0001" or "0".
-fn tick_label(v: f64, lo: f64, hi: f64) -> String {
+fn tick_label(v: f64, lo: f64, hi: f64, log: bool) -> String {
+    if log {
+        // Ticks sit at decades and their multiples: the value's own digits read best.
+        return if (1e-2..1e5).contains(&v) {
+            trim_zeros(&format!("{v:.3}")).to_string()
+        } else {
+            format!("{v:.0e}")
+        };
+    }
     let scale = lo.abs().max(hi.abs());
     // Tick generation can leave round-off like 1e-17 where 0 is meant.
     if v == 0.0 || v.abs() < 1e-9 * (hi - lo) {
@@ -292,6 +344,7 @@ mod tests {
             x_label: "t [s]".into(),
             y_label: "y [m]".into(),
             series,
+            ..Panel::default()
         });
         Figure {
             title: "Test figure".into(),
@@ -393,11 +446,40 @@ mod tests {
 
     #[test]
     fn tick_labels_are_readable() {
-        assert_eq!(tick_label(1e-4, 0.0, 2e-4), "1e-4");
-        assert_eq!(tick_label(1.25e-4, 0.0, 2e-4), "1.25e-4");
-        assert_eq!(tick_label(0.30000000000000004, 0.0, 1.0), "0.3");
-        assert_eq!(tick_label(1e-17, -1.0, 1.0), "0");
-        assert_eq!(tick_label(250.0, 0.0, 1000.0), "250");
-        assert_eq!(tick_label(100.001, 100.0, 100.004), "100.001");
+        assert_eq!(tick_label(1e-4, 0.0, 2e-4, false), "1e-4");
+        assert_eq!(tick_label(1.25e-4, 0.0, 2e-4, false), "1.25e-4");
+        assert_eq!(tick_label(0.30000000000000004, 0.0, 1.0, false), "0.3");
+        assert_eq!(tick_label(1e-17, -1.0, 1.0, false), "0");
+        assert_eq!(tick_label(250.0, 0.0, 1000.0, false), "250");
+        assert_eq!(tick_label(100.001, 100.0, 100.004, false), "100.001");
+        assert_eq!(tick_label(1000.0, 1.0, 1e4, true), "1000");
+        assert_eq!(tick_label(0.5, 0.1, 10.0, true), "0.5");
+        assert_eq!(tick_label(1e6, 1.0, 1e7, true), "1e6");
+    }
+
+    #[test]
+    fn log_axes_span_decades_and_skip_non_positive_values() {
+        assert_eq!(axis_range([3.0, 470.0].into_iter(), true), (1.0, 1000.0));
+        assert_eq!(axis_range([10.0].into_iter(), true), (10.0, 100.0));
+        let mut fig = figure(vec![(
+            "latency",
+            vec![line(
+                "counts",
+                0,
+                false,
+                vec![
+                    (0.0, 5.0),
+                    (1.0, 1e5),
+                    (10.0, 30.0),
+                    (100.0, 0.0),
+                    (200.0, 1.0),
+                ],
+            )],
+        )]);
+        fig.panels[0].log_x = true;
+        fig.panels[0].log_y = true;
+        let path = temp_png("log-log");
+        render_png(&fig, &path).unwrap();
+        assert!(std::fs::read(&path).unwrap().len() > 3_000);
     }
 }

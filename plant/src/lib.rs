@@ -3,3 +3,4 @@
 
 pub mod backend;
 pub mod runner;
+pub mod stats_service;

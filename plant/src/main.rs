@@ -37,6 +37,9 @@ enum Command {
         /// Pin the plant loop to this core.
         #[arg(long)]
         core: Option<usize>,
+        /// Run the plant loop SCHED_FIFO at this priority (1-99), with memory locked.
+        #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
+        priority: Option<i32>,
         /// Payload carried from the start, kg.
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         payload: f64,
@@ -106,6 +109,7 @@ fn start(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let Command::Sim {
         clock,
         core,
+        priority,
         payload,
         friction,
         model_error,
@@ -135,11 +139,6 @@ fn start(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     };
     let watchdog_ms = watchdog_ms.unwrap_or(if clock == Clock::Free { 3.0 } else { 500.0 });
     steady_model::validate::positive("watchdog_ms", watchdog_ms)?;
-    if let Some(core) = core
-        && !steady_ipc::rt::pin_to_core(core)
-    {
-        eprintln!("steady-plant: could not pin to core {core}; running unpinned");
-    }
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop))?;
@@ -149,6 +148,8 @@ fn start(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         period_s: 0.001,
         watchdog_ns: (watchdog_ms * 1e6) as i64,
         names,
+        core,
+        priority,
     };
     run(
         Box::new(SimBackend::new(plant, Calibration::default())),

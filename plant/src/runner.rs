@@ -1,11 +1,13 @@
 //! The plant process loop: publish encoder samples, apply DAC commands, serve simulation
-//! events, and zero the output when commands stop (the plant watchdog).
+//! events, and zero the output when commands stop (the plant watchdog). Each cycle's
+//! timing goes to the stats thread through a wait-free queue.
 
 use crate::backend::Backend;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_ipc::rt::{now_ns, sleep_until_ns};
 use steady_ipc::services::{self, BoxError};
+use steady_ipc::timing::CycleRecord;
 use steady_ipc::*;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -21,6 +23,10 @@ pub struct PlantConfig {
     pub period_s: f64,
     pub watchdog_ns: i64,
     pub names: ServiceNames,
+    /// Pin the loop to this core.
+    pub core: Option<usize>,
+    /// Run the loop SCHED_FIFO at this priority, with memory locked.
+    pub priority: Option<i32>,
 }
 
 #[derive(Default)]
@@ -31,6 +37,21 @@ struct Counters {
     rejected: u64,
 }
 
+/// When the plant published its recent samples, by seq, to time the answers to them.
+#[derive(Default)]
+struct PublishTimes([(u64, i64); 16]);
+
+impl PublishTimes {
+    fn insert(&mut self, seq: u64, t_ns: i64) {
+        self.0[(seq % 16) as usize] = (seq, t_ns);
+    }
+
+    fn get(&self, seq: u64) -> Option<i64> {
+        let (s, t) = self.0[(seq % 16) as usize];
+        (s == seq && seq != 0).then_some(t)
+    }
+}
+
 /// Lockstep republishes its current sample at this interval while it waits, so a daemon
 /// that starts later still finds it.
 const REPUBLISH_NS: i64 = 10_000_000;
@@ -39,6 +60,44 @@ pub fn run(
     mut backend: Box<dyn Backend>,
     cfg: &PlantConfig,
     stop: Arc<AtomicBool>,
+) -> Result<(), BoxError> {
+    let (mut records, records_rx) = rtrb::RingBuffer::new(crate::stats_service::QUEUE_RECORDS);
+    let stats_thread = crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop))?;
+    // After the spawn, so the stats thread inherits neither the core nor the priority.
+    make_real_time(cfg);
+    let result = run_loop(backend.as_mut(), cfg, &stop, &mut records);
+    stop.store(true, Ordering::Relaxed);
+    let stats_result = stats_thread
+        .join()
+        .map_err(|_| "the stats thread panicked".to_string())?;
+    backend.write_dac(&[0; 3]);
+    result?;
+    stats_result?;
+    Ok(())
+}
+
+/// Each refusal is one line and the loop runs on without it.
+fn make_real_time(cfg: &PlantConfig) {
+    if let Some(core) = cfg.core
+        && !steady_ipc::rt::pin_to_core(core)
+    {
+        eprintln!("steady-plant: could not pin to core {core}; running unpinned");
+    }
+    if let Some(priority) = cfg.priority {
+        if let Err(e) = steady_ipc::rt::lock_memory() {
+            eprintln!("steady-plant: mlockall refused ({e}); memory is not locked");
+        }
+        if let Err(e) = steady_ipc::rt::set_fifo_priority(priority) {
+            eprintln!("steady-plant: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER");
+        }
+    }
+}
+
+fn run_loop(
+    backend: &mut dyn Backend,
+    cfg: &PlantConfig,
+    stop: &AtomicBool,
+    records: &mut rtrb::Producer<CycleRecord>,
 ) -> Result<(), BoxError> {
     let node = services::node("steady-plant")?;
     let encoder = services::publisher(&services::encoder(&node, &cfg.names)?)?;
@@ -84,7 +143,7 @@ pub fn run(
             }
     };
     publish(
-        backend.as_ref(),
+        &*backend,
         seq,
         applied,
         plant_time_ns,
@@ -92,7 +151,17 @@ pub fn run(
     )?;
     counts.samples += 1;
     let mut last_publish_ns = now_ns();
+    let mut published = PublishTimes::default();
+    published.insert(seq, last_publish_ns);
     let mut next_tick_ns = now_ns() + period_ns;
+    let mut last_wake_ns = 0i64;
+    let mut dropped_records = 0u64;
+    let mut push = |mut r: CycleRecord| {
+        r.dropped_total = dropped_records;
+        if records.push(r).is_err() {
+            dropped_records += 1;
+        }
+    };
 
     while !stop.load(Ordering::Relaxed) {
         while let Some(request) = server.receive()? {
@@ -140,7 +209,13 @@ pub fn run(
             newest = Some(c);
         }
         let now = now_ns();
+        let mut round_trip_ns = 0;
         if let Some(c) = newest {
+            // The daemon stamps its send time on the same CLOCK_MONOTONIC.
+            if let Some(t) = published.get(c.answers_seq) {
+                round_trip_ns = (c.daemon_time_ns as i64).saturating_sub(t).max(0);
+            }
+            applied = c.answers_seq;
             let enabled = c.flags & dac_flags::ENABLE != 0;
             backend.write_dac(if enabled { &c.dac } else { &[0; 3] });
             saturated = c.dac.iter().any(|d| d.unsigned_abs() >= 32767);
@@ -151,18 +226,25 @@ pub fn run(
             counts.commands += 1;
             if cfg.clock == Clock::Lockstep && c.answers_seq == seq {
                 backend.advance(cfg.period_s)?;
+                let step_ns = now_ns() - now;
                 plant_time_ns += period_ns;
-                applied = c.answers_seq;
                 seq += 1;
                 publish(
-                    backend.as_ref(),
+                    &*backend,
                     seq,
                     applied,
                     plant_time_ns,
                     status_bits(tripped, saturated),
                 )?;
                 counts.samples += 1;
-                last_publish_ns = now;
+                last_publish_ns = now_ns();
+                published.insert(seq, last_publish_ns);
+                push(CycleRecord {
+                    compute_ns: last_publish_ns - now,
+                    step_ns,
+                    round_trip_ns,
+                    ..CycleRecord::default()
+                });
                 continue;
             }
         }
@@ -179,7 +261,7 @@ pub fn run(
             Clock::Lockstep => {
                 if now - last_publish_ns > REPUBLISH_NS {
                     publish(
-                        backend.as_ref(),
+                        &*backend,
                         seq,
                         applied,
                         plant_time_ns,
@@ -191,25 +273,47 @@ pub fn run(
             }
             Clock::Free => {
                 sleep_until_ns(next_tick_ns);
+                let wake = now_ns();
+                let wake_latency_ns = wake - next_tick_ns;
                 next_tick_ns += period_ns;
-                if now_ns() - next_tick_ns > 10 * period_ns {
-                    next_tick_ns = now_ns() + period_ns; // far behind: resynchronise, do not burst
+                let overrun = wake > next_tick_ns;
+                if wake - next_tick_ns > 10 * period_ns {
+                    next_tick_ns = wake + period_ns; // far behind: resynchronise, do not burst
                 }
+                // The command taken before the sleep holds over the period just ended.
+                let step_start = now_ns();
                 backend.advance(cfg.period_s)?;
+                let step_ns = now_ns() - step_start;
                 plant_time_ns += period_ns;
                 seq += 1;
                 publish(
-                    backend.as_ref(),
+                    &*backend,
                     seq,
                     applied,
                     plant_time_ns,
                     status_bits(tripped, saturated),
                 )?;
                 counts.samples += 1;
+                let done = now_ns();
+                published.insert(seq, done);
+                push(CycleRecord {
+                    wake_latency_ns,
+                    compute_ns: done - wake,
+                    step_ns,
+                    round_trip_ns,
+                    period_ns: if last_wake_ns > 0 {
+                        wake - last_wake_ns
+                    } else {
+                        0
+                    },
+                    overrun,
+                    stale: newest.is_none(),
+                    dropped_total: 0,
+                });
+                last_wake_ns = wake;
             }
         }
     }
-    backend.write_dac(&[0; 3]);
     eprintln!(
         "steady-plant: stopped; {} samples, {} commands, {} watchdog trips, {} rejected messages",
         counts.samples, counts.commands, counts.watchdog_trips, counts.rejected

@@ -225,24 +225,31 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     let hlog = dir.join("timing.hlog");
     let out = ok(&rig, &["stats", "--json", "--hdr", hlog.to_str().unwrap()]);
     let v = serde_json_lite::parse(&out);
-    let cycles = v.number("cycles");
-    for figure in ["wake_latency", "compute", "round_trip", "period"] {
+    let cycles = v.number("cycles") - v.number("dropped_records");
+    let stale = v.number("stale_cycles");
+    let count = |figure: &str| {
         let at = out
             .find(&format!("\"{figure}\""))
             .unwrap_or_else(|| panic!("{figure} missing: {out}"));
         let part = serde_json_lite::parse(&out[at + figure.len() + 3..]);
-        let count = part.number("count");
-        // One record per cycle with a sample; the stats lag the status by under 100 cycles.
-        assert!(
-            count > 0.9 * cycles - 100.0 && count <= cycles + 100.0,
-            "{figure}: {count} records for {cycles} cycles"
-        );
         assert!(part.number("p50_ns") > 0.0 && part.number("max_ns") >= part.number("p99_ns"));
-    }
+        part.number("count")
+    };
+    // One record per cycle; compute, step and round trip only where a new sample came.
+    assert_eq!(count("wake_latency"), cycles, "{out}");
+    assert_eq!(count("period"), cycles, "{out}");
+    assert_eq!(count("compute"), cycles - stale, "{out}");
+    assert_eq!(count("step"), cycles - stale, "{out}");
+    let round_trips = count("round_trip");
+    assert!(
+        round_trips >= cycles - stale - 1.0 && round_trips <= cycles,
+        "{out}"
+    );
     let log = std::fs::read_to_string(&hlog).unwrap();
     for tag in [
         "Tag=wake_latency",
         "Tag=compute",
+        "Tag=step",
         "Tag=round_trip",
         "Tag=period",
     ] {
@@ -258,6 +265,25 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     assert!(
         !ok_bad && err.contains("cannot create /nonexistent-dir/x.hlog"),
         "{err}"
+    );
+    // The plant's loop answers the same request on its own service (lockstep: no wake).
+    let plant_log = dir.join("plant.hlog");
+    let out = ok(
+        &rig,
+        &[
+            "stats",
+            "--plant",
+            "--json",
+            "--hdr",
+            plant_log.to_str().unwrap(),
+        ],
+    );
+    let v = serde_json_lite::parse(&out);
+    assert!(v.number("cycles") > 100.0, "{out}");
+    assert!(
+        std::fs::read_to_string(&plant_log)
+            .unwrap()
+            .contains("Tag=step")
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -54,6 +54,7 @@ fn path_panel(i: usize, d: &Done) -> Panel {
             series_xy(tail, "desired", 7, true),
             series_xy(tail, "actual", 0, false),
         ],
+        ..Panel::default()
     }
 }
 
@@ -139,6 +140,7 @@ fn finish_fig8(done: &[Done]) -> (Figure, Section) {
                 series_t(s, "u_y", 0, false, |x| x.u_n.y),
                 series_t(s, "m g", 7, true, move |x| mg_now(x.t_s)),
             ],
+            ..Panel::default()
         });
     }
     let shift_grows =
@@ -246,6 +248,7 @@ fn finish_fig9(done: &[Done]) -> (Figure, Section) {
             x_label: "t [s]".into(),
             y_label: "estimate along y [N]".into(),
             series,
+            ..Panel::default()
         });
     }
     let closer = gap(&done[1]) < gap(&done[0]) && gap(&done[3]) < gap(&done[2]);
@@ -399,6 +402,7 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
             x_label: "t [s]".into(),
             y_label: "position [m]".into(),
             series: xyz(s_off),
+            ..Panel::default()
         },
         Panel {
             title: "(b) computed torque, pHRI disabled".into(),
@@ -411,6 +415,7 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
                     })
                 })
                 .collect(),
+            ..Panel::default()
         },
         Panel {
             title: "(c) path, pHRI enabled".into(),
@@ -422,12 +427,14 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
                 0,
                 false,
             )],
+            ..Panel::default()
         },
         Panel {
             title: "(d) position, pHRI enabled".into(),
             x_label: "t [s]".into(),
             y_label: "position [m]".into(),
             series: xyz(s_on),
+            ..Panel::default()
         },
     ];
     let ok = worst_return < 0.2 && worst_reach < 5e-3 && worst_drift < 0.1;
@@ -541,12 +548,14 @@ fn finish_deluca(done: &[Done]) -> (Figure, Section) {
                     x_label: "t [s]".into(),
                     y_label: "|x_d - x| [m]".into(),
                     series: err,
+                    ..Panel::default()
                 },
                 Panel {
                     title: "(b) learned force (Cartesian)".into(),
                     x_label: "t [s]".into(),
                     y_label: "u_y [N]".into(),
                     series: force,
+                    ..Panel::default()
                 },
             ],
         },

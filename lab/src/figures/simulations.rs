@@ -62,6 +62,7 @@ fn panel(title: String, y_label: &str, series: Vec<Series>) -> Panel {
         x_label: "t [s]".into(),
         y_label: y_label.into(),
         series,
+        ..Panel::default()
     }
 }
 
@@ -363,6 +364,7 @@ fn finish_learning(done: &[Done], title: &str, tracking: bool) -> (Figure, Secti
             x_label: mx.into(),
             y_label: my.into(),
             series: motion,
+            ..Panel::default()
         });
         panels.push(panel(
             format!("({}) learned force, {grams} g", letter(2 * p + 1)),
@@ -451,6 +453,7 @@ fn finish_fig5(done: &[Done]) -> (Figure, Section) {
                 series_xy(tail, "desired", 7, true),
                 series_xy(tail, "actual", 0, false),
             ],
+            ..Panel::default()
         });
     }
     let verdict = "With no payload the square is tracked closely; each payload shifts the whole path down by about m g / Km, as in Fig. 5.".to_string();

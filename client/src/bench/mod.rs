@@ -1,0 +1,307 @@
+//! `steadyctl bench`: steadyd and the simulated plant pinned on their cores for N seconds,
+//! with the OS limit (a bare clock_nanosleep loop at the daemon's period, priority and
+//! core) measured before and after in the same run. docs/performance.md explains each
+//! figure.
+
+mod bare;
+pub mod load;
+mod machine;
+mod plots;
+pub mod report;
+
+use crate::launcher::{Launch, stop_child};
+use load::{Load, LoadKind};
+use report::{BenchResult, Settings};
+use std::path::{Path, PathBuf};
+use std::process::Child;
+use std::time::{Duration, Instant};
+use steady_ipc::client::Clients;
+use steady_ipc::{LoopStats, Mode, RESULT_OK, ServiceNames, daemon_request, status_flags};
+
+pub struct Options {
+    pub prefix: String,
+    pub seconds: f64,
+    pub bare_seconds: Option<f64>,
+    pub load: LoadKind,
+    pub out: Option<PathBuf>,
+    pub daemon_core: usize,
+    pub plant_core: usize,
+    pub priority: i32,
+    pub json: bool,
+}
+
+/// steadyd's default period; the simulated plant runs at the same fixed 1 kHz.
+const PERIOD_NS: i64 = 1_000_000;
+/// After start-up, before the histograms are reset: iceoryx2 connects lazily.
+const WARM_UP: Duration = Duration::from_millis(500);
+
+pub fn run(o: &Options) -> Result<(), String> {
+    check(o)?;
+    let names = ServiceNames::new(&o.prefix).map_err(|e| e.to_string())?;
+    let bare_seconds = o.bare_seconds.unwrap_or(o.seconds / 2.0);
+    let out = match &o.out {
+        Some(dir) => Some(prepare_out(dir)?),
+        None => None,
+    };
+    crate::launcher::build_siblings_if_under_cargo()?;
+    let mut notes = Vec::new();
+    if let Err(e) = steady_ipc::rt::lock_memory() {
+        notes.push(format!("mlockall refused for steadyctl ({e})"));
+    }
+    let launch = Launch {
+        prefix: o.prefix.clone(),
+        clock: "free".into(),
+        daemon_core: Some(o.daemon_core),
+        plant_core: Some(o.plant_core),
+        config: None,
+        priority: Some(o.priority),
+        quiet: true,
+        log_dir: out.clone(),
+    };
+    let started = Instant::now();
+    let load = Load::start(o.load, &o.prefix)?;
+    let mut plant = launch.start_plant()?;
+    let measured = measure(o, &launch, &names, bare_seconds, out.as_deref(), &mut plant);
+    stop_child(&mut plant);
+    let load_work = load.stop();
+    let m = measured?;
+    let load_rate_per_s = load_work? as f64 / started.elapsed().as_secs_f64();
+    notes.extend(m.bare_before.refused.iter().cloned());
+    if !m.daemon_sched_fifo {
+        notes.push("steadyd ran SCHED_OTHER: SCHED_FIFO was refused (see steadyd.log)".into());
+    }
+
+    let mut result = BenchResult {
+        settings: Settings {
+            seconds: o.seconds,
+            bare_seconds,
+            load: o.load,
+            period_ns: PERIOD_NS,
+            priority: o.priority,
+            daemon_core: o.daemon_core,
+            plant_core: o.plant_core,
+        },
+        machine: machine::Machine::detect(),
+        bare_before: m.bare_before,
+        bare_after: m.bare_after,
+        daemon: m.daemon,
+        plant: m.plant,
+        daemon_sched_fifo: m.daemon_sched_fifo,
+        load_rate_per_s,
+        notes,
+        files: Vec::new(),
+    };
+    if let Some(dir) = &out {
+        result.files = write_files(dir, &result)?;
+    }
+    if o.json {
+        println!("{}", result.to_json());
+    } else {
+        print!("{}", result.to_text());
+    }
+    Ok(())
+}
+
+fn check(o: &Options) -> Result<(), String> {
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 && v <= 86_400.0 {
+            Ok(())
+        } else {
+            Err(format!(
+                "{name} {v} is out of range: must be above 0 and at most a day"
+            ))
+        }
+    };
+    positive("--seconds", o.seconds)?;
+    if let Some(b) = o.bare_seconds {
+        positive("--bare-seconds", b)?;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for (name, core) in [
+        ("--daemon-core", o.daemon_core),
+        ("--plant-core", o.plant_core),
+    ] {
+        if core >= cores {
+            return Err(format!(
+                "{name} {core} does not exist: this machine has {cores} cores"
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn prepare_out(dir: &Path) -> Result<PathBuf, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let abs = dir
+        .canonicalize()
+        .map_err(|e| format!("cannot resolve {}: {e}", dir.display()))?;
+    // The daemon and the plant write their logs there; the path travels in 120 bytes.
+    if abs.join("steady-plant.hlog").as_os_str().len() > 119 {
+        return Err(format!(
+            "--out {} is too long a path (over 100 bytes)",
+            abs.display()
+        ));
+    }
+    Ok(abs)
+}
+
+struct Measured {
+    bare_before: bare::BareLoop,
+    bare_after: bare::BareLoop,
+    daemon: LoopStats,
+    plant: LoopStats,
+    daemon_sched_fifo: bool,
+}
+
+fn measure(
+    o: &Options,
+    launch: &Launch,
+    names: &ServiceNames,
+    bare_seconds: f64,
+    out: Option<&Path>,
+    plant: &mut Child,
+) -> Result<Measured, String> {
+    let clients = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+    let bare_cycles = (bare_seconds * 1e9 / PERIOD_NS as f64).round().max(1.0) as u64;
+    let bare_before = bare::run(o.daemon_core, o.priority, PERIOD_NS, bare_cycles)?;
+    alive(plant, "steady-plant")?;
+
+    let mut daemon = launch.start_daemon()?;
+    let window = (|| {
+        let status = wait_for_holding(&clients, &mut daemon)?;
+        std::thread::sleep(WARM_UP);
+        for (who, reset) in [
+            ("steadyd", clients.stats(true, None)),
+            ("steady-plant", clients.plant_stats(true, None)),
+        ] {
+            answered(who, reset)?;
+        }
+        let until = Instant::now() + Duration::from_secs_f64(o.seconds);
+        while Instant::now() < until {
+            alive(&mut daemon, "steadyd")?;
+            alive(plant, "steady-plant")?;
+            std::thread::sleep(Duration::from_millis(50).min(until - Instant::now()));
+        }
+        let path = |name: &str| out.map(|d| d.join(name).display().to_string());
+        let daemon_stats = answered(
+            "steadyd",
+            clients.stats(false, path("steadyd.hlog").as_deref()),
+        )?;
+        let plant_stats = answered(
+            "steady-plant",
+            clients.plant_stats(false, path("steady-plant.hlog").as_deref()),
+        )?;
+        Ok::<_, String>((
+            daemon_stats,
+            plant_stats,
+            status.flags & status_flags::SCHED_FIFO != 0,
+        ))
+    })();
+    stop_child(&mut daemon);
+    let (daemon_stats, plant_stats, daemon_sched_fifo) = window?;
+
+    let bare_after = bare::run(o.daemon_core, o.priority, PERIOD_NS, bare_cycles)?;
+    Ok(Measured {
+        bare_before,
+        bare_after,
+        daemon: daemon_stats,
+        plant: plant_stats,
+        daemon_sched_fifo,
+    })
+}
+
+fn answered(
+    who: &str,
+    r: Result<LoopStats, steady_ipc::services::BoxError>,
+) -> Result<LoopStats, String> {
+    let s = r.map_err(|e| e.to_string())?;
+    if s.result != RESULT_OK {
+        return Err(format!(
+            "{who} refused the stats request: {}",
+            s.reason.text()
+        ));
+    }
+    Ok(s)
+}
+
+fn alive(child: &mut Child, name: &str) -> Result<(), String> {
+    match child.try_wait() {
+        Ok(Some(status)) => Err(format!("{name} exited during the bench ({status})")),
+        _ => Ok(()),
+    }
+}
+
+fn wait_for_holding(
+    clients: &Clients,
+    daemon: &mut Child,
+) -> Result<steady_ipc::DaemonStatus, String> {
+    let since = Instant::now();
+    loop {
+        alive(daemon, "steadyd")?;
+        if let Ok(s) = clients.daemon(daemon_request::STATUS, [0.0; 6]) {
+            if s.mode == Mode::Holding as u32 {
+                return Ok(s);
+            }
+            if s.mode == Mode::Fault as u32 {
+                return Err(format!(
+                    "steadyd faulted during start-up: {}",
+                    steady_ipc::fault_bits::describe(s.fault_bits).join(", ")
+                ));
+            }
+        }
+        if since.elapsed() > Duration::from_secs(20) {
+            return Err("steadyd did not reach Holding within 20 s".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
+    let write = |name: &str, text: &str| -> Result<String, String> {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        Ok(path.display().to_string())
+    };
+    let mut files = vec![
+        dir.join("steadyd.hlog").display().to_string(),
+        dir.join("steady-plant.hlog").display().to_string(),
+    ];
+    let bare_all = r.bare_all();
+    let bare_path = dir.join("bare-loop.hlog");
+    let start = std::time::SystemTime::now()
+        - Duration::from_secs_f64(r.settings.seconds + 2.0 * r.settings.bare_seconds);
+    steady_ipc::timing::write_interval_log(
+        &bare_path.display().to_string(),
+        "steadyctl bench: bare clock_nanosleep loop (before, after, all)",
+        start,
+        Duration::from_secs_f64(2.0 * r.settings.bare_seconds),
+        &[
+            ("wake_latency_before", &r.bare_before.wake_latency),
+            ("period_before", &r.bare_before.period),
+            ("wake_latency_after", &r.bare_after.wake_latency),
+            ("period_after", &r.bare_after.period),
+            ("wake_latency", &bare_all.wake_latency),
+            ("period", &bare_all.period),
+        ],
+    )?;
+    files.push(bare_path.display().to_string());
+    files.push(write("percentiles.csv", &r.to_csv())?);
+    let daemon = steady_ipc::timing::read_interval_log(&dir.join("steadyd.hlog"))?;
+    let plant = steady_ipc::timing::read_interval_log(&dir.join("steady-plant.hlog"))?;
+    files.extend(plots::write(
+        dir,
+        &plots::Histograms {
+            bare_before: &r.bare_before.wake_latency,
+            bare_after: &r.bare_after.wake_latency,
+            bare_all: &bare_all.wake_latency,
+            daemon: &daemon,
+            plant: &plant,
+        },
+    )?);
+    // The report itself, so the folder stands alone.
+    files.push(dir.join("bench.json").display().to_string());
+    let mut json = r.to_json();
+    json["files"] = serde_json::json!(files);
+    write("bench.json", &json.to_string())?;
+    Ok(files)
+}

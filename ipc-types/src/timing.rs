@@ -1,0 +1,270 @@
+//! The timing figures both loops keep (the daemon's RT thread and the plant's): one record
+//! per cycle from the loop, histograms on a service thread, answered as `LoopStats` and
+//! written as HdrHistogram interval logs. Recording never allocates; values past the top
+//! are clamped.
+
+use crate::messages::{LoopStats, Percentiles};
+use hdrhistogram::Histogram;
+use hdrhistogram::serialization::V2DeflateSerializer;
+use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+use std::time::{Duration, Instant, SystemTime};
+
+/// The largest value a histogram holds, ns (10 s).
+pub const MAX_NS: u64 = 10_000_000_000;
+
+/// The figures' names, in the order of every array in this module and of the tags in the
+/// interval logs.
+pub const FIGURES: [&str; 5] = ["wake_latency", "compute", "step", "round_trip", "period"];
+
+/// A histogram of 1 ns to 10 s at three significant digits (0.1 % resolution).
+pub fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, MAX_NS, 3).expect("static bounds are valid")
+}
+
+#[inline]
+pub fn record(h: &mut Histogram<u64>, ns: i64) {
+    h.saturating_record(ns.clamp(1, MAX_NS as i64) as u64);
+}
+
+pub fn percentiles(h: &Histogram<u64>) -> Percentiles {
+    if h.is_empty() {
+        return Percentiles::default();
+    }
+    let q = |x: f64| h.value_at_quantile(x) as i64;
+    Percentiles {
+        count: h.len(),
+        p50: q(0.5),
+        p90: q(0.9),
+        p99: q(0.99),
+        p999: q(0.999),
+        p9999: q(0.9999),
+        max: h.max() as i64,
+    }
+}
+
+/// Wake latency, compute, step, round trip and period, ns.
+pub struct LoopTiming {
+    pub wake_latency: Histogram<u64>,
+    pub compute: Histogram<u64>,
+    pub step: Histogram<u64>,
+    pub round_trip: Histogram<u64>,
+    pub period: Histogram<u64>,
+}
+
+impl Default for LoopTiming {
+    fn default() -> Self {
+        Self {
+            wake_latency: histogram(),
+            compute: histogram(),
+            step: histogram(),
+            round_trip: histogram(),
+            period: histogram(),
+        }
+    }
+}
+
+impl LoopTiming {
+    /// In the order of [`FIGURES`].
+    pub fn all(&self) -> [&Histogram<u64>; 5] {
+        [
+            &self.wake_latency,
+            &self.compute,
+            &self.step,
+            &self.round_trip,
+            &self.period,
+        ]
+    }
+}
+
+/// One loop cycle, ns; 0 where a figure was not measured this cycle (a stale cycle has no
+/// compute, an unpaced one no wake latency).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CycleRecord {
+    pub wake_latency_ns: i64,
+    pub compute_ns: i64,
+    /// The control step (daemon) or the simulation step (plant) alone, inside compute.
+    pub step_ns: i64,
+    pub round_trip_ns: i64,
+    pub period_ns: i64,
+    /// This cycle woke after the next deadline had already passed.
+    pub overrun: bool,
+    /// This cycle found no new input (the daemon: no new sample; the plant: no new command).
+    pub stale: bool,
+    /// Records the loop could not queue since it started (its queue was full).
+    pub dropped_total: u64,
+}
+
+/// The service thread's side: histograms and counts since start or the last reset.
+pub struct LoopStatsCollector {
+    pub timing: LoopTiming,
+    cycles: u64,
+    overruns: u64,
+    stale: u64,
+    dropped_total: u64,
+    dropped_at_reset: u64,
+    since: Instant,
+    since_wall: SystemTime,
+}
+
+impl Default for LoopStatsCollector {
+    fn default() -> Self {
+        Self {
+            timing: LoopTiming::default(),
+            cycles: 0,
+            overruns: 0,
+            stale: 0,
+            dropped_total: 0,
+            dropped_at_reset: 0,
+            since: Instant::now(),
+            since_wall: SystemTime::now(),
+        }
+    }
+}
+
+impl LoopStatsCollector {
+    pub fn record(&mut self, r: &CycleRecord) {
+        let t = &mut self.timing;
+        for (h, v) in [
+            (&mut t.wake_latency, r.wake_latency_ns),
+            (&mut t.compute, r.compute_ns),
+            (&mut t.step, r.step_ns),
+            (&mut t.round_trip, r.round_trip_ns),
+            (&mut t.period, r.period_ns),
+        ] {
+            if v != 0 {
+                record(h, v);
+            }
+        }
+        self.cycles += 1;
+        self.overruns += r.overrun as u64;
+        self.stale += r.stale as u64;
+        self.dropped_total = r.dropped_total;
+    }
+
+    /// Everything since start or the last reset; the caller fills in the protocol fields.
+    /// `cycles` counts the dropped records too, so a paced loop's wake-latency count plus
+    /// `dropped_records` equals `cycles`.
+    pub fn stats(&self) -> LoopStats {
+        let dropped = self.dropped_total - self.dropped_at_reset;
+        let t = &self.timing;
+        LoopStats {
+            cycles: self.cycles + dropped,
+            overruns: self.overruns,
+            stale_cycles: self.stale,
+            dropped_records: dropped,
+            wake_latency: percentiles(&t.wake_latency),
+            compute: percentiles(&t.compute),
+            round_trip: percentiles(&t.round_trip),
+            period: percentiles(&t.period),
+            step: percentiles(&t.step),
+            ..LoopStats::default()
+        }
+    }
+
+    pub fn reset(&mut self) {
+        *self = Self {
+            dropped_total: self.dropped_total,
+            dropped_at_reset: self.dropped_total,
+            ..Self::default()
+        };
+    }
+
+    /// The four histograms as one interval of an HdrHistogram interval log.
+    pub fn write_hdr(&self, path: &str, comment: &str) -> Result<(), String> {
+        let named = FIGURES
+            .into_iter()
+            .zip(self.timing.all())
+            .collect::<Vec<_>>();
+        write_interval_log(path, comment, self.since_wall, self.since.elapsed(), &named)
+    }
+}
+
+/// Writes tagged histograms as one interval of an HdrHistogram interval log (values ns).
+pub fn write_interval_log(
+    path: &str,
+    comment: &str,
+    start: SystemTime,
+    duration: Duration,
+    histograms: &[(&str, &Histogram<u64>)],
+) -> Result<(), String> {
+    let mut file = std::fs::File::create(path).map_err(|e| format!("cannot create {path}: {e}"))?;
+    let mut serializer = V2DeflateSerializer::new();
+    let mut log = IntervalLogWriterBuilder::new()
+        .add_comment(comment)
+        .add_comment("values in nanoseconds")
+        .with_start_time(start)
+        .with_base_time(start)
+        .begin_log_with(&mut file, &mut serializer)
+        .map_err(|e| format!("cannot write {path}: {e}"))?;
+    for (tag, h) in histograms {
+        log.write_histogram(h, Duration::ZERO, duration, Tag::new(tag))
+            .map_err(|e| format!("cannot write {path}: {e:?}"))?;
+    }
+    Ok(())
+}
+
+/// Reads every tagged histogram of an interval log (the last interval wins for a tag).
+pub fn read_interval_log(path: &std::path::Path) -> Result<Vec<(String, Histogram<u64>)>, String> {
+    use base64::Engine as _;
+    use hdrhistogram::serialization::Deserializer;
+    use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
+    let shown = path.display();
+    let text = std::fs::read(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    let mut out: Vec<(String, Histogram<u64>)> = Vec::new();
+    let mut deserializer = Deserializer::new();
+    for entry in IntervalLogIterator::new(&text) {
+        let entry = entry.map_err(|e| format!("{shown} is not an interval log: {e:?}"))?;
+        let LogEntry::Interval(interval) = entry else {
+            continue;
+        };
+        let tag = interval
+            .tag()
+            .map(|t| t.as_str().to_string())
+            .unwrap_or_default();
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(interval.encoded_histogram())
+            .map_err(|e| format!("{shown}: interval '{tag}' is not base64: {e}"))?;
+        let h: Histogram<u64> = deserializer
+            .deserialize(&mut bytes.as_slice())
+            .map_err(|e| format!("{shown}: interval '{tag}' does not decode: {e:?}"))?;
+        out.retain(|(t, _)| *t != tag);
+        out.push((tag, h));
+    }
+    Ok(out)
+}
+
+/// Answers a stats request: the figures, the log file if one was asked for, then the reset.
+/// A wrong protocol version or an unwritable file is a rejection, and nothing is reset.
+pub fn answer(
+    collector: &mut LoopStatsCollector,
+    request: &crate::StatsRequest,
+    comment: &str,
+) -> LoopStats {
+    use crate::{PROTOCOL_VERSION, RESULT_REJECTED, Reason};
+    let mut reply = LoopStats {
+        protocol_version: PROTOCOL_VERSION,
+        ..collector.stats()
+    };
+    let path = request.hdr_path.text();
+    let outcome = if request.protocol_version != PROTOCOL_VERSION {
+        Err(format!(
+            "protocol_version {} is not {PROTOCOL_VERSION}",
+            request.protocol_version
+        ))
+    } else if path.is_empty() {
+        Ok(())
+    } else if !std::path::Path::new(&path).is_absolute() {
+        Err(format!("hdr_path '{path}' is not an absolute path"))
+    } else {
+        collector.write_hdr(&path, comment)
+    };
+    match outcome {
+        Err(e) => {
+            reply.result = RESULT_REJECTED;
+            reply.reason = Reason::new(&e);
+        }
+        Ok(()) if request.reset != 0 => collector.reset(),
+        Ok(()) => {}
+    }
+    reply
+}

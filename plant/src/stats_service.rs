@@ -1,0 +1,45 @@
+//! The plant's stats thread: takes the loop's cycle records from a wait-free queue and
+//! answers `{prefix}/plant/stats`, so the loop itself never scans a histogram or writes a
+//! file.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use steady_ipc::ServiceNames;
+use steady_ipc::services::{self, BoxError};
+use steady_ipc::timing::{CycleRecord, LoopStatsCollector, answer};
+
+/// Ten seconds of records at 1 kHz: the thread drains them every millisecond.
+pub const QUEUE_RECORDS: usize = 10_000;
+
+pub fn spawn(
+    names: &ServiceNames,
+    mut records: rtrb::Consumer<CycleRecord>,
+    stop: Arc<AtomicBool>,
+) -> Result<std::thread::JoinHandle<Result<(), String>>, BoxError> {
+    let service_name = names.plant_stats.clone();
+    let handle = std::thread::Builder::new()
+        .name("steady-plant-stats".into())
+        .spawn(move || {
+            let mut serve = || -> Result<(), BoxError> {
+                let node = services::node("steady-plant-stats")?;
+                let server = services::loop_stats(&node, &service_name)?
+                    .server_builder()
+                    .create()?;
+                let mut stats = LoopStatsCollector::default();
+                while !stop.load(Ordering::Relaxed) {
+                    while let Ok(r) = records.pop() {
+                        stats.record(&r);
+                    }
+                    while let Some(request) = server.receive()? {
+                        let r = *request.payload();
+                        request.send_copy(answer(&mut stats, &r, "steady-plant loop"))?;
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                Ok(())
+            };
+            serve().map_err(|e| e.to_string())
+        })?;
+    Ok(handle)
+}

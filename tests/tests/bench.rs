@@ -1,0 +1,238 @@
+//! `steadyctl bench` as a user runs it: the real daemon and plant, the bare loop before
+//! and after. Timing goals are not asserted here (they live in docs/performance.md); what
+//! is asserted is that every figure is there and that the counts add up.
+
+use serde_json::Value;
+use std::process::Command;
+use steady_tests::{binary, unique_prefix};
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn bench(args: &[&str]) -> Value {
+    let prefix = unique_prefix("bench");
+    let out = Command::new(binary("steadyctl"))
+        .args(["bench", "--json", "--prefix", &prefix])
+        .args(args)
+        // Under cargo, steadyctl would first build its sibling binaries; the test has.
+        .env_remove("CARGO")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "steadyctl bench {args:?}: {stderr}");
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+fn at<'v>(v: &'v Value, path: &str) -> &'v Value {
+    path.split('.').fold(v, |v, key| {
+        v.get(key)
+            .unwrap_or_else(|| panic!("{path}: '{key}' missing in {v}"))
+    })
+}
+
+fn n(v: &Value, path: &str) -> f64 {
+    at(v, path)
+        .as_f64()
+        .unwrap_or_else(|| panic!("{path} is not a number"))
+}
+
+const LEVELS: [&str; 6] = [
+    "p50_ns", "p90_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns",
+];
+
+/// A figure with `count` values: every level present, positive and in order.
+fn figure(v: &Value, path: &str, count: f64) {
+    assert_eq!(n(v, &format!("{path}.count")), count, "{path}.count");
+    let levels: Vec<f64> = LEVELS
+        .iter()
+        .map(|l| n(v, &format!("{path}.{l}")))
+        .collect();
+    assert!(levels[0] > 0.0, "{path}: p50 {}", levels[0]);
+    assert!(
+        levels.windows(2).all(|w| w[0] <= w[1]),
+        "{path}: levels out of order {levels:?}"
+    );
+}
+
+/// Counts that must add up for a loop's figures.
+fn loop_figures(v: &Value, who: &str) -> f64 {
+    let cycles = n(v, &format!("{who}.cycles"));
+    let stale = n(v, &format!("{who}.stale_cycles"));
+    let dropped = n(v, &format!("{who}.dropped_records"));
+    assert!(n(v, &format!("{who}.overruns")) >= 0.0);
+    let recorded = cycles - dropped;
+    figure(v, &format!("{who}.wake_latency"), recorded);
+    figure(v, &format!("{who}.period"), recorded);
+    // The daemon computes only when a new sample came; the plant steps on every tick.
+    let worked = if who == "plant" {
+        recorded
+    } else {
+        recorded - stale
+    };
+    figure(v, &format!("{who}.compute"), worked);
+    figure(v, &format!("{who}.step"), worked);
+    let round_trips = n(v, &format!("{who}.round_trip.count"));
+    assert!(
+        round_trips > 0.9 * recorded - 5.0 && round_trips <= recorded,
+        "{who}: {round_trips} round trips in {recorded} cycles"
+    );
+    cycles
+}
+
+#[test]
+fn bench_reports_every_figure_with_counts_that_add_up() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = std::env::temp_dir().join(format!("steady-bench-{}", std::process::id()));
+    let v = bench(&[
+        "--seconds",
+        "3",
+        "--bare-seconds",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+
+    for key in [
+        "machine.cpu_model",
+        "machine.cores",
+        "machine.kernel",
+        "machine.preempt_rt",
+        "machine.isolated_cpus",
+        "machine.governor",
+        "settings.load_description",
+        "settings.daemon_sched_fifo",
+        "goals.wake_latency_p99_met",
+        "goals.controller_step_p99_met",
+        "notes",
+    ] {
+        at(&v, key);
+    }
+    assert_eq!(n(&v, "settings.seconds"), 3.0);
+    assert_eq!(n(&v, "settings.period_ns"), 1e6);
+    assert_eq!(at(&v, "settings.load").as_str(), Some("none"));
+    assert_eq!(
+        (n(&v, "settings.daemon_core"), n(&v, "settings.plant_core")),
+        (1.0, 0.0)
+    );
+
+    // The bare loop runs exactly its cycles, one wake each, before and after.
+    for phase in ["before", "after"] {
+        let b = format!("bare_loop.{phase}");
+        assert_eq!(n(&v, &format!("{b}.cycles")), 1000.0);
+        figure(&v, &format!("{b}.wake_latency"), 1000.0);
+        figure(&v, &format!("{b}.period"), 1000.0);
+    }
+    figure(&v, "bare_loop.all.wake_latency", 2000.0);
+    assert_eq!(
+        n(&v, "bare_loop.all.overruns"),
+        n(&v, "bare_loop.before.overruns") + n(&v, "bare_loop.after.overruns")
+    );
+
+    // Three seconds at 1 kHz, give or take the requests' own latency.
+    for who in ["daemon", "plant"] {
+        let cycles = loop_figures(&v, who);
+        assert!(
+            (2900.0..3300.0).contains(&cycles),
+            "{who}: {cycles} cycles in 3 s"
+        );
+    }
+    // The period is the period: its median within 5 % of 1 ms on any machine.
+    for p in [
+        "daemon.period.p50_ns",
+        "plant.period.p50_ns",
+        "bare_loop.all.period.p50_ns",
+    ] {
+        assert!((n(&v, p) - 1e6).abs() < 5e4, "{p} = {}", n(&v, p));
+    }
+    for (level, key) in ["p50", "p99", "max"]
+        .iter()
+        .zip(["p50_ns", "p99_ns", "max_ns"])
+    {
+        let ratio = n(&v, &format!("wake_latency_ratio.{level}"));
+        let expected = n(&v, &format!("daemon.wake_latency.{key}"))
+            / n(&v, &format!("bare_loop.all.wake_latency.{key}"));
+        assert!(
+            (ratio - expected).abs() < 1e-9,
+            "{level}: {ratio} vs {expected}"
+        );
+    }
+
+    // The files hold the same histograms the JSON summarises.
+    let files: Vec<&str> = at(&v, "files")
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    for name in [
+        "steadyd.hlog",
+        "steady-plant.hlog",
+        "bare-loop.hlog",
+        "percentiles.csv",
+        "latency_histogram.png",
+        "percentile_spectrum.png",
+        "daemon_vs_bare.png",
+        "bench.json",
+    ] {
+        let path = dir.join(name);
+        assert!(files.contains(&path.to_str().unwrap()), "{name} not listed");
+        assert!(
+            std::fs::metadata(&path).unwrap().len() > 100,
+            "{name} empty"
+        );
+    }
+    for png in [
+        "latency_histogram.png",
+        "percentile_spectrum.png",
+        "daemon_vs_bare.png",
+    ] {
+        assert!(
+            std::fs::read(dir.join(png))
+                .unwrap()
+                .starts_with(b"\x89PNG")
+        );
+    }
+    for (file, who) in [("steadyd.hlog", "daemon"), ("steady-plant.hlog", "plant")] {
+        let logged = steady_ipc::timing::read_interval_log(&dir.join(file)).unwrap();
+        let tags: Vec<&str> = logged.iter().map(|(t, _)| t.as_str()).collect();
+        assert_eq!(tags, steady_ipc::timing::FIGURES, "{file}");
+        for (tag, h) in &logged {
+            assert_eq!(
+                h.len() as f64,
+                n(&v, &format!("{who}.{tag}.count")),
+                "{file}: {tag}"
+            );
+        }
+    }
+    let bare = steady_ipc::timing::read_interval_log(&dir.join("bare-loop.hlog")).unwrap();
+    let wake = &bare.iter().find(|(t, _)| t == "wake_latency").unwrap().1;
+    assert_eq!(wake.len(), 2000);
+    assert_eq!(
+        wake.max() as f64,
+        n(&v, "bare_loop.all.wake_latency.max_ns")
+    );
+    let csv = std::fs::read_to_string(dir.join("percentiles.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 6 + 10, "{csv}");
+    assert!(csv.lines().any(|l| l.starts_with("daemon,step,")));
+    let saved: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
+    assert_eq!(saved["daemon"], v["daemon"]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn background_loads_run_and_do_work() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for load in ["cpu", "ipc"] {
+        let v = bench(&["--seconds", "1", "--bare-seconds", "0.5", "--load", load]);
+        assert_eq!(at(&v, "settings.load").as_str(), Some(load));
+        assert!(
+            n(&v, "settings.load_rate_per_s") > 1.0,
+            "{load}: load did no work: {}",
+            at(&v, "settings")
+        );
+        loop_figures(&v, "daemon");
+        figure(&v, "bare_loop.all.wake_latency", 1000.0);
+        assert!(at(&v, "files").as_array().unwrap().is_empty());
+    }
+}
