@@ -95,6 +95,11 @@ fn start(cli: Cli) -> Result<(), String> {
     if let Some(v) = cli.telemetry_every {
         config.telemetry_every = v;
     }
+    if let Some(core) = config.core
+        && !steady_ipc::rt::core_exists(core)
+    {
+        return Err(format!("core {core} does not exist on this machine"));
+    }
     let controller = config.controller()?;
     let calibration = config.calibration.calibration()?;
     let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
@@ -117,9 +122,16 @@ fn start(cli: Cli) -> Result<(), String> {
 
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
+        let rt_core = config.core;
         std::thread::Builder::new()
             .name("steadyd-service".into())
             .spawn(move || {
+                // The RT core is the RT thread's alone.
+                if let Some(core) = rt_core
+                    && !steady_ipc::rt::keep_off_core(core)
+                {
+                    eprintln!("steadyd: could not keep the service thread off core {core}");
+                }
                 service::run(names, cmd_tx, out_rx, timing_rx, stop, rt_done)
                     .map_err(|e| e.to_string())
             })

@@ -41,6 +41,14 @@ fn bad_configuration_is_one_clear_line() {
         !ok && err.contains("--no-pacing needs --clock lockstep"),
         "{err}"
     );
+    for core in ["4096", "100000"] {
+        let (ok, err) = steadyd(&["--core", core, "--prefix", "cli-test"]);
+        assert!(
+            !ok && err.contains(&format!("core {core} does not exist")),
+            "{err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    }
     let (ok, err) = steadyd(&["--prefix", "bad/prefix"]);
     assert!(!ok && err.contains("'bad/prefix'"), "{err}");
     let example = concat!(env!("CARGO_MANIFEST_DIR"), "/config/steadyd.toml");

@@ -38,10 +38,11 @@ pub fn sleep_until_ns(deadline_ns: i64) {
 }
 
 /// Pins the calling thread to `core`; false if the core does not exist or pinning failed.
+/// Works from a thread whose affinity excludes `core` (the OS checks the core itself).
 pub fn pin_to_core(core: usize) -> bool {
-    core_affinity::get_core_ids()
-        .and_then(|ids| ids.into_iter().find(|c| c.id == core))
-        .is_some_and(core_affinity::set_for_current)
+    // core_affinity indexes a fixed-size cpu_set_t: a larger id would abort the process.
+    core < libc::CPU_SETSIZE as usize
+        && core_affinity::set_for_current(core_affinity::CoreId { id: core })
 }
 
 /// Asks for SCHED_FIFO at `priority` for the calling thread. Err carries the OS's reason.
@@ -67,4 +68,37 @@ pub fn lock_memory() -> Result<(), String> {
     } else {
         Err(std::io::Error::last_os_error().to_string())
     }
+}
+
+/// Keeps the calling thread off `core`: its affinity becomes every other online core, so a
+/// non-RT thread never competes with the RT thread pinned there. False if there is no
+/// other core or the OS refused.
+pub fn keep_off_core(core: usize) -> bool {
+    let others: Vec<usize> = core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| c.id)
+        .filter(|&c| c != core && c < libc::CPU_SETSIZE as usize)
+        .collect();
+    if others.is_empty() {
+        return false;
+    }
+    // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET write inside it; the syscall
+    // reads it and sets the calling thread's affinity only.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        for cpu in others {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    }
+}
+
+/// Whether the machine has `core` (checked at start-up, before pinning). Not the calling
+/// thread's mask: a parent's restricted affinity must not hide a core from its children.
+pub fn core_exists(core: usize) -> bool {
+    // SAFETY: sysconf has no preconditions.
+    let configured = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
+    configured > 0 && core < configured as usize
 }

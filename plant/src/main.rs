@@ -137,6 +137,11 @@ fn start(cli: Cli) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         ClockArg::Lockstep => Clock::Lockstep,
         ClockArg::Free => Clock::Free,
     };
+    if let Some(core) = core
+        && !steady_ipc::rt::core_exists(core)
+    {
+        return Err(format!("--core {core} does not exist on this machine").into());
+    }
     let watchdog_ms = watchdog_ms.unwrap_or(if clock == Clock::Free { 3.0 } else { 500.0 });
     steady_model::validate::positive("watchdog_ms", watchdog_ms)?;
     let stop = Arc::new(AtomicBool::new(false));

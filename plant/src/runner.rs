@@ -62,7 +62,8 @@ pub fn run(
     stop: Arc<AtomicBool>,
 ) -> Result<(), BoxError> {
     let (mut records, records_rx) = rtrb::RingBuffer::new(crate::stats_service::QUEUE_RECORDS);
-    let stats_thread = crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop))?;
+    let stats_thread =
+        crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop), cfg.core)?;
     // After the spawn, so the stats thread inherits neither the core nor the priority.
     make_real_time(cfg);
     let result = run_loop(backend.as_mut(), cfg, &stop, &mut records);

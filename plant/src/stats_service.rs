@@ -12,15 +12,20 @@ use steady_ipc::timing::{CycleRecord, LoopStatsCollector, answer};
 /// Ten seconds of records at 1 kHz: the thread drains them every millisecond.
 pub const QUEUE_RECORDS: usize = 10_000;
 
+/// `loop_core`: the core the plant loop is pinned to, which this thread keeps off.
 pub fn spawn(
     names: &ServiceNames,
     mut records: rtrb::Consumer<CycleRecord>,
     stop: Arc<AtomicBool>,
+    loop_core: Option<usize>,
 ) -> Result<std::thread::JoinHandle<Result<(), String>>, BoxError> {
     let service_name = names.plant_stats.clone();
     let handle = std::thread::Builder::new()
         .name("steady-plant-stats".into())
         .spawn(move || {
+            if let Some(core) = loop_core {
+                steady_ipc::rt::keep_off_core(core);
+            }
             let mut serve = || -> Result<(), BoxError> {
                 let node = services::node("steady-plant-stats")?;
                 let server = services::loop_stats(&node, &service_name)?

@@ -12,6 +12,11 @@ fn bad_arguments_are_one_clear_line() {
         (vec!["sim", "--prefix", "a b"], "'a b'"),
         (vec!["sim", "--clock", "sundial"], "sundial"),
         (vec!["sim", "--substeps", "0"], "substeps = 0"),
+        (
+            vec!["sim", "--core", "100000"],
+            "--core 100000 does not exist",
+        ),
+        (vec!["sim", "--priority", "0"], "0 is not in 1..=99"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_steady-plant"))
             .args(&args)

@@ -107,6 +107,8 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
     ] {
         at(&v, key);
     }
+    let notes = at(&v, "notes").to_string();
+    assert!(!notes.contains("pin"), "a loop ran unpinned: {notes}");
     assert_eq!(n(&v, "settings.seconds"), 3.0);
     assert_eq!(n(&v, "settings.period_ns"), 1e6);
     assert_eq!(at(&v, "settings.load").as_str(), Some("none"));

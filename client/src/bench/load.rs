@@ -11,7 +11,7 @@ use steady_ipc::services;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum LoadKind {
     None,
-    /// One thread per core, each sweeping 8 MiB with read-modify-writes.
+    /// One thread per core, each sweeping 64 MiB with read-modify-writes.
     Cpu,
     /// A publisher and a subscriber moving 64 KiB messages over iceoryx2 as fast as they can.
     Ipc,
@@ -30,8 +30,8 @@ impl LoadKind {
         match self {
             LoadKind::None => "no background load",
             LoadKind::Cpu => {
-                "one SCHED_OTHER thread per core, unpinned, each sweeping an 8 MiB buffer with \
-                 read-modify-writes (caches of both cores flushed continuously)"
+                "one SCHED_OTHER thread per core, unpinned, each sweeping a 64 MiB buffer (beyond \
+                 the last-level cache) with a read-modify-write per cache line"
             }
             LoadKind::Ipc => {
                 "a SCHED_OTHER publisher and subscriber, unpinned, moving 64 KiB messages over \
@@ -42,7 +42,8 @@ impl LoadKind {
     }
 }
 
-const SWEEP_BYTES: usize = 8 << 20;
+/// Beyond a server's last-level cache, so the sweep goes to memory.
+const SWEEP_BYTES: usize = 64 << 20;
 const IPC_BYTES: usize = 64 << 10;
 type Block = [u8; IPC_BYTES];
 

@@ -48,6 +48,17 @@ pub fn run(o: &Options) -> Result<(), String> {
     if let Err(e) = steady_ipc::rt::lock_memory() {
         notes.push(format!("mlockall refused for steadyctl ({e})"));
     }
+    // The children's stderr is kept, so their refusals (no SCHED_FIFO, no pinning) reach
+    // the report.
+    let log_dir = match &out {
+        Some(dir) => dir.clone(),
+        None => {
+            let dir = std::env::temp_dir().join(format!("steady-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            dir
+        }
+    };
     let launch = Launch {
         prefix: o.prefix.clone(),
         clock: "free".into(),
@@ -56,7 +67,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         config: None,
         priority: Some(o.priority),
         quiet: true,
-        log_dir: out.clone(),
+        log_dir: Some(log_dir.clone()),
     };
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;
@@ -64,6 +75,10 @@ pub fn run(o: &Options) -> Result<(), String> {
     let measured = measure(o, &launch, &names, bare_seconds, out.as_deref(), &mut plant);
     stop_child(&mut plant);
     let load_work = load.stop();
+    notes.extend(refusals(&log_dir));
+    if out.is_none() {
+        let _ = std::fs::remove_dir_all(&log_dir);
+    }
     let m = measured?;
     let load_rate_per_s = load_work? as f64 / started.elapsed().as_secs_f64();
     notes.extend(m.bare_before.refused.iter().cloned());
@@ -100,6 +115,20 @@ pub fn run(o: &Options) -> Result<(), String> {
         print!("{}", result.to_text());
     }
     Ok(())
+}
+
+/// The lines where steadyd or the plant said the OS refused something.
+fn refusals(log_dir: &Path) -> Vec<String> {
+    let mut notes = Vec::new();
+    for name in ["steadyd", "steady-plant"] {
+        let text = std::fs::read_to_string(log_dir.join(format!("{name}.log"))).unwrap_or_default();
+        notes.extend(
+            text.lines()
+                .filter(|l| l.contains("refused") || l.contains("could not"))
+                .map(str::to_string),
+        );
+    }
+    notes
 }
 
 fn check(o: &Options) -> Result<(), String> {
