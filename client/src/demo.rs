@@ -46,6 +46,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
         priority: None,
         quiet: true,
         log_dir: None,
+        plant_args: Vec::new(),
     };
     let children = launch.start()?;
     let result = session(&names, out, json, wall);

@@ -46,6 +46,7 @@ pub fn build_siblings_if_under_cargo() -> Result<(), String> {
     Ok(())
 }
 
+#[derive(Clone)]
 pub struct Launch {
     pub prefix: String,
     pub clock: String,
@@ -57,6 +58,8 @@ pub struct Launch {
     pub quiet: bool,
     /// Write each child's stderr to `<dir>/<name>.log` (overrides `quiet`).
     pub log_dir: Option<PathBuf>,
+    /// Passed to steady-plant after the launcher's own.
+    pub plant_args: Vec<String>,
 }
 
 pub struct Children {
@@ -70,7 +73,11 @@ impl Launch {
         cmd.args(args).stdout(Stdio::null());
         if let Some(dir) = &self.log_dir {
             let path = dir.join(format!("{name}.log"));
-            let file = std::fs::File::create(&path)
+            // Appended: a restarted child keeps its predecessor's log.
+            let file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
                 .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
             cmd.stderr(file);
         } else if self.quiet {
@@ -93,6 +100,16 @@ impl Launch {
 
     /// The plant alone, checked to be still running 200 ms later.
     pub fn start_plant(&self) -> Result<Child, String> {
+        let mut plant = self.spawn_plant()?;
+        std::thread::sleep(Duration::from_millis(200));
+        if let Ok(Some(status)) = plant.try_wait() {
+            return Err(format!("steady-plant exited at once ({status})"));
+        }
+        Ok(plant)
+    }
+
+    /// The plant alone, not waited for (a restart where every millisecond counts).
+    pub fn spawn_plant(&self) -> Result<Child, String> {
         let mut plant_args = vec![
             "sim".into(),
             "--prefix".into(),
@@ -106,12 +123,8 @@ impl Launch {
         if let Some(priority) = self.priority {
             plant_args.extend(["--priority".into(), priority.to_string()]);
         }
-        let mut plant = self.spawn("steady-plant", &plant_args)?;
-        std::thread::sleep(Duration::from_millis(200));
-        if let Ok(Some(status)) = plant.try_wait() {
-            return Err(format!("steady-plant exited at once ({status})"));
-        }
-        Ok(plant)
+        plant_args.extend(self.plant_args.iter().cloned());
+        self.spawn("steady-plant", &plant_args)
     }
 
     pub fn start_daemon(&self) -> Result<Child, String> {

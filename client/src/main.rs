@@ -1,6 +1,7 @@
 mod bench;
 mod demo;
 mod launcher;
+mod soak;
 mod status;
 mod tools;
 mod watch;
@@ -53,6 +54,8 @@ enum Cmd {
     Phri { state: OnOff },
     /// Hold the current pose.
     Hold,
+    /// Clear a latched fault: the daemon re-anchors at the measured pose and holds there.
+    Reset,
     /// Move the set-point, smoothly over --over seconds.
     Setpoint {
         #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
@@ -139,6 +142,19 @@ enum Cmd {
         /// SCHED_FIFO priority of the daemon's RT thread, the plant's loop and the bare loop.
         #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
         priority: i32,
+    },
+    /// Reliability: daemon and plant free-running under random commands, payloads, pushes
+    /// and injected plant crashes; checks faults, RSS, RT allocations and NaN (exit 1 if not).
+    Soak {
+        #[arg(long, default_value_t = 1800.0)]
+        seconds: f64,
+        #[arg(long, default_value = "runs/soak")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Kill the plant and start a new one this often, s (0: never).
+        #[arg(long, default_value_t = 300.0)]
+        kill_plant_every: f64,
     },
     /// The scripted session of the paper's use, with a summary and a run folder.
     Demo {
@@ -229,6 +245,26 @@ fn run(cli: Cli) -> Result<(), String> {
             return up(&cli, clock, *daemon_core, *plant_core, config.clone());
         }
         Cmd::Demo { out } => return demo::run(&cli.prefix, out, cli.json),
+        Cmd::Soak {
+            seconds,
+            out,
+            seed,
+            kill_plant_every,
+        } => {
+            let passed = soak::run(&soak::Options {
+                prefix: cli.prefix.clone(),
+                seconds: *seconds,
+                out: out.clone(),
+                seed: *seed,
+                kill_plant_every_s: *kill_plant_every,
+                json: cli.json,
+            })?;
+            return if passed {
+                Ok(())
+            } else {
+                Err("the soak failed a check (see soak.json)".into())
+            };
+        }
         Cmd::Bench {
             seconds,
             bare_seconds,
@@ -270,6 +306,11 @@ fn run(cli: Cli) -> Result<(), String> {
             &cli,
             daemon(dr::HOLD, [0.0; 6])?,
             "holding the current pose",
+        ),
+        Cmd::Reset => report(
+            &cli,
+            daemon(dr::RESET_FAULT, [0.0; 6])?,
+            "fault cleared: re-anchored at the measured pose, holding",
         ),
         Cmd::Setpoint { x, over } => report(
             &cli,
@@ -406,7 +447,9 @@ fn run(cli: Cli) -> Result<(), String> {
             print_stats(&cli, &st, path.as_deref());
             Ok(())
         }
-        Cmd::Up { .. } | Cmd::Demo { .. } | Cmd::Bench { .. } => unreachable!("handled above"),
+        Cmd::Up { .. } | Cmd::Demo { .. } | Cmd::Bench { .. } | Cmd::Soak { .. } => {
+            unreachable!("handled above")
+        }
     }
 }
 
@@ -500,6 +543,7 @@ fn up(
         priority: None,
         quiet: false,
         log_dir: None,
+        plant_args: Vec::new(),
     };
     let mut children = launch.start()?;
     eprintln!(

@@ -26,9 +26,11 @@ pub fn to_json(s: &DaemonStatus) -> Value {
         "payload_estimate_g": s.payload_estimate_kg * 1e3,
         "fault_bits": s.fault_bits,
         "faults": fault_bits::describe(s.fault_bits),
+        "fault_reason": s.fault_reason.text(),
         "cycle": s.cycle,
         "overruns": s.overruns,
         "stale_samples": s.stale_samples,
+        "plant_restarts": s.plant_restarts,
         "rejected_messages": s.rejected_messages,
         "gains": {"km": s.stiffness_n_per_m, "dm": s.damping_n_s_per_m, "eta": s.eta, "gamma": s.gamma, "t_it": s.t_it_s},
         "wake_latency_ns": {"p50": s.wake_latency_ns[0], "p99": s.wake_latency_ns[1], "p999": s.wake_latency_ns[2], "max": s.wake_latency_ns[3]},
@@ -83,7 +85,7 @@ pub fn to_text(s: &DaemonStatus) -> String {
         if faults.is_empty() {
             "none".to_string()
         } else {
-            faults.join(", ")
+            format!("{}: {}", faults.join(", "), s.fault_reason.text())
         },
         s.cycle,
         s.overruns,

@@ -89,6 +89,10 @@ pub struct ControlOutput {
     /// u after this step's update.
     pub learned_force_n: Vector3<f64>,
     pub qd_rad_per_s: Vector3<f64>,
+    /// J qd: the end effector's velocity.
+    pub xdot_m_per_s: Vector3<f64>,
+    /// The law's Cartesian force, D(xd_d - xd) + gamma K e + u (for the force limit).
+    pub cartesian_force_n: Vector3<f64>,
     pub singularity_measure: f64,
     pub flags: StepFlags,
 }
@@ -306,6 +310,8 @@ impl<R: Reference> GitImpedanceController<R> {
             error_m,
             learned_force_n: *self.learner.learned_force_n(),
             qd_rad_per_s: qd,
+            xdot_m_per_s: pose.jacobian * qd,
+            cartesian_force_n: out.cartesian_force_n,
             singularity_measure: pose.singularity_measure,
             flags: StepFlags {
                 startup_active,
@@ -329,6 +335,8 @@ impl<R: Reference> GitImpedanceController<R> {
             error_m: nan,
             learned_force_n: *self.learner.learned_force_n(),
             qd_rad_per_s: *self.velocity.velocity(),
+            xdot_m_per_s: nan,
+            cartesian_force_n: nan,
             singularity_measure: 0.0,
             flags: StepFlags {
                 invalid_measurement: true,

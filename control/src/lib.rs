@@ -16,6 +16,7 @@ mod impedance;
 pub mod momentum;
 pub mod ndob;
 mod reference;
+pub mod safety;
 mod startup;
 mod velocity;
 pub mod workspace;

@@ -3,9 +3,10 @@
 
 use nalgebra::Vector3;
 use serde::Deserialize;
+use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
 use steady_model::validate::positive;
-use steady_model::{Calibration, DacSpec, JointCalibration};
+use steady_model::{Calibration, DacSpec, JointCalibration, TorqueLimits};
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -23,6 +24,62 @@ pub struct Config {
     /// Publish telemetry every this many cycles (1 = every cycle).
     pub telemetry_every: u32,
     pub calibration: CalibrationConfig,
+    pub safety: SafetyConfig,
+    /// Where the black box is written on every fault (relative to the working directory).
+    pub blackbox_dir: std::path::PathBuf,
+}
+
+/// The safety limits (steady_control::safety); defaults are the motors' ratings and the
+/// device's marketed force.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetyConfig {
+    pub continuous_torque_nm: [f64; 3],
+    pub peak_torque_nm: [f64; 3],
+    pub peak_budget_s: f64,
+    pub force_max_n: f64,
+    pub workspace_min_m: [f64; 3],
+    pub workspace_max_m: [f64; 3],
+    pub speed_max_m_per_s: f64,
+    pub learned_force_max_n: f64,
+    pub torque_rate_max_nm_per_s: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        let l = SafetyLimits::default();
+        Self {
+            continuous_torque_nm: l.torque.continuous_nm.into(),
+            peak_torque_nm: l.torque.peak_nm.into(),
+            peak_budget_s: l.peak_budget_s,
+            force_max_n: l.force_max_n,
+            workspace_min_m: l.workspace_min_m.into(),
+            workspace_max_m: l.workspace_max_m.into(),
+            speed_max_m_per_s: l.speed_max_m_per_s,
+            learned_force_max_n: l.learned_force_max_n,
+            torque_rate_max_nm_per_s: l.torque_rate_max_nm_per_s,
+        }
+    }
+}
+
+impl SafetyConfig {
+    pub fn limits(&self) -> Result<SafetyLimits, String> {
+        let l = SafetyLimits {
+            torque: TorqueLimits {
+                continuous_nm: self.continuous_torque_nm.into(),
+                peak_nm: self.peak_torque_nm.into(),
+            },
+            peak_budget_s: self.peak_budget_s,
+            force_max_n: self.force_max_n,
+            workspace_min_m: self.workspace_min_m.into(),
+            workspace_max_m: self.workspace_max_m.into(),
+            speed_max_m_per_s: self.speed_max_m_per_s,
+            learned_force_max_n: self.learned_force_max_n,
+            torque_rate_max_nm_per_s: self.torque_rate_max_nm_per_s,
+        };
+        l.validate().map_err(|e| format!("[safety] {e}"))?;
+        Ok(l)
+    }
 }
 
 /// Encoder and DAC data per joint (see docs/model.md); defaults are the reference
@@ -106,6 +163,8 @@ impl Default for Config {
             max_stale_cycles: 5,
             telemetry_every: 10,
             calibration: CalibrationConfig::default(),
+            safety: SafetyConfig::default(),
+            blackbox_dir: "runs/steadyd".into(),
         }
     }
 }
@@ -171,6 +230,7 @@ impl Config {
         config.validate().map_err(|e| e.to_string())?;
         crate::validate::set_point(&Vector3::from(self.set_point_m))?;
         self.calibration.calibration()?;
+        self.safety.limits()?;
         Ok(config)
     }
 }

@@ -3,6 +3,7 @@
 //! SPSC queues.
 
 pub mod alloc_count;
+pub mod blackbox;
 pub mod command;
 pub mod config;
 pub mod rt;

@@ -42,6 +42,9 @@ struct Cli {
     /// Publish telemetry every N cycles.
     #[arg(long)]
     telemetry_every: Option<u32>,
+    /// Where the black box (the last 2 s of cycles) is written on every fault.
+    #[arg(long)]
+    blackbox_dir: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -95,6 +98,9 @@ fn start(cli: Cli) -> Result<(), String> {
     if let Some(v) = cli.telemetry_every {
         config.telemetry_every = v;
     }
+    if let Some(v) = &cli.blackbox_dir {
+        config.blackbox_dir = v.clone();
+    }
     if let Some(core) = config.core
         && !steady_ipc::rt::core_exists(core)
     {
@@ -102,6 +108,7 @@ fn start(cli: Cli) -> Result<(), String> {
     }
     let controller = config.controller()?;
     let calibration = config.calibration.calibration()?;
+    let safety = config.safety.limits()?;
     let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
     let lockstep = cli.clock == ClockArg::Lockstep;
     if cli.no_pacing && !lockstep {
@@ -110,6 +117,15 @@ fn start(cli: Cli) -> Result<(), String> {
         );
     }
 
+    // Before any thread starts: two daemons must never drive one plant.
+    let instance =
+        steady_ipc::services::claim_instance(&names, "steadyd").map_err(|e| e.to_string())?;
+    if instance.dead_nodes_cleaned > 0 {
+        eprintln!(
+            "steadyd: removed the stale iceoryx2 resources of {} dead process node(s)",
+            instance.dead_nodes_cleaned
+        );
+    }
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(|e| e.to_string())?;
@@ -119,6 +135,8 @@ fn start(cli: Cli) -> Result<(), String> {
     let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
     // Ten seconds of cycle timings: the service thread drains it every millisecond.
     let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
+    let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * steady_daemon::blackbox::CYCLES);
+    let blackbox = steady_daemon::blackbox::BlackBox::new(&config.blackbox_dir);
 
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
@@ -132,7 +150,12 @@ fn start(cli: Cli) -> Result<(), String> {
                 {
                     eprintln!("steadyd: could not keep the service thread off core {core}");
                 }
-                service::run(names, cmd_tx, out_rx, timing_rx, stop, rt_done)
+                let from_rt = service::FromRt {
+                    outbound: out_rx,
+                    timings: timing_rx,
+                    cycles: blackbox_rx,
+                };
+                service::run(names, cmd_tx, from_rt, blackbox, stop, rt_done)
                     .map_err(|e| e.to_string())
             })
             .map_err(|e| e.to_string())?
@@ -176,8 +199,10 @@ fn start(cli: Cli) -> Result<(), String> {
                     lockstep_wait_ns: 50_000_000,
                     ramp_cycles: 200,
                     sched_fifo,
+                    safety,
                 };
-                rt::run(cfg, cmd_rx, out_tx, timing_tx, stop).map_err(|e| e.to_string())
+                rt::run(cfg, cmd_rx, out_tx, timing_tx, blackbox_tx, stop)
+                    .map_err(|e| e.to_string())
             })
             .map_err(|e| e.to_string())?
     };

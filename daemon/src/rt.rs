@@ -9,6 +9,7 @@ use crate::snapshot::{Outbound, Snapshot};
 use nalgebra::Vector3;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use steady_control::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
 use steady_control::{
     ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference, Transition,
 };
@@ -33,6 +34,7 @@ pub struct RtConfig {
     /// Cycles over which torque ramps to zero on a fault or at shutdown.
     pub ramp_cycles: u32,
     pub sched_fifo: bool,
+    pub safety: SafetyLimits,
 }
 
 pub struct RtSummary {
@@ -56,6 +58,10 @@ struct State {
     rejected: u64,
     last_sample_cycle: u64,
     fault_cycle: u64,
+    fault_reason: Reason,
+    plant_restarts: u32,
+    /// Set by a reset: the monitor restarts from the torque being sent.
+    reset_monitor: bool,
     set_point_m: Vector3<f64>,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at shutdown.
     ramp: f64,
@@ -66,6 +72,7 @@ pub fn run(
     mut commands: rtrb::Consumer<Envelope>,
     mut out: rtrb::Producer<Outbound>,
     mut timings: rtrb::Producer<CycleRecord>,
+    mut blackbox: rtrb::Producer<Telemetry>,
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, BoxError> {
     let mut dropped_timings = 0u64;
@@ -80,6 +87,7 @@ pub fn run(
         StandardReference::SetPoint(SetPoint(cfg.set_point_m)),
     )?;
     let mut timing = LoopTiming::default();
+    let mut monitor = SafetyMonitor::new(cfg.safety)?;
     let mut st = State {
         mode: Mode::Waiting,
         fault_bits: 0,
@@ -89,6 +97,9 @@ pub fn run(
         rejected: 0,
         last_sample_cycle: 0,
         fault_cycle: 0,
+        fault_reason: Reason::default(),
+        plant_restarts: 0,
+        reset_monitor: false,
         set_point_m: cfg.set_point_m,
         ramp: 1.0,
     };
@@ -102,6 +113,8 @@ pub fn run(
     let (mut cycle_wake_latency, mut cycle_round_trip, mut cycle_period) = (0i64, 0i64, 0i64);
     let mut cycle_overrun = false;
     let mut cycle = 0u64;
+    let mut control_steps = 0u64;
+    let mut last_record = Telemetry::default();
     let mut deadline = now_ns() + period_ns;
     let mut last_wake = now_ns();
     let mut last_send = 0i64;
@@ -148,6 +161,11 @@ pub fn run(
         let Some(sample) = sample else {
             st.stale += 1;
             st.consecutive_stale += 1;
+            // The ramp runs on time, not on samples: torque that comes back with a new
+            // plant must not be the old one.
+            if st.mode == Mode::Fault || stopping {
+                st.ramp = (st.ramp - ramp_step).max(0.0);
+            }
             // The fault latches on the max_stale_cycles-th cycle in a row without a sample.
             if st.consecutive_stale >= cfg.max_stale_cycles
                 && st.mode != Mode::Waiting
@@ -156,6 +174,7 @@ pub fn run(
                 st.fault_bits |= fault_bits::STALE_SAMPLES;
                 st.mode = Mode::Fault;
                 st.fault_cycle = cycle;
+                st.fault_reason = Reason::new("no new encoder sample for max_stale_cycles cycles");
             }
             if stopping && (st.mode == Mode::Waiting || st.consecutive_stale > cfg.max_stale_cycles)
             {
@@ -171,6 +190,19 @@ pub fn run(
                 ipc_allocations += thread_allocations() - a0;
             }
             cycle += 1;
+            // The black box sees the cycles without a sample too, the last known values
+            // marked stale.
+            let _ = blackbox.push(Telemetry {
+                mode: st.mode as u32,
+                cycle,
+                time_ns: now_ns() as u64,
+                fault_bits: st.fault_bits,
+                flags: status_flags::STALE_CYCLE,
+                wake_latency_ns: cycle_wake_latency,
+                period_ns: cycle_period,
+                control_step: control_steps,
+                ..last_record
+            });
             push_record(
                 &mut timings,
                 CycleRecord {
@@ -203,6 +235,16 @@ pub fn run(
         }
         st.consecutive_stale = 0;
         st.last_sample_cycle = cycle;
+        if sample.seq < last_seq {
+            st.plant_restarts += 1;
+            if st.mode != Mode::Fault && st.mode != Mode::Waiting {
+                st.fault_bits |= fault_bits::PLANT_RESTARTED;
+                st.fault_cycle = cycle;
+                st.fault_reason =
+                    Reason::new("the plant restarted: its sample sequence began again");
+                st.mode = Mode::Fault;
+            }
+        }
         last_seq = sample.seq;
         if st.mode == Mode::Waiting {
             st.mode = Mode::Starting;
@@ -216,19 +258,25 @@ pub fn run(
             qd_rad_per_s: None,
         });
         let step_ns = now_ns() - step_start;
-        let finite = output.tau_nm.iter().all(|v| v.is_finite());
-        if output.flags.invalid_measurement || !finite {
-            st.fault_bits |= fault_bits::NON_FINITE;
-            if st.mode != Mode::Fault {
-                st.fault_cycle = cycle;
-            }
+        control_steps += 1;
+        if st.reset_monitor {
+            monitor.reset(last_tau * st.ramp);
+            st.reset_monitor = false;
+        }
+        let verdict = monitor.check(&output, cfg.controller.period_s);
+        if let Some(fault) = verdict.fault
+            && st.mode != Mode::Fault
+        {
+            st.fault_bits |= fault_bit(&fault);
+            st.fault_cycle = cycle;
+            st.fault_reason = Reason::from_display(&fault);
             st.mode = Mode::Fault;
         }
         let running = st.mode != Mode::Fault && !stopping;
         let tau = if running {
             st.ramp = 1.0;
-            last_tau = output.tau_nm;
-            output.tau_nm
+            last_tau = verdict.tau_nm;
+            verdict.tau_nm
         } else {
             // A fault or a shutdown never makes the arm jump: the last good torque fades out.
             st.ramp = (st.ramp - ramp_step).max(0.0);
@@ -268,26 +316,31 @@ pub fn run(
         }
         let flags = status_bits(&controller, &cfg);
         cycle += 1;
+        let record = Telemetry {
+            protocol_version: PROTOCOL_VERSION,
+            mode: st.mode as u32,
+            cycle,
+            time_ns: t0 as u64,
+            q_rad: q.into(),
+            x_m: output.x_m.into(),
+            x_d_m: output.desired.x_m.into(),
+            // What the amplifiers are told: the torque after DAC quantisation.
+            tau_nm: cfg.calibration.torque_from_dac(&codes).into(),
+            learned_force_n: output.learned_force_n.into(),
+            payload_estimate_kg: controller.payload_estimate_kg(),
+            fault_bits: st.fault_bits,
+            flags,
+            wake_latency_ns: cycle_wake_latency,
+            compute_ns: last_send - t0,
+            round_trip_ns: cycle_round_trip,
+            period_ns,
+            control_step: control_steps,
+        };
+        // Every cycle to the black box; a full queue loses the record, never waits.
+        let _ = blackbox.push(record);
+        last_record = record;
         if cycle.is_multiple_of(cfg.telemetry_every as u64) {
-            let _ = out.push(Outbound::Telemetry(Telemetry {
-                protocol_version: PROTOCOL_VERSION,
-                mode: st.mode as u32,
-                cycle,
-                time_ns: t0 as u64,
-                q_rad: q.into(),
-                x_m: output.x_m.into(),
-                x_d_m: output.desired.x_m.into(),
-                // What the amplifiers are told: the torque after DAC quantisation.
-                tau_nm: cfg.calibration.torque_from_dac(&codes).into(),
-                learned_force_n: output.learned_force_n.into(),
-                payload_estimate_kg: controller.payload_estimate_kg(),
-                fault_bits: st.fault_bits,
-                flags,
-                wake_latency_ns: cycle_wake_latency,
-                compute_ns: last_send - t0,
-                round_trip_ns: cycle_round_trip,
-                period_ns,
-            }));
+            let _ = out.push(Outbound::Telemetry(record));
         }
         if cycle.is_multiple_of(20) {
             let _ = out.push(Outbound::Snapshot(snapshot(
@@ -337,6 +390,17 @@ pub fn run(
     })
 }
 
+fn fault_bit(fault: &SafetyFault) -> u32 {
+    match fault {
+        SafetyFault::NonFinite => fault_bits::NON_FINITE,
+        SafetyFault::TorqueBudget { .. } => fault_bits::TORQUE_BUDGET,
+        SafetyFault::Force { .. } => fault_bits::FORCE,
+        SafetyFault::Workspace { .. } => fault_bits::WORKSPACE,
+        SafetyFault::Speed { .. } => fault_bits::SPEED,
+        SafetyFault::LearnedForce { .. } => fault_bits::LEARNED_FORCE,
+    }
+}
+
 /// Queues one cycle's record for the service thread's histograms; a full queue counts it
 /// as dropped (the loop never waits).
 fn push_record(q: &mut rtrb::Producer<CycleRecord>, mut record: CycleRecord, dropped: &mut u64) {
@@ -371,8 +435,9 @@ fn take_sample(
             }
             newest = Some(s);
         }
+        // A sequence number that went back is a new plant process (it counts from 1).
         if let Some(s) = newest
-            && s.seq > last_seq
+            && s.seq != last_seq
         {
             return Ok(Some(s));
         }
@@ -444,6 +509,8 @@ fn snapshot(
         rejected_messages: st.rejected,
         last_sample_cycle: st.last_sample_cycle,
         fault_cycle: st.fault_cycle,
+        fault_reason: st.fault_reason,
+        plant_restarts: st.plant_restarts,
         x_m: o.x_m.into(),
         x_d_m: o.desired.x_m.into(),
         set_point_m: c.hold_point_m().copied().unwrap_or(st.set_point_m).into(),
@@ -476,6 +543,8 @@ fn apply(
             }
             st.fault_bits = 0;
             st.fault_cycle = 0;
+            st.fault_reason = Reason::default();
+            st.reset_monitor = true;
             st.mode = Mode::Starting;
             st.consecutive_stale = 0;
             c.re_anchor();

@@ -16,11 +16,19 @@ use steady_ipc::*;
 /// How long a request waits for the RT thread to take it at a cycle boundary.
 const REPLY_TIMEOUT: Duration = Duration::from_millis(500);
 
+/// What the RT thread sends this thread, each through its own wait-free queue.
+pub struct FromRt {
+    pub outbound: rtrb::Consumer<Outbound>,
+    pub timings: rtrb::Consumer<steady_ipc::timing::CycleRecord>,
+    /// Every cycle, for the black box.
+    pub cycles: rtrb::Consumer<Telemetry>,
+}
+
 pub fn run(
     names: ServiceNames,
     mut commands: rtrb::Producer<Envelope>,
-    mut inbound: rtrb::Consumer<Outbound>,
-    mut timings: rtrb::Consumer<steady_ipc::timing::CycleRecord>,
+    from_rt: FromRt,
+    mut blackbox: crate::blackbox::BlackBox,
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
 ) -> Result<(), BoxError> {
@@ -29,6 +37,11 @@ pub fn run(
         .server_builder()
         .create()?;
     let telemetry = services::publisher(&services::telemetry(&node, &names)?)?;
+    let FromRt {
+        outbound: mut inbound,
+        mut timings,
+        cycles: mut blackbox_records,
+    } = from_rt;
     let stats_server = services::loop_stats(&node, &names.daemon_stats)?
         .server_builder()
         .create()?;
@@ -60,6 +73,11 @@ pub fn run(
         while let Ok(record) = timings.pop() {
             stats.record(&record);
         }
+        while let Ok(t) = blackbox_records.pop() {
+            blackbox.record(t);
+        }
+        let reason = latest.fault_reason.text();
+        report_blackbox(blackbox.observe(latest.mode, latest.fault_cycle, latest.cycle, &reason));
         while let Some(request) = stats_server.receive()? {
             let r = *request.payload();
             if r.protocol_version != PROTOCOL_VERSION {
@@ -120,7 +138,27 @@ pub fn run(
         std::thread::sleep(Duration::from_millis(1));
     }
     drain(&mut inbound, &mut latest, None)?;
+    while let Ok(t) = blackbox_records.pop() {
+        blackbox.record(t);
+    }
+    let reason = latest.fault_reason.text();
+    report_blackbox(blackbox.observe(latest.mode, latest.fault_cycle, latest.cycle, &reason));
+    report_blackbox(blackbox.flush());
     Ok(())
+}
+
+/// One line per black-box file (on the edge: once per fault), or why it failed.
+fn report_blackbox(written: Result<Option<crate::blackbox::Written>, String>) {
+    match written {
+        Ok(Some(w)) => eprintln!(
+            "steadyd: fault at cycle {} ({}): black box written to {}",
+            w.fault_cycle,
+            w.reason,
+            w.path.display()
+        ),
+        Ok(None) => {}
+        Err(e) => eprintln!("steadyd: black box not written: {e}"),
+    }
 }
 
 fn status(s: &Snapshot, result: Result<(), String>, rejected: u64) -> DaemonStatus {
@@ -221,4 +259,16 @@ pub fn parse(r: &DaemonRequest, s: &Snapshot) -> Result<Command, String> {
         daemon_request::RESET_FAULT => Command::ResetFault,
         other => return Err(format!("request kind {other} is unknown")),
     })
+}
+
+/// A request from raw bytes, as a foreign process may lay them out (for fuzzing and the
+/// property tests): every bit pattern is a valid `DaemonRequest`, which is plain data.
+pub fn request_from_bytes(raw: &[u8; 56]) -> DaemonRequest {
+    let u32_at = |i: usize| u32::from_ne_bytes(raw[i..i + 4].try_into().expect("4 bytes"));
+    let f64_at = |i: usize| f64::from_ne_bytes(raw[i..i + 8].try_into().expect("8 bytes"));
+    DaemonRequest {
+        protocol_version: u32_at(0),
+        kind: u32_at(4),
+        values: std::array::from_fn(|k| f64_at(8 + 8 * k)),
+    }
 }

@@ -56,7 +56,7 @@ pub mod dac_flags {
 }
 
 /// Daemon -> anyone, every `telemetry_every` cycles.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[type_name("steady::Telemetry")]
 #[repr(C)]
 pub struct Telemetry {
@@ -79,6 +79,8 @@ pub struct Telemetry {
     pub compute_ns: i64,
     pub round_trip_ns: i64,
     pub period_ns: i64,
+    /// Control steps since start (1 for the first); `cycle` also counts stale cycles.
+    pub control_step: u64,
 }
 
 /// What the daemon is doing.
@@ -131,6 +133,9 @@ pub mod status_flags {
     pub const LOCKSTEP: u32 = 4;
     pub const SCHED_FIFO: u32 = 8;
     pub const PLANT_SIMULATED: u32 = 16;
+    /// Telemetry (black box) only: this cycle had no new sample; the pose and torque
+    /// fields are the last known.
+    pub const STALE_CYCLE: u32 = 32;
 }
 
 pub mod fault_bits {
@@ -140,6 +145,18 @@ pub mod fault_bits {
     pub const NON_FINITE: u32 = 2;
     /// A message with another protocol version arrived.
     pub const PROTOCOL: u32 = 4;
+    /// A joint stayed above its continuous torque past the peak budget.
+    pub const TORQUE_BUDGET: u32 = 8;
+    /// The Cartesian force the law asked for exceeded its limit.
+    pub const FORCE: u32 = 16;
+    /// The end effector left the workspace box.
+    pub const WORKSPACE: u32 = 32;
+    /// The end effector moved faster than the speed limit.
+    pub const SPEED: u32 = 64;
+    /// The learned term exceeded its bound.
+    pub const LEARNED_FORCE: u32 = 128;
+    /// The plant's sample sequence began again: a new plant process.
+    pub const PLANT_RESTARTED: u32 = 256;
 
     pub fn describe(bits: u32) -> Vec<&'static str> {
         let mut out = Vec::new();
@@ -151,6 +168,18 @@ pub mod fault_bits {
         }
         if bits & PROTOCOL != 0 {
             out.push("wrong protocol version");
+        }
+        for (bit, text) in [
+            (TORQUE_BUDGET, "joint torque past its budget"),
+            (FORCE, "Cartesian force limit"),
+            (WORKSPACE, "outside the workspace box"),
+            (SPEED, "speed limit"),
+            (LEARNED_FORCE, "learned force bound"),
+            (PLANT_RESTARTED, "plant restarted"),
+        ] {
+            if bits & bit != 0 {
+                out.push(text);
+            }
         }
         out
     }
@@ -209,7 +238,8 @@ pub struct DaemonStatus {
     pub mode: u32,
     pub flags: u32,
     pub fault_bits: u32,
-    pub reserved: u32,
+    /// Times a new plant process appeared (its sequence began again).
+    pub plant_restarts: u32,
     pub cycle: u64,
     pub overruns: u64,
     pub stale_samples: u64,
@@ -231,6 +261,8 @@ pub struct DaemonStatus {
     /// Wake latency p50, p99, p99.9 and max over the run, ns.
     pub wake_latency_ns: [i64; 4],
     pub compute_ns: [i64; 4],
+    /// Why the current fault latched, in words (empty: no fault).
+    pub fault_reason: Reason,
 }
 
 pub const RESULT_OK: u32 = 0;

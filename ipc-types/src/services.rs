@@ -112,3 +112,41 @@ pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
 ) -> Result<Subscriber<Ipc, T, ()>, BoxError> {
     Ok(factory.subscriber_builder().buffer_size(buffer).create()?)
 }
+
+/// Held for a process's lifetime: a service under `{prefix}/{role}/instance` that admits
+/// one publisher, so a second daemon under the same prefix cannot start. The ports of dead
+/// processes are removed first (iceoryx2's dead-node cleanup), so only a live one blocks.
+pub struct InstanceLock {
+    _publisher: Publisher<Ipc, u64, ()>,
+    _node: Node<Ipc>,
+    /// Dead nodes whose stale resources were removed on the way.
+    pub dead_nodes_cleaned: u64,
+}
+
+pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, BoxError> {
+    let node = node(&format!("{role}-instance"))?;
+    let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
+    let service = node
+        .service_builder(
+            &format!("{}/{role}/instance", names.prefix)
+                .as_str()
+                .try_into()?,
+        )
+        .publish_subscribe::<u64>()
+        .max_publishers(1)
+        .max_subscribers(1)
+        .history_size(0)
+        .subscriber_max_buffer_size(1)
+        .open_or_create()?;
+    let publisher = service.publisher_builder().create().map_err(|e| {
+        format!(
+            "another {role} is already running under prefix '{}' ({e:?}); stop it or use --prefix",
+            names.prefix
+        )
+    })?;
+    Ok(InstanceLock {
+        _publisher: publisher,
+        _node: node,
+        dead_nodes_cleaned,
+    })
+}

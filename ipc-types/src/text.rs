@@ -31,6 +31,27 @@ impl Reason {
         r
     }
 
+    /// Formats `what` straight into the buffer, truncated at a character boundary: no
+    /// allocation, so the RT thread may use it.
+    pub fn from_display(what: &dyn core::fmt::Display) -> Self {
+        struct Fill<'a>(&'a mut [u8; REASON_BYTES], usize);
+        impl core::fmt::Write for Fill<'_> {
+            fn write_str(&mut self, s: &str) -> core::fmt::Result {
+                let room = REASON_BYTES - self.1;
+                let mut end = s.len().min(room);
+                while !s.is_char_boundary(end) {
+                    end -= 1;
+                }
+                self.0[self.1..self.1 + end].copy_from_slice(&s.as_bytes()[..end]);
+                self.1 += end;
+                Ok(())
+            }
+        }
+        let mut r = Self::default();
+        let _ = core::fmt::write(&mut Fill(&mut r.bytes, 0), format_args!("{what}"));
+        r
+    }
+
     /// The text up to the first NUL; invalid UTF-8 from a foreign sender reads lossily.
     pub fn text(&self) -> String {
         let end = self

@@ -55,7 +55,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             wake_latency_ns,
             compute_ns,
             round_trip_ns,
-            period_ns
+            period_ns,
+            control_step
         }),
         layout!(DaemonRequest {
             protocol_version,
@@ -69,7 +70,7 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             mode,
             flags,
             fault_bits,
-            reserved,
+            plant_restarts,
             cycle,
             overruns,
             stale_samples,
@@ -87,7 +88,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             gamma,
             t_it_s,
             wake_latency_ns,
-            compute_ns
+            compute_ns,
+            fault_reason
         }),
         layout!(PlantRequest {
             protocol_version,

@@ -281,9 +281,13 @@ fn run_loop(
                 if wake - next_tick_ns > 10 * period_ns {
                     next_tick_ns = wake + period_ns; // far behind: resynchronise, do not burst
                 }
-                // The command taken before the sleep holds over the period just ended.
+                // The command taken before the sleep holds over the period just ended. Until
+                // the first command ever, the arm rests where it started (as a real one
+                // rests on its stop before the controller is up).
                 let step_start = now_ns();
-                backend.advance(cfg.period_s)?;
+                if counts.commands > 0 {
+                    backend.advance(cfg.period_s)?;
+                }
                 let step_ns = now_ns() - step_start;
                 plant_time_ns += period_ns;
                 seq += 1;

@@ -95,7 +95,12 @@ pub struct Rig {
 
 impl Rig {
     pub fn start(test: &str, plant_args: &[&str], daemon_args: &[&str]) -> Self {
-        let prefix = unique_prefix(test);
+        Self::start_with_prefix(&unique_prefix(test), plant_args, daemon_args)
+    }
+
+    /// As `start`, under a prefix the caller chose (to subscribe before the daemon runs).
+    pub fn start_with_prefix(prefix: &str, plant_args: &[&str], daemon_args: &[&str]) -> Self {
+        let prefix = prefix.to_string();
         let names = ServiceNames::new(&prefix).unwrap();
         let mut p = vec!["sim", "--prefix", &prefix];
         p.extend_from_slice(plant_args);

@@ -59,6 +59,9 @@ pub fn run(o: &Options) -> Result<(), String> {
             dir
         }
     };
+    for name in ["steadyd.log", "steady-plant.log"] {
+        let _ = std::fs::remove_file(log_dir.join(name));
+    }
     let launch = Launch {
         prefix: o.prefix.clone(),
         clock: "free".into(),
@@ -68,6 +71,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         priority: Some(o.priority),
         quiet: true,
         log_dir: Some(log_dir.clone()),
+        plant_args: Vec::new(),
     };
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;

@@ -1,0 +1,506 @@
+//! `steadyctl soak`: steadyd and the simulated plant free-running for a given time under
+//! random client commands, payload events and pushes, with the plant killed and restarted
+//! now and then (the injected faults). It checks that no other fault occurs, that neither
+//! process's RSS grows, that project code allocates nothing per cycle on the RT thread and
+//! that no NaN appears in the telemetry; it writes soak.json and exits 1 if a check fails.
+
+use crate::launcher::{Launch, stop_child};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::Child;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+use steady_ipc::client::Clients;
+use steady_ipc::*;
+
+pub struct Options {
+    pub prefix: String,
+    pub seconds: f64,
+    pub out: PathBuf,
+    pub seed: u64,
+    /// Kill and restart the plant this often (0: never).
+    pub kill_plant_every_s: f64,
+    pub json: bool,
+}
+
+/// The soak's steadyd configuration: faults as in production, except that a host stall
+/// of up to 50 ms (seen on shared VMs) is not a fault; the black box goes to the run folder.
+fn daemon_config(out: &Path) -> String {
+    format!(
+        "max_stale_cycles = 50\nblackbox_dir = \"{}\"\n",
+        out.join("blackbox").display()
+    )
+}
+
+/// xorshift64*: reproducible from --seed, no dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[derive(Default)]
+struct Tally {
+    actions: u64,
+    refused: u64,
+    injected_faults: u64,
+    unexpected_faults: Vec<String>,
+}
+
+pub fn run(o: &Options) -> Result<bool, String> {
+    if !(o.seconds.is_finite() && o.seconds > 0.0) {
+        return Err(format!("--seconds {} must be above 0", o.seconds));
+    }
+    if !(o.kill_plant_every_s.is_finite() && o.kill_plant_every_s >= 0.0) {
+        return Err(format!(
+            "--kill-plant-every {} must be 0 or more",
+            o.kill_plant_every_s
+        ));
+    }
+    std::fs::create_dir_all(&o.out)
+        .map_err(|e| format!("cannot create {}: {e}", o.out.display()))?;
+    let out = o.out.canonicalize().map_err(|e| e.to_string())?;
+    let prefix = format!("{}-soak-{}", o.prefix, std::process::id());
+    let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
+    crate::launcher::build_siblings_if_under_cargo()?;
+    for name in ["steadyd.log", "steady-plant.log"] {
+        let _ = std::fs::remove_file(out.join(name));
+    }
+    let config = out.join("steadyd.toml");
+    std::fs::write(&config, daemon_config(&out)).map_err(|e| e.to_string())?;
+    let launch = Launch {
+        prefix: prefix.clone(),
+        clock: "free".into(),
+        daemon_core: Some(1),
+        plant_core: Some(0),
+        config: Some(config),
+        // Both loops real-time (as deployed), so other work on the machine cannot fake a fault.
+        priority: Some(80),
+        quiet: true,
+        log_dir: Some(out.clone()),
+        plant_args: Vec::new(),
+    };
+    let mut plant = launch.start_plant()?;
+    let mut daemon = match launch.start_daemon() {
+        Ok(d) => d,
+        Err(e) => {
+            stop_child(&mut plant);
+            return Err(e);
+        }
+    };
+    let watching = Arc::new(AtomicBool::new(true));
+    let telemetry = Arc::new(TelemetryCounts::default());
+    let watcher = {
+        let (names, watching, counts) =
+            (names.clone(), Arc::clone(&watching), Arc::clone(&telemetry));
+        std::thread::spawn(move || watch(&names, &watching, &counts))
+    };
+    let result = soak(o, &launch, &names, &mut plant, &mut daemon);
+    watching.store(false, Ordering::Relaxed);
+    let watched = watcher
+        .join()
+        .map_err(|_| "the telemetry watcher panicked".to_string())?;
+    stop_child(&mut daemon);
+    stop_child(&mut plant);
+    let (tally, rss) = result?;
+    watched?;
+
+    let log = std::fs::read_to_string(out.join("steadyd.log")).unwrap_or_default();
+    let project_allocations = log
+        .lines()
+        .find_map(|l| l.split("warm-up: ").nth(1))
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse::<u64>().ok());
+    // Growth while nothing is restarted: the largest over the windows between plant
+    // restarts, each starting once a process has warmed up (a tenth of the run, or half
+    // the restart interval, at most 30 s). A new plant process means new connections in
+    // the daemon, which is reported apart (growth_in_all).
+    let settle = (o.seconds / 10.0).min(30.0);
+    let settle_after_restart = (o.kill_plant_every_s / 2.0).min(30.0);
+    let rss_growth_kib = |series: &[(f64, u64)]| -> Option<i64> {
+        let mut edges = vec![settle];
+        edges.extend(rss.restarts_s.iter().map(|r| r + settle_after_restart));
+        let mut ends: Vec<f64> = rss.restarts_s.clone();
+        ends.push(f64::INFINITY);
+        let mut growth = 0;
+        let mut windows = 0;
+        for (a, b) in edges.iter().zip(&ends) {
+            let inside: Vec<u64> = series
+                .iter()
+                .filter(|(t, _)| t >= a && t < b)
+                .map(|s| s.1)
+                .collect();
+            if let (Some(first), Some(last)) = (inside.first(), inside.last()) {
+                growth = growth.max(*last as i64 - *first as i64);
+                windows += 1;
+            }
+        }
+        (windows > 0).then_some(growth)
+    };
+    let daemon_growth = rss_growth_kib(&rss.daemon);
+    let plant_growth = rss_growth_kib(&rss.plant);
+    let daemon_total = match (rss.daemon.first(), rss.daemon.last()) {
+        (Some(a), Some(b)) => b.1 as i64 - a.1 as i64,
+        _ => 0,
+    };
+    const RSS_SLACK_KIB: i64 = 1024;
+    let checks = [
+        ("no_unexpected_fault", tally.unexpected_faults.is_empty()),
+        (
+            "no_nan_in_telemetry",
+            telemetry.nan.load(Ordering::Relaxed) == 0,
+        ),
+        (
+            "telemetry_received",
+            telemetry.messages.load(Ordering::Relaxed) > 0,
+        ),
+        (
+            "daemon_rss_flat",
+            daemon_growth.is_some_and(|g| g <= RSS_SLACK_KIB),
+        ),
+        (
+            "plant_rss_flat",
+            plant_growth.is_some_and(|g| g <= RSS_SLACK_KIB),
+        ),
+        (
+            "no_project_allocations_on_rt_thread",
+            project_allocations == Some(0),
+        ),
+    ];
+    let passed = checks.iter().all(|(_, ok)| *ok);
+    let summary = json!({
+        "seconds": o.seconds,
+        "seed": o.seed,
+        "kill_plant_every_s": o.kill_plant_every_s,
+        "actions": tally.actions,
+        "refused_actions": tally.refused,
+        "injected_faults": tally.injected_faults,
+        "unexpected_faults": tally.unexpected_faults,
+        "telemetry_messages": telemetry.messages.load(Ordering::Relaxed),
+        "telemetry_nan": telemetry.nan.load(Ordering::Relaxed),
+        "daemon_rss_anon_kib": {"first": rss.daemon.first().map(|r| r.1), "last": rss.daemon.last().map(|r| r.1), "growth_between_restarts": daemon_growth, "growth_in_all": daemon_total},
+        "plant_rss_anon_kib": {"first": rss.plant.first().map(|r| r.1), "last": rss.plant.last().map(|r| r.1), "growth_between_restarts": plant_growth},
+        "plant_restarts_at_s": rss.restarts_s,
+        "rt_project_allocations_after_warm_up": project_allocations,
+        "rss_anon_series_kib": {"t_s": rss.daemon.iter().map(|r| r.0).collect::<Vec<_>>(), "daemon": rss.daemon.iter().map(|r| r.1).collect::<Vec<_>>(), "plant": rss.plant.iter().map(|r| r.1).collect::<Vec<_>>()},
+        "checks": checks.iter().map(|(n, ok)| (n.to_string(), json!(ok))).collect::<serde_json::Map<_, _>>(),
+        "passed": passed,
+        "folder": out,
+    });
+    std::fs::write(out.join("soak.json"), summary.to_string()).map_err(|e| e.to_string())?;
+    if o.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
+        );
+    }
+    Ok(passed)
+}
+
+#[derive(Default)]
+struct TelemetryCounts {
+    messages: AtomicU64,
+    nan: AtomicU64,
+}
+
+fn watch(
+    names: &ServiceNames,
+    watching: &AtomicBool,
+    counts: &TelemetryCounts,
+) -> Result<(), String> {
+    let node = services::node("steadyctl-soak-watch").map_err(|e| e.to_string())?;
+    let sub = services::subscriber(
+        &services::telemetry(&node, names).map_err(|e| e.to_string())?,
+        4096,
+    )
+    .map_err(|e| e.to_string())?;
+    while watching.load(Ordering::Relaxed) {
+        while let Some(t) = sub.receive().map_err(|e| e.to_string())? {
+            let t = t.payload();
+            let fields = [t.q_rad, t.x_m, t.x_d_m, t.tau_nm, t.learned_force_n];
+            let finite =
+                fields.iter().flatten().all(|v| v.is_finite()) && t.payload_estimate_kg.is_finite();
+            counts.messages.fetch_add(1, Ordering::Relaxed);
+            if !finite {
+                counts.nan.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
+}
+
+#[derive(Default)]
+struct Rss {
+    /// (seconds since start, RssAnon in KiB)
+    daemon: Vec<(f64, u64)>,
+    plant: Vec<(f64, u64)>,
+    restarts_s: Vec<f64>,
+}
+
+/// RssAnon: the process's own memory (heap, stacks). Shared memory is left out: each
+/// new plant maps new iceoryx2 segments into the daemon, which is not a leak.
+fn rss_kib(pid: u32) -> Option<u64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("RssAnon:"))?
+        .trim()
+        .trim_end_matches(" kB")
+        .trim()
+        .parse()
+        .ok()
+}
+
+fn soak(
+    o: &Options,
+    launch: &Launch,
+    names: &ServiceNames,
+    plant: &mut Child,
+    daemon: &mut Child,
+) -> Result<(Tally, Rss), String> {
+    let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+    let mut rng = Rng(o.seed.max(1));
+    let mut tally = Tally::default();
+    let mut rss = Rss::default();
+    let start = Instant::now();
+    let status = |c: &Clients| {
+        c.daemon(daemon_request::STATUS, [0.0; 6])
+            .map_err(|e| e.to_string())
+    };
+    // Up and holding before anything random happens.
+    while status(&c)
+        .map(|s| s.mode != Mode::Holding as u32)
+        .unwrap_or(true)
+    {
+        if start.elapsed() > Duration::from_secs(20) {
+            return Err("steadyd did not reach Holding within 20 s".into());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let mut next_kill = o.kill_plant_every_s;
+    let mut next_rss = 0.0;
+    let mut plant_restarts = 0u32;
+    let e = |e: steady_ipc::services::BoxError| e.to_string();
+    while start.elapsed().as_secs_f64() < o.seconds {
+        let t = start.elapsed().as_secs_f64();
+        if t >= next_rss {
+            if let (Some(d), Some(p)) = (rss_kib(daemon.id()), rss_kib(plant.id())) {
+                rss.daemon.push((t, d));
+                rss.plant.push((t, p));
+            }
+            next_rss += (o.seconds / 100.0).clamp(1.0, 10.0);
+        }
+        if let Ok(Some(status)) = daemon.try_wait() {
+            return Err(format!("steadyd exited during the soak ({status})"));
+        }
+        let s = status(&c)?;
+        if s.mode == Mode::Fault as u32 {
+            tally
+                .unexpected_faults
+                .push(format!("at {t:.1} s: {}", s.fault_reason.text()));
+            c.daemon(daemon_request::RESET_FAULT, [0.0; 6])
+                .map_err(|e| e.to_string())?;
+            continue;
+        }
+        if o.kill_plant_every_s > 0.0 && t >= next_kill {
+            next_kill += o.kill_plant_every_s;
+            // The injected fault: SIGKILL, the daemon must fault, a new plant, a reset. The
+            // new simulation starts where the old arm was, as a restarted driver would
+            // find the real one.
+            let before = c.plant(plant_request::STATUS, [0.0; 6]).map_err(e)?;
+            let q = before.q_rad;
+            // SAFETY: kill(2) on our own child.
+            unsafe { libc::kill(plant.id() as i32, libc::SIGKILL) };
+            let _ = plant.wait();
+            wait_for(&c, Duration::from_secs(2), |s| s.mode == Mode::Fault as u32).map_err(
+                |s| format!("killing the plant did not fault the daemon within 2 s ({s})"),
+            )?;
+            let q0 = format!("{},{},{}", q[0], q[1], q[2]);
+            *plant = Launch {
+                plant_args: vec![
+                    "--q0".into(),
+                    q0,
+                    "--payload".into(),
+                    before.payload_kg.to_string(),
+                ],
+                ..launch.clone()
+            }
+            .spawn_plant()?;
+            plant_restarts += 1;
+            rss.restarts_s.push(start.elapsed().as_secs_f64());
+            wait_for(&c, Duration::from_secs(5), |s| {
+                s.plant_restarts >= plant_restarts
+            })
+            .map_err(|s| format!("the daemon did not see the new plant within 5 s ({s})"))?;
+            let r = c
+                .daemon(daemon_request::RESET_FAULT, [0.0; 6])
+                .map_err(|e| e.to_string())?;
+            if r.result != RESULT_OK {
+                return Err(format!(
+                    "reset after the injected fault refused: {}",
+                    r.reason.text()
+                ));
+            }
+            tally.injected_faults += 1;
+            wait_for(&c, Duration::from_secs(10), |s| {
+                s.mode == Mode::Holding as u32
+            })
+            .map_err(|s| format!("not holding 10 s after the reset ({s})"))?;
+            continue;
+        }
+        if random_action(&c, &mut rng, &mut tally)? {
+            tally.actions += 1;
+        }
+        std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.3, 1.5)));
+    }
+    if let (Some(d), Some(p)) = (rss_kib(daemon.id()), rss_kib(plant.id())) {
+        let t = start.elapsed().as_secs_f64();
+        rss.daemon.push((t, d));
+        rss.plant.push((t, p));
+    }
+    // A fault in the last moments counts as much as any other.
+    let s = status(&c)?;
+    if s.mode == Mode::Fault as u32 {
+        tally
+            .unexpected_faults
+            .push(format!("at the end: {}", s.fault_reason.text()));
+    }
+    Ok((tally, rss))
+}
+
+fn wait_for(
+    c: &Clients,
+    timeout: Duration,
+    done: impl Fn(&DaemonStatus) -> bool,
+) -> Result<(), String> {
+    let since = Instant::now();
+    let mut last = String::from("no answer");
+    while since.elapsed() < timeout {
+        if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6]) {
+            if done(&s) {
+                return Ok(());
+            }
+            last = format!("mode {}, fault: {}", s.mode, s.fault_reason.text());
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    Err(last)
+}
+
+/// One random client action; a refusal is counted, not an error (the daemon validates).
+fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, String> {
+    let e = |e: steady_ipc::services::BoxError| e.to_string();
+    let answered = |r: u32, tally: &mut Tally| {
+        if r != RESULT_OK {
+            tally.refused += 1;
+        }
+    };
+    let pick = rng.uniform(0.0, 1.0);
+    if pick < 0.2 {
+        let r = if rng.uniform(0.0, 1.0) < 0.7 {
+            c.plant(
+                plant_request::ATTACH_PAYLOAD,
+                [rng.uniform(0.0, 0.15), 0.0, 0.0, 0.0, 0.0, 0.0],
+            )
+        } else {
+            c.plant(plant_request::DETACH_PAYLOAD, [0.0; 6])
+        }
+        .map_err(e)?;
+        answered(r.result, tally);
+    } else if pick < 0.4 {
+        let f = [
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-2.0, 2.0),
+            rng.uniform(-2.0, 2.0),
+        ];
+        let r = c
+            .plant(
+                plant_request::PUSH,
+                [f[0], f[1], f[2], rng.uniform(0.2, 0.8), 0.0, 0.0],
+            )
+            .map_err(e)?;
+        answered(r.result, tally);
+    } else if pick < 0.6 {
+        let x = [
+            0.01 + rng.uniform(-0.02, 0.02),
+            0.04 + rng.uniform(-0.02, 0.02),
+            rng.uniform(-0.02, 0.02),
+        ];
+        let over = rng.uniform(0.5, 2.0);
+        let r = c
+            .daemon(
+                daemon_request::SET_POINT,
+                [x[0], x[1], x[2], over, 0.0, 0.0],
+            )
+            .map_err(e)?;
+        answered(r.result, tally);
+    } else if pick < 0.7 {
+        // As a user would: to the square's start first, then track (a jump in the
+        // reference is what the force limit is there to stop).
+        let r = rng.uniform(0.01, 0.02);
+        let moved = c
+            .daemon(daemon_request::SET_POINT, [r, r, 0.0, 1.0, 0.0, 0.0])
+            .map_err(e)?;
+        answered(moved.result, tally);
+        std::thread::sleep(Duration::from_millis(1300));
+        let tracked = c
+            .daemon(
+                daemon_request::TRACK_CONCAVE_SQUARE,
+                [r, std::f64::consts::TAU, 0.0, 0.0, 0.0, 0.0],
+            )
+            .map_err(e)?;
+        answered(tracked.result, tally);
+    } else if pick < 0.8 {
+        // pHRI with a light touch: the hand moves the tool against damping alone.
+        let r = c.daemon(daemon_request::PHRI_ON, [0.0; 6]).map_err(e)?;
+        answered(r.result, tally);
+        let f = [
+            rng.uniform(-0.4, 0.4),
+            rng.uniform(-0.4, 0.4),
+            rng.uniform(-0.4, 0.4),
+        ];
+        let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
+        std::thread::sleep(Duration::from_millis(600));
+        let r = c.daemon(daemon_request::PHRI_OFF, [0.0; 6]).map_err(e)?;
+        answered(r.result, tally);
+    } else if pick < 0.86 {
+        let kind = if rng.uniform(0.0, 1.0) < 0.5 {
+            daemon_request::LEARN_OFF
+        } else {
+            daemon_request::LEARN_ON
+        };
+        answered(c.daemon(kind, [0.0; 6]).map_err(e)?.result, tally);
+    } else if pick < 0.92 {
+        let nan = f64::NAN;
+        let v = [
+            rng.uniform(25.0, 60.0),
+            rng.uniform(8.0, 16.0),
+            nan,
+            nan,
+            nan,
+            nan,
+        ];
+        answered(
+            c.daemon(daemon_request::SET_GAINS, v).map_err(e)?.result,
+            tally,
+        );
+    } else {
+        answered(
+            c.daemon(daemon_request::HOLD, [0.0; 6]).map_err(e)?.result,
+            tally,
+        );
+    }
+    Ok(true)
+}

@@ -1,0 +1,216 @@
+//! Crashes and restarts with real processes: a killed plant, a new plant, a killed daemon,
+//! a new daemon, a second daemon, and the black box a fault leaves behind.
+
+use std::time::{Duration, Instant};
+use steady_ipc::*;
+use steady_tests::{Proc, Rig, unique_prefix};
+
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn plant(prefix: &str, extra: &[&str]) -> Proc {
+    let mut args = vec!["sim", "--prefix", prefix, "--clock", "lockstep"];
+    args.extend_from_slice(extra);
+    Proc::spawn("steady-plant", "steady-plant", &args)
+}
+
+#[test]
+fn a_second_daemon_under_the_same_prefix_refuses_to_start() {
+    let _s = serial();
+    let rig = Rig::start("second", &["--clock", "lockstep"], &["--clock", "lockstep"]);
+    let second = Proc::spawn(
+        "steadyd (second)",
+        "steadyd",
+        &["--prefix", &rig.names.prefix, "--clock", "lockstep"],
+    );
+    let (code, err) = second.wait(Duration::from_secs(10));
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "another steadyd is already running under prefix '{}'",
+            rig.names.prefix
+        )),
+        "{err}"
+    );
+    // The first one never noticed.
+    let c0 = rig.status().cycle;
+    let s = rig.wait_until(Duration::from_secs(5), |s| s.cycle > c0 + 200);
+    assert_eq!(s.fault_bits, 0);
+}
+
+#[test]
+fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
+    let _s = serial();
+    let mut rig = Rig::start(
+        "killdaemon",
+        &["--clock", "lockstep", "--watchdog-ms", "20"],
+        &["--clock", "lockstep"],
+    );
+    rig.wait_until(Duration::from_secs(10), |s| s.cycle > 300);
+    let trips = |rig: &Rig| {
+        rig.clients
+            .plant(plant_request::STATUS, [0.0; 6])
+            .unwrap()
+            .watchdog_trips
+    };
+    let before = trips(&rig);
+    let daemon = rig.daemon.take().unwrap();
+    daemon.signal(libc::SIGKILL);
+    let _ = daemon.wait(Duration::from_secs(5));
+    let killed = Instant::now();
+    while trips(&rig) == before {
+        assert!(
+            killed.elapsed() < Duration::from_millis(500),
+            "the plant's 20 ms watchdog did not trip"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The dead daemon's ports and its instance lock must not stop a new one.
+    rig.daemon = Some(Proc::spawn(
+        "steadyd",
+        "steadyd",
+        &["--prefix", &rig.names.prefix, "--clock", "lockstep"],
+    ));
+    let s = rig.wait_until(Duration::from_secs(20), |s| {
+        s.mode == Mode::Holding as u32 && s.cycle > 2500
+    });
+    assert_eq!(s.fault_bits, 0);
+}
+
+#[test]
+fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump() {
+    let _s = serial();
+    let dir = std::env::temp_dir().join(format!("steady-blackbox-{}", std::process::id()));
+    let prefix = unique_prefix("killplant-resume");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let node = services::node("test-telemetry").unwrap();
+    let telemetry =
+        services::subscriber(&services::telemetry(&node, &names).unwrap(), 4096).unwrap();
+    let mut rig = Rig::start_with_prefix(
+        &prefix,
+        &["--clock", "lockstep"],
+        &[
+            "--clock",
+            "lockstep",
+            "--telemetry-every",
+            "1",
+            "--blackbox-dir",
+            dir.to_str().unwrap(),
+        ],
+    );
+    rig.wait_until(Duration::from_secs(10), |s| {
+        s.mode == Mode::Holding as u32 && s.cycle > 2500
+    });
+    let old = rig.plant.take().unwrap();
+    old.signal(libc::SIGKILL);
+    let _ = old.wait(Duration::from_secs(5));
+    let faulted = rig.wait_until(Duration::from_secs(2), |s| s.mode == Mode::Fault as u32);
+    assert!(faulted.fault_bits & fault_bits::STALE_SAMPLES != 0);
+    assert!(
+        faulted
+            .fault_reason
+            .text()
+            .contains("no new encoder sample"),
+        "{}",
+        faulted.fault_reason.text()
+    );
+
+    // The black box: 2 s of cycles up to the end of the ramp, written once the ramp is over.
+    let file = dir.join(format!("blackbox-cycle{}.csv", faulted.fault_cycle));
+    let since = Instant::now();
+    while !file.exists() {
+        assert!(
+            since.elapsed() < Duration::from_secs(5),
+            "no {}",
+            file.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let text = std::fs::read_to_string(&file).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert!(
+        rows.len() > 1500,
+        "only {} cycles in the black box",
+        rows.len()
+    );
+    let cycle = |r: &Vec<&str>| r[0].parse::<u64>().unwrap();
+    assert!(
+        rows.windows(2).all(|w| cycle(&w[1]) == cycle(&w[0]) + 1),
+        "cycles not consecutive"
+    );
+    assert!(
+        cycle(&rows[0]) < faulted.fault_cycle,
+        "nothing before the fault"
+    );
+    // It ends in the fault, with the stale cycles that led to it marked.
+    let last_mode: u32 = rows.last().unwrap()[2].parse().unwrap();
+    assert_eq!(last_mode, Mode::Fault as u32);
+    assert!(
+        rows.iter().any(|r| r[0] == faulted.fault_cycle.to_string()),
+        "no fault cycle"
+    );
+
+    // A new plant: its sequence starts again, the daemon sees it, stays faulted until reset.
+    rig.plant = Some(plant(&prefix, &[]));
+    let seen = rig.wait_until(Duration::from_secs(10), |s| s.plant_restarts >= 1);
+    assert_eq!(seen.mode, Mode::Fault as u32, "a fault latches until reset");
+    while telemetry.receive().unwrap().is_some() {}
+    let reset = rig
+        .clients
+        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
+        .unwrap();
+    assert_eq!(reset.result, RESULT_OK, "{}", reset.reason.text());
+
+    // Two seconds after the reset: torque steps within the rate limit (0.1 N m per cycle
+    // plus a DAC code), and the arm held where it was re-anchored.
+    let mut after: Vec<Telemetry> = Vec::new();
+    let since = Instant::now();
+    while after.len() < 2000 && since.elapsed() < Duration::from_secs(20) {
+        while let Some(t) = telemetry.receive().unwrap() {
+            if t.payload().mode != Mode::Fault as u32 {
+                after.push(*t.payload());
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(
+        after.len() >= 1500,
+        "only {} cycles after the reset",
+        after.len()
+    );
+    let mut worst_step = 0.0f64;
+    for w in after.windows(2) {
+        if w[1].control_step == w[0].control_step + 1 {
+            for j in 0..3 {
+                worst_step = worst_step.max((w[1].tau_nm[j] - w[0].tau_nm[j]).abs());
+            }
+        }
+    }
+    assert!(
+        worst_step <= 0.1 + 1e-3,
+        "torque jumped {worst_step} N m in one cycle"
+    );
+    let anchor = after[0].x_m;
+    let end = after.last().unwrap().x_m;
+    let drift = (0..3)
+        .map(|i| (end[i] - anchor[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        drift < 5e-3,
+        "the arm moved {:.1} mm after the reset",
+        drift * 1e3
+    );
+    let s = rig.status();
+    assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
+    std::fs::remove_dir_all(&dir).ok();
+}
