@@ -48,6 +48,12 @@ impl Clients {
         self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
     }
 
+    /// Sends a request exactly as given (a foreign sender's, wrong version and all).
+    pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, BoxError> {
+        let pending = self.daemon.send_copy(request)?;
+        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
+    }
+
     /// Sends a request to the plant and waits for its answer.
     pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, BoxError> {
         let pending = self.plant.send_copy(PlantRequest::new(kind, values))?;
