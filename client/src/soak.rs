@@ -310,8 +310,30 @@ fn soak(
             tally
                 .unexpected_faults
                 .push(format!("at {t:.1} s: {}", s.fault_reason.text()));
-            c.daemon(daemon_request::RESET_FAULT, [0.0; 6])
-                .map_err(|e| e.to_string())?;
+            // With zero torque the simulated arm falls and swings: put it back at rest
+            // where it started (what a person does with a real one), then reset. A run
+            // that cannot recover stops here rather than reset in a loop.
+            let payload = c
+                .plant(plant_request::STATUS, [0.0; 6])
+                .map_err(e)?
+                .payload_kg;
+            stop_child(plant);
+            *plant = Launch {
+                plant_args: vec!["--payload".into(), payload.to_string()],
+                ..launch.clone()
+            }
+            .spawn_plant()?;
+            plant_restarts += 1;
+            rss.restarts_s.push(start.elapsed().as_secs_f64());
+            wait_for(&c, Duration::from_secs(5), |s| {
+                s.plant_restarts >= plant_restarts
+            })
+            .map_err(|s| format!("recovering: the daemon did not see the new plant ({s})"))?;
+            c.daemon(daemon_request::RESET_FAULT, [0.0; 6]).map_err(e)?;
+            wait_for(&c, Duration::from_secs(10), |s| {
+                s.mode == Mode::Holding as u32
+            })
+            .map_err(|s| format!("could not recover from an unexpected fault ({s})"))?;
             continue;
         }
         if o.kill_plant_every_s > 0.0 && t >= next_kill {
@@ -419,6 +441,13 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         }
         .map_err(e)?;
         answered(r.result, tally);
+        // A changed tool is learned before it is used (the paper's order): with pHRI on
+        // too soon, a learned force larger than the new payload floats the tool away.
+        answered(
+            c.daemon(daemon_request::HOLD, [0.0; 6]).map_err(e)?.result,
+            tally,
+        );
+        std::thread::sleep(Duration::from_secs(5));
     } else if pick < 0.4 {
         let f = [
             rng.uniform(-2.0, 2.0),
@@ -476,12 +505,20 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         let r = c.daemon(daemon_request::PHRI_OFF, [0.0; 6]).map_err(e)?;
         answered(r.result, tally);
     } else if pick < 0.86 {
-        let kind = if rng.uniform(0.0, 1.0) < 0.5 {
-            daemon_request::LEARN_OFF
-        } else {
-            daemon_request::LEARN_ON
-        };
-        answered(c.daemon(kind, [0.0; 6]).map_err(e)?.result, tally);
+        // Learning frozen for a while, then on again.
+        answered(
+            c.daemon(daemon_request::LEARN_OFF, [0.0; 6])
+                .map_err(e)?
+                .result,
+            tally,
+        );
+        std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
+        answered(
+            c.daemon(daemon_request::LEARN_ON, [0.0; 6])
+                .map_err(e)?
+                .result,
+            tally,
+        );
     } else if pick < 0.92 {
         let nan = f64::NAN;
         let v = [
