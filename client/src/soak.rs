@@ -492,14 +492,16 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             .map_err(e)?;
         answered(tracked.result, tally);
     } else if pick < 0.8 {
-        // pHRI with a light touch: the hand moves the tool against damping alone.
+        // pHRI with a light touch: the hand moves the tool against damping alone, and
+        // leans back toward the working region, so many sessions do not random-walk the
+        // held pose to the workspace box (which the 30-minute record showed they do).
         let r = c.daemon(daemon_request::PHRI_ON, [0.0; 6]).map_err(e)?;
         answered(r.result, tally);
-        let f = [
-            rng.uniform(-0.4, 0.4),
-            rng.uniform(-0.4, 0.4),
-            rng.uniform(-0.4, 0.4),
-        ];
+        let x = r.x_m;
+        let centre = [0.01, 0.04, 0.0];
+        let f: [f64; 3] = std::array::from_fn(|i| {
+            rng.uniform(-0.4, 0.4) + (20.0 * (centre[i] - x[i])).clamp(-0.4, 0.4)
+        });
         let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
         std::thread::sleep(Duration::from_millis(600));
         let r = c.daemon(daemon_request::PHRI_OFF, [0.0; 6]).map_err(e)?;

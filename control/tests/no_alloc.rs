@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
 use steady_control::ndob::Ndob;
 use steady_control::{
@@ -13,18 +13,29 @@ use steady_model::{JointState, PhantomModel, PlantExtras, PlantSimulator};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+// Per thread: the test harness's own threads may allocate while the loop runs.
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -54,7 +65,7 @@ fn a_closed_loop_of_controller_observers_and_plant_allocates_nothing() {
     )
     .unwrap();
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut tau = Vector3::zeros();
     for k in 0..5000 {
         let s = *plant.state();
@@ -70,7 +81,7 @@ fn a_closed_loop_of_controller_observers_and_plant_allocates_nothing() {
         tau = out.tau_nm;
         plant.step(period, &tau, &Vector3::zeros()).unwrap();
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert_eq!(
         after - before,
         0,

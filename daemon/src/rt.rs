@@ -264,8 +264,11 @@ pub fn run(
             st.reset_monitor = false;
         }
         let verdict = monitor.check(&output, cfg.controller.period_s);
+        // While shutting down the torque is already ramping out: an arm speeding up as it
+        // is let go is not a new fault.
         if let Some(fault) = verdict.fault
             && st.mode != Mode::Fault
+            && !stopping
         {
             st.fault_bits |= fault_bit(&fault);
             st.fault_cycle = cycle;
