@@ -105,7 +105,13 @@ impl Rig {
         let mut p = vec!["sim", "--prefix", &prefix];
         p.extend_from_slice(plant_args);
         let plant = Proc::spawn("steady-plant", "steady-plant", &p);
+        // Black boxes of the faults a test provokes go to a temporary folder, not the tree.
+        let blackbox = std::env::temp_dir().join(format!("steady-blackbox-{prefix}"));
+        let blackbox = blackbox.to_string_lossy().into_owned();
         let mut d = vec!["--prefix", prefix.as_str()];
+        if !daemon_args.contains(&"--blackbox-dir") {
+            d.extend_from_slice(&["--blackbox-dir", &blackbox]);
+        }
         d.extend_from_slice(daemon_args);
         let daemon = Proc::spawn("steadyd", "steadyd", &d);
         let clients = Clients::new(&names, Duration::from_secs(2)).unwrap();
