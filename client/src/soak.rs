@@ -318,22 +318,9 @@ fn soak(
                 .map_err(e)?
                 .payload_kg;
             stop_child(plant);
-            *plant = Launch {
-                plant_args: vec!["--payload".into(), payload.to_string()],
-                ..launch.clone()
-            }
-            .spawn_plant()?;
-            plant_restarts += 1;
+            let args = vec!["--payload".into(), payload.to_string()];
+            replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
             rss.restarts_s.push(start.elapsed().as_secs_f64());
-            wait_for(&c, Duration::from_secs(5), |s| {
-                s.plant_restarts >= plant_restarts
-            })
-            .map_err(|s| format!("recovering: the daemon did not see the new plant ({s})"))?;
-            c.daemon(daemon_request::RESET_FAULT, [0.0; 6]).map_err(e)?;
-            wait_for(&c, Duration::from_secs(10), |s| {
-                s.mode == Mode::Holding as u32
-            })
-            .map_err(|s| format!("could not recover from an unexpected fault ({s})"))?;
             continue;
         }
         if o.kill_plant_every_s > 0.0 && t >= next_kill {
@@ -350,36 +337,15 @@ fn soak(
                 |s| format!("killing the plant did not fault the daemon within 2 s ({s})"),
             )?;
             let q0 = format!("{},{},{}", q[0], q[1], q[2]);
-            *plant = Launch {
-                plant_args: vec![
-                    "--q0".into(),
-                    q0,
-                    "--payload".into(),
-                    before.payload_kg.to_string(),
-                ],
-                ..launch.clone()
-            }
-            .spawn_plant()?;
-            plant_restarts += 1;
+            let args = vec![
+                "--q0".into(),
+                q0,
+                "--payload".into(),
+                before.payload_kg.to_string(),
+            ];
+            replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
             rss.restarts_s.push(start.elapsed().as_secs_f64());
-            wait_for(&c, Duration::from_secs(5), |s| {
-                s.plant_restarts >= plant_restarts
-            })
-            .map_err(|s| format!("the daemon did not see the new plant within 5 s ({s})"))?;
-            let r = c
-                .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-                .map_err(|e| e.to_string())?;
-            if r.result != RESULT_OK {
-                return Err(format!(
-                    "reset after the injected fault refused: {}",
-                    r.reason.text()
-                ));
-            }
             tally.injected_faults += 1;
-            wait_for(&c, Duration::from_secs(10), |s| {
-                s.mode == Mode::Holding as u32
-            })
-            .map_err(|s| format!("not holding 10 s after the reset ({s})"))?;
             continue;
         }
         if random_action(&c, &mut rng, &mut tally)? {
@@ -400,6 +366,36 @@ fn soak(
             .push(format!("at the end: {}", s.fault_reason.text()));
     }
     Ok((tally, rss))
+}
+
+/// A new plant (the old one is gone), then as soon as the daemon sees it (with zero
+/// torque the arm falls), a reset and Holding again.
+fn replace_plant(
+    c: &Clients,
+    launch: &Launch,
+    plant: &mut Child,
+    plant_args: Vec<String>,
+    plant_restarts: &mut u32,
+) -> Result<(), String> {
+    *plant = Launch {
+        plant_args,
+        ..launch.clone()
+    }
+    .spawn_plant()?;
+    *plant_restarts += 1;
+    let n = *plant_restarts;
+    wait_for(c, Duration::from_secs(5), |s| s.plant_restarts >= n)
+        .map_err(|s| format!("the daemon did not see the new plant within 5 s ({s})"))?;
+    let r = c
+        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
+        .map_err(|e| e.to_string())?;
+    if r.result != RESULT_OK {
+        return Err(format!("reset refused: {}", r.reason.text()));
+    }
+    wait_for(c, Duration::from_secs(10), |s| {
+        s.mode == Mode::Holding as u32
+    })
+    .map_err(|s| format!("not holding 10 s after the reset ({s})"))
 }
 
 fn wait_for(

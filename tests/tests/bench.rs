@@ -59,7 +59,7 @@ fn loop_figures(v: &Value, who: &str) -> f64 {
     let cycles = n(v, &format!("{who}.cycles"));
     let stale = n(v, &format!("{who}.stale_cycles"));
     let dropped = n(v, &format!("{who}.dropped_records"));
-    assert!(n(v, &format!("{who}.overruns")) >= 0.0);
+    at(v, &format!("{who}.overruns"));
     let recorded = cycles - dropped;
     figure(v, &format!("{who}.wake_latency"), recorded);
     figure(v, &format!("{who}.period"), recorded);

@@ -101,6 +101,7 @@ pub fn run(o: &Options) -> Result<(), String> {
             plant_core: o.plant_core,
         },
         machine: machine::Machine::detect(),
+        bare_all: bare::BareLoop::merged(&m.bare_before, &m.bare_after),
         bare_before: m.bare_before,
         bare_after: m.bare_after,
         daemon: m.daemon,
@@ -299,7 +300,7 @@ fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
         dir.join("steadyd.hlog").display().to_string(),
         dir.join("steady-plant.hlog").display().to_string(),
     ];
-    let bare_all = r.bare_all();
+    let bare_all = &r.bare_all;
     let bare_path = dir.join("bare-loop.hlog");
     let start = std::time::SystemTime::now()
         - Duration::from_secs_f64(r.settings.seconds + 2.0 * r.settings.bare_seconds);

@@ -21,6 +21,8 @@ pub struct BenchResult {
     pub machine: super::machine::Machine,
     pub bare_before: BareLoop,
     pub bare_after: BareLoop,
+    /// Before and after merged: what the daemon is compared with.
+    pub bare_all: BareLoop,
     pub daemon: LoopStats,
     pub plant: LoopStats,
     pub daemon_sched_fifo: bool,
@@ -79,14 +81,10 @@ fn bare_json(b: &BareLoop) -> Value {
 }
 
 impl BenchResult {
-    pub fn bare_all(&self) -> BareLoop {
-        BareLoop::merged(&self.bare_before, &self.bare_after)
-    }
-
     pub fn ratio(&self) -> [Option<f64>; 6] {
         wake_latency_ratio(
             &self.daemon.wake_latency,
-            &percentiles(&self.bare_all().wake_latency),
+            &percentiles(&self.bare_all.wake_latency),
         )
     }
 
@@ -119,7 +117,7 @@ impl BenchResult {
             "bare_loop": {
                 "before": bare_json(&self.bare_before),
                 "after": bare_json(&self.bare_after),
-                "all": bare_json(&self.bare_all()),
+                "all": bare_json(&self.bare_all),
             },
             "daemon": loop_json(&self.daemon),
             "plant": loop_json(&self.plant),
@@ -141,7 +139,7 @@ impl BenchResult {
         for (name, b) in [
             ("bare_before", &self.bare_before),
             ("bare_after", &self.bare_after),
-            ("bare_all", &self.bare_all()),
+            ("bare_all", &self.bare_all),
         ] {
             rows.push((name, "wake_latency", percentiles(&b.wake_latency)));
             rows.push((name, "period", percentiles(&b.period)));
@@ -212,7 +210,7 @@ impl BenchResult {
         out += &format!(
             "overruns: bare {}, daemon {}, plant {}; stale: daemon {} cycles without a new \
              sample, plant {} ticks without a new command; dropped records: daemon {}, plant {}\n",
-            self.bare_all().overruns,
+            self.bare_all.overruns,
             self.daemon.overruns,
             self.plant.overruns,
             self.daemon.stale_cycles,
