@@ -17,6 +17,7 @@ pub mod momentum;
 pub mod ndob;
 mod reference;
 pub mod safety;
+pub mod stale;
 mod startup;
 mod velocity;
 pub mod workspace;

@@ -102,7 +102,7 @@ fn start(cli: Cli) -> Result<(), String> {
         config.blackbox_dir = v.clone();
     }
     if let Some(core) = config.core
-        && !steady_ipc::rt::core_exists(core)
+        && !steady_rt::core_exists(core)
     {
         return Err(format!("core {core} does not exist on this machine"));
     }
@@ -139,7 +139,7 @@ fn start(cli: Cli) -> Result<(), String> {
     let blackbox = steady_daemon::blackbox::BlackBox::new(&config.blackbox_dir);
 
     // Process-wide, before any thread maps its ports, so that no page faults come later.
-    if let Err(e) = steady_ipc::rt::lock_memory() {
+    if let Err(e) = steady_rt::lock_memory() {
         eprintln!("steadyd: mlockall refused ({e}); memory is not locked");
     }
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
@@ -151,7 +151,7 @@ fn start(cli: Cli) -> Result<(), String> {
             .spawn(move || {
                 // The RT core is the RT thread's alone.
                 if let Some(core) = rt_core
-                    && !steady_ipc::rt::keep_off_core(core)
+                    && !steady_rt::keep_off_core(core)
                 {
                     eprintln!("steadyd: could not keep the service thread off core {core}");
                 }
@@ -184,11 +184,11 @@ fn start(cli: Cli) -> Result<(), String> {
             .name("steadyd-rt".into())
             .spawn(move || {
                 if let Some(core) = core
-                    && !steady_ipc::rt::pin_to_core(core)
+                    && !steady_rt::pin_to_core(core)
                 {
                     eprintln!("steadyd: could not pin the RT thread to core {core}");
                 }
-                let sched_fifo = match steady_ipc::rt::set_fifo_priority(priority) {
+                let sched_fifo = match steady_rt::set_fifo_priority(priority) {
                     Ok(()) => true,
                     Err(e) => {
                         eprintln!(

@@ -14,11 +14,11 @@ use steady_control::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
 use steady_control::{
     ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference, Transition,
 };
-use steady_ipc::rt::{now_ns, sleep_until_ns};
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::timing::{self as timing_hist, CycleRecord, LoopTiming};
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
+use steady_rt::{now_ns, sleep_until_ns};
 
 pub struct RtConfig {
     pub controller: ControllerConfig,

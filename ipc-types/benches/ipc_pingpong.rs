@@ -33,7 +33,7 @@ fn sample(seq: u64) -> EncoderSample {
 
 /// The daemon's side, reduced to answering: each new sample gets its DacCommand at once.
 fn echo(prefix: &str, core: usize) -> Result<(), services::BoxError> {
-    steady_ipc::rt::pin_to_core(core);
+    steady_rt::pin_to_core(core);
     let names = ServiceNames::new(prefix)?;
     let node = services::node("pingpong-echo")?;
     let encoder = services::subscriber(&services::encoder(&node, &names)?, 4)?;
@@ -84,7 +84,7 @@ impl Pinger {
             .env(ECHO_ENV, format!("{prefix},{echo_core}"))
             .spawn()
             .expect("cannot start the echo process");
-        steady_ipc::rt::pin_to_core(core);
+        steady_rt::pin_to_core(core);
         let mut p = Self {
             _node: node,
             encoder,

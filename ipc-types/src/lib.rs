@@ -7,7 +7,6 @@
 pub mod client;
 mod messages;
 mod names;
-pub mod rt;
 pub mod services;
 mod text;
 pub mod timing;

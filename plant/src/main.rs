@@ -158,7 +158,7 @@ fn loop_config(
 ) -> Result<PlantConfig, BoxError> {
     let names = ServiceNames::new(prefix)?;
     if let Some(core) = core
-        && !steady_ipc::rt::core_exists(core)
+        && !steady_rt::core_exists(core)
     {
         return Err(format!("--core {core} does not exist on this machine").into());
     }

@@ -5,10 +5,10 @@
 use crate::backend::Backend;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use steady_ipc::rt::{now_ns, sleep_until_ns};
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::timing::CycleRecord;
 use steady_ipc::*;
+use steady_rt::{now_ns, sleep_until_ns};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Clock {
@@ -80,15 +80,15 @@ pub fn run(
 /// Each refusal is one line and the loop runs on without it.
 fn make_real_time(cfg: &PlantConfig) {
     if let Some(core) = cfg.core
-        && !steady_ipc::rt::pin_to_core(core)
+        && !steady_rt::pin_to_core(core)
     {
         eprintln!("steady-plant: could not pin to core {core}; running unpinned");
     }
     if let Some(priority) = cfg.priority {
-        if let Err(e) = steady_ipc::rt::lock_memory() {
+        if let Err(e) = steady_rt::lock_memory() {
             eprintln!("steady-plant: mlockall refused ({e}); memory is not locked");
         }
-        if let Err(e) = steady_ipc::rt::set_fifo_priority(priority) {
+        if let Err(e) = steady_rt::set_fifo_priority(priority) {
             eprintln!("steady-plant: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER");
         }
     }

@@ -24,7 +24,7 @@ pub fn spawn(
         .name("steady-plant-stats".into())
         .spawn(move || {
             if let Some(core) = loop_core {
-                steady_ipc::rt::keep_off_core(core);
+                steady_rt::keep_off_core(core);
             }
             let mut serve = || -> Result<(), BoxError> {
                 let node = services::node("steady-plant-stats")?;

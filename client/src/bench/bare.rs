@@ -3,8 +3,8 @@
 //! overrun handling mirror steadyd's RT loop, so the two histograms compare like for like.
 
 use hdrhistogram::Histogram;
-use steady_ipc::rt::{now_ns, pin_to_core, set_fifo_priority, sleep_until_ns};
 use steady_ipc::timing::{histogram, record};
+use steady_rt::{now_ns, pin_to_core, set_fifo_priority, sleep_until_ns};
 
 pub struct BareLoop {
     pub cycles: u64,

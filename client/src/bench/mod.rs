@@ -49,7 +49,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     };
     crate::launcher::build_siblings_if_under_cargo()?;
     let mut notes = Vec::new();
-    if let Err(e) = steady_ipc::rt::lock_memory() {
+    if let Err(e) = steady_rt::lock_memory() {
         notes.push(format!("mlockall refused for steadyctl ({e})"));
     }
     // The children's stderr is kept, so their refusals (no SCHED_FIFO, no pinning) reach

@@ -97,7 +97,7 @@ impl Background {
 /// arrive with a wrong protocol version are counted in `rejected`, not written.
 pub fn record(o: &RecordOptions, stop: &AtomicBool) -> Result<(RecordSummary, Ended, u64), String> {
     if let Some(core) = o.keep_off_core {
-        steady_ipc::rt::keep_off_core(core);
+        steady_rt::keep_off_core(core);
     }
     let node = services::node("steadyctl-recorder").map_err(|e| e.to_string())?;
     let cycles = services::subscriber(

@@ -202,7 +202,7 @@ fn realtime_offset_ns() -> i64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as i64)
         .unwrap_or(0);
-    wall - steady_ipc::rt::now_ns()
+    wall - steady_rt::now_ns()
 }
 
 #[cfg(test)]

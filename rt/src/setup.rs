@@ -1,41 +1,5 @@
-//! Real-time helpers both processes share: the monotonic clock, absolute-deadline sleep,
-//! core pinning, SCHED_FIFO and locked memory. Each says plainly when the OS refuses.
-
-/// CLOCK_MONOTONIC in nanoseconds.
-#[inline]
-pub fn now_ns() -> i64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
-}
-
-/// Sleeps until the absolute CLOCK_MONOTONIC time `deadline_ns` (never a relative sleep,
-/// which would drift), retrying after signals.
-#[inline]
-pub fn sleep_until_ns(deadline_ns: i64) {
-    let ts = libc::timespec {
-        tv_sec: deadline_ns / 1_000_000_000,
-        tv_nsec: deadline_ns % 1_000_000_000,
-    };
-    loop {
-        // SAFETY: plain syscall with a valid timespec and no remainder pointer.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
-    }
-}
+//! Real-time set-up: core pinning, SCHED_FIFO and locked memory. Each says plainly when
+//! the OS refuses.
 
 /// Pins the calling thread to `core`; false if the core does not exist or pinning failed.
 /// Works from a thread whose affinity excludes `core` (the OS checks the core itself).

@@ -1,7 +1,7 @@
 //! Core pinning as the processes use it: a non-RT thread kept off the RT core, and an RT
 //! thread pinned to a core its parent's mask excluded.
 
-use steady_ipc::rt::{keep_off_core, pin_to_core};
+use steady_rt::{keep_off_core, pin_to_core};
 
 fn current_cpu() -> i32 {
     // SAFETY: sched_getcpu has no preconditions.
