@@ -10,9 +10,6 @@ use steady_ipc::client::Clients;
 use steady_ipc::*;
 
 const MAX_FAULT_RESETS: u32 = 3;
-/// As in the soak: a demo runs on whatever host it is given, and a scheduling stall of a
-/// few ms there must not end it (steadyctl up and steadyd keep production's 5).
-pub const MAX_STALE_CYCLES: u32 = crate::soak::MAX_STALE_CYCLES;
 /// The daemon's HdrHistogram log in the run folder.
 const TIMING_LOG: &str = "timing.hlog";
 /// The daemon's core; the plant runs on core 0.
@@ -41,7 +38,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
         .canonicalize()
         .map_err(|e| format!("cannot resolve {}: {e}", out.display()))?;
     crate::launcher::build_siblings_if_under_cargo()?;
-    let config = crate::launcher::write_tool_config(out, MAX_STALE_CYCLES)?;
+    let config = crate::launcher::write_tool_config(out)?;
     let wall = Instant::now();
     let launch = Launch {
         prefix: prefix.clone(),
@@ -104,7 +101,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         "wake_latency_us": {"p50": last.wake_latency_ns[0] as f64 / 1e3, "p99": last.wake_latency_ns[1] as f64 / 1e3, "p999": last.wake_latency_ns[2] as f64 / 1e3, "max": last.wake_latency_ns[3] as f64 / 1e3},
         "compute_us": {"p50": last.compute_ns[0] as f64 / 1e3, "p99": last.compute_ns[1] as f64 / 1e3, "max": last.compute_ns[3] as f64 / 1e3},
         "cycles": last.cycle, "overruns": last.overruns, "stale_samples": last.stale_samples,
-        "daemon_max_stale_cycles": MAX_STALE_CYCLES,
+        "daemon_stale_timeout_ms": steady_rt::TimingProfile::default().stale_timeout_ms(),
         "histograms": {
             "wake_latency_us": {"p50": stats.wake_latency.p50 as f64 / 1e3, "p90": stats.wake_latency.p90 as f64 / 1e3, "p99": stats.wake_latency.p99 as f64 / 1e3, "p999": stats.wake_latency.p999 as f64 / 1e3, "max": stats.wake_latency.max as f64 / 1e3, "count": stats.wake_latency.count},
             "compute_us": {"p50": stats.compute.p50 as f64 / 1e3, "p99": stats.compute.p99 as f64 / 1e3, "max": stats.compute.max as f64 / 1e3, "count": stats.compute.count},

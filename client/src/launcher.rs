@@ -49,16 +49,14 @@ pub fn build_siblings_if_under_cargo() -> Result<(), String> {
 /// The simulated plant's SCHED_FIFO priority when the launch names none: steadyd's default.
 pub const PLANT_PRIORITY: i32 = 80;
 
-/// Writes `dir/steadyd.toml` for the tools that run steadyd on whatever host they are given
-/// (demo, soak, bench): production limits, except that up to `max_stale_cycles` cycles
-/// without a sample are not a fault (production: 5, which a host without SCHED_FIFO misses
-/// now and then), and the black box goes to `dir/blackbox`.
-pub fn write_tool_config(dir: &Path, max_stale_cycles: u32) -> Result<PathBuf, String> {
+/// Writes `dir/steadyd.toml` for the tools that run steadyd (demo, soak, bench): production
+/// defaults in every respect, the black box in `dir/blackbox`.
+pub fn write_tool_config(dir: &Path) -> Result<PathBuf, String> {
     let path = dir.join("steadyd.toml");
     // A JSON string is a valid TOML basic string (the same escapes).
     let blackbox = serde_json::to_string(&dir.join("blackbox").display().to_string())
         .map_err(|e| e.to_string())?;
-    let text = format!("max_stale_cycles = {max_stale_cycles}\nblackbox_dir = {blackbox}\n");
+    let text = format!("blackbox_dir = {blackbox}\n");
     std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(path)
 }

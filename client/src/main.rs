@@ -494,7 +494,7 @@ fn print_stats(cli: &Cli, s: &steady_ipc::LoopStats, hdr: Option<&str>) {
         ("wake_latency", &s.wake_latency),
         ("compute", &s.compute),
         ("step", &s.step),
-        ("round_trip", &s.round_trip),
+        ("sensor_to_actuator", &s.sensor_to_actuator),
         ("period", &s.period),
     ];
     if cli.json {
@@ -506,18 +506,23 @@ fn print_stats(cli: &Cli, s: &steady_ipc::LoopStats, hdr: Option<&str>) {
         obj.insert("overruns".into(), json!(s.overruns));
         obj.insert("stale_cycles".into(), json!(s.stale_cycles));
         obj.insert("dropped_records".into(), json!(s.dropped_records));
+        obj.insert(
+            "rt_system_allocations".into(),
+            json!(s.rt_system_allocations),
+        );
+        obj.insert("rt_pool_allocations".into(), json!(s.rt_pool_allocations));
         obj.insert("hdr_file".into(), json!(hdr));
         println!("{}", serde_json::Value::Object(obj));
         return;
     }
     println!(
-        "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+        "{:<20}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
         "figure [us]", "count", "p50", "p90", "p99", "p99.9", "p99.99", "max"
     );
     for (name, p) in figures {
         let us = |v: i64| format!("{:.1}", v as f64 / 1e3);
         println!(
-            "{:<14}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            "{:<20}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
             name,
             p.count,
             us(p.p50),
@@ -532,6 +537,12 @@ fn print_stats(cli: &Cli, s: &steady_ipc::LoopStats, hdr: Option<&str>) {
         "cycles {}, overruns {}, stale cycles {}, dropped records {}",
         s.cycles, s.overruns, s.stale_cycles, s.dropped_records
     );
+    if s.rt_pool_allocations > 0 || s.rt_system_allocations > 0 {
+        println!(
+            "RT thread since warm-up: {} blocks from its pool, {} calls into the system allocator",
+            s.rt_pool_allocations, s.rt_system_allocations
+        );
+    }
     if let Some(h) = hdr {
         println!("histograms written to {h}");
     }

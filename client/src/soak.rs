@@ -24,9 +24,6 @@ pub struct Options {
     pub json: bool,
 }
 
-/// A host stall of up to 50 ms (seen on shared VMs) is not a fault in a soak.
-pub const MAX_STALE_CYCLES: u32 = 50;
-
 /// xorshift64*: reproducible from --seed, no dependency.
 struct Rng(u64);
 
@@ -69,7 +66,7 @@ pub fn run(o: &Options) -> Result<bool, String> {
     for name in ["steadyd.log", "steady-plant.log"] {
         let _ = std::fs::remove_file(out.join(name));
     }
-    let config = crate::launcher::write_tool_config(&out, MAX_STALE_CYCLES)?;
+    let config = crate::launcher::write_tool_config(&out)?;
     let launch = Launch {
         prefix: prefix.clone(),
         clock: "free".into(),

@@ -13,22 +13,14 @@ pub enum StaleError {
     Timeout { timeout_ns: i64, period_ns: i64 },
 }
 
-/// What one cycle did.
+/// A cycle without a sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Cycle {
-    /// A fresh sample: the controller stepped.
-    Stepped(ControlOutput),
-    /// No sample, within the timeout: the last torque again, nothing learned.
-    Held {
-        tau_nm: Vector3<f64>,
-        silent_ns: i64,
-    },
+pub enum Miss {
+    /// Within the timeout: the last torque again, nothing learned.
+    Held { tau_nm: Vector3<f64>, silent_ns: i64 },
     /// No sample for the whole timeout: the caller latches a fault (the torque is the
     /// last one, for the caller's ramp).
-    TimedOut {
-        tau_nm: Vector3<f64>,
-        silent_ns: i64,
-    },
+    TimedOut { tau_nm: Vector3<f64>, silent_ns: i64 },
 }
 
 /// The last sample's time and the last torque, between cycles.
@@ -75,26 +67,28 @@ impl StaleHold {
         self.last_tau_nm = tau_nm;
     }
 
-    /// One cycle at `now_ns`: steps the controller on a sample, holds otherwise. Before
-    /// the first sample there is nothing to time out (the loop is still waiting).
-    pub fn cycle<R: Reference>(
+    /// A cycle with a fresh sample at `now_ns`: the controller steps.
+    pub fn step<R: Reference>(
         &mut self,
         controller: &mut GitImpedanceController<R>,
-        measurement: Option<&Measurement>,
+        measurement: &Measurement,
         now_ns: i64,
-    ) -> Cycle {
-        if let Some(m) = measurement {
-            let out = controller.step(m);
-            self.last_sample_ns = Some(now_ns);
-            self.last_tau_nm = out.tau_nm;
-            return Cycle::Stepped(out);
-        }
+    ) -> ControlOutput {
+        let out = controller.step(measurement);
+        self.last_sample_ns = Some(now_ns);
+        self.last_tau_nm = out.tau_nm;
+        out
+    }
+
+    /// A cycle without a sample at `now_ns`: the controller is not touched. Before the
+    /// first sample there is nothing to time out (the loop is still waiting).
+    pub fn miss(&self, now_ns: i64) -> Miss {
         let silent_ns = self.silent_ns(now_ns);
         let tau_nm = self.last_tau_nm;
         if self.last_sample_ns.is_some() && silent_ns >= self.timeout_ns {
-            Cycle::TimedOut { tau_nm, silent_ns }
+            Miss::TimedOut { tau_nm, silent_ns }
         } else {
-            Cycle::Held { tau_nm, silent_ns }
+            Miss::Held { tau_nm, silent_ns }
         }
     }
 }

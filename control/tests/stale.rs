@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use nalgebra::Vector3;
 use steady_control::Measurement;
-use steady_control::stale::{Cycle, StaleError, StaleHold};
+use steady_control::stale::{Miss, StaleError, StaleHold};
 
 const PERIOD_NS: i64 = 1_000_000;
 const TIMEOUT_NS: i64 = 20 * PERIOD_NS;
@@ -27,9 +27,7 @@ fn learning() -> (ClosedLoop, StaleHold, i64) {
     for _ in 0..3000 {
         now += PERIOD_NS;
         let m = measurement(&lp);
-        let Cycle::Stepped(out) = hold.cycle(&mut lp.controller, Some(&m), now) else {
-            panic!("a sample must step the controller");
-        };
+        let out = hold.step(&mut lp.controller, &m, now);
         lp.plant
             .step(PERIOD_S, &out.tau_nm, &Vector3::zeros())
             .unwrap();
@@ -43,16 +41,13 @@ fn a_missed_sample_holds_the_last_torque_and_learns_nothing() {
     let u_before = *lp.controller.learned_force_n();
     assert!(u_before.y.abs() > 0.1, "nothing learned yet: {u_before:?}");
     let m = measurement(&lp);
-    let last = match hold.cycle(&mut lp.controller, Some(&m), now + PERIOD_NS) {
-        Cycle::Stepped(out) => out.tau_nm,
-        other => panic!("{other:?}"),
-    };
+    let last = hold.step(&mut lp.controller, &m, now + PERIOD_NS).tau_nm;
     now += PERIOD_NS;
     // 19 missed samples: under the 20 ms timeout.
     for k in 1..20 {
         now += PERIOD_NS;
-        match hold.cycle(&mut lp.controller, None, now) {
-            Cycle::Held { tau_nm, silent_ns } => {
+        match hold.miss(now) {
+            Miss::Held { tau_nm, silent_ns } => {
                 assert_eq!(tau_nm, last, "the held torque changed at miss {k}");
                 assert_eq!(silent_ns, k * PERIOD_NS);
             }
@@ -68,29 +63,20 @@ fn a_missed_sample_holds_the_last_torque_and_learns_nothing() {
     // A sample after the gap steps again, and the silence clock starts afresh.
     now += PERIOD_NS;
     let m = measurement(&lp);
-    assert!(matches!(
-        hold.cycle(&mut lp.controller, Some(&m), now),
-        Cycle::Stepped(_)
-    ));
+    hold.step(&mut lp.controller, &m, now);
     assert_eq!(hold.silent_ns(now), 0);
 }
 
 #[test]
 fn the_fault_is_due_once_no_sample_came_for_the_whole_timeout() {
-    let (mut lp, mut hold, now) = learning();
+    let (lp, hold, now) = learning();
     let u = *lp.controller.learned_force_n();
     let at = |k: i64| now + k * PERIOD_NS;
-    assert!(matches!(
-        hold.cycle(&mut lp.controller, None, at(19)),
-        Cycle::Held { .. }
-    ));
+    assert!(matches!(hold.miss(at(19)), Miss::Held { .. }));
     // 19.999 ms: still held; 20 ms: timed out, with the last torque for the ramp.
-    assert!(matches!(
-        hold.cycle(&mut lp.controller, None, at(20) - 1),
-        Cycle::Held { .. }
-    ));
-    match hold.cycle(&mut lp.controller, None, at(20)) {
-        Cycle::TimedOut { silent_ns, tau_nm } => {
+    assert!(matches!(hold.miss(at(20) - 1), Miss::Held { .. }));
+    match hold.miss(at(20)) {
+        Miss::TimedOut { silent_ns, tau_nm } => {
             assert_eq!(silent_ns, TIMEOUT_NS);
             assert!(tau_nm.norm() > 0.0);
         }
@@ -101,10 +87,9 @@ fn the_fault_is_due_once_no_sample_came_for_the_whole_timeout() {
 
 #[test]
 fn before_the_first_sample_nothing_times_out() {
-    let mut lp = ClosedLoop::new(set_point_config(0.001), 0.0, set_point());
-    let mut hold = StaleHold::new(TIMEOUT_NS, PERIOD_NS).unwrap();
-    match hold.cycle(&mut lp.controller, None, 10 * TIMEOUT_NS) {
-        Cycle::Held { tau_nm, silent_ns } => {
+    let hold = StaleHold::new(TIMEOUT_NS, PERIOD_NS).unwrap();
+    match hold.miss(10 * TIMEOUT_NS) {
+        Miss::Held { tau_nm, silent_ns } => {
             assert_eq!((tau_nm, silent_ns), (Vector3::zeros(), 0));
         }
         other => panic!("{other:?}"),

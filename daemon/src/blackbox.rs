@@ -91,7 +91,7 @@ impl BlackBox {
         let mut out = String::with_capacity(self.ring.len() * 200);
         out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
                 tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
-                compute_ns,round_trip_ns\n";
+                compute_ns,sensor_to_actuator_ns\n";
         for t in &self.ring {
             let v = |a: &[f64; 3]| format!("{:e},{:e},{:e}", a[0], a[1], a[2]);
             out += &format!(
@@ -108,7 +108,7 @@ impl BlackBox {
                 t.fault_bits,
                 fault_bits::describe(t.fault_bits).join("; "),
                 t.wake_latency_ns,
-                format_args!("{},{}", t.compute_ns, t.round_trip_ns),
+                format_args!("{},{}", t.compute_ns, t.sensor_to_actuator_ns),
             );
         }
         std::fs::write(&path, out).map_err(|e| format!("cannot write {}: {e}", path.display()))?;

@@ -19,14 +19,103 @@ pub struct Config {
     pub learning: Learning,
     pub set_point_m: [f64; 3],
     pub startup_s: f64,
-    /// Cycles without a new encoder sample before the daemon faults.
-    pub max_stale_cycles: u32,
+    pub timing: TimingConfig,
     /// Publish telemetry every this many cycles (1 = every cycle).
     pub telemetry_every: u32,
     pub calibration: CalibrationConfig,
     pub safety: SafetyConfig,
     /// Where the black box is written on every fault (relative to the working directory).
     pub blackbox_dir: std::path::PathBuf,
+}
+
+/// How the loop is clocked and how much silence it tolerates (docs/performance.md).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimingConfig {
+    /// "general" (an ordinary Linux host: 20 ms of silence before the stale fault) or
+    /// "strict" (a PREEMPT_RT host: 5 ms).
+    pub profile: String,
+    /// Overrides the profile's stale timeout, ms.
+    pub stale_timeout_ms: Option<f64>,
+    /// "event": each cycle starts on the plant's sample; "phase": on a timer locked to
+    /// the last sample's publish time plus `phase_offset_us`.
+    pub sync: String,
+    pub phase_offset_us: f64,
+    /// Hold /dev/cpu_dma_latency at `cpu_dma_latency_us` while running (PM QoS).
+    pub hold_cpu_dma_latency: bool,
+    pub cpu_dma_latency_us: u32,
+}
+
+impl Default for TimingConfig {
+    fn default() -> Self {
+        Self {
+            profile: "general".into(),
+            stale_timeout_ms: None,
+            sync: "event".into(),
+            phase_offset_us: 100.0,
+            hold_cpu_dma_latency: true,
+            cpu_dma_latency_us: 0,
+        }
+    }
+}
+
+/// The free-running loop's clocking, resolved and checked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    pub profile: steady_rt::TimingProfile,
+    pub stale_timeout_ms: f64,
+    /// None: event-driven; Some: phase-locked at this offset.
+    pub phase_offset_ns: Option<i64>,
+    pub cpu_dma_latency_us: Option<u32>,
+}
+
+impl TimingConfig {
+    pub fn resolve(&self, period_ms: f64) -> Result<Timing, String> {
+        let profile: steady_rt::TimingProfile =
+            self.profile.parse().map_err(|e| format!("[timing] {e}"))?;
+        let stale_timeout_ms = steady_rt::profile::check_stale_timeout_ms(
+            self.stale_timeout_ms
+                .unwrap_or(profile.stale_timeout_ms()),
+            period_ms,
+        )
+        .map_err(|e| format!("[timing] {e}"))?;
+        let phase_offset_ns = match self.sync.as_str() {
+            "event" => None,
+            "phase" => {
+                let us = self.phase_offset_us;
+                if !(0.0..period_ms * 1000.0).contains(&us) {
+                    return Err(format!(
+                        "[timing] phase_offset_us = {us} is out of range: 0 to one period ({} us)",
+                        period_ms * 1000.0
+                    ));
+                }
+                Some((us * 1000.0).round() as i64)
+            }
+            other => {
+                return Err(format!(
+                    "[timing] sync = '{other}' is not known: event or phase"
+                ));
+            }
+        };
+        let cpu_dma_latency_us = if self.hold_cpu_dma_latency {
+            if self.cpu_dma_latency_us > steady_rt::pm_qos::MAX_LATENCY_US {
+                return Err(format!(
+                    "[timing] cpu_dma_latency_us = {} is out of range: 0 to {}",
+                    self.cpu_dma_latency_us,
+                    steady_rt::pm_qos::MAX_LATENCY_US
+                ));
+            }
+            Some(self.cpu_dma_latency_us)
+        } else {
+            None
+        };
+        Ok(Timing {
+            profile,
+            stale_timeout_ms,
+            phase_offset_ns,
+            cpu_dma_latency_us,
+        })
+    }
 }
 
 /// The safety limits (steady_control::safety); defaults are the motors' ratings and the
@@ -160,7 +249,7 @@ impl Default for Config {
             learning: Learning::default(),
             set_point_m: [0.01, 0.04, 0.0],
             startup_s: 2.0,
-            max_stale_cycles: 5,
+            timing: TimingConfig::default(),
             telemetry_every: 10,
             calibration: CalibrationConfig::default(),
             safety: SafetyConfig::default(),
@@ -210,9 +299,10 @@ impl Config {
                 self.period_us
             ));
         }
-        if self.telemetry_every == 0 || self.max_stale_cycles == 0 {
-            return Err("telemetry_every and max_stale_cycles must be at least 1".into());
+        if self.telemetry_every == 0 {
+            return Err("telemetry_every must be at least 1".into());
         }
+        self.timing.resolve(period_s * 1e3)?;
         let gains =
             ImpedanceGains::isotropic(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
                 .map_err(|e| e.to_string())?;

@@ -8,6 +8,7 @@ pub mod command;
 pub mod config;
 pub mod plant_period;
 pub mod rt;
+pub mod sample_source;
 pub mod service;
 pub mod snapshot;
 pub mod validate;

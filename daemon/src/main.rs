@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_daemon::config::Config;
 use steady_daemon::rt::{self, RtConfig};
+use steady_daemon::sample_source::Sync;
 use steady_daemon::service;
 use steady_ipc::ServiceNames;
 
@@ -32,8 +33,8 @@ struct Cli {
     period_us: Option<u32>,
     #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
     prefix: String,
-    /// lockstep: wait for the sample that answers each command (deterministic); free: take
-    /// the newest sample at each deadline.
+    /// lockstep: wait for the sample that answers each command (deterministic); free: run
+    /// on the plant's clock, each cycle started by its sample ([timing] sync).
     #[arg(long, value_enum, default_value_t = ClockArg::Free)]
     clock: ClockArg,
     /// Lockstep only: do not pace at the period, run as fast as the plant answers.
@@ -116,6 +117,15 @@ fn start(cli: Cli) -> Result<(), String> {
             "--no-pacing needs --clock lockstep: a free-running loop must keep its period".into(),
         );
     }
+    let timing = config.timing.resolve(config.period_s() * 1e3)?;
+    let sync = match (lockstep, timing.phase_offset_ns) {
+        (true, _) => Sync::Lockstep {
+            pacing: !cli.no_pacing,
+            wait_ns: 50_000_000,
+        },
+        (false, None) => Sync::Event,
+        (false, Some(offset_ns)) => Sync::Phase { offset_ns },
+    };
 
     // Before any thread starts: two daemons must never drive one plant.
     let instance =
@@ -142,6 +152,34 @@ fn start(cli: Cli) -> Result<(), String> {
     if let Err(e) = steady_rt::lock_memory() {
         eprintln!("steadyd: mlockall refused ({e}); memory is not locked");
     }
+    // Held until the process ends: the kernel drops the request when the file closes.
+    let pm_qos = match timing.cpu_dma_latency_us {
+        Some(us) => match steady_rt::hold_cpu_dma_latency(us) {
+            Ok(guard) => Some(guard),
+            Err(e) => {
+                eprintln!("steadyd: PM QoS refused: {e}");
+                None
+            }
+        },
+        None => None,
+    };
+    eprintln!(
+        "steadyd: timing profile {} (stale fault after {} ms without a sample); {}; cpu_dma_latency {}",
+        timing.profile,
+        timing.stale_timeout_ms,
+        match sync {
+            Sync::Event => "each cycle starts on the plant's sample".to_string(),
+            Sync::Phase { offset_ns } => format!(
+                "each cycle phase-locked to the plant's sample + {} us",
+                offset_ns / 1000
+            ),
+            Sync::Lockstep { .. } => "lockstep".to_string(),
+        },
+        match &pm_qos {
+            Some(g) => format!("held at {} us", g.latency_us),
+            None => "not held".to_string(),
+        }
+    );
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
@@ -179,7 +217,8 @@ fn start(cli: Cli) -> Result<(), String> {
         let core = config.core;
         let priority = config.priority;
         let set_point_m = nalgebra::Vector3::from(config.set_point_m);
-        let (max_stale_cycles, telemetry_every) = (config.max_stale_cycles, config.telemetry_every);
+        let telemetry_every = config.telemetry_every;
+        let stale_timeout_ns = (timing.stale_timeout_ms * 1e6).round() as i64;
         std::thread::Builder::new()
             .name("steadyd-rt".into())
             .spawn(move || {
@@ -197,16 +236,17 @@ fn start(cli: Cli) -> Result<(), String> {
                         false
                     }
                 };
+                // From here on this thread's blocks (iceoryx2's per-publish one) come from
+                // the fixed pool, never from the system allocator.
+                steady_daemon::alloc_count::use_rt_pool();
                 let cfg = RtConfig {
                     controller,
                     set_point_m,
                     calibration,
                     names,
-                    lockstep,
-                    pacing: !cli.no_pacing,
-                    max_stale_cycles,
+                    sync,
+                    stale_timeout_ns,
                     telemetry_every,
-                    lockstep_wait_ns: 50_000_000,
                     ramp_cycles: 200,
                     sched_fifo,
                     safety,
@@ -229,9 +269,14 @@ fn start(cli: Cli) -> Result<(), String> {
     let w = steady_ipc::timing::percentiles(&summary.timing.wake_latency);
     let c = steady_ipc::timing::percentiles(&summary.timing.compute);
     eprintln!(
-        "steadyd: RT thread allocations after warm-up: {} in project code, {} inside iceoryx2 calls, over {} cycles",
-        summary.project_allocations, summary.ipc_allocations, summary.measured_cycles
+        "steadyd: RT thread allocations after warm-up: {} in project code, {} inside iceoryx2 calls, over {} cycles; {} from the RT pool, {} calls into the system allocator",
+        summary.project_allocations,
+        summary.ipc_allocations,
+        summary.measured_cycles,
+        summary.pool_allocations,
+        summary.system_allocator_calls
     );
+    drop(pm_qos);
     eprintln!(
         "steadyd: stopped after {} cycles; {} overruns, {} stale samples; wake latency p50 {} ns p99 {} ns max {} ns; compute p50 {} ns p99 {} ns; final command {}",
         summary.cycles,

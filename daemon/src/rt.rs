@@ -1,41 +1,51 @@
-//! The RT thread: pinned, SCHED_FIFO when permitted, absolute-deadline pacing. Each cycle:
-//! the newest encoder sample, counts -> angles, the control step, torque -> DAC codes,
-//! publish. It allocates nothing after start-up, takes no lock and logs nothing in the
-//! loop; commands arrive and state leaves through wait-free SPSC queues.
+//! The RT thread: pinned, SCHED_FIFO when permitted, its cycles started by the plant's
+//! samples (sample_source). Each cycle: the newest encoder sample, counts -> angles, the
+//! control step, torque -> DAC codes, publish, wake the plant. It allocates nothing of
+//! its own after start-up (iceoryx2's per-publish block comes from the RT pool), takes no
+//! lock and logs nothing in the loop; commands arrive and state leaves through wait-free
+//! SPSC queues.
 
-use crate::alloc_count::thread_allocations;
+use crate::alloc_count::{thread_allocations, thread_pool_allocations, thread_system_calls};
 use crate::command::{Command, Envelope, Reply};
 use crate::plant_period::{PlantPeriodCheck, Verdict};
+use crate::sample_source::{SampleSource, Sync};
 use crate::snapshot::{Outbound, Snapshot};
 use nalgebra::Vector3;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_control::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
+use steady_control::stale::{Miss, StaleHold};
 use steady_control::{
     ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference, Transition,
 };
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::timing::{self as timing_hist, CycleRecord, LoopTiming};
+use steady_ipc::wakeup::{WakeListener, Waker};
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
-use steady_rt::{now_ns, sleep_until_ns};
+use steady_rt::now_ns;
 
 pub struct RtConfig {
     pub controller: ControllerConfig,
     pub set_point_m: Vector3<f64>,
     pub calibration: Calibration,
     pub names: ServiceNames,
-    pub lockstep: bool,
-    /// Pace at the period (false only for lockstep runs faster than real time).
-    pub pacing: bool,
-    pub max_stale_cycles: u32,
+    /// What starts each cycle: the plant's sample (event), a timer locked to it (phase),
+    /// or the answer to the last command (lockstep).
+    pub sync: Sync,
+    /// No sample for this long latches the stale fault; shorter gaps hold the torque.
+    pub stale_timeout_ns: i64,
     pub telemetry_every: u32,
-    /// How long a lockstep cycle waits for the sample that answers its command.
-    pub lockstep_wait_ns: i64,
     /// Cycles over which torque ramps to zero on a fault or at shutdown.
     pub ramp_cycles: u32,
     pub sched_fifo: bool,
     pub safety: SafetyLimits,
+}
+
+impl RtConfig {
+    pub fn lockstep(&self) -> bool {
+        matches!(self.sync, Sync::Lockstep { .. })
+    }
 }
 
 pub struct RtSummary {
@@ -43,6 +53,10 @@ pub struct RtSummary {
     /// Allocations on this thread after warm-up, outside and inside iceoryx2 calls.
     pub project_allocations: u64,
     pub ipc_allocations: u64,
+    /// After warm-up: calls into the system allocator (the goal is 0) and blocks the RT
+    /// pool served.
+    pub system_allocator_calls: u64,
+    pub pool_allocations: u64,
     pub measured_cycles: u64,
     pub overruns: u64,
     pub stale_samples: u64,
@@ -55,17 +69,56 @@ struct State {
     fault_bits: u32,
     overruns: u64,
     stale: u64,
-    consecutive_stale: u32,
     rejected: u64,
     last_sample_cycle: u64,
     fault_cycle: u64,
     fault_reason: Reason,
     plant_restarts: u32,
-    /// Set by a reset: the monitor restarts from the torque being sent.
+    /// Set by a reset: the monitor restarts from the torque being sent, and the silence
+    /// clock from now.
     reset_monitor: bool,
     set_point_m: Vector3<f64>,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at shutdown.
     ramp: f64,
+}
+
+/// Allocation accounting after warm-up (iceoryx2 connects lazily in the first cycles).
+#[derive(Default)]
+struct AllocAccount {
+    ipc: u64,
+    from: Option<(u64, u64, u64, u64)>,
+}
+
+impl AllocAccount {
+    const WARM_UP_CYCLES: u64 = 1000;
+
+    fn tick(&mut self, cycle: u64) {
+        if self.from.is_none() && cycle >= Self::WARM_UP_CYCLES {
+            self.from = Some((
+                thread_allocations(),
+                thread_system_calls(),
+                thread_pool_allocations(),
+                cycle,
+            ));
+            self.ipc = 0;
+        }
+    }
+
+    /// Runs an IPC call, its allocations counted apart from the project's.
+    #[inline]
+    fn ipc<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let a0 = thread_allocations();
+        let r = f();
+        self.ipc += thread_allocations() - a0;
+        r
+    }
+
+    /// (system allocator calls, pool blocks) since warm-up.
+    fn since_warm_up(&self) -> (u64, u64) {
+        self.from.map_or((0, 0), |(_, s, p, _)| {
+            (thread_system_calls() - s, thread_pool_allocations() - p)
+        })
+    }
 }
 
 pub fn run(
@@ -77,10 +130,17 @@ pub fn run(
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, BoxError> {
     let mut dropped_timings = 0u64;
+    let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
     // Ports are created on the thread that uses them (ipc::Service ports are not Send).
     let node = services::node("steadyd-rt")?;
-    let encoder = services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?;
+    let mut source = SampleSource::new(
+        services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?,
+        WakeListener::new(&node, &cfg.names.encoder)?,
+        cfg.sync,
+        period_ns,
+    )?;
     let dac = services::publisher(&services::dac(&node, &cfg.names)?)?;
+    let dac_wake = Waker::new(&node, &cfg.names.dac)?;
 
     let mut controller = GitImpedanceController::new(
         cfg.controller,
@@ -89,12 +149,12 @@ pub fn run(
     )?;
     let mut timing = LoopTiming::default();
     let mut monitor = SafetyMonitor::new(cfg.safety)?;
+    let mut hold = StaleHold::new(cfg.stale_timeout_ns, period_ns)?;
     let mut st = State {
         mode: Mode::Waiting,
         fault_bits: 0,
         overruns: 0,
         stale: 0,
-        consecutive_stale: 0,
         rejected: 0,
         last_sample_cycle: 0,
         fault_cycle: 0,
@@ -104,88 +164,72 @@ pub fn run(
         set_point_m: cfg.set_point_m,
         ramp: 1.0,
     };
-    let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
     let mut plant_period = PlantPeriodCheck::new(period_ns);
     let ramp_step = 1.0 / cfg.ramp_cycles.max(1) as f64;
-    let mut last_seq = 0u64;
     let mut last_tau = Vector3::zeros();
     let mut last_codes = [0i32; 3];
     let mut last_output = None;
-    // This cycle's figures, for telemetry (0 where not measured, e.g. unpaced runs).
-    let (mut cycle_wake_latency, mut cycle_round_trip, mut cycle_period) = (0i64, 0i64, 0i64);
-    let mut cycle_overrun = false;
     let mut cycle = 0u64;
     let mut control_steps = 0u64;
     let mut last_record = Telemetry::default();
     let mut snapshot_state = (Mode::Waiting, 0u32);
-    let mut deadline = now_ns() + period_ns;
-    let mut last_wake = now_ns();
-    let mut last_send = 0i64;
     let mut stopping = false;
     let final_command_zero;
-    // Allocation accounting starts after this many cycles (iceoryx2 connects lazily).
-    const WARM_UP_CYCLES: u64 = 1000;
-    let mut ipc_allocations = 0u64;
-    let mut counted_from: Option<(u64, u64)> = None;
+    let mut allocs = AllocAccount::default();
+    let stale_timeout_ms = cfg.stale_timeout_ns as f64 / 1e6;
 
     loop {
-        if counted_from.is_none() && cycle >= WARM_UP_CYCLES {
-            counted_from = Some((thread_allocations(), cycle));
-            ipc_allocations = 0;
-        }
+        allocs.tick(cycle);
         if stop.load(Ordering::Relaxed) && !stopping {
             stopping = true;
             st.mode = Mode::ShuttingDown;
         }
-        if cfg.pacing {
-            sleep_until_ns(deadline);
-            let wake = now_ns();
-            cycle_wake_latency = wake - deadline;
-            cycle_period = wake - last_wake;
-            timing_hist::record(&mut timing.wake_latency, wake - deadline);
-            timing_hist::record(&mut timing.period, wake - last_wake);
-            last_wake = wake;
-            deadline += period_ns;
-            cycle_overrun = wake > deadline;
-            if cycle_overrun {
-                st.overruns += 1;
-                deadline = wake + period_ns - (wake - deadline) % period_ns;
-            }
+        let previous_seq = source.last_seq();
+        let wake = allocs.ipc(|| source.next())?;
+        st.rejected = source.rejected;
+        if wake.latency_ns != 0 {
+            timing_hist::record(&mut timing.wake_latency, wake.latency_ns);
         }
+        if wake.period_ns != 0 {
+            timing_hist::record(&mut timing.period, wake.period_ns);
+        }
+        st.overruns += wake.overrun as u64;
+        let alloc_totals = allocs.since_warm_up();
 
         while let Ok(env) = commands.pop() {
             let result = apply(&mut controller, &mut st, env.command);
+            if st.reset_monitor {
+                hold.restart(wake.wake_ns);
+            }
             let _ = out.push(Outbound::Reply(Reply { id: env.id, result }));
         }
 
-        let a0 = thread_allocations();
-        let sample = take_sample(&encoder, &cfg, last_seq, &mut st)?;
-        ipc_allocations += thread_allocations() - a0;
-        let Some(sample) = sample else {
+        let Some(sample) = wake.sample else {
             st.stale += 1;
-            st.consecutive_stale += 1;
+            let silent_ns = match hold.miss(wake.wake_ns) {
+                Miss::Held { silent_ns, .. } => silent_ns,
+                Miss::TimedOut { silent_ns, .. } => {
+                    if st.mode != Mode::Waiting && st.mode != Mode::Fault && !stopping {
+                        st.fault_bits |= fault_bits::STALE_SAMPLES;
+                        st.mode = Mode::Fault;
+                        st.fault_cycle = cycle;
+                        st.fault_reason = Reason::from_display(&format_args!(
+                            "no encoder sample for {:.1} ms (stale_timeout_ms = {stale_timeout_ms})",
+                            silent_ns as f64 / 1e6
+                        ));
+                    }
+                    silent_ns
+                }
+            };
             // The ramp runs on time, not on samples: torque that comes back with a new
             // plant must not be the old one.
             if st.mode == Mode::Fault || stopping {
                 st.ramp = (st.ramp - ramp_step).max(0.0);
             }
-            // The fault latches on the max_stale_cycles-th cycle in a row without a sample.
-            if st.consecutive_stale >= cfg.max_stale_cycles
-                && st.mode != Mode::Waiting
-                && st.mode != Mode::Fault
-                && !stopping
-            {
-                st.fault_bits |= fault_bits::STALE_SAMPLES;
-                st.mode = Mode::Fault;
-                st.fault_cycle = cycle;
-                st.fault_reason = Reason::new("no new encoder sample for max_stale_cycles cycles");
-            }
             // In lockstep the plant waits for the command answering its sample; if that
             // one was lost (a port still connecting), send it again.
-            if cfg.lockstep && last_seq > 0 && st.mode != Mode::Fault {
-                let a0 = thread_allocations();
-                send(&dac, last_seq, &last_codes, dac_flags::ENABLE)?;
-                ipc_allocations += thread_allocations() - a0;
+            if cfg.lockstep() && previous_seq > 0 && st.mode != Mode::Fault {
+                allocs.ipc(|| send(&dac, &dac_wake, previous_seq, &last_codes, dac_flags::ENABLE))?;
             }
             cycle += 1;
             // The black box sees the cycles without a sample too, the last known values
@@ -194,31 +238,31 @@ pub fn run(
                 protocol_version: PROTOCOL_VERSION,
                 mode: st.mode as u32,
                 cycle,
-                time_ns: now_ns() as u64,
+                time_ns: wake.wake_ns as u64,
                 fault_bits: st.fault_bits,
                 flags: status_bits(&controller, &cfg) | status_flags::STALE_CYCLE,
-                wake_latency_ns: cycle_wake_latency,
-                period_ns: cycle_period,
+                wake_latency_ns: wake.latency_ns,
+                period_ns: wake.period_ns,
+                sensor_to_actuator_ns: 0,
                 control_step: control_steps,
                 ..last_record
             });
             push_record(
                 &mut timings,
                 CycleRecord {
-                    wake_latency_ns: cycle_wake_latency,
-                    period_ns: cycle_period,
-                    overrun: cycle_overrun,
+                    wake_latency_ns: wake.latency_ns,
+                    period_ns: wake.period_ns,
+                    overrun: wake.overrun,
                     stale: true,
+                    system_allocations_total: alloc_totals.0,
+                    pool_allocations_total: alloc_totals.1,
                     ..CycleRecord::default()
                 },
                 &mut dropped_timings,
             );
             // Shutting down with no plant to answer: nothing more to ramp.
-            if stopping && (st.mode == Mode::Waiting || st.consecutive_stale > cfg.max_stale_cycles)
-            {
-                let a0 = thread_allocations();
-                send(&dac, 0, &[0; 3], dac_flags::FINAL)?;
-                ipc_allocations += thread_allocations() - a0;
+            if stopping && (st.mode == Mode::Waiting || silent_ns >= cfg.stale_timeout_ns) {
+                allocs.ipc(|| send(&dac, &dac_wake, 0, &[0; 3], dac_flags::FINAL))?;
                 final_command_zero = true;
                 break;
             }
@@ -237,13 +281,13 @@ pub fn run(
             continue;
         };
         let t0 = now_ns();
-        if last_send > 0 {
-            cycle_round_trip = t0 - last_send;
-            timing_hist::record(&mut timing.round_trip, cycle_round_trip);
+        // Reported by the plant for the command answering its previous sample.
+        let sensor_to_actuator_ns = sample.command_latency_ns.max(0);
+        if sensor_to_actuator_ns > 0 {
+            timing_hist::record(&mut timing.sensor_to_actuator, sensor_to_actuator_ns);
         }
-        st.consecutive_stale = 0;
         st.last_sample_cycle = cycle;
-        if sample.seq < last_seq {
+        if previous_seq > 0 && sample.seq < previous_seq {
             plant_period.restart();
             st.plant_restarts += 1;
             if st.mode != Mode::Fault && st.mode != Mode::Waiting {
@@ -256,12 +300,11 @@ pub fn run(
         }
         // The plant counts one seq per period: a jump of n means n - 1 samples were
         // missed, and the velocity must be taken over n periods.
-        let sample_periods = if last_seq > 0 && sample.seq > last_seq {
-            u32::try_from(sample.seq - last_seq).unwrap_or(u32::MAX)
+        let sample_periods = if previous_seq > 0 && sample.seq > previous_seq {
+            u32::try_from(sample.seq - previous_seq).unwrap_or(u32::MAX)
         } else {
             1
         };
-        last_seq = sample.seq;
         if let Verdict::Mismatch { plant_period_ns } =
             plant_period.observe(sample.seq, sample.plant_time_ns)
             && st.mode != Mode::Fault
@@ -284,10 +327,14 @@ pub fn run(
 
         let q = cfg.calibration.angle_from_counts(&sample.counts);
         let step_start = now_ns();
-        let output = controller.step(&Measurement {
-            sample_periods,
-            ..Measurement::angles(q)
-        });
+        let output = hold.step(
+            &mut controller,
+            &Measurement {
+                sample_periods,
+                ..Measurement::angles(q)
+            },
+            wake.wake_ns,
+        );
         let step_ns = now_ns() - step_start;
         control_steps += 1;
         if st.reset_monitor {
@@ -324,11 +371,9 @@ pub fn run(
         } else {
             dac_flags::ENABLE
         };
-        let a0 = thread_allocations();
-        send(&dac, sample.seq, &codes, flags)?;
-        ipc_allocations += thread_allocations() - a0;
-        last_send = now_ns();
-        timing_hist::record(&mut timing.compute, last_send - t0);
+        allocs.ipc(|| send(&dac, &dac_wake, sample.seq, &codes, flags))?;
+        let sent = now_ns();
+        timing_hist::record(&mut timing.compute, sent - t0);
         timing_hist::record(&mut timing.step, step_ns);
 
         if st.mode != Mode::Fault && st.mode != Mode::ShuttingDown {
@@ -360,9 +405,9 @@ pub fn run(
             payload_estimate_kg: controller.payload_estimate_kg(),
             fault_bits: st.fault_bits,
             flags,
-            wake_latency_ns: cycle_wake_latency,
-            compute_ns: last_send - t0,
-            round_trip_ns: cycle_round_trip,
+            wake_latency_ns: wake.latency_ns,
+            compute_ns: sent - t0,
+            sensor_to_actuator_ns,
             period_ns,
             control_step: control_steps,
         };
@@ -385,14 +430,16 @@ pub fn run(
         push_record(
             &mut timings,
             CycleRecord {
-                wake_latency_ns: cycle_wake_latency,
-                compute_ns: last_send - t0,
+                wake_latency_ns: wake.latency_ns,
+                compute_ns: sent - t0,
                 step_ns,
-                round_trip_ns: cycle_round_trip,
-                period_ns: cycle_period,
-                overrun: cycle_overrun,
+                sensor_to_actuator_ns,
+                period_ns: wake.period_ns,
+                overrun: wake.overrun,
                 stale: false,
                 dropped_total: 0,
+                system_allocations_total: alloc_totals.0,
+                pool_allocations_total: alloc_totals.1,
             },
             &mut dropped_timings,
         );
@@ -406,9 +453,10 @@ pub fn run(
         cycle,
         ..Snapshot::default()
     }));
-    let (project_allocations, measured_cycles) = match counted_from {
-        Some((start, from_cycle)) => (
-            thread_allocations() - start - ipc_allocations,
+    let (system_allocator_calls, pool_allocations) = allocs.since_warm_up();
+    let (project_allocations, measured_cycles) = match allocs.from {
+        Some((start, _, _, from_cycle)) => (
+            thread_allocations() - start - allocs.ipc,
             cycle - from_cycle,
         ),
         None => (0, 0),
@@ -416,7 +464,9 @@ pub fn run(
     Ok(RtSummary {
         cycles: cycle,
         project_allocations,
-        ipc_allocations,
+        ipc_allocations: allocs.ipc,
+        system_allocator_calls,
+        pool_allocations,
         measured_cycles,
         overruns: st.overruns,
         stale_samples: st.stale,
@@ -454,54 +504,10 @@ fn push_record(q: &mut rtrb::Producer<CycleRecord>, mut record: CycleRecord, dro
     }
 }
 
-/// The newest sample, if it is new. In lockstep, waits (bounded) for the one answering the
-/// last command, so the run is the same whatever the OS does.
-fn take_sample(
-    encoder: &iceoryx2::port::subscriber::Subscriber<services::Ipc, EncoderSample, ()>,
-    cfg: &RtConfig,
-    last_seq: u64,
-    st: &mut State,
-) -> Result<Option<EncoderSample>, BoxError> {
-    let give_up = now_ns()
-        + if cfg.lockstep {
-            cfg.lockstep_wait_ns
-        } else {
-            0
-        };
-    let mut polls = 0u32;
-    loop {
-        let mut newest: Option<EncoderSample> = None;
-        while let Some(s) = encoder.receive()? {
-            let s = *s.payload();
-            if s.protocol_version != PROTOCOL_VERSION {
-                st.rejected += 1;
-                continue;
-            }
-            newest = Some(s);
-        }
-        // A sequence number that went back is a new plant process (it counts from 1).
-        if let Some(s) = newest
-            && s.seq != last_seq
-        {
-            return Ok(Some(s));
-        }
-        if now_ns() >= give_up {
-            return Ok(None);
-        }
-        // Spin briefly for a fast answer, then sleep: the plant may share this core, and
-        // sched_yield from a SCHED_FIFO thread gives the CPU only to other FIFO threads,
-        // so a SCHED_OTHER plant here would wait for the kernel's RT throttling.
-        polls += 1;
-        if polls < 200 {
-            std::hint::spin_loop();
-        } else {
-            std::thread::sleep(std::time::Duration::from_micros(20));
-        }
-    }
-}
-
+/// Publishes a command, then wakes the plant for it.
 fn send(
     dac: &iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
+    wake: &Waker,
     answers_seq: u64,
     codes: &[i32; 3],
     flags: u32,
@@ -514,7 +520,7 @@ fn send(
         dac: *codes,
         reserved: 0,
     })?;
-    Ok(())
+    wake.wake()
 }
 
 fn status_bits(c: &GitImpedanceController, cfg: &RtConfig) -> u32 {
@@ -525,7 +531,7 @@ fn status_bits(c: &GitImpedanceController, cfg: &RtConfig) -> u32 {
     if c.learner().is_enabled() {
         f |= status_flags::LEARNING_ENABLED;
     }
-    if cfg.lockstep {
+    if cfg.lockstep() {
         f |= status_flags::LOCKSTEP;
     }
     if cfg.sched_fifo {
@@ -591,7 +597,6 @@ fn apply(
             st.fault_reason = Reason::default();
             st.reset_monitor = true;
             st.mode = Mode::Starting;
-            st.consecutive_stale = 0;
             c.re_anchor();
             c.hold();
             Ok(())

@@ -28,6 +28,8 @@ fn sample(seq: u64) -> EncoderSample {
         applied_command_seq: seq.saturating_sub(1),
         plant_time_ns: seq * 1_000_000,
         counts: [1, 2, 3],
+        publish_time_ns: 0,
+        command_latency_ns: 0,
     }
 }
 

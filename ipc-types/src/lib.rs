@@ -10,6 +10,7 @@ mod names;
 pub mod services;
 mod text;
 pub mod timing;
+pub mod wakeup;
 
 pub use iceoryx2;
 pub use messages::*;
@@ -17,4 +18,4 @@ pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;

@@ -21,6 +21,11 @@ pub struct EncoderSample {
     pub plant_time_ns: u64,
     /// Encoder counts of joints 1..3.
     pub counts: [i64; 3],
+    /// CLOCK_MONOTONIC when the counts were read and published: the loop's one clock.
+    pub publish_time_ns: u64,
+    /// Sensor to actuator of the command `applied_command_seq`: this plant's publish of
+    /// that sample to its receiving the command, ns (0: none, or not timed).
+    pub command_latency_ns: i64,
 }
 
 pub mod encoder_status {
@@ -77,7 +82,9 @@ pub struct Telemetry {
     pub flags: u32,
     pub wake_latency_ns: i64,
     pub compute_ns: i64,
-    pub round_trip_ns: i64,
+    /// The plant's publish of a sample to its receiving the command that answers it, as
+    /// the plant reported it in this cycle's sample (for the previous command; 0: none).
+    pub sensor_to_actuator_ns: i64,
     pub period_ns: i64,
     /// Control steps since start (1 for the first); `cycle` also counts stale cycles.
     pub control_step: u64,
@@ -381,8 +388,13 @@ pub struct LoopStats {
     pub dropped_records: u64,
     pub wake_latency: Percentiles,
     pub compute: Percentiles,
-    pub round_trip: Percentiles,
+    pub sensor_to_actuator: Percentiles,
     pub period: Percentiles,
     /// The daemon: the controller's step alone; the plant: the simulation's step alone.
     pub step: Percentiles,
+    /// The daemon's RT thread since warm-up: calls into the system allocator (the goal is
+    /// 0), and allocations its fixed pool served (iceoryx2's per-publish loan); 0 for the
+    /// plant.
+    pub rt_system_allocations: u64,
+    pub rt_pool_allocations: u64,
 }

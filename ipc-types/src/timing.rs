@@ -14,7 +14,7 @@ pub const MAX_NS: u64 = 10_000_000_000;
 
 /// The figures' names, in the order of every array in this module and of the tags in the
 /// interval logs.
-pub const FIGURES: [&str; 5] = ["wake_latency", "compute", "step", "round_trip", "period"];
+pub const FIGURES: [&str; 5] = ["wake_latency", "compute", "step", "sensor_to_actuator", "period"];
 
 /// A histogram of 1 ns to 10 s at three significant digits (0.1 % resolution).
 pub fn histogram() -> Histogram<u64> {
@@ -42,12 +42,12 @@ pub fn percentiles(h: &Histogram<u64>) -> Percentiles {
     }
 }
 
-/// Wake latency, compute, step, round trip and period, ns.
+/// Wake latency, compute, step, sensor to actuator and period, ns.
 pub struct LoopTiming {
     pub wake_latency: Histogram<u64>,
     pub compute: Histogram<u64>,
     pub step: Histogram<u64>,
-    pub round_trip: Histogram<u64>,
+    pub sensor_to_actuator: Histogram<u64>,
     pub period: Histogram<u64>,
 }
 
@@ -57,7 +57,7 @@ impl Default for LoopTiming {
             wake_latency: histogram(),
             compute: histogram(),
             step: histogram(),
-            round_trip: histogram(),
+            sensor_to_actuator: histogram(),
             period: histogram(),
         }
     }
@@ -70,7 +70,7 @@ impl LoopTiming {
             &self.wake_latency,
             &self.compute,
             &self.step,
-            &self.round_trip,
+            &self.sensor_to_actuator,
             &self.period,
         ]
     }
@@ -84,7 +84,7 @@ pub struct CycleRecord {
     pub compute_ns: i64,
     /// The control step (daemon) or the simulation step (plant) alone, inside compute.
     pub step_ns: i64,
-    pub round_trip_ns: i64,
+    pub sensor_to_actuator_ns: i64,
     pub period_ns: i64,
     /// This cycle woke after the next deadline had already passed.
     pub overrun: bool,
@@ -92,6 +92,9 @@ pub struct CycleRecord {
     pub stale: bool,
     /// Records the loop could not queue since it started (its queue was full).
     pub dropped_total: u64,
+    /// The loop thread's allocations since warm-up: system allocator calls, pool blocks.
+    pub system_allocations_total: u64,
+    pub pool_allocations_total: u64,
 }
 
 /// The service thread's side: histograms and counts since start or the last reset.
@@ -102,6 +105,8 @@ pub struct LoopStatsCollector {
     stale: u64,
     dropped_total: u64,
     dropped_at_reset: u64,
+    system_allocations: u64,
+    pool_allocations: u64,
     since: Instant,
     since_wall: SystemTime,
 }
@@ -115,6 +120,8 @@ impl Default for LoopStatsCollector {
             stale: 0,
             dropped_total: 0,
             dropped_at_reset: 0,
+            system_allocations: 0,
+            pool_allocations: 0,
             since: Instant::now(),
             since_wall: SystemTime::now(),
         }
@@ -128,7 +135,7 @@ impl LoopStatsCollector {
             (&mut t.wake_latency, r.wake_latency_ns),
             (&mut t.compute, r.compute_ns),
             (&mut t.step, r.step_ns),
-            (&mut t.round_trip, r.round_trip_ns),
+            (&mut t.sensor_to_actuator, r.sensor_to_actuator_ns),
             (&mut t.period, r.period_ns),
         ] {
             if v != 0 {
@@ -139,6 +146,8 @@ impl LoopStatsCollector {
         self.overruns += r.overrun as u64;
         self.stale += r.stale as u64;
         self.dropped_total = r.dropped_total;
+        self.system_allocations = r.system_allocations_total;
+        self.pool_allocations = r.pool_allocations_total;
     }
 
     /// Everything since start or the last reset; the caller fills in the protocol fields.
@@ -154,9 +163,11 @@ impl LoopStatsCollector {
             dropped_records: dropped,
             wake_latency: percentiles(&t.wake_latency),
             compute: percentiles(&t.compute),
-            round_trip: percentiles(&t.round_trip),
+            sensor_to_actuator: percentiles(&t.sensor_to_actuator),
             period: percentiles(&t.period),
             step: percentiles(&t.step),
+            rt_system_allocations: self.system_allocations,
+            rt_pool_allocations: self.pool_allocations,
             ..LoopStats::default()
         }
     }
@@ -165,6 +176,8 @@ impl LoopStatsCollector {
         *self = Self {
             dropped_total: self.dropped_total,
             dropped_at_reset: self.dropped_total,
+            system_allocations: self.system_allocations,
+            pool_allocations: self.pool_allocations,
             ..Self::default()
         };
     }

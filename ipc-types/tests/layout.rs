@@ -54,7 +54,7 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             flags,
             wake_latency_ns,
             compute_ns,
-            round_trip_ns,
+            sensor_to_actuator_ns,
             period_ns,
             control_step
         }),
@@ -135,7 +135,7 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             dropped_records,
             wake_latency,
             compute,
-            round_trip,
+            sensor_to_actuator,
             period,
             step
         }),
@@ -213,7 +213,7 @@ fn service_names_take_a_prefix_and_refuse_bad_ones() {
 }
 
 #[test]
-fn reasons_round_trip_and_truncate_on_a_character_boundary() {
+fn reasons_sensor_to_actuator_and_truncate_on_a_character_boundary() {
     assert_eq!(
         Reason::new("eta = NaN is not a finite number").text(),
         "eta = NaN is not a finite number"

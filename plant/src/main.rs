@@ -48,12 +48,8 @@ enum Command {
 struct SimArgs {
     #[arg(long, value_enum, default_value_t = ClockArg::Lockstep)]
     clock: ClockArg,
-    /// Pin the plant loop to this core.
-    #[arg(long)]
-    core: Option<usize>,
-    /// Run the plant loop SCHED_FIFO at this priority (1-99), with memory locked.
-    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
-    priority: Option<i32>,
+    #[command(flatten)]
+    run: LoopArgs,
     /// Payload carried from the start, kg.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     payload: f64,
@@ -65,11 +61,6 @@ struct SimArgs {
     /// Initial joint angles, rad.
     #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
     q0: Option<Vector3<f64>>,
-    #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
-    prefix: String,
-    /// No command for this long zeroes the output (default 3 ms free, 500 ms lockstep).
-    #[arg(long)]
-    watchdog_ms: Option<f64>,
     /// RK4 sub-steps per 1 ms period (2, as in steady-lab, keeps runs comparable).
     #[arg(long, default_value_t = 2)]
     substeps: u32,
@@ -85,15 +76,35 @@ struct HwArgs {
     /// The arm is at its reset pose: zero the counters here.
     #[arg(long)]
     home: bool,
+    #[command(flatten)]
+    run: LoopArgs,
+}
+
+/// The loop's settings, the same for the simulation and the hardware.
+#[derive(clap::Args)]
+struct LoopArgs {
+    /// Pin the plant loop to this core.
     #[arg(long)]
     core: Option<usize>,
+    /// Run the plant loop SCHED_FIFO at this priority (1-99), with memory locked.
     #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
     priority: Option<i32>,
     #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
     prefix: String,
-    /// No DAC command for this long zeroes the outputs.
-    #[arg(long, default_value_t = 3.0)]
-    watchdog_ms: f64,
+    /// general (an ordinary Linux host) or strict (PREEMPT_RT): how long the loop runs on
+    /// without a command before the watchdog zeroes the output (20 or 5 ms), as steadyd's
+    /// [timing] profile does for samples.
+    #[arg(long, default_value = "general")]
+    timing_profile: steady_rt::TimingProfile,
+    /// Overrides the profile's watchdog, ms (a lockstep plant waits 500 ms by default).
+    #[arg(long)]
+    watchdog_ms: Option<f64>,
+    /// Hold /dev/cpu_dma_latency at this bound while running (PM QoS), us.
+    #[arg(long, default_value_t = 0)]
+    cpu_dma_latency_us: u32,
+    /// Do not hold /dev/cpu_dma_latency.
+    #[arg(long)]
+    no_pm_qos: bool,
 }
 
 fn parse_vector(s: &str) -> Result<Vector3<f64>, String> {
@@ -149,27 +160,37 @@ fn start(cli: Cli) -> Result<(), BoxError> {
 }
 
 /// The loop's settings, checked before any backend (or board) is touched.
-fn loop_config(
-    clock: Clock,
-    core: Option<usize>,
-    priority: Option<i32>,
-    prefix: &str,
-    watchdog_ms: f64,
-) -> Result<PlantConfig, BoxError> {
-    let names = ServiceNames::new(prefix)?;
-    if let Some(core) = core
+fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
+    let names = ServiceNames::new(&a.prefix)?;
+    if let Some(core) = a.core
         && !steady_rt::core_exists(core)
     {
         return Err(format!("--core {core} does not exist on this machine").into());
     }
-    steady_model::validate::positive("watchdog_ms", watchdog_ms)?;
+    let watchdog_ms = match (a.watchdog_ms, clock) {
+        (Some(ms), _) => ms,
+        // Lockstep waits for a daemon that may step slower than real time.
+        (None, Clock::Lockstep) => 500.0,
+        (None, Clock::Free) => a.timing_profile.stale_timeout_ms(),
+    };
+    steady_rt::profile::check_stale_timeout_ms(watchdog_ms, 1.0)
+        .map_err(|e| e.replace("stale_timeout_ms", "--watchdog-ms"))?;
+    if a.cpu_dma_latency_us > steady_rt::pm_qos::MAX_LATENCY_US {
+        return Err(format!(
+            "--cpu-dma-latency-us {} is out of range: 0 to {}",
+            a.cpu_dma_latency_us,
+            steady_rt::pm_qos::MAX_LATENCY_US
+        )
+        .into());
+    }
     Ok(PlantConfig {
         clock,
         period_s: 0.001,
         watchdog_ns: (watchdog_ms * 1e6) as i64,
         names,
-        core,
-        priority,
+        core: a.core,
+        priority: a.priority,
+        cpu_dma_latency_us: (!a.no_pm_qos).then_some(a.cpu_dma_latency_us),
     })
 }
 
@@ -187,10 +208,7 @@ fn start_sim(a: SimArgs) -> Result<(), BoxError> {
         ClockArg::Lockstep => Clock::Lockstep,
         ClockArg::Free => Clock::Free,
     };
-    let watchdog_ms = a
-        .watchdog_ms
-        .unwrap_or(if clock == Clock::Free { 3.0 } else { 500.0 });
-    let cfg = loop_config(clock, a.core, a.priority, &a.prefix, watchdog_ms)?;
+    let cfg = loop_config(clock, &a.run)?;
     let model =
         PhantomModel::new(PhantomParams::with_error(a.model_error)?)?.with_payload(a.payload)?;
     let q0 = a.q0.unwrap_or_else(Vector3::zeros);
@@ -226,7 +244,8 @@ fn boxed<B: Board + 'static>(
 }
 
 fn start_hw(a: HwArgs) -> Result<(), BoxError> {
-    let cfg = loop_config(Clock::Free, a.core, a.priority, &a.prefix, a.watchdog_ms)?;
+    let cfg = loop_config(Clock::Free, &a.run)?;
+    let watchdog_ms = cfg.watchdog_ns as f64 / 1e6;
     let wiring = match &a.calibration {
         Some(path) => HwCalibration::load(path)?,
         None => HwCalibration::reference_phantom(),
@@ -236,7 +255,7 @@ fn start_hw(a: HwArgs) -> Result<(), BoxError> {
         Some(("quanser", rest)) => match rest.split_once(':') {
             Some((card_type, identifier)) if !card_type.is_empty() && !identifier.is_empty() => {
                 let card = QuanserBoard::open(card_type, identifier, wiring.board.watchdog_s)?;
-                boxed(HwBackend::new(card, wiring, a.home)?, board, a.watchdog_ms)
+                boxed(HwBackend::new(card, wiring, a.home)?, board, watchdog_ms)
             }
             _ => return Err(format!("--board {board}: expected quanser:<type>:<id>").into()),
         },
@@ -250,7 +269,7 @@ fn start_hw(a: HwArgs) -> Result<(), BoxError> {
             boxed(
                 HwBackend::new(device, wiring, a.home)?,
                 board,
-                a.watchdog_ms,
+                watchdog_ms,
             )
         }
         _ => {

@@ -74,15 +74,15 @@ fn loop_figures(v: &Value, who: &str) -> f64 {
     // A round trip is timed on every cycle that got a new message from the other side:
     // the daemon's on each new sample, the plant's on each new command (unless the command
     // answers a sample more than 16 ticks old, which only a stall that long makes).
-    let round_trips = n(v, &format!("{who}.round_trip.count"));
+    let sensor_to_actuators = n(v, &format!("{who}.sensor_to_actuator.count"));
     let answered = recorded - stale;
     if who == "plant" {
         assert!(
-            round_trips <= answered && round_trips >= answered - 0.01 * recorded,
-            "plant: {round_trips} round trips in {answered} ticks with a new command"
+            sensor_to_actuators <= answered && sensor_to_actuators >= answered - 0.01 * recorded,
+            "plant: {sensor_to_actuators} round trips in {answered} ticks with a new command"
         );
     } else {
-        assert_eq!(round_trips, answered, "daemon: round trips");
+        assert_eq!(sensor_to_actuators, answered, "daemon: round trips");
     }
     cycles
 }

@@ -27,6 +27,8 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
                 applied_command_seq: 0,
                 plant_time_ns: 0,
                 counts: [i64::MAX, i64::MIN, 0],
+                publish_time_ns: u64::MAX,
+                command_latency_ns: i64::MIN,
             })
             .unwrap();
         dac.send_copy(DacCommand {
@@ -48,7 +50,7 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
         stale_request
             .reason
             .text()
-            .contains("protocol_version 7 is not 1")
+            .contains(&format!("protocol_version 7 is not {PROTOCOL_VERSION}"))
     );
 
     let after = rig.wait_until(Duration::from_secs(5), |s| {

@@ -98,7 +98,7 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
 }
 
 #[test]
-fn payload_attach_is_learned_and_tools_round_trip() {
+fn payload_attach_is_learned_and_tools_sensor_to_actuator() {
     let _s = serial();
     let rig = Rig::start("ctl-payload", &[], &["--clock", "lockstep", "--no-pacing"]);
     rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
@@ -247,9 +247,9 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     assert_eq!(count("period"), cycles, "{out}");
     assert_eq!(count("compute"), cycles - stale, "{out}");
     assert_eq!(count("step"), cycles - stale, "{out}");
-    let round_trips = count("round_trip");
+    let sensor_to_actuators = count("sensor_to_actuator");
     assert!(
-        round_trips >= cycles - stale - 1.0 && round_trips <= cycles,
+        sensor_to_actuators >= cycles - stale - 1.0 && sensor_to_actuators <= cycles,
         "{out}"
     );
     let log = std::fs::read_to_string(&hlog).unwrap();
@@ -257,7 +257,7 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
         "Tag=wake_latency",
         "Tag=compute",
         "Tag=step",
-        "Tag=round_trip",
+        "Tag=sensor_to_actuator",
         "Tag=period",
     ] {
         assert!(log.contains(tag), "{tag} missing in the interval log");

@@ -32,10 +32,6 @@ pub struct Options {
 
 /// steadyd's default period; the simulated plant runs at the same fixed 1 kHz.
 const PERIOD_NS: i64 = 1_000_000;
-/// The bench measures stalls: a host that keeps the plant from publishing for a few ms must
-/// show up as stale cycles in the report, not end the run (production faults after 5). A
-/// plant that is gone still faults, after 1 s.
-pub const MAX_STALE_CYCLES: u32 = 1000;
 /// After start-up, before the histograms are reset: iceoryx2 connects lazily.
 const WARM_UP: Duration = Duration::from_millis(500);
 
@@ -66,7 +62,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     for name in ["steadyd.log", "steady-plant.log"] {
         let _ = std::fs::remove_file(log_dir.join(name));
     }
-    let config = crate::launcher::write_tool_config(&log_dir, MAX_STALE_CYCLES)?;
+    let config = crate::launcher::write_tool_config(&log_dir)?;
     let launch = Launch {
         prefix: o.prefix.clone(),
         clock: "free".into(),

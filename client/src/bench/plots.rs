@@ -15,7 +15,7 @@ pub struct Histograms<'a> {
     pub bare_before: &'a Histogram<u64>,
     pub bare_after: &'a Histogram<u64>,
     pub bare_all: &'a Histogram<u64>,
-    /// Tagged as in the interval logs: wake_latency, compute, step, round_trip, period.
+    /// Tagged as in the interval logs: wake_latency, compute, step, sensor_to_actuator, period.
     pub daemon: &'a [(String, Histogram<u64>)],
     pub plant: &'a [(String, Histogram<u64>)],
 }
@@ -154,9 +154,9 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                             "steadyd round trip",
                             2,
                             false,
-                            spectrum(daemon("round_trip")),
+                            spectrum(daemon("sensor_to_actuator")),
                         ),
-                        series("plant round trip", 3, false, spectrum(plant("round_trip"))),
+                        series("plant round trip", 3, false, spectrum(plant("sensor_to_actuator"))),
                     ],
                 ),
             ],

@@ -68,7 +68,7 @@ fn loop_json(s: &LoopStats) -> Value {
         "wake_latency": percentiles_json(&s.wake_latency),
         "compute": percentiles_json(&s.compute),
         "step": percentiles_json(&s.step),
-        "round_trip": percentiles_json(&s.round_trip),
+        "sensor_to_actuator": percentiles_json(&s.sensor_to_actuator),
         "period": percentiles_json(&s.period),
     })
 }
@@ -115,7 +115,7 @@ impl BenchResult {
                 "daemon_core": s.daemon_core,
                 "plant_core": s.plant_core,
                 "daemon_sched_fifo": self.daemon_sched_fifo,
-                "daemon_max_stale_cycles": super::MAX_STALE_CYCLES,
+                "daemon_stale_timeout_ms": steady_rt::TimingProfile::default().stale_timeout_ms(),
             },
             "bare_loop": {
                 "before": bare_json(&self.bare_before),
@@ -152,7 +152,7 @@ impl BenchResult {
             rows.push((name, "wake_latency", s.wake_latency));
             rows.push((name, "compute", s.compute));
             rows.push((name, "step", s.step));
-            rows.push((name, "round_trip", s.round_trip));
+            rows.push((name, "sensor_to_actuator", s.sensor_to_actuator));
             rows.push((name, "period", s.period));
         }
         rows

@@ -119,7 +119,7 @@ pub struct Timing {
     pub stale: bool,
     pub wake_latency_ns: i64,
     pub compute_ns: i64,
-    pub round_trip_ns: i64,
+    pub sensor_to_actuator_ns: i64,
     pub period_ns: i64,
 }
 
@@ -222,7 +222,7 @@ pub fn timing(t: &Telemetry, at: Timestamp) -> Timing {
         stale: t.flags & status_flags::STALE_CYCLE != 0,
         wake_latency_ns: t.wake_latency_ns,
         compute_ns: t.compute_ns,
-        round_trip_ns: t.round_trip_ns,
+        sensor_to_actuator_ns: t.sensor_to_actuator_ns,
         period_ns: t.period_ns,
     }
 }

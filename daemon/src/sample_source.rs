@@ -1,0 +1,185 @@
+//! Where each cycle of the RT loop starts: the plant's sample, so that the loop has one
+//! clock (the plant's) and acts on each sample within microseconds of its publish.
+//!
+//! - `Event` (the default): sleep on the encoder service's wake-up until the sample comes;
+//!   a sample that has not come a whole period after it was due (when the next one is due
+//!   too) makes the cycle a miss.
+//! - `Phase`: a timer locked to the last sample's publish time plus a fixed offset, as
+//!   fieldbus masters with distributed clocks run; the sample must be there at the wake.
+//! - `Lockstep`: wait (bounded) for the sample that answers the last command, paced at
+//!   the period or not at all; deterministic whatever the OS does.
+//!
+//! docs/performance.md compares event and phase on this VM.
+
+use steady_ipc::iceoryx2::port::subscriber::Subscriber;
+use steady_ipc::services::{BoxError, Ipc};
+use steady_ipc::wakeup::WakeListener;
+use steady_ipc::{EncoderSample, PROTOCOL_VERSION};
+use steady_rt::{Pacer, now_ns};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sync {
+    Event,
+    Phase { offset_ns: i64 },
+    Lockstep { pacing: bool, wait_ns: i64 },
+}
+
+/// One cycle's start.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Wake {
+    /// A sample newer than the last one taken, if one came.
+    pub sample: Option<EncoderSample>,
+    pub wake_ns: i64,
+    /// Event: the wake-up after the sample's publish; phase and paced lockstep: after the
+    /// timer's deadline; 0 where nothing was timed (unpaced lockstep).
+    pub latency_ns: i64,
+    /// Since the previous cycle's wake-up (0 on the first).
+    pub period_ns: i64,
+    /// Samples or deadlines passed over since the last cycle (the loop fell behind).
+    pub overrun: bool,
+}
+
+pub struct SampleSource {
+    subscriber: Subscriber<Ipc, EncoderSample, ()>,
+    wake_up: WakeListener,
+    sync: Sync,
+    pacer: Pacer,
+    period_ns: i64,
+    last_seq: u64,
+    last_wake_ns: i64,
+    /// When the next sample is due (event mode), once one has come.
+    due_ns: Option<i64>,
+    /// Samples with another protocol version, dropped.
+    pub rejected: u64,
+}
+
+impl SampleSource {
+    pub fn new(
+        subscriber: Subscriber<Ipc, EncoderSample, ()>,
+        wake_up: WakeListener,
+        sync: Sync,
+        period_ns: i64,
+    ) -> Result<Self, BoxError> {
+        Ok(Self {
+            subscriber,
+            wake_up,
+            sync,
+            pacer: Pacer::starting_now(period_ns)?,
+            period_ns,
+            last_seq: 0,
+            last_wake_ns: 0,
+            due_ns: None,
+            rejected: 0,
+        })
+    }
+
+    /// The seq of the last sample taken (0: none yet).
+    pub fn last_seq(&self) -> u64 {
+        self.last_seq
+    }
+
+    /// Blocks until this cycle may start, and says with what.
+    pub fn next(&mut self) -> Result<Wake, BoxError> {
+        let mut wake = match self.sync {
+            Sync::Event => self.next_event()?,
+            Sync::Phase { offset_ns } => self.next_phase(offset_ns)?,
+            Sync::Lockstep { pacing, wait_ns } => self.next_lockstep(pacing, wait_ns)?,
+        };
+        if self.last_wake_ns > 0 {
+            wake.period_ns = wake.wake_ns - self.last_wake_ns;
+        }
+        self.last_wake_ns = wake.wake_ns;
+        if let Some(s) = &wake.sample {
+            // More than one seq since the last: the loop missed samples.
+            wake.overrun |= self.last_seq > 0 && s.seq > self.last_seq + 1;
+            self.last_seq = s.seq;
+        }
+        Ok(wake)
+    }
+
+    fn next_event(&mut self) -> Result<Wake, BoxError> {
+        let give_up = match self.due_ns {
+            Some(due) => due + self.period_ns,
+            None => now_ns() + self.period_ns,
+        };
+        loop {
+            let woken = self.wake_up.wait_until(give_up)?;
+            if let Some(s) = self.newest()? {
+                let wake_ns = now_ns();
+                self.due_ns = Some(s.publish_time_ns as i64 + self.period_ns);
+                return Ok(Wake {
+                    sample: Some(s),
+                    wake_ns,
+                    latency_ns: wake_ns - s.publish_time_ns as i64,
+                    ..Wake::default()
+                });
+            }
+            if !woken {
+                // Missed: the next sample is due one period on.
+                self.due_ns = self.due_ns.map(|d| d + self.period_ns);
+                return Ok(Wake {
+                    wake_ns: now_ns(),
+                    ..Wake::default()
+                });
+            }
+        }
+    }
+
+    fn next_phase(&mut self, offset_ns: i64) -> Result<Wake, BoxError> {
+        let tick = self.pacer.wait();
+        let sample = self.newest()?;
+        if let Some(s) = &sample {
+            self.pacer.lock_to(
+                s.publish_time_ns as i64 + self.period_ns,
+                offset_ns,
+                now_ns(),
+            );
+        }
+        Ok(Wake {
+            sample,
+            wake_ns: tick.wake_ns,
+            latency_ns: tick.latency_ns,
+            period_ns: 0,
+            overrun: tick.overrun(),
+        })
+    }
+
+    fn next_lockstep(&mut self, pacing: bool, wait_ns: i64) -> Result<Wake, BoxError> {
+        let tick = pacing.then(|| self.pacer.wait());
+        let give_up = now_ns() + wait_ns;
+        loop {
+            if let Some(s) = self.newest()? {
+                return Ok(Wake {
+                    sample: Some(s),
+                    wake_ns: tick.map_or_else(now_ns, |t| t.wake_ns),
+                    latency_ns: tick.map_or(0, |t| t.latency_ns),
+                    period_ns: 0,
+                    overrun: tick.is_some_and(|t| t.overrun()),
+                });
+            }
+            if !self.wake_up.wait_until(give_up)? && now_ns() >= give_up {
+                return Ok(Wake {
+                    wake_ns: tick.map_or_else(now_ns, |t| t.wake_ns),
+                    latency_ns: tick.map_or(0, |t| t.latency_ns),
+                    overrun: tick.is_some_and(|t| t.overrun()),
+                    ..Wake::default()
+                });
+            }
+        }
+    }
+
+    /// The newest valid sample, if its seq differs from the last taken (a seq that went
+    /// back is a new plant process: it counts from 1).
+    fn newest(&mut self) -> Result<Option<EncoderSample>, BoxError> {
+        let mut newest: Option<EncoderSample> = None;
+        while let Some(s) = self.subscriber.receive()? {
+            let s = *s.payload();
+            if s.protocol_version != PROTOCOL_VERSION {
+                self.rejected += 1;
+                continue;
+            }
+            newest = Some(s);
+        }
+        Ok(newest.filter(|s| s.seq != self.last_seq))
+    }
+}

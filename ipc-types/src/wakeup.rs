@@ -1,0 +1,98 @@
+//! Wake-ups between the loops. The encoder and DAC services each have an iceoryx2 event
+//! service of the same name: the sender notifies right after it publishes, and the
+//! receiver sleeps on it until a deadline, so each loop starts from the other's message
+//! instead of from a clock of its own. One notify is one `sendto` of a byte on a unix
+//! datagram socket (none while a wake-up is already pending); one wait is one `ppoll` on
+//! that socket with a nanosecond timeout plus one `recvfrom` to consume it. iceoryx2's
+//! own waits round timeouts up to whole milliseconds (WaitSet) or toggle the socket's
+//! flags on every call (Listener::timed_wait); a 1 kHz loop can afford neither.
+
+use crate::services::{BoxError, Ipc};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+
+fn event_service(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, BoxError> {
+    Ok(node
+        .service_builder(&name.try_into()?)
+        .event()
+        .max_notifiers(2)
+        .max_listeners(2)
+        .open_or_create()?)
+}
+
+/// The sending side: one per process that publishes on `name`.
+pub struct Waker {
+    notifier: Notifier<Ipc>,
+}
+
+impl Waker {
+    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, BoxError> {
+        Ok(Self {
+            notifier: event_service(node, name)?.notifier_builder().create()?,
+        })
+    }
+
+    /// Wakes every listener; call after the message is published.
+    #[inline]
+    pub fn wake(&self) -> Result<(), BoxError> {
+        self.notifier.notify()?;
+        Ok(())
+    }
+}
+
+/// The receiving side.
+pub struct WakeListener {
+    listener: Listener<Ipc>,
+    fd: i32,
+}
+
+impl WakeListener {
+    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, BoxError> {
+        let listener = event_service(node, name)?.listener_builder().create()?;
+        // SAFETY: the descriptor stays valid as long as the listener, which we own.
+        let fd = unsafe { listener.file_descriptor().native_handle() };
+        Ok(Self { listener, fd })
+    }
+
+    /// Sleeps until a wake-up or the absolute CLOCK_MONOTONIC `deadline_ns`, whichever
+    /// comes first; true on a wake-up (consumed, with any others pending). A deadline
+    /// already past only checks.
+    pub fn wait_until(&self, deadline_ns: i64) -> Result<bool, BoxError> {
+        loop {
+            let remaining = (deadline_ns - steady_rt::now_ns()).max(0);
+            let timeout = libc::timespec {
+                tv_sec: remaining / 1_000_000_000,
+                tv_nsec: remaining % 1_000_000_000,
+            };
+            let mut pfd = libc::pollfd {
+                fd: self.fd,
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            // SAFETY: one valid pollfd and a valid timeout; no signal mask change.
+            let rc = unsafe { libc::ppoll(&mut pfd, 1, &timeout, std::ptr::null()) };
+            if rc < 0 {
+                let e = std::io::Error::last_os_error();
+                if e.raw_os_error() == Some(libc::EINTR) {
+                    continue;
+                }
+                return Err(format!("waiting for a wake-up failed: {e}").into());
+            }
+            if rc == 0 {
+                return Ok(false);
+            }
+            let woken = self.listener.try_wait(|_| {})?;
+            // A readable socket whose byte another wait already took: wait on.
+            if woken > 0 {
+                return Ok(true);
+            }
+            if remaining == 0 {
+                return Ok(false);
+            }
+        }
+    }
+}
