@@ -176,6 +176,7 @@ pub fn run(
     let mut stopping = false;
     let final_command_zero;
     let mut allocs = AllocAccount::default();
+    let mut last_applied_seq = 0u64;
     let stale_timeout_ms = cfg.stale_timeout_ns as f64 / 1e6;
 
     loop {
@@ -281,8 +282,13 @@ pub fn run(
             continue;
         };
         let t0 = now_ns();
-        // Reported by the plant for the command answering its previous sample.
-        let sensor_to_actuator_ns = sample.command_latency_ns.max(0);
+        // Reported by the plant for the last command it applied, once per command.
+        let sensor_to_actuator_ns = if sample.applied_command_seq != last_applied_seq {
+            last_applied_seq = sample.applied_command_seq;
+            sample.command_latency_ns.max(0)
+        } else {
+            0
+        };
         if sensor_to_actuator_ns > 0 {
             timing_hist::record(&mut timing.sensor_to_actuator, sensor_to_actuator_ns);
         }

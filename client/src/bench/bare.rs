@@ -1,23 +1,31 @@
-//! The OS limit: a bare clock_nanosleep(TIMER_ABSTIME) loop at the daemon's period,
-//! priority and core with nothing else in it (the cyclictest method). Its deadline and
-//! overrun handling mirror steadyd's RT loop, so the two histograms compare like for like.
+//! The OS limit, measured the daemon's way: steady-rt's pacer at the daemon's period,
+//! priority and core with nothing in it, once with /dev/cpu_dma_latency held at 0 (as
+//! steadyd holds it) and once without, so the cost of deep idle states shows apart.
 
 use hdrhistogram::Histogram;
 use steady_ipc::timing::{histogram, record};
-use steady_rt::{now_ns, pin_to_core, set_fifo_priority, sleep_until_ns};
+use steady_rt::{Pacer, hold_cpu_dma_latency, pin_to_core, set_fifo_priority};
 
 pub struct BareLoop {
     pub cycles: u64,
     pub overruns: u64,
     pub wake_latency: Histogram<u64>,
     pub period: Histogram<u64>,
-    /// Why SCHED_FIFO or pinning was refused, if it was.
+    /// Whether /dev/cpu_dma_latency was held at 0 while it ran.
+    pub pm_qos: bool,
+    /// Why SCHED_FIFO, pinning or PM QoS was refused, if it was.
     pub refused: Vec<String>,
 }
 
 /// Runs `cycles` periods on a thread of its own (so the caller's scheduling is untouched)
 /// and returns its histograms.
-pub fn run(core: usize, priority: i32, period_ns: i64, cycles: u64) -> Result<BareLoop, String> {
+pub fn run(
+    core: usize,
+    priority: i32,
+    period_ns: i64,
+    cycles: u64,
+    pm_qos: bool,
+) -> Result<BareLoop, String> {
     std::thread::Builder::new()
         .name("steadyctl-bare-loop".into())
         .spawn(move || {
@@ -30,33 +38,36 @@ pub fn run(core: usize, priority: i32, period_ns: i64, cycles: u64) -> Result<Ba
                     "SCHED_FIFO {priority} refused for the bare loop ({e})"
                 ));
             }
+            let guard = if pm_qos {
+                hold_cpu_dma_latency(0)
+                    .map_err(|e| refused.push(format!("bare loop: PM QoS refused: {e}")))
+                    .ok()
+            } else {
+                None
+            };
             let (mut wake_latency, mut period) = (histogram(), histogram());
             let mut overruns = 0;
-            let mut deadline = now_ns() + period_ns;
-            let mut last_wake = now_ns();
+            let mut pacer = Pacer::starting_now(period_ns).map_err(|e| e.to_string())?;
             for _ in 0..cycles {
-                sleep_until_ns(deadline);
-                let wake = now_ns();
-                record(&mut wake_latency, wake - deadline);
-                record(&mut period, wake - last_wake);
-                last_wake = wake;
-                deadline += period_ns;
-                if wake > deadline {
-                    overruns += 1;
-                    deadline = wake + period_ns - (wake - deadline) % period_ns;
+                let tick = pacer.wait();
+                record(&mut wake_latency, tick.latency_ns);
+                if tick.period_ns > 0 {
+                    record(&mut period, tick.period_ns);
                 }
+                overruns += tick.overrun() as u64;
             }
-            BareLoop {
+            Ok(BareLoop {
                 cycles,
                 overruns,
                 wake_latency,
                 period,
+                pm_qos: guard.is_some(),
                 refused,
-            }
+            })
         })
         .map_err(|e| format!("cannot start the bare loop thread: {e}"))?
         .join()
-        .map_err(|_| "the bare loop thread panicked".to_string())
+        .map_err(|_| "the bare loop thread panicked".to_string())?
 }
 
 impl BareLoop {
@@ -72,6 +83,7 @@ impl BareLoop {
             overruns: a.overruns + b.overruns,
             wake_latency,
             period,
+            pm_qos: a.pm_qos && b.pm_qos,
             refused: Vec::new(),
         }
     }

@@ -1,9 +1,11 @@
 //! `steadyctl bench`: steadyd and the simulated plant pinned on their cores for N seconds,
-//! with the OS limit (a bare clock_nanosleep loop at the daemon's period, priority and
-//! core) measured before and after in the same run. docs/performance.md explains each
-//! figure.
+//! with the OS limit measured before and after in the same run, on the daemon's core:
+//! steady-rt's pacer with nothing in it (the bare loop), without and with
+//! /dev/cpu_dma_latency held, and cyclictest when it is installed. docs/performance.md
+//! explains each figure.
 
 mod bare;
+mod cyclictest;
 pub mod load;
 mod machine;
 mod plots;
@@ -38,7 +40,9 @@ const WARM_UP: Duration = Duration::from_millis(500);
 pub fn run(o: &Options) -> Result<(), String> {
     check(o)?;
     let names = ServiceNames::new(&o.prefix).map_err(|e| e.to_string())?;
-    let bare_seconds = o.bare_seconds.unwrap_or(o.seconds / 2.0);
+    // Each baseline runs three times this (bare loop without and with PM QoS, cyclictest),
+    // before and after: as long as the live window in all.
+    let bare_seconds = o.bare_seconds.unwrap_or(o.seconds / 6.0);
     let out = match &o.out {
         Some(dir) => Some(prepare_out(dir)?),
         None => None,
@@ -76,9 +80,7 @@ pub fn run(o: &Options) -> Result<(), String> {
     };
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;
-    let mut plant = launch.start_plant()?;
-    let measured = measure(o, &launch, &names, bare_seconds, out.as_deref(), &mut plant);
-    stop_child(&mut plant);
+    let measured = measure(o, &launch, &names, bare_seconds, out.as_deref());
     let load_work = load.stop();
     notes.extend(refusals(&log_dir));
     if out.is_none() {
@@ -86,7 +88,14 @@ pub fn run(o: &Options) -> Result<(), String> {
     }
     let m = measured?;
     let load_rate_per_s = load_work? as f64 / started.elapsed().as_secs_f64();
-    notes.extend(m.bare_before.refused.iter().cloned());
+    for refused in m.before.refusals().into_iter().chain(m.after.refusals()) {
+        if !notes.contains(&refused) {
+            notes.push(refused);
+        }
+    }
+    if m.before.cyclictest.is_none() {
+        notes.push("cyclictest (rt-tests) is not installed: no cyclictest baseline".into());
+    }
     if !m.daemon_sched_fifo {
         notes.push("steadyd ran SCHED_OTHER: SCHED_FIFO was refused (see steadyd.log)".into());
     }
@@ -102,9 +111,7 @@ pub fn run(o: &Options) -> Result<(), String> {
             plant_core: o.plant_core,
         },
         machine: machine::Machine::detect(),
-        bare_all: bare::BareLoop::merged(&m.bare_before, &m.bare_after),
-        bare_before: m.bare_before,
-        bare_after: m.bare_after,
+        baseline: report::Baselines::new(m.before, m.after),
         daemon: m.daemon,
         plant: m.plant,
         daemon_sched_fifo: m.daemon_sched_fifo,
@@ -172,9 +179,35 @@ fn prepare_out(dir: &Path) -> Result<PathBuf, String> {
     Ok(abs)
 }
 
+/// The OS limit on the daemon's core at one point of the run.
+pub struct Baseline {
+    pub bare_no_pm_qos: bare::BareLoop,
+    pub bare_pm_qos: bare::BareLoop,
+    pub cyclictest: Option<cyclictest::Cyclictest>,
+}
+
+impl Baseline {
+    /// Nothing else of the bench runs meanwhile (the plant and steadyd hold PM QoS while
+    /// they run, which would hide the cost of idle states from the first loop).
+    fn measure(o: &Options, bare_seconds: f64) -> Result<Self, String> {
+        let cycles = (bare_seconds * 1e9 / PERIOD_NS as f64).round().max(1.0) as u64;
+        Ok(Self {
+            bare_no_pm_qos: bare::run(o.daemon_core, o.priority, PERIOD_NS, cycles, false)?,
+            bare_pm_qos: bare::run(o.daemon_core, o.priority, PERIOD_NS, cycles, true)?,
+            cyclictest: cyclictest::run(o.daemon_core, o.priority, PERIOD_NS, bare_seconds)?,
+        })
+    }
+
+    fn refusals(&self) -> Vec<String> {
+        let mut out = self.bare_no_pm_qos.refused.clone();
+        out.extend(self.bare_pm_qos.refused.iter().cloned());
+        out
+    }
+}
+
 struct Measured {
-    bare_before: bare::BareLoop,
-    bare_after: bare::BareLoop,
+    before: Baseline,
+    after: Baseline,
     daemon: LoopStats,
     plant: LoopStats,
     daemon_sched_fifo: bool,
@@ -187,11 +220,39 @@ fn measure(
     names: &ServiceNames,
     bare_seconds: f64,
     out: Option<&Path>,
-    plant: &mut Child,
 ) -> Result<Measured, String> {
     let clients = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
-    let bare_cycles = (bare_seconds * 1e9 / PERIOD_NS as f64).round().max(1.0) as u64;
-    let bare_before = bare::run(o.daemon_core, o.priority, PERIOD_NS, bare_cycles)?;
+    let before = Baseline::measure(o, bare_seconds)?;
+    let mut plant = launch.start_plant()?;
+    let live = measure_live(o, launch, names, &clients, out, &mut plant);
+    stop_child(&mut plant);
+    let (daemon, plant, daemon_sched_fifo, recording) = live?;
+    let after = Baseline::measure(o, bare_seconds)?;
+    Ok(Measured {
+        before,
+        after,
+        daemon,
+        plant,
+        daemon_sched_fifo,
+        recording,
+    })
+}
+
+type Live = (
+    LoopStats,
+    LoopStats,
+    bool,
+    Option<crate::record::RecordSummary>,
+);
+
+fn measure_live(
+    o: &Options,
+    launch: &Launch,
+    names: &ServiceNames,
+    clients: &Clients,
+    out: Option<&Path>,
+    plant: &mut Child,
+) -> Result<Live, String> {
     alive(plant, "steady-plant")?;
 
     // With a run folder, the daemon's every cycle is recorded there too.
@@ -206,7 +267,7 @@ fn measure(
     });
     let mut daemon = launch.start_daemon()?;
     let window = (|| {
-        let status = wait_for_holding(&clients, &mut daemon)?;
+        let status = wait_for_holding(clients, &mut daemon)?;
         std::thread::sleep(WARM_UP);
         for (who, reset) in [
             ("steadyd", clients.stats(true, None)),
@@ -238,16 +299,7 @@ fn measure(
     stop_child(&mut daemon);
     let recording = recorder.map(|r| r.finish()).transpose()?;
     let (daemon_stats, plant_stats, daemon_sched_fifo) = window?;
-
-    let bare_after = bare::run(o.daemon_core, o.priority, PERIOD_NS, bare_cycles)?;
-    Ok(Measured {
-        bare_before,
-        bare_after,
-        daemon: daemon_stats,
-        plant: plant_stats,
-        daemon_sched_fifo,
-        recording,
-    })
+    Ok((daemon_stats, plant_stats, daemon_sched_fifo, recording))
 }
 
 fn answered(
@@ -306,23 +358,25 @@ fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
         dir.join("steadyd.hlog").display().to_string(),
         dir.join("steady-plant.hlog").display().to_string(),
     ];
-    let bare_all = &r.bare_all;
+    let b = &r.baseline;
     let bare_path = dir.join("bare-loop.hlog");
     let start = std::time::SystemTime::now()
-        - Duration::from_secs_f64(r.settings.seconds + 2.0 * r.settings.bare_seconds);
+        - Duration::from_secs_f64(r.settings.seconds + 6.0 * r.settings.bare_seconds);
+    let mut logged = vec![
+        ("wake_latency_no_pm_qos", &b.bare_no_pm_qos.wake_latency),
+        ("period_no_pm_qos", &b.bare_no_pm_qos.period),
+        ("wake_latency", &b.bare_pm_qos.wake_latency),
+        ("period", &b.bare_pm_qos.period),
+    ];
+    if let Some(c) = &b.cyclictest {
+        logged.push(("cyclictest_wake_latency", c));
+    }
     steady_ipc::timing::write_interval_log(
         &bare_path.display().to_string(),
-        "steadyctl bench: bare clock_nanosleep loop (before, after, all)",
+        "steadyctl bench: the OS limit on the daemon's core: steady-rt's pacer with nothing in it, without and with PM QoS (before and after merged), and cyclictest",
         start,
-        Duration::from_secs_f64(2.0 * r.settings.bare_seconds),
-        &[
-            ("wake_latency_before", &r.bare_before.wake_latency),
-            ("period_before", &r.bare_before.period),
-            ("wake_latency_after", &r.bare_after.wake_latency),
-            ("period_after", &r.bare_after.period),
-            ("wake_latency", &bare_all.wake_latency),
-            ("period", &bare_all.period),
-        ],
+        Duration::from_secs_f64(6.0 * r.settings.bare_seconds),
+        &logged,
     )?;
     files.push(bare_path.display().to_string());
     files.push(write("percentiles.csv", &r.to_csv())?);
@@ -331,9 +385,9 @@ fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
     files.extend(plots::write(
         dir,
         &plots::Histograms {
-            bare_before: &r.bare_before.wake_latency,
-            bare_after: &r.bare_after.wake_latency,
-            bare_all: &bare_all.wake_latency,
+            bare_no_pm_qos: &b.bare_no_pm_qos.wake_latency,
+            bare_pm_qos: &b.bare_pm_qos.wake_latency,
+            cyclictest: b.cyclictest.as_ref(),
             daemon: &daemon,
             plant: &plant,
         },

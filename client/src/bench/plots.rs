@@ -1,6 +1,6 @@
 //! The bench's PNGs: the wake-latency distribution on log axes, the percentile spectrum
-//! (latency against 1/(1-q), HdrHistogram's usual plot) and the daemon against the bare
-//! loop with the 10 % goal drawn in.
+//! (latency against 1/(1-q), HdrHistogram's usual plot) and the daemon against the OS limit
+//! (cyclictest, else the bare loop with PM QoS) with the goal drawn in.
 
 use super::report::{WAKE_P99_RATIO_GOAL, wake_latency_ratio};
 use hdrhistogram::Histogram;
@@ -12,9 +12,9 @@ use steady_lab::plot::{Figure, Panel, Series, render_png};
 const BINS_PER_DECADE: f64 = 20.0;
 
 pub struct Histograms<'a> {
-    pub bare_before: &'a Histogram<u64>,
-    pub bare_after: &'a Histogram<u64>,
-    pub bare_all: &'a Histogram<u64>,
+    pub bare_no_pm_qos: &'a Histogram<u64>,
+    pub bare_pm_qos: &'a Histogram<u64>,
+    pub cyclictest: Option<&'a Histogram<u64>>,
     /// Tagged as in the interval logs: wake_latency, compute, step, sensor_to_actuator, period.
     pub daemon: &'a [(String, Histogram<u64>)],
     pub plant: &'a [(String, Histogram<u64>)],
@@ -100,7 +100,7 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                     "wake latency [us]",
                     per_bin,
                     vec![
-                        series("bare loop", 7, true, distribution(h.bare_all)),
+                        series("bare loop", 7, true, distribution(h.bare_pm_qos)),
                         series("steadyd", 0, false, distribution(daemon("wake_latency"))),
                         series(
                             "steady-plant",
@@ -137,13 +137,13 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                     spectrum_x,
                     "wake latency [us]",
                     vec![
-                        series("bare loop", 7, true, spectrum(h.bare_all)),
+                        series("bare loop", 7, true, spectrum(h.bare_pm_qos)),
                         series("steadyd", 0, false, spectrum(daemon("wake_latency"))),
                         series("steady-plant", 1, false, spectrum(plant("wake_latency"))),
                     ],
                 ),
                 log_log(
-                    "(b) compute and round trip",
+                    "(b) compute and sensor to actuator",
                     spectrum_x,
                     "time [us]",
                     vec![
@@ -151,12 +151,11 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                         series("steadyd step", 0, true, spectrum(daemon("step"))),
                         series("plant compute", 1, false, spectrum(plant("compute"))),
                         series(
-                            "steadyd round trip",
-                            2,
+                            "sensor to actuator",
+                            3,
                             false,
-                            spectrum(daemon("sensor_to_actuator")),
+                            spectrum(plant("sensor_to_actuator")),
                         ),
-                        series("plant round trip", 3, false, spectrum(plant("sensor_to_actuator"))),
                     ],
                 ),
             ],
@@ -164,7 +163,11 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
     )?;
 
     let d = percentiles(daemon("wake_latency"));
-    let ratio = wake_latency_ratio(&d, &percentiles(h.bare_all));
+    let (limit, limit_name) = match h.cyclictest {
+        Some(c) => (c, "cyclictest"),
+        None => (h.bare_pm_qos, "bare loop"),
+    };
+    let ratio = wake_latency_ratio(&d, &percentiles(limit));
     // A level is shown only if the run holds enough cycles to resolve it; the maximum
     // sits at 1/(1-q) = cycles.
     let count = d.count as f64;
@@ -183,23 +186,43 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
     render(
         "daemon_vs_bare.png",
         Figure {
-            title:
-                "steadyd against the OS limit (bare clock_nanosleep loop, same core and priority)"
-                    .into(),
+            title: "steadyd against the OS limit on its core (same run, same priority)".into(),
             cols: 2,
             panels: vec![
                 log_log(
-                    "(a) wake latency, bare loop before and after",
+                    "(a) wake latency",
                     spectrum_x,
                     "wake latency [us]",
-                    vec![
-                        series("bare loop, before", 7, true, spectrum(h.bare_before)),
-                        series("bare loop, after", 8, true, spectrum(h.bare_after)),
-                        series("steadyd", 0, false, spectrum(daemon("wake_latency"))),
-                    ],
+                    [
+                        Some(series(
+                            "bare loop, no PM QoS",
+                            8,
+                            true,
+                            spectrum(h.bare_no_pm_qos),
+                        )),
+                        Some(series(
+                            "bare loop, PM QoS",
+                            7,
+                            true,
+                            spectrum(h.bare_pm_qos),
+                        )),
+                        h.cyclictest
+                            .map(|c| series("cyclictest", 2, true, spectrum(c))),
+                        Some(series(
+                            "steadyd",
+                            0,
+                            false,
+                            spectrum(daemon("wake_latency")),
+                        )),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .collect(),
                 ),
                 Panel {
-                    title: "(b) steadyd / bare loop at p50, p90, p99, p99.9, p99.99, max".into(),
+                    title: format!(
+                        "(b) steadyd / {limit_name} at p50, p90, p99, p99.9, p99.99, max"
+                    ),
                     x_label: spectrum_x.into(),
                     y_label: "wake-latency ratio".into(),
                     series: vec![

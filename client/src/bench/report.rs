@@ -1,7 +1,10 @@
 //! The bench's results as JSON (for machines), text (for people) and CSV (for plots
-//! elsewhere). Every percentile is in nanoseconds; ratios are daemon over bare loop.
+//! elsewhere). Every percentile is in nanoseconds; ratios are the daemon's wake latency
+//! over a baseline's (cyclictest's, the bare loop's) on the same core in the same run.
 
+use super::Baseline;
 use super::bare::BareLoop;
+use hdrhistogram::Histogram;
 use serde_json::{Value, json};
 use steady_ipc::timing::percentiles;
 use steady_ipc::{LoopStats, Percentiles};
@@ -16,13 +19,39 @@ pub struct Settings {
     pub plant_core: usize,
 }
 
+/// The baselines before and after the live window, and both merged.
+pub struct Baselines {
+    pub before: Baseline,
+    pub after: Baseline,
+    pub bare_no_pm_qos: BareLoop,
+    pub bare_pm_qos: BareLoop,
+    pub cyclictest: Option<Histogram<u64>>,
+}
+
+impl Baselines {
+    pub fn new(before: Baseline, after: Baseline) -> Self {
+        let cyclictest = match (&before.cyclictest, &after.cyclictest) {
+            (Some(a), Some(b)) => {
+                let mut h = a.wake_latency.clone();
+                let _ = h.add(&b.wake_latency);
+                Some(h)
+            }
+            _ => None,
+        };
+        Self {
+            bare_no_pm_qos: BareLoop::merged(&before.bare_no_pm_qos, &after.bare_no_pm_qos),
+            bare_pm_qos: BareLoop::merged(&before.bare_pm_qos, &after.bare_pm_qos),
+            cyclictest,
+            before,
+            after,
+        }
+    }
+}
+
 pub struct BenchResult {
     pub settings: Settings,
     pub machine: super::machine::Machine,
-    pub bare_before: BareLoop,
-    pub bare_after: BareLoop,
-    /// Before and after merged: what the daemon is compared with.
-    pub bare_all: BareLoop,
+    pub baseline: Baselines,
     pub daemon: LoopStats,
     pub plant: LoopStats,
     pub daemon_sched_fifo: bool,
@@ -35,8 +64,13 @@ pub struct BenchResult {
     pub recording: Option<crate::record::RecordSummary>,
 }
 
-/// Goal of the timing issue: the daemon's wake-latency p99 within 10 % of the OS limit.
-pub const WAKE_P99_RATIO_GOAL: f64 = 1.10;
+/// Goal: the daemon's wake-latency p99 at most 1.25 times cyclictest's on its core.
+pub const WAKE_P99_RATIO_GOAL: f64 = 1.25;
+/// Goals for sensor to actuator (the plant's figure): p50 and p99, ns.
+pub const SENSOR_TO_ACTUATOR_P50_GOAL_NS: i64 = 60_000;
+pub const SENSOR_TO_ACTUATOR_P99_GOAL_NS: i64 = 250_000;
+/// Goal: the daemon's cycles without a new sample, as a fraction of its cycles.
+pub const STALE_FRACTION_GOAL: f64 = 0.001;
 /// Goal: controller compute (the daemon's step figure) p99 under 5 us.
 pub const STEP_P99_GOAL_NS: i64 = 5_000;
 
@@ -70,6 +104,8 @@ fn loop_json(s: &LoopStats) -> Value {
         "step": percentiles_json(&s.step),
         "sensor_to_actuator": percentiles_json(&s.sensor_to_actuator),
         "period": percentiles_json(&s.period),
+        "rt_system_allocations": s.rt_system_allocations,
+        "rt_pool_allocations": s.rt_pool_allocations,
     })
 }
 
@@ -77,17 +113,50 @@ fn bare_json(b: &BareLoop) -> Value {
     json!({
         "cycles": b.cycles,
         "overruns": b.overruns,
+        "pm_qos_held": b.pm_qos,
         "wake_latency": percentiles_json(&percentiles(&b.wake_latency)),
         "period": percentiles_json(&percentiles(&b.period)),
     })
 }
 
+fn ratio_json(ratio: [Option<f64>; 6]) -> Value {
+    let map: serde_json::Map<String, Value> = LEVEL_NAMES
+        .iter()
+        .zip(ratio)
+        .map(|(n, r)| (n.to_string(), json!(r)))
+        .collect();
+    Value::Object(map)
+}
+
 impl BenchResult {
-    pub fn ratio(&self) -> [Option<f64>; 6] {
+    /// The daemon's wake latency over cyclictest's, if it ran.
+    pub fn ratio_vs_cyclictest(&self) -> Option<[Option<f64>; 6]> {
+        let c = self.baseline.cyclictest.as_ref()?;
+        Some(wake_latency_ratio(&self.daemon.wake_latency, &percentiles(c)))
+    }
+
+    /// The daemon's wake latency over the bare loop's with PM QoS held (as steadyd runs).
+    pub fn ratio_vs_bare(&self) -> [Option<f64>; 6] {
         wake_latency_ratio(
             &self.daemon.wake_latency,
-            &percentiles(&self.bare_all.wake_latency),
+            &percentiles(&self.baseline.bare_pm_qos.wake_latency),
         )
+    }
+
+    fn wake_goal_met(&self) -> Option<bool> {
+        self.ratio_vs_cyclictest()
+            .map(|r| r[2].is_some_and(|r| r <= WAKE_P99_RATIO_GOAL))
+    }
+
+    pub fn stale_fraction(&self) -> f64 {
+        self.daemon.stale_cycles as f64 / self.daemon.cycles.max(1) as f64
+    }
+
+    fn sensor_to_actuator_met(&self) -> bool {
+        let p = &self.plant.sensor_to_actuator;
+        p.count > 0
+            && p.p50 <= SENSOR_TO_ACTUATOR_P50_GOAL_NS
+            && p.p99 <= SENSOR_TO_ACTUATOR_P99_GOAL_NS
     }
 
     fn step_goal_met(&self) -> bool {
@@ -96,12 +165,16 @@ impl BenchResult {
 
     pub fn to_json(&self) -> Value {
         let s = &self.settings;
-        let ratio = self.ratio();
-        let ratio_json: serde_json::Map<String, Value> = LEVEL_NAMES
-            .iter()
-            .zip(ratio)
-            .map(|(n, r)| (n.to_string(), json!(r)))
-            .collect();
+        let b = &self.baseline;
+        let cyclictest = |c: &Option<super::cyclictest::Cyclictest>| {
+            c.as_ref().map(|c| {
+                json!({
+                    "command": c.command,
+                    "overflows": c.overflows,
+                    "wake_latency": percentiles_json(&percentiles(&c.wake_latency)),
+                })
+            })
+        };
         json!({
             "machine": self.machine.to_json(),
             "settings": {
@@ -118,18 +191,41 @@ impl BenchResult {
                 "daemon_stale_timeout_ms": steady_rt::TimingProfile::default().stale_timeout_ms(),
             },
             "bare_loop": {
-                "before": bare_json(&self.bare_before),
-                "after": bare_json(&self.bare_after),
-                "all": bare_json(&self.bare_all),
+                "without_pm_qos": {
+                    "before": bare_json(&b.before.bare_no_pm_qos),
+                    "after": bare_json(&b.after.bare_no_pm_qos),
+                    "all": bare_json(&b.bare_no_pm_qos),
+                },
+                "with_pm_qos": {
+                    "before": bare_json(&b.before.bare_pm_qos),
+                    "after": bare_json(&b.after.bare_pm_qos),
+                    "all": bare_json(&b.bare_pm_qos),
+                },
             },
+            "cyclictest": b.cyclictest.as_ref().map(|all| json!({
+                "before": cyclictest(&b.before.cyclictest),
+                "after": cyclictest(&b.after.cyclictest),
+                "all": {"wake_latency": percentiles_json(&percentiles(all))},
+            })),
             "daemon": loop_json(&self.daemon),
             "plant": loop_json(&self.plant),
-            "wake_latency_ratio": ratio_json,
+            "sensor_to_actuator": percentiles_json(&self.plant.sensor_to_actuator),
+            "stale_fraction": self.stale_fraction(),
+            "wake_latency_ratio": {
+                "vs_cyclictest": self.ratio_vs_cyclictest().map(ratio_json),
+                "vs_bare_loop_with_pm_qos": ratio_json(self.ratio_vs_bare()),
+            },
             "goals": {
                 "wake_latency_p99_ratio_max": WAKE_P99_RATIO_GOAL,
-                "wake_latency_p99_met": ratio[2].is_some_and(|r| r <= WAKE_P99_RATIO_GOAL),
+                "wake_latency_p99_met": self.wake_goal_met(),
+                "sensor_to_actuator_p50_max_ns": SENSOR_TO_ACTUATOR_P50_GOAL_NS,
+                "sensor_to_actuator_p99_max_ns": SENSOR_TO_ACTUATOR_P99_GOAL_NS,
+                "sensor_to_actuator_met": self.sensor_to_actuator_met(),
+                "stale_fraction_max": STALE_FRACTION_GOAL,
+                "stale_fraction_met": self.stale_fraction() <= STALE_FRACTION_GOAL,
                 "controller_step_p99_max_ns": STEP_P99_GOAL_NS,
                 "controller_step_p99_met": self.step_goal_met(),
+                "rt_system_allocations_met": self.daemon.rt_system_allocations == 0,
             },
             "notes": self.notes,
             "files": self.files,
@@ -140,13 +236,16 @@ impl BenchResult {
     /// Rows of (source, figure, percentiles), in the order the text and the CSV show them.
     pub fn rows(&self) -> Vec<(&'static str, &'static str, Percentiles)> {
         let mut rows = Vec::new();
-        for (name, b) in [
-            ("bare_before", &self.bare_before),
-            ("bare_after", &self.bare_after),
-            ("bare_all", &self.bare_all),
+        let b = &self.baseline;
+        for (name, bare) in [
+            ("bare_no_pm_qos", &b.bare_no_pm_qos),
+            ("bare_pm_qos", &b.bare_pm_qos),
         ] {
-            rows.push((name, "wake_latency", percentiles(&b.wake_latency)));
-            rows.push((name, "period", percentiles(&b.period)));
+            rows.push((name, "wake_latency", percentiles(&bare.wake_latency)));
+            rows.push((name, "period", percentiles(&bare.period)));
+        }
+        if let Some(c) = &b.cyclictest {
+            rows.push(("cyclictest", "wake_latency", percentiles(c)));
         }
         for (name, s) in [("daemon", &self.daemon), ("plant", &self.plant)] {
             rows.push((name, "wake_latency", s.wake_latency));
@@ -201,34 +300,59 @@ impl BenchResult {
                 us(f)
             );
         }
-        let ratio = self.ratio();
-        let shown: Vec<String> = LEVEL_NAMES
-            .iter()
-            .zip(ratio)
-            .map(|(n, r)| match r {
-                Some(r) => format!("{n} {r:.2}x"),
-                None => format!("{n} -"),
-            })
-            .collect();
-        out += &format!("\nwake latency, daemon / bare loop: {}\n", shown.join(", "));
+        let shown = |ratio: [Option<f64>; 6]| {
+            LEVEL_NAMES
+                .iter()
+                .zip(ratio)
+                .map(|(n, r)| match r {
+                    Some(r) => format!("{n} {r:.2}x"),
+                    None => format!("{n} -"),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let vs_cyclictest = self.ratio_vs_cyclictest();
+        out += &format!(
+            "\nwake latency, daemon / cyclictest: {}\n",
+            vs_cyclictest.map_or("cyclictest not installed".into(), shown)
+        );
+        out += &format!(
+            "wake latency, daemon / bare loop with PM QoS: {}\n",
+            shown(self.ratio_vs_bare())
+        );
         out += &format!(
             "overruns: bare {}, daemon {}, plant {}; stale: daemon {} cycles without a new \
-             sample, plant {} ticks without a new command; dropped records: daemon {}, plant {}\n",
-            self.bare_all.overruns,
+             sample ({:.3} %), plant {} ticks without the answering command; dropped records: \
+             daemon {}, plant {}; RT thread: {} calls into the system allocator\n",
+            self.baseline.bare_pm_qos.overruns,
             self.daemon.overruns,
             self.plant.overruns,
             self.daemon.stale_cycles,
+            100.0 * self.stale_fraction(),
             self.plant.stale_cycles,
             self.daemon.dropped_records,
             self.plant.dropped_records,
+            self.daemon.rt_system_allocations,
         );
         let met = |b: bool| if b { "met" } else { "NOT met" };
+        let p = &self.plant.sensor_to_actuator;
         out += &format!(
-            "goals: daemon wake-latency p99 within 10 % of the bare loop's: {} ({}); \
+            "goals: sensor to actuator p50 <= 60 us and p99 <= 250 us: {} ({} / {} us); \
+             stale <= 0.1 %: {}; daemon wake-latency p99 <= 1.25x cyclictest's: {}; \
              controller step p99 under 5 us: {} ({} us; the whole cycle's compute, IPC \
              included: {} us)\n",
-            met(ratio[2].is_some_and(|r| r <= WAKE_P99_RATIO_GOAL)),
-            ratio[2].map_or("-".into(), |r| format!("{r:.2}x")),
+            met(self.sensor_to_actuator_met()),
+            us(p.p50),
+            us(p.p99),
+            met(self.stale_fraction() <= STALE_FRACTION_GOAL),
+            match (self.wake_goal_met(), vs_cyclictest) {
+                (Some(m), Some(r)) => format!(
+                    "{} ({})",
+                    met(m),
+                    r[2].map_or("-".into(), |r| format!("{r:.2}x"))
+                ),
+                _ => "not measured (no cyclictest)".into(),
+            },
             met(self.step_goal_met()),
             us(self.daemon.step.p99),
             us(self.daemon.compute.p99),

@@ -119,7 +119,9 @@ pub struct Timing {
     pub stale: bool,
     pub wake_latency_ns: i64,
     pub compute_ns: i64,
-    pub sensor_to_actuator_ns: i64,
+    /// The plant's publish of a sample to its receiving the command that answers it, as
+    /// reported in this cycle's sample; null on cycles that brought no new report.
+    pub sensor_to_actuator_ns: Option<i64>,
     pub period_ns: i64,
 }
 
@@ -222,7 +224,7 @@ pub fn timing(t: &Telemetry, at: Timestamp) -> Timing {
         stale: t.flags & status_flags::STALE_CYCLE != 0,
         wake_latency_ns: t.wake_latency_ns,
         compute_ns: t.compute_ns,
-        sensor_to_actuator_ns: t.sensor_to_actuator_ns,
+        sensor_to_actuator_ns: (t.sensor_to_actuator_ns > 0).then_some(t.sensor_to_actuator_ns),
         period_ns: t.period_ns,
     }
 }

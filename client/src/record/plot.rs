@@ -225,7 +225,7 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                 panels: vec![
                     panel("wake latency", "latency [us]", vec![line("wake", 0, false)]),
                     panel(
-                        "compute and round trip",
+                        "compute and sensor to actuator",
                         "time [us]",
                         vec![line("compute", 1, false), line("sensor_to_actuator", 2, false)],
                     ),
