@@ -129,9 +129,14 @@ enum Cmd {
     Bench {
         #[arg(long, default_value_t = 30.0)]
         seconds: f64,
-        /// The bare loop's run before and after, each (default: half of --seconds).
+        /// Each baseline run (bare loop without and with PM QoS, cyclictest), before and
+        /// after (default: a sixth of --seconds).
         #[arg(long)]
         bare_seconds: Option<f64>,
+        /// What starts the daemon's cycles: the plant's sample (event, steadyd's default)
+        /// or a timer phase-locked to it, to compare the two.
+        #[arg(long, value_enum, default_value_t = bench::SyncArg::Event)]
+        sync: bench::SyncArg,
         #[arg(long, value_enum, default_value_t = bench::load::LoadKind::None)]
         load: bench::load::LoadKind,
         /// Write HdrHistogram logs, percentiles.csv, PNG plots and bench.json here.
@@ -298,6 +303,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Cmd::Bench {
             seconds,
             bare_seconds,
+            sync,
             load,
             out,
             daemon_core,
@@ -308,6 +314,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 prefix: cli.prefix.clone(),
                 seconds: *seconds,
                 bare_seconds: *bare_seconds,
+                sync: *sync,
                 load: *load,
                 out: out.clone(),
                 daemon_core: *daemon_core,

@@ -122,6 +122,11 @@ pub fn run(o: &Options) -> Result<bool, String> {
         .find_map(|l| l.split("warm-up: ").nth(1))
         .and_then(|rest| rest.split(' ').next())
         .and_then(|n| n.parse::<u64>().ok());
+    let system_allocator_calls = log
+        .lines()
+        .find_map(|l| l.split("from the RT pool, ").nth(1))
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse::<u64>().ok());
     // Growth while nothing is restarted: the largest over the windows between plant
     // restarts, each starting once a process has warmed up (a tenth of the run, or half
     // the restart interval, at most 30 s). A new plant process means new connections in
@@ -177,6 +182,10 @@ pub fn run(o: &Options) -> Result<bool, String> {
             "no_project_allocations_on_rt_thread",
             project_allocations == Some(0),
         ),
+        (
+            "no_system_allocator_calls_on_rt_thread",
+            system_allocator_calls == Some(0),
+        ),
     ];
     let passed = checks.iter().all(|(_, ok)| *ok);
     let summary = json!({
@@ -193,6 +202,7 @@ pub fn run(o: &Options) -> Result<bool, String> {
         "plant_rss_anon_kib": {"first": rss.plant.first().map(|r| r.1), "last": rss.plant.last().map(|r| r.1), "growth_between_restarts": plant_growth},
         "plant_restarts_at_s": rss.restarts_s,
         "rt_project_allocations_after_warm_up": project_allocations,
+        "rt_system_allocator_calls_after_warm_up": system_allocator_calls,
         "rss_anon_series_kib": {"t_s": rss.daemon.iter().map(|r| r.0).collect::<Vec<_>>(), "daemon": rss.daemon.iter().map(|r| r.1).collect::<Vec<_>>(), "plant": rss.plant.iter().map(|r| r.1).collect::<Vec<_>>()},
         "checks": checks.iter().map(|(n, ok)| (n.to_string(), json!(ok))).collect::<serde_json::Map<_, _>>(),
         "passed": passed,

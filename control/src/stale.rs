@@ -17,10 +17,16 @@ pub enum StaleError {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Miss {
     /// Within the timeout: the last torque again, nothing learned.
-    Held { tau_nm: Vector3<f64>, silent_ns: i64 },
+    Held {
+        tau_nm: Vector3<f64>,
+        silent_ns: i64,
+    },
     /// No sample for the whole timeout: the caller latches a fault (the torque is the
     /// last one, for the caller's ramp).
-    TimedOut { tau_nm: Vector3<f64>, silent_ns: i64 },
+    TimedOut {
+        tau_nm: Vector3<f64>,
+        silent_ns: i64,
+    },
 }
 
 /// The last sample's time and the last torque, between cycles.

@@ -74,8 +74,7 @@ impl TimingConfig {
         let profile: steady_rt::TimingProfile =
             self.profile.parse().map_err(|e| format!("[timing] {e}"))?;
         let stale_timeout_ms = steady_rt::profile::check_stale_timeout_ms(
-            self.stale_timeout_ms
-                .unwrap_or(profile.stale_timeout_ms()),
+            self.stale_timeout_ms.unwrap_or(profile.stale_timeout_ms()),
             period_ms,
         )
         .map_err(|e| format!("[timing] {e}"))?;

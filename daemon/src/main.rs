@@ -117,7 +117,13 @@ fn start(cli: Cli) -> Result<(), String> {
             "--no-pacing needs --clock lockstep: a free-running loop must keep its period".into(),
         );
     }
-    let timing = config.timing.resolve(config.period_s() * 1e3)?;
+    let mut timing = config.timing.resolve(config.period_s() * 1e3)?;
+    if lockstep {
+        // Not real time: each cycle waits up to 50 ms for its answer.
+        timing.stale_timeout_ms = timing
+            .stale_timeout_ms
+            .max(steady_rt::TimingProfile::LOCKSTEP_TIMEOUT_MS);
+    }
     let sync = match (lockstep, timing.phase_offset_ns) {
         (true, _) => Sync::Lockstep {
             pacing: !cli.no_pacing,

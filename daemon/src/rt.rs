@@ -186,7 +186,7 @@ pub fn run(
             st.mode = Mode::ShuttingDown;
         }
         let previous_seq = source.last_seq();
-        let wake = allocs.ipc(|| source.next())?;
+        let wake = allocs.ipc(|| source.wait_for_cycle())?;
         st.rejected = source.rejected;
         if wake.latency_ns != 0 {
             timing_hist::record(&mut timing.wake_latency, wake.latency_ns);
@@ -230,7 +230,15 @@ pub fn run(
             // In lockstep the plant waits for the command answering its sample; if that
             // one was lost (a port still connecting), send it again.
             if cfg.lockstep() && previous_seq > 0 && st.mode != Mode::Fault {
-                allocs.ipc(|| send(&dac, &dac_wake, previous_seq, &last_codes, dac_flags::ENABLE))?;
+                allocs.ipc(|| {
+                    send(
+                        &dac,
+                        &dac_wake,
+                        previous_seq,
+                        &last_codes,
+                        dac_flags::ENABLE,
+                    )
+                })?;
             }
             cycle += 1;
             // The black box sees the cycles without a sample too, the last known values

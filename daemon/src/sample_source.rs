@@ -79,7 +79,7 @@ impl SampleSource {
     }
 
     /// Blocks until this cycle may start, and says with what.
-    pub fn next(&mut self) -> Result<Wake, BoxError> {
+    pub fn wait_for_cycle(&mut self) -> Result<Wake, BoxError> {
         let mut wake = match self.sync {
             Sync::Event => self.next_event()?,
             Sync::Phase { offset_ns } => self.next_phase(offset_ns)?,

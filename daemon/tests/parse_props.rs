@@ -105,7 +105,7 @@ proptest! {
 
 #[test]
 fn a_wrong_version_is_refused_whatever_it_carries() {
-    for version in [0, 2, u32::MAX] {
+    for version in [0, PROTOCOL_VERSION + 1, u32::MAX] {
         let r = DaemonRequest {
             protocol_version: version,
             kind: 1,
@@ -113,7 +113,9 @@ fn a_wrong_version_is_refused_whatever_it_carries() {
         };
         let e = parse(&r, &snapshot()).unwrap_err();
         assert!(
-            e.contains(&format!("protocol_version {version} is not 1")),
+            e.contains(&format!(
+                "protocol_version {version} is not {PROTOCOL_VERSION}"
+            )),
             "{e}"
         );
     }

@@ -23,13 +23,21 @@ fn a_pooled_thread_serves_iceoryx2_sized_blocks_without_the_system_allocator() {
         v.extend(std::iter::repeat_n(7u8, 3000));
         assert!(v.iter().all(|&x| x == 7), "realloc lost the contents");
         drop(v);
-        assert_eq!(thread_system_calls() - sys0, 0, "the system allocator was called");
+        assert_eq!(
+            thread_system_calls() - sys0,
+            0,
+            "the system allocator was called"
+        );
         assert!(thread_pool_allocations() - pool0 >= 10_000);
         // Past the largest class: served by the system, and counted.
         let big = vec![0u8; 64 * 1024];
         std::hint::black_box(&big);
         drop(big);
-        assert_eq!(thread_system_calls() - sys0, 2, "one allocation and one free");
+        assert_eq!(
+            thread_system_calls() - sys0,
+            2,
+            "one allocation and one free"
+        );
     })
     .join()
     .unwrap();

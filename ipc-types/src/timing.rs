@@ -14,7 +14,13 @@ pub const MAX_NS: u64 = 10_000_000_000;
 
 /// The figures' names, in the order of every array in this module and of the tags in the
 /// interval logs.
-pub const FIGURES: [&str; 5] = ["wake_latency", "compute", "step", "sensor_to_actuator", "period"];
+pub const FIGURES: [&str; 5] = [
+    "wake_latency",
+    "compute",
+    "step",
+    "sensor_to_actuator",
+    "period",
+];
 
 /// A histogram of 1 ns to 10 s at three significant digits (0.1 % resolution).
 pub fn histogram() -> Histogram<u64> {

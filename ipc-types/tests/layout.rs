@@ -29,7 +29,9 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             seq,
             applied_command_seq,
             plant_time_ns,
-            counts
+            counts,
+            publish_time_ns,
+            command_latency_ns
         }),
         layout!(DacCommand {
             protocol_version,
@@ -137,7 +139,9 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             compute,
             sensor_to_actuator,
             period,
-            step
+            step,
+            rt_system_allocations,
+            rt_pool_allocations
         }),
     ]
 }

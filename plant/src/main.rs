@@ -170,7 +170,7 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
     let watchdog_ms = match (a.watchdog_ms, clock) {
         (Some(ms), _) => ms,
         // Lockstep waits for a daemon that may step slower than real time.
-        (None, Clock::Lockstep) => 500.0,
+        (None, Clock::Lockstep) => steady_rt::TimingProfile::LOCKSTEP_TIMEOUT_MS,
         (None, Clock::Free) => a.timing_profile.stale_timeout_ms(),
     };
     steady_rt::profile::check_stale_timeout_ms(watchdog_ms, 1.0)
@@ -266,11 +266,7 @@ fn start_hw(a: HwArgs) -> Result<(), BoxError> {
                 &wiring.dac_channels(),
                 wiring.board.encoder_bits,
             )?;
-            boxed(
-                HwBackend::new(device, wiring, a.home)?,
-                board,
-                watchdog_ms,
-            )
+            boxed(HwBackend::new(device, wiring, a.home)?, board, watchdog_ms)
         }
         _ => {
             return Err(format!(

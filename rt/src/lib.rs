@@ -12,5 +12,5 @@ pub mod setup;
 pub use clock::{now_ns, sleep_until_ns};
 pub use pacer::{Pacer, PacerError, Tick};
 pub use pm_qos::{PmQosError, PmQosGuard, hold_cpu_dma_latency};
-pub use setup::{core_exists, keep_off_core, lock_memory, pin_to_core, set_fifo_priority};
 pub use profile::TimingProfile;
+pub use setup::{core_exists, keep_off_core, lock_memory, pin_to_core, set_fifo_priority};

@@ -25,6 +25,10 @@ impl TimingProfile {
         }
     }
 
+    /// A lockstep run (tests, comparisons with steady-lab) is not real time: each cycle
+    /// waits for the answer, so both sides allow the silence of a slow step.
+    pub const LOCKSTEP_TIMEOUT_MS: f64 = 500.0;
+
     pub fn name(self) -> &'static str {
         match self {
             Self::General => "general",
@@ -73,8 +77,15 @@ mod tests {
     fn profiles_parse_by_name_and_strict_is_tighter() {
         assert_eq!("general".parse(), Ok(TimingProfile::General));
         assert_eq!("strict".parse(), Ok(TimingProfile::Strict));
-        assert!("rt".parse::<TimingProfile>().unwrap_err().to_string().contains("'rt'"));
-        assert!(TimingProfile::Strict.stale_timeout_ms() < TimingProfile::General.stale_timeout_ms());
+        assert!(
+            "rt".parse::<TimingProfile>()
+                .unwrap_err()
+                .to_string()
+                .contains("'rt'")
+        );
+        assert!(
+            TimingProfile::Strict.stale_timeout_ms() < TimingProfile::General.stale_timeout_ms()
+        );
         assert!(TimingProfile::General.stale_timeout_ms() <= 50.0);
     }
 

@@ -1,6 +1,7 @@
-//! `steadyctl bench` as a user runs it: the real daemon and plant, the bare loop before
-//! and after. Timing goals are not asserted here (they live in docs/performance.md); what
-//! is asserted is that every figure is there and that the counts add up.
+//! `steadyctl bench` as a user runs it: the real daemon and plant, the OS limit before and
+//! after (the bare loop without and with PM QoS, cyclictest when installed). Timing goals
+//! are not asserted here (they live in docs/performance.md); what is asserted is that
+//! every figure is there and that the counts add up.
 
 use serde_json::Value;
 use std::process::Command;
@@ -61,29 +62,18 @@ fn loop_figures(v: &Value, who: &str) -> f64 {
     let dropped = n(v, &format!("{who}.dropped_records"));
     at(v, &format!("{who}.overruns"));
     let recorded = cycles - dropped;
-    figure(v, &format!("{who}.wake_latency"), recorded);
     figure(v, &format!("{who}.period"), recorded);
-    // The daemon computes only when a new sample came; the plant steps on every tick.
-    let worked = if who == "plant" {
-        recorded
+    // The daemon's cycles start from the plant's samples: it wakes for, computes and
+    // times each new sample; a cycle without one (stale) has none of these. The plant
+    // ticks on its own clock and steps every tick.
+    let (woke, worked) = if who == "plant" {
+        (recorded, recorded)
     } else {
-        recorded - stale
+        (recorded - stale, recorded - stale)
     };
+    figure(v, &format!("{who}.wake_latency"), woke);
     figure(v, &format!("{who}.compute"), worked);
     figure(v, &format!("{who}.step"), worked);
-    // A round trip is timed on every cycle that got a new message from the other side:
-    // the daemon's on each new sample, the plant's on each new command (unless the command
-    // answers a sample more than 16 ticks old, which only a stall that long makes).
-    let sensor_to_actuators = n(v, &format!("{who}.sensor_to_actuator.count"));
-    let answered = recorded - stale;
-    if who == "plant" {
-        assert!(
-            sensor_to_actuators <= answered && sensor_to_actuators >= answered - 0.01 * recorded,
-            "plant: {sensor_to_actuators} round trips in {answered} ticks with a new command"
-        );
-    } else {
-        assert_eq!(sensor_to_actuators, answered, "daemon: round trips");
-    }
     cycles
 }
 
@@ -109,9 +99,11 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         "machine.governor",
         "settings.load_description",
         "settings.daemon_sched_fifo",
-        "settings.daemon_max_stale_cycles",
         "goals.wake_latency_p99_met",
+        "goals.sensor_to_actuator_met",
+        "goals.stale_fraction_met",
         "goals.controller_step_p99_met",
+        "goals.rt_system_allocations_met",
         "notes",
     ] {
         at(&v, key);
@@ -121,23 +113,49 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
     assert_eq!(n(&v, "settings.seconds"), 3.0);
     assert_eq!(n(&v, "settings.period_ns"), 1e6);
     assert_eq!(at(&v, "settings.load").as_str(), Some("none"));
+    // Production's timing: the general profile, each cycle started by the plant's sample.
+    assert_eq!(n(&v, "settings.daemon_stale_timeout_ms"), 20.0);
+    assert_eq!(at(&v, "settings.daemon_sync").as_str(), Some("event"));
     assert_eq!(
         (n(&v, "settings.daemon_core"), n(&v, "settings.plant_core")),
         (1.0, 0.0)
     );
 
-    // The bare loop runs exactly its cycles, one wake each, before and after.
-    for phase in ["before", "after"] {
-        let b = format!("bare_loop.{phase}");
-        assert_eq!(n(&v, &format!("{b}.cycles")), 1000.0);
-        figure(&v, &format!("{b}.wake_latency"), 1000.0);
-        figure(&v, &format!("{b}.period"), 1000.0);
+    // The bare loop runs exactly its cycles, one wake each, before and after, without and
+    // with PM QoS; its first wake has no period.
+    for pm in ["without_pm_qos", "with_pm_qos"] {
+        for phase in ["before", "after"] {
+            let b = format!("bare_loop.{pm}.{phase}");
+            assert_eq!(n(&v, &format!("{b}.cycles")), 1000.0);
+            figure(&v, &format!("{b}.wake_latency"), 1000.0);
+            figure(&v, &format!("{b}.period"), 999.0);
+            assert_eq!(
+                at(&v, &format!("{b}.pm_qos_held")).as_bool(),
+                Some(pm == "with_pm_qos")
+            );
+        }
+        figure(&v, &format!("bare_loop.{pm}.all.wake_latency"), 2000.0);
+        assert_eq!(
+            n(&v, &format!("bare_loop.{pm}.all.overruns")),
+            n(&v, &format!("bare_loop.{pm}.before.overruns"))
+                + n(&v, &format!("bare_loop.{pm}.after.overruns"))
+        );
     }
-    figure(&v, "bare_loop.all.wake_latency", 2000.0);
-    assert_eq!(
-        n(&v, "bare_loop.all.overruns"),
-        n(&v, "bare_loop.before.overruns") + n(&v, "bare_loop.after.overruns")
-    );
+    // cyclictest, when installed, on the daemon's core for the same second each time.
+    let cyclictest = at(&v, "cyclictest");
+    if !cyclictest.is_null() {
+        let count = |p: &str| n(&v, &format!("cyclictest.{p}.wake_latency.count"));
+        for phase in ["before", "after"] {
+            assert!((900.0..=1100.0).contains(&count(phase)), "{cyclictest}");
+        }
+        assert_eq!(count("all"), count("before") + count("after"));
+        let ratio = n(&v, "wake_latency_ratio.vs_cyclictest.p99");
+        let expected =
+            n(&v, "daemon.wake_latency.p99_ns") / n(&v, "cyclictest.all.wake_latency.p99_ns");
+        assert!((ratio - expected).abs() < 1e-9, "{ratio} vs {expected}");
+    } else {
+        assert!(at(&v, "notes").to_string().contains("cyclictest"));
+    }
 
     // Three seconds at 1 kHz, give or take the requests' own latency.
     for who in ["daemon", "plant"] {
@@ -151,7 +169,7 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
     for p in [
         "daemon.period.p50_ns",
         "plant.period.p50_ns",
-        "bare_loop.all.period.p50_ns",
+        "bare_loop.with_pm_qos.all.period.p50_ns",
     ] {
         assert!((n(&v, p) - 1e6).abs() < 5e4, "{p} = {}", n(&v, p));
     }
@@ -159,14 +177,33 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         .iter()
         .zip(["p50_ns", "p99_ns", "max_ns"])
     {
-        let ratio = n(&v, &format!("wake_latency_ratio.{level}"));
+        let ratio = n(
+            &v,
+            &format!("wake_latency_ratio.vs_bare_loop_with_pm_qos.{level}"),
+        );
         let expected = n(&v, &format!("daemon.wake_latency.{key}"))
-            / n(&v, &format!("bare_loop.all.wake_latency.{key}"));
+            / n(&v, &format!("bare_loop.with_pm_qos.all.wake_latency.{key}"));
         assert!(
             (ratio - expected).abs() < 1e-9,
             "{level}: {ratio} vs {expected}"
         );
     }
+    // Sensor to actuator: the plant times every tick whose sample was answered before the
+    // next, and the daemon sees each of those reports once, carried back in a sample.
+    let plant_recorded = n(&v, "plant.cycles") - n(&v, "plant.dropped_records");
+    let answered = plant_recorded - n(&v, "plant.stale_cycles");
+    figure(&v, "plant.sensor_to_actuator", answered);
+    assert_eq!(v["sensor_to_actuator"], v["plant"]["sensor_to_actuator"]);
+    let reported = n(&v, "daemon.sensor_to_actuator.count");
+    assert!(
+        (reported - answered).abs() <= 0.01 * plant_recorded + 5.0,
+        "daemon saw {reported} reports of {answered} answered ticks"
+    );
+    let stale_fraction = n(&v, "daemon.stale_cycles") / n(&v, "daemon.cycles");
+    assert!((n(&v, "stale_fraction") - stale_fraction).abs() < 1e-12);
+    // The RT thread never called the system allocator; its pool served each publish.
+    assert_eq!(n(&v, "daemon.rt_system_allocations"), 0.0);
+    assert!(n(&v, "daemon.rt_pool_allocations") >= n(&v, "daemon.compute.count"));
 
     // The files hold the same histograms the JSON summarises.
     let files: Vec<&str> = at(&v, "files")
@@ -216,14 +253,20 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         }
     }
     let bare = steady_ipc::timing::read_interval_log(&dir.join("bare-loop.hlog")).unwrap();
-    let wake = &bare.iter().find(|(t, _)| t == "wake_latency").unwrap().1;
-    assert_eq!(wake.len(), 2000);
-    assert_eq!(
-        wake.max() as f64,
-        n(&v, "bare_loop.all.wake_latency.max_ns")
-    );
+    for (tag, pm) in [
+        ("wake_latency", "with_pm_qos"),
+        ("wake_latency_no_pm_qos", "without_pm_qos"),
+    ] {
+        let wake = &bare.iter().find(|(t, _)| t == tag).unwrap().1;
+        assert_eq!(wake.len(), 2000);
+        assert_eq!(
+            wake.max() as f64,
+            n(&v, &format!("bare_loop.{pm}.all.wake_latency.max_ns"))
+        );
+    }
     let csv = std::fs::read_to_string(dir.join("percentiles.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 6 + 10, "{csv}");
+    let cyclictest_rows = usize::from(!cyclictest.is_null());
+    assert_eq!(csv.lines().count(), 1 + 4 + cyclictest_rows + 10, "{csv}");
     assert!(csv.lines().any(|l| l.starts_with("daemon,step,")));
     let saved: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("bench.json")).unwrap()).unwrap();
@@ -257,7 +300,7 @@ fn background_loads_run_and_do_work() {
             at(&v, "settings")
         );
         loop_figures(&v, "daemon");
-        figure(&v, "bare_loop.all.wake_latency", 1000.0);
+        figure(&v, "bare_loop.with_pm_qos.all.wake_latency", 1000.0);
         assert!(at(&v, "files").as_array().unwrap().is_empty());
         assert!(at(&v, "recording").is_null());
     }

@@ -114,7 +114,7 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
         faulted
             .fault_reason
             .text()
-            .contains("no new encoder sample"),
+            .contains("no encoder sample for"),
         "{}",
         faulted.fault_reason.text()
     );

@@ -111,10 +111,11 @@ fn killing_the_plant_is_detected_as_stale_samples() {
         s.fault_bits & fault_bits::STALE_SAMPLES != 0
     });
     assert_eq!(Mode::from_u32(s.mode), Some(Mode::Fault));
-    // max_stale_cycles = 5: the fault latches on the fifth cycle in a row without a sample.
+    // Lockstep allows 500 ms of silence (a slow step is not a fault there); each cycle
+    // waits 50 ms for its sample, so the fault latches on about the tenth.
     let cycles_to_detect = s.fault_cycle - s.last_sample_cycle;
     assert!(
-        (1..=5).contains(&cycles_to_detect),
+        (1..=12).contains(&cycles_to_detect),
         "fault {} cycles after the last sample",
         cycles_to_detect
     );

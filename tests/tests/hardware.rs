@@ -84,9 +84,9 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     let names = ServiceNames::new(&prefix).unwrap();
     let dir = std::env::temp_dir().join(format!("steady-hw-{prefix}"));
     std::fs::create_dir_all(&dir).unwrap();
-    // A host stall of a few ms must not end the run: this test is about the board path.
+    // Production's steadyd.toml: the defaults hold on this host.
     let config = dir.join("steadyd.toml");
-    std::fs::write(&config, "max_stale_cycles = 50\n").unwrap();
+    std::fs::write(&config, "").unwrap();
     let mut plant = Killed(
         hw_plant(&prefix, &emulator(), 0.125, "quanser:q8_usb:0")
             .spawn()
@@ -201,7 +201,7 @@ fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_and_says_so() {
     assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("quanser:q8_usb:0 has no board watchdog (hil_watchdog_set_analog_expiration_state: This function is not supported by this card. (error -591))")
-            && err.contains("only the plant's own (3 ms) zeroes the outputs"),
+            && err.contains("only the plant's own (20 ms) zeroes the outputs"),
         "{err}"
     );
 }

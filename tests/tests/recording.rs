@@ -233,7 +233,7 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         faults[0]["reason"]
             .as_str()
             .unwrap()
-            .contains("no new encoder sample"),
+            .contains("no encoder sample for"),
         "{}",
         faults[0]
     );

@@ -50,6 +50,8 @@ fn a_short_soak_passes_every_check_with_two_injected_crashes() {
     assert!(v["actions"].as_u64().unwrap() >= 15, "{v:#}");
     assert!(v["telemetry_messages"].as_u64().unwrap() > 3000, "{v:#}");
     assert_eq!(v["rt_project_allocations_after_warm_up"], 0);
+    // The plant restarts reconnect the RT thread's ports: still never the system allocator.
+    assert_eq!(v["rt_system_allocator_calls_after_warm_up"], 0, "{v:#}");
     // Each injected crash left its black box.
     let boxes = std::fs::read_dir(dir.join("blackbox")).unwrap().count();
     assert_eq!(boxes, 2, "black boxes: {boxes}");

@@ -46,8 +46,8 @@ pub fn run(
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    let (wake_latency, overflows) = parse(&String::from_utf8_lossy(&out.stdout))
-        .map_err(|e| format!("{command}: {e}"))?;
+    let (wake_latency, overflows) =
+        parse(&String::from_utf8_lossy(&out.stdout)).map_err(|e| format!("{command}: {e}"))?;
     Ok(Some(Cyclictest {
         wake_latency,
         overflows,
@@ -63,7 +63,10 @@ fn parse(text: &str) -> Result<(Histogram<u64>, u64), String> {
     for line in text.lines() {
         let fields: Vec<&str> = line.split_whitespace().collect();
         if let Some(rest) = line.strip_prefix("# Max Latencies:") {
-            max_us = rest.split_whitespace().next().and_then(|v| v.parse::<u64>().ok());
+            max_us = rest
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse::<u64>().ok());
         } else if let Some(rest) = line.strip_prefix("# Histogram Overflows:") {
             overflows = rest
                 .split_whitespace()
@@ -102,6 +105,10 @@ mod tests {
         assert_eq!((h.len(), overflows), (6, 2));
         assert_eq!(h.value_at_quantile(0.5) / 1000, 10);
         assert_eq!(h.max() / 1_000_000, 25);
-        assert!(parse("000010 000003\n").unwrap_err().contains("Max Latencies"));
+        assert!(
+            parse("000010 000003\n")
+                .unwrap_err()
+                .contains("Max Latencies")
+        );
     }
 }

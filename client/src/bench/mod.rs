@@ -20,10 +20,26 @@ use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::{LoopStats, Mode, RESULT_OK, ServiceNames, daemon_request, status_flags};
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SyncArg {
+    Event,
+    Phase,
+}
+
+impl SyncArg {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Event => "event",
+            Self::Phase => "phase",
+        }
+    }
+}
+
 pub struct Options {
     pub prefix: String,
     pub seconds: f64,
     pub bare_seconds: Option<f64>,
+    pub sync: SyncArg,
     pub load: LoadKind,
     pub out: Option<PathBuf>,
     pub daemon_core: usize,
@@ -67,6 +83,13 @@ pub fn run(o: &Options) -> Result<(), String> {
         let _ = std::fs::remove_file(log_dir.join(name));
     }
     let config = crate::launcher::write_tool_config(&log_dir)?;
+    if o.sync == SyncArg::Phase {
+        // Only the clocking differs from production's steadyd.toml.
+        let mut text = std::fs::read_to_string(&config).map_err(|e| e.to_string())?;
+        text += "[timing]\nsync = \"phase\"\n";
+        std::fs::write(&config, text)
+            .map_err(|e| format!("cannot write {}: {e}", config.display()))?;
+    }
     let launch = Launch {
         prefix: o.prefix.clone(),
         clock: "free".into(),
@@ -104,6 +127,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         settings: Settings {
             seconds: o.seconds,
             bare_seconds,
+            sync: o.sync,
             load: o.load,
             period_ns: PERIOD_NS,
             priority: o.priority,

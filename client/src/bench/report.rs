@@ -12,6 +12,7 @@ use steady_ipc::{LoopStats, Percentiles};
 pub struct Settings {
     pub seconds: f64,
     pub bare_seconds: f64,
+    pub sync: super::SyncArg,
     pub load: super::load::LoadKind,
     pub period_ns: i64,
     pub priority: i32,
@@ -132,7 +133,10 @@ impl BenchResult {
     /// The daemon's wake latency over cyclictest's, if it ran.
     pub fn ratio_vs_cyclictest(&self) -> Option<[Option<f64>; 6]> {
         let c = self.baseline.cyclictest.as_ref()?;
-        Some(wake_latency_ratio(&self.daemon.wake_latency, &percentiles(c)))
+        Some(wake_latency_ratio(
+            &self.daemon.wake_latency,
+            &percentiles(c),
+        ))
     }
 
     /// The daemon's wake latency over the bare loop's with PM QoS held (as steadyd runs).
@@ -180,6 +184,7 @@ impl BenchResult {
             "settings": {
                 "seconds": s.seconds,
                 "bare_seconds_each": s.bare_seconds,
+                "daemon_sync": s.sync.name(),
                 "load": s.load.name(),
                 "load_description": s.load.description(),
                 "load_rate_per_s": self.load_rate_per_s,

@@ -101,7 +101,12 @@ const SERIES: [(&str, &str, &str, f64); 16] = [
     ("tau_3", ch::TORQUE, "tau_nm[2]", 1.0),
     ("wake", ch::TIMING, "wake_latency_ns", 1e-3),
     ("compute", ch::TIMING, "compute_ns", 1e-3),
-    ("sensor_to_actuator", ch::TIMING, "sensor_to_actuator_ns", 1e-3),
+    (
+        "sensor_to_actuator",
+        ch::TIMING,
+        "sensor_to_actuator_ns",
+        1e-3,
+    ),
 ];
 
 /// Writes positions.png, learning.png, torques.png and timing.png into `dir`.
@@ -227,7 +232,10 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                     panel(
                         "compute and sensor to actuator",
                         "time [us]",
-                        vec![line("compute", 1, false), line("sensor_to_actuator", 2, false)],
+                        vec![
+                            line("compute", 1, false),
+                            line("sensor_to_actuator", 2, false),
+                        ],
                     ),
                 ],
             },
