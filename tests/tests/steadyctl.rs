@@ -185,7 +185,8 @@ fn the_demo_runs_to_completion() {
     let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
     let learned = summary.number("learned_g.after_50g");
     assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
-    assert_eq!(summary.number("daemon_max_stale_cycles"), 50.0);
+    // Production's timing: the general profile's 20 ms, no override of the demo's own.
+    assert_eq!(summary.number("daemon_stale_timeout_ms"), 20.0);
     // Its duration (about 25 s here) is a figure for docs/client.md, not a test.
     for f in [
         "summary.json",
@@ -242,7 +243,8 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
         assert!(n("p50_ns") > 0.0 && n("max_ns") >= n("p99_ns"), "{out}");
         n("count")
     };
-    // One record per cycle; compute, step and round trip only where a new sample came.
+    // One record per cycle (paced lockstep times every wake); compute, step and sensor to
+    // actuator only where a new sample came.
     assert_eq!(count("wake_latency"), cycles, "{out}");
     assert_eq!(count("period"), cycles, "{out}");
     assert_eq!(count("compute"), cycles - stale, "{out}");
