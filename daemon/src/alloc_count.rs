@@ -194,8 +194,24 @@ unsafe impl GlobalAlloc for CountingAllocator {
     }
 }
 
-/// From now on the calling thread's blocks come from the pools (the RT thread, once).
+/// From now on the calling thread's blocks come from the pools: called once, by the one
+/// RT thread, before any block is taken (the pools are process-wide). The pools' pages
+/// are touched first, so that no block faults a page in later even
+/// where mlockall was refused.
 pub fn use_rt_pool() {
+    fn touch<const SIZE: usize, const N: usize>(class: &Class<SIZE, N>) {
+        if class.used.load(Ordering::Acquire) != 0 {
+            return; // in use already: its pages are there
+        }
+        for offset in (0..SIZE * N).step_by(4096) {
+            // SAFETY: inside the class's array, no block handed out yet (checked above,
+            // and only this thread takes blocks).
+            unsafe { std::ptr::write_volatile((class.base() + offset) as *mut u8, 0) };
+        }
+    }
+    touch(&SMALL);
+    touch(&MEDIUM);
+    touch(&LARGE);
     let _ = USE_POOL.try_with(|c| c.set(true));
 }
 

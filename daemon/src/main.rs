@@ -242,9 +242,6 @@ fn start(cli: Cli) -> Result<(), String> {
                         false
                     }
                 };
-                // From here on this thread's blocks (iceoryx2's per-publish one) come from
-                // the fixed pool, never from the system allocator.
-                steady_daemon::alloc_count::use_rt_pool();
                 let cfg = RtConfig {
                     controller,
                     set_point_m,

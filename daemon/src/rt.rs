@@ -177,6 +177,10 @@ pub fn run(
     let final_command_zero;
     let mut allocs = AllocAccount::default();
     let mut last_applied_seq = 0u64;
+    // From here on this thread's blocks (iceoryx2's per-publish one, a new plant's
+    // connection) come from the fixed pool, never from the system allocator; what the
+    // set-up above keeps for the run stays out of the pool.
+    crate::alloc_count::use_rt_pool();
     let stale_timeout_ms = cfg.stale_timeout_ns as f64 / 1e6;
 
     loop {
@@ -198,8 +202,10 @@ pub fn run(
         let alloc_totals = allocs.since_warm_up();
 
         while let Ok(env) = commands.pop() {
+            let is_reset = matches!(env.command, Command::ResetFault);
             let result = apply(&mut controller, &mut st, env.command);
-            if st.reset_monitor {
+            // A reset gives a silent plant one more timeout; no other command does.
+            if is_reset && result.is_ok() {
                 hold.restart(wake.wake_ns);
             }
             let _ = out.push(Outbound::Reply(Reply { id: env.id, result }));
@@ -269,8 +275,9 @@ pub fn run(
                 },
                 &mut dropped_timings,
             );
-            // Shutting down with no plant to answer: nothing more to ramp.
-            if stopping && (st.mode == Mode::Waiting || silent_ns >= cfg.stale_timeout_ns) {
+            // Shutting down with no plant to answer (none ever, or silent for the timeout):
+            // nothing more to ramp.
+            if stopping && (source.last_seq() == 0 || silent_ns >= cfg.stale_timeout_ns) {
                 allocs.ipc(|| send(&dac, &dac_wake, 0, &[0; 3], dac_flags::FINAL))?;
                 final_command_zero = true;
                 break;
@@ -332,6 +339,22 @@ pub fn run(
                 plant_period_ns / 1e3,
                 period_ns / 1000
             ));
+            st.mode = Mode::Fault;
+        }
+        // A lockstep plant waits for each command and a free one keeps its own clock:
+        // mixed with the other kind of daemon, the loop would run unpaced or stall.
+        let plant_lockstep = sample.status & encoder_status::LOCKSTEP != 0;
+        if plant_lockstep != cfg.lockstep()
+            && st.mode != Mode::Fault
+            && st.fault_bits & fault_bits::PLANT_PERIOD == 0
+        {
+            st.fault_bits |= fault_bits::PLANT_PERIOD;
+            st.fault_cycle = cycle;
+            st.fault_reason = Reason::new(if plant_lockstep {
+                "the plant runs lockstep and steadyd free: start both with the same --clock"
+            } else {
+                "the plant runs free and steadyd lockstep: start both with the same --clock"
+            });
             st.mode = Mode::Fault;
         }
         if st.mode == Mode::Waiting {

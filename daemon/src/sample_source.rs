@@ -91,10 +91,19 @@ impl SampleSource {
         self.last_wake_ns = wake.wake_ns;
         if let Some(s) = &wake.sample {
             // More than one seq since the last: the loop missed samples.
-            wake.overrun |= self.last_seq > 0 && s.seq > self.last_seq + 1;
+            wake.overrun |= self.last_seq > 0 && s.seq.saturating_sub(self.last_seq) > 1;
             self.last_seq = s.seq;
         }
         Ok(wake)
+    }
+
+    /// The sample's publish time, trusted only as far as it can be true: not after it was
+    /// received, nor more than ten periods before (a foreign or broken publisher's stamp
+    /// must not move this loop's deadlines).
+    fn publish_time(&self, s: &EncoderSample, now: i64) -> i64 {
+        i64::try_from(s.publish_time_ns)
+            .unwrap_or(now)
+            .clamp(now - 10 * self.period_ns, now)
     }
 
     fn next_event(&mut self) -> Result<Wake, BoxError> {
@@ -106,15 +115,17 @@ impl SampleSource {
             let woken = self.wake_up.wait_until(give_up)?;
             if let Some(s) = self.newest()? {
                 let wake_ns = now_ns();
-                self.due_ns = Some(s.publish_time_ns as i64 + self.period_ns);
+                let published = self.publish_time(&s, wake_ns);
+                self.due_ns = Some(published + self.period_ns);
                 return Ok(Wake {
                     sample: Some(s),
                     wake_ns,
-                    latency_ns: wake_ns - s.publish_time_ns as i64,
+                    latency_ns: wake_ns - published,
                     ..Wake::default()
                 });
             }
-            if !woken {
+            // Wake-ups with nothing new (another notifier) never extend the wait.
+            if !woken || now_ns() >= give_up {
                 // Missed: the next sample is due one period on.
                 self.due_ns = self.due_ns.map(|d| d + self.period_ns);
                 return Ok(Wake {
@@ -129,11 +140,10 @@ impl SampleSource {
         let tick = self.pacer.wait();
         let sample = self.newest()?;
         if let Some(s) = &sample {
-            self.pacer.lock_to(
-                s.publish_time_ns as i64 + self.period_ns,
-                offset_ns,
-                now_ns(),
-            );
+            let now = now_ns();
+            let published = self.publish_time(s, now);
+            self.pacer
+                .lock_to(published + self.period_ns, offset_ns, now);
         }
         Ok(Wake {
             sample,
@@ -157,7 +167,7 @@ impl SampleSource {
                     overrun: tick.is_some_and(|t| t.overrun()),
                 });
             }
-            if !self.wake_up.wait_until(give_up)? && now_ns() >= give_up {
+            if now_ns() >= give_up {
                 return Ok(Wake {
                     wake_ns: tick.map_or_else(now_ns, |t| t.wake_ns),
                     latency_ns: tick.map_or(0, |t| t.latency_ns),
@@ -165,6 +175,7 @@ impl SampleSource {
                     ..Wake::default()
                 });
             }
+            self.wake_up.wait_until(give_up)?;
         }
     }
 

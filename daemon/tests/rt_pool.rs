@@ -8,8 +8,12 @@ use steady_daemon::alloc_count::{
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
+/// One pooled thread at a time, as in steadyd (the pools are process-wide).
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn a_pooled_thread_serves_iceoryx2_sized_blocks_without_the_system_allocator() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     std::thread::spawn(|| {
         use_rt_pool();
         let (sys0, pool0) = (thread_system_calls(), thread_pool_allocations());
@@ -45,6 +49,7 @@ fn a_pooled_thread_serves_iceoryx2_sized_blocks_without_the_system_allocator() {
 
 #[test]
 fn pooled_blocks_freed_on_another_thread_return_to_the_pool() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let blocks: Vec<Box<[u64; 6]>> = std::thread::spawn(|| {
         use_rt_pool();
         (0..40u64).map(|i| Box::new([i; 6])).collect::<Vec<_>>()

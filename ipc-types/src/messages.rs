@@ -35,6 +35,8 @@ pub mod encoder_status {
     pub const SIMULATED: u32 = 2;
     /// The last command was clipped at the DAC's full scale.
     pub const DAC_SATURATED: u32 = 4;
+    /// The plant runs lockstep: it advances only on the command answering its sample.
+    pub const LOCKSTEP: u32 = 8;
 }
 
 /// Daemon -> plant, once per period: DAC codes for the amplifiers.

@@ -3,7 +3,7 @@
 //! receiver sleeps on it until a deadline, so each loop starts from the other's message
 //! instead of from a clock of its own. One notify is one `sendto` of a byte on a unix
 //! datagram socket (none while a wake-up is already pending); one wait is one `ppoll` on
-//! that socket with a nanosecond timeout plus one `recvfrom` to consume it. iceoryx2's
+//! that socket with a nanosecond timeout plus the `recvfrom`s that consume it. iceoryx2's
 //! own waits round timeouts up to whole milliseconds (WaitSet) or toggle the socket's
 //! flags on every call (Listener::timed_wait); a 1 kHz loop can afford neither.
 
@@ -60,8 +60,15 @@ impl WakeListener {
 
     /// Sleeps until a wake-up or the absolute CLOCK_MONOTONIC `deadline_ns`, whichever
     /// comes first; true on a wake-up (consumed, with any others pending). A deadline
-    /// already past only checks.
+    /// already past only checks. Callers re-check their data and their deadline after a
+    /// true: a wake-up says "look", nothing more.
     pub fn wait_until(&self, deadline_ns: i64) -> Result<bool, BoxError> {
+        // iceoryx2's event can be left "notified" with its socket empty, when a notify
+        // lands while the last wait drained it; later notifies then send nothing. Its own
+        // try_wait clears that state, so it comes first (two recvfrom when nothing waits).
+        if self.listener.try_wait(|_| {})? > 0 {
+            return Ok(true);
+        }
         loop {
             let remaining = (deadline_ns - steady_rt::now_ns()).max(0);
             let timeout = libc::timespec {

@@ -42,17 +42,25 @@ struct Counters {
     rejected: u64,
 }
 
-/// When the plant published its recent samples, by seq, to time the answers to them.
-#[derive(Default)]
-struct PublishTimes([(u64, i64); 16]);
+/// When the plant read its recent samples, by seq, to time the answers to them: 256
+/// periods, longer than any stale timeout, so a late answer is timed, not lost.
+struct PublishTimes([(u64, i64); PUBLISH_TIMES]);
+
+const PUBLISH_TIMES: usize = 256;
+
+impl Default for PublishTimes {
+    fn default() -> Self {
+        Self([(0, 0); PUBLISH_TIMES])
+    }
+}
 
 impl PublishTimes {
     fn insert(&mut self, seq: u64, t_ns: i64) {
-        self.0[(seq % 16) as usize] = (seq, t_ns);
+        self.0[(seq % PUBLISH_TIMES as u64) as usize] = (seq, t_ns);
     }
 
     fn get(&self, seq: u64) -> Option<i64> {
-        let (s, t) = self.0[(seq % 16) as usize];
+        let (s, t) = self.0[(seq % PUBLISH_TIMES as u64) as usize];
         (s == seq && seq != 0).then_some(t)
     }
 }
@@ -130,6 +138,9 @@ struct Io<'a> {
 impl Io<'_> {
     fn status_bits(&self) -> u32 {
         let mut bits = 0;
+        if self.clock == Clock::Lockstep {
+            bits |= encoder_status::LOCKSTEP;
+        }
         if self.backend.is_simulated() {
             bits |= encoder_status::SIMULATED;
         }
@@ -142,9 +153,9 @@ impl Io<'_> {
         bits
     }
 
-    /// Publishes the current counts as sample `seq` and wakes the daemon for it.
-    fn publish(&mut self) -> Result<(), BoxError> {
-        let t = now_ns();
+    /// Publishes the current counts as sample `seq`, read at `t` (before the board was
+    /// read, so sensor to actuator covers the read), and wakes the daemon for it.
+    fn publish(&mut self, t: i64) -> Result<(), BoxError> {
         self.encoder.send_copy(EncoderSample {
             protocol_version: PROTOCOL_VERSION,
             status: self.status_bits(),
@@ -158,7 +169,7 @@ impl Io<'_> {
         self.encoder_wake.wake()?;
         self.counts.samples += 1;
         self.published.insert(self.seq, t);
-        self.last_publish_ns = t;
+        self.last_publish_ns = now_ns();
         Ok(())
     }
 
@@ -177,10 +188,11 @@ impl Io<'_> {
         let Some(c) = newest else {
             return Ok(None);
         };
-        let now = now_ns();
         let enabled = c.flags & dac_flags::ENABLE != 0;
         self.backend
             .write_dac(if enabled { &c.dac } else { &[0; 3] });
+        // After the write: on hardware the command has then reached the board.
+        let now = now_ns();
         self.saturated = c.dac.iter().any(|d| d.unsigned_abs() >= 32767);
         self.last_command_ns = now;
         self.tripped = false;
@@ -280,7 +292,7 @@ fn run_loop(
             dropped_records += 1;
         }
     };
-    io.publish()?;
+    io.publish(now_ns())?;
     match cfg.clock {
         Clock::Lockstep => {
             while !stop.load(Ordering::Relaxed) {
@@ -291,7 +303,7 @@ fn run_loop(
                     let step_ns = now_ns() - start;
                     io.plant_time_ns += period_ns;
                     io.seq += 1;
-                    io.publish()?;
+                    io.publish(now_ns())?;
                     push(CycleRecord {
                         compute_ns: io.last_publish_ns - start,
                         step_ns,
@@ -303,7 +315,7 @@ fn run_loop(
                 io.watchdog(start, cfg.watchdog_ns);
                 // A daemon that starts later still finds the current sample.
                 if start - io.last_publish_ns > REPUBLISH_NS {
-                    io.publish()?;
+                    io.publish(now_ns())?;
                 }
                 io.dac_wake.wait_until(start + REPUBLISH_NS)?;
             }
@@ -318,7 +330,8 @@ fn run_loop(
                     if let Some(latency) = io.take_command()? {
                         answered = Some(latency);
                     }
-                    if !woken || answered.is_some() {
+                    // Wake-ups with nothing new (another notifier) never hold up the tick.
+                    if !woken || answered.is_some() || now_ns() >= pacer.deadline_ns() {
                         break;
                     }
                 }
@@ -336,7 +349,7 @@ fn run_loop(
                 let step_ns = now_ns() - step_start;
                 io.plant_time_ns += period_ns;
                 io.seq += 1;
-                io.publish()?;
+                io.publish(step_start)?;
                 push(CycleRecord {
                     wake_latency_ns: tick.latency_ns,
                     compute_ns: io.last_publish_ns - tick.wake_ns,

@@ -188,3 +188,80 @@ fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
         assert_eq!(err.lines().count(), 1, "{err}");
     }
 }
+
+#[test]
+fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut rig = Rig::start(
+        "notifier",
+        &["--clock", "free", "--core", "0", "--priority", "80"],
+        &["--clock", "free", "--core", "1"],
+    );
+    rig.wait_until(Duration::from_secs(15), |s| s.mode == Mode::Holding as u32);
+    // Wake-ups on both loops' events with nothing behind them, as fast as it can.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let spammer = {
+        let (names, stop) = (rig.names.clone(), std::sync::Arc::clone(&stop));
+        std::thread::spawn(move || {
+            let node = services::node("foreign-notifier").unwrap();
+            let encoder = wakeup::Waker::new(&node, &names.encoder).unwrap();
+            let dac = wakeup::Waker::new(&node, &names.dac).unwrap();
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                encoder.wake().unwrap();
+                dac.wake().unwrap();
+                std::thread::sleep(Duration::from_micros(50));
+            }
+        })
+    };
+    let before = rig.status();
+    std::thread::sleep(Duration::from_secs(1));
+    let during = rig.status();
+    assert_eq!(during.fault_bits, 0, "{}", during.fault_reason.text());
+    let cycles = during.cycle - before.cycle;
+    assert!((800..1300).contains(&cycles), "{cycles} cycles in 1 s");
+    // The plant dies: the wake-ups must not keep the daemon from noticing.
+    let plant = rig.plant.take().unwrap();
+    plant.signal(libc::SIGKILL);
+    let _ = plant.wait(Duration::from_secs(5));
+    let s = rig.wait_until(Duration::from_secs(2), |s| {
+        s.fault_bits & fault_bits::STALE_SAMPLES != 0
+    });
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    spammer.join().unwrap();
+    assert!(s.fault_reason.text().starts_with("no encoder sample for"));
+}
+
+#[test]
+fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let rig = Rig::start("mixed", &["--clock", "lockstep"], &["--clock", "free"]);
+    let s = rig.wait_until(Duration::from_secs(5), |s| s.mode == Mode::Fault as u32);
+    assert!(s.fault_bits & fault_bits::PLANT_PERIOD != 0);
+    assert_eq!(
+        s.fault_reason.text(),
+        "the plant runs lockstep and steadyd free: start both with the same --clock"
+    );
+    // The cause stays: a reset faults again at once.
+    let r = rig
+        .clients
+        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
+        .unwrap();
+    assert_eq!(r.result, RESULT_OK);
+    let again = rig.wait_until(Duration::from_secs(2), |s| s.mode == Mode::Fault as u32);
+    assert!(again.fault_bits & fault_bits::PLANT_PERIOD != 0);
+}
+
+#[test]
+fn steadyd_without_any_plant_stops_on_sigterm() {
+    let prefix = steady_tests::unique_prefix("noplant");
+    let daemon = steady_tests::Proc::spawn(
+        "steadyd",
+        "steadyd",
+        &["--prefix", &prefix, "--clock", "free"],
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    daemon.signal(libc::SIGTERM);
+    let (code, err) = daemon.wait(Duration::from_secs(5));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("final command zero torque"), "{err}");
+}
