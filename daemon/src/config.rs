@@ -32,7 +32,7 @@ pub struct Config {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimingConfig {
-    /// "general" (an ordinary Linux host: 20 ms of silence before the stale fault) or
+    /// "general" (an ordinary Linux host: 40 ms of silence before the stale fault) or
     /// "strict" (a PREEMPT_RT host: 5 ms).
     pub profile: String,
     /// Overrides the profile's stale timeout, ms.

@@ -92,7 +92,7 @@ struct LoopArgs {
     #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
     prefix: String,
     /// general (an ordinary Linux host) or strict (PREEMPT_RT): how long the loop runs on
-    /// without a command before the watchdog zeroes the output (20 or 5 ms), as steadyd's
+    /// without a command before the watchdog zeroes the output (40 or 5 ms), as steadyd's
     /// [timing] profile does for samples.
     #[arg(long, default_value = "general")]
     timing_profile: steady_rt::TimingProfile,

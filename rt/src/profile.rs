@@ -10,7 +10,7 @@ use std::str::FromStr;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TimingProfile {
-    /// An ordinary Linux host: 20 ms of silence.
+    /// An ordinary Linux host: 40 ms of silence (this VM stalled a core for 31 ms).
     #[default]
     General,
     /// A PREEMPT_RT host, tuned as docs/deployment.md says: 5 ms.
@@ -20,7 +20,7 @@ pub enum TimingProfile {
 impl TimingProfile {
     pub fn stale_timeout_ms(self) -> f64 {
         match self {
-            Self::General => 20.0,
+            Self::General => 40.0,
             Self::Strict => 5.0,
         }
     }

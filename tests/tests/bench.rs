@@ -114,7 +114,7 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
     assert_eq!(n(&v, "settings.period_ns"), 1e6);
     assert_eq!(at(&v, "settings.load").as_str(), Some("none"));
     // Production's timing: the general profile, each cycle started by the plant's sample.
-    assert_eq!(n(&v, "settings.daemon_stale_timeout_ms"), 20.0);
+    assert_eq!(n(&v, "settings.daemon_stale_timeout_ms"), 40.0);
     assert_eq!(at(&v, "settings.daemon_sync").as_str(), Some("event"));
     assert_eq!(
         (n(&v, "settings.daemon_core"), n(&v, "settings.plant_core")),

@@ -65,7 +65,7 @@ fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
     while trips(&rig) == before {
         assert!(
             killed.elapsed() < Duration::from_millis(500),
-            "the plant's 20 ms watchdog did not trip"
+            "the plant's 40 ms watchdog did not trip"
         );
         std::thread::sleep(Duration::from_millis(5));
     }

@@ -201,7 +201,7 @@ fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_and_says_so() {
     assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("quanser:q8_usb:0 has no board watchdog (hil_watchdog_set_analog_expiration_state: This function is not supported by this card. (error -591))")
-            && err.contains("only the plant's own (20 ms) zeroes the outputs"),
+            && err.contains("only the plant's own (40 ms) zeroes the outputs"),
         "{err}"
     );
 }

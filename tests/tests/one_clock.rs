@@ -122,19 +122,19 @@ fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
     let s = rig.wait_until(Duration::from_secs(2), |s| {
         s.fault_bits & fault_bits::STALE_SAMPLES != 0
     });
-    // The reason names the silence and the timeout (20 ms, the general profile).
+    // The reason names the silence and the timeout (40 ms, the general profile); a dead plant is caught within 50 ms.
     let reason = s.fault_reason.text();
     let silent_ms: f64 = reason
         .strip_prefix("no encoder sample for ")
         .and_then(|r| r.split(' ').next())
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("reason: {reason}"));
-    assert!(reason.ends_with("(stale_timeout_ms = 20)"), "{reason}");
-    assert!((20.0..50.0).contains(&silent_ms), "{reason}");
-    // The cycles kept their period while the plant was silent: ~20 of them.
+    assert!(reason.ends_with("(stale_timeout_ms = 40)"), "{reason}");
+    assert!((40.0..50.0).contains(&silent_ms), "{reason}");
+    // The cycles kept their period while the plant was silent: ~40 of them.
     let cycles = s.fault_cycle - s.last_sample_cycle;
     assert!(
-        (15..=50).contains(&cycles),
+        (30..=60).contains(&cycles),
         "fault {cycles} cycles after the last sample"
     );
 }

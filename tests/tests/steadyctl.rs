@@ -185,8 +185,8 @@ fn the_demo_runs_to_completion() {
     let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
     let learned = summary.number("learned_g.after_50g");
     assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
-    // Production's timing: the general profile's 20 ms, no override of the demo's own.
-    assert_eq!(summary.number("daemon_stale_timeout_ms"), 20.0);
+    // Production's timing: the general profile's 40 ms, no override of the demo's own.
+    assert_eq!(summary.number("daemon_stale_timeout_ms"), 40.0);
     // Its duration (about 25 s here) is a figure for docs/client.md, not a test.
     for f in [
         "summary.json",
