@@ -131,6 +131,11 @@ pub fn run(
 ) -> Result<RtSummary, BoxError> {
     let mut dropped_timings = 0u64;
     let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
+    // From here on this thread's blocks come from the fixed pool, the ports' own included:
+    // a port's connection state is freed on this thread when a plant goes, and a block
+    // the system allocated would then be a call into it (a 40 s soak with the pool started
+    // after the set-up counted one).
+    crate::alloc_count::use_rt_pool();
     // Ports are created on the thread that uses them (ipc::Service ports are not Send).
     let node = services::node("steadyd-rt")?;
     let mut source = SampleSource::new(
@@ -177,10 +182,6 @@ pub fn run(
     let final_command_zero;
     let mut allocs = AllocAccount::default();
     let mut last_applied_seq = 0u64;
-    // From here on this thread's blocks (iceoryx2's per-publish one, a new plant's
-    // connection) come from the fixed pool, never from the system allocator; what the
-    // set-up above keeps for the run stays out of the pool.
-    crate::alloc_count::use_rt_pool();
     let stale_timeout_ms = cfg.stale_timeout_ns as f64 / 1e6;
 
     loop {

@@ -98,7 +98,7 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
 }
 
 #[test]
-fn payload_attach_is_learned_and_tools_sensor_to_actuator() {
+fn payload_attach_is_learned_and_tools_round_trip() {
     let _s = serial();
     let rig = Rig::start("ctl-payload", &[], &["--clock", "lockstep", "--no-pacing"]);
     rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
@@ -246,7 +246,8 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     // One record per cycle (paced lockstep times every wake); compute, step and sensor to
     // actuator only where a new sample came.
     assert_eq!(count("wake_latency"), cycles, "{out}");
-    assert_eq!(count("period"), cycles, "{out}");
+    // The first cycle has no period before it (the histograms were not reset).
+    assert_eq!(count("period"), cycles - 1.0, "{out}");
     assert_eq!(count("compute"), cycles - stale, "{out}");
     assert_eq!(count("step"), cycles - stale, "{out}");
     let sensor_to_actuators = count("sensor_to_actuator");
