@@ -217,7 +217,7 @@ fn service_names_take_a_prefix_and_refuse_bad_ones() {
 }
 
 #[test]
-fn reasons_sensor_to_actuator_and_truncate_on_a_character_boundary() {
+fn reasons_round_trip_and_truncate_on_a_character_boundary() {
     assert_eq!(
         Reason::new("eta = NaN is not a finite number").text(),
         "eta = NaN is not a finite number"
