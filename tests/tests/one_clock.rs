@@ -17,6 +17,18 @@ fn config(dir_name: &str, text: &str) -> std::path::PathBuf {
     path
 }
 
+/// steadyctl up's layout: the plant on core 0 at SCHED_FIFO 80, steadyd on core 1, both
+/// free-running on production defaults; returned once it holds.
+fn holding_free_rig(name: &str) -> Rig {
+    let rig = Rig::start(
+        name,
+        &["--clock", "free", "--core", "0", "--priority", "80"],
+        &["--clock", "free", "--core", "1"],
+    );
+    rig.wait_until(Duration::from_secs(15), |s| s.mode == Mode::Holding as u32);
+    rig
+}
+
 /// Holds for 3 s after start-up and checks what the loop did in that window.
 fn holds_on_the_plants_clock(rig: &Rig) {
     rig.wait_until(Duration::from_secs(15), |s| s.mode == Mode::Holding as u32);
@@ -77,11 +89,7 @@ fn holds_on_the_plants_clock(rig: &Rig) {
 #[test]
 fn event_driven_free_mode_answers_every_sample_within_its_period() {
     let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let rig = Rig::start(
-        "event",
-        &["--clock", "free", "--core", "0", "--priority", "80"],
-        &["--clock", "free", "--core", "1"],
-    );
+    let rig = holding_free_rig("event");
     holds_on_the_plants_clock(&rig);
 }
 
@@ -110,12 +118,7 @@ fn phase_locked_free_mode_answers_every_sample_within_its_period() {
 #[test]
 fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
     let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut rig = Rig::start(
-        "deadplant",
-        &["--clock", "free", "--core", "0", "--priority", "80"],
-        &["--clock", "free", "--core", "1"],
-    );
-    rig.wait_until(Duration::from_secs(15), |s| s.mode == Mode::Holding as u32);
+    let mut rig = holding_free_rig("deadplant");
     let plant = rig.plant.take().unwrap();
     plant.signal(libc::SIGKILL);
     let _ = plant.wait(Duration::from_secs(5));
@@ -192,12 +195,7 @@ fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
 #[test]
 fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
     let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut rig = Rig::start(
-        "notifier",
-        &["--clock", "free", "--core", "0", "--priority", "80"],
-        &["--clock", "free", "--core", "1"],
-    );
-    rig.wait_until(Duration::from_secs(15), |s| s.mode == Mode::Holding as u32);
+    let mut rig = holding_free_rig("notifier");
     // Wake-ups on both loops' events with nothing behind them, as fast as it can.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let spammer = {
