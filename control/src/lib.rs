@@ -8,6 +8,7 @@
 
 pub mod certificate;
 mod controller;
+pub mod cycle;
 pub mod deluca;
 mod error;
 mod gains;

@@ -48,6 +48,26 @@ impl Default for SafetyLimits {
 }
 
 impl SafetyLimits {
+    /// The paper's simulations: an ideal actuator with no ratings, the monitor's limits
+    /// far beyond anything the law asks for. Only for reproducing those figures; a run
+    /// with the daemon's limits (the default) shows where steadyd would have stopped.
+    pub fn ideal_actuator() -> Self {
+        const FAR: f64 = 1e9;
+        Self {
+            torque: TorqueLimits {
+                continuous_nm: Vector3::repeat(FAR),
+                peak_nm: Vector3::repeat(FAR),
+            },
+            peak_budget_s: FAR,
+            force_max_n: FAR,
+            workspace_min_m: Vector3::repeat(-FAR),
+            workspace_max_m: Vector3::repeat(FAR),
+            speed_max_m_per_s: FAR,
+            learned_force_max_n: FAR,
+            torque_rate_max_nm_per_s: FAR,
+        }
+    }
+
     pub fn validate(&self) -> Result<(), InvalidValue> {
         for i in 0..3 {
             positive("torque.continuous_nm", self.torque.continuous_nm[i])?;

@@ -1,29 +1,7 @@
-//! Commands as the RT thread receives them: already validated, Copy, no allocation.
+//! Commands as the RT thread receives them: decoded and validated by the service thread,
+//! Copy, matched to their replies by id.
 
-use nalgebra::Vector3;
-use steady_control::{ConcaveSquare, GitConfig, ImpedanceGains};
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Command {
-    Status,
-    PhriOn,
-    PhriOff,
-    Hold,
-    SetPoint {
-        target_m: Vector3<f64>,
-        over_s: f64,
-    },
-    Track(ConcaveSquare),
-    LearnOn,
-    LearnOff,
-    LearnReset,
-    LearnLoad(Vector3<f64>),
-    SetGains {
-        gains: ImpedanceGains,
-        git: GitConfig,
-    },
-    ResetFault,
-}
+pub use steady_control::cycle::{Command, Refusal};
 
 /// A command with the id its reply is matched by.
 #[derive(Debug, Clone, Copy)]
@@ -32,9 +10,11 @@ pub struct Envelope {
     pub command: Command,
 }
 
-/// The RT thread's answer: done, or why not (a static text: the RT thread formats nothing).
+/// The cycle's answer, and the cycle it was applied in: the snapshot of that cycle shows
+/// its effect.
 #[derive(Debug, Clone, Copy)]
 pub struct Reply {
     pub id: u64,
-    pub result: Result<(), &'static str>,
+    pub result: Result<(), Refusal>,
+    pub cycle: u64,
 }

@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 use serde::Deserialize;
+use steady_control::cycle::CommandLimits;
 use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
 use steady_model::validate::positive;
@@ -24,6 +25,8 @@ pub struct Config {
     pub telemetry_every: u32,
     pub calibration: CalibrationConfig,
     pub safety: SafetyConfig,
+    /// What a client may command (steady_control::cycle::CommandLimits).
+    pub limits: CommandLimits,
     /// Where the black box is written on every fault (relative to the working directory).
     pub blackbox_dir: std::path::PathBuf,
 }
@@ -252,6 +255,7 @@ impl Default for Config {
             telemetry_every: 10,
             calibration: CalibrationConfig::default(),
             safety: SafetyConfig::default(),
+            limits: CommandLimits::default(),
             blackbox_dir: "runs/steadyd".into(),
         }
     }
@@ -317,7 +321,18 @@ impl Config {
             ..ControllerConfig::table_i_simulation(period_s).map_err(|e| e.to_string())?
         };
         config.validate().map_err(|e| e.to_string())?;
-        crate::validate::set_point(&Vector3::from(self.set_point_m))?;
+        steady_control::workspace::check_set_point(
+            &steady_model::PhantomModel::default(),
+            &Vector3::from(self.set_point_m),
+        )
+        .map_err(|e| e.to_string())?;
+        self.limits
+            .validate()
+            .map_err(|e| format!("[limits] {e}"))?;
+        // What the daemon starts with must be what a client would be allowed to set.
+        self.limits
+            .gains(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
+            .map_err(|e| format!("[gains] {e}"))?;
         self.calibration.calibration()?;
         self.safety.limits()?;
         Ok(config)

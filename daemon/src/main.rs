@@ -7,11 +7,17 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use steady_control::cycle::CycleConfig;
+use steady_control::{SetPoint, StandardReference};
 use steady_daemon::config::Config;
 use steady_daemon::rt::{self, RtConfig};
 use steady_daemon::sample_source::Sync;
 use steady_daemon::service;
 use steady_ipc::ServiceNames;
+use steady_model::PhantomModel;
+
+/// Cycles over which the torque ramps to zero on a fault or at shutdown: 0.2 s at 1 kHz.
+const RAMP_CYCLES: u32 = 200;
 
 #[derive(Parser)]
 #[command(
@@ -110,6 +116,7 @@ fn start(cli: Cli) -> Result<(), String> {
     let controller = config.controller()?;
     let calibration = config.calibration.calibration()?;
     let safety = config.safety.limits()?;
+    let limits = config.limits;
     let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
     let lockstep = cli.clock == ClockArg::Lockstep;
     if cli.no_pacing && !lockstep {
@@ -243,19 +250,30 @@ fn start(cli: Cli) -> Result<(), String> {
                     }
                 };
                 let cfg = RtConfig {
-                    controller,
-                    set_point_m,
-                    calibration,
+                    cycle: CycleConfig {
+                        controller,
+                        model: PhantomModel::default(),
+                        reference: StandardReference::SetPoint(SetPoint(set_point_m)),
+                        calibration,
+                        calibration_id: 0,
+                        stale_timeout_ns,
+                        ramp_cycles: RAMP_CYCLES,
+                        safety,
+                        limits,
+                        lockstep,
+                    },
                     names,
                     sync,
-                    stale_timeout_ns,
                     telemetry_every,
-                    ramp_cycles: 200,
                     sched_fifo,
-                    safety,
                 };
-                rt::run(cfg, cmd_rx, out_tx, timing_tx, blackbox_tx, stop)
-                    .map_err(|e| e.to_string())
+                let queues = rt::Queues {
+                    commands: cmd_rx,
+                    out: out_tx,
+                    timings: timing_tx,
+                    blackbox: blackbox_tx,
+                };
+                rt::run(cfg, queues, stop).map_err(|e| e.to_string())
             })
             .map_err(|e| e.to_string())?
     };

@@ -2,16 +2,15 @@
 //! to the RT thread, and publishes telemetry (decimated for views, every cycle for
 //! recorders). It may allocate and block; the RT thread never waits for it.
 
-use crate::command::{Command, Envelope};
+use crate::command::{Envelope, Reply};
+use crate::request::Refused;
 use crate::snapshot::{Outbound, Snapshot};
-use crate::validate;
-use nalgebra::Vector3;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use steady_control::{ConcaveSquare, GitConfig, ImpedanceGains};
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::*;
+use steady_model::PhantomModel;
 
 /// How long a request waits for the RT thread to take it at a cycle boundary.
 const REPLY_TIMEOUT: Duration = Duration::from_millis(500);
@@ -62,11 +61,12 @@ pub fn run(
     let mut latest = Snapshot::default();
     let mut next_id = 1u64;
     let mut rejected = 0u64;
+    let model = PhantomModel::default();
 
     let drain = |inbound: &mut rtrb::Consumer<Outbound>,
                  latest: &mut Snapshot,
                  want: Option<u64>|
-     -> Result<Option<Result<(), &'static str>>, BoxError> {
+     -> Result<Option<Reply>, BoxError> {
         let mut answer = None;
         while let Ok(msg) = inbound.pop() {
             match msg {
@@ -74,7 +74,7 @@ pub fn run(
                     telemetry.send_copy(t)?;
                 }
                 Outbound::Snapshot(s) => *latest = s,
-                Outbound::Reply(r) if Some(r.id) == want => answer = Some(r.result),
+                Outbound::Reply(r) if Some(r.id) == want => answer = Some(r),
                 Outbound::Reply(_) => {}
             }
         }
@@ -102,41 +102,28 @@ pub fn run(
         }
         while let Some(request) = server.receive()? {
             let r = *request.payload();
-            let result = match parse(&r, &latest) {
-                Err(reason) => {
-                    if r.protocol_version != PROTOCOL_VERSION {
-                        rejected += 1;
-                    }
-                    Err(reason)
+            let result = match crate::request::command(&r, &model) {
+                Err(refused) => {
+                    rejected += 1;
+                    Err(refused)
                 }
-                Ok(command) if stop.load(Ordering::Relaxed) => {
-                    let _ = command;
-                    Err("the daemon is shutting down".to_string())
-                }
+                Ok(_) if stop.load(Ordering::Relaxed) => Err(Refused {
+                    code: result_code::SHUTTING_DOWN,
+                    reason: "the daemon is shutting down".into(),
+                }),
                 Ok(command) => {
                     let id = next_id;
                     next_id += 1;
                     if commands.push(Envelope { id, command }).is_err() {
-                        Err("the daemon is busy: too many pending commands".to_string())
+                        Err(Refused {
+                            code: result_code::BUSY,
+                            reason: "the daemon is busy: too many pending commands".into(),
+                        })
                     } else {
-                        let since = Instant::now();
-                        loop {
-                            if let Some(answer) = drain(&mut inbound, &mut latest, Some(id))? {
-                                break answer.map_err(str::to_string);
-                            }
-                            if since.elapsed() > REPLY_TIMEOUT || rt_done.load(Ordering::Relaxed) {
-                                break Err(
-                                    "the control loop did not take the command in time".to_string()
-                                );
-                            }
-                            std::thread::sleep(Duration::from_micros(200));
-                        }
+                        await_reply(&drain, &mut inbound, &mut latest, id, &rt_done)?
                     }
                 }
             };
-            // Let one snapshot after the change arrive so the reply shows the new state.
-            std::thread::sleep(Duration::from_millis(if result.is_ok() { 25 } else { 0 }));
-            drain(&mut inbound, &mut latest, None)?;
             let LoopStats {
                 wake_latency: wake,
                 compute,
@@ -156,6 +143,51 @@ pub fn run(
     Ok(())
 }
 
+type Drain<'a> = dyn Fn(&mut rtrb::Consumer<Outbound>, &mut Snapshot, Option<u64>) -> Result<Option<Reply>, BoxError>
+    + 'a;
+
+/// Waits for the cycle's answer to command `id`, then for the snapshot of that cycle, so
+/// the reply shows the state the command left.
+fn await_reply(
+    drain: &Drain,
+    inbound: &mut rtrb::Consumer<Outbound>,
+    latest: &mut Snapshot,
+    id: u64,
+    rt_done: &AtomicBool,
+) -> Result<Result<(), Refused>, BoxError> {
+    let since = Instant::now();
+    let mut reply: Option<Reply> = None;
+    loop {
+        if reply.is_none() {
+            reply = drain(inbound, latest, Some(id))?;
+        } else {
+            drain(inbound, latest, None)?;
+        }
+        if let Some(r) = reply
+            && latest.cycle >= r.cycle
+        {
+            return Ok(r.result.map_err(|refusal| Refused {
+                code: refusal.code(),
+                reason: refusal.to_string(),
+            }));
+        }
+        if since.elapsed() > REPLY_TIMEOUT || rt_done.load(Ordering::Relaxed) {
+            return Ok(match reply {
+                // Taken, but its snapshot did not come: the answer stands.
+                Some(r) => r.result.map_err(|refusal| Refused {
+                    code: refusal.code(),
+                    reason: refusal.to_string(),
+                }),
+                None => Err(Refused {
+                    code: result_code::NOT_TAKEN,
+                    reason: "the control loop did not take the command in time".into(),
+                }),
+            });
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
 /// One line per black-box file (on the edge: once per fault), or why it failed.
 fn report_blackbox(written: Result<Option<crate::blackbox::Written>, String>) {
     match written {
@@ -170,10 +202,10 @@ fn report_blackbox(written: Result<Option<crate::blackbox::Written>, String>) {
     }
 }
 
-fn status(s: &Snapshot, result: Result<(), String>, rejected: u64) -> DaemonStatus {
+fn status(s: &Snapshot, result: Result<(), Refused>, rejected: u64) -> DaemonStatus {
     let (code, reason) = match &result {
-        Ok(()) => (RESULT_OK, Reason::default()),
-        Err(e) => (RESULT_REJECTED, Reason::new(e)),
+        Ok(()) => (result_code::OK, Reason::default()),
+        Err(e) => (e.code, Reason::new(&e.reason)),
     };
     DaemonStatus {
         protocol_version: PROTOCOL_VERSION,
@@ -181,103 +213,5 @@ fn status(s: &Snapshot, result: Result<(), String>, rejected: u64) -> DaemonStat
         reason,
         rejected_messages: s.rejected_messages + rejected,
         ..*s
-    }
-}
-
-/// Decodes and validates a request; the error says why, naming the value.
-pub fn parse(r: &DaemonRequest, s: &Snapshot) -> Result<Command, String> {
-    if r.protocol_version != PROTOCOL_VERSION {
-        return Err(format!(
-            "protocol_version {} is not {PROTOCOL_VERSION}",
-            r.protocol_version
-        ));
-    }
-    let v = &r.values;
-    let e = |e: steady_control::ControlError| e.to_string();
-    Ok(match r.kind {
-        daemon_request::STATUS => Command::Status,
-        daemon_request::PHRI_ON => Command::PhriOn,
-        daemon_request::PHRI_OFF => Command::PhriOff,
-        daemon_request::HOLD => Command::Hold,
-        daemon_request::SET_POINT => {
-            let target = Vector3::new(v[0], v[1], v[2]);
-            steady_model::validate::finite_vector("set_point_m", &target)
-                .map_err(|e| e.to_string())?;
-            validate::set_point(&target)?;
-            let over_s =
-                steady_model::validate::non_negative("over_s", v[3]).map_err(|e| e.to_string())?;
-            if over_s > 60.0 {
-                return Err(format!("over_s = {over_s} is out of range: at most 60 s"));
-            }
-            Command::SetPoint {
-                target_m: target,
-                over_s,
-            }
-        }
-        daemon_request::TRACK_CONCAVE_SQUARE => {
-            let square = ConcaveSquare::new(v[0], v[1], Vector3::zeros()).map_err(e)?;
-            if v[0] > 0.05 {
-                return Err(format!(
-                    "radius_m = {} is out of range: at most 0.05 m",
-                    v[0]
-                ));
-            }
-            if v[1] < 2.0 {
-                return Err(format!("period_s = {} is out of range: at least 2 s", v[1]));
-            }
-            for k in 0..16 {
-                let t = v[1] * k as f64 / 16.0;
-                validate::set_point(&steady_control::Reference::sample(&square, t).x_m)?;
-            }
-            Command::Track(square)
-        }
-        daemon_request::LEARN_ON => Command::LearnOn,
-        daemon_request::LEARN_OFF => Command::LearnOff,
-        daemon_request::LEARN_RESET => Command::LearnReset,
-        daemon_request::LEARN_LOAD => {
-            let u = Vector3::new(v[0], v[1], v[2]);
-            steady_model::validate::finite_vector("learned_force_n", &u)
-                .map_err(|e| e.to_string())?;
-            if u.norm() > 5.0 {
-                return Err(format!(
-                    "|learned_force_n| = {:.3} is out of range: at most 5 N",
-                    u.norm()
-                ));
-            }
-            Command::LearnLoad(u)
-        }
-        daemon_request::SET_GAINS => {
-            let pick = |x: f64, current: f64| if x.is_nan() { current } else { x };
-            let km = pick(v[0], s.stiffness_n_per_m);
-            let dm = pick(v[1], s.damping_n_s_per_m);
-            let eta = pick(v[2], s.eta);
-            let gamma = pick(v[3], s.gamma);
-            let t_it = pick(v[4], s.t_it_s);
-            if km > 500.0 || dm > 50.0 {
-                return Err(format!(
-                    "km = {km} or dm = {dm} is out of range: at most 500 N/m and 50 N s/m"
-                ));
-            }
-            let gains = ImpedanceGains::isotropic(km, dm).map_err(e)?;
-            let git = GitConfig::new(gamma, eta, t_it)
-                .map_err(e)?
-                .with_bound_n(Some(5.0))
-                .map_err(e)?;
-            Command::SetGains { gains, git }
-        }
-        daemon_request::RESET_FAULT => Command::ResetFault,
-        other => return Err(format!("request kind {other} is unknown")),
-    })
-}
-
-/// A request from raw bytes, as a foreign process may lay them out (for fuzzing and the
-/// property tests): every bit pattern is a valid `DaemonRequest`, which is plain data.
-pub fn request_from_bytes(raw: &[u8; 56]) -> DaemonRequest {
-    let u32_at = |i: usize| u32::from_ne_bytes(raw[i..i + 4].try_into().expect("4 bytes"));
-    let f64_at = |i: usize| f64::from_ne_bytes(raw[i..i + 8].try_into().expect("8 bytes"));
-    DaemonRequest {
-        protocol_version: u32_at(0),
-        kind: u32_at(4),
-        values: std::array::from_fn(|k| f64_at(8 + 8 * k)),
     }
 }

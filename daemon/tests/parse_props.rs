@@ -1,23 +1,144 @@
-//! Every request a foreign process can send, decoded and validated: random field values
-//! and random bytes never panic, a wrong version is always refused, and whatever is
-//! accepted is finite and inside its range. (The RT thread only ever receives accepted
-//! commands, so a refused one cannot change its state.)
+//! Every request a foreign process can send, through the whole path a command takes:
+//! decoded and checked on the service side, then applied by the control cycle. Random
+//! fields and random bytes never panic, a wrong version is always refused, a refused
+//! command changes nothing, and whatever is accepted leaves the loop within its limits.
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
-use steady_daemon::command::Command;
-use steady_daemon::service::parse;
-use steady_ipc::{DaemonRequest, DaemonStatus, PROTOCOL_VERSION};
+use steady_control::cycle::{
+    CommandLimits, ControlCycle, CycleConfig, CycleInput, PlantFlags, PlantSample, Reading,
+};
+use steady_control::safety::SafetyLimits;
+use steady_control::{ControllerConfig, Reference, SetPoint, StandardReference};
+use steady_daemon::request::command;
+use steady_ipc::{DaemonRequest, PROTOCOL_VERSION, result_code};
+use steady_model::{Calibration, PhantomModel};
 
-fn snapshot() -> DaemonStatus {
-    DaemonStatus {
-        stiffness_n_per_m: 38.44,
-        damping_n_s_per_m: 12.40,
-        eta: 0.001,
-        gamma: 1.0,
-        t_it_s: 0.001,
-        ..DaemonStatus::default()
+fn running_cycle() -> ControlCycle {
+    let mut controller = ControllerConfig::table_i_simulation(0.001).unwrap();
+    // steadyd's default bound.
+    controller.git = controller.git.with_bound_n(Some(5.0)).unwrap();
+    let mut c = ControlCycle::new(CycleConfig {
+        controller,
+        model: PhantomModel::default(),
+        reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
+        calibration: Calibration::default(),
+        calibration_id: 0,
+        stale_timeout_ns: 40_000_000,
+        ramp_cycles: 200,
+        safety: SafetyLimits::default(),
+        limits: CommandLimits::default(),
+        lockstep: true,
+    })
+    .unwrap();
+    c.step(&CycleInput {
+        now_ns: 0,
+        sample: Some(PlantSample {
+            seq: 1,
+            plant_time_ns: 0,
+            reading: Reading::Angles {
+                q_rad: Vector3::zeros(),
+                qd_rad_per_s: None,
+            },
+            flags: PlantFlags {
+                lockstep: true,
+                ..PlantFlags::default()
+            },
+            calibration_id: 0,
+            applied_command_seq: 0,
+            command_latency_ns: 0,
+        }),
+        command: None,
+        stop: false,
+    });
+    c
+}
+
+/// What a command may change, compared before and after.
+fn observable(c: &ControlCycle) -> String {
+    let k = c.controller();
+    format!(
+        "{:?} {:?} {:?} {:?} {:?}",
+        k.config(),
+        k.reference(),
+        k.learned_force_n(),
+        k.phri_enabled(),
+        c.status().set_point_m
+    )
+}
+
+fn reachable(x: &Vector3<f64>) -> bool {
+    steady_control::workspace::check_set_point(&PhantomModel::default(), x).is_ok()
+}
+
+fn within_limits(c: &ControlCycle) -> Result<(), TestCaseError> {
+    let limits = CommandLimits::default();
+    let k = c.controller();
+    let cfg = k.config();
+    prop_assert!(
+        cfg.gains
+            .stiffness_n_per_m()
+            .iter()
+            .all(|v| *v > 0.0 && *v <= limits.max_stiffness_n_per_m)
+    );
+    prop_assert!(
+        cfg.gains
+            .damping_n_s_per_m()
+            .iter()
+            .all(|v| *v > 0.0 && *v <= limits.max_damping_n_s_per_m)
+    );
+    prop_assert!(
+        cfg.git.eta().is_finite() && cfg.git.gamma().is_finite() && cfg.git.t_it_s() > 0.0
+    );
+    prop_assert_eq!(
+        cfg.git.bound_n(),
+        Some(5.0),
+        "a gain change never touches the learning bound"
+    );
+    prop_assert!(k.learned_force_n().norm() <= 5.0 + 1e-12);
+    match k.reference() {
+        StandardReference::SetPoint(SetPoint(x)) => prop_assert!(reachable(x)),
+        StandardReference::Transition(t) => prop_assert!(reachable(&t.target_m())),
+        StandardReference::ConcaveSquare(square) => {
+            prop_assert!(square.radius_m() <= limits.max_track_radius_m);
+            prop_assert!(square.period_s() >= limits.min_track_period_s);
+            // Densely, not only at the points the service side checks.
+            for i in 0..256 {
+                let x = square.sample(square.period_s() * i as f64 / 256.0).x_m;
+                prop_assert!(reachable(&x), "square point {i} at {x:?} out of reach");
+            }
+        }
     }
+    Ok(())
+}
+
+/// The whole path: refused with a reason, changing nothing, or applied within limits.
+fn take(r: &DaemonRequest) -> Result<(), TestCaseError> {
+    let mut c = running_cycle();
+    let before = observable(&c);
+    match command(r, &PhantomModel::default()) {
+        Err(refused) => {
+            prop_assert!(!refused.reason.is_empty() && refused.code != result_code::OK);
+        }
+        Ok(cmd) => {
+            prop_assert_eq!(r.protocol_version, PROTOCOL_VERSION);
+            let out = c.step(&CycleInput {
+                now_ns: 1_000_000,
+                sample: None,
+                command: Some(cmd),
+                stop: false,
+            });
+            match out.reply {
+                Some(Ok(())) => within_limits(&c)?,
+                Some(Err(refusal)) => {
+                    prop_assert!(!refusal.to_string().is_empty());
+                    prop_assert_eq!(before, observable(&c), "refused {:?} changed the loop", cmd);
+                }
+                None => prop_assert!(false, "a command without a reply"),
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Adversarial floats first, then anything at all.
@@ -34,89 +155,111 @@ fn any_f64() -> impl Strategy<Value = f64> {
             f64::MIN,
             1e-300,
             0.01,
+            0.02,
             0.04,
+            0.05,
             2.0,
+            4.0,
             60.0,
             60.000001,
+            500.0,
         ]),
         -1.0f64..1.0,
         any::<u64>().prop_map(f64::from_bits),
     ]
 }
 
-fn accepted_is_in_range(c: &Command) -> Result<(), TestCaseError> {
-    match *c {
-        Command::SetPoint { target_m, over_s } => {
-            prop_assert!(target_m.iter().all(|v| v.is_finite()));
-            prop_assert!(steady_daemon::validate::set_point(&target_m).is_ok());
-            prop_assert!((0.0..=60.0).contains(&over_s));
-        }
-        Command::LearnLoad(u) => {
-            prop_assert!(u.iter().all(|v| v.is_finite()) && u.norm() <= 5.0);
-        }
-        Command::SetGains { gains, git } => {
-            let k = gains.stiffness_n_per_m();
-            let d = gains.damping_n_s_per_m();
-            prop_assert!(k.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= 500.0));
-            prop_assert!(d.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= 50.0));
-            prop_assert!(git.eta().is_finite() && git.gamma().is_finite());
-            prop_assert!(git.t_it_s().is_finite() && git.t_it_s() > 0.0);
-        }
-        Command::Track(square) => {
-            let x: Vector3<f64> = steady_control::Reference::sample(&square, 0.0).x_m;
-            prop_assert!(x.iter().all(|v| v.is_finite()));
-        }
-        _ => {}
-    }
-    Ok(())
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(2000))]
 
     #[test]
-    fn random_fields_never_panic_and_what_passes_is_in_range(
+    fn random_fields_are_refused_or_leave_the_loop_within_limits(
         version in prop_oneof![Just(PROTOCOL_VERSION), any::<u32>()],
         kind in prop_oneof![0u32..16, any::<u32>()],
+        given in prop_oneof![0u32..64, any::<u32>()],
         values in prop::array::uniform6(any_f64()),
     ) {
-        let r = DaemonRequest { protocol_version: version, kind, values };
-        match parse(&r, &snapshot()) {
-            Ok(c) => {
-                prop_assert_eq!(version, PROTOCOL_VERSION);
-                accepted_is_in_range(&c)?;
-            }
-            Err(reason) => prop_assert!(!reason.is_empty()),
-        }
+        take(&DaemonRequest { protocol_version: version, kind, given, reserved: 0, values })?;
+    }
+
+    /// Squares near the limits: whatever is accepted is within reach all the way round.
+    #[test]
+    fn an_accepted_square_is_within_reach_all_the_way_round(
+        radius_m in 0.0f64..0.07,
+        period_s in 1.0f64..10.0,
+    ) {
+        take(&steady_ipc::Request::Track { radius_m, period_s }.encode())?;
+    }
+
+    /// Set-points anywhere near the workspace, with transitions up to and past the limit.
+    #[test]
+    fn an_accepted_set_point_is_reachable(
+        x in -0.2f64..0.2, y in -0.2f64..0.2, z in -0.2f64..0.2, over_s in -1.0f64..70.0,
+    ) {
+        take(&steady_ipc::Request::SetPoint { target_m: [x, y, z], over_s: Some(over_s) }.encode())?;
     }
 
     /// A foreign sender's bytes, whatever they are, read as a request.
     #[test]
-    fn random_bytes_never_panic(bytes in prop::array::uniform32(any::<u8>()), more in prop::array::uniform24(any::<u8>())) {
-        let mut raw = [0u8; 56];
+    fn random_bytes_are_refused_or_leave_the_loop_within_limits(
+        bytes in prop::array::uniform32(any::<u8>()),
+        more in prop::array::uniform32(any::<u8>()),
+    ) {
+        let mut raw = [0u8; 64];
         raw[..32].copy_from_slice(&bytes);
         raw[32..].copy_from_slice(&more);
-        let r = steady_daemon::service::request_from_bytes(&raw);
-        if let Ok(c) = parse(&r, &snapshot()) {
-            accepted_is_in_range(&c)?;
-        }
+        take(&DaemonRequest::from_bytes(&raw))?;
     }
 }
 
 #[test]
 fn a_wrong_version_is_refused_whatever_it_carries() {
     for version in [0, PROTOCOL_VERSION + 1, u32::MAX] {
-        let r = DaemonRequest {
-            protocol_version: version,
-            kind: 1,
-            values: [0.0; 6],
-        };
-        let e = parse(&r, &snapshot()).unwrap_err();
+        let mut r = steady_ipc::Request::Status.encode();
+        r.protocol_version = version;
+        let e = command(&r, &PhantomModel::default()).unwrap_err();
+        assert_eq!(e.code, result_code::PROTOCOL);
         assert!(
-            e.contains(&format!(
+            e.reason.contains(&format!(
                 "protocol_version {version} is not {PROTOCOL_VERSION}"
             )),
             "{e}"
         );
+    }
+}
+
+#[test]
+fn the_path_accepts_what_a_client_may_send() {
+    // Not only refusals: each kind with good values is taken and applied.
+    use steady_ipc::Request::*;
+    for r in [
+        SetPoint {
+            target_m: [0.02, 0.02, 0.0],
+            over_s: Some(1.5),
+        },
+        Track {
+            radius_m: 0.02,
+            period_s: 4.0,
+        },
+        LearnLoad {
+            learned_force_n: [0.0, -0.5, 0.0],
+        },
+        SetGains {
+            stiffness_n_per_m: Some(100.0),
+            damping_n_s_per_m: None,
+            eta: None,
+            gamma: None,
+            t_it_s: None,
+        },
+    ] {
+        let mut c = running_cycle();
+        let cmd = command(&r.encode(), &PhantomModel::default()).unwrap();
+        let out = c.step(&CycleInput {
+            now_ns: 1_000_000,
+            sample: None,
+            command: Some(cmd),
+            stop: false,
+        });
+        assert_eq!(out.reply, Some(Ok(())), "{r:?}");
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::messages::*;
 use crate::names::ServiceNames;
+use crate::request::Request;
 use crate::services::{self, BoxError, Ipc};
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::prelude::*;
@@ -43,9 +44,8 @@ impl Clients {
     }
 
     /// Sends a request to the daemon and waits for its answer.
-    pub fn daemon(&self, kind: u32, values: [f64; 6]) -> Result<DaemonStatus, BoxError> {
-        let pending = self.daemon.send_copy(DaemonRequest::new(kind, values))?;
-        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
+    pub fn request(&self, request: &Request) -> Result<DaemonStatus, BoxError> {
+        self.daemon_raw(request.encode())
     }
 
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).

@@ -7,6 +7,7 @@
 pub mod client;
 mod messages;
 mod names;
+mod request;
 pub mod services;
 mod text;
 pub mod timing;
@@ -15,6 +16,7 @@ pub mod wakeup;
 pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
+pub use request::{DecodeError, Request};
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.

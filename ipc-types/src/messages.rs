@@ -92,112 +92,11 @@ pub struct Telemetry {
     pub control_step: u64,
 }
 
-/// What the daemon is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum Mode {
-    /// Waiting for the first encoder sample.
-    Waiting = 0,
-    /// The start-up interpolation (12) is running.
-    Starting = 1,
-    Holding = 2,
-    Tracking = 3,
-    /// pHRI on: the user moves the tool.
-    Interaction = 4,
-    /// A fault latched: torque ramped to zero.
-    Fault = 5,
-    ShuttingDown = 6,
-}
+// The mode, status flags and fault bits are the control cycle's own values.
+pub use steady_control::cycle::{Mode, fault_bits, status_flags};
 
-impl Mode {
-    pub fn from_u32(v: u32) -> Option<Self> {
-        Some(match v {
-            0 => Self::Waiting,
-            1 => Self::Starting,
-            2 => Self::Holding,
-            3 => Self::Tracking,
-            4 => Self::Interaction,
-            5 => Self::Fault,
-            6 => Self::ShuttingDown,
-            _ => return None,
-        })
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Waiting => "waiting",
-            Self::Starting => "starting",
-            Self::Holding => "holding",
-            Self::Tracking => "tracking",
-            Self::Interaction => "interaction",
-            Self::Fault => "fault",
-            Self::ShuttingDown => "shutting-down",
-        }
-    }
-}
-
-pub mod status_flags {
-    pub const PHRI_ENABLED: u32 = 1;
-    pub const LEARNING_ENABLED: u32 = 2;
-    pub const LOCKSTEP: u32 = 4;
-    pub const SCHED_FIFO: u32 = 8;
-    pub const PLANT_SIMULATED: u32 = 16;
-    /// Telemetry (black box) only: this cycle had no new sample; the pose and torque
-    /// fields are the last known.
-    pub const STALE_CYCLE: u32 = 32;
-}
-
-pub mod fault_bits {
-    /// Encoder samples stale for longer than the configured number of cycles.
-    pub const STALE_SAMPLES: u32 = 1;
-    /// A measurement or a computed torque was NaN or infinite.
-    pub const NON_FINITE: u32 = 2;
-    /// A message with another protocol version arrived.
-    pub const PROTOCOL: u32 = 4;
-    /// A joint stayed above its continuous torque past the peak budget.
-    pub const TORQUE_BUDGET: u32 = 8;
-    /// The Cartesian force the law asked for exceeded its limit.
-    pub const FORCE: u32 = 16;
-    /// The end effector left the workspace box.
-    pub const WORKSPACE: u32 = 32;
-    /// The end effector moved faster than the speed limit.
-    pub const SPEED: u32 = 64;
-    /// The learned term exceeded its bound.
-    pub const LEARNED_FORCE: u32 = 128;
-    /// The plant's sample sequence began again: a new plant process.
-    pub const PLANT_RESTARTED: u32 = 256;
-    /// The plant's samples come on another period than the controller's.
-    pub const PLANT_PERIOD: u32 = 512;
-
-    pub fn describe(bits: u32) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        if bits & STALE_SAMPLES != 0 {
-            out.push("encoder samples stale");
-        }
-        if bits & NON_FINITE != 0 {
-            out.push("non-finite value");
-        }
-        if bits & PROTOCOL != 0 {
-            out.push("wrong protocol version");
-        }
-        for (bit, text) in [
-            (TORQUE_BUDGET, "joint torque past its budget"),
-            (FORCE, "Cartesian force limit"),
-            (WORKSPACE, "outside the workspace box"),
-            (SPEED, "speed limit"),
-            (LEARNED_FORCE, "learned force bound"),
-            (PLANT_RESTARTED, "plant restarted"),
-            (PLANT_PERIOD, "plant period is not the controller's"),
-        ] {
-            if bits & bit != 0 {
-                out.push(text);
-            }
-        }
-        out
-    }
-}
-
-/// Client -> daemon.
+/// Client -> daemon. Build and read it with `Request::encode` and `Request::decode`
+/// (request.rs): the one definition of what each kind carries.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("steady::DaemonRequest")]
 #[repr(C)]
@@ -205,7 +104,11 @@ pub struct DaemonRequest {
     pub protocol_version: u32,
     /// `daemon_request::*`.
     pub kind: u32,
-    /// Arguments, by kind (see docs/ipc.md); NaN means "unchanged" for SET_GAINS.
+    /// Bit i set: `values[i]` is given. A value not given is "unchanged" or "default",
+    /// never a NaN.
+    pub given: u32,
+    pub reserved: u32,
+    /// Arguments, by kind (see docs/ipc.md).
     pub values: [f64; 6],
 }
 
@@ -214,7 +117,7 @@ pub mod daemon_request {
     pub const PHRI_ON: u32 = 2;
     pub const PHRI_OFF: u32 = 3;
     pub const HOLD: u32 = 4;
-    /// values: x, y, z (m), transition time (s, 0 = step).
+    /// values: x, y, z (m), and optionally the transition time (s; not given: a step).
     pub const SET_POINT: u32 = 5;
     /// values: radius (m), period (s).
     pub const TRACK_CONCAVE_SQUARE: u32 = 6;
@@ -223,19 +126,9 @@ pub mod daemon_request {
     pub const LEARN_RESET: u32 = 9;
     /// values: u_x, u_y, u_z (N).
     pub const LEARN_LOAD: u32 = 10;
-    /// values: km, dm, eta, gamma, t_it (NaN = unchanged).
+    /// values, each optional (not given: unchanged): km, dm, eta, gamma, t_it.
     pub const SET_GAINS: u32 = 11;
     pub const RESET_FAULT: u32 = 12;
-}
-
-impl DaemonRequest {
-    pub fn new(kind: u32, values: [f64; 6]) -> Self {
-        Self {
-            protocol_version: PROTOCOL_VERSION,
-            kind,
-            values,
-        }
-    }
 }
 
 /// Daemon -> client: the answer to every request, with the daemon's state after it.
@@ -244,7 +137,8 @@ impl DaemonRequest {
 #[repr(C)]
 pub struct DaemonStatus {
     pub protocol_version: u32,
-    /// 0: done; 1: rejected (see `reason`); nothing changed.
+    /// 0: done; otherwise a `result_code::*` saying why it was refused (`reason` in
+    /// words); nothing changed.
     pub result: u32,
     pub reason: Reason,
     pub mode: u32,
@@ -278,7 +172,33 @@ pub struct DaemonStatus {
 }
 
 pub const RESULT_OK: u32 = 0;
+/// Refused, for a reason without its own code (a plant's refusals, a stats request).
 pub const RESULT_REJECTED: u32 = 1;
+
+/// Why a daemon request was refused: `DaemonStatus.result`.
+pub mod result_code {
+    pub const OK: u32 = 0;
+    pub const REJECTED: u32 = super::RESULT_REJECTED;
+    /// Another protocol version.
+    pub const PROTOCOL: u32 = 2;
+    /// An unknown kind, a missing or extra value, a value not finite.
+    pub const MALFORMED: u32 = 3;
+    /// A set-point or square the arm cannot reach (joint limits, singularity, the
+    /// workspace box).
+    pub const WORKSPACE: u32 = 4;
+    /// The command queue was full.
+    pub const BUSY: u32 = 5;
+    /// The control loop did not take the command in time.
+    pub const NOT_TAKEN: u32 = 6;
+    /// The control cycle's refusals (`steady_control::cycle::Refusal::code`).
+    pub const NO_FAULT: u32 = 10;
+    pub const FAULT_LATCHED: u32 = 11;
+    pub const SHUTTING_DOWN: u32 = 12;
+    pub const PHRI_ALREADY_OFF: u32 = 13;
+    pub const PHRI_ON: u32 = 14;
+    /// A value outside its range or its `[limits]`.
+    pub const OUT_OF_RANGE: u32 = 20;
+}
 
 /// Client -> plant (simulation events).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

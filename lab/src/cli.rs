@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use nalgebra::Vector3;
 use std::path::PathBuf;
 use steady_control::ImpedanceGains;
+use steady_control::safety::SafetyLimits;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -118,6 +119,10 @@ pub struct RunArgs {
     /// RK4 sub-steps per 1 ms period.
     #[arg(long, default_value_t = 2)]
     pub substeps: u32,
+    /// The paper's ideal actuator: no torque ratings, no safety limits. Without it the
+    /// run has steadyd's safety monitor, and stops where steadyd would.
+    #[arg(long)]
+    pub ideal_actuator: bool,
     /// Write the time series (CSV) and plots (PNG) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -220,6 +225,11 @@ impl RunArgs {
             friction: self.friction,
             encoder: self.encoder,
             substeps: self.substeps,
+            safety: if self.ideal_actuator {
+                SafetyLimits::ideal_actuator()
+            } else {
+                SafetyLimits::default()
+            },
             ..defaults
         };
         scenario.validate()?;

@@ -5,6 +5,8 @@ pub enum LabError {
     #[error(transparent)]
     Control(#[from] steady_control::ControlError),
     #[error(transparent)]
+    Cycle(#[from] steady_control::cycle::CycleError),
+    #[error(transparent)]
     Model(#[from] steady_model::ModelError),
     #[error(transparent)]
     Invalid(#[from] steady_model::validate::InvalidValue),

@@ -3,6 +3,7 @@
 
 use crate::error::LabError;
 use nalgebra::Vector3;
+use steady_control::safety::SafetyLimits;
 use steady_control::{ConcaveSquare, ControlError, GitConfig, GravityCompensation, ImpedanceGains};
 use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
 use steady_model::{PhantomModel, PhantomParams};
@@ -73,6 +74,14 @@ pub struct Scenario {
     /// pHRI switched on over these windows [start, end).
     pub phri_windows: Vec<(f64, f64)>,
     pub substeps: u32,
+    /// The safety monitor's limits. The paper's figures assume an ideal actuator;
+    /// `steady-lab run` uses the daemon's, so a run that would fault steadyd faults there.
+    pub safety: SafetyLimits,
+    /// The plant process dead over [start, end): no samples, no torque on the arm; after
+    /// it a new plant starts its sample sequence again.
+    pub outages: Vec<(f64, f64)>,
+    /// Times at which a fault reset is commanded, as `steadyctl reset` would.
+    pub resets_s: Vec<f64>,
 }
 
 impl Default for Scenario {
@@ -97,6 +106,9 @@ impl Default for Scenario {
             hands: Vec::new(),
             phri_windows: Vec::new(),
             substeps: 2,
+            safety: SafetyLimits::ideal_actuator(),
+            outages: Vec::new(),
+            resets_s: Vec::new(),
         }
     }
 }

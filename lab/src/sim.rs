@@ -4,18 +4,24 @@
 use crate::error::LabError;
 use crate::scenario::{HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
 use nalgebra::Vector3;
+use steady_control::cycle::{
+    Actuation, Command, CommandLimits, ControlCycle, CycleConfig, CycleInput, Mode, PlantFlags,
+    PlantSample, Reading,
+};
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
 use steady_control::ndob::Ndob;
-use steady_control::{
-    ControllerConfig, GitImpedanceController, Measurement, SetPoint, StandardReference,
-    VelocityFilter,
-};
+use steady_control::{ControllerConfig, SetPoint, StandardReference, VelocityFilter};
 use steady_model::{
     Calibration, JointFriction, JointState, PhantomModel, PlantExtras, PlantSimulator,
 };
 
 /// The NDOB gain used beside Git (c = X^-1, kg m^2/s): a joint bandwidth of 14-50 rad/s.
 pub const NDOB_GAIN: f64 = 0.05;
+
+const PERIOD_NS: i64 = (PERIOD_S * 1e9) as i64;
+/// The daemon's defaults: the general timing profile's silence, 0.2 s of ramp.
+const STALE_TIMEOUT_NS: i64 = 40_000_000;
+const RAMP_CYCLES: u32 = 200;
 
 /// One control period as it happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +36,10 @@ pub struct Sample {
     /// The NDOB's estimate as the Cartesian force that cancels it, where an NDOB runs.
     pub d_hat_n: Option<Vector3<f64>>,
     pub f_ext_n: Vector3<f64>,
+    /// The control cycle's mode and fault bits (`steady_control::cycle`); a baseline
+    /// law without the cycle reports Holding.
+    pub mode: Mode,
+    pub fault_bits: u32,
 }
 
 impl Sample {
@@ -46,7 +56,8 @@ pub struct RunResult {
 }
 
 enum Law {
-    Git(Box<GitImpedanceController<StandardReference>>),
+    /// The daemon's own control cycle: modes, faults, ramp and safety monitor included.
+    Git(Box<ControlCycle>),
     DeLuca(Box<DeLucaState>),
 }
 
@@ -104,9 +115,18 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                 Task::SetPoint => StandardReference::SetPoint(SetPoint(scenario.set_point_m)),
                 Task::Track => StandardReference::ConcaveSquare(scenario.square),
             };
-            Law::Git(Box::new(GitImpedanceController::new(
-                config, estimated, reference,
-            )?))
+            Law::Git(Box::new(ControlCycle::new(CycleConfig {
+                controller: config,
+                model: estimated,
+                reference,
+                calibration: cal,
+                calibration_id: 0,
+                stale_timeout_ns: STALE_TIMEOUT_NS,
+                ramp_cycles: RAMP_CYCLES,
+                safety: scenario.safety,
+                limits: CommandLimits::default(),
+                lockstep: true,
+            })?))
         }
     };
     let mut ndob = match scenario.observer {
@@ -119,6 +139,9 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     let mut next_payload = 0;
     let mut phri = false;
     let mut tau_applied = Vector3::zeros();
+    let mut pending = std::collections::VecDeque::new();
+    let mut seq = 0u64;
+    let (mut mode, mut fault_bits) = (Mode::Holding, 0u32);
     for k in 0..steps {
         let t = k as f64 * PERIOD_S;
         while let Some(&(at, kg)) = scenario.payload_events.get(next_payload)
@@ -138,22 +161,77 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         };
 
         let (tau_cmd, x_d, u_n, qd_used) = match &mut law {
-            Law::Git(ctrl) => {
+            Law::Git(cycle) => {
                 let want_phri = scenario.phri_windows.iter().any(|&(a, b)| a <= t && t < b);
                 if want_phri != phri {
-                    ctrl.set_phri_enabled(want_phri);
                     phri = want_phri;
+                    pending.push_back(if want_phri {
+                        Command::PhriOn
+                    } else {
+                        Command::PhriOff
+                    });
                 }
-                let out = ctrl.step(&Measurement {
-                    q_rad: q,
-                    qd_rad_per_s: qd,
-                    sample_periods: 1,
+                if scenario
+                    .resets_s
+                    .iter()
+                    .any(|&r| (r - t).abs() < PERIOD_S / 2.0)
+                {
+                    pending.push_back(Command::ResetFault);
+                }
+                let plant_alive = !scenario.outages.iter().any(|&(a, b)| a <= t && t < b);
+                if plant_alive {
+                    seq += 1;
+                } else {
+                    // The next plant counts from the start again.
+                    seq = 0;
+                }
+                let reading = if scenario.encoder {
+                    Reading::Counts(cal.counts_from_angle(&state.q_rad))
+                } else {
+                    Reading::Angles {
+                        q_rad: state.q_rad,
+                        qd_rad_per_s: Some(state.qd_rad_per_s),
+                    }
+                };
+                let out = cycle.step(&CycleInput {
+                    now_ns: k as i64 * PERIOD_NS,
+                    sample: plant_alive.then_some(PlantSample {
+                        seq,
+                        plant_time_ns: k as u64 * PERIOD_NS as u64,
+                        reading,
+                        flags: PlantFlags {
+                            lockstep: true,
+                            simulated: true,
+                            ..PlantFlags::default()
+                        },
+                        calibration_id: 0,
+                        applied_command_seq: 0,
+                        command_latency_ns: 0,
+                    }),
+                    command: pending.pop_front(),
+                    stop: false,
                 });
+                mode = out.mode;
+                fault_bits = out.record.fault_bits;
+                let a = out.actuation.unwrap_or(Actuation {
+                    answers_seq: 0,
+                    dac_codes: [0; 3],
+                    tau_nm: Vector3::zeros(),
+                    last: false,
+                });
+                let step = cycle.last_output().copied();
                 (
-                    out.tau_nm,
-                    out.desired.x_m,
-                    out.learned_force_n,
-                    out.qd_rad_per_s,
+                    if !plant_alive {
+                        // A dead plant's amplifiers output nothing.
+                        Vector3::zeros()
+                    } else if scenario.encoder {
+                        cal.torque_from_dac(&a.dac_codes)
+                    } else {
+                        a.tau_nm
+                    },
+                    out.record.x_d_m,
+                    out.record.learned_force_n,
+                    step.map_or_else(Vector3::zeros, |o| o.qd_rad_per_s),
                 )
             }
             Law::DeLuca(dl) => {
@@ -186,10 +264,12 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             obs.update(&estimated, &q, &qd_used, &tau_applied);
             obs.compensating_force_n(&estimated.jacobian(&q))
         });
-        tau_applied = if scenario.encoder {
-            cal.torque_from_dac(&cal.dac_from_torque(&tau_cmd).codes)
-        } else {
-            tau_cmd
+        tau_applied = match law {
+            Law::Git(_) => tau_cmd,
+            Law::DeLuca(_) if scenario.encoder => {
+                cal.torque_from_dac(&cal.dac_from_torque(&tau_cmd).codes)
+            }
+            Law::DeLuca(_) => tau_cmd,
         };
         let x_true = plant.end_effector_m();
         let f_ext_n = hand_force(scenario, t, &x_true, &plant);
@@ -201,6 +281,8 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             tau_nm: tau_applied,
             d_hat_n,
             f_ext_n,
+            mode,
+            fault_bits,
         });
         plant.step(PERIOD_S, &tau_applied, &f_ext_n)?;
     }

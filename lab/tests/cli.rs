@@ -290,18 +290,19 @@ fn reproduce_writes_every_figure_and_the_report() {
         "progress lines: {progress}"
     );
     for fig in [
-        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "baseline",
+        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10",
+        "baseline", "session",
     ] {
         let png = std::fs::read(dir.join(format!("{fig}.png")))
             .unwrap_or_else(|_| panic!("{fig}.png missing"));
         assert!(png.starts_with(b"\x89PNG"), "{fig}.png is not a PNG");
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for fig in ["fig02", "fig08", "fig10", "baseline"] {
+    for fig in ["fig02", "fig08", "fig10", "baseline", "session"] {
         assert!(report.contains(&format!("## {fig}")), "report lacks {fig}");
     }
     assert!(
-        report.contains("10 of 10 figures show the behaviour the paper reports"),
+        report.contains("11 of 11 figures show the behaviour the paper reports"),
         "{report}"
     );
     let csvs = std::fs::read_dir(&dir)

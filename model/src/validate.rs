@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 /// A refused value: which one, what it was, and why.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum InvalidValue {
     #[error("{name} = {value} is not a finite number")]
     NonFinite { name: &'static str, value: f64 },
@@ -18,6 +18,20 @@ pub enum InvalidValue {
         name: &'static str,
         value: f64,
         reason: &'static str,
+    },
+    #[error("{name} = {value} is above its limit {limit_name} = {limit}")]
+    AboveLimit {
+        name: &'static str,
+        value: f64,
+        limit_name: &'static str,
+        limit: f64,
+    },
+    #[error("{name} = {value} is below its limit {limit_name} = {limit}")]
+    BelowLimit {
+        name: &'static str,
+        value: f64,
+        limit_name: &'static str,
+        limit: f64,
     },
 }
 
@@ -52,4 +66,44 @@ pub fn finite_vector(name: &'static str, v: &Vector3<f64>) -> Result<(), Invalid
         finite(name, *x)?;
     }
     Ok(())
+}
+
+/// `value` if it is at most `limit` (the setting named `limit_name`).
+pub fn at_most(
+    name: &'static str,
+    value: f64,
+    limit_name: &'static str,
+    limit: f64,
+) -> Result<f64, InvalidValue> {
+    finite(name, value)?;
+    if value <= limit {
+        Ok(value)
+    } else {
+        Err(InvalidValue::AboveLimit {
+            name,
+            value,
+            limit_name,
+            limit,
+        })
+    }
+}
+
+/// `value` if it is at least `limit` (the setting named `limit_name`).
+pub fn at_least(
+    name: &'static str,
+    value: f64,
+    limit_name: &'static str,
+    limit: f64,
+) -> Result<f64, InvalidValue> {
+    finite(name, value)?;
+    if value >= limit {
+        Ok(value)
+    } else {
+        Err(InvalidValue::BelowLimit {
+            name,
+            value,
+            limit_name,
+            limit,
+        })
+    }
 }

@@ -6,7 +6,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, ServiceNames, daemon_request};
+use steady_ipc::{DaemonStatus, Request, ServiceNames};
 
 /// The workspace's binaries sit next to the test executable's folder (target/<profile>).
 pub fn binary(name: &str) -> PathBuf {
@@ -126,9 +126,7 @@ impl Rig {
     }
 
     pub fn status(&self) -> DaemonStatus {
-        self.clients
-            .daemon(daemon_request::STATUS, [0.0; 6])
-            .expect("status")
+        self.clients.request(&Request::Status).expect("status")
     }
 
     /// Polls status until `done` holds; panics after `timeout`.
@@ -139,7 +137,7 @@ impl Rig {
     ) -> DaemonStatus {
         let since = Instant::now();
         loop {
-            if let Ok(s) = self.clients.daemon(daemon_request::STATUS, [0.0; 6])
+            if let Ok(s) = self.clients.request(&Request::Status)
                 && done(&s)
             {
                 return s;

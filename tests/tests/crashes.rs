@@ -164,10 +164,7 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
     let seen = rig.wait_until(Duration::from_secs(10), |s| s.plant_restarts >= 1);
     assert_eq!(seen.mode, Mode::Fault as u32, "a fault latches until reset");
     while telemetry.receive().unwrap().is_some() {}
-    let reset = rig
-        .clients
-        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-        .unwrap();
+    let reset = rig.clients.request(&Request::ResetFault).unwrap();
     assert_eq!(reset.result, RESULT_OK, "{}", reset.reason.text());
 
     // Two seconds after the reset: torque steps within the rate limit (0.1 N m per cycle

@@ -120,11 +120,8 @@ fn killing_the_plant_is_detected_as_stale_samples() {
         cycles_to_detect
     );
     // Commands other than reset are refused while the fault is latched.
-    let r = rig
-        .clients
-        .daemon(daemon_request::PHRI_ON, [0.0; 6])
-        .unwrap();
-    assert_eq!(r.result, RESULT_REJECTED);
+    let r = rig.clients.request(&Request::PhriOn).unwrap();
+    assert_eq!(r.result, result_code::FAULT_LATCHED);
     assert!(
         r.reason.text().contains("fault is latched"),
         "{}",
@@ -139,36 +136,64 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
     let s = rig.status();
     assert_eq!(s.result, RESULT_OK);
     assert!((s.stiffness_n_per_m - 38.44).abs() < 1e-12 && (s.eta - 0.001).abs() < 1e-15);
-    for (kind, values, needle) in [
+    // A NaN from a foreign sender, where the protocol expects a number.
+    let mut nan_set_point = Request::SetPoint {
+        target_m: [0.0, 0.04, 0.0],
+        over_s: None,
+    }
+    .encode();
+    nan_set_point.values[0] = f64::NAN;
+    let mut unknown = Request::Hold.encode();
+    unknown.kind = 99;
+    let gains = |km: Option<f64>, t_it_s: Option<f64>| Request::SetGains {
+        stiffness_n_per_m: km,
+        damping_n_s_per_m: None,
+        eta: None,
+        gamma: None,
+        t_it_s,
+    };
+    for (wire, code, needle) in [
         (
-            daemon_request::SET_POINT,
-            [f64::NAN, 0.04, 0.0, 0.0, 0.0, 0.0],
-            "set_point_m = NaN",
+            nan_set_point,
+            result_code::MALFORMED,
+            "x_m = NaN is not a finite number",
         ),
         (
-            daemon_request::SET_POINT,
-            [0.0, 0.0, 0.5, 0.0, 0.0, 0.0],
+            Request::SetPoint {
+                target_m: [0.0, 0.0, 0.5],
+                over_s: None,
+            }
+            .encode(),
+            result_code::WORKSPACE,
             "out of reach",
         ),
         (
-            daemon_request::SET_GAINS,
-            [-5.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0],
+            gains(Some(-5.0), None).encode(),
+            result_code::OUT_OF_RANGE,
             "stiffness_n_per_m = -5",
         ),
         (
-            daemon_request::SET_GAINS,
-            [f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0015, 0.0],
+            gains(Some(600.0), None).encode(),
+            result_code::OUT_OF_RANGE,
+            "stiffness_n_per_m = 600 is above its limit limits.max_stiffness_n_per_m = 500",
+        ),
+        (
+            gains(None, Some(0.0015)).encode(),
+            result_code::OUT_OF_RANGE,
             "t_it",
         ),
         (
-            daemon_request::LEARN_LOAD,
-            [0.0, 9.0, 0.0, 0.0, 0.0, 0.0],
-            "at most 5 N",
+            Request::LearnLoad {
+                learned_force_n: [0.0, 9.0, 0.0],
+            }
+            .encode(),
+            result_code::OUT_OF_RANGE,
+            "|learned_force_n| = 9 is above its limit learning.bound_n = 5",
         ),
-        (99, [0.0; 6], "kind 99 is unknown"),
+        (unknown, result_code::MALFORMED, "kind 99 is unknown"),
     ] {
-        let r = rig.clients.daemon(kind, values).unwrap();
-        assert_eq!(r.result, RESULT_REJECTED, "kind {kind} {values:?} accepted");
+        let r = rig.clients.daemon_raw(wire).unwrap();
+        assert_eq!(r.result, code, "{wire:?}: {}", r.reason.text());
         assert!(
             r.reason.text().contains(needle),
             "'{}' lacks '{needle}'",
@@ -179,23 +204,24 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
             "a refused command changed nothing"
         );
     }
-    // A valid change is applied and reported.
-    let r = rig
-        .clients
-        .daemon(
-            daemon_request::SET_GAINS,
-            [50.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN, 0.0],
-        )
-        .unwrap();
+    // A valid change is applied, and the reply already shows it.
+    let r = rig.clients.request(&gains(Some(50.0), None)).unwrap();
     assert_eq!(r.result, RESULT_OK, "{}", r.reason.text());
-    rig.wait_until(Duration::from_secs(2), |s| {
-        (s.stiffness_n_per_m - 50.0).abs() < 1e-12
-    });
-    let r = rig
-        .clients
-        .daemon(daemon_request::PHRI_OFF, [0.0; 6])
-        .unwrap();
-    assert_eq!(r.result, RESULT_REJECTED, "pHRI off while already off");
+    assert!(
+        (r.stiffness_n_per_m - 50.0).abs() < 1e-12,
+        "{}",
+        r.stiffness_n_per_m
+    );
+    assert!(
+        (r.damping_n_s_per_m - 12.40).abs() < 1e-12,
+        "damping unchanged"
+    );
+    let r = rig.clients.request(&Request::PhriOff).unwrap();
+    assert_eq!(
+        r.result,
+        result_code::PHRI_ALREADY_OFF,
+        "pHRI off while already off"
+    );
     // The daemon keeps running after all of it.
     let c0 = rig.status().cycle;
     rig.wait_until(Duration::from_secs(5), |s| s.cycle > c0 + 100);
@@ -337,10 +363,7 @@ fn a_plant_on_another_period_than_the_controller_is_a_fault() {
     assert!(s.fault_cycle < 400, "faulted at cycle {}", s.fault_cycle);
     // A reset does not make the same plant acceptable: it faults again, on a later cycle.
     let first_fault = s.fault_cycle;
-    let r = rig
-        .clients
-        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-        .unwrap();
+    let r = rig.clients.request(&Request::ResetFault).unwrap();
     assert_eq!(r.result, RESULT_OK, "{}", r.reason.text());
     let s = rig.wait_until(Duration::from_secs(5), |s| {
         s.mode == Mode::Fault as u32 && s.fault_cycle > first_fault

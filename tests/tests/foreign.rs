@@ -42,10 +42,10 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
         .unwrap();
         std::thread::sleep(Duration::from_millis(20));
     }
-    let mut request = DaemonRequest::new(daemon_request::PHRI_ON, [0.0; 6]);
+    let mut request = Request::PhriOn.encode();
     request.protocol_version = 7;
     let stale_request = rig.clients.daemon_raw(request).unwrap();
-    assert_eq!(stale_request.result, RESULT_REJECTED);
+    assert_eq!(stale_request.result, result_code::PROTOCOL);
     assert!(
         stale_request
             .reason

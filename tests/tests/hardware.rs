@@ -108,7 +108,7 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     let since = Instant::now();
     let mut status = None;
     while since.elapsed() < Duration::from_secs(60) {
-        if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6])
+        if let Ok(s) = c.request(&Request::Status)
             && s.result == RESULT_OK
         {
             assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());

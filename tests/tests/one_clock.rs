@@ -240,10 +240,7 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
         "the plant runs lockstep and steadyd free: start both with the same --clock"
     );
     // The cause stays: a reset faults again at once.
-    let r = rig
-        .clients
-        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-        .unwrap();
+    let r = rig.clients.request(&Request::ResetFault).unwrap();
     assert_eq!(r.result, RESULT_OK);
     let again = rig.wait_until(Duration::from_secs(2), |s| s.mode == Mode::Fault as u32);
     assert!(again.fault_bits & fault_bits::PLANT_PERIOD != 0);

@@ -6,7 +6,7 @@ use serde_json::Value;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
-use steady_ipc::{Mode, ServiceNames, daemon_request};
+use steady_ipc::{Mode, Request, ServiceNames};
 use steady_tests::binary;
 
 /// Each soak pins its loops to cores 0 and 1: one at a time.
@@ -77,7 +77,7 @@ fn a_signal_ends_the_soak_and_stops_its_daemon_and_plant() {
     let clients = Clients::new(&names, Duration::from_millis(500)).unwrap();
     let since = Instant::now();
     while !clients
-        .daemon(daemon_request::STATUS, [0.0; 6])
+        .request(&Request::Status)
         .is_ok_and(|s| s.mode == Mode::Holding as u32)
     {
         assert!(
@@ -104,7 +104,7 @@ fn a_signal_ends_the_soak_and_stops_its_daemon_and_plant() {
     assert_eq!(status.code(), Some(1), "{err}");
     assert!(err.contains("stopped by a signal"), "{err}");
     assert!(
-        clients.daemon(daemon_request::STATUS, [0.0; 6]).is_err(),
+        clients.request(&Request::Status).is_err(),
         "the soak's daemon still answers"
     );
     std::fs::remove_dir_all(&dir).ok();

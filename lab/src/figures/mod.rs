@@ -2,6 +2,7 @@
 //! figure, the CSVs, and report.md with the key numbers and an honest verdict per figure.
 
 mod experiments;
+mod session;
 mod simulations;
 
 use crate::error::LabError;
@@ -44,6 +45,7 @@ pub struct Job {
 pub fn jobs() -> Vec<Job> {
     let mut jobs = simulations::jobs();
     jobs.extend(experiments::jobs());
+    jobs.extend(session::jobs());
     jobs
 }
 

@@ -1,0 +1,585 @@
+//! The whole control cycle as one pure transition: the sample (or its absence), the time
+//! and the pending command in; the command for the plant, the telemetry record and the
+//! mode out. It holds the mode and fault machine, the torque ramp, the stale, restart,
+//! period and clock checks and the safety monitor around the Git-impedance step. The
+//! daemon wraps it with IO; the lab runs it against the model, faster than real time.
+
+use super::command::{Command, GainsChange, Refusal};
+use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record};
+use super::limits::CommandLimits;
+use super::mode::{Fault, Mode, status_flags};
+use super::plant_period::{PlantPeriodCheck, Verdict};
+use crate::safety::{SafetyLimits, SafetyMonitor};
+use crate::stale::{Miss, StaleError, StaleHold};
+use crate::{
+    ControlError, ControlOutput, ControllerConfig, GitConfig, GitImpedanceController,
+    ImpedanceGains, Measurement, SetPoint, StandardReference, Transition,
+};
+use nalgebra::Vector3;
+use steady_model::validate::InvalidValue;
+use steady_model::{Calibration, PhantomModel};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleConfig {
+    pub controller: ControllerConfig,
+    /// The controller's model of the arm (the lab: one with errors).
+    pub model: PhantomModel,
+    pub reference: StandardReference,
+    pub calibration: Calibration,
+    /// The fingerprint samples must carry to be read with `calibration`.
+    pub calibration_id: u64,
+    /// No sample for this long latches the stale fault; shorter gaps hold the torque.
+    pub stale_timeout_ns: i64,
+    /// Cycles over which the torque ramps to zero on a fault or at the end.
+    pub ramp_cycles: u32,
+    pub safety: SafetyLimits,
+    pub limits: CommandLimits,
+    /// The loop waits for the sample answering each command; the plant must too.
+    pub lockstep: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CycleError {
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
+    #[error(transparent)]
+    Stale(#[from] StaleError),
+    #[error("ramp_cycles = 0 must be at least 1: a fault would cut the torque in one step")]
+    Ramp,
+}
+
+/// Counters and latched state, for status views.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleStatus {
+    pub mode: Mode,
+    pub fault_bits: u32,
+    /// The first fault since the last reset, and the cycle it latched at (0: none).
+    pub fault: Option<Fault>,
+    pub fault_cycle: u64,
+    pub cycles: u64,
+    pub stale_cycles: u64,
+    pub last_sample_cycle: u64,
+    pub plant_restarts: u32,
+    /// Samples not used: in a calibration other than the adopted one.
+    pub foreign_samples: u64,
+    pub set_point_m: Vector3<f64>,
+}
+
+pub struct ControlCycle {
+    controller: GitImpedanceController,
+    monitor: SafetyMonitor,
+    hold: StaleHold,
+    plant_period: PlantPeriodCheck,
+    calibration: Calibration,
+    calibration_id: u64,
+    limits: CommandLimits,
+    lockstep: bool,
+    period_s: f64,
+    ramp_step: f64,
+    status: CycleStatus,
+    stopping: bool,
+    /// A reset restarts the monitor from the torque being sent.
+    reset_monitor: bool,
+    /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
+    ramp: f64,
+    last_seq: u64,
+    last_applied_seq: u64,
+    last_tau_nm: Vector3<f64>,
+    last_codes: [i32; 3],
+    last_command_nm: Vector3<f64>,
+    last_output: Option<ControlOutput>,
+    last_record: Record,
+    control_steps: u64,
+}
+
+impl ControlCycle {
+    pub fn new(cfg: CycleConfig) -> Result<Self, CycleError> {
+        if cfg.ramp_cycles == 0 {
+            return Err(CycleError::Ramp);
+        }
+        cfg.limits.validate()?;
+        let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
+        let set_point_m = match cfg.reference {
+            StandardReference::SetPoint(SetPoint(x)) => x,
+            _ => Vector3::zeros(),
+        };
+        Ok(Self {
+            controller: GitImpedanceController::new(cfg.controller, cfg.model, cfg.reference)?,
+            monitor: SafetyMonitor::new(cfg.safety)?,
+            hold: StaleHold::new(cfg.stale_timeout_ns, period_ns)?,
+            plant_period: PlantPeriodCheck::new(period_ns),
+            calibration: cfg.calibration,
+            calibration_id: cfg.calibration_id,
+            limits: cfg.limits,
+            lockstep: cfg.lockstep,
+            period_s: cfg.controller.period_s,
+            ramp_step: 1.0 / cfg.ramp_cycles as f64,
+            status: CycleStatus {
+                mode: Mode::Waiting,
+                fault_bits: 0,
+                fault: None,
+                fault_cycle: 0,
+                cycles: 0,
+                stale_cycles: 0,
+                last_sample_cycle: 0,
+                plant_restarts: 0,
+                foreign_samples: 0,
+                set_point_m,
+            },
+            stopping: false,
+            reset_monitor: false,
+            ramp: 1.0,
+            last_seq: 0,
+            last_applied_seq: 0,
+            last_tau_nm: Vector3::zeros(),
+            last_codes: [0; 3],
+            last_command_nm: Vector3::zeros(),
+            last_output: None,
+            last_record: Record::default(),
+            control_steps: 0,
+        })
+    }
+
+    pub fn status(&self) -> &CycleStatus {
+        &self.status
+    }
+
+    pub fn controller(&self) -> &GitImpedanceController {
+        &self.controller
+    }
+
+    pub fn calibration(&self) -> (&Calibration, u64) {
+        (&self.calibration, self.calibration_id)
+    }
+
+    /// The last control step's output (None before the first).
+    pub fn last_output(&self) -> Option<&ControlOutput> {
+        self.last_output.as_ref()
+    }
+
+    /// The seq of the newest sample (0: none yet).
+    pub fn last_seq(&self) -> u64 {
+        self.last_seq
+    }
+
+    /// A calibration the plant published. Taken only while the arm is not driven (no
+    /// plant yet, or a fault latched): a running loop never changes how it reads counts.
+    pub fn offer_calibration(&mut self, id: u64, calibration: Calibration) -> bool {
+        let idle = matches!(self.status.mode, Mode::Waiting | Mode::Fault);
+        if idle {
+            self.calibration = calibration;
+            self.calibration_id = id;
+        }
+        idle
+    }
+
+    /// One cycle.
+    pub fn step(&mut self, input: &CycleInput) -> CycleOutput {
+        if input.stop && !self.stopping {
+            self.stopping = true;
+            self.status.mode = Mode::ShuttingDown;
+        }
+        let reply = input.command.map(|c| self.apply(c, input.now_ns));
+        let mut out = match input.sample {
+            Some(sample) if sample.calibration_id == self.calibration_id => {
+                self.sampled(&sample, input.now_ns)
+            }
+            Some(sample) => {
+                self.status.foreign_samples += 1;
+                self.latch(Fault::Calibration {
+                    plant_id: sample.calibration_id,
+                    adopted_id: self.calibration_id,
+                });
+                self.missed(input.now_ns)
+            }
+            None => self.missed(input.now_ns),
+        };
+        out.reply = reply;
+        out
+    }
+
+    fn driving(&self) -> bool {
+        !matches!(
+            self.status.mode,
+            Mode::Waiting | Mode::Fault | Mode::ShuttingDown
+        )
+    }
+
+    /// Latches the first fault while the arm is driven; later ones only add their bit.
+    fn latch(&mut self, fault: Fault) {
+        if !self.driving() {
+            return;
+        }
+        self.status.fault_bits |= fault.bit();
+        self.status.fault = Some(fault);
+        self.status.fault_cycle = self.status.cycles;
+        self.status.mode = Mode::Fault;
+    }
+
+    fn ramp_down(&mut self) {
+        self.ramp = (self.ramp - self.ramp_step).max(0.0);
+    }
+
+    /// A cycle without a usable sample: the last torque is held (or ramped), nothing is
+    /// learned, and a silence past the timeout latches the stale fault.
+    fn missed(&mut self, now_ns: i64) -> CycleOutput {
+        self.status.stale_cycles += 1;
+        let silent_ns = match self.hold.miss(now_ns) {
+            Miss::Held { silent_ns, .. } => silent_ns,
+            Miss::TimedOut { silent_ns, .. } => {
+                self.latch(Fault::Stale {
+                    silent_ns,
+                    timeout_ns: self.hold.timeout_ns(),
+                });
+                silent_ns
+            }
+        };
+        // The ramp runs on time, not on samples: torque that comes back with a new plant
+        // must not be the old one.
+        if self.status.mode == Mode::Fault || self.stopping {
+            self.ramp_down();
+        }
+        self.status.cycles += 1;
+        // Stopping with no plant to answer (none ever, or silent for the timeout): nothing
+        // more to ramp, one last zero command.
+        let finished = self.stopping && (self.last_seq == 0 || silent_ns >= self.hold.timeout_ns());
+        let actuation = if finished {
+            Some(Actuation {
+                answers_seq: 0,
+                dac_codes: [0; 3],
+                tau_nm: Vector3::zeros(),
+                last: true,
+            })
+        } else if self.lockstep && self.last_seq > 0 && self.status.mode != Mode::Fault {
+            // A lockstep plant waits for the command answering its sample; if that one was
+            // lost (a port still connecting), it is sent again.
+            Some(Actuation {
+                answers_seq: self.last_seq,
+                dac_codes: self.last_codes,
+                tau_nm: self.last_command_nm,
+                last: false,
+            })
+        } else {
+            None
+        };
+        let record = Record {
+            cycle: self.status.cycles,
+            time_ns: now_ns,
+            mode: self.status.mode as u32,
+            fault_bits: self.status.fault_bits,
+            flags: self.flags(self.last_record.flags) | status_flags::STALE_CYCLE,
+            sensor_to_actuator_ns: 0,
+            control_step: self.control_steps,
+            stale: true,
+            ..self.last_record
+        };
+        CycleOutput {
+            actuation,
+            reply: None,
+            record,
+            mode: self.status.mode,
+            finished,
+        }
+    }
+
+    fn sampled(&mut self, sample: &PlantSample, now_ns: i64) -> CycleOutput {
+        let previous_seq = self.last_seq;
+        self.last_seq = sample.seq;
+        // Reported by the plant for the last command it applied, once per command.
+        let sensor_to_actuator_ns = if sample.applied_command_seq != self.last_applied_seq {
+            self.last_applied_seq = sample.applied_command_seq;
+            sample.command_latency_ns.max(0)
+        } else {
+            0
+        };
+        self.status.last_sample_cycle = self.status.cycles;
+        // The first sample starts the loop; the checks below then apply to it too.
+        if self.status.mode == Mode::Waiting {
+            self.status.mode = Mode::Starting;
+            self.controller.re_anchor();
+        }
+        if previous_seq > 0 && sample.seq < previous_seq {
+            self.plant_period.restart();
+            self.status.plant_restarts += 1;
+            self.latch(Fault::PlantRestarted);
+        }
+        // The plant counts one seq per period: a jump of n means n - 1 samples were
+        // missed, and the velocity must be taken over n periods.
+        let sample_periods = if previous_seq > 0 && sample.seq > previous_seq {
+            u32::try_from(sample.seq - previous_seq).unwrap_or(u32::MAX)
+        } else {
+            1
+        };
+        if let Verdict::Mismatch { plant_period_ns } =
+            self.plant_period.observe(sample.seq, sample.plant_time_ns)
+        {
+            self.latch(Fault::PlantPeriod {
+                plant_period_ns,
+                period_ns: (self.period_s * 1e9).round() as i64,
+            });
+        }
+        // A lockstep plant waits for each command and a free one keeps its own clock:
+        // mixed with the other kind of loop, it would run unpaced or stall.
+        if sample.flags.lockstep != self.lockstep {
+            self.latch(Fault::PlantClock {
+                plant_lockstep: sample.flags.lockstep,
+            });
+        }
+
+        let measurement = match sample.reading {
+            Reading::Counts(counts) => Measurement {
+                sample_periods,
+                ..Measurement::angles(self.calibration.angle_from_counts(&counts))
+            },
+            Reading::Angles {
+                q_rad,
+                qd_rad_per_s,
+            } => Measurement {
+                q_rad,
+                qd_rad_per_s,
+                sample_periods,
+            },
+        };
+        let output = self.hold.step(&mut self.controller, &measurement, now_ns);
+        self.control_steps += 1;
+        if self.reset_monitor {
+            self.monitor.reset(self.last_tau_nm * self.ramp);
+            self.reset_monitor = false;
+        }
+        let verdict = self.monitor.check(&output, self.period_s);
+        // While shutting down the torque is already ramping out: an arm speeding up as it
+        // is let go is not a new fault (latch ignores it).
+        if let Some(fault) = verdict.fault {
+            self.latch(Fault::Safety(fault));
+        }
+        let tau_nm = if self.driving() {
+            self.ramp = 1.0;
+            self.last_tau_nm = verdict.tau_nm;
+            verdict.tau_nm
+        } else {
+            // A fault or a shutdown never makes the arm jump: the last good torque fades.
+            self.ramp_down();
+            self.last_tau_nm * self.ramp
+        };
+        let dac_codes = self.calibration.dac_from_torque(&tau_nm).codes;
+        self.last_codes = dac_codes;
+        self.last_command_nm = tau_nm;
+        let finished = self.stopping && self.ramp <= 0.0;
+        if self.driving() {
+            self.status.mode = self.running_mode(&output);
+        }
+        self.status.cycles += 1;
+        let tau_sent_nm = self.calibration.torque_from_dac(&dac_codes);
+        let record = Record {
+            cycle: self.status.cycles,
+            time_ns: now_ns,
+            mode: self.status.mode as u32,
+            fault_bits: self.status.fault_bits,
+            flags: self.flags(plant_flags(sample)),
+            q_rad: measurement.q_rad,
+            x_m: output.x_m,
+            x_d_m: output.desired.x_m,
+            tau_nm: tau_sent_nm,
+            learned_force_n: output.learned_force_n,
+            payload_estimate_kg: self.controller.payload_estimate_kg(),
+            sensor_to_actuator_ns,
+            control_step: self.control_steps,
+            stale: false,
+        };
+        self.last_record = record;
+        self.last_output = Some(output);
+        CycleOutput {
+            actuation: Some(Actuation {
+                answers_seq: sample.seq,
+                dac_codes,
+                tau_nm,
+                last: finished,
+            }),
+            reply: None,
+            record,
+            mode: self.status.mode,
+            finished,
+        }
+    }
+
+    fn running_mode(&self, output: &ControlOutput) -> Mode {
+        let c = &self.controller;
+        if c.phri_enabled() {
+            Mode::Interaction
+        } else if output.flags.startup_active {
+            Mode::Starting
+        } else if matches!(c.reference(), StandardReference::ConcaveSquare(_))
+            && c.hold_point_m().is_none()
+        {
+            Mode::Tracking
+        } else {
+            Mode::Holding
+        }
+    }
+
+    /// The cycle's status flags; `plant` carries the plant's own bits of the last sample.
+    fn flags(&self, plant: u32) -> u32 {
+        let mut f = plant
+            & (status_flags::PLANT_SIMULATED
+                | status_flags::PLANT_WATCHDOG_TRIPPED
+                | status_flags::PLANT_DAC_SATURATED);
+        if self.controller.phri_enabled() {
+            f |= status_flags::PHRI_ENABLED;
+        }
+        if self.controller.learner().is_enabled() {
+            f |= status_flags::LEARNING_ENABLED;
+        }
+        if self.lockstep {
+            f |= status_flags::LOCKSTEP;
+        }
+        f
+    }
+
+    /// Applies a command at the cycle's start. Mode checks live here, where the mode is
+    /// known; ranges are checked against the limits after merging with running values.
+    fn apply(&mut self, command: Command, now_ns: i64) -> Result<(), Refusal> {
+        let in_fault = self.status.mode == Mode::Fault;
+        let c = &mut self.controller;
+        match command {
+            Command::Status => Ok(()),
+            Command::ResetFault => {
+                if !in_fault {
+                    return Err(Refusal::NoFault);
+                }
+                self.status.fault_bits = 0;
+                self.status.fault = None;
+                self.status.fault_cycle = 0;
+                self.reset_monitor = true;
+                self.status.mode = Mode::Starting;
+                c.re_anchor();
+                c.hold();
+                // A silent plant gets one more timeout; no other command gives it one.
+                self.hold.restart(now_ns);
+                Ok(())
+            }
+            _ if in_fault => Err(Refusal::FaultLatched),
+            _ if self.stopping => Err(Refusal::ShuttingDown),
+            Command::PhriOn => {
+                c.set_phri_enabled(true);
+                Ok(())
+            }
+            Command::PhriOff => {
+                if !c.phri_enabled() {
+                    return Err(Refusal::PhriAlreadyOff);
+                }
+                c.set_phri_enabled(false);
+                Ok(())
+            }
+            Command::Hold => {
+                c.hold();
+                Ok(())
+            }
+            Command::SetPoint { target_m, over_s } => {
+                if c.phri_enabled() {
+                    return Err(Refusal::PhriOn {
+                        command: "moving the set-point",
+                    });
+                }
+                let over_s = self.limits.transition_s(over_s)?;
+                let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
+                let reference = if over_s > 0.0 {
+                    StandardReference::Transition(
+                        Transition::new(from, target_m, over_s).map_err(invalid)?,
+                    )
+                } else {
+                    StandardReference::SetPoint(SetPoint(target_m))
+                };
+                c.set_reference(reference);
+                self.status.set_point_m = target_m;
+                Ok(())
+            }
+            Command::Track(square) => {
+                if c.phri_enabled() {
+                    return Err(Refusal::PhriOn {
+                        command: "tracking",
+                    });
+                }
+                self.limits.track(square.radius_m(), square.period_s())?;
+                c.set_reference(StandardReference::ConcaveSquare(square));
+                Ok(())
+            }
+            Command::LearnOn => {
+                c.learner_mut().set_enabled(true);
+                Ok(())
+            }
+            Command::LearnOff => {
+                c.learner_mut().set_enabled(false);
+                Ok(())
+            }
+            Command::LearnReset => {
+                c.learner_mut().reset();
+                Ok(())
+            }
+            Command::LearnLoad(u_n) => {
+                self.limits.learned_force(&u_n, c.config().git.bound_n())?;
+                c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
+            }
+            Command::SetGains(change) => {
+                let (gains, git) = merged(c.config(), &change, &self.limits)?;
+                // The learning parameters can still be refused (T_it); the gains cannot.
+                c.set_git_config(git).map_err(invalid)?;
+                c.set_gains(gains);
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The running gains with the change applied, checked against the limits. The learning
+/// bound and compensation are the running ones: a gain change never touches them.
+fn merged(
+    running: &ControllerConfig,
+    change: &GainsChange,
+    limits: &CommandLimits,
+) -> Result<(ImpedanceGains, GitConfig), Refusal> {
+    let g = &running.gains;
+    let git = &running.git;
+    let km = change.stiffness_n_per_m.unwrap_or(g.stiffness_n_per_m().x);
+    let dm = change.damping_n_s_per_m.unwrap_or(g.damping_n_s_per_m().x);
+    limits.gains(km, dm)?;
+    let gains = ImpedanceGains::isotropic(km, dm).map_err(invalid)?;
+    let new_git = GitConfig::new(
+        change.gamma.unwrap_or(git.gamma()),
+        change.eta.unwrap_or(git.eta()),
+        change.t_it_s.unwrap_or(git.t_it_s()),
+    )
+    .and_then(|n| n.with_bound_n(git.bound_n()))
+    .map_err(invalid)?
+    .with_compensation(git.compensation());
+    Ok((gains, new_git))
+}
+
+fn invalid(e: ControlError) -> Refusal {
+    match e {
+        ControlError::Invalid(v) => Refusal::Invalid(v),
+        // Not reached by the commands above (they check targets on the service side);
+        // kept total so no input can panic here.
+        _ => Refusal::Invalid(InvalidValue::OutOfRange {
+            name: "command",
+            value: f64::NAN,
+            reason: "was refused by the controller",
+        }),
+    }
+}
+
+fn plant_flags(sample: &PlantSample) -> u32 {
+    let f = &sample.flags;
+    let mut bits = 0;
+    if f.simulated {
+        bits |= status_flags::PLANT_SIMULATED;
+    }
+    if f.watchdog_tripped {
+        bits |= status_flags::PLANT_WATCHDOG_TRIPPED;
+    }
+    if f.dac_saturated {
+        bits |= status_flags::PLANT_DAC_SATURATED;
+    }
+    bits
+}

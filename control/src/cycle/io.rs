@@ -1,0 +1,106 @@
+//! What one control cycle takes in and gives out.
+
+use super::command::{Command, Refusal};
+use super::mode::Mode;
+use nalgebra::Vector3;
+
+/// The joint angles as the plant reported them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reading {
+    /// Encoder counts, turned into angles by the adopted calibration.
+    Counts([i64; 3]),
+    /// Exact angles and, optionally, velocities (an ideal simulated sensor).
+    Angles {
+        q_rad: Vector3<f64>,
+        qd_rad_per_s: Option<Vector3<f64>>,
+    },
+}
+
+/// What the plant says about itself in each sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PlantFlags {
+    /// It advances only on the command answering its sample.
+    pub lockstep: bool,
+    pub simulated: bool,
+    /// No command reached it within its watchdog time: its outputs are at zero.
+    pub watchdog_tripped: bool,
+    /// It clipped the last command at the DAC's full scale.
+    pub dac_saturated: bool,
+}
+
+/// One encoder sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSample {
+    /// Counts up by one per sample from 1; a smaller one is a new plant.
+    pub seq: u64,
+    /// The plant's own clock, for the period check.
+    pub plant_time_ns: u64,
+    pub reading: Reading,
+    pub flags: PlantFlags,
+    /// The calibration the counts are in (`Calibration::fingerprint`).
+    pub calibration_id: u64,
+    /// The seq answered by the last command the plant applied, and how long from that
+    /// sample to applying it (the loop's sensor-to-actuator time), ns.
+    pub applied_command_seq: u64,
+    pub command_latency_ns: i64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleInput {
+    /// CLOCK_MONOTONIC of this cycle (the lab: simulated time).
+    pub now_ns: i64,
+    /// None: no new sample arrived this cycle.
+    pub sample: Option<PlantSample>,
+    pub command: Option<Command>,
+    /// The process is stopping: ramp out and finish.
+    pub stop: bool,
+}
+
+/// A command for the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    /// The sample this answers.
+    pub answers_seq: u64,
+    pub dac_codes: [i32; 3],
+    /// The torque commanded, after the safety saturations and the ramp and before the
+    /// DAC's quantisation, N m (what an ideal actuator would apply).
+    pub tau_nm: Vector3<f64>,
+    /// The last command: the loop ends after sending it.
+    pub last: bool,
+}
+
+/// One cycle as it happened: the telemetry record.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Record {
+    /// Cycles so far, this one included; stale cycles count.
+    pub cycle: u64,
+    pub time_ns: i64,
+    pub mode: u32,
+    pub fault_bits: u32,
+    /// `status_flags::*` (the cycle's own; a daemon adds SCHED_FIFO).
+    pub flags: u32,
+    pub q_rad: Vector3<f64>,
+    pub x_m: Vector3<f64>,
+    pub x_d_m: Vector3<f64>,
+    /// What the amplifiers are told: the torque after DAC quantisation.
+    pub tau_nm: Vector3<f64>,
+    pub learned_force_n: Vector3<f64>,
+    pub payload_estimate_kg: f64,
+    /// Reported in this cycle's sample for the previous command (0: no new report).
+    pub sensor_to_actuator_ns: i64,
+    /// Control steps so far; unlike `cycle`, stale cycles do not count.
+    pub control_step: u64,
+    pub stale: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleOutput {
+    /// What to send the plant this cycle (None: nothing).
+    pub actuation: Option<Actuation>,
+    /// The answer to this cycle's command.
+    pub reply: Option<Result<(), Refusal>>,
+    pub record: Record,
+    pub mode: Mode,
+    /// The loop has ended: nothing more to send.
+    pub finished: bool,
+}

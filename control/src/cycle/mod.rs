@@ -1,0 +1,16 @@
+//! The control cycle around the Git-impedance step: modes, faults, the ramp, the stale,
+//! restart, period and clock checks, the safety monitor and the limits on commands. Pure:
+//! the time is an input, nothing is read, nothing allocates.
+
+mod command;
+mod control_cycle;
+mod io;
+mod limits;
+mod mode;
+pub mod plant_period;
+
+pub use command::{Command, GainsChange, Refusal};
+pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus};
+pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
+pub use limits::CommandLimits;
+pub use mode::{Fault, Mode, fault_bits, status_flags};

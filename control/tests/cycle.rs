@@ -1,0 +1,287 @@
+//! The control cycle's transitions, with numbers: what each input does to the mode, the
+//! torque and the replies.
+
+use nalgebra::Vector3;
+use steady_control::cycle::*;
+use steady_control::safety::SafetyLimits;
+use steady_control::{ControllerConfig, SetPoint, StandardReference};
+use steady_model::{Calibration, PhantomModel};
+
+const PERIOD_NS: i64 = 1_000_000;
+const TIMEOUT_NS: i64 = 40_000_000;
+
+fn config(lockstep: bool) -> CycleConfig {
+    CycleConfig {
+        controller: ControllerConfig::table_i_simulation(0.001).unwrap(),
+        model: PhantomModel::default(),
+        reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
+        calibration: Calibration::default(),
+        calibration_id: 7,
+        stale_timeout_ns: TIMEOUT_NS,
+        ramp_cycles: 200,
+        safety: SafetyLimits::default(),
+        limits: CommandLimits::default(),
+        lockstep,
+    }
+}
+
+struct Rig {
+    cycle: ControlCycle,
+    seq: u64,
+    k: i64,
+}
+
+impl Rig {
+    fn new(lockstep: bool) -> Self {
+        Self {
+            cycle: ControlCycle::new(config(lockstep)).unwrap(),
+            seq: 0,
+            k: 0,
+        }
+    }
+
+    fn sample(&mut self) -> PlantSample {
+        self.seq += 1;
+        PlantSample {
+            seq: self.seq,
+            plant_time_ns: self.seq * PERIOD_NS as u64,
+            reading: Reading::Counts([0; 3]),
+            flags: PlantFlags {
+                lockstep: true,
+                ..PlantFlags::default()
+            },
+            calibration_id: 7,
+            applied_command_seq: 0,
+            command_latency_ns: 0,
+        }
+    }
+
+    fn step(&mut self, sample: Option<PlantSample>, command: Option<Command>) -> CycleOutput {
+        self.k += 1;
+        self.cycle.step(&CycleInput {
+            now_ns: self.k * PERIOD_NS,
+            sample,
+            command,
+            stop: false,
+        })
+    }
+
+    fn run(&mut self, cycles: usize) -> CycleOutput {
+        let mut last = None;
+        for _ in 0..cycles {
+            let s = self.sample();
+            last = Some(self.step(Some(s), None));
+        }
+        last.unwrap()
+    }
+
+    fn command(&mut self, c: Command) -> Option<Result<(), Refusal>> {
+        let s = self.sample();
+        self.step(Some(s), Some(c)).reply
+    }
+}
+
+#[test]
+fn the_first_sample_starts_the_loop_and_it_holds_after_the_start_up() {
+    let mut r = Rig::new(true);
+    assert_eq!(r.step(None, None).mode, Mode::Waiting);
+    assert_eq!(r.run(1).mode, Mode::Starting);
+    // t1 = 2 s of start-up interpolation.
+    assert_eq!(r.run(1990).mode, Mode::Starting);
+    assert_eq!(r.run(20).mode, Mode::Holding);
+}
+
+#[test]
+fn silence_holds_the_torque_then_latches_the_stale_fault_at_the_timeout() {
+    let mut r = Rig::new(true);
+    let running = r.run(3000);
+    let tau = running.record.tau_nm;
+    // 39 silent cycles: 39 ms since the last sample, under the 40 ms timeout.
+    for _ in 0..39 {
+        let o = r.step(None, None);
+        assert_ne!(o.mode, Mode::Fault);
+        assert!(o.record.stale);
+        assert_eq!(o.record.tau_nm, tau, "a held cycle keeps the torque");
+    }
+    let o = r.step(None, None);
+    assert_eq!(o.mode, Mode::Fault);
+    assert_eq!(o.record.fault_bits, fault_bits::STALE_SAMPLES);
+    let Some(Fault::Stale { silent_ns, .. }) = r.cycle.status().fault else {
+        panic!("{:?}", r.cycle.status().fault)
+    };
+    assert_eq!(silent_ns, TIMEOUT_NS);
+}
+
+#[test]
+fn a_fault_ramps_the_torque_out_linearly_and_refuses_everything_but_a_reset() {
+    let mut r = Rig::new(true);
+    r.run(3000);
+    let good = r.run(1).actuation.unwrap().tau_nm;
+    // A new plant process: its seq starts again.
+    r.seq = 0;
+    let o = r.run(1);
+    assert_eq!(o.mode, Mode::Fault);
+    assert_eq!(o.record.fault_bits, fault_bits::PLANT_RESTARTED);
+    assert!((o.actuation.unwrap().tau_nm - good * (1.0 - 1.0 / 200.0)).norm() < 1e-12);
+    let o = r.run(99);
+    assert!((o.actuation.unwrap().tau_nm - good * 0.5).norm() < 1e-12);
+    assert_eq!(r.command(Command::PhriOn), Some(Err(Refusal::FaultLatched)));
+    let o = r.run(99);
+    assert_eq!(o.actuation.unwrap().tau_nm, Vector3::zeros());
+    assert_eq!(o.actuation.unwrap().dac_codes, [0; 3]);
+    assert_eq!(r.command(Command::ResetFault), Some(Ok(())));
+    assert_eq!(r.cycle.status().mode, Mode::Starting);
+    assert_eq!(r.cycle.status().fault_bits, 0);
+    assert_eq!(r.command(Command::ResetFault), Some(Err(Refusal::NoFault)));
+}
+
+#[test]
+fn a_plant_on_the_other_clock_faults_on_its_first_sample() {
+    let mut r = Rig::new(false);
+    let o = r.run(1);
+    assert_eq!(o.mode, Mode::Fault);
+    assert_eq!(o.record.fault_bits, fault_bits::PLANT_PERIOD);
+    assert_eq!(
+        r.cycle.status().fault,
+        Some(Fault::PlantClock {
+            plant_lockstep: true
+        })
+    );
+}
+
+#[test]
+fn samples_in_another_calibration_are_not_read() {
+    let mut r = Rig::new(true);
+    let mut s = r.sample();
+    s.calibration_id = 8;
+    // Before a plant is adopted: ignored, the loop keeps waiting.
+    let o = r.step(Some(s), None);
+    assert_eq!(o.mode, Mode::Waiting);
+    assert!(o.actuation.is_none());
+    r.run(100);
+    // While driving: a fault.
+    let mut s = r.sample();
+    s.calibration_id = 8;
+    let o = r.step(Some(s), None);
+    assert_eq!(o.record.fault_bits, fault_bits::CALIBRATION);
+    assert_eq!(r.cycle.status().foreign_samples, 2);
+    // A calibration is taken only while the arm is not driven.
+    assert!(r.cycle.offer_calibration(8, Calibration::default()));
+    assert_eq!(r.cycle.calibration().1, 8);
+}
+
+#[test]
+fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limits() {
+    let mut r = Rig::new(true);
+    r.run(10);
+    let change = |km: Option<f64>, eta: Option<f64>| {
+        Command::SetGains(GainsChange {
+            stiffness_n_per_m: km,
+            eta,
+            ..GainsChange::default()
+        })
+    };
+    assert_eq!(r.command(change(Some(100.0), None)), Some(Ok(())));
+    let cfg = *r.cycle.controller().config();
+    assert_eq!(cfg.gains.stiffness_n_per_m().x, 100.0);
+    assert_eq!(cfg.gains.damping_n_s_per_m().x, 12.40, "damping unchanged");
+    assert_eq!(cfg.git.eta(), 0.001, "eta unchanged");
+    let refused = r.command(change(Some(501.0), None)).unwrap().unwrap_err();
+    assert_eq!(
+        refused.to_string(),
+        "stiffness_n_per_m = 501 is above its limit limits.max_stiffness_n_per_m = 500"
+    );
+    assert_eq!(
+        r.cycle.controller().config().gains.stiffness_n_per_m().x,
+        100.0
+    );
+}
+
+#[test]
+fn a_learned_force_larger_than_the_learning_bound_is_refused() {
+    let mut cfg = config(true);
+    cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
+    let mut r = Rig {
+        cycle: ControlCycle::new(cfg).unwrap(),
+        seq: 0,
+        k: 0,
+    };
+    r.run(10);
+    // Learning off, so u stays what was loaded.
+    assert_eq!(r.command(Command::LearnOff), Some(Ok(())));
+    let load = |y: f64| Command::LearnLoad(Vector3::new(0.0, y, 0.0));
+    assert_eq!(r.command(load(1.9)), Some(Ok(())));
+    let e = r.command(load(2.1)).unwrap().unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "|learned_force_n| = 2.1 is above its limit learning.bound_n = 2"
+    );
+    assert!((r.cycle.controller().learned_force_n().y - 1.9).abs() < 1e-12);
+}
+
+#[test]
+fn moving_the_set_point_is_refused_while_phri_is_on() {
+    let mut r = Rig::new(true);
+    r.run(10);
+    assert_eq!(r.command(Command::PhriOn), Some(Ok(())));
+    assert_eq!(r.run(1).mode, Mode::Interaction);
+    let e = r.command(Command::SetPoint {
+        target_m: Vector3::new(0.02, 0.02, 0.0),
+        over_s: 0.0,
+    });
+    assert_eq!(
+        e,
+        Some(Err(Refusal::PhriOn {
+            command: "moving the set-point"
+        }))
+    );
+    assert_eq!(r.command(Command::PhriOff), Some(Ok(())));
+    assert_eq!(
+        r.command(Command::PhriOff),
+        Some(Err(Refusal::PhriAlreadyOff))
+    );
+}
+
+#[test]
+fn a_stop_ramps_out_and_ends_on_a_last_zero_command() {
+    let mut r = Rig::new(true);
+    r.run(3000);
+    let mut finished_at = None;
+    for i in 0..300 {
+        let s = r.sample();
+        r.k += 1;
+        let o = r.cycle.step(&CycleInput {
+            now_ns: r.k * PERIOD_NS,
+            sample: Some(s),
+            command: None,
+            stop: true,
+        });
+        assert_eq!(o.mode, Mode::ShuttingDown);
+        if o.finished {
+            let a = o.actuation.unwrap();
+            assert!(a.last);
+            assert_eq!(a.dac_codes, [0; 3]);
+            finished_at = Some(i);
+            break;
+        }
+    }
+    // 200 cycles of ramp: the 200th sends zero.
+    assert_eq!(finished_at, Some(199));
+}
+
+#[test]
+fn a_lockstep_loop_resends_its_last_command_on_a_missed_sample() {
+    let mut r = Rig::new(true);
+    let sent = r.run(5).actuation.unwrap();
+    let o = r.step(None, None);
+    assert_eq!(o.actuation.unwrap().answers_seq, sent.answers_seq);
+    assert_eq!(o.actuation.unwrap().dac_codes, sent.dac_codes);
+    let mut free = Rig::new(false);
+    let mut s = free.sample();
+    s.flags.lockstep = false;
+    free.step(Some(s), None);
+    assert!(
+        free.step(None, None).actuation.is_none(),
+        "a free loop sends nothing"
+    );
+}

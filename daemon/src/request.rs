@@ -1,0 +1,99 @@
+//! A client's request turned into a command for the cycle, on the service thread (which
+//! may allocate for its messages): decoded by the one protocol definition, set-points and
+//! squares checked against the arm's reach. Ranges against `[limits]` and everything that
+//! depends on the mode are the cycle's to check.
+
+use nalgebra::Vector3;
+use steady_control::cycle::{Command, GainsChange};
+use steady_control::{ConcaveSquare, Reference};
+use steady_ipc::{DaemonRequest, DecodeError, Request, result_code};
+use steady_model::PhantomModel;
+
+/// Why a request was refused before reaching the cycle.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{reason}")]
+pub struct Refused {
+    /// `steady_ipc::result_code::*`.
+    pub code: u32,
+    pub reason: String,
+}
+
+impl From<DecodeError> for Refused {
+    fn from(e: DecodeError) -> Self {
+        let code = match e {
+            DecodeError::Protocol { .. } => result_code::PROTOCOL,
+            _ => result_code::MALFORMED,
+        };
+        Self {
+            code,
+            reason: e.to_string(),
+        }
+    }
+}
+
+fn workspace(reason: impl std::fmt::Display) -> Refused {
+    Refused {
+        code: result_code::WORKSPACE,
+        reason: reason.to_string(),
+    }
+}
+
+/// Points of the square checked for reach: its corners and edges' midpoints.
+const SQUARE_CHECKS: usize = 16;
+
+pub fn command(r: &DaemonRequest, model: &PhantomModel) -> Result<Command, Refused> {
+    let reach = |x: &Vector3<f64>| {
+        steady_control::workspace::check_set_point(model, x)
+            .map(|_| ())
+            .map_err(workspace)
+    };
+    Ok(match Request::decode(r)? {
+        Request::Status => Command::Status,
+        Request::PhriOn => Command::PhriOn,
+        Request::PhriOff => Command::PhriOff,
+        Request::Hold => Command::Hold,
+        Request::SetPoint { target_m, over_s } => {
+            let target_m = Vector3::from(target_m);
+            reach(&target_m)?;
+            Command::SetPoint {
+                target_m,
+                over_s: over_s.unwrap_or(0.0),
+            }
+        }
+        Request::Track { radius_m, period_s } => {
+            let square =
+                ConcaveSquare::new(radius_m, period_s, Vector3::zeros()).map_err(|e| Refused {
+                    code: result_code::OUT_OF_RANGE,
+                    reason: e.to_string(),
+                })?;
+            for k in 0..SQUARE_CHECKS {
+                reach(
+                    &square
+                        .sample(period_s * k as f64 / SQUARE_CHECKS as f64)
+                        .x_m,
+                )?;
+            }
+            Command::Track(square)
+        }
+        Request::LearnOn => Command::LearnOn,
+        Request::LearnOff => Command::LearnOff,
+        Request::LearnReset => Command::LearnReset,
+        Request::LearnLoad { learned_force_n } => {
+            Command::LearnLoad(Vector3::from(learned_force_n))
+        }
+        Request::SetGains {
+            stiffness_n_per_m,
+            damping_n_s_per_m,
+            eta,
+            gamma,
+            t_it_s,
+        } => Command::SetGains(GainsChange {
+            stiffness_n_per_m,
+            damping_n_s_per_m,
+            eta,
+            gamma,
+            t_it_s,
+        }),
+        Request::ResetFault => Command::ResetFault,
+    })
+}

@@ -1,0 +1,198 @@
+//! Not a figure of the paper: a live session as steadyd runs it, through the same control
+//! cycle (modes, faults, the ramp, the safety monitor at the daemon's limits, encoder counts
+//! and DAC codes), faster than real time. Learn a tool, guide it by hand with pHRI on, lose
+//! the plant process, reset, and hold again.
+
+use super::fmt::mm;
+use super::{Done, Job, Section};
+use crate::output::series_t;
+use crate::plot::{Figure, Panel};
+use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
+use nalgebra::Vector3;
+use steady_control::cycle::{Mode, fault_bits};
+use steady_control::safety::SafetyLimits;
+
+const PAYLOAD_KG: f64 = 0.05;
+const ATTACH_S: f64 = 2.0;
+const PHRI_S: (f64, f64) = (5.0, 8.0);
+const GUIDE_TARGET_M: [f64; 3] = [0.03, 0.03, 0.0];
+/// The plant process dies at 10 s and a new one starts 60 ms later.
+const OUTAGE_S: (f64, f64) = (10.0, 10.06);
+const RESET_S: f64 = 10.1;
+const END_S: f64 = 15.0;
+/// steadyd's general timing profile and ramp.
+const STALE_TIMEOUT_S: f64 = 0.040;
+const RAMP_S: f64 = 0.2;
+
+pub fn jobs() -> Vec<Job> {
+    let scenario = Scenario {
+        duration_s: END_S,
+        payload_events: vec![(ATTACH_S, PAYLOAD_KG)],
+        encoder: true,
+        safety: SafetyLimits::default(),
+        phri_windows: vec![PHRI_S],
+        hands: vec![Hand {
+            start_s: PHRI_S.0 + 0.5,
+            duration_s: 1.5,
+            action: HandAction::Guide {
+                target_m: Vector3::from(GUIDE_TARGET_M),
+                stiffness_n_per_m: 40.0,
+                damping_n_s_per_m: 2.0,
+            },
+        }],
+        outages: vec![OUTAGE_S],
+        resets_s: vec![RESET_S],
+        ..Scenario::default()
+    };
+    vec![Job {
+        name: "session",
+        title: "a live session through steadyd's control cycle: learn, pHRI, plant crash, reset",
+        runs: vec![("session".into(), scenario)],
+        finish: finish_session,
+    }]
+}
+
+fn finish_session(done: &[Done]) -> (Figure, Section) {
+    let s = &done[0].result.samples;
+    let at = |t: f64| &s[((t / PERIOD_S).round() as usize).min(s.len() - 1)];
+    let mg = PAYLOAD_KG * 9.81;
+    let fault = s.iter().find(|x| x.mode == Mode::Fault);
+    let fault_t = fault.map_or(f64::NAN, |x| x.t_s);
+    let stale = fault.is_some_and(|x| x.fault_bits & fault_bits::STALE_SAMPLES != 0);
+    // The ramp runs from the fault to the reset: the torque sent then is that fraction of
+    // the last good one.
+    let ramp_left = at(RESET_S - PERIOD_S).tau_nm.norm() / at(OUTAGE_S.0 - PERIOD_S).tau_nm.norm();
+    let ramp_expected = 1.0 - (RESET_S - PERIOD_S - fault_t) / RAMP_S;
+    let learned_before = at(OUTAGE_S.0 - 0.01).u_n.norm();
+    let learned_end = at(END_S).u_n.norm();
+    let moved = (at(PHRI_S.1 - 0.1).x_m - at(PHRI_S.0).x_m).norm();
+    let recovered = s
+        .iter()
+        .skip_while(|x| x.t_s < RESET_S)
+        .find(|x| x.mode == Mode::Holding)
+        .map_or(f64::NAN, |x| x.t_s);
+    let end_error = at(END_S).error_m();
+    let sag = s
+        .iter()
+        .filter(|x| x.t_s >= OUTAGE_S.0 && x.t_s < RESET_S)
+        .map(|x| (x.x_m - at(OUTAGE_S.0 - 0.01).x_m).norm())
+        .fold(0.0, f64::max);
+    let rows = vec![
+        vec![
+            "learned weight before the crash".into(),
+            format!(
+                "{:.3} N ({:.1} % of m g)",
+                learned_before,
+                learned_before / mg * 100.0
+            ),
+        ],
+        vec![
+            "tool moved by hand, pHRI on".into(),
+            format!("{} mm", mm(moved)),
+        ],
+        vec![
+            "stale fault latched".into(),
+            format!(
+                "{:.3} s ({:.0} ms after the plant died)",
+                fault_t,
+                (fault_t - OUTAGE_S.0) * 1e3
+            ),
+        ],
+        vec![
+            "torque at the reset, of the last good".into(),
+            format!(
+                "{:.1} % (the {:.0} ms ramp: {:.1} %)",
+                ramp_left * 100.0,
+                RAMP_S * 1e3,
+                ramp_expected * 100.0
+            ),
+        ],
+        vec![
+            "largest sag while unpowered".into(),
+            format!("{} mm", mm(sag)),
+        ],
+        vec![
+            "holding again after the reset".into(),
+            format!("{recovered:.3} s"),
+        ],
+        vec![
+            "hold error at the end".into(),
+            format!("{} mm", mm(end_error)),
+        ],
+        vec![
+            "learned weight at the end".into(),
+            format!(
+                "{:.3} N ({:.1} % of m g)",
+                learned_end,
+                learned_end / mg * 100.0
+            ),
+        ],
+    ];
+    let fault_delay = fault_t - OUTAGE_S.0;
+    let ok = (learned_before / mg - 1.0).abs() < 0.02
+        && moved > 0.01
+        && stale
+        && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay)
+        && (ramp_left - ramp_expected).abs() < 0.05
+        && recovered.is_finite()
+        && end_error < 0.5e-3
+        && (learned_end / mg - 1.0).abs() < 0.02;
+    let verdict = format!(
+        "Git learns the {:.0} g tool within 2 %; with pHRI on the hand moves it {} mm; {:.0} ms after the plant process dies the stale fault latches (the general profile's {:.0} ms) and the torque ramps down over {:.0} ms (at the reset {:.0} % was left); a reset brings the tool back with the start-up interpolation, holding again at {:.2} s with {} mm of error at the end and the learned weight kept.",
+        PAYLOAD_KG * 1e3,
+        mm(moved),
+        fault_delay * 1e3,
+        STALE_TIMEOUT_S * 1e3,
+        RAMP_S * 1e3,
+        ramp_left * 100.0,
+        recovered,
+        mm(end_error)
+    );
+    let panels = vec![
+        Panel {
+            title: "(a) position".into(),
+            x_label: "t [s]".into(),
+            y_label: "position [m]".into(),
+            series: (0..3)
+                .map(|i| series_t(s, ["x", "y", "z"][i], i, false, move |x| x.x_m[i]))
+                .collect(),
+            ..Panel::default()
+        },
+        Panel {
+            title: "(b) torque sent (after DAC quantisation)".into(),
+            x_label: "t [s]".into(),
+            y_label: "tau [N m]".into(),
+            series: (0..3)
+                .map(|j| series_t(s, &format!("tau_{}", j + 1), j, false, move |x| x.tau_nm[j]))
+                .collect(),
+            ..Panel::default()
+        },
+        Panel {
+            title: "(c) learned force |u|".into(),
+            x_label: "t [s]".into(),
+            y_label: "|u| [N]".into(),
+            series: vec![series_t(s, "|u|", 0, false, |x| x.u_n.norm())],
+            ..Panel::default()
+        },
+        Panel {
+            title: "(d) mode (0 waiting, 1 starting, 2 holding, 4 interaction, 5 fault)".into(),
+            x_label: "t [s]".into(),
+            y_label: "mode".into(),
+            series: vec![series_t(s, "mode", 3, false, |x| x.mode as u32 as f64)],
+            ..Panel::default()
+        },
+    ];
+    (
+        Figure {
+            title: "A live session through steadyd's control cycle".into(),
+            cols: 2,
+            panels,
+        },
+        Section {
+            header: vec!["event", "value"],
+            rows,
+            shows_paper_behaviour: ok,
+            verdict,
+        },
+    )
+}
