@@ -86,10 +86,17 @@ proptest! {
             ctrl.set_git_config(git).unwrap();
         }
         let before = *ctrl.learned_force_n();
-        if ctrl.learner_mut().set_learned_force_n(Vector3::new(ux, 0.0, 0.0)).is_err() {
-            prop_assert_eq!(*ctrl.learned_force_n(), before, "a refused load changes nothing");
-        } else {
-            prop_assert!(ux.is_finite());
+        let bound_n = ctrl.config().git.bound_n();
+        let within = ux.is_finite() && bound_n.is_none_or(|b| ux.abs() <= b);
+        match ctrl.learner_mut().set_learned_force_n(Vector3::new(ux, 0.0, 0.0)) {
+            Err(_) => {
+                prop_assert!(!within, "{ux} within bound {bound_n:?} refused");
+                prop_assert_eq!(*ctrl.learned_force_n(), before, "a refused load changes nothing");
+            }
+            Ok(()) => {
+                prop_assert!(within, "{ux} past bound {bound_n:?} accepted");
+                prop_assert_eq!(ctrl.learned_force_n().x, ux);
+            }
         }
     }
 }

@@ -1,12 +1,12 @@
 //! steadyd's configuration: TOML, every field optional, Table I's simulation column by
 //! default. See daemon/config/steadyd.toml for a documented example.
 
+use crate::error::ConfigError;
 use nalgebra::Vector3;
 use serde::Deserialize;
 use steady_control::cycle::CommandLimits;
 use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
-use steady_model::validate::positive;
 use steady_model::{Calibration, DacSpec, JointCalibration, TorqueLimits};
 
 #[derive(Debug, Clone, Deserialize)]
@@ -73,39 +73,33 @@ pub struct Timing {
 }
 
 impl TimingConfig {
-    pub fn resolve(&self, period_ms: f64) -> Result<Timing, String> {
-        let profile: steady_rt::TimingProfile =
-            self.profile.parse().map_err(|e| format!("[timing] {e}"))?;
+    pub fn resolve(&self, period_ms: f64) -> Result<Timing, ConfigError> {
+        let profile: steady_rt::TimingProfile = self.profile.parse()?;
         let stale_timeout_ms = steady_rt::profile::check_stale_timeout_ms(
+            "stale_timeout_ms",
             self.stale_timeout_ms.unwrap_or(profile.stale_timeout_ms()),
             period_ms,
-        )
-        .map_err(|e| format!("[timing] {e}"))?;
+        )?;
         let phase_offset_ns = match self.sync.as_str() {
             "event" => None,
             "phase" => {
                 let us = self.phase_offset_us;
                 if !(0.0..period_ms * 1000.0).contains(&us) {
-                    return Err(format!(
-                        "[timing] phase_offset_us = {us} is out of range: 0 to one period ({} us)",
-                        period_ms * 1000.0
-                    ));
+                    return Err(ConfigError::PhaseOffset {
+                        value: us,
+                        period_us: period_ms * 1000.0,
+                    });
                 }
                 Some((us * 1000.0).round() as i64)
             }
-            other => {
-                return Err(format!(
-                    "[timing] sync = '{other}' is not known: event or phase"
-                ));
-            }
+            other => return Err(ConfigError::Sync(other.to_string())),
         };
         let cpu_dma_latency_us = if self.hold_cpu_dma_latency {
             if self.cpu_dma_latency_us > steady_rt::pm_qos::MAX_LATENCY_US {
-                return Err(format!(
-                    "[timing] cpu_dma_latency_us = {} is out of range: 0 to {}",
-                    self.cpu_dma_latency_us,
-                    steady_rt::pm_qos::MAX_LATENCY_US
-                ));
+                return Err(ConfigError::DmaLatency {
+                    value: self.cpu_dma_latency_us,
+                    max: steady_rt::pm_qos::MAX_LATENCY_US,
+                });
             }
             Some(self.cpu_dma_latency_us)
         } else {
@@ -154,7 +148,7 @@ impl Default for SafetyConfig {
 }
 
 impl SafetyConfig {
-    pub fn limits(&self) -> Result<SafetyLimits, String> {
+    pub fn limits(&self) -> Result<SafetyLimits, ConfigError> {
         let l = SafetyLimits {
             torque: TorqueLimits {
                 continuous_nm: self.continuous_torque_nm.into(),
@@ -168,7 +162,7 @@ impl SafetyConfig {
             learned_force_max_n: self.learned_force_max_n,
             torque_rate_max_nm_per_s: self.torque_rate_max_nm_per_s,
         };
-        l.validate().map_err(|e| format!("[safety] {e}"))?;
+        l.validate().map_err(ConfigError::value("safety"))?;
         Ok(l)
     }
 }
@@ -205,7 +199,7 @@ impl Default for CalibrationConfig {
 }
 
 impl CalibrationConfig {
-    pub fn calibration(&self) -> Result<Calibration, String> {
+    pub fn calibration(&self) -> Result<Calibration, ConfigError> {
         let c = Calibration {
             joints: std::array::from_fn(|i| JointCalibration {
                 counts_per_motor_rev: self.counts_per_motor_rev[i],
@@ -220,7 +214,10 @@ impl CalibrationConfig {
                 amplifier_a_per_v: self.amplifier_a_per_v,
             },
         };
-        c.validate().map_err(|e| e.to_string())?;
+        c.validate().map_err(|e| ConfigError::Parse {
+            path: "[calibration]".into(),
+            reason: e.to_string(),
+        })?;
         Ok(c)
     }
 }
@@ -282,10 +279,16 @@ impl Default for Learning {
 }
 
 impl Config {
-    pub fn load(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.message()))
+    pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let shown = || path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            path: shown(),
+            reason: e.to_string(),
+        })?;
+        toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            path: shown(),
+            reason: e.message().to_string(),
+        })
     }
 
     pub fn period_s(&self) -> f64 {
@@ -293,46 +296,40 @@ impl Config {
     }
 
     /// The controller's configuration, validated; the error names the value.
-    pub fn controller(&self) -> Result<ControllerConfig, String> {
+    pub fn controller(&self) -> Result<ControllerConfig, ConfigError> {
         let period_s = self.period_s();
-        positive("period_s", period_s).map_err(|e| e.to_string())?;
         if !(100..=100_000).contains(&self.period_us) {
-            return Err(format!(
-                "period_us = {} is out of range: 100 to 100000",
-                self.period_us
-            ));
+            return Err(ConfigError::Period(self.period_us));
         }
         if self.telemetry_every == 0 {
-            return Err("telemetry_every must be at least 1".into());
+            return Err(ConfigError::TelemetryEvery);
         }
         self.timing.resolve(period_s * 1e3)?;
         let gains =
-            ImpedanceGains::isotropic(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
-                .map_err(|e| e.to_string())?;
+            ImpedanceGains::isotropic(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)?;
         let l = &self.learning;
-        let git = GitConfig::new(l.gamma, l.eta, l.t_it_s)
-            .and_then(|g| g.with_bound_n(l.bound_n))
-            .map_err(|e| e.to_string())?;
+        let git =
+            GitConfig::new(l.gamma, l.eta, l.t_it_s).and_then(|g| g.with_bound_n(l.bound_n))?;
         let config = ControllerConfig {
             period_s,
             gains,
             git,
             startup_s: self.startup_s,
-            ..ControllerConfig::table_i_simulation(period_s).map_err(|e| e.to_string())?
+            ..ControllerConfig::table_i_simulation(period_s)?
         };
-        config.validate().map_err(|e| e.to_string())?;
+        config.validate()?;
         steady_control::workspace::check_set_point(
             &steady_model::PhantomModel::default(),
             &Vector3::from(self.set_point_m),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(ConfigError::SetPoint)?;
         self.limits
             .validate()
-            .map_err(|e| format!("[limits] {e}"))?;
+            .map_err(ConfigError::value("limits"))?;
         // What the daemon starts with must be what a client would be allowed to set.
         self.limits
             .gains(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
-            .map_err(|e| format!("[gains] {e}"))?;
+            .map_err(ConfigError::value("gains"))?;
         self.calibration.calibration()?;
         self.safety.limits()?;
         Ok(config)

@@ -6,6 +6,8 @@ pub mod alloc_count;
 pub mod blackbox;
 pub mod command;
 pub mod config;
+pub mod error;
+pub mod launch;
 pub mod request;
 pub mod rt;
 pub mod sample_source;

@@ -173,8 +173,7 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
         (None, Clock::Lockstep) => steady_rt::TimingProfile::LOCKSTEP_TIMEOUT_MS,
         (None, Clock::Free) => a.timing_profile.stale_timeout_ms(),
     };
-    steady_rt::profile::check_stale_timeout_ms(watchdog_ms, 1.0)
-        .map_err(|e| e.replace("stale_timeout_ms", "--watchdog-ms"))?;
+    steady_rt::profile::check_stale_timeout_ms("--watchdog-ms", watchdog_ms, 1.0)?;
     if a.cpu_dma_latency_us > steady_rt::pm_qos::MAX_LATENCY_US {
         return Err(format!(
             "--cpu-dma-latency-us {} is out of range: 0 to {}",

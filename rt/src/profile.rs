@@ -60,13 +60,28 @@ impl FromStr for TimingProfile {
 
 /// A stale timeout in ms, checked: at least one period, at most 1 s (past that a dead
 /// peer goes unnoticed while the arm falls).
-pub fn check_stale_timeout_ms(timeout_ms: f64, period_ms: f64) -> Result<f64, String> {
+/// `setting` names it in the error (a config key or a flag).
+pub fn check_stale_timeout_ms(
+    setting: &'static str,
+    timeout_ms: f64,
+    period_ms: f64,
+) -> Result<f64, StaleTimeoutError> {
     if !timeout_ms.is_finite() || timeout_ms < period_ms || timeout_ms > 1000.0 {
-        return Err(format!(
-            "stale_timeout_ms = {timeout_ms} is out of range: one period ({period_ms} ms) to 1000 ms"
-        ));
+        return Err(StaleTimeoutError {
+            setting,
+            timeout_ms,
+            period_ms,
+        });
     }
     Ok(timeout_ms)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("{setting} = {timeout_ms} is out of range: one period ({period_ms} ms) to 1000 ms")]
+pub struct StaleTimeoutError {
+    pub setting: &'static str,
+    pub timeout_ms: f64,
+    pub period_ms: f64,
 }
 
 #[cfg(test)]
@@ -91,10 +106,13 @@ mod tests {
 
     #[test]
     fn a_timeout_is_refused_below_a_period_above_a_second_or_not_finite() {
-        assert_eq!(check_stale_timeout_ms(20.0, 1.0), Ok(20.0));
+        assert_eq!(
+            check_stale_timeout_ms("stale_timeout_ms", 20.0, 1.0),
+            Ok(20.0)
+        );
         for bad in [0.5, 1001.0, f64::NAN, f64::INFINITY] {
-            let e = check_stale_timeout_ms(bad, 1.0).unwrap_err();
-            assert!(e.contains("stale_timeout_ms"), "{e}");
+            let e = check_stale_timeout_ms("stale_timeout_ms", bad, 1.0).unwrap_err();
+            assert!(e.to_string().contains("stale_timeout_ms"), "{e}");
         }
     }
 }

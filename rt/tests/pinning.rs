@@ -10,11 +10,10 @@ fn current_cpu() -> i32 {
 
 #[test]
 fn a_thread_kept_off_a_core_can_still_pin_a_child_to_it() {
+    // steady runs on two cores at least (the plant and the RT thread each pin one): a
+    // machine with fewer cannot run it, nor this test.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if cores < 2 {
-        eprintln!("one core: nothing to keep off");
-        return;
-    }
+    assert!(cores >= 2, "{cores} core: steady needs two");
     std::thread::spawn(|| {
         assert!(keep_off_core(1));
         for _ in 0..100 {
@@ -31,6 +30,10 @@ fn a_thread_kept_off_a_core_can_still_pin_a_child_to_it() {
     })
     .join()
     .unwrap();
+}
+
+#[test]
+fn a_core_that_does_not_exist_is_refused() {
     // A core that does not exist is a refusal, never a crash (it comes from a user's flag).
     assert!(!pin_to_core(1000));
     assert!(!pin_to_core(100_000));

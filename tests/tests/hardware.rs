@@ -240,19 +240,21 @@ fn a_missing_library_or_board_is_one_clear_line() {
     );
     let err = run(&emulator(), "usb:whatever");
     assert!(err.contains("expected quanser:<type>:<id>"), "{err}");
-    // Comedi: the real comedilib where it is installed (.ci/run installs libcomedi0);
-    // either way a missing piece is one line naming it.
+    // Comedi through the real comedilib (.ci/run installs libcomedi0): a board that is
+    // not there is one line naming it.
+    comedilib();
     let err = run(&emulator(), "comedi:/dev/comedi-steady-test");
-    match steady_plant::hw::comedi::Comedilib::load() {
-        Ok(_) => assert!(
-            err.contains("comedi_open failed: /dev/comedi-steady-test: No such file or directory"),
-            "{err}"
-        ),
-        Err(e) => assert!(
-            err.contains("libcomedi0") && e.to_string().contains("libcomedi.so.0"),
-            "{err}"
-        ),
-    }
+    assert!(
+        err.contains("comedi_open failed: /dev/comedi-steady-test: No such file or directory"),
+        "{err}"
+    );
+}
+
+/// The real comedilib; these tests need it, and .ci/run installs it.
+fn comedilib() -> steady_plant::hw::comedi::Comedilib {
+    steady_plant::hw::comedi::Comedilib::load().unwrap_or_else(|e| {
+        panic!("{e}: install Debian's libcomedi0 (.ci/run does) to run the Comedi tests")
+    })
 }
 
 /// Volts to output codes go through comedilib's own comedi_from_phys: checked here on the
@@ -260,15 +262,8 @@ fn a_missing_library_or_board_is_one_clear_line() {
 /// floor((v - min) / (max - min) * maxdata + 0.5), clamped to 0..=maxdata.
 #[test]
 fn comedilib_converts_volts_to_codes() {
-    use steady_plant::hw::comedi::{ComediRange, Comedilib};
-    let lib = match Comedilib::load() {
-        Ok(lib) => lib,
-        // Not installed: that path is the one asserted in the test above.
-        Err(e) => {
-            assert!(e.to_string().contains("libcomedi0"), "{e}");
-            return;
-        }
-    };
+    use steady_plant::hw::comedi::ComediRange;
+    let lib = comedilib();
     let range = ComediRange {
         min: -10.0,
         max: 10.0,

@@ -1,0 +1,74 @@
+//! steadyd's errors: each names the value, the setting and the reason.
+
+use steady_control::ControlError;
+use steady_control::cycle::CycleError;
+use steady_model::validate::InvalidValue;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("{path}: {reason}")]
+    Parse { path: String, reason: String },
+    /// A value of a table, named with it.
+    #[error("[{table}] {source}")]
+    Value {
+        table: &'static str,
+        source: InvalidValue,
+    },
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    #[error("[timing] {0}")]
+    Profile(#[from] steady_rt::profile::UnknownProfile),
+    #[error("[timing] {0}")]
+    StaleTimeout(#[from] steady_rt::profile::StaleTimeoutError),
+    #[error("[timing] sync = '{0}' is not known: event or phase")]
+    Sync(String),
+    #[error("[timing] phase_offset_us = {value} is out of range: 0 to one period ({period_us} us)")]
+    PhaseOffset { value: f64, period_us: f64 },
+    #[error("[timing] cpu_dma_latency_us = {value} is out of range: 0 to {max}")]
+    DmaLatency { value: u32, max: u32 },
+    #[error("period_us = {0} is out of range: 100 to 100000")]
+    Period(u32),
+    #[error("telemetry_every = 0 must be at least 1")]
+    TelemetryEvery,
+    #[error("set_point_m: {0}")]
+    SetPoint(ControlError),
+}
+
+impl ConfigError {
+    pub fn value(table: &'static str) -> impl Fn(InvalidValue) -> Self {
+        move |source| Self::Value { table, source }
+    }
+}
+
+/// Why steadyd could not start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Cycle(#[from] CycleError),
+    #[error("core {0} does not exist on this machine")]
+    NoSuchCore(usize),
+    #[error("--no-pacing needs --clock lockstep: a free-running loop must keep its period")]
+    NoPacingWhileFree,
+    #[error("{0}")]
+    Prefix(#[from] steady_ipc::NameError),
+    /// Another steadyd on the prefix, or iceoryx2 refused its resources.
+    #[error("{0}")]
+    Ipc(String),
+    #[error("cannot install the signal handlers: {0}")]
+    Signals(std::io::Error),
+    #[error("cannot start the {thread} thread: {reason}")]
+    Thread {
+        thread: &'static str,
+        reason: String,
+    },
+    #[error("the {0} thread panicked")]
+    Panicked(&'static str),
+    #[error("the service thread ended before it was ready")]
+    ServiceNotReady,
+}

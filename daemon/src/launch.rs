@@ -1,0 +1,253 @@
+//! steadyd from its configuration to its exit: resolve and check everything, claim the
+//! prefix, lock memory and hold PM QoS, start the service thread, then the RT thread, and
+//! report how the run went. One line for each thing refused on the way.
+
+use crate::config::{Config, Timing};
+use crate::error::DaemonError;
+use crate::rt::{self, Queues, RtConfig, RtSummary};
+use crate::sample_source::Sync;
+use crate::service;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use steady_control::cycle::CycleConfig;
+use steady_control::{SetPoint, StandardReference};
+use steady_ipc::ServiceNames;
+use steady_model::PhantomModel;
+
+/// Cycles over which the torque ramps to zero on a fault or at shutdown: 0.2 s at 1 kHz.
+pub const RAMP_CYCLES: u32 = 200;
+/// How long a lockstep cycle waits for the sample answering its command.
+const LOCKSTEP_WAIT_NS: i64 = 50_000_000;
+
+pub struct Options {
+    pub config: Config,
+    pub prefix: String,
+    pub lockstep: bool,
+    /// Lockstep only: run as fast as the plant answers.
+    pub no_pacing: bool,
+}
+
+pub fn run(o: Options) -> Result<(), DaemonError> {
+    let config = o.config;
+    if let Some(core) = config.core
+        && !steady_rt::core_exists(core)
+    {
+        return Err(DaemonError::NoSuchCore(core));
+    }
+    if o.no_pacing && !o.lockstep {
+        return Err(DaemonError::NoPacingWhileFree);
+    }
+    let names = ServiceNames::new(&o.prefix)?;
+    let timing = timing(&config, o.lockstep)?;
+    let sync = match (o.lockstep, timing.phase_offset_ns) {
+        (true, _) => Sync::Lockstep {
+            pacing: !o.no_pacing,
+            wait_ns: LOCKSTEP_WAIT_NS,
+        },
+        (false, None) => Sync::Event,
+        (false, Some(offset_ns)) => Sync::Phase { offset_ns },
+    };
+    let cycle = CycleConfig {
+        controller: config.controller()?,
+        model: PhantomModel::default(),
+        reference: StandardReference::SetPoint(SetPoint(config.set_point_m.into())),
+        calibration: config.calibration.calibration()?,
+        calibration_id: 0,
+        stale_timeout_ns: (timing.stale_timeout_ms * 1e6).round() as i64,
+        ramp_cycles: RAMP_CYCLES,
+        safety: config.safety.limits()?,
+        limits: config.limits,
+        lockstep: o.lockstep,
+    };
+    // Refused here, before any thread starts, rather than on the RT thread.
+    steady_control::cycle::ControlCycle::new(cycle)?;
+
+    // Before any thread starts: two daemons must never drive one plant.
+    let instance = steady_ipc::services::claim_instance(&names, "steadyd")
+        .map_err(|e| DaemonError::Ipc(e.to_string()))?;
+    if instance.dead_nodes_cleaned > 0 {
+        eprintln!(
+            "steadyd: removed the stale iceoryx2 resources of {} dead process node(s)",
+            instance.dead_nodes_cleaned
+        );
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(DaemonError::Signals)?;
+    }
+    // Process-wide, before any thread maps its ports, so that no page faults come later.
+    if let Err(e) = steady_rt::lock_memory() {
+        eprintln!("steadyd: mlockall refused ({e}); memory is not locked");
+    }
+    // Held until the process ends: the kernel drops the request when the file closes.
+    let pm_qos =
+        timing
+            .cpu_dma_latency_us
+            .and_then(|us| match steady_rt::hold_cpu_dma_latency(us) {
+                Ok(guard) => Some(guard),
+                Err(e) => {
+                    eprintln!("steadyd: PM QoS refused: {e}");
+                    None
+                }
+            });
+    eprintln!(
+        "steadyd: timing profile {} (stale fault after {} ms without a sample); {}; cpu_dma_latency {}",
+        timing.profile,
+        timing.stale_timeout_ms,
+        describe(sync),
+        pm_qos.as_ref().map_or("not held".to_string(), |g| format!(
+            "held at {} us",
+            g.latency_us
+        ))
+    );
+    let summary = run_threads(&config, names, cycle, sync, stop)?;
+    drop(pm_qos);
+    report(&summary);
+    Ok(())
+}
+
+fn timing(config: &Config, lockstep: bool) -> Result<Timing, DaemonError> {
+    let mut timing = config.timing.resolve(config.period_s() * 1e3)?;
+    if lockstep {
+        // Not real time: each cycle waits up to 50 ms for its answer.
+        timing.stale_timeout_ms = timing
+            .stale_timeout_ms
+            .max(steady_rt::TimingProfile::LOCKSTEP_TIMEOUT_MS);
+    }
+    Ok(timing)
+}
+
+fn describe(sync: Sync) -> String {
+    match sync {
+        Sync::Event => "each cycle starts on the plant's sample".to_string(),
+        Sync::Phase { offset_ns } => format!(
+            "each cycle phase-locked to the plant's sample + {} us",
+            offset_ns / 1000
+        ),
+        Sync::Lockstep { .. } => "lockstep".to_string(),
+    }
+}
+
+fn spawn<T: Send + 'static>(
+    thread: &'static str,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> Result<std::thread::JoinHandle<T>, DaemonError> {
+    std::thread::Builder::new()
+        .name(format!("steadyd-{thread}"))
+        .spawn(f)
+        .map_err(|e| DaemonError::Thread {
+            thread,
+            reason: e.to_string(),
+        })
+}
+
+/// The service thread first, its ports open, then the RT thread; both joined.
+fn run_threads(
+    config: &Config,
+    names: ServiceNames,
+    cycle: CycleConfig,
+    sync: Sync,
+    stop: Arc<AtomicBool>,
+) -> Result<RtSummary, DaemonError> {
+    let rt_done = Arc::new(AtomicBool::new(false));
+    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(64);
+    let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
+    // Ten seconds of cycle timings: the service thread drains it every millisecond.
+    let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
+    let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * crate::blackbox::CYCLES);
+    let blackbox = crate::blackbox::BlackBox::new(&config.blackbox_dir);
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+    let service_thread = {
+        let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
+        let rt_core = config.core;
+        spawn("service", move || {
+            // The RT core is the RT thread's alone.
+            if let Some(core) = rt_core
+                && !steady_rt::keep_off_core(core)
+            {
+                eprintln!("steadyd: could not keep the service thread off core {core}");
+            }
+            let from_rt = service::FromRt {
+                outbound: out_rx,
+                timings: timing_rx,
+                cycles: blackbox_rx,
+            };
+            service::run(names, cmd_tx, from_rt, blackbox, stop, rt_done, ready_tx)
+                .map_err(|e| DaemonError::Ipc(e.to_string()))
+        })?
+    };
+    // The RT loop starts once the service side is set up; if that failed, its error is the
+    // one to report.
+    if ready_rx.recv().is_err() {
+        return Err(match service_thread.join() {
+            Ok(Err(e)) => e,
+            _ => DaemonError::ServiceNotReady,
+        });
+    }
+    let (core, priority, telemetry_every) = (config.core, config.priority, config.telemetry_every);
+    let rt_thread = spawn("rt", move || {
+        if let Some(core) = core
+            && !steady_rt::pin_to_core(core)
+        {
+            eprintln!("steadyd: could not pin the RT thread to core {core}");
+        }
+        let sched_fifo = match steady_rt::set_fifo_priority(priority) {
+            Ok(()) => true,
+            Err(e) => {
+                eprintln!("steadyd: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER");
+                false
+            }
+        };
+        let cfg = RtConfig {
+            cycle,
+            names,
+            sync,
+            telemetry_every,
+            sched_fifo,
+        };
+        let queues = Queues {
+            commands: cmd_rx,
+            out: out_tx,
+            timings: timing_tx,
+            blackbox: blackbox_tx,
+        };
+        rt::run(cfg, queues, stop).map_err(|e| DaemonError::Ipc(e.to_string()))
+    })?;
+    let summary = rt_thread.join().map_err(|_| DaemonError::Panicked("RT"));
+    rt_done.store(true, Ordering::Relaxed);
+    let service = service_thread
+        .join()
+        .map_err(|_| DaemonError::Panicked("service"))?;
+    let summary = summary??;
+    service?;
+    Ok(summary)
+}
+
+fn report(summary: &RtSummary) {
+    let w = steady_ipc::timing::percentiles(&summary.timing.wake_latency);
+    let c = steady_ipc::timing::percentiles(&summary.timing.compute);
+    eprintln!(
+        "steadyd: RT thread allocations after warm-up: {} in project code, {} inside iceoryx2 calls, over {} cycles; {} from the RT pool, {} calls into the system allocator",
+        summary.project_allocations,
+        summary.ipc_allocations,
+        summary.measured_cycles,
+        summary.pool_allocations,
+        summary.system_allocator_calls
+    );
+    eprintln!(
+        "steadyd: stopped after {} cycles; {} overruns, {} stale samples; wake latency p50 {} ns p99 {} ns max {} ns; compute p50 {} ns p99 {} ns; final command {}",
+        summary.cycles,
+        summary.overruns,
+        summary.stale_samples,
+        w.p50,
+        w.p99,
+        w.max,
+        c.p50,
+        c.p99,
+        if summary.final_command_zero {
+            "zero torque"
+        } else {
+            "NOT zero"
+        }
+    );
+}
