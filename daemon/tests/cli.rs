@@ -58,3 +58,31 @@ fn bad_configuration_is_one_clear_line() {
         .expect("the documented example is valid");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_limits_table_bounds_the_configured_gains_too() {
+    let parse = |text: &str| -> steady_daemon::config::Config { toml::from_str(text).unwrap() };
+    let e = parse("[gains]\nstiffness_n_per_m = 600.0\n")
+        .controller()
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "[gains] stiffness_n_per_m = 600 is above its limit limits.max_stiffness_n_per_m = 500"
+    );
+    // Raising the limit lets the same gain through.
+    parse("[gains]\nstiffness_n_per_m = 600.0\n[limits]\nmax_stiffness_n_per_m = 700.0\n")
+        .controller()
+        .unwrap();
+    let e = parse("[limits]\nmax_track_radius_m = -1.0\n")
+        .controller()
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "[limits] limits.max_track_radius_m = -1 must be greater than zero"
+    );
+    let unknown = toml::from_str::<steady_daemon::config::Config>("[limits]\nmax_speed = 1.0\n");
+    assert!(
+        unknown.unwrap_err().to_string().contains("unknown field `max_speed`"),
+        "unknown keys are refused"
+    );
+}

@@ -76,6 +76,12 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
                 m.max_error_m * 1e3
             ),
         }
+        if let Some(t) = m.fault_at_s {
+            println!(
+                "FAULT at {t:.3} s ({}): steadyd would have stopped here (--ideal-actuator runs without its limits)",
+                steady_control::cycle::fault_bits::describe(m.fault_bits).join(", ")
+            );
+        }
         println!(
             "{} steps in {:.3} s: {:.0}x real time",
             m.steps, m.wall_s, m.realtime_factor

@@ -26,6 +26,10 @@ pub struct Metrics {
     pub max_error_m: f64,
     /// Peak u_y over the attached weight m g, minus 1; None without a payload.
     pub learning_overshoot: Option<f64>,
+    /// When the control cycle first latched a fault, and its bits (`fault_bits`); None:
+    /// it never did.
+    pub fault_at_s: Option<f64>,
+    pub fault_bits: u32,
     pub steps: usize,
     pub wall_s: f64,
     pub realtime_factor: f64,
@@ -65,6 +69,9 @@ pub fn metrics(run: &RunResult) -> Metrics {
         peak / (attached * g) - 1.0
     });
     let simulated_s = n as f64 * PERIOD_S;
+    let fault = s
+        .iter()
+        .find(|x| x.mode == steady_control::cycle::Mode::Fault);
     Metrics {
         final_error_m: last.map_or(f64::NAN, |x| x.error_m()),
         steady_offset_m: offset.into(),
@@ -75,6 +82,8 @@ pub fn metrics(run: &RunResult) -> Metrics {
         settle_time_s,
         max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
         learning_overshoot,
+        fault_at_s: fault.map(|x| x.t_s),
+        fault_bits: fault.map_or(0, |x| x.fault_bits),
         steps: n,
         wall_s: run.wall_s,
         realtime_factor: simulated_s / run.wall_s.max(1e-9),

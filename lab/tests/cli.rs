@@ -399,3 +399,31 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
     fails_with(&["model", "--q", "nan,0,0"], "q = NaN");
     fails_with(&["certify", "--gamma", "0"], "gamma = 0");
 }
+
+/// `run` has steadyd's safety monitor: 250 g needs more than joint 2's continuous torque
+/// (0.32 N m) to hold, so the daemon faults once the 2 s budget is spent. The paper's
+/// ideal actuator has no such limit.
+#[test]
+fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
+    let daemon = json(&["run", "--scenario", "setpoint", "--payload", "0.25", "--json"]);
+    let at = num(&daemon, "fault_at_s");
+    assert!((2.0..2.1).contains(&at), "fault at {at} s");
+    assert_eq!(
+        daemon["fault_bits"].as_u64(),
+        Some(steady_control::cycle::fault_bits::TORQUE_BUDGET as u64)
+    );
+    let ideal = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.25",
+        "--ideal-actuator",
+        "--json",
+    ]);
+    assert!(ideal["fault_at_s"].is_null(), "{ideal}");
+    assert!((num(&ideal, "payload_estimate_kg") - 0.25).abs() < 0.0025);
+    // 25 g is well within the ratings: no fault either way.
+    let light = json(&["run", "--scenario", "setpoint", "--payload", "0.025", "--json"]);
+    assert!(light["fault_at_s"].is_null(), "{light}");
+}
