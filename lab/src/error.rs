@@ -17,7 +17,7 @@ pub enum LabError {
     #[error("cannot write {path}: {reason}")]
     Io { path: String, reason: String },
     #[error(transparent)]
-    Plot(#[from] crate::plot::PlotError),
+    Plot(#[from] steady_plot::PlotError),
 }
 
 impl LabError {

@@ -8,7 +8,6 @@ pub mod error;
 pub mod figures;
 pub mod metrics;
 pub mod output;
-pub mod plot;
 pub mod scenario;
 pub mod sim;
 

@@ -1,10 +1,10 @@
 //! Files a run leaves behind: the time series as CSV and its plots.
 
 use crate::error::LabError;
-use crate::plot::{Figure, Panel, Series, decimate, render_png};
 use crate::sim::{RunResult, Sample};
 use std::io::Write;
 use std::path::Path;
+use steady_plot::{Figure, Panel, Series, decimate, render_png};
 
 const PLOT_POINTS: usize = 2500;
 

@@ -4,10 +4,10 @@
 use super::fmt::{mm, opt_s};
 use super::{Done, Job, Section};
 use crate::output::{series_t, series_xy};
-use crate::plot::{Figure, Panel, Series};
 use crate::scenario::{Hand, HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
 use nalgebra::Vector3;
 use steady_control::ImpedanceGains;
+use steady_plot::{Figure, Panel, Series};
 
 const G: f64 = 9.81;
 /// The "physical robot": the controller's masses and inertias 20 % off, friction on.

@@ -7,13 +7,13 @@ mod simulations;
 use crate::error::LabError;
 use crate::metrics::{Metrics, metrics};
 use crate::output::write_csv_strided;
-use crate::plot::{Figure, render_png};
 use crate::scenario::Scenario;
 use crate::sim::{RunResult, run};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use steady_plot::{Figure, render_png};
 
 /// CSVs of reproduce keep every 10th period (10 ms): the figures' time scales are seconds.
 const CSV_STRIDE: usize = 10;

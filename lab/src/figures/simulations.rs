@@ -4,9 +4,9 @@
 use super::fmt::{mm, opt_s, pct};
 use super::{Done, Job, Section};
 use crate::output::{series_t, series_xy};
-use crate::plot::{Figure, Panel, Series};
 use crate::scenario::{Learner, PERIOD_S, Scenario, Task};
 use crate::sim::Sample;
+use steady_plot::{Figure, Panel, Series};
 
 const G: f64 = 9.81;
 const KM: f64 = 38.44;

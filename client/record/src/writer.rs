@@ -1,7 +1,7 @@
 //! Turns the daemon's per-cycle telemetry into MCAP messages, one JSON message per channel
 //! per cycle (mode and fault on change only), and counts the cycles that never arrived.
 
-use super::channels::{self as ch, Timestamp};
+use crate::channels::{self as ch, Timestamp};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -208,7 +208,7 @@ fn realtime_offset_ns() -> i64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::read::Recording;
+    use crate::read::Recording;
     use steady_ipc::{Mode, fault_bits, status_flags};
 
     fn cycle(n: u64, mode: Mode, faults: u32) -> Telemetry {

@@ -62,7 +62,7 @@ pub struct BenchResult {
     pub notes: Vec<String>,
     pub files: Vec<String>,
     /// The daemon's every cycle, when the bench had a run folder.
-    pub recording: Option<crate::record::RecordSummary>,
+    pub recording: Option<steady_record::RecordSummary>,
 }
 
 /// Goal: the daemon's wake-latency p99 at most 1.25 times cyclictest's on its core.

@@ -1,16 +1,8 @@
-//! Recording: the daemon's every-cycle stream (`{prefix}/daemon/cycles`) into MCAP, read
-//! back for CSV and plots. All of it runs in steadyctl; the RT thread already hands every
-//! cycle to its service thread, which publishes it, so recording costs the loop nothing.
+//! Recording the live stream: subscribe to the daemon's every-cycle telemetry and write it
+//! with the `Recorder` until stopped, a duration, or the daemon ends; in the foreground
+//! (`steadyctl record`) or on a thread of its own (`Background`, for a run folder).
 
-pub mod channels;
-pub mod commands;
-pub mod export;
-pub mod plot;
-pub mod read;
-mod writer;
-
-pub use writer::{RecordSummary, Recorder};
-
+use crate::writer::{RecordSummary, Recorder};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,13 +1,13 @@
 //! The `record`, `export` and `plot` commands: arguments checked, one line (or one JSON
 //! object) out.
 
-use super::{Ended, RecordOptions, RecordSummary};
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use steady_ipc::ServiceNames;
+use steady_record::{Ended, RecordOptions, RecordSummary};
 
 pub fn record(
     prefix: &str,
@@ -18,14 +18,14 @@ pub fn record(
 ) -> Result<(), String> {
     let names = ServiceNames::new(prefix).map_err(|e| e.to_string())?;
     let duration = for_s
-        .map(|s| crate::args::seconds("--for", s))
+        .map(|s| steady_rig::args::seconds("--for", s))
         .transpose()?;
-    let wait_for_daemon = crate::args::seconds("--wait", wait_s)?;
+    let wait_for_daemon = steady_rig::args::seconds("--wait", wait_s)?;
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(|e| e.to_string())?;
     }
-    let (summary, ended, rejected) = super::record(
+    let (summary, ended, rejected) = steady_record::record(
         &RecordOptions {
             names: &names,
             file,
@@ -70,7 +70,7 @@ pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool)
 }
 
 pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
-    let written = super::export::export_csv(file, dir)?;
+    let written = steady_record::export::export_csv(file, dir)?;
     if json {
         let files: BTreeMap<_, _> = written
             .iter()
@@ -86,7 +86,7 @@ pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
 }
 
 pub fn plot(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
-    let written = super::plot::plot(file, dir)?;
+    let written = steady_record::plot::plot(file, dir)?;
     if json {
         println!("{}", json!({ "png": written }));
     } else {

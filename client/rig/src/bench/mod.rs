@@ -235,7 +235,7 @@ struct Measured {
     daemon: LoopStats,
     plant: LoopStats,
     daemon_sched_fifo: bool,
-    recording: Option<crate::record::RecordSummary>,
+    recording: Option<steady_record::RecordSummary>,
 }
 
 fn measure(
@@ -266,7 +266,7 @@ type Live = (
     LoopStats,
     LoopStats,
     bool,
-    Option<crate::record::RecordSummary>,
+    Option<steady_record::RecordSummary>,
 );
 
 fn measure_live(
@@ -281,7 +281,7 @@ fn measure_live(
 
     // With a run folder, the daemon's every cycle is recorded there too.
     let recorder = out.map(|dir| {
-        crate::record::Background::start(
+        steady_record::Background::start(
             names,
             dir.join("recording.mcap"),
             o.daemon_core,

@@ -73,7 +73,7 @@ struct Observed {
 
 fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Result<(), String> {
     let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
-    let recorder = crate::record::Background::start(
+    let recorder = steady_record::Background::start(
         names,
         out.join("recording.mcap"),
         DAEMON_CORE,
@@ -89,8 +89,8 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
     })?;
     let recording = recording?;
     let hlog = out.join(TIMING_LOG);
-    crate::record::export::export_csv(&recording.file, &out.join("csv"))?;
-    crate::record::plot::plot(&recording.file, out)?;
+    steady_record::export::export_csv(&recording.file, &out.join("csv"))?;
+    steady_record::plot::plot(&recording.file, out)?;
     let (last, stats) = (&o.last, &o.stats);
     let summary = json!({
         "learned_g": {"after_25g": o.s25.payload_estimate_kg * 1e3, "after_50g": o.s50.payload_estimate_kg * 1e3},

@@ -1,9 +1,4 @@
-mod args;
-mod bench;
-mod demo;
-mod launcher;
-mod record;
-mod soak;
+mod commands;
 mod status;
 mod tools;
 mod watch;
@@ -135,10 +130,10 @@ enum Cmd {
         bare_seconds: Option<f64>,
         /// What starts the daemon's cycles: the plant's sample (event, steadyd's default)
         /// or a timer phase-locked to it, to compare the two.
-        #[arg(long, value_enum, default_value_t = bench::SyncArg::Event)]
-        sync: bench::SyncArg,
-        #[arg(long, value_enum, default_value_t = bench::load::LoadKind::None)]
-        load: bench::load::LoadKind,
+        #[arg(long, value_enum, default_value_t = steady_rig::bench::SyncArg::Event)]
+        sync: steady_rig::bench::SyncArg,
+        #[arg(long, value_enum, default_value_t = steady_rig::bench::load::LoadKind::None)]
+        load: steady_rig::bench::load::LoadKind,
         /// Write HdrHistogram logs, percentiles.csv, PNG plots and bench.json here.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -274,19 +269,19 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             return up(&cli, clock, *daemon_core, *plant_core, config.clone());
         }
-        Cmd::Demo { out } => return demo::run(&cli.prefix, out, cli.json),
+        Cmd::Demo { out } => return steady_rig::demo::run(&cli.prefix, out, cli.json),
         Cmd::Record { file, for_s, wait } => {
-            return record::commands::record(&cli.prefix, file, *for_s, *wait, cli.json);
+            return commands::recording::record(&cli.prefix, file, *for_s, *wait, cli.json);
         }
-        Cmd::Export { file, csv } => return record::commands::export(file, csv, cli.json),
-        Cmd::Plot { file, out } => return record::commands::plot(file, out, cli.json),
+        Cmd::Export { file, csv } => return commands::recording::export(file, csv, cli.json),
+        Cmd::Plot { file, out } => return commands::recording::plot(file, out, cli.json),
         Cmd::Soak {
             seconds,
             out,
             seed,
             kill_plant_every,
         } => {
-            let passed = soak::run(&soak::Options {
+            let passed = steady_rig::soak::run(&steady_rig::soak::Options {
                 prefix: cli.prefix.clone(),
                 seconds: *seconds,
                 out: out.clone(),
@@ -310,7 +305,7 @@ fn run(cli: Cli) -> Result<(), String> {
             plant_core,
             priority,
         } => {
-            return bench::run(&bench::Options {
+            return steady_rig::bench::run(&steady_rig::bench::Options {
                 prefix: cli.prefix.clone(),
                 seconds: *seconds,
                 bare_seconds: *bare_seconds,
@@ -507,7 +502,7 @@ fn print_stats(cli: &Cli, s: &steady_ipc::LoopStats, hdr: Option<&str>) {
     if cli.json {
         let mut obj = serde_json::Map::new();
         for (name, p) in figures {
-            obj.insert(name.into(), bench::report::percentiles_json(p));
+            obj.insert(name.into(), steady_rig::bench::report::percentiles_json(p));
         }
         obj.insert("cycles".into(), json!(s.cycles));
         obj.insert("overruns".into(), json!(s.overruns));
@@ -588,7 +583,7 @@ fn up(
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, std::sync::Arc::clone(&stop)).map_err(|e| e.to_string())?;
     }
-    let launch = launcher::Launch {
+    let launch = steady_rig::launcher::Launch {
         prefix: cli.prefix.clone(),
         clock: clock.into(),
         daemon_core: Some(daemon_core),

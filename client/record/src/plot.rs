@@ -2,12 +2,12 @@
 //! code: position against set-point per axis, the learned force and payload estimate,
 //! the torques, and the loop's timing.
 
-use super::channels as ch;
-use super::read::Recording;
+use crate::channels as ch;
+use crate::read::Recording;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use steady_lab::plot::{Figure, Panel, Series, render_png};
+use steady_plot::{Figure, Panel, Series, render_png};
 
 /// Points kept per series: each bucket keeps its lowest and highest point, so a spike in
 /// a 30-minute run still shows.

@@ -1,4 +1,5 @@
-//! PNG figures for the paper: a grid of line-plot panels drawn with plotters.
+//! steady-plot: PNG figures, a grid of line-plot panels drawn with plotters and an embedded
+//! font. steady-lab draws the paper's figures with it, steadyctl its recordings and bench.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;

@@ -6,7 +6,7 @@ use super::report::{WAKE_P99_RATIO_GOAL, wake_latency_ratio};
 use hdrhistogram::Histogram;
 use std::path::Path;
 use steady_ipc::timing::percentiles;
-use steady_lab::plot::{Figure, Panel, Series, render_png};
+use steady_plot::{Figure, Panel, Series, render_png};
 
 /// Log-spaced bins per decade for the distribution plot.
 const BINS_PER_DECADE: f64 = 20.0;

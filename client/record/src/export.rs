@@ -3,7 +3,7 @@
 //! after `log_time_ns`. Numbers keep every digit serde_json wrote, so a value read back
 //! from the CSV is the value recorded, bit for bit.
 
-use super::read::Recording;
+use crate::read::Recording;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs::File;

@@ -1,0 +1,3 @@
+//! The subcommands, one module per kind.
+
+pub mod recording;

@@ -1,0 +1,13 @@
+//! steady-record: the daemon's every-cycle stream (`{prefix}/daemon/cycles`) into MCAP, read
+//! back for CSV and plots. All of it runs in steadyctl; the RT thread already hands every
+//! cycle to its service thread, which publishes it, so recording costs the loop nothing.
+
+pub mod channels;
+pub mod export;
+mod live;
+pub mod plot;
+pub mod read;
+mod writer;
+
+pub use live::{Background, Ended, RecordOptions, record};
+pub use writer::{RecordSummary, Recorder};

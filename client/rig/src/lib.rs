@@ -1,0 +1,9 @@
+//! steady-rig: the steadyctl tools that run a plant and a daemon of their own, as supervised
+//! child processes found next to steadyctl: the launcher (`steadyctl up`), the scripted demo,
+//! the soak and the timing bench. Their run folders hold a recording (steady-record).
+
+pub mod args;
+pub mod bench;
+pub mod demo;
+pub mod launcher;
+pub mod soak;
