@@ -1,3 +1,49 @@
-//! The subcommands, one module per kind.
+//! The subcommands, one module per kind, and what the ones that talk to a running daemon
+//! share: connecting under `--prefix` and printing its answer.
 
+pub mod daemon;
+pub mod learn;
+pub mod plant;
 pub mod recording;
+pub mod runs;
+pub mod stats;
+pub mod up;
+pub mod watch;
+
+use crate::cli::Cli;
+use crate::status;
+use std::time::Duration;
+use steady_ipc::client::Clients;
+use steady_ipc::{DaemonStatus, RESULT_OK, ServiceNames};
+
+pub fn connect(cli: &Cli) -> Result<Clients, String> {
+    let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
+    Clients::new(&names, Duration::from_millis(cli.timeout_ms)).map_err(|e| e.to_string())
+}
+
+/// One request to the daemon; its status comes back, refused or not.
+pub fn ask(c: &Clients, kind: u32, values: [f64; 6]) -> Result<DaemonStatus, String> {
+    c.daemon(kind, values).map_err(|e| e.to_string())
+}
+
+/// Prints the daemon's answer: `done` (or the status when `done` is empty), or the status as
+/// JSON with `--json`; a refusal is the error.
+pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), String> {
+    if s.result != RESULT_OK {
+        return Err(format!("refused: {}", s.reason.text()));
+    }
+    if cli.json {
+        println!("{}", status::to_json(&s));
+    } else if done.is_empty() {
+        println!("{}", status::to_text(&s));
+    } else {
+        println!("{done}");
+    }
+    Ok(())
+}
+
+/// Connects, sends one request and reports the answer.
+pub fn request(cli: &Cli, kind: u32, values: [f64; 6], done: &str) -> Result<(), String> {
+    let c = connect(cli)?;
+    report(cli, ask(&c, kind, values)?, done)
+}

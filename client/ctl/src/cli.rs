@@ -1,0 +1,205 @@
+//! steadyctl's command line: the global options and every subcommand's arguments, as clap
+//! parses them.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use steady_rig::bench;
+
+#[derive(Parser)]
+#[command(
+    name = "steadyctl",
+    version,
+    about = "Talk to steadyd and the simulated plant"
+)]
+pub struct Cli {
+    #[arg(long, global = true, default_value = steady_ipc::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// Print one JSON object.
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// How long to wait for an answer, ms.
+    #[arg(long, global = true, default_value_t = 2000)]
+    pub timeout_ms: u64,
+    #[command(subcommand)]
+    pub command: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Trajectory {
+    ConcaveSquare,
+}
+
+#[derive(Subcommand)]
+pub enum Cmd {
+    /// Mode, pHRI, set-point, position, learned force, faults, timing.
+    Status,
+    /// pHRI on (move the tool by hand) or off (hold where it is).
+    Phri { state: OnOff },
+    /// Hold the current pose.
+    Hold,
+    /// Clear a latched fault: the daemon re-anchors at the measured pose and holds there.
+    Reset,
+    /// Move the set-point, smoothly over --over seconds.
+    Setpoint {
+        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        x: [f64; 3],
+        #[arg(long, default_value_t = 1.0)]
+        over: f64,
+    },
+    /// Track a trajectory.
+    Track {
+        trajectory: Trajectory,
+        #[arg(long, default_value_t = 0.02)]
+        radius: f64,
+        #[arg(long, default_value_t = std::f64::consts::TAU)]
+        period: f64,
+    },
+    /// Learning on|off|reset, or save/load the learned term of a tool.
+    Learn {
+        action: String,
+        name: Option<String>,
+    },
+    /// Change gains: km=V dm=V eta=V gamma=V t_it=V.
+    Set { assignments: Vec<String> },
+    /// Simulation: attach KG (total payload) or detach.
+    Payload {
+        action: String,
+        #[arg(allow_hyphen_values = true)]
+        kg: Option<f64>,
+    },
+    /// Simulation: push the tool with a force (N) for --for seconds.
+    Push {
+        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        force: [f64; 3],
+        #[arg(long = "for", default_value_t = 1.0)]
+        for_s: f64,
+    },
+    /// A live terminal view; keys p (pHRI on/off), h (hold), q (quit).
+    Watch {
+        /// Print one frame as text and exit (for scripts and tests).
+        #[arg(long)]
+        once: bool,
+    },
+    /// The daemon's (or the plant's) timing histograms: p50 to p99.99, max and counts.
+    Stats {
+        /// The plant loop's figures instead of the daemon's.
+        #[arg(long)]
+        plant: bool,
+        /// Clear the histograms after reading them.
+        #[arg(long)]
+        reset: bool,
+        /// Have the daemon write them to FILE in HdrHistogram's interval-log format.
+        #[arg(long)]
+        hdr: Option<PathBuf>,
+    },
+    /// Launch the simulated plant and steadyd, pinned, and supervise them.
+    Up(UpArgs),
+    /// Timing: steadyd and the plant pinned for --seconds, against the OS limit (a bare
+    /// clock_nanosleep loop on the daemon's core and priority) before and after.
+    Bench(BenchArgs),
+    /// Reliability: daemon and plant free-running under random commands, payloads, pushes
+    /// and injected plant crashes; checks faults, RSS, RT allocations and NaN (exit 1 if not).
+    Soak(SoakArgs),
+    /// Record every cycle of the daemon's telemetry to MCAP (for Foxglove), until Ctrl-C,
+    /// --for seconds, or the daemon stops.
+    Record {
+        file: PathBuf,
+        #[arg(long = "for")]
+        for_s: Option<f64>,
+        /// How long to wait for the daemon's first cycle, s.
+        #[arg(long, default_value_t = 5.0)]
+        wait: f64,
+    },
+    /// A recording as CSV: one file per channel in --csv DIR.
+    Export {
+        file: PathBuf,
+        #[arg(long)]
+        csv: PathBuf,
+    },
+    /// A recording as PNGs in --out DIR: position against set-point, learning, torques,
+    /// timing.
+    Plot {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The scripted session of the paper's use, with a summary and a run folder.
+    Demo {
+        #[arg(long, default_value = "runs/demo")]
+        out: PathBuf,
+    },
+}
+
+fn parse_vector(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    if v.len() != 3 {
+        return Err(format!("'{s}' needs three comma-separated numbers"));
+    }
+    Ok([v[0], v[1], v[2]])
+}
+
+#[derive(Args)]
+pub struct UpArgs {
+    #[arg(long, default_value = "sim")]
+    pub plant: String,
+    #[arg(long, default_value = "free")]
+    pub clock: String,
+    #[arg(long, default_value_t = 1)]
+    pub daemon_core: usize,
+    #[arg(long, default_value_t = 0)]
+    pub plant_core: usize,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    #[arg(long, default_value_t = 30.0)]
+    pub seconds: f64,
+    /// Each baseline run (bare loop without and with PM QoS, cyclictest), before and
+    /// after (default: a sixth of --seconds).
+    #[arg(long)]
+    pub bare_seconds: Option<f64>,
+    /// What starts the daemon's cycles: the plant's sample (event, steadyd's default)
+    /// or a timer phase-locked to it, to compare the two.
+    #[arg(long, value_enum, default_value_t = bench::SyncArg::Event)]
+    pub sync: bench::SyncArg,
+    #[arg(long, value_enum, default_value_t = bench::load::LoadKind::None)]
+    pub load: bench::load::LoadKind,
+    /// Write HdrHistogram logs, percentiles.csv, PNG plots and bench.json here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub daemon_core: usize,
+    #[arg(long, default_value_t = 0)]
+    pub plant_core: usize,
+    /// SCHED_FIFO priority of the daemon's RT thread, the plant's loop and the bare loop.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub priority: i32,
+}
+
+#[derive(Args)]
+pub struct SoakArgs {
+    #[arg(long, default_value_t = 1800.0)]
+    pub seconds: f64,
+    #[arg(long, default_value = "runs/soak")]
+    pub out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Kill the plant and start a new one this often, s (0: never).
+    #[arg(long, default_value_t = 300.0)]
+    pub kill_plant_every: f64,
+}

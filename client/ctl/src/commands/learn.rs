@@ -1,0 +1,54 @@
+//! `learn on|off|reset|save NAME|load NAME`: the daemon's learning, and the learned term
+//! of a tool kept on disk (crate::tools).
+
+use super::{ask, connect, report};
+use crate::cli::Cli;
+use crate::tools;
+use serde_json::json;
+use steady_ipc::daemon_request as dr;
+
+pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), String> {
+    let c = connect(cli)?;
+    match (action, name) {
+        ("on", None) => report(cli, ask(&c, dr::LEARN_ON, [0.0; 6])?, "learning on"),
+        ("off", None) => report(
+            cli,
+            ask(&c, dr::LEARN_OFF, [0.0; 6])?,
+            "learning off: u frozen",
+        ),
+        ("reset", None) => report(
+            cli,
+            ask(&c, dr::LEARN_RESET, [0.0; 6])?,
+            "learned force reset to zero",
+        ),
+        ("save", Some(n)) => {
+            tools::check_name(n)?;
+            let s = ask(&c, dr::STATUS, [0.0; 6])?;
+            let path = tools::save(n, s.learned_force_n)?;
+            if cli.json {
+                println!(
+                    "{}",
+                    json!({"saved": n, "path": path, "learned_force_n": s.learned_force_n})
+                );
+            } else {
+                println!(
+                    "saved tool '{n}' (u_y {:.4} N) to {}",
+                    s.learned_force_n[1],
+                    path.display()
+                );
+            }
+            Ok(())
+        }
+        ("load", Some(n)) => {
+            let u = tools::load(n)?;
+            report(
+                cli,
+                ask(&c, dr::LEARN_LOAD, [u[0], u[1], u[2], 0.0, 0.0, 0.0])?,
+                &format!("loaded tool '{n}' (u_y {:.4} N)", u[1]),
+            )
+        }
+        (a, _) => Err(format!(
+            "learn {a}: use on, off, reset, save NAME or load NAME"
+        )),
+    }
+}

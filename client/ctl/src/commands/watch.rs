@@ -1,0 +1,21 @@
+//! `watch [--once]`: the live view (crate::watch) in the terminal, or one frame as text.
+
+use super::{ask, connect, report};
+use crate::cli::Cli;
+use crate::watch;
+use steady_ipc::daemon_request as dr;
+
+pub fn watch(cli: &Cli, once: bool) -> Result<(), String> {
+    let c = connect(cli)?;
+    if once && cli.json {
+        return report(cli, ask(&c, dr::STATUS, [0.0; 6])?, "");
+    }
+    if once {
+        print!("{}", watch::snapshot(&c, 110, 16)?);
+        return Ok(());
+    }
+    let mut terminal = ratatui::try_init().map_err(|e| format!("cannot open the terminal: {e}"))?;
+    let result = watch::run(&mut terminal, &c);
+    ratatui::restore();
+    result
+}
