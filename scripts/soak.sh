@@ -4,4 +4,6 @@
 # It prints the summary and exits 1 if a check failed; DIR/soak.json keeps it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec cargo run --release -p steady-client -- soak --seconds "${1:-1800}" --out "${2:-runs/soak}"
+# steadyctl runs the steadyd and steady-plant next to it, so all three are built first.
+cargo build --release
+exec target/release/steadyctl soak --seconds "${1:-1800}" --out "${2:-runs/soak}"

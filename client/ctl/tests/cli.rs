@@ -66,3 +66,56 @@ fn bad_arguments_are_one_line() {
         assert!(err.contains(needle), "{args:?}: '{err}' lacks '{needle}'");
     }
 }
+
+/// steadyctl runs the steadyd and steady-plant next to it and builds nothing: a copy alone in
+/// a folder says which are missing and how to build them, at once.
+#[test]
+fn a_launch_without_the_binaries_beside_it_is_one_line() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("steadyctl-alone-{}", std::process::id()))
+        .join("debug");
+    std::fs::create_dir_all(&dir).unwrap();
+    let lonely = dir.join("steadyctl");
+    let _ = std::fs::remove_file(&lonely);
+    // A hard link, not a copy: a file just written can still be open for writing in a
+    // child another test forks meanwhile, and exec then fails with "text file busy".
+    std::fs::hard_link(env!("CARGO_BIN_EXE_steadyctl"), &lonely).unwrap();
+    let prefix = format!("alone-{}", std::process::id());
+    let demo_out = dir.join("demo");
+    let demo_out = demo_out.to_str().unwrap();
+    for args in [
+        vec!["up", "--prefix", &prefix],
+        vec!["demo", "--prefix", &prefix, "--out", demo_out],
+        vec![
+            "soak",
+            "--prefix",
+            &prefix,
+            "--seconds",
+            "1",
+            "--out",
+            demo_out,
+        ],
+        vec![
+            "bench",
+            "--prefix",
+            &prefix,
+            "--seconds",
+            "1",
+            "--daemon-core",
+            "0",
+        ],
+    ] {
+        let t = Instant::now();
+        let out = Command::new(&lonely).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains("steadyd and steady-plant not found next to steadyctl")
+                && err.contains("`cargo build -p steady-daemon -p steady-plant`"),
+            "{args:?}: {err}"
+        );
+        assert!(t.elapsed() < Duration::from_secs(5), "{args:?}");
+    }
+    let _ = std::fs::remove_dir_all(dir.parent().unwrap());
+}

@@ -37,7 +37,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
     let out = &out
         .canonicalize()
         .map_err(|e| format!("cannot resolve {}: {e}", out.display()))?;
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     let config = crate::launcher::write_tool_config(out)?;
     let wall = Instant::now();
     let launch = Launch {

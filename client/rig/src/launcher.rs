@@ -1,49 +1,63 @@
-//! `steadyctl up`: the plant and the daemon as supervised child processes.
+//! The plant and the daemon as supervised child processes (`steadyctl up`, the demo, the
+//! soak, the bench). It runs the steadyd and steady-plant that sit next to steadyctl's own
+//! executable, where `cargo build` leaves them (target/<profile>), and builds nothing.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-/// A binary of the workspace: next to steadyctl's own executable, else on PATH.
-pub fn binary(name: &str) -> PathBuf {
-    std::env::current_exe()
-        .ok()
-        .and_then(|exe| exe.parent().map(|d| d.join(name)))
-        .filter(|p| p.exists())
-        .unwrap_or_else(|| PathBuf::from(name))
+/// The binaries the launcher runs, with the package that builds each.
+const BINARIES: [(&str, &str); 2] = [
+    ("steadyd", "steady-daemon"),
+    ("steady-plant", "steady-plant"),
+];
+
+/// The folder of steadyctl's own executable.
+fn own_dir() -> Result<PathBuf, String> {
+    let exe = std::env::current_exe()
+        .map_err(|e| format!("cannot find steadyctl's own executable: {e}"))?;
+    Ok(exe.parent().unwrap_or(Path::new(".")).to_path_buf())
 }
 
-/// Started by `cargo run`? Then build the daemon and the plant in the same profile first,
-/// so `cargo run -p steady-client -- demo` works from a fresh clone. A no-op when they are
-/// up to date.
-pub fn build_siblings_if_under_cargo() -> Result<(), String> {
-    let Some(cargo) = std::env::var_os("CARGO") else {
+/// The binaries of `wanted` that are not in `dir`; an error line naming them, if any.
+fn find(dir: &Path, wanted: &[(&str, &str)]) -> Result<(), String> {
+    let missing: Vec<_> = wanted
+        .iter()
+        .filter(|(name, _)| !dir.join(name).is_file())
+        .collect();
+    if missing.is_empty() {
         return Ok(());
+    }
+    let names: Vec<_> = missing.iter().map(|(name, _)| *name).collect();
+    let packages: String = missing.iter().map(|(_, p)| format!(" -p {p}")).collect();
+    let (it, from) = if missing.len() == 1 {
+        ("it", format!("target/release/{}", names[0]))
+    } else {
+        ("them", "target/release".to_string())
     };
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let release = exe
-        .parent()
-        .and_then(|d| d.file_name())
-        .is_some_and(|n| n == "release");
-    let mut cmd = Command::new(cargo);
-    cmd.args([
-        "build",
-        "--quiet",
-        "-p",
-        "steady-daemon",
-        "-p",
-        "steady-plant",
-    ]);
-    if release {
-        cmd.arg("--release");
-    }
-    let status = cmd
-        .status()
-        .map_err(|e| format!("cannot run cargo build: {e}"))?;
-    if !status.success() {
-        return Err("cargo build of steadyd and steady-plant failed".into());
-    }
-    Ok(())
+    let build = match dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") => format!("`cargo build{packages}`"),
+        Some("release") => format!("`cargo build --release{packages}`"),
+        _ => format!("`cargo build --release{packages}` and copy {it} from {from}"),
+    };
+    Err(format!(
+        "{} not found next to steadyctl in {}: build {it} with {build}",
+        names.join(" and "),
+        dir.display()
+    ))
+}
+
+/// steadyd and steady-plant are both there: checked before a run starts anything.
+pub fn check_binaries() -> Result<(), String> {
+    find(&own_dir()?, &BINARIES)
+}
+
+/// `name` (steadyd or steady-plant) next to steadyctl's own executable.
+fn binary(name: &str) -> Result<PathBuf, String> {
+    let dir = own_dir()?;
+    let wanted: Vec<_> = BINARIES.into_iter().filter(|(n, _)| *n == name).collect();
+    find(&dir, &wanted)?;
+    Ok(dir.join(name))
 }
 
 /// The simulated plant's SCHED_FIFO priority when the launch names none: steadyd's default.
@@ -85,7 +99,8 @@ pub struct Children {
 
 impl Launch {
     fn spawn(&self, name: &str, args: &[String]) -> Result<Child, String> {
-        let mut cmd = Command::new(binary(name));
+        let path = binary(name)?;
+        let mut cmd = Command::new(&path);
         cmd.args(args).stdout(Stdio::null());
         if let Some(dir) = &self.log_dir {
             let path = dir.join(format!("{name}.log"));
@@ -100,10 +115,12 @@ impl Launch {
             cmd.stderr(Stdio::null());
         }
         cmd.spawn()
-            .map_err(|e| format!("cannot start {name} ({}): {e}", binary(name).display()))
+            .map_err(|e| format!("cannot start {name} ({}): {e}", path.display()))
     }
 
+    /// Both, the plant first; neither if a binary is missing.
     pub fn start(&self) -> Result<Children, String> {
+        check_binaries()?;
         let mut plant = self.start_plant()?;
         match self.start_daemon() {
             Ok(daemon) => Ok(Children { plant, daemon }),
@@ -198,5 +215,57 @@ impl Children {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An empty folder `<tmp>/<test>/<name>` (the name a cargo profile's, or not).
+    fn folder(test: &str, name: &str) -> PathBuf {
+        let dir = std::env::temp_dir()
+            .join(format!("steady-launcher-{}-{test}", std::process::id()))
+            .join(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn names_each_missing_binary_and_the_command_that_builds_it() {
+        let release = folder("both", "release");
+        let line = find(&release, &BINARIES).unwrap_err();
+        assert_eq!(
+            line,
+            format!(
+                "steadyd and steady-plant not found next to steadyctl in {}: build them with \
+                 `cargo build --release -p steady-daemon -p steady-plant`",
+                release.display()
+            )
+        );
+        let debug = folder("one", "debug");
+        std::fs::write(debug.join("steadyd"), "").unwrap();
+        let line = find(&debug, &BINARIES).unwrap_err();
+        assert!(line.starts_with("steady-plant not found"), "{line}");
+        assert!(
+            line.ends_with("build it with `cargo build -p steady-plant`"),
+            "{line}"
+        );
+        std::fs::write(debug.join("steady-plant"), "").unwrap();
+        assert_eq!(find(&debug, &BINARIES), Ok(()));
+    }
+
+    #[test]
+    fn outside_a_target_folder_it_says_where_the_build_leaves_them() {
+        let bin = folder("installed", "bin");
+        let line = find(&bin, &BINARIES[..1]).unwrap_err();
+        assert!(
+            line.ends_with(
+                "build it with `cargo build --release -p steady-daemon` and copy it from \
+                 target/release/steadyd"
+            ),
+            "{line}"
+        );
     }
 }

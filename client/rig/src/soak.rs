@@ -62,7 +62,7 @@ pub fn run(o: &Options) -> Result<bool, String> {
     let out = o.out.canonicalize().map_err(|e| e.to_string())?;
     let prefix = format!("{}-soak-{}", o.prefix, std::process::id());
     let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     for name in ["steadyd.log", "steady-plant.log"] {
         let _ = std::fs::remove_file(out.join(name));
     }

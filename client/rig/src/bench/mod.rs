@@ -63,7 +63,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         Some(dir) => Some(prepare_out(dir)?),
         None => None,
     };
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     let mut notes = Vec::new();
     if let Err(e) = steady_rt::lock_memory() {
         notes.push(format!("mlockall refused for steadyctl ({e})"));
