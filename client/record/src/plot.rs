@@ -1,72 +1,17 @@
-//! `steadyctl plot FILE.mcap --out DIR`: PNGs of a recording with steady-lab's plotting
-//! code: position against set-point per axis, the learned force and payload estimate,
-//! the torques, and the loop's timing.
+//! `steadyctl plot FILE.mcap --out DIR`: PNGs of a recording, drawn with steady-plot:
+//! position against set-point per axis, the learned force and payload estimate, the
+//! torques, and the loop's timing.
 
 use crate::channels as ch;
 use crate::read::Recording;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use steady_plot::{Figure, Panel, Series, render_png};
+use steady_plot::{Envelope, Figure, Panel, Series, render_png};
 
-/// Points kept per series: each bucket keeps its lowest and highest point, so a spike in
-/// a 30-minute run still shows.
+/// Buckets kept per series: each keeps its lowest and highest point, so a spike in a
+/// 30-minute run still shows.
 const BUCKETS: u64 = 4000;
-
-/// A series thinned while it streams by: per bucket of `stride` points, its min and max.
-struct Envelope {
-    stride: u64,
-    seen: u64,
-    low: (f64, f64),
-    high: (f64, f64),
-    points: Vec<(f64, f64)>,
-}
-
-impl Envelope {
-    fn new(expected: u64) -> Self {
-        Self {
-            stride: expected.div_ceil(BUCKETS).max(1),
-            seen: 0,
-            low: (0.0, f64::INFINITY),
-            high: (0.0, f64::NEG_INFINITY),
-            points: Vec::new(),
-        }
-    }
-
-    fn push(&mut self, t: f64, v: f64) {
-        if v < self.low.1 {
-            self.low = (t, v);
-        }
-        if v > self.high.1 {
-            self.high = (t, v);
-        }
-        self.seen += 1;
-        if self.seen.is_multiple_of(self.stride) {
-            self.close_bucket();
-        }
-    }
-
-    fn close_bucket(&mut self) {
-        if self.low.1.is_finite() {
-            let (a, b) = if self.low.0 <= self.high.0 {
-                (self.low, self.high)
-            } else {
-                (self.high, self.low)
-            };
-            self.points.push(a);
-            if b != a {
-                self.points.push(b);
-            }
-        }
-        self.low = (0.0, f64::INFINITY);
-        self.high = (0.0, f64::NEG_INFINITY);
-    }
-
-    fn finish(mut self) -> Vec<(f64, f64)> {
-        self.close_bucket();
-        self.points
-    }
-}
 
 /// The value at a message path like `pose.position.x` or `tau_nm[1]`.
 fn at(v: &Value, path: &str) -> Option<f64> {
@@ -119,7 +64,7 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
         .map(|(key, topic, _, _)| {
             (
                 *key,
-                Envelope::new(counts.get(*topic).copied().unwrap_or(0)),
+                Envelope::new(counts.get(*topic).copied().unwrap_or(0), BUCKETS),
             )
         })
         .collect();
@@ -142,19 +87,9 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
     }
     let mut points: BTreeMap<&str, Vec<(f64, f64)>> =
         series.into_iter().map(|(k, e)| (k, e.finish())).collect();
-    let mut line = |key: &str, color: usize, dashed: bool| Series {
-        label: key.into(),
-        points: points.remove(key).unwrap_or_default(),
-        color,
-        dashed,
-    };
-    let panel = |title: &str, y_label: &str, series: Vec<Series>| Panel {
-        title: title.into(),
-        x_label: "t [s]".into(),
-        y_label: y_label.into(),
-        series,
-        ..Panel::default()
-    };
+    let mut line =
+        |key: &str, color: usize| Series::new(key, color, points.remove(key).unwrap_or_default());
+    let panel = |title: &str, y_label: &str, series| Panel::new(title, "t [s]", y_label, series);
     let name = file
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
@@ -165,21 +100,9 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                 title: format!("{name}: tool position against set-point"),
                 cols: 1,
                 panels: vec![
-                    panel(
-                        "x",
-                        "x [mm]",
-                        vec![line("x_d", 7, true), line("x", 0, false)],
-                    ),
-                    panel(
-                        "y",
-                        "y [mm]",
-                        vec![line("y_d", 7, true), line("y", 1, false)],
-                    ),
-                    panel(
-                        "z",
-                        "z [mm]",
-                        vec![line("z_d", 7, true), line("z", 2, false)],
-                    ),
+                    panel("x", "x [mm]", vec![line("x_d", 7).dashed(), line("x", 0)]),
+                    panel("y", "y [mm]", vec![line("y_d", 7).dashed(), line("y", 1)]),
+                    panel("z", "z [mm]", vec![line("z_d", 7).dashed(), line("z", 2)]),
                 ],
             },
         ),
@@ -192,16 +115,12 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                     panel(
                         "learned force u",
                         "u [N]",
-                        vec![
-                            line("u_x", 0, false),
-                            line("u_y", 1, false),
-                            line("u_z", 2, false),
-                        ],
+                        vec![line("u_x", 0), line("u_y", 1), line("u_z", 2)],
                     ),
                     panel(
                         "payload estimate u_y / g",
                         "payload [g]",
-                        vec![line("payload", 3, false)],
+                        vec![line("payload", 3)],
                     ),
                 ],
             },
@@ -214,11 +133,7 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                 panels: vec![panel(
                     "torques",
                     "tau [N m]",
-                    vec![
-                        line("tau_1", 0, false),
-                        line("tau_2", 1, false),
-                        line("tau_3", 2, false),
-                    ],
+                    vec![line("tau_1", 0), line("tau_2", 1), line("tau_3", 2)],
                 )],
             },
         ),
@@ -228,14 +143,11 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
                 title: format!("{name}: loop timing per cycle"),
                 cols: 1,
                 panels: vec![
-                    panel("wake latency", "latency [us]", vec![line("wake", 0, false)]),
+                    panel("wake latency", "latency [us]", vec![line("wake", 0)]),
                     panel(
                         "compute and sensor to actuator",
                         "time [us]",
-                        vec![
-                            line("compute", 1, false),
-                            line("sensor_to_actuator", 2, false),
-                        ],
+                        vec![line("compute", 1), line("sensor_to_actuator", 2)],
                     ),
                 ],
             },
@@ -253,27 +165,6 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn envelope_keeps_each_buckets_extremes_in_time_order() {
-        let mut e = Envelope::new(8 * BUCKETS);
-        assert_eq!(e.stride, 8);
-        for i in 0..16 {
-            let v = if i == 5 {
-                100.0
-            } else if i == 12 {
-                -50.0
-            } else {
-                i as f64 * 0.1
-            };
-            e.push(i as f64, v);
-        }
-        let p = e.finish();
-        assert_eq!(
-            p,
-            vec![(0.0, 0.0), (5.0, 100.0), (12.0, -50.0), (15.0, 1.5)]
-        );
-    }
 
     #[test]
     fn reads_message_paths() {

@@ -55,26 +55,6 @@ fn spectrum(h: &Histogram<u64>) -> Vec<(f64, f64)> {
     pts
 }
 
-fn series(label: &str, color: usize, dashed: bool, points: Vec<(f64, f64)>) -> Series {
-    Series {
-        label: label.into(),
-        points,
-        color,
-        dashed,
-    }
-}
-
-fn log_log(title: &str, x: &str, y: &str, series: Vec<Series>) -> Panel {
-    Panel {
-        title: title.into(),
-        x_label: x.into(),
-        y_label: y.into(),
-        series,
-        log_x: true,
-        log_y: true,
-    }
-}
-
 /// Writes the three PNGs into `dir`; returns their paths.
 pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
     let empty = Histogram::new(3).expect("static bounds");
@@ -95,32 +75,29 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
             title: "Wake latency and compute: distribution".into(),
             cols: 2,
             panels: vec![
-                log_log(
+                Panel::new(
                     "(a) wake latency",
                     "wake latency [us]",
                     per_bin,
                     vec![
-                        series("bare loop", 7, true, distribution(h.bare_pm_qos)),
-                        series("steadyd", 0, false, distribution(daemon("wake_latency"))),
-                        series(
-                            "steady-plant",
-                            1,
-                            false,
-                            distribution(plant("wake_latency")),
-                        ),
+                        Series::new("bare loop", 7, distribution(h.bare_pm_qos)).dashed(),
+                        Series::new("steadyd", 0, distribution(daemon("wake_latency"))),
+                        Series::new("steady-plant", 1, distribution(plant("wake_latency"))),
                     ],
-                ),
-                log_log(
+                )
+                .log_log(),
+                Panel::new(
                     "(b) compute and step",
                     "time [us]",
                     per_bin,
                     vec![
-                        series("steadyd compute", 0, false, distribution(daemon("compute"))),
-                        series("steadyd step", 0, true, distribution(daemon("step"))),
-                        series("plant compute", 1, false, distribution(plant("compute"))),
-                        series("plant step", 1, true, distribution(plant("step"))),
+                        Series::new("steadyd compute", 0, distribution(daemon("compute"))),
+                        Series::new("steadyd step", 0, distribution(daemon("step"))).dashed(),
+                        Series::new("plant compute", 1, distribution(plant("compute"))),
+                        Series::new("plant step", 1, distribution(plant("step"))).dashed(),
                     ],
-                ),
+                )
+                .log_log(),
             ],
         },
     )?;
@@ -132,32 +109,33 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
             title: "Percentile spectrum".into(),
             cols: 2,
             panels: vec![
-                log_log(
+                Panel::new(
                     "(a) wake latency",
                     spectrum_x,
                     "wake latency [us]",
                     vec![
-                        series("bare loop", 7, true, spectrum(h.bare_pm_qos)),
-                        series("steadyd", 0, false, spectrum(daemon("wake_latency"))),
-                        series("steady-plant", 1, false, spectrum(plant("wake_latency"))),
+                        Series::new("bare loop", 7, spectrum(h.bare_pm_qos)).dashed(),
+                        Series::new("steadyd", 0, spectrum(daemon("wake_latency"))),
+                        Series::new("steady-plant", 1, spectrum(plant("wake_latency"))),
                     ],
-                ),
-                log_log(
+                )
+                .log_log(),
+                Panel::new(
                     "(b) compute and sensor to actuator",
                     spectrum_x,
                     "time [us]",
                     vec![
-                        series("steadyd compute", 0, false, spectrum(daemon("compute"))),
-                        series("steadyd step", 0, true, spectrum(daemon("step"))),
-                        series("plant compute", 1, false, spectrum(plant("compute"))),
-                        series(
+                        Series::new("steadyd compute", 0, spectrum(daemon("compute"))),
+                        Series::new("steadyd step", 0, spectrum(daemon("step"))).dashed(),
+                        Series::new("plant compute", 1, spectrum(plant("compute"))),
+                        Series::new(
                             "sensor to actuator",
                             3,
-                            false,
                             spectrum(plant("sensor_to_actuator")),
                         ),
                     ],
-                ),
+                )
+                .log_log(),
             ],
         },
     )?;
@@ -183,54 +161,33 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
         (1.0, WAKE_P99_RATIO_GOAL),
         (count.max(10.0), WAKE_P99_RATIO_GOAL),
     ];
+    let mut wake = vec![
+        Series::new("bare loop, no PM QoS", 8, spectrum(h.bare_no_pm_qos)).dashed(),
+        Series::new("bare loop, PM QoS", 7, spectrum(h.bare_pm_qos)).dashed(),
+    ];
+    wake.extend(
+        h.cyclictest
+            .map(|c| Series::new("cyclictest", 2, spectrum(c)).dashed()),
+    );
+    wake.push(Series::new("steadyd", 0, spectrum(daemon("wake_latency"))));
     render(
         "daemon_vs_bare.png",
         Figure {
             title: "steadyd against the OS limit on its core (same run, same priority)".into(),
             cols: 2,
             panels: vec![
-                log_log(
-                    "(a) wake latency",
-                    spectrum_x,
-                    "wake latency [us]",
-                    [
-                        Some(series(
-                            "bare loop, no PM QoS",
-                            8,
-                            true,
-                            spectrum(h.bare_no_pm_qos),
-                        )),
-                        Some(series(
-                            "bare loop, PM QoS",
-                            7,
-                            true,
-                            spectrum(h.bare_pm_qos),
-                        )),
-                        h.cyclictest
-                            .map(|c| series("cyclictest", 2, true, spectrum(c))),
-                        Some(series(
-                            "steadyd",
-                            0,
-                            false,
-                            spectrum(daemon("wake_latency")),
-                        )),
-                    ]
-                    .into_iter()
-                    .flatten()
-                    .collect(),
-                ),
+                Panel::new("(a) wake latency", spectrum_x, "wake latency [us]", wake).log_log(),
                 Panel {
-                    title: format!(
-                        "(b) steadyd / {limit_name} at p50, p90, p99, p99.9, p99.99, max"
-                    ),
-                    x_label: spectrum_x.into(),
-                    y_label: "wake-latency ratio".into(),
-                    series: vec![
-                        series("ratio", 0, false, ratio_points),
-                        series("goal (p99)", 3, true, goal),
-                    ],
                     log_x: true,
-                    log_y: false,
+                    ..Panel::new(
+                        format!("(b) steadyd / {limit_name} at p50, p90, p99, p99.9, p99.99, max"),
+                        spectrum_x,
+                        "wake-latency ratio",
+                        vec![
+                            Series::new("ratio", 0, ratio_points),
+                            Series::new("goal (p99)", 3, goal).dashed(),
+                        ],
+                    )
                 },
             ],
         },
