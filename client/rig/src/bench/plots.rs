@@ -68,6 +68,16 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
         Ok(())
     };
 
+    // The wake latency of the bare loop, steadyd and the plant, as a distribution or a
+    // spectrum.
+    let wake = |view: fn(&Histogram<u64>) -> Vec<(f64, f64)>| {
+        vec![
+            Series::new("bare loop", 7, view(h.bare_pm_qos)).dashed(),
+            Series::new("steadyd", 0, view(daemon("wake_latency"))),
+            Series::new("steady-plant", 1, view(plant("wake_latency"))),
+        ]
+    };
+
     let per_bin = "cycles per bin (20 bins per decade)";
     render(
         "latency_histogram.png",
@@ -79,11 +89,7 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                     "(a) wake latency",
                     "wake latency [us]",
                     per_bin,
-                    vec![
-                        Series::new("bare loop", 7, distribution(h.bare_pm_qos)).dashed(),
-                        Series::new("steadyd", 0, distribution(daemon("wake_latency"))),
-                        Series::new("steady-plant", 1, distribution(plant("wake_latency"))),
-                    ],
+                    wake(distribution),
                 )
                 .log_log(),
                 Panel::new(
@@ -113,11 +119,7 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
                     "(a) wake latency",
                     spectrum_x,
                     "wake latency [us]",
-                    vec![
-                        Series::new("bare loop", 7, spectrum(h.bare_pm_qos)).dashed(),
-                        Series::new("steadyd", 0, spectrum(daemon("wake_latency"))),
-                        Series::new("steady-plant", 1, spectrum(plant("wake_latency"))),
-                    ],
+                    wake(spectrum),
                 )
                 .log_log(),
                 Panel::new(
