@@ -1,4 +1,5 @@
-//! Argument checks shared by the commands.
+//! Argument checks shared by the tools here (the bench) and steadyctl's own commands
+//! (record).
 
 use std::time::Duration;
 
