@@ -82,7 +82,10 @@ fn the_limits_table_bounds_the_configured_gains_too() {
     );
     let unknown = toml::from_str::<steady_daemon::config::Config>("[limits]\nmax_speed = 1.0\n");
     assert!(
-        unknown.unwrap_err().to_string().contains("unknown field `max_speed`"),
+        unknown
+            .unwrap_err()
+            .to_string()
+            .contains("unknown field `max_speed`"),
         "unknown keys are refused"
     );
 }

@@ -405,7 +405,14 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
 /// ideal actuator has no such limit.
 #[test]
 fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
-    let daemon = json(&["run", "--scenario", "setpoint", "--payload", "0.25", "--json"]);
+    let daemon = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.25",
+        "--json",
+    ]);
     let at = num(&daemon, "fault_at_s");
     assert!((2.0..2.1).contains(&at), "fault at {at} s");
     assert_eq!(
@@ -424,6 +431,13 @@ fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
     assert!(ideal["fault_at_s"].is_null(), "{ideal}");
     assert!((num(&ideal, "payload_estimate_kg") - 0.25).abs() < 0.0025);
     // 25 g is well within the ratings: no fault either way.
-    let light = json(&["run", "--scenario", "setpoint", "--payload", "0.025", "--json"]);
+    let light = json(&[
+        "run",
+        "--scenario",
+        "setpoint",
+        "--payload",
+        "0.025",
+        "--json",
+    ]);
     assert!(light["fault_at_s"].is_null(), "{light}");
 }

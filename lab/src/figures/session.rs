@@ -6,11 +6,11 @@
 use super::fmt::mm;
 use super::{Done, Job, Section};
 use crate::output::series_t;
-use crate::plot::{Figure, Panel};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
 use nalgebra::Vector3;
 use steady_control::cycle::{Mode, fault_bits};
 use steady_control::safety::SafetyLimits;
+use steady_plot::{Figure, Panel};
 
 const PAYLOAD_KG: f64 = 0.05;
 const ATTACH_S: f64 = 2.0;

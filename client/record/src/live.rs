@@ -1,23 +1,15 @@
-//! Recording: the daemon's every-cycle stream (`{prefix}/daemon/cycles`) into MCAP, read
-//! back for CSV and plots. All of it runs in steadyctl; the RT thread already hands every
-//! cycle to its service thread, which publishes it, so recording costs the loop nothing.
+//! Recording the live stream: subscribe to the daemon's every-cycle telemetry and write it
+//! with the `Recorder` until stopped, a duration, or the daemon ends; in the foreground
+//! (`steadyctl record`) or on a thread of its own (`Background`, for a run folder).
 
-pub mod channels;
-pub mod commands;
-pub mod export;
-pub mod plot;
-pub mod read;
-mod writer;
-
-pub use writer::{RecordSummary, Recorder};
-
+use crate::writer::{RecordSummary, Recorder};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services;
-use steady_ipc::{Mode, PROTOCOL_VERSION, RESULT_OK, ServiceNames, daemon_request};
+use steady_ipc::{Mode, PROTOCOL_VERSION, RESULT_OK, Request, ServiceNames};
 
 /// With no cycle for this long the daemon has stopped (it publishes one every period,
 /// stale or not).
@@ -188,9 +180,7 @@ fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) 
     }
     let since = Instant::now();
     while since.elapsed() < PATIENCE {
-        if let Some(Ok(s)) = clients
-            .as_ref()
-            .map(|c| c.daemon(daemon_request::STATUS, [0.0; 6]))
+        if let Some(Ok(s)) = clients.as_ref().map(|c| c.request(&Request::Status))
             && s.result == RESULT_OK
             && s.fault_bits & bits == bits
         {

@@ -13,7 +13,7 @@ use ratatui::widgets::{Block, Borders, Paragraph, Sparkline};
 use std::collections::VecDeque;
 use std::time::Duration;
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, daemon_request, fault_bits, status_flags};
+use steady_ipc::{DaemonStatus, Request, fault_bits, status_flags};
 
 const HISTORY: usize = 200;
 
@@ -138,7 +138,7 @@ impl View {
 pub fn run<B: Backend>(terminal: &mut Terminal<B>, clients: &Clients) -> Result<(), String> {
     let mut view = View::new();
     loop {
-        match clients.daemon(daemon_request::STATUS, [0.0; 6]) {
+        match clients.request(&Request::Status) {
             Ok(s) => view.update(s),
             Err(e) => view.message = format!("{e}  (q: quit)"),
         }
@@ -153,16 +153,16 @@ pub fn run<B: Backend>(terminal: &mut Terminal<B>, clients: &Clients) -> Result<
                         .status
                         .is_some_and(|s| s.flags & status_flags::PHRI_ENABLED != 0);
                     Some(if on {
-                        daemon_request::PHRI_OFF
+                        Request::PhriOff
                     } else {
-                        daemon_request::PHRI_ON
+                        Request::PhriOn
                     })
                 }
-                KeyCode::Char('h') => Some(daemon_request::HOLD),
+                KeyCode::Char('h') => Some(Request::Hold),
                 _ => None,
             };
-            if let Some(kind) = request {
-                view.message = match clients.daemon(kind, [0.0; 6]) {
+            if let Some(request) = request {
+                view.message = match clients.request(&request) {
                     Ok(s) if s.result == steady_ipc::RESULT_OK => {
                         "done  (p: pHRI  h: hold  q: quit)".into()
                     }
@@ -179,7 +179,7 @@ pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, St
     let mut view = View::new();
     view.update(
         clients
-            .daemon(daemon_request::STATUS, [0.0; 6])
+            .request(&Request::Status)
             .map_err(|e| e.to_string())?,
     );
     let mut terminal = Terminal::new(ratatui::backend::TestBackend::new(width, height))

@@ -1,5 +1,8 @@
-//! PNG figures for the paper: a grid of line-plot panels drawn with plotters.
+//! Drawing a figure into a PNG with plotters: the title band, a grid of panels, each with
+//! its mesh, frame, lines and legend.
 
+use crate::axis::{axis_range, tick_label, usable};
+use crate::figure::{Figure, Panel, Series};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::OnceLock;
@@ -9,40 +12,6 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
-
-/// One line on a panel. Points are (x, y); non-finite points are skipped.
-#[derive(Debug, Clone)]
-pub struct Series {
-    /// Shown in the legend; empty = no legend entry.
-    pub label: String,
-    pub points: Vec<(f64, f64)>,
-    /// Index into a fixed palette of 10 colours (wraps around).
-    pub color: usize,
-    /// Dashed line, e.g. for references / desired values.
-    pub dashed: bool,
-}
-
-#[derive(Debug, Clone, Default)]
-pub struct Panel {
-    /// E.g. "(a) Case #1, 25 g".
-    pub title: String,
-    /// Axis labels with units, e.g. "t [s]".
-    pub x_label: String,
-    pub y_label: String,
-    pub series: Vec<Series>,
-    /// Logarithmic axes (decades); values <= 0 are skipped on a log axis.
-    pub log_x: bool,
-    pub log_y: bool,
-}
-
-#[derive(Debug, Clone)]
-pub struct Figure {
-    /// Drawn at the top of the whole image.
-    pub title: String,
-    /// Panels are laid out row-major in this many columns (clamped to 1..=panels).
-    pub cols: usize,
-    pub panels: Vec<Panel>,
-}
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
@@ -57,9 +26,6 @@ const PANEL_H: u32 = 380;
 const TITLE_H: u32 = 44;
 /// Guards the u32 pixel-buffer size computation inside plotters-bitmap.
 const MAX_PIXELS: u64 = 400_000_000;
-/// Larger magnitudes are treated like non-finite values: beyond this the axis
-/// span or the pixel mapping could overflow.
-const MAX_ABS: f64 = 1e150;
 const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 /// Matplotlib's "tab10" colours (0xRRGGBB): distinct and colour-blind friendly.
@@ -247,86 +213,10 @@ where
 /// Above this many points a series is drawn 1 px wide.
 const DENSE_POINTS: usize = 2000;
 
-fn usable(v: f64) -> bool {
-    v.is_finite() && v.abs() <= MAX_ABS
-}
-
-/// Data range padded by 5 %, widened when degenerate so plotters always gets a proper interval.
-/// A log axis spans whole decades.
-fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
-    if lo > hi {
-        return if log { (1.0, 10.0) } else { (0.0, 1.0) };
-    }
-    if log {
-        let (a, b) = (lo.log10().floor(), hi.log10().ceil());
-        return (10f64.powf(a), 10f64.powf(if b > a { b } else { a + 1.0 }));
-    }
-    let span = hi - lo;
-    if span <= 1e-12 * lo.abs().max(hi.abs()).max(1.0) {
-        let mid = 0.5 * (lo + hi);
-        let half = (1e-3 * mid.abs()).max(1e-3);
-        return (mid - half, mid + half);
-    }
-    (lo - 0.05 * span, hi + 0.05 * span)
-}
-
-/// Up to 4 significant digits; scientific notation when the axis is tiny or huge,
-/// so 1e-4 m does not print as "0.0001" or "0".
-fn tick_label(v: f64, lo: f64, hi: f64, log: bool) -> String {
-    if log {
-        // Ticks sit at decades and their multiples: the value's own digits read best.
-        return if (1e-2..1e5).contains(&v) {
-            trim_zeros(&format!("{v:.3}")).to_string()
-        } else {
-            format!("{v:.0e}")
-        };
-    }
-    let scale = lo.abs().max(hi.abs());
-    // Tick generation can leave round-off like 1e-17 where 0 is meant.
-    if v == 0.0 || v.abs() < 1e-9 * (hi - lo) {
-        return "0".into();
-    }
-    if !(1e-2..1e5).contains(&scale) {
-        let s = format!("{v:.3e}");
-        return match s.split_once('e') {
-            Some((m, e)) => format!("{}e{e}", trim_zeros(m)),
-            None => s,
-        };
-    }
-    // 4 significant digits, more only if the ticks would otherwise look equal (e.g. 100.001).
-    let digits = (3 - v.abs().log10().floor() as i32).max(2 - (hi - lo).log10().floor() as i32);
-    let decimals = digits.clamp(0, 12) as usize;
-    trim_zeros(&format!("{v:.decimals$}")).to_string()
-}
-
-fn trim_zeros(s: &str) -> &str {
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.')
-    } else {
-        s
-    }
-}
-
-/// Keeps every n-th point (and always the last) so long time series plot fast.
-pub fn decimate(points: &[(f64, f64)], max_points: usize) -> Vec<(f64, f64)> {
-    let max_points = max_points.max(1);
-    if points.len() <= max_points {
-        return points.to_vec();
-    }
-    let step = points.len().div_ceil(max_points);
-    let mut out: Vec<_> = points.iter().copied().step_by(step).collect();
-    if (points.len() - 1) % step != 0 {
-        out.extend(points.last().copied());
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::thin::decimate;
 
     fn temp_png(name: &str) -> std::path::PathBuf {
         let dir = std::env::temp_dir().join(format!("steady-plot-{}", std::process::id()));
@@ -435,38 +325,7 @@ mod tests {
     }
 
     #[test]
-    fn decimate_keeps_ends_and_bounds_count() {
-        for len in 0..60 {
-            let pts: Vec<_> = (0..len).map(|i| (i as f64, 0.0)).collect();
-            for max in 0..12 {
-                let out = decimate(&pts, max);
-                assert!(
-                    out.len() <= max.max(1) + 1,
-                    "len {len} max {max}: {}",
-                    out.len()
-                );
-                assert_eq!((out.first(), out.last()), (pts.first(), pts.last()));
-            }
-        }
-    }
-
-    #[test]
-    fn tick_labels_are_readable() {
-        assert_eq!(tick_label(1e-4, 0.0, 2e-4, false), "1e-4");
-        assert_eq!(tick_label(1.25e-4, 0.0, 2e-4, false), "1.25e-4");
-        assert_eq!(tick_label(0.30000000000000004, 0.0, 1.0, false), "0.3");
-        assert_eq!(tick_label(1e-17, -1.0, 1.0, false), "0");
-        assert_eq!(tick_label(250.0, 0.0, 1000.0, false), "250");
-        assert_eq!(tick_label(100.001, 100.0, 100.004, false), "100.001");
-        assert_eq!(tick_label(1000.0, 1.0, 1e4, true), "1000");
-        assert_eq!(tick_label(0.5, 0.1, 10.0, true), "0.5");
-        assert_eq!(tick_label(1e6, 1.0, 1e7, true), "1e6");
-    }
-
-    #[test]
-    fn log_axes_span_decades_and_skip_non_positive_values() {
-        assert_eq!(axis_range([3.0, 470.0].into_iter(), true), (1.0, 1000.0));
-        assert_eq!(axis_range([10.0].into_iter(), true), (10.0, 100.0));
+    fn log_axes_skip_non_positive_values() {
         let mut fig = figure(vec![(
             "latency",
             vec![line(

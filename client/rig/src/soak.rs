@@ -62,7 +62,7 @@ pub fn run(o: &Options) -> Result<bool, String> {
     let out = o.out.canonicalize().map_err(|e| e.to_string())?;
     let prefix = format!("{}-soak-{}", o.prefix, std::process::id());
     let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     for name in ["steadyd.log", "steady-plant.log"] {
         let _ = std::fs::remove_file(out.join(name));
     }
@@ -288,10 +288,7 @@ fn soak(
     let mut tally = Tally::default();
     let mut rss = Rss::default();
     let start = Instant::now();
-    let status = |c: &Clients| {
-        c.daemon(daemon_request::STATUS, [0.0; 6])
-            .map_err(|e| e.to_string())
-    };
+    let status = |c: &Clients| c.request(&Request::Status).map_err(|e| e.to_string());
     // Up and holding before anything random happens.
     while status(&c)
         .map(|s| s.mode != Mode::Holding as u32)
@@ -399,9 +396,7 @@ fn replace_plant(
     let n = *plant_restarts;
     wait_for(c, Duration::from_secs(5), |s| s.plant_restarts >= n)
         .map_err(|s| format!("the daemon did not see the new plant within 5 s ({s})"))?;
-    let r = c
-        .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-        .map_err(|e| e.to_string())?;
+    let r = c.request(&Request::ResetFault).map_err(|e| e.to_string())?;
     if r.result != RESULT_OK {
         return Err(format!("reset refused: {}", r.reason.text()));
     }
@@ -419,7 +414,7 @@ fn wait_for(
     let since = Instant::now();
     let mut last = String::from("no answer");
     while since.elapsed() < timeout {
-        if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6]) {
+        if let Ok(s) = c.request(&Request::Status) {
             if done(&s) {
                 return Ok(());
             }
@@ -452,10 +447,7 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         answered(r.result, tally);
         // A changed tool is learned before it is used (the paper's order): with pHRI on
         // too soon, a learned force larger than the new payload floats the tool away.
-        answered(
-            c.daemon(daemon_request::HOLD, [0.0; 6]).map_err(e)?.result,
-            tally,
-        );
+        answered(c.request(&Request::Hold).map_err(e)?.result, tally);
         std::thread::sleep(Duration::from_secs(5));
     } else if pick < 0.4 {
         let f = [
@@ -478,10 +470,10 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         ];
         let over = rng.uniform(0.5, 2.0);
         let r = c
-            .daemon(
-                daemon_request::SET_POINT,
-                [x[0], x[1], x[2], over, 0.0, 0.0],
-            )
+            .request(&Request::SetPoint {
+                target_m: x,
+                over_s: Some(over),
+            })
             .map_err(e)?;
         answered(r.result, tally);
     } else if pick < 0.7 {
@@ -489,22 +481,25 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         // reference is what the force limit is there to stop).
         let r = rng.uniform(0.01, 0.02);
         let moved = c
-            .daemon(daemon_request::SET_POINT, [r, r, 0.0, 1.0, 0.0, 0.0])
+            .request(&Request::SetPoint {
+                target_m: [r, r, 0.0],
+                over_s: Some(1.0),
+            })
             .map_err(e)?;
         answered(moved.result, tally);
         std::thread::sleep(Duration::from_millis(1300));
         let tracked = c
-            .daemon(
-                daemon_request::TRACK_CONCAVE_SQUARE,
-                [r, std::f64::consts::TAU, 0.0, 0.0, 0.0, 0.0],
-            )
+            .request(&Request::Track {
+                radius_m: r,
+                period_s: std::f64::consts::TAU,
+            })
             .map_err(e)?;
         answered(tracked.result, tally);
     } else if pick < 0.8 {
         // pHRI with a light touch: the hand moves the tool against damping alone, and
         // leans back toward the working region, so many sessions do not random-walk the
         // held pose to the workspace box (which the 30-minute record showed they do).
-        let r = c.daemon(daemon_request::PHRI_ON, [0.0; 6]).map_err(e)?;
+        let r = c.request(&Request::PhriOn).map_err(e)?;
         answered(r.result, tally);
         let x = r.x_m;
         let centre = [0.01, 0.04, 0.0];
@@ -513,42 +508,24 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         });
         let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
         std::thread::sleep(Duration::from_millis(600));
-        let r = c.daemon(daemon_request::PHRI_OFF, [0.0; 6]).map_err(e)?;
+        let r = c.request(&Request::PhriOff).map_err(e)?;
         answered(r.result, tally);
     } else if pick < 0.86 {
         // Learning frozen for a while, then on again.
-        answered(
-            c.daemon(daemon_request::LEARN_OFF, [0.0; 6])
-                .map_err(e)?
-                .result,
-            tally,
-        );
+        answered(c.request(&Request::LearnOff).map_err(e)?.result, tally);
         std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
-        answered(
-            c.daemon(daemon_request::LEARN_ON, [0.0; 6])
-                .map_err(e)?
-                .result,
-            tally,
-        );
+        answered(c.request(&Request::LearnOn).map_err(e)?.result, tally);
     } else if pick < 0.92 {
-        let nan = f64::NAN;
-        let v = [
-            rng.uniform(25.0, 60.0),
-            rng.uniform(8.0, 16.0),
-            nan,
-            nan,
-            nan,
-            nan,
-        ];
-        answered(
-            c.daemon(daemon_request::SET_GAINS, v).map_err(e)?.result,
-            tally,
-        );
+        let gains = Request::SetGains {
+            stiffness_n_per_m: Some(rng.uniform(25.0, 60.0)),
+            damping_n_s_per_m: Some(rng.uniform(8.0, 16.0)),
+            eta: None,
+            gamma: None,
+            t_it_s: None,
+        };
+        answered(c.request(&gains).map_err(e)?.result, tally);
     } else {
-        answered(
-            c.daemon(daemon_request::HOLD, [0.0; 6]).map_err(e)?.result,
-            tally,
-        );
+        answered(c.request(&Request::Hold).map_err(e)?.result, tally);
     }
     Ok(true)
 }

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
-use steady_ipc::{LoopStats, Mode, RESULT_OK, ServiceNames, daemon_request, status_flags};
+use steady_ipc::{LoopStats, Mode, RESULT_OK, Request, ServiceNames, status_flags};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SyncArg {
@@ -63,7 +63,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         Some(dir) => Some(prepare_out(dir)?),
         None => None,
     };
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     let mut notes = Vec::new();
     if let Err(e) = steady_rt::lock_memory() {
         notes.push(format!("mlockall refused for steadyctl ({e})"));
@@ -235,7 +235,7 @@ struct Measured {
     daemon: LoopStats,
     plant: LoopStats,
     daemon_sched_fifo: bool,
-    recording: Option<crate::record::RecordSummary>,
+    recording: Option<steady_record::RecordSummary>,
 }
 
 fn measure(
@@ -266,7 +266,7 @@ type Live = (
     LoopStats,
     LoopStats,
     bool,
-    Option<crate::record::RecordSummary>,
+    Option<steady_record::RecordSummary>,
 );
 
 fn measure_live(
@@ -281,7 +281,7 @@ fn measure_live(
 
     // With a run folder, the daemon's every cycle is recorded there too.
     let recorder = out.map(|dir| {
-        crate::record::Background::start(
+        steady_record::Background::start(
             names,
             dir.join("recording.mcap"),
             o.daemon_core,
@@ -354,7 +354,7 @@ fn wait_for_holding(
     let since = Instant::now();
     loop {
         alive(daemon, "steadyd")?;
-        if let Ok(s) = clients.daemon(daemon_request::STATUS, [0.0; 6]) {
+        if let Ok(s) = clients.request(&Request::Status) {
             if s.mode == Mode::Holding as u32 {
                 return Ok(s);
             }

@@ -37,7 +37,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
     let out = &out
         .canonicalize()
         .map_err(|e| format!("cannot resolve {}: {e}", out.display()))?;
-    crate::launcher::build_siblings_if_under_cargo()?;
+    crate::launcher::check_binaries()?;
     let config = crate::launcher::write_tool_config(out)?;
     let wall = Instant::now();
     let launch = Launch {
@@ -73,7 +73,7 @@ struct Observed {
 
 fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Result<(), String> {
     let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
-    let recorder = crate::record::Background::start(
+    let recorder = steady_record::Background::start(
         names,
         out.join("recording.mcap"),
         DAEMON_CORE,
@@ -89,8 +89,8 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
     })?;
     let recording = recording?;
     let hlog = out.join(TIMING_LOG);
-    crate::record::export::export_csv(&recording.file, &out.join("csv"))?;
-    crate::record::plot::plot(&recording.file, out)?;
+    steady_record::export::export_csv(&recording.file, &out.join("csv"))?;
+    steady_record::plot::plot(&recording.file, out)?;
     let (last, stats) = (&o.last, &o.stats);
     let summary = json!({
         "learned_g": {"after_25g": o.s25.payload_estimate_kg * 1e3, "after_50g": o.s50.payload_estimate_kg * 1e3},
@@ -163,16 +163,14 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
             json,
             &format!("    the daemon faulted ({why}); resetting and continuing"),
         );
-        let r = c
-            .daemon(daemon_request::RESET_FAULT, [0.0; 6])
-            .map_err(|e| e.to_string())?;
+        let r = c.request(&Request::ResetFault).map_err(|e| e.to_string())?;
         ok(r).map(drop)
     };
-    let d = |kind, v| -> Result<DaemonStatus, String> {
-        let s = c.daemon(kind, v).map_err(|e| e.to_string())?;
+    let d = |request: Request| -> Result<DaemonStatus, String> {
+        let s = c.request(&request).map_err(|e| e.to_string())?;
         if s.result != RESULT_OK && s.fault_bits != 0 {
             reset_fault(&s)?;
-            return c.daemon(kind, v).map_err(|e| e.to_string()).and_then(ok);
+            return c.request(&request).map_err(|e| e.to_string()).and_then(ok);
         }
         ok(s)
     };
@@ -190,7 +188,7 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
      -> Result<DaemonStatus, String> {
         let since = Instant::now();
         loop {
-            if let Ok(s) = c.daemon(daemon_request::STATUS, [0.0; 6])
+            if let Ok(s) = c.request(&Request::Status)
                 && s.result == RESULT_OK
             {
                 if s.fault_bits != 0 {
@@ -218,7 +216,7 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
     );
     wait_for("daemon start", 10.0, &|s| s.cycle > 0)?;
     pause(3.0);
-    let hold0 = d(daemon_request::STATUS, [0.0; 6])?;
+    let hold0 = d(Request::Status)?;
 
     say(json, "2/6 attaching a 25 g tool; Git learns its weight");
     p(
@@ -244,7 +242,7 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
     let t = Instant::now();
     wait_for("learning 50 g", 25.0, &estimate_within(50.0))?;
     pause(1.0);
-    let s50 = d(daemon_request::STATUS, [0.0; 6])?;
+    let s50 = d(Request::Status)?;
     let learn50_s = t.elapsed().as_secs_f64();
     say(
         json,
@@ -258,14 +256,14 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
         json,
         "4/6 pHRI on: a hand moves the tool to [20, 30, 10] mm",
     );
-    d(daemon_request::PHRI_ON, [0.0; 6])?;
+    d(Request::PhriOn)?;
     p(plant_request::GUIDE, [0.02, 0.03, 0.01, 2.0, 40.0, 0.0])?;
     pause(2.5);
 
     say(json, "5/6 pHRI off: holding the new pose");
-    let released = d(daemon_request::PHRI_OFF, [0.0; 6])?;
+    let released = d(Request::PhriOff)?;
     pause(2.0);
-    let held = d(daemon_request::STATUS, [0.0; 6])?;
+    let held = d(Request::Status)?;
     let hold_error_m = dist(&held.x_m, &held.set_point_m);
     let drift_m = dist(&held.x_m, &released.x_m);
     say(
@@ -281,14 +279,17 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
         json,
         "6/6 tracking the concave square (R = 20 mm, one period of 6.3 s)",
     );
-    d(daemon_request::SET_POINT, [0.02, 0.02, 0.0, 1.5, 0.0, 0.0])?;
+    d(Request::SetPoint {
+        target_m: [0.02, 0.02, 0.0],
+        over_s: Some(1.5),
+    })?;
     pause(2.0);
-    d(
-        daemon_request::TRACK_CONCAVE_SQUARE,
-        [0.02, std::f64::consts::TAU, 0.0, 0.0, 0.0, 0.0],
-    )?;
+    d(Request::Track {
+        radius_m: 0.02,
+        period_s: std::f64::consts::TAU,
+    })?;
     pause(std::f64::consts::TAU);
-    let last = d(daemon_request::HOLD, [0.0; 6])?;
+    let last = d(Request::Hold)?;
     // The run folder is absolute (run), as the daemon, which writes the log, needs.
     let hlog = out.join(TIMING_LOG);
     let stats = c

@@ -1,0 +1,135 @@
+//! The commands that change what the daemon does: status, pHRI, hold, reset, set-point,
+//! trajectory and gains. Each is one request, validated by the daemon itself.
+
+use super::{ask, connect, report, request};
+use crate::cli::{Cli, OnOff, Trajectory};
+use steady_ipc::Request;
+
+pub fn status(cli: &Cli) -> Result<(), String> {
+    request(cli, &Request::Status, "")
+}
+
+pub fn phri(cli: &Cli, state: OnOff) -> Result<(), String> {
+    match state {
+        OnOff::On => request(cli, &Request::PhriOn, "pHRI on: move the tool by hand"),
+        OnOff::Off => request(
+            cli,
+            &Request::PhriOff,
+            "pHRI off: holding the pose at the switch",
+        ),
+    }
+}
+
+pub fn hold(cli: &Cli) -> Result<(), String> {
+    request(cli, &Request::Hold, "holding the current pose")
+}
+
+pub fn reset(cli: &Cli) -> Result<(), String> {
+    request(
+        cli,
+        &Request::ResetFault,
+        "fault cleared: re-anchored at the measured pose, holding",
+    )
+}
+
+pub fn setpoint(cli: &Cli, x: &[f64; 3], over_s: f64) -> Result<(), String> {
+    request(
+        cli,
+        &Request::SetPoint {
+            target_m: *x,
+            over_s: Some(over_s),
+        },
+        "set-point moving",
+    )
+}
+
+pub fn track(
+    cli: &Cli,
+    trajectory: Trajectory,
+    radius_m: f64,
+    period_s: f64,
+) -> Result<(), String> {
+    match trajectory {
+        Trajectory::ConcaveSquare => request(
+            cli,
+            &Request::Track { radius_m, period_s },
+            "tracking the concave square",
+        ),
+    }
+}
+
+/// `set km=V dm=V ...`: any subset of the gains; the others stay.
+pub fn set_gains(cli: &Cli, assignments: &[String]) -> Result<(), String> {
+    let c = connect(cli)?;
+    let gains = parse_gains(assignments)?;
+    report(cli, ask(&c, &gains)?, "gains applied at the next cycle")
+}
+
+/// The gains given, each once; the ones not given are left out of the request (unchanged).
+fn parse_gains(assignments: &[String]) -> Result<Request, String> {
+    if assignments.is_empty() {
+        return Err("set needs km=V, dm=V, eta=V, gamma=V or t_it=V".into());
+    }
+    let mut v: [Option<f64>; 5] = [None; 5];
+    for a in assignments {
+        let (k, x) = a.split_once('=').ok_or(format!("'{a}' is not key=value"))?;
+        let x: f64 = x.parse().map_err(|_| format!("'{x}' is not a number"))?;
+        let slot = match k {
+            "km" => 0,
+            "dm" => 1,
+            "eta" => 2,
+            "gamma" => 3,
+            "t_it" => 4,
+            other => {
+                return Err(format!(
+                    "unknown gain '{other}': use km, dm, eta, gamma, t_it"
+                ));
+            }
+        };
+        if v[slot].replace(x).is_some() {
+            return Err(format!("{k} is given twice"));
+        }
+    }
+    let [stiffness_n_per_m, damping_n_s_per_m, eta, gamma, t_it_s] = v;
+    Ok(Request::SetGains {
+        stiffness_n_per_m,
+        damping_n_s_per_m,
+        eta,
+        gamma,
+        t_it_s,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_given_are_sent_and_the_rest_left_unchanged() {
+        let r = parse_gains(&["dm=12".into(), "t_it=0.5".into()]).unwrap();
+        assert_eq!(
+            r,
+            Request::SetGains {
+                stiffness_n_per_m: None,
+                damping_n_s_per_m: Some(12.0),
+                eta: None,
+                gamma: None,
+                t_it_s: Some(0.5),
+            }
+        );
+        // On the wire: given bits for dm and t_it only, no NaN anywhere.
+        let wire = r.encode();
+        assert_eq!(wire.given, 0b1_0010);
+        assert!(wire.values.iter().all(|v| v.is_finite()));
+        assert!(parse_gains(&[]).unwrap_err().contains("set needs"));
+        assert!(
+            parse_gains(&["km".into()])
+                .unwrap_err()
+                .contains("not key=value")
+        );
+        assert_eq!(
+            parse_gains(&["km=1".into(), "km=2".into()]).unwrap_err(),
+            "km is given twice"
+        );
+    }
+}
