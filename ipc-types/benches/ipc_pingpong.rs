@@ -30,6 +30,8 @@ fn sample(seq: u64) -> EncoderSample {
         counts: [1, 2, 3],
         publish_time_ns: 0,
         command_latency_ns: 0,
+        // The echo does not read it; hashing a calibration here would be timed.
+        calibration_id: 0,
     }
 }
 

@@ -7,6 +7,7 @@
 pub mod client;
 mod messages;
 mod names;
+mod plant_info;
 pub mod services;
 mod text;
 pub mod timing;
@@ -15,7 +16,8 @@ pub mod wakeup;
 pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
+pub use plant_info::PlantInfoError;
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;

@@ -26,6 +26,9 @@ pub struct EncoderSample {
     /// Sensor to actuator of the command `applied_command_seq`: this plant's publish of
     /// that sample to its receiving the command, ns (0: none, or not timed).
     pub command_latency_ns: i64,
+    /// The fingerprint (`Calibration::fingerprint`) of the calibration `counts` are in:
+    /// the `calibration_id` of the PlantInfo this plant published.
+    pub calibration_id: u64,
 }
 
 pub mod encoder_status {
@@ -313,6 +316,60 @@ impl PlantRequest {
     }
 }
 
+/// Which plant answers: `PlantStatus::backend`, `PlantInfo::backend`.
+pub mod plant_backend {
+    /// The simulated PHANTOM.
+    pub const SIMULATION: u32 = 1;
+    /// A real PHANTOM through a board.
+    pub const HARDWARE: u32 = 2;
+}
+
+/// The plant's clock: `PlantStatus::clock`, `PlantInfo::clock`.
+pub mod plant_clock {
+    /// It advances only on the command answering its sample.
+    pub const LOCKSTEP: u32 = 1;
+    /// It runs on its own period, whatever the commands do.
+    pub const FREE: u32 = 2;
+}
+
+/// Plant -> anyone, once when its backend is ready, before its first sample, on
+/// `{prefix}/plant/info` (history 1: a daemon that subscribes later gets it too): which
+/// plant this is and the calibration its counts and codes are in, field by field as
+/// `steady_model::Calibration` has them (joints 1..3 in each array). Build it with
+/// `PlantInfo::from_calibration`, read it with `PlantInfo::calibration`, which refuses
+/// a corrupt one.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("steady::PlantInfo")]
+#[repr(C)]
+pub struct PlantInfo {
+    pub protocol_version: u32,
+    /// `plant_backend::*`.
+    pub backend: u32,
+    /// `plant_clock::*`.
+    pub clock: u32,
+    /// Signed DAC width: codes run from -(2^(bits-1) - 1) to 2^(bits-1) - 1.
+    pub dac_bits: u32,
+    /// The plant's period, ns.
+    pub period_ns: u64,
+    /// `Calibration::fingerprint` of the calibration below; every EncoderSample carries it.
+    pub calibration_id: u64,
+    /// Counts per motor revolution after quadrature decoding.
+    pub counts_per_motor_rev: [f64; 3],
+    /// Motor turns per joint turn.
+    pub capstan_ratio: [f64; 3],
+    /// +1 or -1: sign between joint angle and count, and between joint torque and code.
+    pub direction: [i32; 3],
+    /// Zero.
+    pub reserved: u32,
+    /// The count at q = 0.
+    pub zero_offset_counts: [i64; 3],
+    pub torque_constant_nm_per_a: [f64; 3],
+    /// The voltage of the largest code, V.
+    pub dac_full_scale_v: f64,
+    /// Amplifier transconductance, A/V.
+    pub amplifier_a_per_v: f64,
+}
+
 /// Plant -> client.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("steady::PlantStatus")]
@@ -321,9 +378,9 @@ pub struct PlantStatus {
     pub protocol_version: u32,
     pub result: u32,
     pub reason: Reason,
-    /// 1: simulation, 2: hardware.
+    /// `plant_backend::*`: SIMULATION or HARDWARE.
     pub backend: u32,
-    /// 1: lockstep, 2: free.
+    /// `plant_clock::*`: LOCKSTEP or FREE.
     pub clock: u32,
     pub plant_time_ns: u64,
     pub samples: u64,

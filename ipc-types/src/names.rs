@@ -14,8 +14,7 @@ pub struct NameError {
 
 /// `{prefix}/plant/encoder`, `{prefix}/daemon/dac`, `{prefix}/daemon/telemetry`,
 /// `{prefix}/daemon/cycles`, `{prefix}/daemon/command`, `{prefix}/daemon/stats`,
-/// `{prefix}/plant/command`,
-/// `{prefix}/plant/stats`.
+/// `{prefix}/plant/command`, `{prefix}/plant/stats`, `{prefix}/plant/info`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
     pub prefix: String,
@@ -35,6 +34,8 @@ pub struct ServiceNames {
     pub plant_stats: String,
     /// PlantRequest -> PlantStatus.
     pub plant_command: String,
+    /// PlantInfo, plant -> anyone, once per plant start (history 1).
+    pub plant_info: String,
 }
 
 impl ServiceNames {
@@ -64,6 +65,7 @@ impl ServiceNames {
             daemon_stats: format!("{prefix}/daemon/stats"),
             plant_command: format!("{prefix}/plant/command"),
             plant_stats: format!("{prefix}/plant/stats"),
+            plant_info: format!("{prefix}/plant/info"),
         })
     }
 }

@@ -48,6 +48,40 @@ pub fn encoder(
     pubsub(node, &names.encoder, 4, 1)
 }
 
+/// The plant's PlantInfo: history 1 and one deep, newest wins. iceoryx2 delivers a
+/// publisher's history to a subscriber that comes later when the publisher updates its
+/// connections (on each send, or `UpdateConnections::update_connections`), so the plant
+/// updates this publisher's connections every period: a daemon that starts after it still
+/// gets the plant's calibration within a period.
+pub fn plant_info(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, PlantInfo, ()>, BoxError> {
+    pubsub(node, &names.plant_info, 1, 1)
+}
+
+/// A subscriber to `{prefix}/plant/info` (the plant's published PlantInfo, or the next
+/// one once a plant starts); read it with `latest_plant_info`.
+pub fn plant_info_subscriber(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<Subscriber<Ipc, PlantInfo, ()>, BoxError> {
+    subscriber(&plant_info(node, names)?, 1)
+}
+
+/// The newest PlantInfo that arrived since the last call, None if none did (keep the
+/// last one: a plant publishes it once per start). Not checked here:
+/// `PlantInfo::calibration` checks it and gives the calibration.
+pub fn latest_plant_info(
+    subscriber: &Subscriber<Ipc, PlantInfo, ()>,
+) -> Result<Option<PlantInfo>, BoxError> {
+    let mut latest = None;
+    while let Some(sample) = subscriber.receive()? {
+        latest = Some(*sample.payload());
+    }
+    Ok(latest)
+}
+
 pub fn dac(
     node: &Node<Ipc>,
     names: &ServiceNames,

@@ -31,7 +31,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             plant_time_ns,
             counts,
             publish_time_ns,
-            command_latency_ns
+            command_latency_ns,
+            calibration_id
         }),
         layout!(DacCommand {
             protocol_version,
@@ -113,6 +114,22 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             q_rad,
             x_m
         }),
+        layout!(PlantInfo {
+            protocol_version,
+            backend,
+            clock,
+            dac_bits,
+            period_ns,
+            calibration_id,
+            counts_per_motor_rev,
+            capstan_ratio,
+            direction,
+            reserved,
+            zero_offset_counts,
+            torque_constant_nm_per_a,
+            dac_full_scale_v,
+            amplifier_a_per_v
+        }),
         layout!(StatsRequest {
             protocol_version,
             reset,
@@ -185,6 +202,12 @@ fn documented_layouts_match_the_rust_types() {
             fields.len(),
             "{name}: documented fields {doc_fields:?}"
         );
+        // No implicit padding: a foreign declaration of the documented fields is the type.
+        let covered: usize = fields.values().map(|(_, len)| len).sum();
+        assert_eq!(
+            covered, size,
+            "{name}: fields cover {covered} of {size} bytes"
+        );
         for (field, (offset, len)) in fields {
             let doc = doc_fields
                 .get(field)
@@ -206,6 +229,7 @@ fn service_names_take_a_prefix_and_refuse_bad_ones() {
     assert_eq!(n.daemon_command, "test-42/daemon/command");
     assert_eq!(n.daemon_stats, "test-42/daemon/stats");
     assert_eq!(n.plant_stats, "test-42/plant/stats");
+    assert_eq!(n.plant_info, "test-42/plant/info");
     assert!(ServiceNames::new("").is_err());
     assert!(
         ServiceNames::new("a/b")

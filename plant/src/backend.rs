@@ -1,6 +1,6 @@
-//! What the plant process drives: the simulated PHANTOM here, a hardware board later. The
-//! process loop speaks only encoder counts and DAC codes to it, so steadyd cannot tell one
-//! from the other.
+//! What the plant process drives: the simulated PHANTOM or a hardware board. The process
+//! loop speaks only encoder counts and DAC codes to it, in the backend's calibration,
+//! which the plant publishes so that steadyd reads both the same way.
 
 use nalgebra::Vector3;
 use steady_ipc::{PlantRequest, plant_request};
@@ -9,6 +9,9 @@ use steady_model::{Calibration, PlantSimulator};
 
 pub trait Backend {
     fn is_simulated(&self) -> bool;
+    /// What `read_counts` and `write_dac` speak: the plant publishes it (PlantInfo) and
+    /// stamps every sample with its fingerprint.
+    fn calibration(&self) -> &Calibration;
     /// The encoders now.
     fn read_counts(&self) -> [i64; 3];
     /// Latch DAC codes (held until the next write).
@@ -84,6 +87,10 @@ impl SimBackend {
 impl Backend for SimBackend {
     fn is_simulated(&self) -> bool {
         true
+    }
+
+    fn calibration(&self) -> &Calibration {
+        &self.calibration
     }
 
     fn read_counts(&self) -> [i64; 3] {

@@ -1,4 +1,5 @@
-//! The plant process loop: the loop's one clock. Each period it publishes an encoder sample
+//! The plant process loop: the loop's one clock. At start it publishes its PlantInfo (the
+//! calibration its counts and codes are in). Each period it publishes an encoder sample
 //! and wakes the daemon; it applies the command answering sample k the moment it comes
 //! (before it takes sample k+1), serves simulation events, and zeroes the output when
 //! commands stop (the plant watchdog). Each cycle's timing goes to the stats thread
@@ -7,6 +8,7 @@
 use crate::backend::Backend;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use steady_ipc::iceoryx2::port::update_connections::UpdateConnections;
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::timing::CycleRecord;
 use steady_ipc::wakeup::{WakeListener, Waker};
@@ -116,6 +118,13 @@ fn make_real_time(cfg: &PlantConfig) {
 /// The loop's ports and counters.
 struct Io<'a> {
     backend: &'a mut dyn Backend,
+    /// PlantInfo, sent once; its history reaches later subscribers through
+    /// `update_connections`, every period.
+    info: iceoryx2::port::publisher::Publisher<services::Ipc, PlantInfo, ()>,
+    info_failed: bool,
+    /// The backend calibration's fingerprint, in every sample.
+    calibration_id: u64,
+    period_ns: i64,
     encoder: iceoryx2::port::publisher::Publisher<services::Ipc, EncoderSample, ()>,
     encoder_wake: Waker,
     dac: iceoryx2::port::subscriber::Subscriber<services::Ipc, DacCommand, ()>,
@@ -129,13 +138,90 @@ struct Io<'a> {
     applied: u64,
     applied_latency_ns: i64,
     last_command_ns: i64,
+    /// The plant watchdog zeroed the output and no command came since.
     tripped: bool,
+    /// The output holds a command with a joint at the DAC's full scale.
     saturated: bool,
     published: PublishTimes,
     last_publish_ns: i64,
 }
 
-impl Io<'_> {
+impl<'a> Io<'a> {
+    /// The plant's ports under `cfg.names`, on `node`, for `backend`.
+    fn open(
+        node: &iceoryx2::prelude::Node<services::Ipc>,
+        backend: &'a mut dyn Backend,
+        cfg: &PlantConfig,
+    ) -> Result<Self, BoxError> {
+        Ok(Io {
+            info: services::publisher(&services::plant_info(node, &cfg.names)?)?,
+            info_failed: false,
+            calibration_id: backend.calibration().fingerprint(),
+            period_ns: (cfg.period_s * 1e9).round() as i64,
+            encoder: services::publisher(&services::encoder(node, &cfg.names)?)?,
+            encoder_wake: Waker::new(node, &cfg.names.encoder)?,
+            dac: services::subscriber(&services::dac(node, &cfg.names)?, 4)?,
+            dac_wake: WakeListener::new(node, &cfg.names.dac)?,
+            server: services::plant_command(node, &cfg.names)?
+                .server_builder()
+                .create()?,
+            backend,
+            counts: Counters::default(),
+            clock: cfg.clock,
+            seq: 1,
+            plant_time_ns: 0,
+            applied: 0,
+            applied_latency_ns: 0,
+            last_command_ns: now_ns(),
+            tripped: false,
+            saturated: false,
+            published: PublishTimes::default(),
+            last_publish_ns: 0,
+        })
+    }
+
+    fn backend_code(&self) -> u32 {
+        if self.backend.is_simulated() {
+            plant_backend::SIMULATION
+        } else {
+            plant_backend::HARDWARE
+        }
+    }
+
+    fn clock_code(&self) -> u32 {
+        match self.clock {
+            Clock::Lockstep => plant_clock::LOCKSTEP,
+            Clock::Free => plant_clock::FREE,
+        }
+    }
+
+    /// Publishes the PlantInfo, once, before the first sample; refused if a receiver
+    /// would refuse it.
+    fn announce(&mut self) -> Result<(), BoxError> {
+        let info = PlantInfo::from_calibration(
+            self.backend.calibration(),
+            self.backend_code(),
+            self.clock_code(),
+            u64::try_from(self.period_ns)?,
+        );
+        info.calibration()
+            .map_err(|e| format!("the plant's own PlantInfo is refused: {e}"))?;
+        self.info.send_copy(info)?;
+        Ok(())
+    }
+
+    /// Hands the PlantInfo to subscribers that came since the last call (iceoryx2
+    /// delivers history when the publisher updates its connections). A subscriber it
+    /// cannot reach is said once and the loop runs on: samples do not depend on it.
+    fn deliver_info(&mut self) {
+        if let Err(e) = self.info.update_connections()
+            && !self.info_failed
+        {
+            self.info_failed = true;
+            eprintln!("steady-plant: PlantInfo not delivered to a new subscriber: {e}");
+        }
+    }
+
     fn status_bits(&self) -> u32 {
         let mut bits = 0;
         if self.clock == Clock::Lockstep {
@@ -165,6 +251,7 @@ impl Io<'_> {
             counts: self.backend.read_counts(),
             publish_time_ns: t as u64,
             command_latency_ns: self.applied_latency_ns,
+            calibration_id: self.calibration_id,
         })?;
         self.encoder_wake.wake()?;
         self.counts.samples += 1;
@@ -193,7 +280,9 @@ impl Io<'_> {
             .write_dac(if enabled { &c.dac } else { &[0; 3] });
         // After the write: on hardware the command has then reached the board.
         let now = now_ns();
-        self.saturated = c.dac.iter().any(|d| d.unsigned_abs() >= 32767);
+        // At or beyond the calibration's full scale, on an enabled output: clipped.
+        let max = self.backend.calibration().dac_max_code().unsigned_abs();
+        self.saturated = enabled && c.dac.iter().any(|d| d.unsigned_abs() >= max);
         self.last_command_ns = now;
         self.tripped = false;
         self.counts.commands += 1;
@@ -227,8 +316,8 @@ impl Io<'_> {
                 protocol_version: PROTOCOL_VERSION,
                 result: code,
                 reason,
-                backend: if self.backend.is_simulated() { 1 } else { 2 },
-                clock: if self.clock == Clock::Lockstep { 1 } else { 2 },
+                backend: self.backend_code(),
+                clock: self.clock_code(),
                 plant_time_ns: self.plant_time_ns as u64,
                 samples: self.counts.samples,
                 commands: self.counts.commands,
@@ -247,6 +336,7 @@ impl Io<'_> {
         if !self.tripped && now - self.last_command_ns > watchdog_ns {
             self.backend.write_dac(&[0; 3]);
             self.tripped = true;
+            self.saturated = false;
             self.counts.watchdog_trips += 1;
             eprintln!(
                 "steady-plant: no DAC command for {} ms: output zeroed",
@@ -263,28 +353,8 @@ fn run_loop(
     records: &mut rtrb::Producer<CycleRecord>,
 ) -> Result<(), BoxError> {
     let node = services::node("steady-plant")?;
-    let mut io = Io {
-        encoder: services::publisher(&services::encoder(&node, &cfg.names)?)?,
-        encoder_wake: Waker::new(&node, &cfg.names.encoder)?,
-        dac: services::subscriber(&services::dac(&node, &cfg.names)?, 4)?,
-        dac_wake: WakeListener::new(&node, &cfg.names.dac)?,
-        server: services::plant_command(&node, &cfg.names)?
-            .server_builder()
-            .create()?,
-        backend,
-        counts: Counters::default(),
-        clock: cfg.clock,
-        seq: 1,
-        plant_time_ns: 0,
-        applied: 0,
-        applied_latency_ns: 0,
-        last_command_ns: now_ns(),
-        tripped: false,
-        saturated: false,
-        published: PublishTimes::default(),
-        last_publish_ns: 0,
-    };
-    let period_ns = (cfg.period_s * 1e9).round() as i64;
+    let mut io = Io::open(&node, backend, cfg)?;
+    let period_ns = io.period_ns;
     let mut dropped_records = 0u64;
     let mut push = |mut r: CycleRecord| {
         r.dropped_total = dropped_records;
@@ -292,11 +362,14 @@ fn run_loop(
             dropped_records += 1;
         }
     };
+    // The calibration first: every sample after it is in it.
+    io.announce()?;
     io.publish(now_ns())?;
     match cfg.clock {
         Clock::Lockstep => {
             while !stop.load(Ordering::Relaxed) {
                 io.serve_requests()?;
+                io.deliver_info();
                 let start = now_ns();
                 if let Some(latency) = io.take_command()? {
                     io.backend.advance(cfg.period_s)?;
@@ -337,6 +410,7 @@ fn run_loop(
                 }
                 let tick = pacer.wait();
                 io.serve_requests()?;
+                io.deliver_info();
                 io.watchdog(tick.wake_ns, cfg.watchdog_ns);
                 // The command taken during the period holds over it. Until the first
                 // command ever, the arm rests where it started (as a real one rests on its
@@ -369,4 +443,265 @@ fn run_loop(
         c.samples, c.commands, c.watchdog_trips, c.rejected
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    //! Each encoder_status bit where the loop sets it, read back from the samples it
+    //! publishes on real iceoryx2 services under a prefix of the test's own.
+    use super::*;
+    use nalgebra::Vector3;
+    use steady_model::{Calibration, DacSpec};
+
+    /// Records what it is told to output.
+    struct Fake {
+        simulated: bool,
+        calibration: Calibration,
+        written: Vec<[i32; 3]>,
+    }
+
+    impl Fake {
+        fn new(simulated: bool) -> Self {
+            Self {
+                simulated,
+                calibration: Calibration::default(),
+                written: Vec::new(),
+            }
+        }
+    }
+
+    impl Backend for Fake {
+        fn is_simulated(&self) -> bool {
+            self.simulated
+        }
+        fn calibration(&self) -> &Calibration {
+            &self.calibration
+        }
+        fn read_counts(&self) -> [i64; 3] {
+            [1, -2, 3]
+        }
+        fn write_dac(&mut self, codes: &[i32; 3]) {
+            self.written.push(*codes);
+        }
+        fn advance(&mut self, _: f64) -> Result<(), String> {
+            Ok(())
+        }
+        fn event(&mut self, _: &PlantRequest) -> Result<(), String> {
+            Ok(())
+        }
+        fn payload_kg(&self) -> f64 {
+            0.0
+        }
+        fn q_rad(&self) -> Vector3<f64> {
+            Vector3::zeros()
+        }
+        fn x_m(&self) -> Vector3<f64> {
+            Vector3::zeros()
+        }
+    }
+
+    fn config(test: &str, clock: Clock) -> PlantConfig {
+        PlantConfig {
+            clock,
+            period_s: 0.001,
+            watchdog_ns: 40_000_000,
+            names: ServiceNames::new(&format!("t{}-runner-{test}", std::process::id())).unwrap(),
+            core: None,
+            priority: None,
+            cpu_dma_latency_us: None,
+        }
+    }
+
+    /// The daemon's end of the test: reads samples, sends commands.
+    struct Daemon {
+        _node: iceoryx2::prelude::Node<services::Ipc>,
+        samples: iceoryx2::port::subscriber::Subscriber<services::Ipc, EncoderSample, ()>,
+        dac: iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
+    }
+
+    impl Daemon {
+        fn new(cfg: &PlantConfig) -> Self {
+            let node = services::node("runner-test-daemon").unwrap();
+            Self {
+                samples: services::subscriber(&services::encoder(&node, &cfg.names).unwrap(), 4)
+                    .unwrap(),
+                dac: services::publisher(&services::dac(&node, &cfg.names).unwrap()).unwrap(),
+                _node: node,
+            }
+        }
+
+        fn command(&self, flags: u32, dac: [i32; 3], answers_seq: u64) {
+            self.dac
+                .send_copy(DacCommand {
+                    protocol_version: PROTOCOL_VERSION,
+                    flags,
+                    answers_seq,
+                    daemon_time_ns: 0,
+                    dac,
+                    reserved: 0,
+                })
+                .unwrap();
+        }
+
+        /// The newest sample published since the last call.
+        fn sample(&self) -> EncoderSample {
+            let mut last = None;
+            while let Some(s) = self.samples.receive().unwrap() {
+                last = Some(*s.payload());
+            }
+            last.expect("a sample was published")
+        }
+    }
+
+    /// One command through the loop's own path, then the sample it publishes.
+    fn apply(io: &mut Io, daemon: &Daemon, flags: u32, dac: [i32; 3]) -> u32 {
+        daemon.command(flags, dac, io.seq);
+        io.take_command().unwrap();
+        io.seq += 1;
+        io.publish(now_ns()).unwrap();
+        daemon.sample().status
+    }
+
+    #[test]
+    fn lockstep_and_simulated_are_set_by_clock_and_backend_in_every_sample() {
+        for (clock, simulated, expected) in [
+            (
+                Clock::Lockstep,
+                true,
+                encoder_status::LOCKSTEP | encoder_status::SIMULATED,
+            ),
+            (Clock::Lockstep, false, encoder_status::LOCKSTEP),
+            (Clock::Free, true, encoder_status::SIMULATED),
+            (Clock::Free, false, 0),
+        ] {
+            let cfg = config(&format!("bits-{clock:?}-{simulated}"), clock);
+            let node = services::node("runner-test").unwrap();
+            let mut fake = Fake::new(simulated);
+            let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+            let daemon = Daemon::new(&cfg);
+            io.publish(now_ns()).unwrap();
+            let s = daemon.sample();
+            assert_eq!(s.status, expected, "{clock:?}, simulated {simulated}");
+            assert_eq!(s.calibration_id, Calibration::default().fingerprint());
+            assert_eq!(s.counts, [1, -2, 3]);
+            // And after commands of either kind.
+            assert_eq!(
+                apply(&mut io, &daemon, dac_flags::ENABLE, [5, 5, 5]),
+                expected
+            );
+            assert_eq!(apply(&mut io, &daemon, 0, [0; 3]), expected);
+        }
+    }
+
+    #[test]
+    fn dac_saturated_is_set_for_an_enabled_full_scale_code_of_the_backends_dac() {
+        let cfg = config("saturated", Clock::Free);
+        let node = services::node("runner-test").unwrap();
+        let mut fake = Fake::new(true);
+        // A 12-bit DAC: full scale is 2047, not a 16-bit DAC's 32767.
+        fake.calibration.dac = DacSpec {
+            bits: 12,
+            ..DacSpec::default()
+        };
+        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let daemon = Daemon::new(&cfg);
+        let on = dac_flags::ENABLE;
+        let sat = encoder_status::DAC_SATURATED;
+        assert_eq!(apply(&mut io, &daemon, on, [2046, -2046, 0]) & sat, 0);
+        assert_eq!(apply(&mut io, &daemon, on, [0, -2047, 0]) & sat, sat);
+        assert_eq!(apply(&mut io, &daemon, on, [40_000, 0, 0]) & sat, sat);
+        assert_eq!(apply(&mut io, &daemon, on, [100, 0, 0]) & sat, 0, "cleared");
+        // Not enabled: the output is zero, nothing is clipped.
+        assert_eq!(apply(&mut io, &daemon, 0, [2047, 2047, 2047]) & sat, 0);
+        // Saturated, then the watchdog zeroes the output: no longer saturated.
+        assert_eq!(apply(&mut io, &daemon, on, [2047, 0, 0]) & sat, sat);
+        io.watchdog(now_ns() + cfg.watchdog_ns + 1, cfg.watchdog_ns);
+        io.publish(now_ns()).unwrap();
+        assert_eq!(daemon.sample().status & sat, 0);
+        drop(io);
+        assert_eq!(
+            fake.written,
+            [
+                [2046, -2046, 0],
+                [0, -2047, 0],
+                [40_000, 0, 0],
+                [100, 0, 0],
+                [0, 0, 0],
+                [2047, 0, 0],
+                [0, 0, 0],
+            ]
+        );
+    }
+
+    #[test]
+    fn watchdog_tripped_is_set_from_the_trip_until_the_next_command() {
+        let cfg = config("watchdog", Clock::Free);
+        let node = services::node("runner-test").unwrap();
+        let mut fake = Fake::new(false);
+        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let daemon = Daemon::new(&cfg);
+        let tripped = encoder_status::WATCHDOG_TRIPPED;
+        assert_eq!(
+            apply(&mut io, &daemon, dac_flags::ENABLE, [9, 9, 9]) & tripped,
+            0
+        );
+        // Within the watchdog time: not tripped.
+        io.watchdog(io.last_command_ns + cfg.watchdog_ns, cfg.watchdog_ns);
+        io.publish(now_ns()).unwrap();
+        assert_eq!(daemon.sample().status & tripped, 0);
+        io.watchdog(io.last_command_ns + cfg.watchdog_ns + 1, cfg.watchdog_ns);
+        assert_eq!(io.counts.watchdog_trips, 1);
+        for _ in 0..3 {
+            io.seq += 1;
+            io.publish(now_ns()).unwrap();
+            assert_eq!(daemon.sample().status & tripped, tripped);
+        }
+        // A command, enabled or not, clears it.
+        assert_eq!(apply(&mut io, &daemon, 0, [0; 3]) & tripped, 0);
+        drop(io);
+        assert_eq!(fake.written, [[9, 9, 9], [0, 0, 0], [0, 0, 0]]);
+    }
+
+    #[test]
+    fn plant_info_goes_out_before_the_first_sample_and_reaches_a_later_subscriber() {
+        let cfg = config("info", Clock::Free);
+        let node = services::node("runner-test").unwrap();
+        let mut fake = Fake::new(false);
+        fake.calibration.joints[1].zero_offset_counts = -4321;
+        let expected = fake.calibration;
+        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let early = services::plant_info_subscriber(&node, &cfg.names).unwrap();
+        io.announce().unwrap();
+        io.publish(now_ns()).unwrap();
+        let info = services::latest_plant_info(&early).unwrap().unwrap();
+        assert_eq!(info.calibration().unwrap(), expected);
+        assert_eq!(
+            (info.backend, info.clock, info.period_ns),
+            (plant_backend::HARDWARE, plant_clock::FREE, 1_000_000)
+        );
+        // A daemon that starts later: the next period hands it the same PlantInfo.
+        let reader = services::node("runner-test-late").unwrap();
+        let late = services::plant_info_subscriber(&reader, &cfg.names).unwrap();
+        io.deliver_info();
+        assert_eq!(services::latest_plant_info(&late).unwrap(), Some(info));
+        // The samples say they are in it.
+        let daemon = Daemon::new(&cfg);
+        io.seq += 1;
+        io.publish(now_ns()).unwrap();
+        assert_eq!(daemon.sample().calibration_id, info.calibration_id);
+    }
+
+    #[test]
+    fn a_plant_whose_calibration_a_daemon_would_refuse_does_not_start() {
+        let cfg = config("bad-calibration", Clock::Free);
+        let node = services::node("runner-test").unwrap();
+        let mut fake = Fake::new(true);
+        fake.calibration.joints[0].capstan_ratio = f64::NAN;
+        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let err = io.announce().unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "the plant's own PlantInfo is refused: PlantInfo calibration of joint 1: capstan_ratio = NaN is not a finite number"
+        );
+    }
 }

@@ -347,3 +347,48 @@ fn a_plant_on_another_period_than_the_controller_is_a_fault() {
     });
     assert_eq!(s.fault_bits, fault_bits::PLANT_PERIOD);
 }
+
+/// The simulated plant publishes its calibration (the default) on `{prefix}/plant/info`;
+/// a reader that subscribes after the plant started still gets it, and every sample,
+/// with a daemon running or not, carries its fingerprint.
+#[test]
+fn the_simulated_plant_publishes_its_calibration_to_a_late_reader() {
+    let _serial = serial();
+    let prefix = steady_tests::unique_prefix("sim-info");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let _plant = steady_tests::Proc::spawn(
+        "steady-plant",
+        "steady-plant",
+        &["sim", "--prefix", &prefix, "--clock", "lockstep"],
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let node = services::node("sim-info-reader").unwrap();
+    let info_sub = services::plant_info_subscriber(&node, &names).unwrap();
+    let samples = services::subscriber(&services::encoder(&node, &names).unwrap(), 4).unwrap();
+    let since = std::time::Instant::now();
+    let info = loop {
+        if let Some(info) = services::latest_plant_info(&info_sub).unwrap() {
+            break info;
+        }
+        assert!(since.elapsed() < Duration::from_secs(10), "no PlantInfo");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert_eq!(
+        info.calibration().unwrap(),
+        steady_model::Calibration::default()
+    );
+    assert_eq!(
+        (info.backend, info.clock, info.period_ns),
+        (plant_backend::SIMULATION, plant_clock::LOCKSTEP, 1_000_000)
+    );
+    let sample = loop {
+        if let Some(s) = samples.receive().unwrap() {
+            break *s.payload();
+        }
+        assert!(since.elapsed() < Duration::from_secs(10), "no sample");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(sample.calibration_id, info.calibration_id);
+    let simulated = encoder_status::SIMULATED | encoder_status::LOCKSTEP;
+    assert_eq!(sample.status & simulated, simulated);
+}

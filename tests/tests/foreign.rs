@@ -29,6 +29,7 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
                 counts: [i64::MAX, i64::MIN, 0],
                 publish_time_ns: u64::MAX,
                 command_latency_ns: i64::MIN,
+                calibration_id: u64::MAX,
             })
             .unwrap();
         dac.send_copy(DacCommand {

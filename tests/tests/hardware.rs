@@ -8,10 +8,19 @@ use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
+use steady_ipc::services;
 use steady_ipc::*;
 use steady_tests::{binary, unique_prefix};
 
 const G: f64 = 9.81;
+
+/// One plant on an armed board watchdog at a time: two of them, a daemon and the other
+/// tests on two cores can starve one past its 50 ms and end it.
+static ARMED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn armed() -> std::sync::MutexGuard<'static, ()> {
+    ARMED.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// The emulator, built here: `cargo test` builds a cdylib's test harness, not the library.
 fn emulator() -> PathBuf {
@@ -80,6 +89,7 @@ fn wait_exit(child: &mut Child, limit: Duration) -> (Option<i32>, String) {
 
 #[test]
 fn steadyd_learns_a_payload_through_the_emulated_board() {
+    let _armed = armed();
     let prefix = unique_prefix("hw");
     let names = ServiceNames::new(&prefix).unwrap();
     let dir = std::env::temp_dir().join(format!("steady-hw-{prefix}"));
@@ -137,7 +147,8 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     // The plant says it is hardware and refuses simulation events.
     let p = c.plant(plant_request::STATUS, [0.0; 6]).unwrap();
     assert_eq!(p.result, RESULT_OK);
-    assert_eq!(p.backend, 2);
+    assert_eq!(p.backend, plant_backend::HARDWARE);
+    assert_eq!(p.clock, plant_clock::FREE);
     let r = c
         .plant(
             plant_request::ATTACH_PAYLOAD,
@@ -164,6 +175,85 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The hardware plant publishes the arm's calibration from its wiring file: a reader that
+/// subscribes after it started gets it; the samples carry its fingerprint and the board's
+/// counts since home as they are (0 at the home pose, where --home zeroed them), which it
+/// reads as the home pose; with no daemon the plant's watchdog trips and the samples say
+/// so, and that they come from hardware on the free clock.
+#[test]
+fn the_hardware_plant_publishes_the_wirings_calibration_and_stamps_its_samples() {
+    let _armed = armed();
+    let prefix = unique_prefix("hw-info");
+    let names = ServiceNames::new(&prefix).unwrap();
+    let mut plant = Killed(
+        hw_plant(&prefix, &emulator(), 0.0, "quanser:q8_usb:0")
+            .spawn()
+            .unwrap(),
+    );
+    let c = Clients::new(&names, Duration::from_secs(2)).unwrap();
+    let since = Instant::now();
+    while !c
+        .plant(plant_request::STATUS, [0.0; 6])
+        .is_ok_and(|p| p.result == RESULT_OK)
+    {
+        if plant.0.try_wait().unwrap().is_some() {
+            let (code, err) = wait_exit(&mut plant.0, Duration::from_secs(1));
+            panic!("the plant exited ({code:?}): {err}");
+        }
+        assert!(
+            since.elapsed() < Duration::from_secs(10),
+            "no answer in 10 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Past the plant's 40 ms watchdog, with nobody commanding it.
+    std::thread::sleep(Duration::from_millis(100));
+    let node = services::node("hw-info-reader").unwrap();
+    let info_sub = services::plant_info_subscriber(&node, &names).unwrap();
+    let samples = services::subscriber(&services::encoder(&node, &names).unwrap(), 4).unwrap();
+    let info = loop {
+        if let Some(info) = services::latest_plant_info(&info_sub).unwrap() {
+            break info;
+        }
+        assert!(since.elapsed() < Duration::from_secs(10), "no PlantInfo");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let wiring = steady_plant::hw::calibration::HwCalibration::load(&wiring()).unwrap();
+    let calibration = info.calibration().unwrap();
+    assert_eq!(calibration, wiring.calibration().unwrap());
+    assert_eq!(
+        (info.backend, info.clock, info.period_ns),
+        (plant_backend::HARDWARE, plant_clock::FREE, 1_000_000)
+    );
+    let mut checked = 0;
+    while checked < 20 {
+        if let Some(s) = samples.receive().unwrap() {
+            let s = *s.payload();
+            assert_eq!(s.calibration_id, info.calibration_id);
+            assert_eq!(s.counts, [0; 3], "the arm rests at home, unpowered");
+            assert_eq!(
+                s.status,
+                encoder_status::WATCHDOG_TRIPPED,
+                "hardware, free clock, no command for 100 ms"
+            );
+            checked += 1;
+        }
+        assert!(since.elapsed() < Duration::from_secs(10), "too few samples");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let q = calibration.angle_from_counts(&[0; 3]);
+    let res = calibration.encoder_resolution_rad();
+    let home = wiring.joint.map(|j| j.home_rad);
+    for i in 0..3 {
+        assert!(
+            (q[i] - home[i]).abs() <= res[i],
+            "joint {}: {}",
+            i + 1,
+            q[i]
+        );
+    }
+}
+
 #[test]
 fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_and_says_so() {
     let prefix = unique_prefix("hw-nowd");
@@ -177,7 +267,7 @@ fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_and_says_so() {
     let c = Clients::new(&names, Duration::from_secs(2)).unwrap();
     let answers = |c: &Clients| {
         c.plant(plant_request::STATUS, [0.0; 6])
-            .is_ok_and(|p| p.result == RESULT_OK && p.backend == 2)
+            .is_ok_and(|p| p.result == RESULT_OK && p.backend == plant_backend::HARDWARE)
     };
     let since = Instant::now();
     while !answers(&c) {

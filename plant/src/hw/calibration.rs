@@ -1,14 +1,16 @@
 //! How a real PHANTOM is wired to its board, read from TOML: per joint the encoder and DAC
 //! channels and directions, the encoder's counts per joint turn (counts per motor turn
 //! times the capstan ratio), the amplifier and motor constants, and the joint angles of
-//! the reset (home) pose. The plant turns board readings into the reference convention
-//! of `steady_model::Calibration::default()`, the simulated plant's, so steadyd sees the
-//! same counts and codes from hardware as from simulation.
+//! the reset (home) pose. From it comes the arm's `steady_model::Calibration`, the one
+//! definition of counts <-> rad and torque <-> DAC code: the plant publishes the board's
+//! counts since home as they are, that calibration reads them (its zero offset is the home
+//! pose), and the daemon's codes in it become volts through its DacSpec, on the wiring's
+//! channels, with the wiring's DAC signs.
 
-use nalgebra::Vector3;
 use serde::Deserialize;
 use std::f64::consts::TAU;
 use std::path::Path;
+use steady_model::{Calibration, DacSpec, JointCalibration};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -30,6 +32,10 @@ pub enum CalibrationError {
         value: f64,
         reason: &'static str,
     },
+    /// The calibration the wiring makes is not valid (e.g. a product of the constants
+    /// overflows).
+    #[error("the wiring's {0}")]
+    Calibration(#[from] steady_model::CalibrationError),
 }
 
 /// One joint's wiring and constants.
@@ -46,10 +52,12 @@ pub struct JointWiring {
     pub dac_channel: u32,
     /// +1 or -1: sign between the joint torque and the output voltage.
     pub dac_direction: i8,
-    /// The amplifier's command per output current, V/A (10 V for 5.5 A: 1.818).
+    /// The amplifier's command per output current, V/A (10 V for 5.5 A: 1.818). The same
+    /// on the three joints: the arm's calibration has one amplifier gain.
     pub amplifier_v_per_a: f64,
     pub torque_constant_nm_per_a: f64,
-    /// The joint angle at the reset (home) pose, where `--home` zeroes the count.
+    /// The joint angle at the reset (home) pose, where `--home` zeroes the count; within
+    /// one turn (+-2 pi).
     pub home_rad: f64,
 }
 
@@ -65,10 +73,18 @@ impl JointWiring {
 pub struct BoardLimits {
     /// Counter width in bits (Q8-USB: 24); readings wrap at 2^bits.
     pub encoder_bits: u32,
-    /// Outputs are clipped to +-this, V.
+    /// Outputs are clipped to +-this, V: the full scale of the DAC codes.
     pub output_limit_v: f64,
     /// The board forces its outputs to 0 V if not reloaded within this, s.
     pub watchdog_s: f64,
+    /// Width of the DAC codes steadyd sends (16 unless set): codes run from
+    /// -(2^(bits-1) - 1) to 2^(bits-1) - 1 for -output_limit_v to +output_limit_v.
+    #[serde(default = "default_dac_bits")]
+    pub dac_bits: u32,
+}
+
+fn default_dac_bits() -> u32 {
+    DacSpec::default().bits
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -100,6 +116,7 @@ impl HwCalibration {
                 encoder_bits: 24,
                 output_limit_v: 10.0,
                 watchdog_s: 0.05,
+                dac_bits: 16,
             },
             joint: [joint(0, 1, 13.3), joint(1, -1, 11.2), joint(2, -1, 11.2)],
         }
@@ -121,12 +138,14 @@ impl HwCalibration {
 
     pub fn validate(&self) -> Result<(), CalibrationError> {
         let b = &self.board;
-        if !(2..=32).contains(&b.encoder_bits) {
-            return Err(CalibrationError::InvalidBoard {
-                field: "encoder_bits",
-                value: b.encoder_bits as f64,
-                reason: "must be 2 to 32",
-            });
+        for (field, bits) in [("encoder_bits", b.encoder_bits), ("dac_bits", b.dac_bits)] {
+            if !(2..=32).contains(&bits) {
+                return Err(CalibrationError::InvalidBoard {
+                    field,
+                    value: bits as f64,
+                    reason: "must be 2 to 32",
+                });
+            }
         }
         for (field, value) in [
             ("output_limit_v", b.output_limit_v),
@@ -165,8 +184,19 @@ impl HwCalibration {
                     return Err(bad(field, value, "must be finite and above 0"));
                 }
             }
-            if !j.home_rad.is_finite() {
-                return Err(bad("home_rad", j.home_rad, "must be finite"));
+            if !(j.home_rad.is_finite() && j.home_rad.abs() <= TAU) {
+                return Err(bad(
+                    "home_rad",
+                    j.home_rad,
+                    "must be finite and within one turn (+-2 pi)",
+                ));
+            }
+            if j.amplifier_v_per_a != self.joint[0].amplifier_v_per_a {
+                return Err(bad(
+                    "amplifier_v_per_a",
+                    j.amplifier_v_per_a,
+                    "must be joint 1's: the arm's calibration has one amplifier gain",
+                ));
             }
             let channels =
                 |f: fn(&JointWiring) -> u32| self.joint.iter().filter(|o| f(o) == f(j)).count();
@@ -185,7 +215,57 @@ impl HwCalibration {
                 ));
             }
         }
+        self.calibration()?;
         Ok(())
+    }
+
+    /// The arm's calibration: per joint the encoder (`counts_per_motor_rev`, the capstan
+    /// ratio, `encoder_direction`), the torque constant, and the zero offset that puts
+    /// count 0 at `home_rad` (rounded to the nearest count); the DAC's full scale is
+    /// `output_limit_v` over `dac_bits`, through the amplifier (1 / `amplifier_v_per_a`).
+    /// A code's sign is the encoder direction's, as `Calibration` has it; `volts_from_codes`
+    /// applies `dac_direction`. Takes joint 1's amplifier: `validate` (which `load` runs)
+    /// refuses a wiring whose joints differ there.
+    pub fn calibration(&self) -> Result<Calibration, steady_model::CalibrationError> {
+        let mut calibration = Calibration {
+            joints: self.joint.map(|j| JointCalibration {
+                counts_per_motor_rev: j.counts_per_motor_rev,
+                capstan_ratio: j.capstan_ratio,
+                direction: j.encoder_direction,
+                zero_offset_counts: 0,
+                torque_constant_nm_per_a: j.torque_constant_nm_per_a,
+            }),
+            dac: DacSpec {
+                bits: self.board.dac_bits,
+                full_scale_v: self.board.output_limit_v,
+                amplifier_a_per_v: 1.0 / self.joint[0].amplifier_v_per_a,
+            },
+        };
+        let resolution = calibration.encoder_resolution_rad();
+        for (i, j) in calibration.joints.iter_mut().enumerate() {
+            // Count 0 (counted since home) reads as home_rad: q = -offset * res * dir.
+            // `as` saturates; validate refuses what is out of range.
+            j.zero_offset_counts =
+                (-self.joint[i].home_rad * j.direction as f64 / resolution[i]).round() as i64;
+        }
+        calibration.validate()?;
+        Ok(calibration)
+    }
+
+    /// Per joint, +1 or -1 from a code of the arm's calibration (signed like the
+    /// encoder) to the output voltage (signed like `dac_direction`).
+    pub fn volts_per_code_sign(&self) -> [f64; 3] {
+        self.joint
+            .map(|j| f64::from(j.dac_direction) * f64::from(j.encoder_direction))
+    }
+
+    /// Output voltages for DAC codes of `calibration` (the wiring's own): each code
+    /// through the DacSpec (clipped at full scale, which is `output_limit_v`) with the
+    /// joint's sign. In torque: dac_direction * V / amplifier_v_per_a * Kt * capstan =
+    /// `calibration.torque_from_dac(codes)`, whatever the two directions.
+    pub fn volts_from_codes(&self, calibration: &Calibration, codes: &[i32; 3]) -> [f64; 3] {
+        let sign = self.volts_per_code_sign();
+        std::array::from_fn(|i| sign[i] * calibration.dac.volts_from_code(codes[i]))
     }
 
     pub fn encoder_channels(&self) -> [u32; 3] {
@@ -194,35 +274,6 @@ impl HwCalibration {
 
     pub fn dac_channels(&self) -> [u32; 3] {
         self.joint.map(|j| j.dac_channel)
-    }
-
-    /// Joint angles from counts counted since the home pose (unwrapped).
-    pub fn angles_from_counts(&self, counts_since_home: &[i64; 3]) -> Vector3<f64> {
-        Vector3::from_fn(|i, _| {
-            let j = &self.joint[i];
-            j.home_rad
-                + j.encoder_direction as f64 * counts_since_home[i] as f64 * TAU
-                    / j.counts_per_joint_rev()
-        })
-    }
-
-    /// Output voltages for joint torques, clipped to the output limit; which were clipped.
-    pub fn volts_from_torque(&self, tau_nm: &Vector3<f64>) -> ([f64; 3], [bool; 3]) {
-        let limit = self.board.output_limit_v;
-        let mut volts = [0.0; 3];
-        let mut clipped = [false; 3];
-        for i in 0..3 {
-            let j = &self.joint[i];
-            let current_a = tau_nm[i] / (j.capstan_ratio * j.torque_constant_nm_per_a);
-            let v = j.dac_direction as f64 * current_a * j.amplifier_v_per_a;
-            clipped[i] = v.abs() > limit;
-            volts[i] = if v.is_finite() {
-                v.clamp(-limit, limit)
-            } else {
-                0.0
-            };
-        }
-        (volts, clipped)
     }
 }
 
@@ -288,31 +339,119 @@ mod tests {
     }
 
     #[test]
-    fn torque_becomes_volts_through_the_amplifier_and_clips_at_the_limit() {
-        let cal = HwCalibration::reference_phantom();
-        // Joint 2: 0.1 N m / (11.2 * 0.0234 N m/A) = 0.3816 A, times 10/5.5 V/A, sign -1.
-        let (v, clipped) = cal.volts_from_torque(&Vector3::new(0.0, 0.1, 0.0));
-        assert!(
-            (v[1] + 0.1 / (11.2 * 0.0234) * 10.0 / 5.5).abs() < 1e-12,
-            "{v:?}"
-        );
-        assert_eq!(clipped, [false; 3]);
-        let (v, clipped) = cal.volts_from_torque(&Vector3::new(5.0, 0.0, f64::NAN));
-        assert_eq!((v[0], clipped[0]), (10.0, true));
-        assert_eq!(v[2], 0.0);
+    fn the_reference_wiring_is_the_reference_calibration() {
+        // Bit for bit: 1 / (10 / 5.5) is 0.55 in binary64 too.
+        let cal = HwCalibration::reference_phantom().calibration().unwrap();
+        assert_eq!(cal, Calibration::default());
+        assert_eq!(cal.fingerprint(), Calibration::default().fingerprint());
+        // The emulator's file: the same arm on other channels.
+        let emulator = parse(&file()).unwrap().calibration().unwrap();
+        assert_eq!(emulator, cal);
     }
 
     #[test]
-    fn counts_since_home_become_angles_with_direction_and_home() {
-        let mut cal = HwCalibration::reference_phantom();
-        cal.joint[1].home_rad = 0.5;
-        let per_rev = 4096.0 * 11.2;
-        let q = cal.angles_from_counts(&[0, 11_468, 0]);
-        assert!(
-            (q.y - (0.5 - 11_468.0 * TAU / per_rev)).abs() < 1e-12,
-            "{q}"
+    fn count_zero_reads_as_the_home_pose() {
+        let mut wiring = HwCalibration::reference_phantom();
+        wiring.joint[0].home_rad = -0.25;
+        wiring.joint[1].home_rad = 0.5;
+        wiring.joint[2].home_rad = 1e-9; // a fraction of a count
+        let cal = wiring.calibration().unwrap();
+        let res = cal.encoder_resolution_rad();
+        // Joint 2 counts backwards (direction -1): a positive home is a positive offset.
+        assert_eq!(
+            cal.joints[1].zero_offset_counts,
+            (0.5 * 4096.0 * 11.2 / TAU).round() as i64
         );
-        assert_eq!(q.x, 0.0);
+        assert_eq!(cal.joints[2].zero_offset_counts, 0);
+        let q = cal.angle_from_counts(&[0; 3]);
+        for i in 0..3 {
+            // Half a count from the interval centre, half a count of offset rounding.
+            assert!(
+                (q[i] - wiring.joint[i].home_rad).abs() <= res[i],
+                "joint {}: {} vs {}",
+                i + 1,
+                q[i],
+                wiring.joint[i].home_rad
+            );
+        }
+    }
+
+    #[test]
+    fn codes_become_volts_through_the_dac_spec_with_the_wirings_signs() {
+        let mut wiring = HwCalibration::reference_phantom();
+        // Joint 1: DAC sign against the encoder's; joint 3: both flipped.
+        wiring.joint[0].dac_direction = -1;
+        wiring.joint[2].encoder_direction = 1;
+        wiring.joint[2].dac_direction = 1;
+        wiring.board.output_limit_v = 5.0;
+        wiring.board.dac_bits = 12;
+        wiring.validate().unwrap();
+        let cal = wiring.calibration().unwrap();
+        assert_eq!(cal.dac_max_code(), 2047);
+        let codes = [1000, -700, 2047];
+        let v = wiring.volts_from_codes(&cal, &codes);
+        assert_eq!(v[2], 5.0, "full scale is the output limit");
+        // Each joint's torque from its volts, through the physical wiring, is the torque
+        // the calibration says the code stands for.
+        let tau = cal.torque_from_dac(&codes);
+        for i in 0..3 {
+            let j = &wiring.joint[i];
+            let physical = j.dac_direction as f64 * v[i] / j.amplifier_v_per_a
+                * j.torque_constant_nm_per_a
+                * j.capstan_ratio;
+            assert!(
+                (physical - tau[i]).abs() <= 1e-12 * tau[i].abs(),
+                "joint {}: {physical} vs {}",
+                i + 1,
+                tau[i]
+            );
+        }
+        // The daemon's codes for a torque come back as that torque, within a code.
+        let want = nalgebra::Vector3::new(0.2, -0.1, 0.05);
+        let v = wiring.volts_from_codes(&cal, &cal.dac_from_torque(&want).codes);
+        for i in 0..3 {
+            let j = &wiring.joint[i];
+            let physical = j.dac_direction as f64 * v[i] / j.amplifier_v_per_a
+                * j.torque_constant_nm_per_a
+                * j.capstan_ratio;
+            assert!((physical - want[i]).abs() <= 0.5 * cal.dac_resolution_nm()[i] + 1e-15);
+        }
+        // Beyond full scale: clipped at the limit.
+        let v = wiring.volts_from_codes(&cal, &[i32::MAX, i32::MAX, -5000]);
+        assert_eq!(v, [-5.0, 5.0, -5.0]);
+    }
+
+    #[test]
+    fn a_wiring_the_calibration_cannot_hold_is_refused() {
+        let mut wiring = HwCalibration::reference_phantom();
+        wiring.joint[2].amplifier_v_per_a = 2.0;
+        assert_eq!(
+            wiring.validate().unwrap_err().to_string(),
+            "joint 3: amplifier_v_per_a = 2 must be joint 1's: the arm's calibration has one amplifier gain"
+        );
+        let mut wiring = HwCalibration::reference_phantom();
+        wiring.joint[1].home_rad = 7.0;
+        assert_eq!(
+            wiring.validate().unwrap_err().to_string(),
+            "joint 2: home_rad = 7 must be finite and within one turn (+-2 pi)"
+        );
+        let mut wiring = HwCalibration::reference_phantom();
+        wiring.board.dac_bits = 40;
+        assert_eq!(
+            wiring.validate().unwrap_err().to_string(),
+            "dac_bits = 40 must be 2 to 32"
+        );
+        let mut wiring = HwCalibration::reference_phantom();
+        wiring.joint[0].counts_per_motor_rev = 1e300;
+        wiring.joint[0].capstan_ratio = 1e300;
+        assert_eq!(
+            wiring.validate().unwrap_err().to_string(),
+            "the wiring's calibration of joint 1: encoder_resolution_rad = 0 must be greater than zero"
+        );
+        // dac_bits is optional in the file (16) and read when given.
+        assert_eq!(parse(&file()).unwrap().board.dac_bits, 16);
+        let twelve = file().replacen("watchdog_s = 0.05", "watchdog_s = 0.05\ndac_bits = 12", 1);
+        assert_eq!(parse(&twelve).unwrap().calibration().unwrap().dac.bits, 12);
     }
 
     #[test]

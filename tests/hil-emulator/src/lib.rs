@@ -102,7 +102,9 @@ impl Emulator {
 
     fn joint_counts(&self, joint: usize) -> i64 {
         let q = self.plant.state().q_rad[joint];
-        (DIRECTION[joint] * q * COUNTS_PER_MOTOR_REV * CAPSTAN[joint] / TAU).round() as i64
+        // An incremental counter: constant over each count's interval, truncating
+        // toward -inf as `Calibration::counts_from_angle` does.
+        (DIRECTION[joint] * q * COUNTS_PER_MOTOR_REV * CAPSTAN[joint] / TAU).floor() as i64
     }
 
     /// The counts a channel's joint contributes (0 on an unwired channel).
