@@ -8,6 +8,7 @@ pub mod client;
 mod messages;
 mod names;
 mod request;
+mod plant_info;
 pub mod services;
 mod text;
 pub mod timing;
@@ -17,7 +18,8 @@ pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
 pub use request::{DecodeError, Request};
+pub use plant_info::PlantInfoError;
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
