@@ -17,6 +17,7 @@ fn config(lockstep: bool) -> CycleConfig {
         reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
         calibration: Calibration::default(),
         calibration_id: 7,
+        pinned_calibration_id: None,
         stale_timeout_ns: TIMEOUT_NS,
         ramp_cycles: 200,
         safety: SafetyLimits::default(),
@@ -165,9 +166,36 @@ fn samples_in_another_calibration_are_not_read() {
     let o = r.step(Some(s), None);
     assert_eq!(o.record.fault_bits, fault_bits::CALIBRATION);
     assert_eq!(r.cycle.status().foreign_samples, 2);
+    assert_eq!(r.cycle.status().foreign_calibration_id, Some(8));
     // A calibration is taken only while the arm is not driven.
-    assert!(r.cycle.offer_calibration(8, Calibration::default()));
+    assert_eq!(
+        r.cycle.offer_calibration(8, Calibration::default()),
+        Offer::Adopted
+    );
     assert_eq!(r.cycle.calibration().1, 8);
+    assert_eq!(r.cycle.status().foreign_calibration_id, None);
+}
+
+#[test]
+fn a_running_loop_keeps_its_calibration_and_a_pinned_one_refuses_others() {
+    let mut r = Rig::new(true);
+    r.run(10);
+    assert_eq!(
+        r.cycle.offer_calibration(9, Calibration::default()),
+        Offer::Driving
+    );
+    assert_eq!(r.cycle.calibration().1, 7);
+    let mut cfg = config(true);
+    cfg.pinned_calibration_id = Some(7);
+    let mut pinned = ControlCycle::new(cfg).unwrap();
+    assert_eq!(
+        pinned.offer_calibration(9, Calibration::default()),
+        Offer::NotPinned
+    );
+    assert_eq!(
+        pinned.offer_calibration(7, Calibration::default()),
+        Offer::Adopted
+    );
 }
 
 #[test]

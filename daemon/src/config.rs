@@ -7,7 +7,7 @@ use serde::Deserialize;
 use steady_control::cycle::CommandLimits;
 use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
-use steady_model::{Calibration, DacSpec, JointCalibration, TorqueLimits};
+use steady_model::TorqueLimits;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -23,7 +23,9 @@ pub struct Config {
     pub timing: TimingConfig,
     /// Publish telemetry every this many cycles (1 = every cycle).
     pub telemetry_every: u32,
-    pub calibration: CalibrationConfig,
+    /// The calibration is the plant's own; a table here is refused with that reason.
+    pub calibration: Option<toml::Value>,
+    pub plant: PlantConfig,
     pub safety: SafetyConfig,
     /// What a client may command (steady_control::cycle::CommandLimits).
     pub limits: CommandLimits,
@@ -167,58 +169,25 @@ impl SafetyConfig {
     }
 }
 
-/// Encoder and DAC data per joint (see docs/model.md); defaults are the reference
-/// PHANTOM Premium 1.5 driver's.
-#[derive(Debug, Clone, Deserialize)]
+/// What steadyd expects of its plant.
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct CalibrationConfig {
-    pub counts_per_motor_rev: [f64; 3],
-    pub capstan_ratio: [f64; 3],
-    pub direction: [i8; 3],
-    pub zero_offset_counts: [i64; 3],
-    pub torque_constant_nm_per_a: [f64; 3],
-    pub dac_bits: u32,
-    pub dac_full_scale_v: f64,
-    pub amplifier_a_per_v: f64,
+pub struct PlantConfig {
+    /// Adopt only the calibration with this fingerprint (hex, as `steadyctl status` shows
+    /// it); without it, steadyd adopts the one the plant publishes.
+    pub calibration_id: Option<String>,
 }
 
-impl Default for CalibrationConfig {
-    fn default() -> Self {
-        let c = Calibration::default();
-        Self {
-            counts_per_motor_rev: c.joints.map(|j| j.counts_per_motor_rev),
-            capstan_ratio: c.joints.map(|j| j.capstan_ratio),
-            direction: c.joints.map(|j| j.direction),
-            zero_offset_counts: c.joints.map(|j| j.zero_offset_counts),
-            torque_constant_nm_per_a: c.joints.map(|j| j.torque_constant_nm_per_a),
-            dac_bits: c.dac.bits,
-            dac_full_scale_v: c.dac.full_scale_v,
-            amplifier_a_per_v: c.dac.amplifier_a_per_v,
-        }
-    }
-}
-
-impl CalibrationConfig {
-    pub fn calibration(&self) -> Result<Calibration, ConfigError> {
-        let c = Calibration {
-            joints: std::array::from_fn(|i| JointCalibration {
-                counts_per_motor_rev: self.counts_per_motor_rev[i],
-                capstan_ratio: self.capstan_ratio[i],
-                direction: self.direction[i],
-                zero_offset_counts: self.zero_offset_counts[i],
-                torque_constant_nm_per_a: self.torque_constant_nm_per_a[i],
-            }),
-            dac: DacSpec {
-                bits: self.dac_bits,
-                full_scale_v: self.dac_full_scale_v,
-                amplifier_a_per_v: self.amplifier_a_per_v,
-            },
-        };
-        c.validate().map_err(|e| ConfigError::Parse {
-            path: "[calibration]".into(),
-            reason: e.to_string(),
-        })?;
-        Ok(c)
+impl PlantConfig {
+    pub fn pinned_calibration_id(&self) -> Result<Option<u64>, ConfigError> {
+        self.calibration_id
+            .as_deref()
+            .map(|text| {
+                let digits = text.trim_start_matches("0x");
+                u64::from_str_radix(digits, 16)
+                    .map_err(|_| ConfigError::CalibrationId(text.to_string()))
+            })
+            .transpose()
     }
 }
 
@@ -250,7 +219,8 @@ impl Default for Config {
             startup_s: 2.0,
             timing: TimingConfig::default(),
             telemetry_every: 10,
-            calibration: CalibrationConfig::default(),
+            calibration: None,
+            plant: PlantConfig::default(),
             safety: SafetyConfig::default(),
             limits: CommandLimits::default(),
             blackbox_dir: "runs/steadyd".into(),
@@ -330,7 +300,10 @@ impl Config {
         self.limits
             .gains(self.gains.stiffness_n_per_m, self.gains.damping_n_s_per_m)
             .map_err(ConfigError::value("gains"))?;
-        self.calibration.calibration()?;
+        if self.calibration.is_some() {
+            return Err(ConfigError::CalibrationMoved);
+        }
+        self.plant.pinned_calibration_id()?;
         self.safety.limits()?;
         Ok(config)
     }

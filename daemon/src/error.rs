@@ -36,6 +36,12 @@ pub enum ConfigError {
     TelemetryEvery,
     #[error("set_point_m: {0}")]
     SetPoint(ControlError),
+    #[error(
+        "[calibration] is no longer read: the calibration is the plant's own (steady-plant publishes it, steadyd adopts it); remove the table, or pin the arm's with [plant] calibration_id"
+    )]
+    CalibrationMoved,
+    #[error("[plant] calibration_id = '{0}' is not a 64-bit hexadecimal fingerprint")]
+    CalibrationId(String),
 }
 
 impl ConfigError {

@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use steady_control::cycle::CycleConfig;
 use steady_control::{SetPoint, StandardReference};
 use steady_ipc::ServiceNames;
-use steady_model::PhantomModel;
+use steady_model::{Calibration, PhantomModel};
 
 /// Cycles over which the torque ramps to zero on a fault or at shutdown: 0.2 s at 1 kHz.
 pub const RAMP_CYCLES: u32 = 200;
@@ -51,8 +51,10 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         controller: config.controller()?,
         model: PhantomModel::default(),
         reference: StandardReference::SetPoint(SetPoint(config.set_point_m.into())),
-        calibration: config.calibration.calibration()?,
+        // None adopted yet: the plant's comes with its PlantInfo.
+        calibration: Calibration::default(),
         calibration_id: 0,
+        pinned_calibration_id: config.plant.pinned_calibration_id()?,
         stale_timeout_ns: (timing.stale_timeout_ms * 1e6).round() as i64,
         ramp_cycles: RAMP_CYCLES,
         safety: config.safety.limits()?,
@@ -155,6 +157,7 @@ fn run_threads(
     // Ten seconds of cycle timings: the service thread drains it every millisecond.
     let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
     let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * crate::blackbox::CYCLES);
+    let (calibration_tx, calibration_rx) = rtrb::RingBuffer::new(8);
     let blackbox = crate::blackbox::BlackBox::new(&config.blackbox_dir);
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
@@ -172,7 +175,12 @@ fn run_threads(
                 timings: timing_rx,
                 cycles: blackbox_rx,
             };
-            service::run(names, cmd_tx, from_rt, blackbox, stop, rt_done, ready_tx)
+            let to_rt = service::ToRt {
+                commands: cmd_tx,
+                calibrations: calibration_tx,
+                pinned_calibration_id: cycle.pinned_calibration_id,
+            };
+            service::run(names, to_rt, from_rt, blackbox, stop, rt_done, ready_tx)
                 .map_err(|e| DaemonError::Ipc(e.to_string()))
         })?
     };
@@ -207,6 +215,7 @@ fn run_threads(
         };
         let queues = Queues {
             commands: cmd_rx,
+            calibrations: calibration_rx,
             out: out_tx,
             timings: timing_tx,
             blackbox: blackbox_tx,

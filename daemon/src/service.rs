@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::*;
-use steady_model::PhantomModel;
+use steady_model::{Calibration, PhantomModel};
 
 /// How long a request waits for the RT thread to take it at a cycle boundary.
 const REPLY_TIMEOUT: Duration = Duration::from_millis(500);
@@ -23,9 +23,18 @@ pub struct FromRt {
     pub cycles: rtrb::Consumer<Telemetry>,
 }
 
+/// What this thread sends the RT thread.
+pub struct ToRt {
+    pub commands: rtrb::Producer<Envelope>,
+    /// The plant's calibrations, checked, as (fingerprint, calibration).
+    pub calibrations: rtrb::Producer<(u64, Calibration)>,
+    /// Offer only this one ([plant] calibration_id).
+    pub pinned_calibration_id: Option<u64>,
+}
+
 pub fn run(
     names: ServiceNames,
-    mut commands: rtrb::Producer<Envelope>,
+    to_rt: ToRt,
     from_rt: FromRt,
     mut blackbox: crate::blackbox::BlackBox,
     stop: Arc<AtomicBool>,
@@ -33,6 +42,16 @@ pub fn run(
     ready: std::sync::mpsc::SyncSender<()>,
 ) -> Result<(), BoxError> {
     let node = services::node("steadyd-service")?;
+    let ToRt {
+        mut commands,
+        calibrations,
+        pinned_calibration_id,
+    } = to_rt;
+    let plant_info = services::plant_info_subscriber(&node, &names)?;
+    let mut offer = CalibrationOffer {
+        to_rt: calibrations,
+        pinned: pinned_calibration_id,
+    };
     let server = services::daemon_command(&node, &names)?
         .server_builder()
         .create()?;
@@ -82,6 +101,9 @@ pub fn run(
     };
 
     while !rt_done.load(Ordering::Relaxed) {
+        if let Some(info) = services::latest_plant_info(&plant_info)? {
+            offer.consider(&info);
+        }
         drain(&mut inbound, &mut latest, None)?;
         while let Ok(record) = timings.pop() {
             stats.record(&record);
@@ -185,6 +207,39 @@ fn await_reply(
             });
         }
         std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// A plant's published calibration, checked and passed to the RT thread (which adopts it
+/// while the arm is not driven), or refused: one line either way.
+struct CalibrationOffer {
+    to_rt: rtrb::Producer<(u64, Calibration)>,
+    pinned: Option<u64>,
+}
+
+impl CalibrationOffer {
+    fn consider(&mut self, info: &PlantInfo) {
+        let id = info.calibration_id;
+        match info.calibration() {
+            Err(e) => eprintln!("steadyd: refused the plant's calibration: {e}"),
+            Ok(_) if self.pinned.is_some_and(|pin| pin != id) => eprintln!(
+                "steadyd: refused the plant's calibration {id:#018x}: [plant] calibration_id pins {:#018x}",
+                self.pinned.unwrap_or_default()
+            ),
+            Ok(calibration) => {
+                eprintln!(
+                    "steadyd: the plant's calibration {id:#018x} ({}), adopted while the arm is not driven",
+                    if info.backend == plant_backend::HARDWARE {
+                        "hardware"
+                    } else {
+                        "simulation"
+                    }
+                );
+                if self.to_rt.push((id, calibration)).is_err() {
+                    eprintln!("steadyd: the RT thread did not take the plant's calibration");
+                }
+            }
+        }
     }
 }
 

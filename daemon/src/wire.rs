@@ -3,7 +3,7 @@
 
 use crate::sample_source::Wake;
 use crate::snapshot::Snapshot;
-use steady_control::cycle::{ControlCycle, PlantFlags, PlantSample, Reading, Record};
+use steady_control::cycle::{ControlCycle, Fault, PlantFlags, PlantSample, Reading, Record};
 use steady_ipc::{EncoderSample, PROTOCOL_VERSION, Reason, Telemetry, encoder_status};
 
 pub fn plant_sample(s: &EncoderSample) -> PlantSample {
@@ -18,7 +18,7 @@ pub fn plant_sample(s: &EncoderSample) -> PlantSample {
             watchdog_tripped: bit(encoder_status::WATCHDOG_TRIPPED),
             dac_saturated: bit(encoder_status::DAC_SATURATED),
         },
-        calibration_id: 0,
+        calibration_id: s.calibration_id,
         applied_command_seq: s.applied_command_seq,
         command_latency_ns: s.command_latency_ns,
     }
@@ -68,10 +68,17 @@ pub fn snapshot(c: &ControlCycle, flags: u32, overruns: u64, rejected: u64) -> S
         rejected_messages: rejected,
         last_sample_cycle: st.last_sample_cycle,
         fault_cycle: st.fault_cycle,
-        fault_reason: st
-            .fault
-            .map_or_else(Reason::default, |f| Reason::from_display(&f)),
+        fault_reason: match (st.fault, st.foreign_calibration_id) {
+            (Some(f), _) => Reason::from_display(&f),
+            // Waiting: say why the samples are not read.
+            (None, Some(plant_id)) => Reason::from_display(&Fault::Calibration {
+                plant_id,
+                adopted_id: c.calibration().1,
+            }),
+            (None, None) => Reason::default(),
+        },
         plant_restarts: st.plant_restarts,
+        calibration_id: c.calibration().1,
         x_m,
         x_d_m,
         set_point_m: controller

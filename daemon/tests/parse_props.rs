@@ -24,6 +24,7 @@ fn running_cycle() -> ControlCycle {
         reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
         calibration: Calibration::default(),
         calibration_id: 0,
+        pinned_calibration_id: None,
         stale_timeout_ns: 40_000_000,
         ramp_cycles: 200,
         safety: SafetyLimits::default(),

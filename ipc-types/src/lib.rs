@@ -7,8 +7,8 @@
 pub mod client;
 mod messages;
 mod names;
-mod request;
 mod plant_info;
+mod request;
 pub mod services;
 mod text;
 pub mod timing;
@@ -17,8 +17,8 @@ pub mod wakeup;
 pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
-pub use request::{DecodeError, Request};
 pub use plant_info::PlantInfoError;
+pub use request::{DecodeError, Request};
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.

@@ -172,6 +172,9 @@ pub struct DaemonStatus {
     pub compute_ns: [i64; 4],
     /// Why the current fault latched, in words (empty: no fault).
     pub fault_reason: Reason,
+    /// The fingerprint of the calibration the loop reads counts with: the plant's, once
+    /// adopted (0: none yet).
+    pub calibration_id: u64,
 }
 
 pub const RESULT_OK: u32 = 0;

@@ -64,6 +64,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
         layout!(DaemonRequest {
             protocol_version,
             kind,
+            given,
+            reserved,
             values
         }),
         layout!(DaemonStatus {
@@ -92,7 +94,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             t_it_s,
             wake_latency_ns,
             compute_ns,
-            fault_reason
+            fault_reason,
+            calibration_id
         }),
         layout!(PlantRequest {
             protocol_version,

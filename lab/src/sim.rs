@@ -84,6 +84,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         scenario.substeps,
     )?;
     let cal = Calibration::default();
+    let calibration_id = cal.fingerprint();
     let config = ControllerConfig {
         gains: scenario.gains,
         git: scenario.git_config()?,
@@ -120,7 +121,8 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                 model: estimated,
                 reference,
                 calibration: cal,
-                calibration_id: 0,
+                calibration_id: cal.fingerprint(),
+                pinned_calibration_id: None,
                 stale_timeout_ns: STALE_TIMEOUT_NS,
                 ramp_cycles: RAMP_CYCLES,
                 safety: scenario.safety,
@@ -204,7 +206,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                             simulated: true,
                             ..PlantFlags::default()
                         },
-                        calibration_id: 0,
+                        calibration_id,
                         applied_command_seq: 0,
                         command_latency_ns: 0,
                     }),

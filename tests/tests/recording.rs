@@ -223,6 +223,13 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     assert!(modes.contains(&"Fault"), "{modes:?}");
     assert_eq!(modes.last(), Some(&"ShuttingDown"), "{modes:?}");
     assert!(modes.len() < 10, "{modes:?}");
+    // The plant's own bits reach the recording: a simulated plant says so once it runs.
+    let holding = by_topic["/mode"]
+        .iter()
+        .find(|m| m["mode"] == "Holding")
+        .unwrap();
+    assert_eq!(holding["plant_simulated"], true, "{holding}");
+    assert_eq!(holding["plant_watchdog_tripped"], false, "{holding}");
     let faults = &by_topic["/fault"];
     assert_eq!(faults.len(), 1, "{faults:?}");
     assert_eq!(

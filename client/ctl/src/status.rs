@@ -18,6 +18,12 @@ pub fn to_json(s: &DaemonStatus) -> Value {
         "learning_enabled": s.flags & status_flags::LEARNING_ENABLED != 0,
         "lockstep": s.flags & status_flags::LOCKSTEP != 0,
         "sched_fifo": s.flags & status_flags::SCHED_FIFO != 0,
+        "plant": {
+            "simulated": s.flags & status_flags::PLANT_SIMULATED != 0,
+            "watchdog_tripped": s.flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0,
+            "dac_saturated": s.flags & status_flags::PLANT_DAC_SATURATED != 0,
+            "calibration_id": format!("{:#018x}", s.calibration_id),
+        },
         "set_point_m": s.set_point_m,
         "x_m": s.x_m,
         "x_d_m": s.x_d_m,
@@ -46,6 +52,7 @@ pub fn to_text(s: &DaemonStatus) -> String {
         "mode        {}{}\n\
          pHRI        {}\n\
          learning    {}\n\
+         plant       {}  calibration {:#018x}\n\
          set-point   {} mm\n\
          x           {} mm\n\
          x_d         {} mm (error {:.3} mm)\n\
@@ -71,6 +78,8 @@ pub fn to_text(s: &DaemonStatus) -> String {
         } else {
             "off"
         },
+        plant_text(s.flags),
+        s.calibration_id,
         v3(&s.set_point_m, 1e3),
         v3(&s.x_m, 1e3),
         v3(&s.x_d_m, 1e3),
@@ -99,4 +108,45 @@ pub fn to_text(s: &DaemonStatus) -> String {
         s.compute_ns[1] as f64 / 1e3,
         s.compute_ns[3] as f64 / 1e3,
     )
+}
+
+/// The plant's own bits, as its last sample said them.
+fn plant_text(flags: u32) -> String {
+    let mut words = vec![if flags & status_flags::PLANT_SIMULATED != 0 {
+        "simulation"
+    } else {
+        "hardware"
+    }];
+    if flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0 {
+        words.push("WATCHDOG TRIPPED (outputs at zero)");
+    }
+    if flags & status_flags::PLANT_DAC_SATURATED != 0 {
+        words.push("DAC saturated");
+    }
+    words.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plant_bits_are_shown_in_words_and_in_json() {
+        let s = DaemonStatus {
+            flags: status_flags::PLANT_WATCHDOG_TRIPPED | status_flags::PLANT_DAC_SATURATED,
+            calibration_id: 0xcce3d42ae4df1e70,
+            ..DaemonStatus::default()
+        };
+        let text = to_text(&s);
+        assert!(
+            text.contains(
+                "plant       hardware, WATCHDOG TRIPPED (outputs at zero), DAC saturated  calibration 0xcce3d42ae4df1e70"
+            ),
+            "{text}"
+        );
+        let j = to_json(&s);
+        assert_eq!(j["plant"]["watchdog_tripped"], true);
+        assert_eq!(j["plant"]["simulated"], false);
+        assert_eq!(j["plant"]["calibration_id"], "0xcce3d42ae4df1e70");
+    }
 }

@@ -135,6 +135,10 @@ pub struct ModeChange {
     pub learning_enabled: bool,
     pub lockstep: bool,
     pub sched_fifo: bool,
+    /// The plant's own bits, as its last sample said them.
+    pub plant_simulated: bool,
+    pub plant_watchdog_tripped: bool,
+    pub plant_dac_saturated: bool,
 }
 
 /// steady.Fault: written when the latched fault bits change (0 when a reset cleared them).
@@ -240,6 +244,9 @@ pub fn mode_change(t: &Telemetry, at: Timestamp) -> ModeChange {
         learning_enabled: t.flags & status_flags::LEARNING_ENABLED != 0,
         lockstep: t.flags & status_flags::LOCKSTEP != 0,
         sched_fifo: t.flags & status_flags::SCHED_FIFO != 0,
+        plant_simulated: t.flags & status_flags::PLANT_SIMULATED != 0,
+        plant_watchdog_tripped: t.flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0,
+        plant_dac_saturated: t.flags & status_flags::PLANT_DAC_SATURATED != 0,
     }
 }
 

@@ -26,8 +26,11 @@ pub struct CycleConfig {
     pub model: PhantomModel,
     pub reference: StandardReference,
     pub calibration: Calibration,
-    /// The fingerprint samples must carry to be read with `calibration`.
+    /// The fingerprint samples must carry to be read with `calibration` (0: none adopted
+    /// yet; the first plant's is offered with `offer_calibration`).
     pub calibration_id: u64,
+    /// Adopt only this calibration (a site that pins its arm's), or any the plant offers.
+    pub pinned_calibration_id: Option<u64>,
     /// No sample for this long latches the stale fault; shorter gaps hold the torque.
     pub stale_timeout_ns: i64,
     /// Cycles over which the torque ramps to zero on a fault or at the end.
@@ -36,6 +39,16 @@ pub struct CycleConfig {
     pub limits: CommandLimits,
     /// The loop waits for the sample answering each command; the plant must too.
     pub lockstep: bool,
+}
+
+/// What became of a calibration offered to the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offer {
+    Adopted,
+    /// The arm is driven: the calibration cannot change under it (a fault must latch first).
+    Driving,
+    /// Another calibration is pinned.
+    NotPinned,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -62,8 +75,9 @@ pub struct CycleStatus {
     pub stale_cycles: u64,
     pub last_sample_cycle: u64,
     pub plant_restarts: u32,
-    /// Samples not used: in a calibration other than the adopted one.
+    /// Samples not used: in a calibration other than the adopted one; the last one's id.
     pub foreign_samples: u64,
+    pub foreign_calibration_id: Option<u64>,
     pub set_point_m: Vector3<f64>,
 }
 
@@ -74,6 +88,7 @@ pub struct ControlCycle {
     plant_period: PlantPeriodCheck,
     calibration: Calibration,
     calibration_id: u64,
+    pinned_calibration_id: Option<u64>,
     limits: CommandLimits,
     lockstep: bool,
     period_s: f64,
@@ -112,6 +127,7 @@ impl ControlCycle {
             plant_period: PlantPeriodCheck::new(period_ns),
             calibration: cfg.calibration,
             calibration_id: cfg.calibration_id,
+            pinned_calibration_id: cfg.pinned_calibration_id,
             limits: cfg.limits,
             lockstep: cfg.lockstep,
             period_s: cfg.controller.period_s,
@@ -126,6 +142,7 @@ impl ControlCycle {
                 last_sample_cycle: 0,
                 plant_restarts: 0,
                 foreign_samples: 0,
+                foreign_calibration_id: None,
                 set_point_m,
             },
             stopping: false,
@@ -164,15 +181,20 @@ impl ControlCycle {
         self.last_seq
     }
 
-    /// A calibration the plant published. Taken only while the arm is not driven (no
-    /// plant yet, or a fault latched): a running loop never changes how it reads counts.
-    pub fn offer_calibration(&mut self, id: u64, calibration: Calibration) -> bool {
-        let idle = matches!(self.status.mode, Mode::Waiting | Mode::Fault);
-        if idle {
-            self.calibration = calibration;
-            self.calibration_id = id;
+    /// A calibration the plant published, `id` its fingerprint. Taken only while the arm
+    /// is not driven (no plant yet, or a fault latched): a running loop never changes how
+    /// it reads counts; and only the pinned one, if one is.
+    pub fn offer_calibration(&mut self, id: u64, calibration: Calibration) -> Offer {
+        if self.pinned_calibration_id.is_some_and(|pin| pin != id) {
+            return Offer::NotPinned;
         }
-        idle
+        if !matches!(self.status.mode, Mode::Waiting | Mode::Fault) {
+            return Offer::Driving;
+        }
+        self.calibration = calibration;
+        self.calibration_id = id;
+        self.status.foreign_calibration_id = None;
+        Offer::Adopted
     }
 
     /// One cycle.
@@ -188,6 +210,7 @@ impl ControlCycle {
             }
             Some(sample) => {
                 self.status.foreign_samples += 1;
+                self.status.foreign_calibration_id = Some(sample.calibration_id);
                 self.latch(Fault::Calibration {
                     plant_id: sample.calibration_id,
                     adopted_id: self.calibration_id,
@@ -214,7 +237,8 @@ impl ControlCycle {
         }
         self.status.fault_bits |= fault.bit();
         self.status.fault = Some(fault);
-        self.status.fault_cycle = self.status.cycles;
+        // The number this cycle's record will carry (cycles count from 1).
+        self.status.fault_cycle = self.status.cycles + 1;
         self.status.mode = Mode::Fault;
     }
 
@@ -294,7 +318,7 @@ impl ControlCycle {
         } else {
             0
         };
-        self.status.last_sample_cycle = self.status.cycles;
+        self.status.last_sample_cycle = self.status.cycles + 1;
         // The first sample starts the loop; the checks below then apply to it too.
         if self.status.mode == Mode::Waiting {
             self.status.mode = Mode::Starting;

@@ -10,7 +10,7 @@ mod mode;
 pub mod plant_period;
 
 pub use command::{Command, GainsChange, Refusal};
-pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus};
+pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
 pub use limits::CommandLimits;
 pub use mode::{Fault, Mode, fault_bits, status_flags};

@@ -20,6 +20,7 @@ use steady_ipc::services::{self, BoxError};
 use steady_ipc::timing::{self as timing_hist, CycleRecord, LoopTiming};
 use steady_ipc::wakeup::{WakeListener, Waker};
 use steady_ipc::*;
+use steady_model::Calibration;
 use steady_rt::now_ns;
 
 pub struct RtConfig {
@@ -51,6 +52,8 @@ pub struct RtSummary {
 /// The queues between this thread and the service thread.
 pub struct Queues {
     pub commands: rtrb::Consumer<Envelope>,
+    /// The plant's calibrations as it publishes them, checked: (fingerprint, calibration).
+    pub calibrations: rtrb::Consumer<(u64, Calibration)>,
     pub out: rtrb::Producer<Outbound>,
     pub timings: rtrb::Producer<CycleRecord>,
     pub blackbox: rtrb::Producer<Telemetry>,
@@ -76,6 +79,7 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
     let mut cycle = ControlCycle::new(cfg.cycle)?;
     let Queues {
         mut commands,
+        mut calibrations,
         out,
         timings,
         blackbox,
@@ -89,6 +93,7 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
     let mut timing = LoopTiming::default();
     let mut allocs = AllocAccount::default();
     let mut overruns = 0u64;
+    let mut offered: Option<(u64, Calibration)> = None;
     let final_command_zero;
 
     loop {
@@ -98,6 +103,17 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         let received_ns = now_ns();
         overruns += wake.overrun as u64;
         let envelope = commands.pop().ok();
+        while let Ok(c) = calibrations.pop() {
+            offered = Some(c);
+        }
+        // A sample in a calibration not yet adopted: the one its plant published, if that
+        // is the one (the cycle takes it only while the arm is not driven).
+        if let (Some(sample), Some((id, calibration))) = (&wake.sample, offered)
+            && sample.calibration_id == id
+            && cycle.calibration().1 != id
+        {
+            cycle.offer_calibration(id, calibration);
+        }
         // The pure cycle.
         let output = cycle.step(&CycleInput {
             now_ns: wake.wake_ns,

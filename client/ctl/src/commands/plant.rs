@@ -33,7 +33,7 @@ pub fn push(cli: &Cli, force_n: &[f64; 3], for_s: f64) -> Result<(), String> {
 
 fn send(cli: &Cli, c: &Clients, (kind, values): (u32, [f64; 6])) -> Result<(), String> {
     let s = c.plant(pr::STATUS, [0.0; 6]).map_err(|e| e.to_string())?;
-    if s.backend != 1 {
+    if s.backend != steady_ipc::plant_backend::SIMULATION {
         return Err("the plant is hardware: payloads and pushes exist only in simulation".into());
     }
     let r = c.plant(kind, values).map_err(|e| e.to_string())?;
