@@ -26,7 +26,14 @@ fn bad_configuration_is_one_clear_line() {
         ("set_point_m = [0.0, 0.0, 0.5]\n", "out of reach"),
         ("period_us = 10\n", "period_us = 10 is out of range"),
         ("gainz = 3\n", "unknown field"),
-        ("[calibration]\ndirection = [1, 0, -1]\n", "+1 or -1"),
+        (
+            "[calibration]\ndirection = [1, 0, -1]\n",
+            "[calibration] is no longer read: the calibration is the plant's own",
+        ),
+        (
+            "[plant]\ncalibration_id = \"0xzz\"\n",
+            "[plant] calibration_id = '0xzz' is not a 64-bit hexadecimal fingerprint",
+        ),
     ];
     for (i, (toml, needle)) in cases.iter().enumerate() {
         let path = dir.join(format!("c{i}.toml"));

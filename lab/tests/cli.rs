@@ -285,10 +285,7 @@ fn reproduce_writes_every_figure_and_the_report() {
         String::from_utf8_lossy(&out.stderr)
     );
     let progress = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        progress.contains("[67/67]") || progress.contains("67/67"),
-        "progress lines: {progress}"
-    );
+    assert!(progress.contains("[68/68]"), "progress lines: {progress}");
     for fig in [
         "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10",
         "baseline", "session",
@@ -315,7 +312,7 @@ fn reproduce_writes_every_figure_and_the_report() {
                 .is_some_and(|x| x == "csv")
         })
         .count();
-    assert_eq!(csvs, 67);
+    assert_eq!(csvs, 68, "one CSV per run");
     std::fs::remove_dir_all(&dir).ok();
 }
 
