@@ -200,7 +200,14 @@ fn a_running_loop_keeps_its_calibration_and_a_pinned_one_refuses_others() {
 
 #[test]
 fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limits() {
-    let mut r = Rig::new(true);
+    let mut cfg = config(true);
+    // A configured learning bound other than the old hard-coded 5 N.
+    cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
+    let mut r = Rig {
+        cycle: ControlCycle::new(cfg).unwrap(),
+        seq: 0,
+        k: 0,
+    };
     r.run(10);
     let change = |km: Option<f64>, eta: Option<f64>| {
         Command::SetGains(GainsChange {
@@ -214,6 +221,11 @@ fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limit
     assert_eq!(cfg.gains.stiffness_n_per_m().x, 100.0);
     assert_eq!(cfg.gains.damping_n_s_per_m().x, 12.40, "damping unchanged");
     assert_eq!(cfg.git.eta(), 0.001, "eta unchanged");
+    assert_eq!(
+        cfg.git.bound_n(),
+        Some(2.0),
+        "the learning bound is the configured one"
+    );
     let refused = r.command(change(Some(501.0), None)).unwrap().unwrap_err();
     assert_eq!(
         refused.to_string(),

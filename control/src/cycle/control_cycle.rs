@@ -4,7 +4,6 @@
 //! period and clock checks and the safety monitor around the Git-impedance step. The
 //! daemon wraps it with IO; the lab runs it against the model, faster than real time.
 
-use super::command::{Command, GainsChange, Refusal};
 use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record};
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
@@ -12,8 +11,8 @@ use super::plant_period::{PlantPeriodCheck, Verdict};
 use crate::safety::{SafetyLimits, SafetyMonitor};
 use crate::stale::{Miss, StaleError, StaleHold};
 use crate::{
-    ControlError, ControlOutput, ControllerConfig, GitConfig, GitImpedanceController,
-    ImpedanceGains, Measurement, SetPoint, StandardReference, Transition,
+    ControlError, ControlOutput, ControllerConfig, GitImpedanceController, Measurement, SetPoint,
+    StandardReference,
 };
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
@@ -82,31 +81,31 @@ pub struct CycleStatus {
 }
 
 pub struct ControlCycle {
-    controller: GitImpedanceController,
-    monitor: SafetyMonitor,
-    hold: StaleHold,
-    plant_period: PlantPeriodCheck,
-    calibration: Calibration,
-    calibration_id: u64,
-    pinned_calibration_id: Option<u64>,
-    limits: CommandLimits,
-    lockstep: bool,
-    period_s: f64,
-    ramp_step: f64,
-    status: CycleStatus,
-    stopping: bool,
+    pub(super) controller: GitImpedanceController,
+    pub(super) monitor: SafetyMonitor,
+    pub(super) hold: StaleHold,
+    pub(super) plant_period: PlantPeriodCheck,
+    pub(super) calibration: Calibration,
+    pub(super) calibration_id: u64,
+    pub(super) pinned_calibration_id: Option<u64>,
+    pub(super) limits: CommandLimits,
+    pub(super) lockstep: bool,
+    pub(super) period_s: f64,
+    pub(super) ramp_step: f64,
+    pub(super) status: CycleStatus,
+    pub(super) stopping: bool,
     /// A reset restarts the monitor from the torque being sent.
-    reset_monitor: bool,
+    pub(super) reset_monitor: bool,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
-    ramp: f64,
-    last_seq: u64,
-    last_applied_seq: u64,
-    last_tau_nm: Vector3<f64>,
-    last_codes: [i32; 3],
-    last_command_nm: Vector3<f64>,
-    last_output: Option<ControlOutput>,
-    last_record: Record,
-    control_steps: u64,
+    pub(super) ramp: f64,
+    pub(super) last_seq: u64,
+    pub(super) last_applied_seq: u64,
+    pub(super) last_tau_nm: Vector3<f64>,
+    pub(super) last_codes: [i32; 3],
+    pub(super) last_command_nm: Vector3<f64>,
+    pub(super) last_output: Option<ControlOutput>,
+    pub(super) last_record: Record,
+    pub(super) control_steps: u64,
 }
 
 impl ControlCycle {
@@ -459,137 +458,6 @@ impl ControlCycle {
             f |= status_flags::LOCKSTEP;
         }
         f
-    }
-
-    /// Applies a command at the cycle's start. Mode checks live here, where the mode is
-    /// known; ranges are checked against the limits after merging with running values.
-    fn apply(&mut self, command: Command, now_ns: i64) -> Result<(), Refusal> {
-        let in_fault = self.status.mode == Mode::Fault;
-        let c = &mut self.controller;
-        match command {
-            Command::Status => Ok(()),
-            Command::ResetFault => {
-                if !in_fault {
-                    return Err(Refusal::NoFault);
-                }
-                self.status.fault_bits = 0;
-                self.status.fault = None;
-                self.status.fault_cycle = 0;
-                self.reset_monitor = true;
-                self.status.mode = Mode::Starting;
-                c.re_anchor();
-                c.hold();
-                // A silent plant gets one more timeout; no other command gives it one.
-                self.hold.restart(now_ns);
-                Ok(())
-            }
-            _ if in_fault => Err(Refusal::FaultLatched),
-            _ if self.stopping => Err(Refusal::ShuttingDown),
-            Command::PhriOn => {
-                c.set_phri_enabled(true);
-                Ok(())
-            }
-            Command::PhriOff => {
-                if !c.phri_enabled() {
-                    return Err(Refusal::PhriAlreadyOff);
-                }
-                c.set_phri_enabled(false);
-                Ok(())
-            }
-            Command::Hold => {
-                c.hold();
-                Ok(())
-            }
-            Command::SetPoint { target_m, over_s } => {
-                if c.phri_enabled() {
-                    return Err(Refusal::PhriOn {
-                        command: "moving the set-point",
-                    });
-                }
-                let over_s = self.limits.transition_s(over_s)?;
-                let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
-                let reference = if over_s > 0.0 {
-                    StandardReference::Transition(
-                        Transition::new(from, target_m, over_s).map_err(invalid)?,
-                    )
-                } else {
-                    StandardReference::SetPoint(SetPoint(target_m))
-                };
-                c.set_reference(reference);
-                self.status.set_point_m = target_m;
-                Ok(())
-            }
-            Command::Track(square) => {
-                if c.phri_enabled() {
-                    return Err(Refusal::PhriOn {
-                        command: "tracking",
-                    });
-                }
-                self.limits.track(square.radius_m(), square.period_s())?;
-                c.set_reference(StandardReference::ConcaveSquare(square));
-                Ok(())
-            }
-            Command::LearnOn => {
-                c.learner_mut().set_enabled(true);
-                Ok(())
-            }
-            Command::LearnOff => {
-                c.learner_mut().set_enabled(false);
-                Ok(())
-            }
-            Command::LearnReset => {
-                c.learner_mut().reset();
-                Ok(())
-            }
-            Command::LearnLoad(u_n) => {
-                self.limits.learned_force(&u_n, c.config().git.bound_n())?;
-                c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
-            }
-            Command::SetGains(change) => {
-                let (gains, git) = merged(c.config(), &change, &self.limits)?;
-                // The learning parameters can still be refused (T_it); the gains cannot.
-                c.set_git_config(git).map_err(invalid)?;
-                c.set_gains(gains);
-                Ok(())
-            }
-        }
-    }
-}
-
-/// The running gains with the change applied, checked against the limits. The learning
-/// bound and compensation are the running ones: a gain change never touches them.
-fn merged(
-    running: &ControllerConfig,
-    change: &GainsChange,
-    limits: &CommandLimits,
-) -> Result<(ImpedanceGains, GitConfig), Refusal> {
-    let g = &running.gains;
-    let git = &running.git;
-    let km = change.stiffness_n_per_m.unwrap_or(g.stiffness_n_per_m().x);
-    let dm = change.damping_n_s_per_m.unwrap_or(g.damping_n_s_per_m().x);
-    limits.gains(km, dm)?;
-    let gains = ImpedanceGains::isotropic(km, dm).map_err(invalid)?;
-    let new_git = GitConfig::new(
-        change.gamma.unwrap_or(git.gamma()),
-        change.eta.unwrap_or(git.eta()),
-        change.t_it_s.unwrap_or(git.t_it_s()),
-    )
-    .and_then(|n| n.with_bound_n(git.bound_n()))
-    .map_err(invalid)?
-    .with_compensation(git.compensation());
-    Ok((gains, new_git))
-}
-
-fn invalid(e: ControlError) -> Refusal {
-    match e {
-        ControlError::Invalid(v) => Refusal::Invalid(v),
-        // Not reached by the commands above (they check targets on the service side);
-        // kept total so no input can panic here.
-        _ => Refusal::Invalid(InvalidValue::OutOfRange {
-            name: "command",
-            value: f64::NAN,
-            reason: "was refused by the controller",
-        }),
     }
 }
 

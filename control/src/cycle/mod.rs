@@ -2,6 +2,7 @@
 //! restart, period and clock checks, the safety monitor and the limits on commands. Pure:
 //! the time is an input, nothing is read, nothing allocates.
 
+mod apply;
 mod command;
 mod control_cycle;
 mod io;

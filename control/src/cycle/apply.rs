@@ -1,0 +1,145 @@
+//! Commands at the cycle's start: the mode decides what is refused, the limits what is
+//! out of range; a refusal changes nothing.
+
+use super::command::{Command, GainsChange, Refusal};
+use super::control_cycle::ControlCycle;
+use super::limits::CommandLimits;
+use super::mode::Mode;
+use crate::{
+    ControlError, ControllerConfig, GitConfig, ImpedanceGains, SetPoint, StandardReference,
+    Transition,
+};
+use steady_model::validate::InvalidValue;
+
+impl ControlCycle {
+    /// Applies a command at the cycle's start. Mode checks live here, where the mode is
+    /// known; ranges are checked against the limits after merging with running values.
+    pub(super) fn apply(&mut self, command: Command, now_ns: i64) -> Result<(), Refusal> {
+        let in_fault = self.status.mode == Mode::Fault;
+        let c = &mut self.controller;
+        match command {
+            Command::Status => Ok(()),
+            Command::ResetFault => {
+                if !in_fault {
+                    return Err(Refusal::NoFault);
+                }
+                self.status.fault_bits = 0;
+                self.status.fault = None;
+                self.status.fault_cycle = 0;
+                self.reset_monitor = true;
+                self.status.mode = Mode::Starting;
+                c.re_anchor();
+                c.hold();
+                // A silent plant gets one more timeout; no other command gives it one.
+                self.hold.restart(now_ns);
+                Ok(())
+            }
+            _ if in_fault => Err(Refusal::FaultLatched),
+            _ if self.stopping => Err(Refusal::ShuttingDown),
+            Command::PhriOn => {
+                c.set_phri_enabled(true);
+                Ok(())
+            }
+            Command::PhriOff => {
+                if !c.phri_enabled() {
+                    return Err(Refusal::PhriAlreadyOff);
+                }
+                c.set_phri_enabled(false);
+                Ok(())
+            }
+            Command::Hold => {
+                c.hold();
+                Ok(())
+            }
+            Command::SetPoint { target_m, over_s } => {
+                if c.phri_enabled() {
+                    return Err(Refusal::PhriOn {
+                        command: "moving the set-point",
+                    });
+                }
+                let over_s = self.limits.transition_s(over_s)?;
+                let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
+                let reference = if over_s > 0.0 {
+                    StandardReference::Transition(
+                        Transition::new(from, target_m, over_s).map_err(invalid)?,
+                    )
+                } else {
+                    StandardReference::SetPoint(SetPoint(target_m))
+                };
+                c.set_reference(reference);
+                self.status.set_point_m = target_m;
+                Ok(())
+            }
+            Command::Track(square) => {
+                if c.phri_enabled() {
+                    return Err(Refusal::PhriOn {
+                        command: "tracking",
+                    });
+                }
+                self.limits.track(square.radius_m(), square.period_s())?;
+                c.set_reference(StandardReference::ConcaveSquare(square));
+                Ok(())
+            }
+            Command::LearnOn => {
+                c.learner_mut().set_enabled(true);
+                Ok(())
+            }
+            Command::LearnOff => {
+                c.learner_mut().set_enabled(false);
+                Ok(())
+            }
+            Command::LearnReset => {
+                c.learner_mut().reset();
+                Ok(())
+            }
+            Command::LearnLoad(u_n) => {
+                self.limits.learned_force(&u_n, c.config().git.bound_n())?;
+                c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
+            }
+            Command::SetGains(change) => {
+                let (gains, git) = merged(c.config(), &change, &self.limits)?;
+                // The learning parameters can still be refused (T_it); the gains cannot.
+                c.set_git_config(git).map_err(invalid)?;
+                c.set_gains(gains);
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The running gains with the change applied, checked against the limits. The learning
+/// bound and compensation are the running ones: a gain change never touches them.
+fn merged(
+    running: &ControllerConfig,
+    change: &GainsChange,
+    limits: &CommandLimits,
+) -> Result<(ImpedanceGains, GitConfig), Refusal> {
+    let g = &running.gains;
+    let git = &running.git;
+    let km = change.stiffness_n_per_m.unwrap_or(g.stiffness_n_per_m().x);
+    let dm = change.damping_n_s_per_m.unwrap_or(g.damping_n_s_per_m().x);
+    limits.gains(km, dm)?;
+    let gains = ImpedanceGains::isotropic(km, dm).map_err(invalid)?;
+    let new_git = GitConfig::new(
+        change.gamma.unwrap_or(git.gamma()),
+        change.eta.unwrap_or(git.eta()),
+        change.t_it_s.unwrap_or(git.t_it_s()),
+    )
+    .and_then(|n| n.with_bound_n(git.bound_n()))
+    .map_err(invalid)?
+    .with_compensation(git.compensation());
+    Ok((gains, new_git))
+}
+
+fn invalid(e: ControlError) -> Refusal {
+    match e {
+        ControlError::Invalid(v) => Refusal::Invalid(v),
+        // Not reached by the commands above (they check targets on the service side);
+        // kept total so no input can panic here.
+        _ => Refusal::Invalid(InvalidValue::OutOfRange {
+            name: "command",
+            value: f64::NAN,
+            reason: "was refused by the controller",
+        }),
+    }
+}
