@@ -34,10 +34,10 @@ pub enum Command {
 #[derive(Debug, Args)]
 pub struct ModelArgs {
     /// Joint angles, rad.
-    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    #[arg(long, value_parser = steady_cli::parse_vector::<Vector3<f64>>, allow_hyphen_values = true)]
     pub q: Vector3<f64>,
     /// Joint velocities, rad/s.
-    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    #[arg(long, value_parser = steady_cli::parse_vector::<Vector3<f64>>, allow_hyphen_values = true)]
     pub qd: Option<Vector3<f64>>,
     /// Point payload at the end effector, kg.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -100,7 +100,7 @@ pub struct RunArgs {
     /// Damping Dm, N s/m (isotropic).
     #[arg(long, allow_hyphen_values = true)]
     pub dm: Option<f64>,
-    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    #[arg(long, value_parser = steady_cli::parse_vector::<Vector3<f64>>, allow_hyphen_values = true)]
     pub set_point: Option<Vector3<f64>>,
     /// Simulated time, s (15 for setpoint, four trajectory periods for track).
     #[arg(long, allow_hyphen_values = true)]
@@ -151,21 +151,6 @@ pub struct CertifyArgs {
     pub preset: Preset,
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_vector(s: &str) -> Result<Vector3<f64>, String> {
-    let parts: Vec<&str> = s.split(',').collect();
-    if parts.len() != 3 {
-        return Err(format!("'{s}' needs three comma-separated numbers"));
-    }
-    let mut v = Vector3::zeros();
-    for (i, p) in parts.iter().enumerate() {
-        v[i] = p
-            .trim()
-            .parse::<f64>()
-            .map_err(|_| format!("'{p}' is not a number"))?;
-    }
-    Ok(v)
 }
 
 pub fn preset_gains(

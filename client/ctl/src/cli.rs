@@ -47,7 +47,7 @@ pub enum Cmd {
     Reset,
     /// Move the set-point, smoothly over --over seconds.
     Setpoint {
-        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        #[arg(value_parser = steady_cli::parse_vector::<[f64; 3]>, allow_hyphen_values = true)]
         x: [f64; 3],
         #[arg(long, default_value_t = 1.0)]
         over: f64,
@@ -75,7 +75,7 @@ pub enum Cmd {
     },
     /// Simulation: push the tool with a force (N) for --for seconds.
     Push {
-        #[arg(value_parser = parse_vector, allow_hyphen_values = true)]
+        #[arg(value_parser = steady_cli::parse_vector::<[f64; 3]>, allow_hyphen_values = true)]
         force: [f64; 3],
         #[arg(long = "for", default_value_t = 1.0)]
         for_s: f64,
@@ -134,21 +134,6 @@ pub enum Cmd {
         #[arg(long, default_value = "runs/demo")]
         out: PathBuf,
     },
-}
-
-fn parse_vector(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("'{p}' is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    if v.len() != 3 {
-        return Err(format!("'{s}' needs three comma-separated numbers"));
-    }
-    Ok([v[0], v[1], v[2]])
 }
 
 #[derive(Args)]

@@ -1,46 +1,24 @@
 //! steadyctl: parses the command line (crate::cli) and runs one subcommand (crate::commands);
-//! an error is one line on stderr and exit code 1 (2 for bad arguments).
+//! an error (crate::error) is one line on stderr and exit code 1 (2 for bad arguments), as
+//! steady-cli ends every steady binary.
 
 mod cli;
 mod commands;
+mod error;
 mod status;
 mod tools;
 mod watch;
 
-use clap::Parser;
 use cli::{Cli, Cmd};
 use commands::{daemon, learn, plant, recording, runs, stats, up};
+use error::CtlError;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            let text = e.to_string();
-            eprintln!(
-                "steadyctl: {}",
-                text.lines()
-                    .next()
-                    .unwrap_or("invalid arguments")
-                    .trim_start_matches("error: ")
-            );
-            return ExitCode::from(2);
-        }
-    };
-    match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("steadyctl: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    steady_cli::main("steadyctl", |cli: Cli| run(&cli))
 }
 
-fn run(cli: &Cli) -> Result<(), String> {
+fn run(cli: &Cli) -> Result<(), CtlError> {
     match &cli.command {
         Cmd::Status => daemon::status(cli),
         Cmd::Phri { state } => daemon::phri(cli, *state),

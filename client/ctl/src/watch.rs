@@ -2,14 +2,15 @@
 //! learned force and payload estimate, mode, faults, timing. Keys: p toggles pHRI,
 //! h holds, q quits.
 
+use crate::error::CtlError;
 use crate::status::mode_name;
 use crossterm::event::{self, Event, KeyCode};
-use ratatui::Terminal;
-use ratatui::backend::Backend;
+use ratatui::backend::TestBackend;
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Color, Style};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Borders, Paragraph, Sparkline};
+use ratatui::{DefaultTerminal, Terminal};
 use std::collections::VecDeque;
 use std::time::Duration;
 use steady_ipc::client::Clients;
@@ -135,16 +136,18 @@ impl View {
 }
 
 /// Runs the live view until q or Esc.
-pub fn run<B: Backend>(terminal: &mut Terminal<B>, clients: &Clients) -> Result<(), String> {
+pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlError> {
     let mut view = View::new();
     loop {
         match clients.request(&Request::Status) {
             Ok(s) => view.update(s),
             Err(e) => view.message = format!("{e}  (q: quit)"),
         }
-        terminal.draw(|f| view.draw(f)).map_err(|e| e.to_string())?;
-        if event::poll(Duration::from_millis(100)).map_err(|e| e.to_string())?
-            && let Event::Key(key) = event::read().map_err(|e| e.to_string())?
+        terminal
+            .draw(|f| view.draw(f))
+            .map_err(CtlError::TerminalIo)?;
+        if event::poll(Duration::from_millis(100)).map_err(CtlError::TerminalIo)?
+            && let Event::Key(key) = event::read().map_err(CtlError::TerminalIo)?
         {
             let request = match key.code {
                 KeyCode::Char('q') | KeyCode::Esc => return Ok(()),
@@ -175,16 +178,12 @@ pub fn run<B: Backend>(terminal: &mut Terminal<B>, clients: &Clients) -> Result<
 }
 
 /// One frame rendered to text (for `watch --once` and the tests).
-pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, String> {
+pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, CtlError> {
     let mut view = View::new();
-    view.update(
-        clients
-            .request(&Request::Status)
-            .map_err(|e| e.to_string())?,
-    );
-    let mut terminal = Terminal::new(ratatui::backend::TestBackend::new(width, height))
-        .map_err(|e| e.to_string())?;
-    terminal.draw(|f| view.draw(f)).map_err(|e| e.to_string())?;
+    view.update(clients.request(&Request::Status)?);
+    // The test backend cannot fail (its error type has no values).
+    let Ok(mut terminal) = Terminal::new(TestBackend::new(width, height));
+    let Ok(_) = terminal.draw(|f| view.draw(f));
     let buffer = terminal.backend().buffer().clone();
     let mut out = String::new();
     for y in 0..buffer.area.height {

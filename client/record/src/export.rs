@@ -3,12 +3,14 @@
 //! after `log_time_ns`. Numbers keep every digit serde_json wrote, so a value read back
 //! from the CSV is the value recorded, bit for bit.
 
+use crate::RecordError;
 use crate::read::Recording;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use steady_cli::FileError;
 
 struct Table {
     path: PathBuf,
@@ -19,9 +21,12 @@ struct Table {
 
 /// Writes DIR/<topic>.csv for every topic and DIR/metadata.csv; returns (file, rows) per
 /// topic.
-pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, u64)>, String> {
+pub fn export_csv(
+    file: &Path,
+    dir: &Path,
+) -> Result<BTreeMap<String, (PathBuf, u64)>, RecordError> {
     let recording = Recording::open(file)?;
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
     let mut tables: BTreeMap<String, Table> = BTreeMap::new();
     let mut cells = Vec::new();
     recording.for_each(|m| {
@@ -31,8 +36,7 @@ pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, 
             Some(t) => t,
             None => {
                 let path = dir.join(format!("{}.csv", file_stem(&m.topic)));
-                let out = File::create(&path)
-                    .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+                let out = File::create(&path).map_err(|e| FileError::new("create", &path, e))?;
                 let mut t = Table {
                     path,
                     columns: cells.iter().map(|(k, _)| k.clone()).collect(),
@@ -41,16 +45,16 @@ pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, 
                 };
                 let header: Vec<String> = t.columns.iter().map(|c| escape(c)).collect();
                 writeln!(t.out, "log_time_ns,{}", header.join(","))
-                    .map_err(|e| format!("cannot write {}: {e}", t.path.display()))?;
+                    .map_err(|e| FileError::new("write", &t.path, e))?;
                 tables.entry(m.topic.clone()).or_insert(t)
             }
         };
         if let Some((key, _)) = cells.iter().find(|(k, _)| !table.columns.contains(k)) {
-            return Err(format!(
-                "{} message {} has field '{key}', which its first message lacked",
-                m.topic,
-                table.rows + 1
-            ));
+            return Err(RecordError::NewField {
+                topic: m.topic.clone(),
+                row: table.rows + 1,
+                field: key.clone(),
+            });
         }
         let mut row = m.log_time_ns.to_string();
         for column in &table.columns {
@@ -59,8 +63,7 @@ pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, 
                 row.push_str(v);
             }
         }
-        writeln!(table.out, "{row}")
-            .map_err(|e| format!("cannot write {}: {e}", table.path.display()))?;
+        writeln!(table.out, "{row}").map_err(|e| FileError::new("write", &table.path, e))?;
         table.rows += 1;
         Ok(())
     })?;
@@ -68,7 +71,7 @@ pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, 
     for (topic, mut t) in tables {
         t.out
             .flush()
-            .map_err(|e| format!("cannot write {}: {e}", t.path.display()))?;
+            .map_err(|e| FileError::new("write", &t.path, e))?;
         written.insert(topic, (t.path, t.rows));
     }
     // The recording's own figures (cycles, dropped cycles, how it ended) beside the data.
@@ -81,7 +84,7 @@ pub fn export_csv(file: &Path, dir: &Path) -> Result<BTreeMap<String, (PathBuf, 
         }
     }
     let path = dir.join("metadata.csv");
-    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(&path, text).map_err(|e| FileError::new("write", &path, e))?;
     written.insert("(metadata)".into(), (path, rows));
     Ok(written)
 }

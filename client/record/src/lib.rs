@@ -3,11 +3,13 @@
 //! cycle to its service thread, which publishes it, so recording costs the loop nothing.
 
 pub mod channels;
+mod error;
 pub mod export;
 mod live;
 pub mod plot;
 pub mod read;
 mod writer;
 
+pub use error::RecordError;
 pub use live::{Background, Ended, RecordOptions, record};
 pub use writer::{RecordSummary, Recorder};

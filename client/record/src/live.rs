@@ -2,6 +2,7 @@
 //! with the `Recorder` until stopped, a duration, or the daemon ends; in the foreground
 //! (`steadyctl record`) or on a thread of its own (`Background`, for a run folder).
 
+use crate::RecordError;
 use crate::writer::{RecordSummary, Recorder};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -43,7 +44,7 @@ pub enum Ended {
 /// A recording on its own thread, for a run folder (the demo's, the bench's).
 pub struct Background {
     stop: std::sync::Arc<AtomicBool>,
-    thread: std::thread::JoinHandle<Result<(RecordSummary, Ended, u64), String>>,
+    thread: std::thread::JoinHandle<Result<(RecordSummary, Ended, u64), RecordError>>,
 }
 
 impl Background {
@@ -75,28 +76,24 @@ impl Background {
     }
 
     /// Stops after what has arrived and closes the file.
-    pub fn finish(self) -> Result<RecordSummary, String> {
+    pub fn finish(self) -> Result<RecordSummary, RecordError> {
         self.stop.store(true, Ordering::Relaxed);
-        let (summary, _, _) = self
-            .thread
-            .join()
-            .map_err(|_| "the recorder thread panicked".to_string())??;
+        let (summary, _, _) = self.thread.join().map_err(|_| RecordError::Panicked)??;
         Ok(summary)
     }
 }
 
 /// Records until `stop` is set, the duration is reached, or the daemon ends. Cycles that
 /// arrive with a wrong protocol version are counted in `rejected`, not written.
-pub fn record(o: &RecordOptions, stop: &AtomicBool) -> Result<(RecordSummary, Ended, u64), String> {
+pub fn record(
+    o: &RecordOptions,
+    stop: &AtomicBool,
+) -> Result<(RecordSummary, Ended, u64), RecordError> {
     if let Some(core) = o.keep_off_core {
         steady_rt::keep_off_core(core);
     }
-    let node = services::node("steadyctl-recorder").map_err(|e| e.to_string())?;
-    let cycles = services::subscriber(
-        &services::cycles(&node, o.names).map_err(|e| e.to_string())?,
-        services::CYCLES_BUFFER,
-    )
-    .map_err(|e| e.to_string())?;
+    let node = services::node("steadyctl-recorder")?;
+    let cycles = services::subscriber(&services::cycles(&node, o.names)?, services::CYCLES_BUFFER)?;
     let mut recorder = Recorder::create(o.file)?;
     let mut clients: Option<Clients> = None;
     let since = Instant::now();
@@ -108,7 +105,7 @@ pub fn record(o: &RecordOptions, stop: &AtomicBool) -> Result<(RecordSummary, En
         // What arrived before the stop is still written.
         let stopping = stop.load(Ordering::Relaxed);
         let mut got = false;
-        while let Some(sample) = cycles.receive().map_err(|e| e.to_string())? {
+        while let Some(sample) = cycles.receive().map_err(services::BoxError::from)? {
             let t = *sample.payload();
             drop(sample);
             if t.protocol_version != PROTOCOL_VERSION {
@@ -139,11 +136,10 @@ pub fn record(o: &RecordOptions, stop: &AtomicBool) -> Result<(RecordSummary, En
             None if now - since > o.wait_for_daemon => {
                 drop(recorder);
                 let _ = std::fs::remove_file(o.file);
-                return Err(format!(
-                    "no cycles from steadyd under prefix '{}' within {:.1} s: is it running?",
-                    o.names.prefix,
-                    o.wait_for_daemon.as_secs_f64()
-                ));
+                return Err(RecordError::NoCycles {
+                    prefix: o.names.prefix.clone(),
+                    wait_s: o.wait_for_daemon.as_secs_f64(),
+                });
             }
             None => {}
             Some(first) => {

@@ -2,11 +2,13 @@
 //! position against set-point per axis, the learned force and payload estimate, the
 //! torques, and the loop's timing.
 
+use crate::RecordError;
 use crate::channels as ch;
 use crate::read::Recording;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use steady_cli::FileError;
 use steady_plot::{Envelope, Figure, Panel, Series, render_png};
 
 /// Buckets kept per series: each keeps its lowest and highest point, so a spike in a
@@ -55,9 +57,9 @@ const SERIES: [(&str, &str, &str, f64); 16] = [
 ];
 
 /// Writes positions.png, learning.png, torques.png and timing.png into `dir`.
-pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
+pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
     let recording = Recording::open(file)?;
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
     let counts = recording.counts();
     let mut series: BTreeMap<&str, Envelope> = SERIES
         .iter()
@@ -83,7 +85,9 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
         Ok(())
     })?;
     if start_ns.is_none() {
-        return Err(format!("{} holds no messages to plot", file.display()));
+        return Err(RecordError::NothingToPlot {
+            path: file.to_path_buf(),
+        });
     }
     let mut points: BTreeMap<&str, Vec<(f64, f64)>> =
         series.into_iter().map(|(k, e)| (k, e.finish())).collect();
@@ -156,7 +160,7 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, String> {
     let mut written = Vec::new();
     for (file_name, figure) in figures {
         let path = dir.join(file_name);
-        render_png(&figure, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        render_png(&figure, &path)?;
         written.push(path);
     }
     Ok(written)

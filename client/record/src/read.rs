@@ -1,8 +1,10 @@
 //! Reading a recording back: its messages in file order, as JSON, and its summary and
 //! metadata. The file is read whole; a 30-minute recording is a few hundred MB.
 
+use crate::RecordError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use steady_cli::FileError;
 
 pub struct Recording {
     path: PathBuf,
@@ -18,16 +20,15 @@ pub struct Message {
 }
 
 impl Recording {
-    pub fn open(path: &Path) -> Result<Self, String> {
-        let bytes =
-            std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    pub fn open(path: &Path) -> Result<Self, RecordError> {
+        let bytes = std::fs::read(path).map_err(|e| FileError::new("read", path, e))?;
         let summary = mcap::read::Summary::read(&bytes)
-            .map_err(|e| format!("{} is not a readable MCAP file: {e}", path.display()))?
-            .ok_or_else(|| {
-                format!(
-                    "{} has no MCAP summary: was the recording cut off?",
-                    path.display()
-                )
+            .map_err(|source| RecordError::NotMcap {
+                path: path.to_path_buf(),
+                source,
+            })?
+            .ok_or_else(|| RecordError::NoSummary {
+                path: path.to_path_buf(),
             })?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -52,14 +53,18 @@ impl Recording {
     }
 
     /// Every metadata record, by name.
-    pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, String> {
+    pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
         self.summary
             .metadata_indexes
             .iter()
             .map(|index| {
                 mcap::read::metadata(&self.bytes, index)
                     .map(|m| (m.name, m.metadata))
-                    .map_err(|e| format!("{}: metadata '{}': {e}", self.path.display(), index.name))
+                    .map_err(|source| RecordError::Metadata {
+                        path: self.path.clone(),
+                        name: index.name.clone(),
+                        source,
+                    })
             })
             .collect()
     }
@@ -67,26 +72,32 @@ impl Recording {
     /// Calls `each` for every message, in file order (the order they were recorded).
     pub fn for_each(
         &self,
-        mut each: impl FnMut(Message) -> Result<(), String>,
-    ) -> Result<(), String> {
-        let stream = mcap::MessageStream::new(&self.bytes)
-            .map_err(|e| format!("{}: {e}", self.path.display()))?;
-        for (n, message) in stream.enumerate() {
-            let m = message.map_err(|e| format!("{}: message {n}: {e}", self.path.display()))?;
+        mut each: impl FnMut(Message) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        let path = || self.path.clone();
+        let stream =
+            mcap::MessageStream::new(&self.bytes).map_err(|source| RecordError::Stream {
+                path: path(),
+                source,
+            })?;
+        for (index, message) in stream.enumerate() {
+            let m = message.map_err(|source| RecordError::Message {
+                path: path(),
+                index,
+                source,
+            })?;
             if m.channel.message_encoding != "json" {
-                return Err(format!(
-                    "{}: topic {} is encoded as '{}', not json",
-                    self.path.display(),
-                    m.channel.topic,
-                    m.channel.message_encoding
-                ));
+                return Err(RecordError::NotJson {
+                    path: path(),
+                    topic: m.channel.topic.clone(),
+                    encoding: m.channel.message_encoding.clone(),
+                });
             }
-            let value = serde_json::from_slice(&m.data).map_err(|e| {
-                format!(
-                    "{}: message {n} on {}: {e}",
-                    self.path.display(),
-                    m.channel.topic
-                )
+            let value = serde_json::from_slice(&m.data).map_err(|source| RecordError::Json {
+                path: path(),
+                index,
+                topic: m.channel.topic.clone(),
+                source,
             })?;
             each(Message {
                 topic: m.channel.topic.clone(),

@@ -1,12 +1,14 @@
 //! Turns the daemon's per-cycle telemetry into MCAP messages, one JSON message per channel
 //! per cycle (mode and fault on change only), and counts the cycles that never arrived.
 
+use crate::RecordError;
 use crate::channels::{self as ch, Timestamp};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use steady_cli::FileError;
 use steady_ipc::Telemetry;
 
 /// What a finished recording holds.
@@ -44,23 +46,25 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn create(file: &Path) -> Result<Self, String> {
-        let out =
-            File::create(file).map_err(|e| format!("cannot create {}: {e}", file.display()))?;
+    pub fn create(file: &Path) -> Result<Self, RecordError> {
+        let out = File::create(file).map_err(|e| FileError::new("create", file, e))?;
         let mut mcap = mcap::WriteOptions::new()
             .profile("")
             .library(concat!("steadyctl ", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .create(BufWriter::new(out))
-            .map_err(|e| format!("cannot start {}: {e}", file.display()))?;
+            .map_err(|e| RecordError::mcap("start", file, e))?;
         let mut channel_ids = BTreeMap::new();
         for (topic, schema_name) in ch::TOPICS {
             let schema = mcap
                 .add_schema(schema_name, "jsonschema", &ch::schema_for_name(schema_name))
-                .map_err(|e| format!("cannot add schema {schema_name}: {e}"))?;
+                .map_err(|source| RecordError::Schema {
+                    name: schema_name,
+                    source,
+                })?;
             let id = mcap
                 .add_channel(schema, topic, "json", &BTreeMap::new())
-                .map_err(|e| format!("cannot add channel {topic}: {e}"))?;
+                .map_err(|source| RecordError::Channel { topic, source })?;
             channel_ids.insert(topic, id);
         }
         Ok(Self {
@@ -95,12 +99,12 @@ impl Recorder {
 
     /// One cycle (not a restart: see `is_restart`). `fault_reason` is used only when the
     /// fault bits changed.
-    pub fn write(&mut self, t: &Telemetry, fault_reason: &str) -> Result<(), String> {
+    pub fn write(&mut self, t: &Telemetry, fault_reason: &str) -> Result<(), RecordError> {
         if self.is_restart(t) {
-            return Err(format!(
-                "cycle {} after cycle {}: a new daemon",
-                t.cycle, self.last_cycle
-            ));
+            return Err(RecordError::Restart {
+                cycle: t.cycle,
+                last: self.last_cycle,
+            });
         }
         if self.first_cycle.is_some() {
             self.dropped_cycles += t.cycle - self.last_cycle - 1;
@@ -136,8 +140,16 @@ impl Recorder {
         Ok(())
     }
 
-    fn put<T: Serialize>(&mut self, topic: &str, log_time: u64, message: &T) -> Result<(), String> {
-        let data = serde_json::to_vec(message).map_err(|e| format!("{topic}: {e}"))?;
+    fn put<T: Serialize>(
+        &mut self,
+        topic: &str,
+        log_time: u64,
+        message: &T,
+    ) -> Result<(), RecordError> {
+        let data = serde_json::to_vec(message).map_err(|source| RecordError::Encode {
+            topic: topic.to_string(),
+            source,
+        })?;
         let channel_id = self.channel_ids[topic];
         self.sequence = self.sequence.wrapping_add(1);
         self.mcap
@@ -150,14 +162,17 @@ impl Recorder {
                 },
                 &data,
             )
-            .map_err(|e| format!("cannot write {}: {e}", self.file.display()))?;
+            .map_err(|e| RecordError::mcap("write", &self.file, e))?;
         self.messages += 1;
         Ok(())
     }
 
     /// Writes the summary as MCAP metadata ("steady.recording", plus `extra` entries
     /// under "steady.session") and closes the file.
-    pub fn finish(mut self, session: BTreeMap<String, String>) -> Result<RecordSummary, String> {
+    pub fn finish(
+        mut self,
+        session: BTreeMap<String, String>,
+    ) -> Result<RecordSummary, RecordError> {
         let summary = RecordSummary {
             file: self.file.clone(),
             cycles: self.cycles,
@@ -185,11 +200,11 @@ impl Recorder {
                     name: name.into(),
                     metadata: entries,
                 })
-                .map_err(|e| format!("cannot write {}: {e}", self.file.display()))?;
+                .map_err(|e| RecordError::mcap("write", &self.file, e))?;
         }
         self.mcap
             .finish()
-            .map_err(|e| format!("cannot finish {}: {e}", self.file.display()))?;
+            .map_err(|e| RecordError::mcap("finish", &self.file, e))?;
         let bytes = std::fs::metadata(&self.file).map(|m| m.len()).unwrap_or(0);
         Ok(RecordSummary { bytes, ..summary })
     }

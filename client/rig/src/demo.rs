@@ -2,10 +2,12 @@
 //! hold, learn one 25 g tool, then a second, move the tool by hand with pHRI, hold there,
 //! and track the concave square. Prints progress and a summary, writes a run folder.
 
+use crate::RigError;
 use crate::launcher::Launch;
 use serde_json::json;
 use std::path::Path;
 use std::time::{Duration, Instant};
+use steady_cli::FileError;
 use steady_ipc::client::Clients;
 use steady_ipc::*;
 
@@ -21,22 +23,22 @@ fn say(json: bool, text: &str) {
     }
 }
 
-fn ok(s: DaemonStatus) -> Result<DaemonStatus, String> {
+fn ok(s: DaemonStatus) -> Result<DaemonStatus, RigError> {
     if s.result == RESULT_OK {
         Ok(s)
     } else {
-        Err(format!("refused: {}", s.reason.text()))
+        Err(RigError::Refused(s.reason.text()))
     }
 }
 
-pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), String> {
+pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), RigError> {
     // A prefix of its own, so a demo never talks to a daemon someone else is running.
     let prefix = format!("{prefix}-demo-{}", std::process::id());
-    let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let names = ServiceNames::new(&prefix)?;
+    std::fs::create_dir_all(out).map_err(|e| FileError::new("create", out, e))?;
     let out = &out
         .canonicalize()
-        .map_err(|e| format!("cannot resolve {}: {e}", out.display()))?;
+        .map_err(|e| FileError::new("resolve", out, e))?;
     crate::launcher::check_binaries()?;
     let config = crate::launcher::write_tool_config(out)?;
     let wall = Instant::now();
@@ -71,8 +73,8 @@ struct Observed {
     resets: u32,
 }
 
-fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Result<(), String> {
-    let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Result<(), RigError> {
+    let c = Clients::new(names, Duration::from_secs(2))?;
     let recorder = steady_record::Background::start(
         names,
         out.join("recording.mcap"),
@@ -84,7 +86,10 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
     // Finished either way: a failed demo's recording is the one worth reading.
     let recording = recorder.finish();
     let o = observed.map_err(|e| match &recording {
-        Ok(r) => format!("{e}; the session up to here is in {}", r.file.display()),
+        Ok(r) => RigError::Session {
+            source: Box::new(e),
+            recording: r.file.clone(),
+        },
         Err(_) => e,
     })?;
     let recording = recording?;
@@ -114,11 +119,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         "wall_s": wall.elapsed().as_secs_f64(),
     });
     let path = out.join("summary.json");
-    std::fs::write(
-        &path,
-        serde_json::to_string_pretty(&summary).unwrap_or_default(),
-    )
-    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(&path, format!("{summary:#}")).map_err(|e| FileError::new("write", &path, e))?;
     if json {
         println!("{summary}");
     } else {
@@ -137,55 +138,53 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         );
     }
     if last.fault_bits != 0 {
-        return Err(format!(
-            "the daemon reported faults: {}",
-            fault_bits::describe(last.fault_bits).join(", ")
+        return Err(RigError::Faults(
+            fault_bits::describe(last.fault_bits).join(", "),
         ));
     }
     Ok(())
 }
 
 /// The paper's use, step by step, against the running daemon and plant.
-fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
+fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, RigError> {
     // A fault on this non-RT host is a real event: it is reported, reset (at most
     // MAX_FAULT_RESETS times in a demo) and the demo goes on; the summary counts them.
     let resets = std::cell::Cell::new(0u32);
-    let reset_fault = |s: &DaemonStatus| -> Result<(), String> {
+    let reset_fault = |s: &DaemonStatus| -> Result<(), RigError> {
         let why = fault_bits::describe(s.fault_bits).join(", ");
         if resets.get() >= MAX_FAULT_RESETS {
-            return Err(format!(
-                "the daemon faulted {} times ({why})",
-                resets.get() + 1
-            ));
+            return Err(RigError::TooManyFaults {
+                times: resets.get() + 1,
+                faults: why,
+            });
         }
         resets.set(resets.get() + 1);
         say(
             json,
             &format!("    the daemon faulted ({why}); resetting and continuing"),
         );
-        let r = c.request(&Request::ResetFault).map_err(|e| e.to_string())?;
-        ok(r).map(drop)
+        ok(c.request(&Request::ResetFault)?).map(drop)
     };
-    let d = |request: Request| -> Result<DaemonStatus, String> {
-        let s = c.request(&request).map_err(|e| e.to_string())?;
+    let d = |request: Request| -> Result<DaemonStatus, RigError> {
+        let s = c.request(&request)?;
         if s.result != RESULT_OK && s.fault_bits != 0 {
             reset_fault(&s)?;
-            return c.request(&request).map_err(|e| e.to_string()).and_then(ok);
+            return ok(c.request(&request)?);
         }
         ok(s)
     };
-    let p = |kind, v: [f64; 6]| -> Result<PlantStatus, String> {
-        let r = c.plant(kind, v).map_err(|e| e.to_string())?;
+    let p = |kind, v: [f64; 6]| -> Result<PlantStatus, RigError> {
+        let r = c.plant(kind, v)?;
         if r.result == RESULT_OK {
             Ok(r)
         } else {
-            Err(format!("plant refused: {}", r.reason.text()))
+            Err(RigError::PlantRefused(r.reason.text()))
         }
     };
-    let wait_for = |what: &str,
+    let wait_for = |what: &'static str,
                     limit_s: f64,
                     done: &dyn Fn(&DaemonStatus) -> bool|
-     -> Result<DaemonStatus, String> {
+     -> Result<DaemonStatus, RigError> {
         let since = Instant::now();
         loop {
             if let Ok(s) = c.request(&Request::Status)
@@ -200,7 +199,7 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
                 }
             }
             if since.elapsed().as_secs_f64() > limit_s {
-                return Err(format!("{what}: not reached within {limit_s} s"));
+                return Err(RigError::NotReached { what, limit_s });
             }
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -292,11 +291,12 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, String> {
     let last = d(Request::Hold)?;
     // The run folder is absolute (run), as the daemon, which writes the log, needs.
     let hlog = out.join(TIMING_LOG);
-    let stats = c
-        .stats(false, Some(&hlog.display().to_string()))
-        .map_err(|e| e.to_string())?;
+    let stats = c.stats(false, Some(&hlog.display().to_string()))?;
     if stats.result != RESULT_OK {
-        return Err(format!("stats refused: {}", stats.reason.text()));
+        return Err(RigError::StatsRefused {
+            who: "steadyd",
+            reason: stats.reason.text(),
+        });
     }
 
     Ok(Observed {

@@ -2,9 +2,11 @@
 //! soak, the bench). It runs the steadyd and steady-plant that sit next to steadyctl's own
 //! executable, where `cargo build` leaves them (target/<profile>), and builds nothing.
 
+use crate::LaunchError;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
+use steady_cli::FileError;
 
 /// The binaries the launcher runs, with the package that builds each.
 const BINARIES: [(&str, &str); 2] = [
@@ -13,47 +15,34 @@ const BINARIES: [(&str, &str); 2] = [
 ];
 
 /// The folder of steadyctl's own executable.
-fn own_dir() -> Result<PathBuf, String> {
-    let exe = std::env::current_exe()
-        .map_err(|e| format!("cannot find steadyctl's own executable: {e}"))?;
+fn own_dir() -> Result<PathBuf, LaunchError> {
+    let exe = std::env::current_exe().map_err(LaunchError::OwnExecutable)?;
     Ok(exe.parent().unwrap_or(Path::new(".")).to_path_buf())
 }
 
-/// The binaries of `wanted` that are not in `dir`; an error line naming them, if any.
-fn find(dir: &Path, wanted: &[(&str, &str)]) -> Result<(), String> {
+/// The binaries of `wanted` that are not in `dir`, named in the error, if any.
+fn find(dir: &Path, wanted: &[(&'static str, &'static str)]) -> Result<(), LaunchError> {
     let missing: Vec<_> = wanted
         .iter()
+        .copied()
         .filter(|(name, _)| !dir.join(name).is_file())
         .collect();
     if missing.is_empty() {
         return Ok(());
     }
-    let names: Vec<_> = missing.iter().map(|(name, _)| *name).collect();
-    let packages: String = missing.iter().map(|(_, p)| format!(" -p {p}")).collect();
-    let (it, from) = if missing.len() == 1 {
-        ("it", format!("target/release/{}", names[0]))
-    } else {
-        ("them", "target/release".to_string())
-    };
-    let build = match dir.file_name().and_then(|n| n.to_str()) {
-        Some("debug") => format!("`cargo build{packages}`"),
-        Some("release") => format!("`cargo build --release{packages}`"),
-        _ => format!("`cargo build --release{packages}` and copy {it} from {from}"),
-    };
-    Err(format!(
-        "{} not found next to steadyctl in {}: build {it} with {build}",
-        names.join(" and "),
-        dir.display()
-    ))
+    Err(LaunchError::Missing {
+        binaries: missing,
+        dir: dir.to_path_buf(),
+    })
 }
 
 /// steadyd and steady-plant are both there: checked before a run starts anything.
-pub fn check_binaries() -> Result<(), String> {
+pub fn check_binaries() -> Result<(), LaunchError> {
     find(&own_dir()?, &BINARIES)
 }
 
 /// `name` (steadyd or steady-plant) next to steadyctl's own executable.
-fn binary(name: &str) -> Result<PathBuf, String> {
+fn binary(name: &str) -> Result<PathBuf, LaunchError> {
     let dir = own_dir()?;
     let wanted: Vec<_> = BINARIES.into_iter().filter(|(n, _)| *n == name).collect();
     find(&dir, &wanted)?;
@@ -65,13 +54,12 @@ pub const PLANT_PRIORITY: i32 = 80;
 
 /// Writes `dir/steadyd.toml` for the tools that run steadyd (demo, soak, bench): production
 /// defaults in every respect, the black box in `dir/blackbox`.
-pub fn write_tool_config(dir: &Path) -> Result<PathBuf, String> {
+pub fn write_tool_config(dir: &Path) -> Result<PathBuf, LaunchError> {
     let path = dir.join("steadyd.toml");
     // A JSON string is a valid TOML basic string (the same escapes).
-    let blackbox = serde_json::to_string(&dir.join("blackbox").display().to_string())
-        .map_err(|e| e.to_string())?;
+    let blackbox = serde_json::Value::from(dir.join("blackbox").display().to_string());
     let text = format!("blackbox_dir = {blackbox}\n");
-    std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(&path, text).map_err(|e| FileError::new("write", &path, e))?;
     Ok(path)
 }
 
@@ -98,7 +86,7 @@ pub struct Children {
 }
 
 impl Launch {
-    fn spawn(&self, name: &str, args: &[String]) -> Result<Child, String> {
+    fn spawn(&self, name: &'static str, args: &[String]) -> Result<Child, LaunchError> {
         let path = binary(name)?;
         let mut cmd = Command::new(&path);
         cmd.args(args).stdout(Stdio::null());
@@ -109,17 +97,17 @@ impl Launch {
                 .create(true)
                 .append(true)
                 .open(&path)
-                .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+                .map_err(|e| FileError::new("create", &path, e))?;
             cmd.stderr(file);
         } else if self.quiet {
             cmd.stderr(Stdio::null());
         }
         cmd.spawn()
-            .map_err(|e| format!("cannot start {name} ({}): {e}", path.display()))
+            .map_err(|source| LaunchError::Spawn { name, path, source })
     }
 
     /// Both, the plant first; neither if a binary is missing.
-    pub fn start(&self) -> Result<Children, String> {
+    pub fn start(&self) -> Result<Children, LaunchError> {
         check_binaries()?;
         let mut plant = self.start_plant()?;
         match self.start_daemon() {
@@ -132,17 +120,17 @@ impl Launch {
     }
 
     /// The plant alone, checked to be still running 200 ms later.
-    pub fn start_plant(&self) -> Result<Child, String> {
+    pub fn start_plant(&self) -> Result<Child, LaunchError> {
         let mut plant = self.spawn_plant()?;
         std::thread::sleep(Duration::from_millis(200));
         if let Ok(Some(status)) = plant.try_wait() {
-            return Err(format!("steady-plant exited at once ({status})"));
+            return Err(LaunchError::PlantExitedAtOnce(status));
         }
         Ok(plant)
     }
 
     /// The plant alone, not waited for (a restart where every millisecond counts).
-    pub fn spawn_plant(&self) -> Result<Child, String> {
+    pub fn spawn_plant(&self) -> Result<Child, LaunchError> {
         let mut plant_args = vec![
             "sim".into(),
             "--prefix".into(),
@@ -161,7 +149,7 @@ impl Launch {
         self.spawn("steady-plant", &plant_args)
     }
 
-    pub fn start_daemon(&self) -> Result<Child, String> {
+    pub fn start_daemon(&self) -> Result<Child, LaunchError> {
         let mut daemon_args = vec![
             "--prefix".into(),
             self.prefix.clone(),
@@ -205,13 +193,13 @@ impl Children {
     }
 
     /// Which child died, and how, if one did.
-    pub fn died(&mut self) -> Option<String> {
+    pub fn died(&mut self) -> Option<LaunchError> {
         for (name, child) in [
             ("steadyd", &mut self.daemon),
             ("steady-plant", &mut self.plant),
         ] {
             if let Ok(Some(status)) = child.try_wait() {
-                return Some(format!("{name} exited: {status}"));
+                return Some(LaunchError::Exited { name, status });
             }
         }
         None
@@ -235,7 +223,7 @@ mod tests {
     #[test]
     fn names_each_missing_binary_and_the_command_that_builds_it() {
         let release = folder("both", "release");
-        let line = find(&release, &BINARIES).unwrap_err();
+        let line = find(&release, &BINARIES).unwrap_err().to_string();
         assert_eq!(
             line,
             format!(
@@ -246,20 +234,20 @@ mod tests {
         );
         let debug = folder("one", "debug");
         std::fs::write(debug.join("steadyd"), "").unwrap();
-        let line = find(&debug, &BINARIES).unwrap_err();
+        let line = find(&debug, &BINARIES).unwrap_err().to_string();
         assert!(line.starts_with("steady-plant not found"), "{line}");
         assert!(
             line.ends_with("build it with `cargo build -p steady-plant`"),
             "{line}"
         );
         std::fs::write(debug.join("steady-plant"), "").unwrap();
-        assert_eq!(find(&debug, &BINARIES), Ok(()));
+        assert!(find(&debug, &BINARIES).is_ok());
     }
 
     #[test]
     fn outside_a_target_folder_it_says_where_the_build_leaves_them() {
         let bin = folder("installed", "bin");
-        let line = find(&bin, &BINARIES[..1]).unwrap_err();
+        let line = find(&bin, &BINARIES[..1]).unwrap_err().to_string();
         assert!(
             line.ends_with(
                 "build it with `cargo build --release -p steady-daemon` and copy it from \

@@ -5,5 +5,8 @@
 pub mod args;
 pub mod bench;
 pub mod demo;
+mod error;
 pub mod launcher;
 pub mod soak;
+
+pub use error::{LaunchError, RigError};

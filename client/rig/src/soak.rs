@@ -4,6 +4,7 @@
 //! process's RSS grows, that project code allocates nothing per cycle on the RT thread and
 //! that no NaN appears in the telemetry; it writes soak.json and exits 1 if a check fails.
 
+use crate::RigError;
 use crate::launcher::{Launch, stop_child};
 use serde_json::json;
 use std::path::PathBuf;
@@ -11,7 +12,9 @@ use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+use steady_cli::FileError;
 use steady_ipc::client::Clients;
+use steady_ipc::services::BoxError;
 use steady_ipc::*;
 
 pub struct Options {
@@ -47,21 +50,20 @@ struct Tally {
     unexpected_faults: Vec<String>,
 }
 
-pub fn run(o: &Options) -> Result<bool, String> {
+pub fn run(o: &Options) -> Result<bool, RigError> {
     if !(o.seconds.is_finite() && o.seconds > 0.0) {
-        return Err(format!("--seconds {} must be above 0", o.seconds));
+        return Err(RigError::SoakSeconds(o.seconds));
     }
     if !(o.kill_plant_every_s.is_finite() && o.kill_plant_every_s >= 0.0) {
-        return Err(format!(
-            "--kill-plant-every {} must be 0 or more",
-            o.kill_plant_every_s
-        ));
+        return Err(RigError::KillPlantEvery(o.kill_plant_every_s));
     }
-    std::fs::create_dir_all(&o.out)
-        .map_err(|e| format!("cannot create {}: {e}", o.out.display()))?;
-    let out = o.out.canonicalize().map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&o.out).map_err(|e| FileError::new("create", &o.out, e))?;
+    let out = o
+        .out
+        .canonicalize()
+        .map_err(|e| FileError::new("resolve", &o.out, e))?;
     let prefix = format!("{}-soak-{}", o.prefix, std::process::id());
-    let names = ServiceNames::new(&prefix).map_err(|e| e.to_string())?;
+    let names = ServiceNames::new(&prefix)?;
     crate::launcher::check_binaries()?;
     for name in ["steadyd.log", "steady-plant.log"] {
         let _ = std::fs::remove_file(out.join(name));
@@ -82,14 +84,14 @@ pub fn run(o: &Options) -> Result<bool, String> {
     // Ctrl-C or SIGTERM ends the run early, children stopped, with no verdict.
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(|e| e.to_string())?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RigError::Signals)?;
     }
     let mut plant = launch.start_plant()?;
     let mut daemon = match launch.start_daemon() {
         Ok(d) => d,
         Err(e) => {
             stop_child(&mut plant);
-            return Err(e);
+            return Err(e.into());
         }
     };
     let watching = Arc::new(AtomicBool::new(true));
@@ -104,14 +106,11 @@ pub fn run(o: &Options) -> Result<bool, String> {
     watching.store(false, Ordering::Relaxed);
     let watched = watcher
         .join()
-        .map_err(|_| "the telemetry watcher panicked".to_string())?;
+        .map_err(|_| RigError::Panicked("the telemetry watcher"))?;
     stop_child(&mut daemon);
     stop_child(&mut plant);
     if stop.load(Ordering::Relaxed) {
-        return Err(format!(
-            "stopped by a signal after {:.0} s: daemon and plant stopped, no verdict",
-            started.elapsed().as_secs_f64()
-        ));
+        return Err(RigError::Signalled(started.elapsed().as_secs_f64()));
     }
     let (tally, rss) = result?;
     watched?;
@@ -208,14 +207,12 @@ pub fn run(o: &Options) -> Result<bool, String> {
         "passed": passed,
         "folder": out,
     });
-    std::fs::write(out.join("soak.json"), summary.to_string()).map_err(|e| e.to_string())?;
+    let path = out.join("soak.json");
+    std::fs::write(&path, summary.to_string()).map_err(|e| FileError::new("write", &path, e))?;
     if o.json {
         println!("{summary}");
     } else {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?
-        );
+        println!("{summary:#}");
     }
     Ok(passed)
 }
@@ -230,15 +227,11 @@ fn watch(
     names: &ServiceNames,
     watching: &AtomicBool,
     counts: &TelemetryCounts,
-) -> Result<(), String> {
-    let node = services::node("steadyctl-soak-watch").map_err(|e| e.to_string())?;
-    let sub = services::subscriber(
-        &services::telemetry(&node, names).map_err(|e| e.to_string())?,
-        4096,
-    )
-    .map_err(|e| e.to_string())?;
+) -> Result<(), BoxError> {
+    let node = services::node("steadyctl-soak-watch")?;
+    let sub = services::subscriber(&services::telemetry(&node, names)?, 4096)?;
     while watching.load(Ordering::Relaxed) {
-        while let Some(t) = sub.receive().map_err(|e| e.to_string())? {
+        while let Some(t) = sub.receive()? {
             let t = t.payload();
             let fields = [t.q_rad, t.x_m, t.x_d_m, t.tau_nm, t.learned_force_n];
             let finite =
@@ -282,27 +275,26 @@ fn soak(
     plant: &mut Child,
     daemon: &mut Child,
     stop: &AtomicBool,
-) -> Result<(Tally, Rss), String> {
-    let c = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+) -> Result<(Tally, Rss), RigError> {
+    let c = Clients::new(names, Duration::from_secs(2))?;
     let mut rng = Rng(o.seed.max(1));
     let mut tally = Tally::default();
     let mut rss = Rss::default();
     let start = Instant::now();
-    let status = |c: &Clients| c.request(&Request::Status).map_err(|e| e.to_string());
+    let status = |c: &Clients| c.request(&Request::Status);
     // Up and holding before anything random happens.
     while status(&c)
         .map(|s| s.mode != Mode::Holding as u32)
         .unwrap_or(true)
     {
         if start.elapsed() > Duration::from_secs(20) {
-            return Err("steadyd did not reach Holding within 20 s".into());
+            return Err(RigError::NotHolding(20));
         }
         std::thread::sleep(Duration::from_millis(50));
     }
     let mut next_kill = o.kill_plant_every_s;
     let mut next_rss = 0.0;
     let mut plant_restarts = 0u32;
-    let e = |e: steady_ipc::services::BoxError| e.to_string();
     while start.elapsed().as_secs_f64() < o.seconds && !stop.load(Ordering::Relaxed) {
         let t = start.elapsed().as_secs_f64();
         if t >= next_rss {
@@ -313,7 +305,11 @@ fn soak(
             next_rss += (o.seconds / 100.0).clamp(1.0, 10.0);
         }
         if let Ok(Some(status)) = daemon.try_wait() {
-            return Err(format!("steadyd exited during the soak ({status})"));
+            return Err(RigError::ExitedDuring {
+                name: "steadyd",
+                run: "soak",
+                status,
+            });
         }
         let s = status(&c)?;
         if s.mode == Mode::Fault as u32 {
@@ -323,10 +319,7 @@ fn soak(
             // With zero torque the simulated arm falls and swings: put it back at rest
             // where it started (what a person does with a real one), then reset. A run
             // that cannot recover stops here rather than reset in a loop.
-            let payload = c
-                .plant(plant_request::STATUS, [0.0; 6])
-                .map_err(e)?
-                .payload_kg;
+            let payload = c.plant(plant_request::STATUS, [0.0; 6])?.payload_kg;
             stop_child(plant);
             let args = vec!["--payload".into(), payload.to_string()];
             replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
@@ -338,13 +331,16 @@ fn soak(
             // The injected fault: SIGKILL, the daemon must fault, a new plant, a reset. The
             // new simulation starts where the old arm was, as a restarted driver would
             // find the real one.
-            let before = c.plant(plant_request::STATUS, [0.0; 6]).map_err(e)?;
+            let before = c.plant(plant_request::STATUS, [0.0; 6])?;
             let q = before.q_rad;
             // SAFETY: kill(2) on our own child.
             unsafe { libc::kill(plant.id() as i32, libc::SIGKILL) };
             let _ = plant.wait();
-            wait_for(&c, Duration::from_secs(2), |s| s.mode == Mode::Fault as u32).map_err(
-                |s| format!("killing the plant did not fault the daemon within 2 s ({s})"),
+            wait_for(
+                &c,
+                Duration::from_secs(2),
+                "killing the plant did not fault the daemon within 2 s",
+                |s| s.mode == Mode::Fault as u32,
             )?;
             let q0 = format!("{},{},{}", q[0], q[1], q[2]);
             let args = vec![
@@ -386,7 +382,7 @@ fn replace_plant(
     plant: &mut Child,
     plant_args: Vec<String>,
     plant_restarts: &mut u32,
-) -> Result<(), String> {
+) -> Result<(), RigError> {
     *plant = Launch {
         plant_args,
         ..launch.clone()
@@ -394,23 +390,31 @@ fn replace_plant(
     .spawn_plant()?;
     *plant_restarts += 1;
     let n = *plant_restarts;
-    wait_for(c, Duration::from_secs(5), |s| s.plant_restarts >= n)
-        .map_err(|s| format!("the daemon did not see the new plant within 5 s ({s})"))?;
-    let r = c.request(&Request::ResetFault).map_err(|e| e.to_string())?;
+    wait_for(
+        c,
+        Duration::from_secs(5),
+        "the daemon did not see the new plant within 5 s",
+        |s| s.plant_restarts >= n,
+    )?;
+    let r = c.request(&Request::ResetFault)?;
     if r.result != RESULT_OK {
-        return Err(format!("reset refused: {}", r.reason.text()));
+        return Err(RigError::ResetRefused(r.reason.text()));
     }
-    wait_for(c, Duration::from_secs(10), |s| {
-        s.mode == Mode::Holding as u32
-    })
-    .map_err(|s| format!("not holding 10 s after the reset ({s})"))
+    wait_for(
+        c,
+        Duration::from_secs(10),
+        "not holding 10 s after the reset",
+        |s| s.mode == Mode::Holding as u32,
+    )
 }
 
+/// Until `done` or `timeout`; then `what`, with the last status seen.
 fn wait_for(
     c: &Clients,
     timeout: Duration,
+    what: &'static str,
     done: impl Fn(&DaemonStatus) -> bool,
-) -> Result<(), String> {
+) -> Result<(), RigError> {
     let since = Instant::now();
     let mut last = String::from("no answer");
     while since.elapsed() < timeout {
@@ -422,12 +426,11 @@ fn wait_for(
         }
         std::thread::sleep(Duration::from_millis(2));
     }
-    Err(last)
+    Err(RigError::Waited { what, last })
 }
 
 /// One random client action; a refusal is counted, not an error (the daemon validates).
-fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, String> {
-    let e = |e: steady_ipc::services::BoxError| e.to_string();
+fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, BoxError> {
     let answered = |r: u32, tally: &mut Tally| {
         if r != RESULT_OK {
             tally.refused += 1;
@@ -442,12 +445,11 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             )
         } else {
             c.plant(plant_request::DETACH_PAYLOAD, [0.0; 6])
-        }
-        .map_err(e)?;
+        }?;
         answered(r.result, tally);
         // A changed tool is learned before it is used (the paper's order): with pHRI on
         // too soon, a learned force larger than the new payload floats the tool away.
-        answered(c.request(&Request::Hold).map_err(e)?.result, tally);
+        answered(c.request(&Request::Hold)?.result, tally);
         std::thread::sleep(Duration::from_secs(5));
     } else if pick < 0.4 {
         let f = [
@@ -455,12 +457,10 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             rng.uniform(-2.0, 2.0),
             rng.uniform(-2.0, 2.0),
         ];
-        let r = c
-            .plant(
-                plant_request::PUSH,
-                [f[0], f[1], f[2], rng.uniform(0.2, 0.8), 0.0, 0.0],
-            )
-            .map_err(e)?;
+        let r = c.plant(
+            plant_request::PUSH,
+            [f[0], f[1], f[2], rng.uniform(0.2, 0.8), 0.0, 0.0],
+        )?;
         answered(r.result, tally);
     } else if pick < 0.6 {
         let x = [
@@ -469,37 +469,31 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             rng.uniform(-0.02, 0.02),
         ];
         let over = rng.uniform(0.5, 2.0);
-        let r = c
-            .request(&Request::SetPoint {
-                target_m: x,
-                over_s: Some(over),
-            })
-            .map_err(e)?;
+        let r = c.request(&Request::SetPoint {
+            target_m: x,
+            over_s: Some(over),
+        })?;
         answered(r.result, tally);
     } else if pick < 0.7 {
         // As a user would: to the square's start first, then track (a jump in the
         // reference is what the force limit is there to stop).
         let r = rng.uniform(0.01, 0.02);
-        let moved = c
-            .request(&Request::SetPoint {
-                target_m: [r, r, 0.0],
-                over_s: Some(1.0),
-            })
-            .map_err(e)?;
+        let moved = c.request(&Request::SetPoint {
+            target_m: [r, r, 0.0],
+            over_s: Some(1.0),
+        })?;
         answered(moved.result, tally);
         std::thread::sleep(Duration::from_millis(1300));
-        let tracked = c
-            .request(&Request::Track {
-                radius_m: r,
-                period_s: std::f64::consts::TAU,
-            })
-            .map_err(e)?;
+        let tracked = c.request(&Request::Track {
+            radius_m: r,
+            period_s: std::f64::consts::TAU,
+        })?;
         answered(tracked.result, tally);
     } else if pick < 0.8 {
         // pHRI with a light touch: the hand moves the tool against damping alone, and
         // leans back toward the working region, so many sessions do not random-walk the
         // held pose to the workspace box (which the 30-minute record showed they do).
-        let r = c.request(&Request::PhriOn).map_err(e)?;
+        let r = c.request(&Request::PhriOn)?;
         answered(r.result, tally);
         let x = r.x_m;
         let centre = [0.01, 0.04, 0.0];
@@ -508,13 +502,13 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         });
         let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
         std::thread::sleep(Duration::from_millis(600));
-        let r = c.request(&Request::PhriOff).map_err(e)?;
+        let r = c.request(&Request::PhriOff)?;
         answered(r.result, tally);
     } else if pick < 0.86 {
         // Learning frozen for a while, then on again.
-        answered(c.request(&Request::LearnOff).map_err(e)?.result, tally);
+        answered(c.request(&Request::LearnOff)?.result, tally);
         std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
-        answered(c.request(&Request::LearnOn).map_err(e)?.result, tally);
+        answered(c.request(&Request::LearnOn)?.result, tally);
     } else if pick < 0.92 {
         let gains = Request::SetGains {
             stiffness_n_per_m: Some(rng.uniform(25.0, 60.0)),
@@ -523,9 +517,9 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             gamma: None,
             t_it_s: None,
         };
-        answered(c.request(&gains).map_err(e)?.result, tally);
+        answered(c.request(&gains)?.result, tally);
     } else {
-        answered(c.request(&Request::Hold).map_err(e)?.result, tally);
+        answered(c.request(&Request::Hold)?.result, tally);
     }
     Ok(true)
 }

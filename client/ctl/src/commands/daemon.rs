@@ -3,13 +3,14 @@
 
 use super::{ask, connect, report, request};
 use crate::cli::{Cli, OnOff, Trajectory};
+use crate::error::CtlError;
 use steady_ipc::Request;
 
-pub fn status(cli: &Cli) -> Result<(), String> {
+pub fn status(cli: &Cli) -> Result<(), CtlError> {
     request(cli, &Request::Status, "")
 }
 
-pub fn phri(cli: &Cli, state: OnOff) -> Result<(), String> {
+pub fn phri(cli: &Cli, state: OnOff) -> Result<(), CtlError> {
     match state {
         OnOff::On => request(cli, &Request::PhriOn, "pHRI on: move the tool by hand"),
         OnOff::Off => request(
@@ -20,11 +21,11 @@ pub fn phri(cli: &Cli, state: OnOff) -> Result<(), String> {
     }
 }
 
-pub fn hold(cli: &Cli) -> Result<(), String> {
+pub fn hold(cli: &Cli) -> Result<(), CtlError> {
     request(cli, &Request::Hold, "holding the current pose")
 }
 
-pub fn reset(cli: &Cli) -> Result<(), String> {
+pub fn reset(cli: &Cli) -> Result<(), CtlError> {
     request(
         cli,
         &Request::ResetFault,
@@ -32,7 +33,7 @@ pub fn reset(cli: &Cli) -> Result<(), String> {
     )
 }
 
-pub fn setpoint(cli: &Cli, x: &[f64; 3], over_s: f64) -> Result<(), String> {
+pub fn setpoint(cli: &Cli, x: &[f64; 3], over_s: f64) -> Result<(), CtlError> {
     request(
         cli,
         &Request::SetPoint {
@@ -48,7 +49,7 @@ pub fn track(
     trajectory: Trajectory,
     radius_m: f64,
     period_s: f64,
-) -> Result<(), String> {
+) -> Result<(), CtlError> {
     match trajectory {
         Trajectory::ConcaveSquare => request(
             cli,
@@ -59,35 +60,33 @@ pub fn track(
 }
 
 /// `set km=V dm=V ...`: any subset of the gains; the others stay.
-pub fn set_gains(cli: &Cli, assignments: &[String]) -> Result<(), String> {
+pub fn set_gains(cli: &Cli, assignments: &[String]) -> Result<(), CtlError> {
     let c = connect(cli)?;
     let gains = parse_gains(assignments)?;
     report(cli, ask(&c, &gains)?, "gains applied at the next cycle")
 }
 
 /// The gains given, each once; the ones not given are left out of the request (unchanged).
-fn parse_gains(assignments: &[String]) -> Result<Request, String> {
+fn parse_gains(assignments: &[String]) -> Result<Request, CtlError> {
     if assignments.is_empty() {
-        return Err("set needs km=V, dm=V, eta=V, gamma=V or t_it=V".into());
+        return Err(CtlError::NoGains);
     }
     let mut v: [Option<f64>; 5] = [None; 5];
     for a in assignments {
-        let (k, x) = a.split_once('=').ok_or(format!("'{a}' is not key=value"))?;
-        let x: f64 = x.parse().map_err(|_| format!("'{x}' is not a number"))?;
+        let (k, x) = a
+            .split_once('=')
+            .ok_or_else(|| CtlError::NotKeyValue(a.clone()))?;
+        let x: f64 = x.parse().map_err(|_| CtlError::NotANumber(x.into()))?;
         let slot = match k {
             "km" => 0,
             "dm" => 1,
             "eta" => 2,
             "gamma" => 3,
             "t_it" => 4,
-            other => {
-                return Err(format!(
-                    "unknown gain '{other}': use km, dm, eta, gamma, t_it"
-                ));
-            }
+            other => return Err(CtlError::UnknownGain(other.into())),
         };
         if v[slot].replace(x).is_some() {
-            return Err(format!("{k} is given twice"));
+            return Err(CtlError::GainTwice(k.into()));
         }
     }
     let [stiffness_n_per_m, damping_n_s_per_m, eta, gamma, t_it_s] = v;
@@ -121,15 +120,20 @@ mod tests {
         let wire = r.encode();
         assert_eq!(wire.given, 0b1_0010);
         assert!(wire.values.iter().all(|v| v.is_finite()));
-        assert!(parse_gains(&[]).unwrap_err().contains("set needs"));
-        assert!(
-            parse_gains(&["km".into()])
-                .unwrap_err()
-                .contains("not key=value")
-        );
+        let refused = |a: &[&str]| {
+            let a: Vec<String> = a.iter().map(|s| s.to_string()).collect();
+            parse_gains(&a).unwrap_err().to_string()
+        };
         assert_eq!(
-            parse_gains(&["km=1".into(), "km=2".into()]).unwrap_err(),
-            "km is given twice"
+            refused(&[]),
+            "set needs km=V, dm=V, eta=V, gamma=V or t_it=V"
         );
+        assert_eq!(refused(&["km"]), "'km' is not key=value");
+        assert_eq!(refused(&["km=x"]), "'x' is not a number");
+        assert_eq!(
+            refused(&["kp=1"]),
+            "unknown gain 'kp': use km, dm, eta, gamma, t_it"
+        );
+        assert_eq!(refused(&["km=1", "km=2"]), "km is given twice");
     }
 }

@@ -3,11 +3,12 @@
 
 use super::{ask, connect, report};
 use crate::cli::Cli;
+use crate::error::CtlError;
 use crate::tools;
 use serde_json::json;
 use steady_ipc::Request;
 
-pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), String> {
+pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), CtlError> {
     let c = connect(cli)?;
     match (action, name) {
         ("on", None) => report(cli, ask(&c, &Request::LearnOn)?, "learning on"),
@@ -43,8 +44,6 @@ pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), String> 
                 &format!("loaded tool '{n}' (u_y {:.4} N)", u[1]),
             )
         }
-        (a, _) => Err(format!(
-            "learn {a}: use on, off, reset, save NAME or load NAME"
-        )),
+        (a, _) => Err(CtlError::LearnUsage(a.into())),
     }
 }

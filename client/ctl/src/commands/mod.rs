@@ -11,26 +11,27 @@ pub mod up;
 pub mod watch;
 
 use crate::cli::Cli;
+use crate::error::CtlError;
 use crate::status;
 use std::time::Duration;
 use steady_ipc::client::Clients;
 use steady_ipc::{DaemonStatus, RESULT_OK, Request, ServiceNames};
 
-pub fn connect(cli: &Cli) -> Result<Clients, String> {
-    let names = ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
-    Clients::new(&names, Duration::from_millis(cli.timeout_ms)).map_err(|e| e.to_string())
+pub fn connect(cli: &Cli) -> Result<Clients, CtlError> {
+    let names = ServiceNames::new(&cli.prefix)?;
+    Ok(Clients::new(&names, Duration::from_millis(cli.timeout_ms))?)
 }
 
 /// One request to the daemon; its status comes back, refused or not.
-pub fn ask(c: &Clients, request: &Request) -> Result<DaemonStatus, String> {
-    c.request(request).map_err(|e| e.to_string())
+pub fn ask(c: &Clients, request: &Request) -> Result<DaemonStatus, CtlError> {
+    Ok(c.request(request)?)
 }
 
 /// Prints the daemon's answer: `done` (or the status when `done` is empty), or the status as
 /// JSON with `--json`; a refusal is the error.
-pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), String> {
+pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), CtlError> {
     if s.result != RESULT_OK {
-        return Err(format!("refused: {}", s.reason.text()));
+        return Err(CtlError::Refused(s.reason.text()));
     }
     if cli.json {
         println!("{}", status::to_json(&s));
@@ -43,7 +44,7 @@ pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), String> {
 }
 
 /// Connects, sends one request and reports the answer.
-pub fn request(cli: &Cli, request: &Request, done: &str) -> Result<(), String> {
+pub fn request(cli: &Cli, request: &Request, done: &str) -> Result<(), CtlError> {
     let c = connect(cli)?;
     report(cli, ask(&c, request)?, done)
 }

@@ -3,23 +3,24 @@
 
 use super::connect;
 use crate::cli::Cli;
+use crate::error::CtlError;
 use serde_json::json;
 use steady_ipc::client::Clients;
 use steady_ipc::{RESULT_OK, plant_request as pr};
 
 /// `payload attach KG` (the total payload) or `payload detach`.
-pub fn payload(cli: &Cli, action: &str, kg: Option<f64>) -> Result<(), String> {
+pub fn payload(cli: &Cli, action: &str, kg: Option<f64>) -> Result<(), CtlError> {
     let c = connect(cli)?;
     let request = match (action, kg) {
         ("attach", Some(kg)) => (pr::ATTACH_PAYLOAD, [kg, 0.0, 0.0, 0.0, 0.0, 0.0]),
         ("detach", None) => (pr::DETACH_PAYLOAD, [0.0; 6]),
-        (a, _) => return Err(format!("payload {a}: use 'attach KG' or 'detach'")),
+        (a, _) => return Err(CtlError::PayloadUsage(a.into())),
     };
     send(cli, &c, request)
 }
 
 /// `push FX,FY,FZ --for S`: a hand pushing the tool.
-pub fn push(cli: &Cli, force_n: &[f64; 3], for_s: f64) -> Result<(), String> {
+pub fn push(cli: &Cli, force_n: &[f64; 3], for_s: f64) -> Result<(), CtlError> {
     let c = connect(cli)?;
     send(
         cli,
@@ -31,14 +32,14 @@ pub fn push(cli: &Cli, force_n: &[f64; 3], for_s: f64) -> Result<(), String> {
     )
 }
 
-fn send(cli: &Cli, c: &Clients, (kind, values): (u32, [f64; 6])) -> Result<(), String> {
-    let s = c.plant(pr::STATUS, [0.0; 6]).map_err(|e| e.to_string())?;
+fn send(cli: &Cli, c: &Clients, (kind, values): (u32, [f64; 6])) -> Result<(), CtlError> {
+    let s = c.plant(pr::STATUS, [0.0; 6])?;
     if s.backend != steady_ipc::plant_backend::SIMULATION {
-        return Err("the plant is hardware: payloads and pushes exist only in simulation".into());
+        return Err(CtlError::HardwarePlant);
     }
-    let r = c.plant(kind, values).map_err(|e| e.to_string())?;
+    let r = c.plant(kind, values)?;
     if r.result != RESULT_OK {
-        return Err(format!("refused: {}", r.reason.text()));
+        return Err(CtlError::Refused(r.reason.text()));
     }
     if cli.json {
         println!(

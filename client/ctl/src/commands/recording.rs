@@ -1,6 +1,7 @@
 //! The `record`, `export` and `plot` commands: arguments checked, one line (or one JSON
 //! object) out.
 
+use crate::error::CtlError;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,15 +16,15 @@ pub fn record(
     for_s: Option<f64>,
     wait_s: f64,
     json: bool,
-) -> Result<(), String> {
-    let names = ServiceNames::new(prefix).map_err(|e| e.to_string())?;
+) -> Result<(), CtlError> {
+    let names = ServiceNames::new(prefix)?;
     let duration = for_s
         .map(|s| steady_rig::args::seconds("--for", s))
         .transpose()?;
     let wait_for_daemon = steady_rig::args::seconds("--wait", wait_s)?;
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, Arc::clone(&stop)).map_err(|e| e.to_string())?;
+        signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
     let (summary, ended, rejected) = steady_record::record(
         &RecordOptions {
@@ -69,7 +70,7 @@ pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool)
     }
 }
 
-pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
+pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), CtlError> {
     let written = steady_record::export::export_csv(file, dir)?;
     if json {
         let files: BTreeMap<_, _> = written
@@ -85,7 +86,7 @@ pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
     Ok(())
 }
 
-pub fn plot(file: &Path, dir: &Path, json: bool) -> Result<(), String> {
+pub fn plot(file: &Path, dir: &Path, json: bool) -> Result<(), CtlError> {
     let written = steady_record::plot::plot(file, dir)?;
     if json {
         println!("{}", json!({ "png": written }));

@@ -2,15 +2,16 @@
 //! demo, the soak and the bench.
 
 use crate::cli::{BenchArgs, Cli, SoakArgs};
+use crate::error::CtlError;
 use std::path::Path;
 use steady_rig::{bench, demo, soak};
 
-pub fn demo(cli: &Cli, out: &Path) -> Result<(), String> {
-    demo::run(&cli.prefix, out, cli.json)
+pub fn demo(cli: &Cli, out: &Path) -> Result<(), CtlError> {
+    Ok(demo::run(&cli.prefix, out, cli.json)?)
 }
 
 /// Exit 1 when a check failed.
-pub fn soak(cli: &Cli, a: &SoakArgs) -> Result<(), String> {
+pub fn soak(cli: &Cli, a: &SoakArgs) -> Result<(), CtlError> {
     let passed = soak::run(&soak::Options {
         prefix: cli.prefix.clone(),
         seconds: a.seconds,
@@ -22,12 +23,12 @@ pub fn soak(cli: &Cli, a: &SoakArgs) -> Result<(), String> {
     if passed {
         Ok(())
     } else {
-        Err("the soak failed a check (see soak.json)".into())
+        Err(CtlError::SoakFailed)
     }
 }
 
-pub fn bench(cli: &Cli, a: &BenchArgs) -> Result<(), String> {
-    bench::run(&bench::Options {
+pub fn bench(cli: &Cli, a: &BenchArgs) -> Result<(), CtlError> {
+    Ok(bench::run(&bench::Options {
         prefix: cli.prefix.clone(),
         seconds: a.seconds,
         bare_seconds: a.bare_seconds,
@@ -38,5 +39,5 @@ pub fn bench(cli: &Cli, a: &BenchArgs) -> Result<(), String> {
         plant_core: a.plant_core,
         priority: a.priority,
         json: cli.json,
-    })
+    })?)
 }

@@ -3,31 +3,35 @@
 
 use super::connect;
 use crate::cli::Cli;
+use crate::error::CtlError;
 use serde_json::json;
 use std::path::Path;
 use steady_ipc::{LoopStats, RESULT_OK};
 use steady_rig::bench::report::percentiles_json;
 
-pub fn stats(cli: &Cli, plant: bool, reset: bool, hdr: Option<&Path>) -> Result<(), String> {
+pub fn stats(cli: &Cli, plant: bool, reset: bool, hdr: Option<&Path>) -> Result<(), CtlError> {
     let c = connect(cli)?;
     // The other process writes the file, so give it an absolute path.
     let hdr = match hdr {
         Some(p) if p.is_absolute() => Some(p.to_path_buf()),
-        Some(p) => Some(std::env::current_dir().map_err(|e| e.to_string())?.join(p)),
+        Some(p) => Some(
+            std::env::current_dir()
+                .map_err(CtlError::CurrentDir)?
+                .join(p),
+        ),
         None => None,
     };
     let path = hdr.as_ref().map(|p| p.display().to_string());
     if path.as_ref().is_some_and(|p| p.len() > 119) {
-        return Err("--hdr path is longer than 119 bytes".into());
+        return Err(CtlError::HdrTooLong);
     }
     let st = if plant {
         c.plant_stats(reset, path.as_deref())
     } else {
         c.stats(reset, path.as_deref())
-    }
-    .map_err(|e| e.to_string())?;
+    }?;
     if st.result != RESULT_OK {
-        return Err(format!("refused: {}", st.reason.text()));
+        return Err(CtlError::Refused(st.reason.text()));
     }
     print_stats(cli, &st, path.as_deref());
     Ok(())

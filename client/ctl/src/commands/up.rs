@@ -2,23 +2,24 @@
 //! supervised until Ctrl-C or until one of them dies.
 
 use crate::cli::{Cli, UpArgs};
+use crate::error::CtlError;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use steady_ipc::ServiceNames;
 use steady_rig::launcher::Launch;
 
-pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), String> {
+pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), CtlError> {
     if o.plant != "sim" {
-        return Err(format!("--plant {}: only 'sim' exists yet", o.plant));
+        return Err(CtlError::PlantKind(o.plant.clone()));
     }
     if o.clock != "free" && o.clock != "lockstep" {
-        return Err(format!("--clock {}: use free or lockstep", o.clock));
+        return Err(CtlError::ClockKind(o.clock.clone()));
     }
-    ServiceNames::new(&cli.prefix).map_err(|e| e.to_string())?;
+    ServiceNames::new(&cli.prefix)?;
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(s, Arc::clone(&stop)).map_err(|e| e.to_string())?;
+        signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
     let launch = Launch {
         prefix: cli.prefix.clone(),
@@ -44,7 +45,7 @@ pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), String> {
         }
         if let Some(why) = children.died() {
             children.stop();
-            return Err(format!("{why}; stopped the other"));
+            return Err(CtlError::Died(why));
         }
         std::thread::sleep(Duration::from_millis(50));
     }

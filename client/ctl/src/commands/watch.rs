@@ -2,10 +2,11 @@
 
 use super::{ask, connect, report};
 use crate::cli::Cli;
+use crate::error::CtlError;
 use crate::watch;
 use steady_ipc::Request;
 
-pub fn watch(cli: &Cli, once: bool) -> Result<(), String> {
+pub fn watch(cli: &Cli, once: bool) -> Result<(), CtlError> {
     let c = connect(cli)?;
     if once && cli.json {
         return report(cli, ask(&c, &Request::Status)?, "");
@@ -14,7 +15,7 @@ pub fn watch(cli: &Cli, once: bool) -> Result<(), String> {
         print!("{}", watch::snapshot(&c, 110, 16)?);
         return Ok(());
     }
-    let mut terminal = ratatui::try_init().map_err(|e| format!("cannot open the terminal: {e}"))?;
+    let mut terminal = ratatui::try_init().map_err(CtlError::Terminal)?;
     let result = watch::run(&mut terminal, &c);
     ratatui::restore();
     result

@@ -2,6 +2,7 @@
 //! priority and core with nothing in it, once with /dev/cpu_dma_latency held at 0 (as
 //! steadyd holds it) and once without, so the cost of deep idle states shows apart.
 
+use crate::RigError;
 use hdrhistogram::Histogram;
 use steady_ipc::timing::{histogram, record};
 use steady_rt::{Pacer, hold_cpu_dma_latency, pin_to_core, set_fifo_priority};
@@ -25,7 +26,7 @@ pub fn run(
     period_ns: i64,
     cycles: u64,
     pm_qos: bool,
-) -> Result<BareLoop, String> {
+) -> Result<BareLoop, RigError> {
     std::thread::Builder::new()
         .name("steadyctl-bare-loop".into())
         .spawn(move || {
@@ -47,7 +48,7 @@ pub fn run(
             };
             let (mut wake_latency, mut period) = (histogram(), histogram());
             let mut overruns = 0;
-            let mut pacer = Pacer::starting_now(period_ns).map_err(|e| e.to_string())?;
+            let mut pacer = Pacer::starting_now(period_ns)?;
             for _ in 0..cycles {
                 let tick = pacer.wait();
                 record(&mut wake_latency, tick.latency_ns);
@@ -65,9 +66,12 @@ pub fn run(
                 refused,
             })
         })
-        .map_err(|e| format!("cannot start the bare loop thread: {e}"))?
+        .map_err(|source| RigError::Thread {
+            what: "bare loop thread".into(),
+            source,
+        })?
         .join()
-        .map_err(|_| "the bare loop thread panicked".to_string())?
+        .map_err(|_| RigError::Panicked("the bare loop thread"))?
 }
 
 impl BareLoop {

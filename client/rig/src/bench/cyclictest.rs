@@ -3,6 +3,7 @@
 //! core, priority, period and duration, it holds /dev/cpu_dma_latency at 0 and locks its
 //! memory; its latency histogram (1 us bins) becomes an HdrHistogram here.
 
+use crate::RigError;
 use hdrhistogram::Histogram;
 use std::process::Command;
 use steady_ipc::timing::{histogram, record};
@@ -23,7 +24,7 @@ pub fn run(
     priority: i32,
     period_ns: i64,
     seconds: f64,
-) -> Result<Option<Cyclictest>, String> {
+) -> Result<Option<Cyclictest>, RigError> {
     let args = [
         "-m".to_string(),
         format!("-p{priority}"),
@@ -36,18 +37,20 @@ pub fn run(
     let out = match Command::new("cyclictest").args(&args).output() {
         Ok(out) => out,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(format!("cannot run cyclictest: {e}")),
+        Err(e) => return Err(RigError::CyclictestRun(e)),
     };
     let command = format!("cyclictest {}", args.join(" "));
     if !out.status.success() {
-        return Err(format!(
-            "{command} failed ({}): {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        return Err(RigError::CyclictestFailed {
+            command,
+            status: out.status,
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
-    let (wake_latency, overflows) =
-        parse(&String::from_utf8_lossy(&out.stdout)).map_err(|e| format!("{command}: {e}"))?;
+    let (wake_latency, overflows) = match parse(&String::from_utf8_lossy(&out.stdout)) {
+        Ok(parsed) => parsed,
+        Err(reason) => return Err(RigError::CyclictestOutput { command, reason }),
+    };
     Ok(Some(Cyclictest {
         wake_latency,
         overflows,
@@ -57,7 +60,7 @@ pub fn run(
 
 /// cyclictest's `-h` output: `us count` rows, then `# Max Latencies:` and
 /// `# Histogram Overflows:` lines.
-fn parse(text: &str) -> Result<(Histogram<u64>, u64), String> {
+fn parse(text: &str) -> Result<(Histogram<u64>, u64), &'static str> {
     let mut h = histogram();
     let (mut max_us, mut overflows) = (None, 0u64);
     for line in text.lines() {
@@ -82,7 +85,7 @@ fn parse(text: &str) -> Result<(Histogram<u64>, u64), String> {
         }
     }
     let Some(max_us) = max_us else {
-        return Err("no '# Max Latencies' line in its output".into());
+        return Err("no '# Max Latencies' line in its output");
     };
     // Overflows lie past the range: at least there, the largest at the max.
     if overflows > 0 {

@@ -2,6 +2,7 @@
 //! that compete with the RT loops for the caches, the memory bus and the scheduler. They
 //! run through the whole bench, bare-loop phases included, so the comparison stays fair.
 
+use crate::RigError;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -52,11 +53,11 @@ pub struct Load {
     stop: Arc<AtomicBool>,
     /// Sweeps (cpu) or messages received (ipc) so far.
     pub work: Arc<AtomicU64>,
-    threads: Vec<JoinHandle<Result<(), String>>>,
+    threads: Vec<JoinHandle<Result<(), services::BoxError>>>,
 }
 
 impl Load {
-    pub fn start(kind: LoadKind, prefix: &str) -> Result<Self, String> {
+    pub fn start(kind: LoadKind, prefix: &str) -> Result<Self, RigError> {
         let mut load = Self {
             kind,
             stop: Arc::new(AtomicBool::new(false)),
@@ -79,13 +80,9 @@ impl Load {
                 let service = format!("{prefix}/bench/load");
                 let (stop, work) = (Arc::clone(&load.stop), Arc::clone(&load.work));
                 let name = service.clone();
-                load.spawn("load-ipc-sub", move || {
-                    subscribe(&name, &stop, &work).map_err(|e| e.to_string())
-                })?;
+                load.spawn("load-ipc-sub", move || subscribe(&name, &stop, &work))?;
                 let stop = Arc::clone(&load.stop);
-                load.spawn("load-ipc-pub", move || {
-                    publish(&service, &stop).map_err(|e| e.to_string())
-                })?;
+                load.spawn("load-ipc-pub", move || publish(&service, &stop))?;
             }
         }
         Ok(load)
@@ -94,22 +91,25 @@ impl Load {
     fn spawn(
         &mut self,
         name: &str,
-        f: impl FnOnce() -> Result<(), String> + Send + 'static,
-    ) -> Result<(), String> {
+        f: impl FnOnce() -> Result<(), services::BoxError> + Send + 'static,
+    ) -> Result<(), RigError> {
         let t = std::thread::Builder::new()
             .name(name.into())
             .spawn(f)
-            .map_err(|e| format!("cannot start the {} load: {e}", self.kind.name()))?;
+            .map_err(|source| RigError::Thread {
+                what: format!("{} load", self.kind.name()),
+                source,
+            })?;
         self.threads.push(t);
         Ok(())
     }
 
     /// Stops the threads; an IPC failure inside them is reported here.
-    pub fn stop(self) -> Result<u64, String> {
+    pub fn stop(self) -> Result<u64, RigError> {
         self.stop.store(true, Ordering::Relaxed);
         for t in self.threads {
             t.join()
-                .map_err(|_| "a load thread panicked".to_string())??;
+                .map_err(|_| RigError::Panicked("a load thread"))??;
         }
         Ok(self.work.load(Ordering::Relaxed))
     }

@@ -11,12 +11,14 @@ mod machine;
 mod plots;
 pub mod report;
 
+use crate::RigError;
 use crate::launcher::{Launch, stop_child};
 use load::{Load, LoadKind};
 use report::{BenchResult, Settings};
 use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::time::{Duration, Instant};
+use steady_cli::FileError;
 use steady_ipc::client::Clients;
 use steady_ipc::{LoopStats, Mode, RESULT_OK, Request, ServiceNames, status_flags};
 
@@ -53,9 +55,9 @@ const PERIOD_NS: i64 = 1_000_000;
 /// After start-up, before the histograms are reset: iceoryx2 connects lazily.
 const WARM_UP: Duration = Duration::from_millis(500);
 
-pub fn run(o: &Options) -> Result<(), String> {
+pub fn run(o: &Options) -> Result<(), RigError> {
     check(o)?;
-    let names = ServiceNames::new(&o.prefix).map_err(|e| e.to_string())?;
+    let names = ServiceNames::new(&o.prefix)?;
     // Each baseline runs three times this (bare loop without and with PM QoS, cyclictest),
     // before and after: as long as the live window in all.
     let bare_seconds = o.bare_seconds.unwrap_or(o.seconds / 6.0);
@@ -74,8 +76,7 @@ pub fn run(o: &Options) -> Result<(), String> {
         Some(dir) => dir.clone(),
         None => {
             let dir = std::env::temp_dir().join(format!("steady-bench-{}", std::process::id()));
-            std::fs::create_dir_all(&dir)
-                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            std::fs::create_dir_all(&dir).map_err(|e| FileError::new("create", &dir, e))?;
             dir
         }
     };
@@ -85,10 +86,10 @@ pub fn run(o: &Options) -> Result<(), String> {
     let config = crate::launcher::write_tool_config(&log_dir)?;
     if o.sync == SyncArg::Phase {
         // Only the clocking differs from production's steadyd.toml.
-        let mut text = std::fs::read_to_string(&config).map_err(|e| e.to_string())?;
+        let mut text =
+            std::fs::read_to_string(&config).map_err(|e| FileError::new("read", &config, e))?;
         text += "[timing]\nsync = \"phase\"\n";
-        std::fs::write(&config, text)
-            .map_err(|e| format!("cannot write {}: {e}", config.display()))?;
+        std::fs::write(&config, text).map_err(|e| FileError::new("write", &config, e))?;
     }
     let launch = Launch {
         prefix: o.prefix.clone(),
@@ -169,7 +170,7 @@ fn refusals(log_dir: &Path) -> Vec<String> {
     notes
 }
 
-fn check(o: &Options) -> Result<(), String> {
+fn check(o: &Options) -> Result<(), RigError> {
     crate::args::seconds("--seconds", o.seconds)?;
     if let Some(b) = o.bare_seconds {
         crate::args::seconds("--bare-seconds", b)?;
@@ -180,25 +181,20 @@ fn check(o: &Options) -> Result<(), String> {
         ("--plant-core", o.plant_core),
     ] {
         if core >= cores {
-            return Err(format!(
-                "{name} {core} does not exist: this machine has {cores} cores"
-            ));
+            return Err(RigError::NoSuchCore { name, core, cores });
         }
     }
     Ok(())
 }
 
-fn prepare_out(dir: &Path) -> Result<PathBuf, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+fn prepare_out(dir: &Path) -> Result<PathBuf, RigError> {
+    std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
     let abs = dir
         .canonicalize()
-        .map_err(|e| format!("cannot resolve {}: {e}", dir.display()))?;
+        .map_err(|e| FileError::new("resolve", dir, e))?;
     // The daemon and the plant write their logs there; the path travels in 120 bytes.
     if abs.join("steady-plant.hlog").as_os_str().len() > 119 {
-        return Err(format!(
-            "--out {} is too long a path (over 100 bytes)",
-            abs.display()
-        ));
+        return Err(RigError::OutTooLong(abs));
     }
     Ok(abs)
 }
@@ -213,7 +209,7 @@ pub struct Baseline {
 impl Baseline {
     /// Nothing else of the bench runs meanwhile (the plant and steadyd hold PM QoS while
     /// they run, which would hide the cost of idle states from the first loop).
-    fn measure(o: &Options, bare_seconds: f64) -> Result<Self, String> {
+    fn measure(o: &Options, bare_seconds: f64) -> Result<Self, RigError> {
         let cycles = (bare_seconds * 1e9 / PERIOD_NS as f64).round().max(1.0) as u64;
         Ok(Self {
             bare_no_pm_qos: bare::run(o.daemon_core, o.priority, PERIOD_NS, cycles, false)?,
@@ -244,8 +240,8 @@ fn measure(
     names: &ServiceNames,
     bare_seconds: f64,
     out: Option<&Path>,
-) -> Result<Measured, String> {
-    let clients = Clients::new(names, Duration::from_secs(2)).map_err(|e| e.to_string())?;
+) -> Result<Measured, RigError> {
+    let clients = Clients::new(names, Duration::from_secs(2))?;
     let before = Baseline::measure(o, bare_seconds)?;
     let mut plant = launch.start_plant()?;
     let live = measure_live(o, launch, names, &clients, out, &mut plant);
@@ -276,7 +272,7 @@ fn measure_live(
     clients: &Clients,
     out: Option<&Path>,
     plant: &mut Child,
-) -> Result<Live, String> {
+) -> Result<Live, RigError> {
     alive(plant, "steady-plant")?;
 
     // With a run folder, the daemon's every cycle is recorded there too.
@@ -314,7 +310,7 @@ fn measure_live(
             "steady-plant",
             clients.plant_stats(false, path("steady-plant.hlog").as_deref()),
         )?;
-        Ok::<_, String>((
+        Ok::<_, RigError>((
             daemon_stats,
             plant_stats,
             status.flags & status_flags::SCHED_FIFO != 0,
@@ -327,22 +323,26 @@ fn measure_live(
 }
 
 fn answered(
-    who: &str,
+    who: &'static str,
     r: Result<LoopStats, steady_ipc::services::BoxError>,
-) -> Result<LoopStats, String> {
-    let s = r.map_err(|e| e.to_string())?;
+) -> Result<LoopStats, RigError> {
+    let s = r?;
     if s.result != RESULT_OK {
-        return Err(format!(
-            "{who} refused the stats request: {}",
-            s.reason.text()
-        ));
+        return Err(RigError::StatsRefused {
+            who,
+            reason: s.reason.text(),
+        });
     }
     Ok(s)
 }
 
-fn alive(child: &mut Child, name: &str) -> Result<(), String> {
+fn alive(child: &mut Child, name: &'static str) -> Result<(), RigError> {
     match child.try_wait() {
-        Ok(Some(status)) => Err(format!("{name} exited during the bench ({status})")),
+        Ok(Some(status)) => Err(RigError::ExitedDuring {
+            name,
+            run: "bench",
+            status,
+        }),
         _ => Ok(()),
     }
 }
@@ -350,7 +350,7 @@ fn alive(child: &mut Child, name: &str) -> Result<(), String> {
 fn wait_for_holding(
     clients: &Clients,
     daemon: &mut Child,
-) -> Result<steady_ipc::DaemonStatus, String> {
+) -> Result<steady_ipc::DaemonStatus, RigError> {
     let since = Instant::now();
     loop {
         alive(daemon, "steadyd")?;
@@ -359,23 +359,22 @@ fn wait_for_holding(
                 return Ok(s);
             }
             if s.mode == Mode::Fault as u32 {
-                return Err(format!(
-                    "steadyd faulted during start-up: {}",
-                    steady_ipc::fault_bits::describe(s.fault_bits).join(", ")
+                return Err(RigError::FaultedAtStart(
+                    steady_ipc::fault_bits::describe(s.fault_bits).join(", "),
                 ));
             }
         }
         if since.elapsed() > Duration::from_secs(20) {
-            return Err("steadyd did not reach Holding within 20 s".into());
+            return Err(RigError::NotHolding(20));
         }
         std::thread::sleep(Duration::from_millis(20));
     }
 }
 
-fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
-    let write = |name: &str, text: &str| -> Result<String, String> {
+fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, RigError> {
+    let write = |name: &str, text: &str| -> Result<String, RigError> {
         let path = dir.join(name);
-        std::fs::write(&path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        std::fs::write(&path, text).map_err(|e| FileError::new("write", &path, e))?;
         Ok(path.display().to_string())
     };
     let mut files = vec![
@@ -401,11 +400,14 @@ fn write_files(dir: &Path, r: &BenchResult) -> Result<Vec<String>, String> {
         start,
         Duration::from_secs_f64(6.0 * r.settings.bare_seconds),
         &logged,
-    )?;
+    )
+    .map_err(RigError::IntervalLog)?;
     files.push(bare_path.display().to_string());
     files.push(write("percentiles.csv", &r.to_csv())?);
-    let daemon = steady_ipc::timing::read_interval_log(&dir.join("steadyd.hlog"))?;
-    let plant = steady_ipc::timing::read_interval_log(&dir.join("steady-plant.hlog"))?;
+    let daemon = steady_ipc::timing::read_interval_log(&dir.join("steadyd.hlog"))
+        .map_err(RigError::IntervalLog)?;
+    let plant = steady_ipc::timing::read_interval_log(&dir.join("steady-plant.hlog"))
+        .map_err(RigError::IntervalLog)?;
     files.extend(plots::write(
         dir,
         &plots::Histograms {

@@ -6,7 +6,7 @@ use super::report::{WAKE_P99_RATIO_GOAL, wake_latency_ratio};
 use hdrhistogram::Histogram;
 use std::path::Path;
 use steady_ipc::timing::percentiles;
-use steady_plot::{Figure, Panel, Series, render_png};
+use steady_plot::{Figure, Panel, PlotError, Series, render_png};
 
 /// Log-spaced bins per decade for the distribution plot.
 const BINS_PER_DECADE: f64 = 20.0;
@@ -56,14 +56,14 @@ fn spectrum(h: &Histogram<u64>) -> Vec<(f64, f64)> {
 }
 
 /// Writes the three PNGs into `dir`; returns their paths.
-pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, String> {
+pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, PlotError> {
     let empty = Histogram::new(3).expect("static bounds");
     let daemon = |t| tagged(h.daemon, t).unwrap_or(&empty);
     let plant = |t| tagged(h.plant, t).unwrap_or(&empty);
     let mut written = Vec::new();
-    let mut render = |name: &str, figure: Figure| -> Result<(), String> {
+    let mut render = |name: &str, figure: Figure| -> Result<(), PlotError> {
         let path = dir.join(name);
-        render_png(&figure, &path).map_err(|e| e.to_string())?;
+        render_png(&figure, &path)?;
         written.push(path.display().to_string());
         Ok(())
     };

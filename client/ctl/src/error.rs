@@ -1,0 +1,61 @@
+//! steadyctl's errors: each names the argument, the value or the file, and the reason; the
+//! daemon's and the plant's refusals carry their own reason.
+
+use crate::tools::ToolError;
+use steady_ipc::services::BoxError;
+use steady_rig::{LaunchError, RigError};
+
+#[derive(Debug, thiserror::Error)]
+pub enum CtlError {
+    #[error(transparent)]
+    Prefix(#[from] steady_ipc::NameError),
+    /// No answer, or iceoryx2 refused a port.
+    #[error("{0}")]
+    Ipc(#[from] BoxError),
+    /// The daemon's or the plant's answer to a request it did not carry out.
+    #[error("refused: {0}")]
+    Refused(String),
+    #[error("set needs km=V, dm=V, eta=V, gamma=V or t_it=V")]
+    NoGains,
+    #[error("'{0}' is not key=value")]
+    NotKeyValue(String),
+    #[error("'{0}' is not a number")]
+    NotANumber(String),
+    #[error("unknown gain '{0}': use km, dm, eta, gamma, t_it")]
+    UnknownGain(String),
+    #[error("{0} is given twice")]
+    GainTwice(String),
+    #[error("learn {0}: use on, off, reset, save NAME or load NAME")]
+    LearnUsage(String),
+    #[error("payload {0}: use 'attach KG' or 'detach'")]
+    PayloadUsage(String),
+    #[error("the plant is hardware: payloads and pushes exist only in simulation")]
+    HardwarePlant,
+    #[error("--hdr path is longer than 119 bytes")]
+    HdrTooLong,
+    #[error("cannot read the current folder: {0}")]
+    CurrentDir(std::io::Error),
+    #[error("--plant {0}: only 'sim' exists yet")]
+    PlantKind(String),
+    #[error("--clock {0}: use free or lockstep")]
+    ClockKind(String),
+    #[error("cannot install the signal handlers: {0}")]
+    Signals(std::io::Error),
+    #[error("cannot open the terminal: {0}")]
+    Terminal(std::io::Error),
+    #[error("the terminal: {0}")]
+    TerminalIo(std::io::Error),
+    #[error("the soak failed a check (see soak.json)")]
+    SoakFailed,
+    /// `up`: one of the two children ended, and the other was stopped.
+    #[error("{0}; stopped the other")]
+    Died(LaunchError),
+    #[error(transparent)]
+    Tool(#[from] ToolError),
+    #[error(transparent)]
+    Launch(#[from] LaunchError),
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Record(#[from] steady_record::RecordError),
+}

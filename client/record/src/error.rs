@@ -1,0 +1,101 @@
+//! steady-record's errors: each names the file (or topic) and the reason.
+
+use std::path::{Path, PathBuf};
+use steady_cli::FileError;
+use steady_ipc::services::BoxError;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The MCAP writer refused to start, write or finish the file.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Mcap {
+        action: &'static str,
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("cannot add schema {name}: {source}")]
+    Schema {
+        name: &'static str,
+        source: mcap::McapError,
+    },
+    #[error("cannot add channel {topic}: {source}")]
+    Channel {
+        topic: &'static str,
+        source: mcap::McapError,
+    },
+    #[error("{topic}: {source}")]
+    Encode {
+        topic: String,
+        source: serde_json::Error,
+    },
+    #[error("cycle {cycle} after cycle {last}: a new daemon")]
+    Restart { cycle: u64, last: u64 },
+    /// The iceoryx2 subscription to the daemon's cycles.
+    #[error("{0}")]
+    Ipc(#[from] BoxError),
+    #[error("no cycles from steadyd under prefix '{prefix}' within {wait_s:.1} s: is it running?")]
+    NoCycles { prefix: String, wait_s: f64 },
+    #[error("the recorder thread panicked")]
+    Panicked,
+    // Reading a recording back.
+    #[error("{} is not a readable MCAP file: {source}", path.display())]
+    NotMcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{} has no MCAP summary: was the recording cut off?", path.display())]
+    NoSummary { path: PathBuf },
+    #[error("{}: metadata '{name}': {source}", path.display())]
+    Metadata {
+        path: PathBuf,
+        name: String,
+        source: mcap::McapError,
+    },
+    #[error("{}: {source}", path.display())]
+    Stream {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+    #[error("{}: message {index}: {source}", path.display())]
+    Message {
+        path: PathBuf,
+        index: usize,
+        source: mcap::McapError,
+    },
+    #[error("{}: topic {topic} is encoded as '{encoding}', not json", path.display())]
+    NotJson {
+        path: PathBuf,
+        topic: String,
+        encoding: String,
+    },
+    #[error("{}: message {index} on {topic}: {source}", path.display())]
+    Json {
+        path: PathBuf,
+        index: usize,
+        topic: String,
+        source: serde_json::Error,
+    },
+    #[error("{topic} message {row} has field '{field}', which its first message lacked")]
+    NewField {
+        topic: String,
+        row: u64,
+        field: String,
+    },
+    #[error("{} holds no messages to plot", path.display())]
+    NothingToPlot { path: PathBuf },
+    #[error(transparent)]
+    Plot(#[from] steady_plot::PlotError),
+}
+
+impl RecordError {
+    /// `cannot <action> <path>: <the MCAP error>`.
+    pub fn mcap(action: &'static str, path: &Path, source: mcap::McapError) -> Self {
+        Self::Mcap {
+            action,
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
