@@ -2,10 +2,72 @@
 //! loop speaks only encoder counts and DAC codes to it, in the backend's calibration,
 //! which the plant publishes so that steadyd reads both the same way.
 
+use crate::hw::board::BoardError;
 use nalgebra::Vector3;
-use steady_ipc::{PlantRequest, plant_request};
-use steady_model::validate::{finite_vector, non_negative, positive};
-use steady_model::{Calibration, PlantSimulator};
+use steady_ipc::{PROTOCOL_VERSION, PlantRequest, plant_request};
+use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
+use steady_model::{Calibration, IntegrationError, ModelError, PlantSimulator};
+
+/// Why the plant refused a request; the text goes back as the PlantStatus reason.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RequestError {
+    #[error("protocol_version {0} is not {PROTOCOL_VERSION}")]
+    Protocol(u32),
+    #[error("plant request kind {0} is unknown")]
+    UnknownKind(u32),
+    #[error("this is real hardware: simulation events (payloads, pushes) do not apply")]
+    Hardware,
+    /// A value that is not a number, negative or zero where it may not be.
+    #[error(transparent)]
+    Invalid(#[from] InvalidValue),
+    /// The simulated arm refused the payload.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("payload_kg = {value} is out of range: at most {max} kg")]
+    Payload { value: f64, max: f64 },
+    #[error("push of {value:.2} N is out of range: at most {max} N")]
+    Push { value: f64, max: f64 },
+    #[error("guide target {distance:.3} m from the tool is out of range: at most {max} m")]
+    GuideDistance { distance: f64, max: f64 },
+}
+
+/// Why a backend stopped the plant loop (which then ends with the outputs at zero).
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    #[error(transparent)]
+    Diverged(#[from] IntegrationError),
+    #[error(transparent)]
+    Board(#[from] BoardError),
+}
+
+/// What a simulation request may ask: a payload, push or guide beyond these is refused
+/// with the value and the limit; a longer hand or a stiffer guide is cut to them. The
+/// simulation's own table, not the daemon's safety limits (which act on its commands).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimLimits {
+    /// The heaviest payload ATTACH_PAYLOAD may attach, kg.
+    pub max_payload_kg: f64,
+    /// The strongest PUSH, N: the norm of its force.
+    pub max_push_n: f64,
+    /// How far from the tool a GUIDE target may be, m.
+    pub max_guide_distance_m: f64,
+    /// How long a PUSH or a GUIDE lasts at most, s.
+    pub max_hand_s: f64,
+    /// A GUIDE's stiffness at most, N/m.
+    pub max_guide_stiffness_n_per_m: f64,
+}
+
+impl Default for SimLimits {
+    fn default() -> Self {
+        Self {
+            max_payload_kg: 2.0,
+            max_push_n: 10.0,
+            max_guide_distance_m: 0.2,
+            max_hand_s: 60.0,
+            max_guide_stiffness_n_per_m: 500.0,
+        }
+    }
+}
 
 pub trait Backend {
     fn is_simulated(&self) -> bool;
@@ -18,13 +80,13 @@ pub trait Backend {
     fn write_dac(&mut self, codes: &[i32; 3]);
     /// Once per free-running tick, before `advance`: hardware reads its encoders and
     /// reloads its watchdog here; an error ends the plant with its outputs at zero.
-    fn poll(&mut self) -> Result<(), String> {
+    fn poll(&mut self) -> Result<(), BackendError> {
         Ok(())
     }
     /// Let `dt_s` pass: a simulation integrates, hardware moves by itself.
-    fn advance(&mut self, dt_s: f64) -> Result<(), String>;
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError>;
     /// Apply a simulation event; hardware refuses them.
-    fn event(&mut self, request: &PlantRequest) -> Result<(), String>;
+    fn event(&mut self, request: &PlantRequest) -> Result<(), RequestError>;
     fn payload_kg(&self) -> f64;
     fn q_rad(&self) -> Vector3<f64>;
     fn x_m(&self) -> Vector3<f64>;
@@ -48,6 +110,7 @@ enum Hand {
 pub struct SimBackend {
     plant: PlantSimulator,
     calibration: Calibration,
+    limits: SimLimits,
     tau_nm: Vector3<f64>,
     hand: Option<Hand>,
 }
@@ -60,6 +123,7 @@ impl SimBackend {
         Self {
             plant,
             calibration,
+            limits: SimLimits::default(),
             tau_nm: Vector3::zeros(),
             hand: None,
         }
@@ -102,60 +166,64 @@ impl Backend for SimBackend {
         self.tau_nm = self.calibration.torque_from_dac(codes);
     }
 
-    fn advance(&mut self, dt_s: f64) -> Result<(), String> {
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
         let force = self.hand_force();
-        self.plant
-            .step(dt_s, &self.tau_nm, &force)
-            .map_err(|e| e.to_string())
+        Ok(self.plant.step(dt_s, &self.tau_nm, &force)?)
     }
 
-    fn event(&mut self, r: &PlantRequest) -> Result<(), String> {
+    fn event(&mut self, r: &PlantRequest) -> Result<(), RequestError> {
         let v = &r.values;
         let now = self.plant.time_s();
+        let limits = self.limits;
         match r.kind {
             plant_request::STATUS => Ok(()),
             plant_request::ATTACH_PAYLOAD => {
-                let kg = non_negative("payload_kg", v[0]).map_err(|e| e.to_string())?;
-                if kg > 2.0 {
-                    return Err(format!("payload_kg = {kg} is out of range: at most 2 kg"));
+                let kg = non_negative("payload_kg", v[0])?;
+                if kg > limits.max_payload_kg {
+                    return Err(RequestError::Payload {
+                        value: kg,
+                        max: limits.max_payload_kg,
+                    });
                 }
-                self.plant.set_payload_kg(kg).map_err(|e| e.to_string())
+                Ok(self.plant.set_payload_kg(kg)?)
             }
-            plant_request::DETACH_PAYLOAD => {
-                self.plant.set_payload_kg(0.0).map_err(|e| e.to_string())
-            }
+            plant_request::DETACH_PAYLOAD => Ok(self.plant.set_payload_kg(0.0)?),
             plant_request::PUSH => {
                 let f = Vector3::new(v[0], v[1], v[2]);
-                finite_vector("push_force_n", &f).map_err(|e| e.to_string())?;
-                if f.norm() > 10.0 {
-                    return Err(format!(
-                        "push of {:.2} N is out of range: at most 10 N",
-                        f.norm()
-                    ));
+                finite_vector("push_force_n", &f)?;
+                if f.norm() > limits.max_push_n {
+                    return Err(RequestError::Push {
+                        value: f.norm(),
+                        max: limits.max_push_n,
+                    });
                 }
-                let d = positive("push_duration_s", v[3]).map_err(|e| e.to_string())?;
+                let d = positive("push_duration_s", v[3])?;
                 self.hand = Some(Hand::Push {
                     force_n: f,
-                    until_s: now + d.min(60.0),
+                    until_s: now + d.min(limits.max_hand_s),
                 });
                 Ok(())
             }
             plant_request::GUIDE => {
                 let target = Vector3::new(v[0], v[1], v[2]);
-                finite_vector("guide_target_m", &target).map_err(|e| e.to_string())?;
-                if (target - self.plant.end_effector_m()).norm() > 0.2 {
-                    return Err("guide target is more than 0.2 m from the tool".into());
+                finite_vector("guide_target_m", &target)?;
+                let distance = (target - self.plant.end_effector_m()).norm();
+                if distance > limits.max_guide_distance_m {
+                    return Err(RequestError::GuideDistance {
+                        distance,
+                        max: limits.max_guide_distance_m,
+                    });
                 }
-                let d = positive("guide_duration_s", v[3]).map_err(|e| e.to_string())?;
-                let k = positive("guide_stiffness_n_per_m", v[4]).map_err(|e| e.to_string())?;
+                let d = positive("guide_duration_s", v[3])?;
+                let k = positive("guide_stiffness_n_per_m", v[4])?;
                 self.hand = Some(Hand::Guide {
                     target_m: target,
-                    stiffness_n_per_m: k.min(500.0),
-                    until_s: now + d.min(60.0),
+                    stiffness_n_per_m: k.min(limits.max_guide_stiffness_n_per_m),
+                    until_s: now + d.min(limits.max_hand_s),
                 });
                 Ok(())
             }
-            other => Err(format!("plant request kind {other} is unknown")),
+            other => Err(RequestError::UnknownKind(other)),
         }
     }
 
@@ -169,5 +237,95 @@ impl Backend for SimBackend {
 
     fn x_m(&self) -> Vector3<f64> {
         self.plant.end_effector_m()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use steady_model::{JointState, PhantomModel, PlantExtras};
+
+    fn sim() -> SimBackend {
+        let plant = PlantSimulator::new(
+            PhantomModel::default(),
+            PlantExtras::default(),
+            JointState::at_rest(Vector3::zeros()),
+            2,
+        )
+        .unwrap();
+        SimBackend::new(plant, Calibration::default())
+    }
+
+    fn refusal(b: &mut SimBackend, kind: u32, values: [f64; 6]) -> String {
+        b.event(&PlantRequest::new(kind, values))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn requests_beyond_the_limits_are_refused_with_the_value_and_the_limit() {
+        let mut b = sim();
+        let limits = SimLimits::default();
+        let tool = b.x_m();
+        assert_eq!(
+            refusal(
+                &mut b,
+                plant_request::ATTACH_PAYLOAD,
+                [2.5, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ),
+            "payload_kg = 2.5 is out of range: at most 2 kg"
+        );
+        assert_eq!(
+            refusal(
+                &mut b,
+                plant_request::PUSH,
+                [0.0, -11.0, 0.0, 1.0, 0.0, 0.0]
+            ),
+            "push of 11.00 N is out of range: at most 10 N"
+        );
+        let far = [tool.x + 0.3, tool.y, tool.z, 1.0, 40.0, 0.0];
+        assert_eq!(
+            refusal(&mut b, plant_request::GUIDE, far),
+            "guide target 0.300 m from the tool is out of range: at most 0.2 m"
+        );
+        assert!(
+            refusal(
+                &mut b,
+                plant_request::PUSH,
+                [f64::NAN, 0.0, 0.0, 1.0, 0.0, 0.0]
+            )
+            .contains("push_force_n = NaN")
+        );
+        assert_eq!(
+            refusal(&mut b, 99, [0.0; 6]),
+            "plant request kind 99 is unknown"
+        );
+        assert!(b.hand.is_none(), "nothing refused took effect");
+        assert_eq!(b.payload_kg(), 0.0);
+
+        // At the limits: accepted; a longer hand and a stiffer guide are cut to them.
+        b.event(&PlantRequest::new(
+            plant_request::ATTACH_PAYLOAD,
+            [limits.max_payload_kg, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ))
+        .unwrap();
+        assert_eq!(b.payload_kg(), limits.max_payload_kg);
+        b.event(&PlantRequest::new(
+            plant_request::PUSH,
+            [limits.max_push_n, 0.0, 0.0, 1e6, 0.0, 0.0],
+        ))
+        .unwrap();
+        assert!(matches!(b.hand, Some(Hand::Push { until_s, .. }) if until_s == limits.max_hand_s));
+        b.event(&PlantRequest::new(
+            plant_request::GUIDE,
+            [tool.x, tool.y + 0.1, tool.z, 1e6, 1e6, 0.0],
+        ))
+        .unwrap();
+        assert!(matches!(
+            b.hand,
+            Some(Hand::Guide { stiffness_n_per_m, until_s, .. })
+                if stiffness_n_per_m == limits.max_guide_stiffness_n_per_m
+                    && until_s == limits.max_hand_s
+        ));
     }
 }

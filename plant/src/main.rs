@@ -10,6 +10,7 @@ use steady_model::{
 };
 use steady_plant::backend::Backend;
 use steady_plant::backend::SimBackend;
+use steady_plant::error::PlantError;
 use steady_plant::hw::backend::HwBackend;
 use steady_plant::hw::board::{Board, BoardWatchdog};
 use steady_plant::hw::calibration::HwCalibration;
@@ -59,7 +60,7 @@ struct SimArgs {
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     model_error: f64,
     /// Initial joint angles, rad.
-    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    #[arg(long, value_parser = steady_cli::parse_vector::<Vector3<f64>>, allow_hyphen_values = true)]
     q0: Option<Vector3<f64>>,
     /// RK4 sub-steps per 1 ms period (2, as in steady-lab, keeps runs comparable).
     #[arg(long, default_value_t = 2)]
@@ -107,52 +108,11 @@ struct LoopArgs {
     no_pm_qos: bool,
 }
 
-fn parse_vector(s: &str) -> Result<Vector3<f64>, String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("'{p}' is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    if v.len() != 3 {
-        return Err(format!("'{s}' needs three comma-separated numbers"));
-    }
-    Ok(Vector3::new(v[0], v[1], v[2]))
-}
-
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
-        Err(e) if !e.use_stderr() => {
-            let _ = e.print();
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            let text = e.to_string();
-            eprintln!(
-                "steady-plant: {}",
-                text.lines()
-                    .next()
-                    .unwrap_or("invalid arguments")
-                    .trim_start_matches("error: ")
-            );
-            return ExitCode::from(2);
-        }
-    };
-    match start(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("steady-plant: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    steady_cli::main("steady-plant", start)
 }
 
-type BoxError = Box<dyn std::error::Error + Send + Sync>;
-
-fn start(cli: Cli) -> Result<(), BoxError> {
+fn start(cli: Cli) -> Result<(), PlantError> {
     match cli.command {
         Command::Sim(a) => start_sim(a),
         Command::Hw(a) => start_hw(a),
@@ -160,12 +120,12 @@ fn start(cli: Cli) -> Result<(), BoxError> {
 }
 
 /// The loop's settings, checked before any backend (or board) is touched.
-fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
+fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, PlantError> {
     let names = ServiceNames::new(&a.prefix)?;
     if let Some(core) = a.core
         && !steady_rt::core_exists(core)
     {
-        return Err(format!("--core {core} does not exist on this machine").into());
+        return Err(PlantError::NoSuchCore(core));
     }
     let watchdog_ms = match (a.watchdog_ms, clock) {
         (Some(ms), _) => ms,
@@ -175,12 +135,10 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
     };
     steady_rt::profile::check_stale_timeout_ms("--watchdog-ms", watchdog_ms, 1.0)?;
     if a.cpu_dma_latency_us > steady_rt::pm_qos::MAX_LATENCY_US {
-        return Err(format!(
-            "--cpu-dma-latency-us {} is out of range: 0 to {}",
-            a.cpu_dma_latency_us,
-            steady_rt::pm_qos::MAX_LATENCY_US
-        )
-        .into());
+        return Err(PlantError::DmaLatency {
+            value: a.cpu_dma_latency_us,
+            max: steady_rt::pm_qos::MAX_LATENCY_US,
+        });
     }
     Ok(PlantConfig {
         clock,
@@ -194,15 +152,15 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, BoxError> {
 }
 
 /// Runs until SIGINT or SIGTERM; the backend is dropped (outputs zeroed) on every way out.
-fn run_until_signal(backend: Box<dyn Backend>, cfg: &PlantConfig) -> Result<(), BoxError> {
+fn run_until_signal(backend: Box<dyn Backend>, cfg: &PlantConfig) -> Result<(), PlantError> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(PlantError::Signals)?;
     }
     run(backend, cfg, stop)
 }
 
-fn start_sim(a: SimArgs) -> Result<(), BoxError> {
+fn start_sim(a: SimArgs) -> Result<(), PlantError> {
     let clock = match a.clock {
         ClockArg::Lockstep => Clock::Lockstep,
         ClockArg::Free => Clock::Free,
@@ -212,14 +170,14 @@ fn start_sim(a: SimArgs) -> Result<(), BoxError> {
         PhantomModel::new(PhantomParams::with_error(a.model_error)?)?.with_payload(a.payload)?;
     let q0 = a.q0.unwrap_or_else(Vector3::zeros);
     if let Some(v) = steady_model::JointLimits::default().violation(&q0) {
-        return Err(format!("--q0 is outside the joint range: {v}").into());
+        return Err(PlantError::InitialPose(v));
     }
     let extras = PlantExtras {
         friction: a.friction.then(JointFriction::default),
         rotor_inertia_kg_m2: None,
     };
     if a.substeps == 0 || a.substeps > 64 {
-        return Err(format!("substeps = {} is out of range: must be 1 to 64", a.substeps).into());
+        return Err(PlantError::Substeps(a.substeps));
     }
     let plant = PlantSimulator::new(model, extras, JointState::at_rest(q0), a.substeps)?;
     run_until_signal(
@@ -242,7 +200,7 @@ fn boxed<B: Board + 'static>(
     Box::new(backend)
 }
 
-fn start_hw(a: HwArgs) -> Result<(), BoxError> {
+fn start_hw(a: HwArgs) -> Result<(), PlantError> {
     let cfg = loop_config(Clock::Free, &a.run)?;
     let watchdog_ms = cfg.watchdog_ns as f64 / 1e6;
     let wiring = match &a.calibration {
@@ -256,7 +214,12 @@ fn start_hw(a: HwArgs) -> Result<(), BoxError> {
                 let card = QuanserBoard::open(card_type, identifier, wiring.board.watchdog_s)?;
                 boxed(HwBackend::new(card, wiring, a.home)?, board, watchdog_ms)
             }
-            _ => return Err(format!("--board {board}: expected quanser:<type>:<id>").into()),
+            _ => {
+                return Err(PlantError::BoardName {
+                    board: board.into(),
+                    expected: "quanser:<type>:<id>",
+                });
+            }
         },
         Some(("comedi", path)) if !path.is_empty() => {
             let device = ComediBoard::open(
@@ -268,10 +231,10 @@ fn start_hw(a: HwArgs) -> Result<(), BoxError> {
             boxed(HwBackend::new(device, wiring, a.home)?, board, watchdog_ms)
         }
         _ => {
-            return Err(format!(
-                "--board {board}: expected quanser:<type>:<id> (e.g. quanser:q8_usb:0) or comedi:<device> (e.g. comedi:/dev/comedi0)"
-            )
-            .into());
+            return Err(PlantError::BoardName {
+                board: board.into(),
+                expected: "quanser:<type>:<id> (e.g. quanser:q8_usb:0) or comedi:<device> (e.g. comedi:/dev/comedi0)",
+            });
         }
     };
     run_until_signal(backend, &cfg)

@@ -5,7 +5,8 @@
 //! commands stop (the plant watchdog). Each cycle's timing goes to the stats thread
 //! through a wait-free queue.
 
-use crate::backend::Backend;
+use crate::backend::{Backend, RequestError};
+use crate::error::PlantError;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_ipc::iceoryx2::port::update_connections::UpdateConnections;
@@ -75,10 +76,11 @@ pub fn run(
     mut backend: Box<dyn Backend>,
     cfg: &PlantConfig,
     stop: Arc<AtomicBool>,
-) -> Result<(), BoxError> {
+) -> Result<(), PlantError> {
     let (mut records, records_rx) = rtrb::RingBuffer::new(crate::stats_service::QUEUE_RECORDS);
     let stats_thread =
-        crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop), cfg.core)?;
+        crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop), cfg.core)
+            .map_err(PlantError::StatsThread)?;
     // After the spawn, so the stats thread inherits neither the core nor the priority.
     make_real_time(cfg);
     let pm_qos = cfg.cpu_dma_latency_us.and_then(|us| {
@@ -89,9 +91,7 @@ pub fn run(
     let result = run_loop(backend.as_mut(), cfg, &stop, &mut records);
     drop(pm_qos);
     stop.store(true, Ordering::Relaxed);
-    let stats_result = stats_thread
-        .join()
-        .map_err(|_| "the stats thread panicked".to_string())?;
+    let stats_result = stats_thread.join().map_err(|_| PlantError::StatsPanicked)?;
     backend.write_dac(&[0; 3]);
     result?;
     stats_result?;
@@ -197,16 +197,19 @@ impl<'a> Io<'a> {
 
     /// Publishes the PlantInfo, once, before the first sample; refused if a receiver
     /// would refuse it.
-    fn announce(&mut self) -> Result<(), BoxError> {
+    fn announce(&mut self) -> Result<(), PlantError> {
+        let period_ns = u64::try_from(self.period_ns)
+            .ok()
+            .filter(|p| *p > 0)
+            .ok_or(PlantError::Period(self.period_ns))?;
         let info = PlantInfo::from_calibration(
             self.backend.calibration(),
             self.backend_code(),
             self.clock_code(),
-            u64::try_from(self.period_ns)?,
+            period_ns,
         );
-        info.calibration()
-            .map_err(|e| format!("the plant's own PlantInfo is refused: {e}"))?;
-        self.info.send_copy(info)?;
+        info.calibration()?;
+        self.info.send_copy(info).map_err(BoxError::from)?;
         Ok(())
     }
 
@@ -299,16 +302,13 @@ impl<'a> Io<'a> {
             let r = *request.payload();
             let result = if r.protocol_version != PROTOCOL_VERSION {
                 self.counts.rejected += 1;
-                Err(format!(
-                    "protocol_version {} is not {PROTOCOL_VERSION}",
-                    r.protocol_version
-                ))
+                Err(RequestError::Protocol(r.protocol_version))
             } else {
                 self.backend.event(&r)
             };
             let (code, reason) = match &result {
                 Ok(()) => (RESULT_OK, Reason::default()),
-                Err(e) => (RESULT_REJECTED, Reason::new(e)),
+                Err(e) => (RESULT_REJECTED, Reason::from_display(e)),
             };
             let q = self.backend.q_rad();
             let x = self.backend.x_m();
@@ -351,7 +351,7 @@ fn run_loop(
     cfg: &PlantConfig,
     stop: &AtomicBool,
     records: &mut rtrb::Producer<CycleRecord>,
-) -> Result<(), BoxError> {
+) -> Result<(), PlantError> {
     let node = services::node("steady-plant")?;
     let mut io = Io::open(&node, backend, cfg)?;
     let period_ns = io.period_ns;
@@ -483,10 +483,10 @@ mod tests {
         fn write_dac(&mut self, codes: &[i32; 3]) {
             self.written.push(*codes);
         }
-        fn advance(&mut self, _: f64) -> Result<(), String> {
+        fn advance(&mut self, _: f64) -> Result<(), crate::backend::BackendError> {
             Ok(())
         }
-        fn event(&mut self, _: &PlantRequest) -> Result<(), String> {
+        fn event(&mut self, _: &PlantRequest) -> Result<(), RequestError> {
             Ok(())
         }
         fn payload_kg(&self) -> f64 {

@@ -1,6 +1,6 @@
 //! The plant's stats thread: takes the loop's cycle records from a wait-free queue and
 //! answers `{prefix}/plant/stats`, so the loop itself never scans a histogram or writes a
-//! file.
+//! file. Its only errors are iceoryx2's, which the thread returns as they are.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -12,39 +12,36 @@ use steady_ipc::timing::{CycleRecord, LoopStatsCollector, answer};
 /// Ten seconds of records at 1 kHz: the thread drains them every millisecond.
 pub const QUEUE_RECORDS: usize = 10_000;
 
-/// `loop_core`: the core the plant loop is pinned to, which this thread keeps off.
+/// `loop_core`: the core the plant loop is pinned to, which this thread keeps off. The
+/// error is the OS's refusal to start the thread.
 pub fn spawn(
     names: &ServiceNames,
     mut records: rtrb::Consumer<CycleRecord>,
     stop: Arc<AtomicBool>,
     loop_core: Option<usize>,
-) -> Result<std::thread::JoinHandle<Result<(), String>>, BoxError> {
+) -> std::io::Result<std::thread::JoinHandle<Result<(), BoxError>>> {
     let service_name = names.plant_stats.clone();
-    let handle = std::thread::Builder::new()
+    std::thread::Builder::new()
         .name("steady-plant-stats".into())
         .spawn(move || {
             if let Some(core) = loop_core {
                 steady_rt::keep_off_core(core);
             }
-            let mut serve = || -> Result<(), BoxError> {
-                let node = services::node("steady-plant-stats")?;
-                let server = services::loop_stats(&node, &service_name)?
-                    .server_builder()
-                    .create()?;
-                let mut stats = LoopStatsCollector::default();
-                while !stop.load(Ordering::Relaxed) {
-                    while let Ok(r) = records.pop() {
-                        stats.record(&r);
-                    }
-                    while let Some(request) = server.receive()? {
-                        let r = *request.payload();
-                        request.send_copy(answer(&mut stats, &r, "steady-plant loop"))?;
-                    }
-                    std::thread::sleep(Duration::from_millis(1));
+            let node = services::node("steady-plant-stats")?;
+            let server = services::loop_stats(&node, &service_name)?
+                .server_builder()
+                .create()?;
+            let mut stats = LoopStatsCollector::default();
+            while !stop.load(Ordering::Relaxed) {
+                while let Ok(r) = records.pop() {
+                    stats.record(&r);
                 }
-                Ok(())
-            };
-            serve().map_err(|e| e.to_string())
-        })?;
-    Ok(handle)
+                while let Some(request) = server.receive()? {
+                    let r = *request.payload();
+                    request.send_copy(answer(&mut stats, &r, "steady-plant loop"))?;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            Ok(())
+        })
 }

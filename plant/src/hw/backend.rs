@@ -6,7 +6,7 @@
 
 use super::board::{Board, BoardError, BoardWatchdog};
 use super::calibration::{CalibrationError, HwCalibration, count_delta};
-use crate::backend::Backend;
+use crate::backend::{Backend, BackendError, RequestError};
 use nalgebra::Vector3;
 use steady_ipc::{PlantRequest, plant_request};
 use steady_model::{Calibration, PhantomModel};
@@ -106,27 +106,25 @@ impl<B: Board> Backend for HwBackend<B> {
         }
     }
 
-    fn poll(&mut self) -> Result<(), String> {
+    fn poll(&mut self) -> Result<(), BackendError> {
         let result = match self.write_error.take() {
             Some(e) => Err(e),
             None => self.board.reload_watchdog().and_then(|()| self.read()),
         };
         result.map_err(|e| {
             self.board.shut_down(&self.wiring.dac_channels());
-            e.to_string()
+            e.into()
         })
     }
 
-    fn advance(&mut self, _dt_s: f64) -> Result<(), String> {
+    fn advance(&mut self, _dt_s: f64) -> Result<(), BackendError> {
         Ok(()) // the arm moves by itself
     }
 
-    fn event(&mut self, request: &PlantRequest) -> Result<(), String> {
+    fn event(&mut self, request: &PlantRequest) -> Result<(), RequestError> {
         match request.kind {
             plant_request::STATUS => Ok(()),
-            _ => Err(
-                "this is real hardware: simulation events (payloads, pushes) do not apply".into(),
-            ),
+            _ => Err(RequestError::Hardware),
         }
     }
 
