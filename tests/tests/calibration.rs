@@ -80,3 +80,49 @@ fn a_configuration_that_defines_a_calibration_is_refused_with_the_reason() {
     );
     std::fs::remove_file(path).ok();
 }
+
+/// A lockstep plant sends its first sample once and waits for the answer. Started after
+/// steadyd, that sample reaches the RT thread before the plant's PlantInfo reaches the
+/// service thread: the sample must wait for its calibration, not be dropped (which
+/// stalled the pair in Waiting for good).
+#[test]
+fn a_lockstep_plant_started_after_the_daemon_is_answered_once_its_calibration_comes() {
+    let prefix = unique_prefix("calibration-late-plant");
+    let blackbox = std::env::temp_dir().join(format!("steady-blackbox-{prefix}"));
+    let _daemon = Proc::spawn(
+        "steadyd",
+        "steadyd",
+        &[
+            "--prefix",
+            &prefix,
+            "--clock",
+            "lockstep",
+            "--blackbox-dir",
+            blackbox.to_str().unwrap(),
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let _plant = Proc::spawn(
+        "steady-plant",
+        "steady-plant",
+        &["sim", "--prefix", &prefix, "--clock", "lockstep"],
+    );
+    let names = ServiceNames::new(&prefix).unwrap();
+    let clients = steady_ipc::client::Clients::new(&names, Duration::from_secs(2)).unwrap();
+    let since = std::time::Instant::now();
+    loop {
+        let s = clients.request(&Request::Status).unwrap();
+        if s.last_sample_cycle > 100 {
+            assert_eq!(s.calibration_id, Calibration::default().fingerprint());
+            assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
+            break;
+        }
+        assert!(
+            since.elapsed() < Duration::from_secs(10),
+            "stuck in {:?}: {}",
+            Mode::from_u32(s.mode),
+            s.fault_reason.text()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -222,7 +222,8 @@ impl ControlCycle {
         out
     }
 
-    fn driving(&self) -> bool {
+    /// The arm is driven: not waiting for a plant, not faulted, not shutting down.
+    pub fn driving(&self) -> bool {
         !matches!(
             self.status.mode,
             Mode::Waiting | Mode::Fault | Mode::ShuttingDown

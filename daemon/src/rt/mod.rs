@@ -94,6 +94,7 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
     let mut allocs = AllocAccount::default();
     let mut overruns = 0u64;
     let mut offered: Option<(u64, Calibration)> = None;
+    let mut deferred: Option<EncoderSample> = None;
     let final_command_zero;
 
     loop {
@@ -106,18 +107,11 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         while let Ok(c) = calibrations.pop() {
             offered = Some(c);
         }
-        // A sample in a calibration not yet adopted: the one its plant published, if that
-        // is the one (the cycle takes it only while the arm is not driven).
-        if let (Some(sample), Some((id, calibration))) = (&wake.sample, offered)
-            && sample.calibration_id == id
-            && cycle.calibration().1 != id
-        {
-            cycle.offer_calibration(id, calibration);
-        }
+        let sample = adopt(&mut cycle, wake.sample, &mut deferred, offered);
         // The pure cycle.
         let output = cycle.step(&CycleInput {
             now_ns: wake.wake_ns,
-            sample: wake.sample.as_ref().map(crate::wire::plant_sample),
+            sample: sample.as_ref().map(crate::wire::plant_sample),
             command: envelope.map(|e| e.command),
             stop: stop.load(Ordering::Relaxed),
         });
@@ -176,6 +170,38 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         timing,
         final_command_zero,
     })
+}
+
+/// The sample this cycle reads. One in a calibration not yet adopted is read with the
+/// calibration its plant published, if that has come (the cycle takes it only while the
+/// arm is not driven). If it has not, the cycle still sees the sample (it counts it and
+/// says why it waits, or faults if driving), and a not-driven loop keeps it: a lockstep
+/// plant sends its sample once and waits for the answer, so the sample is read once its
+/// PlantInfo reaches this thread.
+fn adopt(
+    cycle: &mut ControlCycle,
+    received: Option<EncoderSample>,
+    deferred: &mut Option<EncoderSample>,
+    offered: Option<(u64, Calibration)>,
+) -> Option<EncoderSample> {
+    let matching = |s: &EncoderSample| offered.filter(|(id, _)| *id == s.calibration_id);
+    if let Some(s) = received {
+        *deferred = None;
+        if s.calibration_id != cycle.calibration().1 {
+            match matching(&s) {
+                Some((id, calibration)) => {
+                    cycle.offer_calibration(id, calibration);
+                }
+                None if !cycle.driving() => *deferred = Some(s),
+                None => {}
+            }
+        }
+        return Some(s);
+    }
+    let (s, (id, calibration)) = deferred.and_then(|s| matching(&s).map(|o| (s, o)))?;
+    *deferred = None;
+    cycle.offer_calibration(id, calibration);
+    Some(s)
 }
 
 /// The run's own histograms, for the summary line at exit.
