@@ -144,6 +144,15 @@ fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
         (vec!["payload", "attach", "5"], "at most 2 kg"),
         (vec!["push", "50,0,0"], "at most 10 N"),
         (vec!["phri", "off"], "pHRI is already off"),
+        // A NaN from a user is an error, never "unchanged", and nothing else applies.
+        (
+            vec!["set", "km=nan"],
+            "stiffness_n_per_m = NaN is not a finite number",
+        ),
+        (
+            vec!["set", "km=nan", "dm=13"],
+            "stiffness_n_per_m = NaN is not a finite number",
+        ),
     ] {
         let (ok, _, err) = ctl(&rig, &args);
         assert!(!ok, "{args:?} accepted");
@@ -158,6 +167,7 @@ fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
     assert_eq!(after.fault_bits, 0, "{}", after.fault_reason.text());
     assert_eq!(after.set_point_m, before.set_point_m);
     assert_eq!(after.stiffness_n_per_m, before.stiffness_n_per_m);
+    assert_eq!(after.damping_n_s_per_m, before.damping_n_s_per_m);
     assert_eq!(after.t_it_s, before.t_it_s);
     assert_eq!(after.flags & status_flags::PHRI_ENABLED, 0);
 }
