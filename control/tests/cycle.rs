@@ -34,8 +34,12 @@ struct Rig {
 
 impl Rig {
     fn new(lockstep: bool) -> Self {
+        Self::with(config(lockstep))
+    }
+
+    fn with(cfg: CycleConfig) -> Self {
         Self {
-            cycle: ControlCycle::new(config(lockstep)).unwrap(),
+            cycle: ControlCycle::new(cfg).unwrap(),
             seq: 0,
             k: 0,
         }
@@ -203,11 +207,7 @@ fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limit
     let mut cfg = config(true);
     // A configured learning bound other than the old hard-coded 5 N.
     cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
-    let mut r = Rig {
-        cycle: ControlCycle::new(cfg).unwrap(),
-        seq: 0,
-        k: 0,
-    };
+    let mut r = Rig::with(cfg);
     r.run(10);
     let change = |km: Option<f64>, eta: Option<f64>| {
         Command::SetGains(GainsChange {
@@ -241,11 +241,7 @@ fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limit
 fn a_learned_force_larger_than_the_learning_bound_is_refused() {
     let mut cfg = config(true);
     cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
-    let mut r = Rig {
-        cycle: ControlCycle::new(cfg).unwrap(),
-        seq: 0,
-        k: 0,
-    };
+    let mut r = Rig::with(cfg);
     r.run(10);
     // Learning off, so u stays what was loaded.
     assert_eq!(r.command(Command::LearnOff), Some(Ok(())));

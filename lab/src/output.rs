@@ -61,6 +61,24 @@ pub fn series_t(
     }
 }
 
+/// The three joint torques against time.
+pub fn torque_series(samples: &[Sample]) -> Vec<Series> {
+    (0..3)
+        .map(|j| {
+            series_t(samples, &format!("tau_{}", j + 1), j, false, move |x| {
+                x.tau_nm[j]
+            })
+        })
+        .collect()
+}
+
+/// The tip's x, y and z against time.
+pub fn position_series(samples: &[Sample]) -> Vec<Series> {
+    (0..3)
+        .map(|i| series_t(samples, ["x", "y", "z"][i], i, false, move |x| x.x_m[i]))
+        .collect()
+}
+
 /// The y-z or x-y path of the tip against the desired one.
 pub fn series_xy(samples: &[Sample], label: &str, color: usize, desired: bool) -> Series {
     let points: Vec<(f64, f64)> = samples
@@ -122,9 +140,7 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
                 title: "joint torque".into(),
                 x_label: "t [s]".into(),
                 y_label: "tau [N m]".into(),
-                series: (0..3)
-                    .map(|j| series_t(s, &format!("tau_{}", j + 1), j, false, move |x| x.tau_nm[j]))
-                    .collect(),
+                series: torque_series(s),
                 ..Panel::default()
             },
             Panel {

@@ -3,11 +3,11 @@
 
 use super::fmt::{mm, opt_s};
 use super::{Done, Job, Section};
-use crate::output::{series_t, series_xy};
+use crate::output::{position_series, series_t, series_xy, torque_series};
 use crate::scenario::{Hand, HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
 use nalgebra::Vector3;
 use steady_control::ImpedanceGains;
-use steady_plot::{Figure, Panel, Series};
+use steady_plot::{Figure, Panel};
 
 const G: f64 = 9.81;
 /// The "physical robot": the controller's masses and inertias 20 % off, friction on.
@@ -391,30 +391,19 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
     }
     let s_off = &off.result.samples;
     let s_on = &on.result.samples;
-    let xyz = |s: &[crate::sim::Sample]| -> Vec<Series> {
-        (0..3)
-            .map(|i| series_t(s, ["x", "y", "z"][i], i, false, move |x| x.x_m[i]))
-            .collect()
-    };
     let panels = vec![
         Panel {
             title: "(a) position, pHRI disabled".into(),
             x_label: "t [s]".into(),
             y_label: "position [m]".into(),
-            series: xyz(s_off),
+            series: position_series(s_off),
             ..Panel::default()
         },
         Panel {
             title: "(b) computed torque, pHRI disabled".into(),
             x_label: "t [s]".into(),
             y_label: "tau [N m]".into(),
-            series: (0..3)
-                .map(|j| {
-                    series_t(s_off, &format!("tau_{}", j + 1), j, false, move |x| {
-                        x.tau_nm[j]
-                    })
-                })
-                .collect(),
+            series: torque_series(s_off),
             ..Panel::default()
         },
         Panel {
@@ -433,7 +422,7 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
             title: "(d) position, pHRI enabled".into(),
             x_label: "t [s]".into(),
             y_label: "position [m]".into(),
-            series: xyz(s_on),
+            series: position_series(s_on),
             ..Panel::default()
         },
     ];

@@ -5,7 +5,7 @@
 
 use super::fmt::mm;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{position_series, series_t, torque_series};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
 use nalgebra::Vector3;
 use steady_control::cycle::{Mode, fault_bits};
@@ -153,18 +153,14 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
             title: "(a) position".into(),
             x_label: "t [s]".into(),
             y_label: "position [m]".into(),
-            series: (0..3)
-                .map(|i| series_t(s, ["x", "y", "z"][i], i, false, move |x| x.x_m[i]))
-                .collect(),
+            series: position_series(s),
             ..Panel::default()
         },
         Panel {
             title: "(b) torque sent (after DAC quantisation)".into(),
             x_label: "t [s]".into(),
             y_label: "tau [N m]".into(),
-            series: (0..3)
-                .map(|j| series_t(s, &format!("tau_{}", j + 1), j, false, move |x| x.tau_nm[j]))
-                .collect(),
+            series: torque_series(s),
             ..Panel::default()
         },
         Panel {
