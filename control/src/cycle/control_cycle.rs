@@ -175,11 +175,6 @@ impl ControlCycle {
         self.last_output.as_ref()
     }
 
-    /// The seq of the newest sample (0: none yet).
-    pub fn last_seq(&self) -> u64 {
-        self.last_seq
-    }
-
     /// A calibration the plant published, `id` its fingerprint. Taken only while the arm
     /// is not driven (no plant yet, or a fault latched): a running loop never changes how
     /// it reads counts; and only the pinned one, if one is.
