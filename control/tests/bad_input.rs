@@ -87,7 +87,9 @@ proptest! {
         }
         let before = *ctrl.learned_force_n();
         let bound_n = ctrl.config().git.bound_n();
-        let within = ux.is_finite() && bound_n.is_none_or(|b| ux.abs() <= b);
+        // |u| as the learner computes it (a norm of a tiny value underflows to 0).
+        let magnitude = Vector3::new(ux, 0.0, 0.0).norm();
+        let within = ux.is_finite() && bound_n.is_none_or(|b| magnitude <= b);
         match ctrl.learner_mut().set_learned_force_n(Vector3::new(ux, 0.0, 0.0)) {
             Err(_) => {
                 prop_assert!(!within, "{ux} within bound {bound_n:?} refused");
