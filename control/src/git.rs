@@ -102,6 +102,8 @@ pub struct GitLearner {
     samples_into_iteration: u64,
     learned_force_n: Vector3<f64>,
     enabled: bool,
+    /// Held by the loop (a fault, a shutdown): no update, whatever `enabled` says.
+    held: bool,
 }
 
 impl GitLearner {
@@ -114,6 +116,7 @@ impl GitLearner {
             samples_into_iteration: 0,
             learned_force_n: Vector3::zeros(),
             enabled: true,
+            held: false,
         })
     }
 
@@ -160,6 +163,17 @@ impl GitLearner {
         self.enabled = enabled;
     }
 
+    /// The loop holds learning while the arm is not driven (a fault ramping out, a
+    /// shutdown): the error then is the arm falling, not a weight to learn. u is kept and
+    /// applied; the user's on/off is untouched.
+    pub fn set_held(&mut self, held: bool) {
+        self.held = held;
+    }
+
+    pub fn is_held(&self) -> bool {
+        self.held
+    }
+
     /// u := 0 and a fresh iteration.
     pub fn reset(&mut self) {
         self.learned_force_n = Vector3::zeros();
@@ -170,7 +184,7 @@ impl GitLearner {
     /// Returns true when this sample closed an iteration and u was updated.
     #[inline]
     pub fn observe(&mut self, stiffness_n_per_m: &Vector3<f64>, error_m: &Vector3<f64>) -> bool {
-        if !self.enabled {
+        if !self.enabled || self.held {
             return false;
         }
         self.samples_into_iteration += 1;

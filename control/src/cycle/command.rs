@@ -47,6 +47,44 @@ pub enum Refusal {
     },
     /// The value is out of its range or its limit.
     Invalid(InvalidValue),
+    /// A reset while what faulted the arm is still there: it would latch again at once.
+    ResetBlocked(ResetBlocked),
+    /// pHRI only from a settled hold: the learned force must carry the load as it is now.
+    PhriUnsettled(Unsettled),
+}
+
+/// What still holds at a reset that would fault the arm again at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ResetBlocked {
+    /// No sample for at least the stale timeout.
+    PlantSilent { silent_ns: i64 },
+    /// The last measured pose, axis 0, 1, 2 = x, y, z.
+    OutsideBox { axis: usize, x_m: f64 },
+    /// The arm moves faster than the speed limit (it is falling or being thrown).
+    Moving { speed_m_per_s: f64, limit_m_per_s: f64 },
+    /// The same plant, still on another period than the controller's.
+    PlantPeriod { plant_period_ns: f64, period_ns: i64 },
+    /// The plant runs lockstep (true) or free (false), the loop the other way.
+    PlantClock { plant_lockstep: bool },
+    /// The last sample was in a calibration the loop has not adopted.
+    Calibration { plant_id: u64, adopted_id: u64 },
+    /// The last measurement or pose was NaN or infinite.
+    NonFinite,
+}
+
+/// Why the hold is not settled enough to let go of it for pHRI.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Unsettled {
+    /// Not holding (starting, tracking): `mode` is the loop's.
+    NotHolding { mode: super::mode::Mode },
+    /// The spring still carries `force_n` of the load (or the tool moved at `speed`) within
+    /// the last `settle_s`; at most `max_force_n` is let go.
+    Spring {
+        force_n: f64,
+        speed_m_per_s: f64,
+        max_force_n: f64,
+        settle_s: f64,
+    },
 }
 
 impl Refusal {
@@ -58,6 +96,8 @@ impl Refusal {
             Self::ShuttingDown => 12,
             Self::PhriAlreadyOff => 13,
             Self::PhriOn { .. } => 14,
+            Self::ResetBlocked(_) => 15,
+            Self::PhriUnsettled(_) => 16,
             Self::Invalid(_) => 20,
         }
     }
@@ -80,6 +120,85 @@ impl core::fmt::Display for Refusal {
                 write!(f, "pHRI is on: switch it off before {command}")
             }
             Self::Invalid(e) => e.fmt(f),
+            Self::ResetBlocked(b) => b.fmt(f),
+            Self::PhriUnsettled(u) => u.fmt(f),
+        }
+    }
+}
+
+impl core::fmt::Display for ResetBlocked {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        const AXES: [char; 3] = ['x', 'y', 'z'];
+        match *self {
+            Self::PlantSilent { silent_ns } => write!(
+                f,
+                "the plant has sent no sample for {:.0} ms: start it, then reset",
+                silent_ns as f64 / 1e6
+            ),
+            Self::OutsideBox { axis, x_m } => write!(
+                f,
+                "the arm is at {} = {:.0} mm, outside the workspace box: move it inside, then reset",
+                AXES[axis.min(2)],
+                x_m * 1e3
+            ),
+            Self::Moving {
+                speed_m_per_s,
+                limit_m_per_s,
+            } => write!(
+                f,
+                "the arm moves at {speed_m_per_s:.2} m/s, above the {limit_m_per_s} m/s limit: hold it still, then reset"
+            ),
+            Self::PlantPeriod {
+                plant_period_ns,
+                period_ns,
+            } => write!(
+                f,
+                "the plant still samples every {:.0} us, the controller every {} us: start a plant on its period, then reset",
+                plant_period_ns / 1e3,
+                period_ns / 1000
+            ),
+            Self::PlantClock { plant_lockstep } => write!(
+                f,
+                "{}: start both with the same --clock, then reset",
+                if plant_lockstep {
+                    "the plant runs lockstep and steadyd free"
+                } else {
+                    "the plant runs free and steadyd lockstep"
+                }
+            ),
+            Self::Calibration {
+                plant_id,
+                adopted_id,
+            } => write!(
+                f,
+                "the samples are in calibration {plant_id:#x}, the loop's is {adopted_id:#x}: reset once the plant's is adopted"
+            ),
+            Self::NonFinite => write!(
+                f,
+                "the last measurement was not finite: check the encoders, then reset"
+            ),
+        }
+    }
+}
+
+impl core::fmt::Display for Unsettled {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Self::NotHolding { mode } => write!(
+                f,
+                "pHRI starts only from a settled hold, the loop is {}: hold, then switch pHRI on",
+                mode.name()
+            ),
+            Self::Spring {
+                force_n,
+                speed_m_per_s,
+                max_force_n,
+                settle_s,
+            } => write!(
+                f,
+                "the hold has not settled ({force_n:.3} N on the spring, {:.0} mm/s; {max_force_n} N for {settle_s} s): let Git learn the tool",
+                speed_m_per_s * 1e3
+            ),
         }
     }
 }

@@ -85,6 +85,9 @@ pub mod fault_bits {
     pub const PLANT_RESTARTED: u32 = 256;
     /// The plant's samples come on another period, or another clock, than the controller's.
     pub const PLANT_PERIOD: u32 = 512;
+    /// The loop itself did not run for longer than the stale timeout (steadyd stopped or
+    /// starved): the arm was not driven meanwhile.
+    pub const DAEMON_STALLED: u32 = 1024;
 
     pub fn describe(bits: u32) -> Vec<&'static str> {
         [
@@ -98,6 +101,7 @@ pub mod fault_bits {
             (LEARNED_FORCE, "learned force bound"),
             (PLANT_RESTARTED, "plant restarted"),
             (PLANT_PERIOD, "plant period is not the controller's"),
+            (DAEMON_STALLED, "daemon stalled"),
         ]
         .into_iter()
         .filter(|(bit, _)| bits & bit != 0)
@@ -129,6 +133,11 @@ pub enum Fault {
         plant_id: u64,
         adopted_id: u64,
     },
+    /// This cycle started `gap_ns` after the previous one, more than `limit_ns`.
+    DaemonStalled {
+        gap_ns: i64,
+        limit_ns: i64,
+    },
 }
 
 impl Fault {
@@ -147,6 +156,7 @@ impl Fault {
             Self::PlantRestarted => PLANT_RESTARTED,
             Self::PlantPeriod { .. } | Self::PlantClock { .. } => PLANT_PERIOD,
             Self::Calibration { .. } => CALIBRATION,
+            Self::DaemonStalled { .. } => DAEMON_STALLED,
         }
     }
 }
@@ -191,6 +201,12 @@ impl core::fmt::Display for Fault {
             } => write!(
                 f,
                 "the plant's samples are in calibration {plant_id:#018x}, the loop adopted {adopted_id:#018x}"
+            ),
+            Self::DaemonStalled { gap_ns, limit_ns } => write!(
+                f,
+                "daemon stalled for {:.1} ms between two cycles (limit {:.0} ms): the arm was not driven",
+                gap_ns as f64 / 1e6,
+                limit_ns as f64 / 1e6
             ),
         }
     }

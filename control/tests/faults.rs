@@ -1,0 +1,537 @@
+//! Faults that tell the truth (issue 16, hazards 3, 6, 7 and 11), on the closed loop: the
+//! true PHANTOM (the model with a payload, RK4) driven through the daemon's control cycle
+//! as a free-running plant, with its process dying, a new one starting, a stalled daemon,
+//! payload changes while unpowered and a hand that lets go.
+
+use nalgebra::Vector3;
+use steady_control::cycle::*;
+use steady_control::safety::SafetyLimits;
+use steady_control::{ControllerConfig, SetPoint, StandardReference};
+use steady_model::{Calibration, JointState, PhantomModel, PlantExtras, PlantSimulator};
+
+const PERIOD_NS: i64 = 1_000_000;
+const PERIOD_S: f64 = 0.001;
+/// steadyd's general timing profile.
+const TIMEOUT_NS: i64 = 40_000_000;
+const TOOL_KG: f64 = 0.125;
+const G: f64 = 9.81;
+
+fn set_point() -> Vector3<f64> {
+    Vector3::new(0.01, 0.04, 0.0)
+}
+
+fn config() -> CycleConfig {
+    CycleConfig {
+        controller: ControllerConfig::table_i_simulation(PERIOD_S).unwrap(),
+        model: PhantomModel::default(),
+        reference: StandardReference::SetPoint(SetPoint(set_point())),
+        calibration: Calibration::default(),
+        calibration_id: 7,
+        pinned_calibration_id: None,
+        stale_timeout_ns: TIMEOUT_NS,
+        ramp_cycles: 200,
+        safety: SafetyLimits::default(),
+        limits: CommandLimits::default(),
+        lockstep: false,
+    }
+}
+
+fn plant_at(q_rad: Vector3<f64>, payload_kg: f64) -> PlantSimulator {
+    PlantSimulator::new(
+        PhantomModel::default().with_payload(payload_kg).unwrap(),
+        PlantExtras::default(),
+        JointState::at_rest(q_rad),
+        4,
+    )
+    .unwrap()
+}
+
+/// steadyd's cycle and a simulated plant process, one period per step.
+struct Arm {
+    cycle: ControlCycle,
+    plant: PlantSimulator,
+    /// The plant process runs (publishes samples, applies commands).
+    alive: bool,
+    seq: u64,
+    now_ns: i64,
+    /// What the amplifiers hold: the last command applied.
+    tau_nm: Vector3<f64>,
+}
+
+impl Arm {
+    /// Starts at the set-point's pose, carrying `payload_kg`.
+    fn new(payload_kg: f64) -> Self {
+        let q = PhantomModel::default()
+            .inverse_kinematics(&set_point())
+            .unwrap();
+        Self {
+            cycle: ControlCycle::new(config()).unwrap(),
+            plant: plant_at(q, payload_kg),
+            alive: true,
+            seq: 0,
+            now_ns: 0,
+            tau_nm: Vector3::zeros(),
+        }
+    }
+
+    /// Git converged on the tool: 12 s (2 s of start-up, then 10 time constants).
+    fn converged(payload_kg: f64) -> Self {
+        let mut arm = Self::new(payload_kg);
+        let o = arm.run(12.0);
+        assert_eq!(o.mode, Mode::Holding);
+        let u_y = arm.u().y;
+        assert!((u_y / (payload_kg * G) - 1.0).abs() < 0.01, "u_y = {u_y}");
+        arm
+    }
+
+    fn sample(&mut self) -> Option<PlantSample> {
+        if !self.alive {
+            return None;
+        }
+        self.seq += 1;
+        let s = *self.plant.state();
+        Some(PlantSample {
+            seq: self.seq,
+            plant_time_ns: self.now_ns as u64,
+            reading: Reading::Angles {
+                q_rad: s.q_rad,
+                qd_rad_per_s: Some(s.qd_rad_per_s),
+            },
+            flags: PlantFlags {
+                simulated: true,
+                ..PlantFlags::default()
+            },
+            calibration_id: 7,
+            applied_command_seq: 0,
+            command_latency_ns: 0,
+        })
+    }
+
+    fn cycle_with(&mut self, command: Option<Command>, stop: bool) -> CycleOutput {
+        self.now_ns += PERIOD_NS;
+        let sample = self.sample();
+        let o = self.cycle.step(&CycleInput {
+            now_ns: self.now_ns,
+            sample,
+            command,
+            stop,
+        });
+        if let Some(a) = o.actuation {
+            self.tau_nm = a.tau_nm;
+        }
+        o
+    }
+
+    /// One period: the cycle, then the plant under its torque and `hand_n` at the tip.
+    fn step_with(&mut self, command: Option<Command>, hand_n: Vector3<f64>) -> CycleOutput {
+        let o = self.cycle_with(command, false);
+        let tau = if self.alive {
+            self.tau_nm
+        } else {
+            Vector3::zeros()
+        };
+        self.plant.step(PERIOD_S, &tau, &hand_n).unwrap();
+        o
+    }
+
+    fn step(&mut self) -> CycleOutput {
+        self.step_with(None, Vector3::zeros())
+    }
+
+    fn run(&mut self, seconds: f64) -> CycleOutput {
+        let mut last = None;
+        for _ in 0..(seconds / PERIOD_S).round() as usize {
+            last = Some(self.step());
+        }
+        last.unwrap()
+    }
+
+    fn command(&mut self, c: Command) -> Result<(), Refusal> {
+        self.step_with(Some(c), Vector3::zeros()).reply.unwrap()
+    }
+
+    /// The plant process dies: no samples, its amplifiers output nothing.
+    fn kill_plant(&mut self) {
+        self.alive = false;
+    }
+
+    /// A new plant process where the old arm is now, with `payload_kg` on it (what was
+    /// attached or removed while it was unpowered); its seq starts again.
+    fn new_plant(&mut self, payload_kg: f64) {
+        let q = self.plant.state().q_rad;
+        self.plant = plant_at(q, payload_kg);
+        self.alive = true;
+        self.seq = 0;
+        self.tau_nm = Vector3::zeros();
+    }
+
+    /// steadyd stopped (SIGSTOP) for `seconds`: the plant runs on, its watchdog zeroing
+    /// the output, and publishes a sample every period that nobody reads.
+    fn stall_daemon(&mut self, seconds: f64) {
+        for _ in 0..(seconds / PERIOD_S).round() as usize {
+            self.now_ns += PERIOD_NS;
+            self.seq += 1;
+            self.plant
+                .step(PERIOD_S, &Vector3::zeros(), &Vector3::zeros())
+                .unwrap();
+        }
+        self.tau_nm = Vector3::zeros();
+    }
+
+    fn u(&self) -> Vector3<f64> {
+        *self.cycle.controller().learned_force_n()
+    }
+
+    fn x(&self) -> Vector3<f64> {
+        self.plant.end_effector_m()
+    }
+
+    fn status(&self) -> CycleStatus {
+        *self.cycle.status()
+    }
+}
+
+fn mm(v: f64) -> String {
+    format!("{:.2} mm", v * 1e3)
+}
+
+// --- Hazard 3: learning runs while faulted -------------------------------------------
+
+#[test]
+fn learning_is_frozen_while_faulted_stale_or_shutting_down() {
+    let mut arm = Arm::converged(TOOL_KG);
+    let u = arm.u();
+    // Stale: the plant silent for 30 ms (under the timeout) learns nothing.
+    arm.kill_plant();
+    for _ in 0..30 {
+        assert_ne!(arm.step().mode, Mode::Fault);
+        assert_eq!(arm.u(), u, "u changed on a cycle without a sample");
+    }
+    // A new plant process at once (the old one died): PLANT_RESTARTED. The torque ramps
+    // out and the arm falls, so x_d - x grows every cycle; u must not follow it.
+    arm.new_plant(TOOL_KG);
+    let o = arm.step();
+    assert_eq!(o.mode, Mode::Fault);
+    let u_fault = arm.u();
+    let mut fell_m = 0.0_f64;
+    for k in 0..1000 {
+        let o = arm.step();
+        assert_eq!(o.mode, Mode::Fault);
+        assert_eq!(
+            arm.u(),
+            u_fault,
+            "u changed {k} cycles into the fault: {:?} -> {:?}",
+            u_fault,
+            arm.u()
+        );
+        fell_m = fell_m.max((arm.x() - set_point()).norm());
+    }
+    assert!(fell_m > 0.02, "the arm did not fall: {}", mm(fell_m));
+
+    // Shutting down: the ramp out learns nothing either.
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.plant.set_payload_kg(0.0).unwrap();
+    let u = arm.u();
+    for _ in 0..150 {
+        let o = arm.cycle_with(None, true);
+        assert_eq!(o.mode, Mode::ShuttingDown);
+        let tau = arm.tau_nm;
+        arm.plant.step(PERIOD_S, &tau, &Vector3::zeros()).unwrap();
+        assert_eq!(arm.u(), u, "u changed while shutting down");
+    }
+}
+
+// --- The learned force on reset --------------------------------------------------------
+
+/// The tool is removed while the arm is unpowered (the plant died, a new one started).
+/// With the old u (1.23 N up) kept after the reset, the spring has to hold it against the
+/// empty arm: 32 mm of pull upward. A reset starts u from zero, as a start-up does.
+#[test]
+fn a_reset_starts_the_learned_force_from_zero_so_a_removed_tool_does_not_pull_the_arm() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.kill_plant();
+    arm.run(0.1);
+    assert_eq!(arm.status().fault_bits, fault_bits::STALE_SAMPLES);
+    arm.new_plant(0.0);
+    arm.run(0.05);
+    let at_reset = arm.x();
+    assert_eq!(arm.command(Command::ResetFault), Ok(()));
+    assert_eq!(arm.u(), Vector3::zeros(), "a reset keeps the old u");
+    let mut peak_m = 0.0_f64;
+    for _ in 0..3000 {
+        let o = arm.step();
+        assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
+        peak_m = peak_m.max((arm.x() - at_reset).norm());
+    }
+    println!(
+        "tool removed during the fault: peak {} from the pose at the reset over 3 s, u = {:?}",
+        mm(peak_m),
+        arm.u()
+    );
+    assert!(peak_m < 1e-3, "the arm was pulled {} away", mm(peak_m));
+    assert!(arm.u().norm() < 0.02, "u = {:?} for no tool", arm.u());
+
+    // The same tool still on: it is learned again from zero.
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.kill_plant();
+    arm.run(0.1);
+    arm.new_plant(TOOL_KG);
+    arm.run(0.05);
+    let at_reset = arm.x();
+    assert_eq!(arm.command(Command::ResetFault), Ok(()));
+    let mut sag_m = 0.0_f64;
+    for _ in 0..8000 {
+        arm.step();
+        sag_m = sag_m.max((arm.x() - at_reset).norm());
+    }
+    let u_y = arm.u().y;
+    println!(
+        "same tool after the reset: peak sag {} while Git relearns, u_y = {u_y:.4} N after 8 s",
+        mm(sag_m)
+    );
+    assert!((u_y / (TOOL_KG * G) - 1.0).abs() < 0.02, "u_y = {u_y}");
+    assert!((arm.x() - at_reset).norm() < 0.5e-3);
+}
+
+// --- Hazard 6: a reset with the cause still there --------------------------------------
+
+#[test]
+fn a_reset_while_the_plant_is_silent_is_refused_with_its_reason_and_changes_nothing() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.kill_plant();
+    // The last sample was at the converged run's last cycle; 311 silent cycles, then the
+    // reset's own: 312 ms.
+    arm.run(0.311);
+    let before = arm.status();
+    assert_eq!(before.fault_bits, fault_bits::STALE_SAMPLES);
+    let refused = arm.command(Command::ResetFault).unwrap_err();
+    assert_eq!(refused.code(), 15);
+    assert_eq!(
+        refused.to_string(),
+        "the plant has sent no sample for 312 ms: start it, then reset"
+    );
+    let after = arm.status();
+    assert_eq!(after.mode, Mode::Fault);
+    assert_eq!(
+        (after.fault_bits, after.fault, after.fault_cycle),
+        (before.fault_bits, before.fault, before.fault_cycle)
+    );
+    // With a plant sending again, the reset is taken.
+    arm.new_plant(TOOL_KG);
+    arm.run(0.01);
+    assert_eq!(arm.command(Command::ResetFault), Ok(()));
+    assert_eq!(arm.status().mode, Mode::Starting);
+}
+
+#[test]
+fn a_reset_with_the_arm_outside_the_workspace_box_is_refused_until_it_is_moved_inside() {
+    let mut arm = Arm::converged(TOOL_KG);
+    // A new plant process: the fault ramps the torque out and the arm (no joint stops in
+    // the simulation) falls out of the box.
+    arm.new_plant(TOOL_KG);
+    let outside = |x: &Vector3<f64>| {
+        let l = SafetyLimits::default();
+        (0..3).any(|i| x[i] < l.workspace_min_m[i] || x[i] > l.workspace_max_m[i])
+    };
+    let mut k = 0;
+    while !outside(&arm.x()) {
+        arm.step();
+        k += 1;
+        assert!(k < 5000, "the arm stayed in the box: {:?}", arm.x());
+    }
+    // Let it fall on until it is slow again, as the real arm would rest on its stops.
+    arm.run(0.01);
+    let q = arm.plant.state().q_rad;
+    arm.plant = plant_at(q, TOOL_KG);
+    arm.run(0.01);
+    let x = arm.x();
+    let before = arm.status();
+    let refused = arm.command(Command::ResetFault).unwrap_err();
+    assert_eq!(refused.code(), 15);
+    let text = refused.to_string();
+    println!("{text}");
+    let axis = (0..3)
+        .find(|&i| {
+            let l = SafetyLimits::default();
+            x[i] < l.workspace_min_m[i] || x[i] > l.workspace_max_m[i]
+        })
+        .unwrap();
+    let expected = format!(
+        "the arm is at {} = {:.0} mm, outside the workspace box: move it inside, then reset",
+        ['x', 'y', 'z'][axis],
+        x[axis] * 1e3
+    );
+    assert_eq!(text, expected);
+    assert!(text.len() <= 120);
+    let after = arm.status();
+    assert_eq!(
+        (after.mode, after.fault_bits, after.fault_cycle),
+        (before.mode, before.fault_bits, before.fault_cycle)
+    );
+    // A person puts the arm back at the set-point (a new plant there): the reset is taken
+    // and the arm holds there.
+    let q = PhantomModel::default()
+        .inverse_kinematics(&set_point())
+        .unwrap();
+    arm.plant = plant_at(q, TOOL_KG);
+    arm.run(0.01);
+    assert_eq!(arm.command(Command::ResetFault), Ok(()));
+    let o = arm.run(3.0);
+    assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
+}
+
+#[test]
+fn a_reset_while_the_arm_is_falling_faster_than_the_speed_limit_is_refused() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.new_plant(TOOL_KG);
+    // Falling at zero torque until it is faster than 1 m/s (still inside the box or not).
+    let mut k = 0;
+    loop {
+        arm.step();
+        let v = arm.cycle.last_output().unwrap().xdot_m_per_s.norm();
+        let x = arm.x();
+        let l = SafetyLimits::default();
+        let inside = (0..3).all(|i| x[i] > l.workspace_min_m[i] && x[i] < l.workspace_max_m[i]);
+        if v > 1.0 {
+            let refused = arm.command(Command::ResetFault).unwrap_err();
+            assert_eq!(refused.code(), 15);
+            let text = refused.to_string();
+            assert!(
+                text.contains("outside the workspace box") && !inside
+                    || text.contains("above the 1 m/s limit"),
+                "{text}"
+            );
+            break;
+        }
+        k += 1;
+        assert!(k < 5000, "the arm never sped up");
+    }
+}
+
+// --- Hazard 7: a stalled daemon ----------------------------------------------------------
+
+#[test]
+fn a_daemon_stalled_for_2_s_latches_daemon_stalled_with_its_duration() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.stall_daemon(2.0);
+    let o = arm.step();
+    assert_eq!(o.mode, Mode::Fault);
+    let st = arm.status();
+    assert_eq!(st.fault_bits & fault_bits::DAEMON_STALLED, fault_bits::DAEMON_STALLED);
+    let Some(fault @ Fault::DaemonStalled { gap_ns, limit_ns }) = st.fault else {
+        panic!("the fault is {:?}", st.fault);
+    };
+    assert_eq!(gap_ns, 2_001_000_000);
+    assert_eq!(limit_ns, TIMEOUT_NS);
+    let text = fault.to_string();
+    assert_eq!(
+        text,
+        "daemon stalled for 2001.0 ms between two cycles (limit 40 ms): the arm was not driven"
+    );
+    assert!(text.len() <= 120);
+    // The torque ramps out from the last one sent, as for any fault.
+    assert!(o.actuation.unwrap().tau_nm.norm() <= arm.cycle.last_output().map_or(0.0, |_| 2.0));
+}
+
+#[test]
+fn a_late_cycle_within_the_stale_timeout_is_not_a_stall() {
+    let mut arm = Arm::converged(TOOL_KG);
+    // 30 ms without a cycle (a loaded host), the plant's watchdog at zero meanwhile.
+    arm.stall_daemon(0.030);
+    let o = arm.run(2.0);
+    assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
+    assert!((arm.x() - set_point()).norm() < 0.5e-3);
+}
+
+// --- Hazard 11: pHRI with a learned force that is not the tool's -------------------------
+
+/// pHRI on with the hand off the tool for `seconds`: how far it drifts.
+fn drift_with_phri_on(arm: &mut Arm, seconds: f64) -> f64 {
+    let from = arm.x();
+    let mut peak = 0.0_f64;
+    for _ in 0..(seconds / PERIOD_S).round() as usize {
+        let o = arm.step();
+        assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
+        peak = peak.max((arm.x() - from).norm());
+    }
+    peak
+}
+
+/// The soak's hazard: the tool is removed, u still holds its 1.23 N, pHRI goes on. With
+/// x_d := x the spring lets go and u lifts the empty arm at u / Dm = 0.1 m/s until the box
+/// faults. pHRI now starts only from a settled hold, so it is refused until Git has
+/// relearned the load; after that the tool stays where the hand left it.
+#[test]
+fn phri_is_refused_until_the_hold_has_settled_and_then_the_tool_does_not_float_away() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.plant.set_payload_kg(0.0).unwrap();
+    arm.run(0.5);
+    let refused = arm.command(Command::PhriOn).unwrap_err();
+    assert_eq!(refused.code(), 16);
+    let text = refused.to_string();
+    println!("0.5 s after the tool was removed: {text}");
+    assert!(text.starts_with("the hold has not settled"), "{text}");
+    assert!(text.len() <= 120);
+    assert!(!arm.cycle.controller().phri_enabled());
+    assert_eq!(arm.status().mode, Mode::Holding);
+
+    // Git relearns the empty arm; then pHRI is taken and, hands off, the tool stays.
+    let mut waited_s = 0.5;
+    loop {
+        arm.run(0.1);
+        waited_s += 0.1;
+        if arm.command(Command::PhriOn).is_ok() {
+            break;
+        }
+        assert!(waited_s < 10.0, "pHRI still refused after {waited_s} s");
+    }
+    assert_eq!(arm.step().mode, Mode::Interaction);
+    let drift = drift_with_phri_on(&mut arm, 5.0);
+    println!(
+        "pHRI taken {waited_s:.1} s after the tool was removed; u = {:?}; hands off for 5 s: drift {}",
+        arm.u(),
+        mm(drift)
+    );
+    assert!(drift < 2e-3, "the tool floated {} in 5 s", mm(drift));
+}
+
+#[test]
+fn phri_is_refused_while_starting_or_tracking() {
+    let mut arm = Arm::new(TOOL_KG);
+    arm.run(0.5);
+    let e = arm.command(Command::PhriOn).unwrap_err();
+    assert_eq!(e.code(), 16);
+    assert_eq!(
+        e.to_string(),
+        "pHRI starts only from a settled hold, the loop is starting: hold, then switch pHRI on"
+    );
+}
+
+/// What the gate prevents, measured: the same removed tool with pHRI switched on at once,
+/// on a copy of the controller (its own switch has no gate; the cycle's has).
+#[test]
+fn without_the_gate_a_removed_tool_floats_away() {
+    let mut arm = Arm::converged(TOOL_KG);
+    arm.plant.set_payload_kg(0.0).unwrap();
+    arm.run(0.5);
+    let mut controller = arm.cycle.controller().clone();
+    controller.set_phri_enabled(true);
+    let from = arm.x();
+    let mut peak = 0.0_f64;
+    for _ in 0..1000 {
+        let s = *arm.plant.state();
+        let out = controller.step(&steady_control::Measurement {
+            qd_rad_per_s: Some(s.qd_rad_per_s),
+            ..steady_control::Measurement::angles(s.q_rad)
+        });
+        arm.plant
+            .step(PERIOD_S, &out.tau_nm, &Vector3::zeros())
+            .unwrap();
+        peak = peak.max((arm.x() - from).norm());
+    }
+    println!(
+        "ungated: pHRI on 0.5 s after removing the tool, drift in 1 s: {}",
+        mm(peak)
+    );
+    assert!(peak > 0.05, "{}", mm(peak));
+}
