@@ -61,13 +61,6 @@ impl StaleHold {
         self.last_sample_ns.map_or(0, |t| now_ns - t)
     }
 
-    /// Starts the silence clock afresh at `now_ns` (a reset, a new plant).
-    pub fn restart(&mut self, now_ns: i64) {
-        if self.last_sample_ns.is_some() {
-            self.last_sample_ns = Some(now_ns);
-        }
-    }
-
     /// Replaces the torque held on the next missed sample (a ramp scaling it down).
     pub fn set_held_torque(&mut self, tau_nm: Vector3<f64>) {
         self.last_tau_nm = tau_nm;

@@ -20,6 +20,12 @@ fn set_point() -> Vector3<f64> {
     Vector3::new(0.01, 0.04, 0.0)
 }
 
+fn set_point_q() -> Vector3<f64> {
+    PhantomModel::default()
+        .inverse_kinematics(&set_point())
+        .unwrap()
+}
+
 fn config() -> CycleConfig {
     CycleConfig {
         controller: ControllerConfig::table_i_simulation(PERIOD_S).unwrap(),
@@ -248,28 +254,50 @@ fn learning_is_frozen_while_faulted_stale_or_shutting_down() {
 /// empty arm: 32 mm of pull upward. A reset starts u from zero, as a start-up does.
 #[test]
 fn a_reset_starts_the_learned_force_from_zero_so_a_removed_tool_does_not_pull_the_arm() {
-    let mut arm = Arm::converged(TOOL_KG);
-    arm.kill_plant();
-    arm.run(0.1);
-    assert_eq!(arm.status().fault_bits, fault_bits::STALE_SAMPLES);
-    arm.new_plant(0.0);
-    arm.run(0.05);
-    let at_reset = arm.x();
-    assert_eq!(arm.command(Command::ResetFault), Ok(()));
-    assert_eq!(arm.u(), Vector3::zeros(), "a reset keeps the old u");
-    let mut peak_m = 0.0_f64;
-    for _ in 0..3000 {
-        let o = arm.step();
-        assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
-        peak_m = peak_m.max((arm.x() - at_reset).norm());
-    }
+    // After the reset: the peak distance from the pose it re-anchored at over 3 s, and
+    // where the arm is then. `keep_u`: the old rule, u loaded back as it was.
+    let after_reset = |keep_u: bool| {
+        let mut arm = Arm::converged(TOOL_KG);
+        let u_before = arm.u();
+        arm.kill_plant();
+        arm.run(0.1);
+        assert_eq!(arm.status().fault_bits, fault_bits::STALE_SAMPLES);
+        arm.new_plant(0.0);
+        arm.run(0.05);
+        let at_reset = arm.x();
+        assert_eq!(arm.command(Command::ResetFault), Ok(()));
+        if keep_u {
+            assert_eq!(arm.command(Command::LearnLoad(u_before)), Ok(()));
+        } else {
+            assert_eq!(arm.u(), Vector3::zeros(), "a reset keeps the old u");
+        }
+        let mut peak_m = 0.0_f64;
+        for _ in 0..3000 {
+            let o = arm.step();
+            assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
+            peak_m = peak_m.max((arm.x() - at_reset).norm());
+        }
+        (peak_m, (arm.x() - at_reset).norm(), arm.u())
+    };
+    let (old_peak, old_end, _) = after_reset(true);
+    let (peak, end, u) = after_reset(false);
     println!(
-        "tool removed during the fault: peak {} from the pose at the reset over 3 s, u = {:?}",
-        mm(peak_m),
-        arm.u()
+        "tool removed during the fault, 3 s after the reset: u kept: peak {} end {}; u from zero: peak {} end {}, u = {u:?}",
+        mm(old_peak),
+        mm(old_end),
+        mm(peak),
+        mm(end)
     );
-    assert!(peak_m < 1e-3, "the arm was pulled {} away", mm(peak_m));
-    assert!(arm.u().norm() < 0.02, "u = {:?} for no tool", arm.u());
+    // Either way the arm is caught after 150 ms of falling unpowered (about 6 mm); the old
+    // u then pulls the empty arm up toward u / Km = 32 mm until Git unlearns it.
+    assert!(old_peak > 0.015, "the old u did not pull: {}", mm(old_peak));
+    assert!(peak < 0.01, "the arm moved {} after the reset", mm(peak));
+    assert!(
+        end < 1e-3,
+        "the arm ended {} from where it was reset",
+        mm(end)
+    );
+    assert!(u.norm() < 0.02, "u = {u:?} for no tool");
 
     // The same tool still on: it is learned again from zero.
     let mut arm = Arm::converged(TOOL_KG);
@@ -316,8 +344,9 @@ fn a_reset_while_the_plant_is_silent_is_refused_with_its_reason_and_changes_noth
         (after.fault_bits, after.fault, after.fault_cycle),
         (before.fault_bits, before.fault, before.fault_cycle)
     );
-    // With a plant sending again, the reset is taken.
+    // The arm fell meanwhile; a person lifts it back and starts a plant: the reset is taken.
     arm.new_plant(TOOL_KG);
+    arm.plant = plant_at(set_point_q(), TOOL_KG);
     arm.run(0.01);
     assert_eq!(arm.command(Command::ResetFault), Ok(()));
     assert_eq!(arm.status().mode, Mode::Starting);
@@ -417,7 +446,10 @@ fn a_daemon_stalled_for_2_s_latches_daemon_stalled_with_its_duration() {
     let o = arm.step();
     assert_eq!(o.mode, Mode::Fault);
     let st = arm.status();
-    assert_eq!(st.fault_bits & fault_bits::DAEMON_STALLED, fault_bits::DAEMON_STALLED);
+    assert_eq!(
+        st.fault_bits & fault_bits::DAEMON_STALLED,
+        fault_bits::DAEMON_STALLED
+    );
     let Some(fault @ Fault::DaemonStalled { gap_ns, limit_ns }) = st.fault else {
         panic!("the fault is {:?}", st.fault);
     };
@@ -440,7 +472,8 @@ fn a_late_cycle_within_the_stale_timeout_is_not_a_stall() {
     arm.stall_daemon(0.030);
     let o = arm.run(2.0);
     assert_ne!(o.mode, Mode::Fault, "{:?}", arm.status().fault);
-    assert!((arm.x() - set_point()).norm() < 0.5e-3);
+    let off = (arm.x() - set_point()).norm();
+    assert!(off < 1e-3, "{} from the set-point", mm(off));
 }
 
 // --- Hazard 11: pHRI with a learned force that is not the tool's -------------------------

@@ -35,8 +35,18 @@ pub struct Wake {
     pub latency_ns: i64,
     /// Since the previous cycle's wake-up (0 on the first).
     pub period_ns: i64,
-    /// Samples or deadlines passed over since the last cycle (the loop fell behind).
-    pub overrun: bool,
+    /// Cycles missed since the last one (the loop fell behind): samples or deadlines
+    /// passed over, or whole periods without a wake; a wake n periods late counts n - 1.
+    pub missed: u64,
+}
+
+/// The cycles missed between two wakes `gap_ns` apart: every whole period after the first
+/// without a cycle (1.6 periods is jitter, 2 is one missed, a 2 s stall at 1 kHz 1999).
+pub fn missed_cycles(gap_ns: i64, period_ns: i64) -> u64 {
+    if period_ns <= 0 || gap_ns <= 0 {
+        return 0;
+    }
+    (gap_ns / period_ns).saturating_sub(1) as u64
 }
 
 pub struct SampleSource {
@@ -85,13 +95,22 @@ impl SampleSource {
             Sync::Phase { offset_ns } => self.next_phase(offset_ns)?,
             Sync::Lockstep { pacing, wait_ns } => self.next_lockstep(pacing, wait_ns)?,
         };
+        // Unpaced lockstep runs at the plant's pace: a slow plant is not a missed cycle.
+        let paced = !matches!(self.sync, Sync::Lockstep { pacing: false, .. });
         if self.last_wake_ns > 0 {
             wake.period_ns = wake.wake_ns - self.last_wake_ns;
+            if paced {
+                wake.missed = wake
+                    .missed
+                    .max(missed_cycles(wake.period_ns, self.period_ns));
+            }
         }
         self.last_wake_ns = wake.wake_ns;
         if let Some(s) = &wake.sample {
-            // More than one seq since the last: the loop missed samples.
-            wake.overrun |= self.last_seq > 0 && s.seq.saturating_sub(self.last_seq) > 1;
+            // n seqs since the last: the loop missed n - 1 samples.
+            if self.last_seq > 0 && s.seq > self.last_seq {
+                wake.missed = wake.missed.max(s.seq - self.last_seq - 1);
+            }
             self.last_seq = s.seq;
         }
         Ok(wake)
@@ -150,7 +169,7 @@ impl SampleSource {
             wake_ns: tick.wake_ns,
             latency_ns: tick.latency_ns,
             period_ns: 0,
-            overrun: tick.overrun(),
+            missed: tick.skipped,
         })
     }
 
@@ -164,14 +183,14 @@ impl SampleSource {
                     wake_ns: tick.map_or_else(now_ns, |t| t.wake_ns),
                     latency_ns: tick.map_or(0, |t| t.latency_ns),
                     period_ns: 0,
-                    overrun: tick.is_some_and(|t| t.overrun()),
+                    missed: tick.map_or(0, |t| t.skipped),
                 });
             }
             if now_ns() >= give_up {
                 return Ok(Wake {
                     wake_ns: tick.map_or_else(now_ns, |t| t.wake_ns),
                     latency_ns: tick.map_or(0, |t| t.latency_ns),
-                    overrun: tick.is_some_and(|t| t.overrun()),
+                    missed: tick.map_or(0, |t| t.skipped),
                     ..Wake::default()
                 });
             }
@@ -192,5 +211,25 @@ impl SampleSource {
             newest = Some(s);
         }
         Ok(newest.filter(|s| s.seq != self.last_seq))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::missed_cycles;
+
+    const P: i64 = 1_000_000;
+
+    #[test]
+    fn a_wake_n_periods_late_counts_n_minus_one_missed_cycles() {
+        assert_eq!(missed_cycles(P, P), 0);
+        // Jitter: a late wake followed by an early one misses nothing.
+        assert_eq!(missed_cycles(P * 16 / 10, P), 0);
+        assert_eq!(missed_cycles(2 * P, P), 1);
+        assert_eq!(missed_cycles(5 * P + P / 2, P), 4);
+        // A 2 s SIGSTOP at 1 kHz: 1999 cycles never ran, not one overrun.
+        assert_eq!(missed_cycles(2_000 * P, P), 1_999);
+        assert_eq!(missed_cycles(0, P), 0);
+        assert_eq!(missed_cycles(-P, P), 0);
     }
 }

@@ -150,6 +150,8 @@ pub struct DaemonStatus {
     /// Times a new plant process appeared (its sequence began again).
     pub plant_restarts: u32,
     pub cycle: u64,
+    /// Cycles missed since start: a cycle n periods after the previous counts n - 1 (a 2 s
+    /// stall at 1 kHz is 1999, not one overrun).
     pub overruns: u64,
     pub stale_samples: u64,
     pub rejected_messages: u64,
@@ -202,6 +204,12 @@ pub mod result_code {
     pub const SHUTTING_DOWN: u32 = 12;
     pub const PHRI_ALREADY_OFF: u32 = 13;
     pub const PHRI_ON: u32 = 14;
+    /// A reset while the fault's cause is still there (the plant silent, the arm outside
+    /// the box, ...): it would latch again at once; `reason` says what to do first.
+    pub const RESET_REFUSED: u32 = 15;
+    /// pHRI on refused: not holding, or the hold has not settled (the learned force does
+    /// not carry the load yet).
+    pub const PHRI_UNSETTLED: u32 = 16;
     /// A value outside its range or its `[limits]`.
     pub const OUT_OF_RANGE: u32 = 20;
 }
@@ -362,6 +370,8 @@ pub struct LoopStats {
     pub result: u32,
     pub reason: Reason,
     pub cycles: u64,
+    /// Cycles missed (deadlines skipped, samples passed over), not events: a wake n
+    /// periods late counts n - 1.
     pub overruns: u64,
     /// The daemon: cycles without a new encoder sample; the plant: ticks without a new
     /// DAC command.

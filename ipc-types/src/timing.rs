@@ -92,8 +92,9 @@ pub struct CycleRecord {
     pub step_ns: i64,
     pub sensor_to_actuator_ns: i64,
     pub period_ns: i64,
-    /// This cycle woke after the next deadline had already passed.
-    pub overrun: bool,
+    /// Cycles this one came too late for (deadlines skipped, samples passed over, whole
+    /// periods without a cycle): a wake n periods after the last counts n - 1; 0 on time.
+    pub missed_cycles: u64,
     /// This cycle found no new input (the daemon: no new sample; the plant: no new command).
     pub stale: bool,
     /// Records the loop could not queue since it started (its queue was full).
@@ -149,7 +150,7 @@ impl LoopStatsCollector {
             }
         }
         self.cycles += 1;
-        self.overruns += r.overrun as u64;
+        self.overruns += r.missed_cycles;
         self.stale += r.stale as u64;
         self.dropped_total = r.dropped_total;
         self.system_allocations = r.system_allocations_total;

@@ -430,7 +430,7 @@ fn run_loop(
                     step_ns,
                     sensor_to_actuator_ns: answered.unwrap_or(0),
                     period_ns: tick.period_ns,
-                    overrun: tick.overrun(),
+                    missed_cycles: tick.skipped,
                     stale: answered.is_none(),
                     ..CycleRecord::default()
                 });

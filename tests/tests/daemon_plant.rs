@@ -361,14 +361,21 @@ fn a_plant_on_another_period_than_the_controller_is_a_fault() {
     );
     // About 100 samples are averaged first: the fault comes right after them.
     assert!(s.fault_cycle < 400, "faulted at cycle {}", s.fault_cycle);
-    // A reset does not make the same plant acceptable: it faults again, on a later cycle.
+    // A reset does not make the same plant acceptable: it is refused with the reason, and
+    // the fault stays as it was.
     let first_fault = s.fault_cycle;
     let r = rig.clients.request(&Request::ResetFault).unwrap();
-    assert_eq!(r.result, RESULT_OK, "{}", r.reason.text());
-    let s = rig.wait_until(Duration::from_secs(5), |s| {
-        s.mode == Mode::Fault as u32 && s.fault_cycle > first_fault
-    });
-    assert_eq!(s.fault_bits, fault_bits::PLANT_PERIOD);
+    assert_eq!(r.result, result_code::RESET_REFUSED, "{}", r.reason.text());
+    assert!(
+        r.reason
+            .text()
+            .starts_with("the plant still samples every 1000 us, the controller every 500 us"),
+        "{}",
+        r.reason.text()
+    );
+    assert_eq!(Mode::from_u32(r.mode), Some(Mode::Fault));
+    assert_eq!(r.fault_cycle, first_fault);
+    assert_eq!(r.fault_bits, fault_bits::PLANT_PERIOD);
 }
 
 /// The simulated plant publishes its calibration (the default) on `{prefix}/plant/info`;

@@ -239,11 +239,15 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
         s.fault_reason.text(),
         "the plant runs lockstep and steadyd free: start both with the same --clock"
     );
-    // The cause stays: a reset faults again at once.
+    // The cause stays: a reset is refused with it, the fault left as it was.
     let r = rig.clients.request(&Request::ResetFault).unwrap();
-    assert_eq!(r.result, RESULT_OK);
-    let again = rig.wait_until(Duration::from_secs(2), |s| s.mode == Mode::Fault as u32);
-    assert!(again.fault_bits & fault_bits::PLANT_PERIOD != 0);
+    assert_eq!(r.result, steady_ipc::result_code::RESET_REFUSED);
+    assert_eq!(
+        r.reason.text(),
+        "the plant runs lockstep and steadyd free: start both with the same --clock, then reset"
+    );
+    assert_eq!(Mode::from_u32(r.mode), Some(Mode::Fault));
+    assert!(r.fault_bits & fault_bits::PLANT_PERIOD != 0);
 }
 
 #[test]

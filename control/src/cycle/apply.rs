@@ -16,27 +16,20 @@ impl ControlCycle {
     /// known; ranges are checked against the limits after merging with running values.
     pub(super) fn apply(&mut self, command: Command, now_ns: i64) -> Result<(), Refusal> {
         let in_fault = self.status.mode == Mode::Fault;
+        // Checked before the controller is borrowed; used only by PhriOn.
+        let phri_gate = self.phri_gate();
         let c = &mut self.controller;
         match command {
             Command::Status => Ok(()),
-            Command::ResetFault => {
-                if !in_fault {
-                    return Err(Refusal::NoFault);
-                }
-                self.status.fault_bits = 0;
-                self.status.fault = None;
-                self.status.fault_cycle = 0;
-                self.reset_monitor = true;
-                self.status.mode = Mode::Starting;
-                c.re_anchor();
-                c.hold();
-                // A silent plant gets one more timeout; no other command gives it one.
-                self.hold.restart(now_ns);
-                Ok(())
-            }
+            Command::ResetFault => self.reset(in_fault, now_ns),
             _ if in_fault => Err(Refusal::FaultLatched),
             _ if self.stopping => Err(Refusal::ShuttingDown),
             Command::PhriOn => {
+                // Only from a settled hold: with x_d := x nothing but u holds the tool, so
+                // u must be the weight on the arm now (a removed tool would float away).
+                if !c.phri_enabled() {
+                    phri_gate.map_err(Refusal::PhriUnsettled)?;
+                }
                 c.set_phri_enabled(true);
                 Ok(())
             }
@@ -104,6 +97,32 @@ impl ControlCycle {
                 Ok(())
             }
         }
+    }
+}
+
+impl ControlCycle {
+    /// Clears the fault and starts again as at start-up, unless its cause is still there.
+    fn reset(&mut self, in_fault: bool, now_ns: i64) -> Result<(), Refusal> {
+        if !in_fault {
+            return Err(Refusal::NoFault);
+        }
+        // What faulted the arm would latch again at once: say so, change nothing.
+        if let Some(blocked) = self.reset_blocked(now_ns) {
+            return Err(Refusal::ResetBlocked(blocked));
+        }
+        self.status.fault_bits = 0;
+        self.status.fault = None;
+        self.status.fault_cycle = 0;
+        self.reset_monitor = true;
+        self.status.mode = Mode::Starting;
+        let c = &mut self.controller;
+        // Learning starts again as at start-up (u = 0, on): the tool may have been changed
+        // while the arm was unpowered, and an old u would pull the re-anchored arm away.
+        c.learner_mut().reset();
+        c.learner_mut().set_enabled(true);
+        c.re_anchor();
+        c.hold();
+        Ok(())
     }
 }
 

@@ -61,9 +61,15 @@ pub enum ResetBlocked {
     /// The last measured pose, axis 0, 1, 2 = x, y, z.
     OutsideBox { axis: usize, x_m: f64 },
     /// The arm moves faster than the speed limit (it is falling or being thrown).
-    Moving { speed_m_per_s: f64, limit_m_per_s: f64 },
+    Moving {
+        speed_m_per_s: f64,
+        limit_m_per_s: f64,
+    },
     /// The same plant, still on another period than the controller's.
-    PlantPeriod { plant_period_ns: f64, period_ns: i64 },
+    PlantPeriod {
+        plant_period_ns: f64,
+        period_ns: i64,
+    },
     /// The plant runs lockstep (true) or free (false), the loop the other way.
     PlantClock { plant_lockstep: bool },
     /// The last sample was in a calibration the loop has not adopted.

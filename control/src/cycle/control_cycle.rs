@@ -106,6 +106,12 @@ pub struct ControlCycle {
     pub(super) last_output: Option<ControlOutput>,
     pub(super) last_record: Record,
     pub(super) control_steps: u64,
+    /// The previous cycle's time (a later cycle more than the stale timeout on is a stall).
+    pub(super) last_cycle_ns: Option<i64>,
+    /// The last sample's calibration and clock, for a reset's check that they still fit.
+    pub(super) last_plant: Option<(u64, bool)>,
+    /// Control steps in a row the hold has been settled (pHRI may start after enough).
+    pub(super) settled_steps: u64,
 }
 
 impl ControlCycle {
@@ -155,6 +161,9 @@ impl ControlCycle {
             last_output: None,
             last_record: Record::default(),
             control_steps: 0,
+            last_cycle_ns: None,
+            last_plant: None,
+            settled_steps: 0,
         })
     }
 
@@ -197,7 +206,11 @@ impl ControlCycle {
             self.stopping = true;
             self.status.mode = Mode::ShuttingDown;
         }
+        self.check_stall(input.now_ns);
         let reply = input.command.map(|c| self.apply(c, input.now_ns));
+        if let Some(s) = &input.sample {
+            self.last_plant = Some((s.calibration_id, s.flags.lockstep));
+        }
         let mut out = match input.sample {
             Some(sample) if sample.calibration_id == self.calibration_id => {
                 self.sampled(&sample, input.now_ns)
@@ -223,6 +236,27 @@ impl ControlCycle {
             self.status.mode,
             Mode::Waiting | Mode::Fault | Mode::ShuttingDown
         )
+    }
+
+    /// A free-running loop whose cycle starts more than the stale timeout after the
+    /// previous one was itself stopped (SIGSTOP, a starved host): the plant's watchdog had
+    /// let the arm go meanwhile, so whatever the next sample shows (often the box, as the
+    /// arm fell) is a consequence; the stall is named. The same silence the profile allows
+    /// the plant is allowed the loop. A lockstep plant waits for the loop, so it has none.
+    fn check_stall(&mut self, now_ns: i64) {
+        let last = self.last_cycle_ns.replace(now_ns);
+        if self.lockstep {
+            return;
+        }
+        if let Some(last) = last {
+            let gap_ns = now_ns - last;
+            if gap_ns > self.hold.timeout_ns() {
+                self.latch(Fault::DaemonStalled {
+                    gap_ns,
+                    limit_ns: self.hold.timeout_ns(),
+                });
+            }
+        }
     }
 
     /// Latches the first fault while the arm is driven; later ones only add their bit.
@@ -361,6 +395,10 @@ impl ControlCycle {
                 sample_periods,
             },
         };
+        // Not driven (a fault ramping out, a shutdown): the error is the arm falling or
+        // being let go, not a weight; u stays what it was.
+        let held = !self.driving();
+        self.controller.learner_mut().set_held(held);
         let output = self.hold.step(&mut self.controller, &measurement, now_ns);
         self.control_steps += 1;
         if self.reset_monitor {
@@ -389,6 +427,11 @@ impl ControlCycle {
         if self.driving() {
             self.status.mode = self.running_mode(&output);
         }
+        self.settled_steps = if self.settled(&output) {
+            self.settled_steps + 1
+        } else {
+            0
+        };
         self.status.cycles += 1;
         let tau_sent_nm = self.calibration.torque_from_dac(&dac_codes);
         let record = Record {

@@ -5,13 +5,15 @@
 mod apply;
 mod command;
 mod control_cycle;
+mod gates;
 mod io;
 mod limits;
 mod mode;
 pub mod plant_period;
 
-pub use command::{Command, GainsChange, Refusal};
+pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled};
 pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
+pub use gates::{SETTLE_FORCE_N, SETTLE_S, SETTLE_SPEED_M_PER_S};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
 pub use limits::CommandLimits;
 pub use mode::{Fault, Mode, fault_bits, status_flags};

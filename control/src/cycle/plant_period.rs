@@ -41,6 +41,11 @@ impl PlantPeriodCheck {
         self.verdict = Verdict::Measuring;
     }
 
+    /// The verdict so far (a mismatch stays until a new plant).
+    pub fn verdict(&self) -> Verdict {
+        self.verdict
+    }
+
     /// One sample's seq and stamp; the verdict once `SAMPLES` samples have been seen.
     pub fn observe(&mut self, seq: u64, plant_time_ns: u64) -> Verdict {
         if self.verdict != Verdict::Measuring {

@@ -102,7 +102,7 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         // Pace and receive.
         let wake = allocs.ipc(|| source.wait_for_cycle())?;
         let received_ns = now_ns();
-        overruns += wake.overrun as u64;
+        overruns += wake.missed;
         let envelope = commands.pop().ok();
         while let Ok(c) = calibrations.pop() {
             offered = Some(c);

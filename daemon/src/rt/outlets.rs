@@ -82,7 +82,7 @@ impl Outlets {
             step_ns: seen.step_ns,
             sensor_to_actuator_ns: r.sensor_to_actuator_ns,
             period_ns: seen.wake.period_ns,
-            overrun: seen.wake.overrun,
+            missed_cycles: seen.wake.missed,
             stale: r.stale,
             dropped_total: self.dropped_timings,
             system_allocations_total: seen.allocations.0,

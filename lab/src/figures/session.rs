@@ -138,7 +138,7 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
         && end_error < 0.5e-3
         && (learned_end / mg - 1.0).abs() < 0.02;
     let verdict = format!(
-        "Git learns the {:.0} g tool within 2 %; with pHRI on the hand moves it {} mm; {:.0} ms after the plant process dies the stale fault latches (the general profile's {:.0} ms) and the torque ramps down over {:.0} ms (at the reset {:.0} % was left); a reset brings the tool back with the start-up interpolation, holding again at {:.2} s with {} mm of error at the end and the learned weight kept.",
+        "Git learns the {:.0} g tool within 2 %; with pHRI on the hand moves it {} mm; {:.0} ms after the plant process dies the stale fault latches (the general profile's {:.0} ms) and the torque ramps down over {:.0} ms (at the reset {:.0} % was left); a reset brings the tool back with the start-up interpolation and Git starting again from zero (the tool may have changed while unpowered), holding again at {:.2} s with {} mm of error at the end and the weight relearned.",
         PAYLOAD_KG * 1e3,
         mm(moved),
         fault_delay * 1e3,
