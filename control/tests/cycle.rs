@@ -257,8 +257,13 @@ fn a_learned_force_larger_than_the_learning_bound_is_refused() {
 
 #[test]
 fn moving_the_set_point_is_refused_while_phri_is_on() {
-    let mut r = Rig::new(true);
-    r.run(10);
+    // pHRI starts only from a settled hold: here the arm's own pose (the counts stay 0),
+    // after the 2 s start-up and 0.5 s of holding it.
+    let mut cfg = config(true);
+    let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
+    cfg.reference = StandardReference::SetPoint(SetPoint(x0));
+    let mut r = Rig::with(cfg);
+    r.run(2600);
     assert_eq!(r.command(Command::PhriOn), Some(Ok(())));
     assert_eq!(r.run(1).mode, Mode::Interaction);
     let e = r.command(Command::SetPoint {
