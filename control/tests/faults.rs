@@ -442,6 +442,7 @@ fn a_reset_while_the_arm_is_falling_faster_than_the_speed_limit_is_refused() {
 #[test]
 fn a_daemon_stalled_for_2_s_latches_daemon_stalled_with_its_duration() {
     let mut arm = Arm::converged(TOOL_KG);
+    let tau_before = arm.tau_nm;
     arm.stall_daemon(2.0);
     let o = arm.step();
     assert_eq!(o.mode, Mode::Fault);
@@ -461,8 +462,12 @@ fn a_daemon_stalled_for_2_s_latches_daemon_stalled_with_its_duration() {
         "daemon stalled for 2001.0 ms between two cycles (limit 40 ms): the arm was not driven"
     );
     assert!(text.len() <= 120);
-    // The torque ramps out from the last one sent, as for any fault.
-    assert!(o.actuation.unwrap().tau_nm.norm() <= arm.cycle.last_output().map_or(0.0, |_| 2.0));
+    // The torque ramps out from the last one sent before the stall, as for any fault.
+    let sent = o.actuation.unwrap().tau_nm;
+    assert!(
+        (sent - tau_before * (1.0 - 1.0 / 200.0)).norm() < 1e-12,
+        "{sent:?} after {tau_before:?}"
+    );
 }
 
 #[test]
