@@ -70,6 +70,27 @@ fn spectral_norm(m: &Matrix3<f64>) -> f64 {
     m.svd(false, false).singular_values.max()
 }
 
+/// ||dG/dq||_2 at `q` of the gravity u must learn: the payload's (`loaded` minus `bare`),
+/// or all of it with `arm_too`. A central difference; also used by the cycle's limits.
+pub(crate) fn gravity_gradient_norm(
+    loaded: &PhantomModel,
+    bare: &PhantomModel,
+    arm_too: bool,
+    q: &Vector3<f64>,
+) -> f64 {
+    let learned_gravity = |q: &Vector3<f64>| {
+        let g = loaded.gravity(q);
+        if arm_too { g } else { g - bare.gravity(q) }
+    };
+    let h = 1e-6;
+    let dg = Matrix3::from_fn(|r, c| {
+        let mut dq = Vector3::zeros();
+        dq[c] = h;
+        (learned_gravity(&(q + dq))[r] - learned_gravity(&(q - dq))[r]) / (2.0 * h)
+    });
+    spectral_norm(&dg)
+}
+
 /// Evaluates the condition for `model` (the estimated one) over `region`.
 pub fn certify(
     model: &PhantomModel,
@@ -95,10 +116,6 @@ pub fn certify(
     };
     let loaded = model.with_payload(payload_kg)?;
     let bare = model.with_payload(0.0)?;
-    let learned_gravity = |q: &Vector3<f64>| {
-        let g = loaded.gravity(q);
-        if arm_too { g } else { g - bare.gravity(q) }
-    };
 
     let n = region.samples_per_axis;
     let mut cert = Certificate {
@@ -121,13 +138,7 @@ pub fn certify(
                 };
                 let x = Vector3::new(f(i, 0), f(j, 1), f(k, 2));
                 let q = model.inverse_kinematics(&x)?;
-                let h = 1e-6;
-                let dg = Matrix3::from_fn(|r, c| {
-                    let mut dq = Vector3::zeros();
-                    dq[c] = h;
-                    (learned_gravity(&(q + dq))[r] - learned_gravity(&(q - dq))[r]) / (2.0 * h)
-                });
-                let alpha = spectral_norm(&dg);
+                let alpha = gravity_gradient_norm(&loaded, &bare, arm_too, &q);
                 if alpha > cert.alpha {
                     cert.alpha = alpha;
                     cert.alpha_at_m = x;

@@ -4,7 +4,7 @@
 use crate::error::ConfigError;
 use nalgebra::Vector3;
 use serde::Deserialize;
-use steady_control::cycle::CommandLimits;
+use steady_control::cycle::{Combination, CommandLimits};
 use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
 use steady_model::TorqueLimits;
@@ -82,6 +82,8 @@ impl TimingConfig {
             self.stale_timeout_ms.unwrap_or(profile.stale_timeout_ms()),
             period_ms,
         )?;
+        // Read only with sync = "phase", but a NaN in the file is an error either way.
+        steady_model::validate::finite("phase_offset_us", self.phase_offset_us)?;
         let phase_offset_ns = match self.sync.as_str() {
             "event" => None,
             "phase" => {
@@ -151,6 +153,17 @@ impl Default for SafetyConfig {
 
 impl SafetyConfig {
     pub fn limits(&self) -> Result<SafetyLimits, ConfigError> {
+        // Named as the file names them; SafetyLimits::validate names its own fields.
+        for (key, values) in [
+            ("continuous_torque_nm", &self.continuous_torque_nm),
+            ("peak_torque_nm", &self.peak_torque_nm),
+            ("workspace_min_m", &self.workspace_min_m),
+            ("workspace_max_m", &self.workspace_max_m),
+        ] {
+            for v in values {
+                steady_model::validate::finite(key, *v).map_err(ConfigError::value("safety"))?;
+            }
+        }
         let l = SafetyLimits {
             torque: TorqueLimits {
                 continuous_nm: self.continuous_torque_nm.into(),
@@ -165,6 +178,7 @@ impl SafetyConfig {
             torque_rate_max_nm_per_s: self.torque_rate_max_nm_per_s,
         };
         l.validate().map_err(ConfigError::value("safety"))?;
+        Combination::rated(&l).map_err(ConfigError::unsafe_at("[safety]"))?;
         Ok(l)
     }
 }
@@ -304,7 +318,16 @@ impl Config {
             return Err(ConfigError::CalibrationMoved);
         }
         self.plant.pinned_calibration_id()?;
-        self.safety.limits()?;
+        let safety = self.safety.limits()?;
+        // The same rules the cycle applies to every command (cycle::combination).
+        let model = steady_model::PhantomModel::default();
+        let rules = Combination::new(&model, &safety, &config, &self.limits)?;
+        rules
+            .point("set_point_m", &Vector3::from(self.set_point_m))
+            .map_err(ConfigError::unsafe_at("set_point_m"))?;
+        rules
+            .gains(&config.gains, &config.git)
+            .map_err(ConfigError::unsafe_at("[gains] with [learning]"))?;
         Ok(config)
     }
 }

@@ -36,6 +36,12 @@ pub enum ConfigError {
     TelemetryEvery,
     #[error("set_point_m: {0}")]
     SetPoint(ControlError),
+    /// Values that each pass but together would fault the arm (cycle::combination).
+    #[error("{key}: {source}")]
+    Unsafe {
+        key: &'static str,
+        source: steady_control::cycle::Unsafe,
+    },
     #[error(
         "[calibration] is no longer read: the calibration is the plant's own (steady-plant publishes it, steadyd adopts it); remove the table, or pin the arm's with [plant] calibration_id"
     )]
@@ -47,6 +53,10 @@ pub enum ConfigError {
 impl ConfigError {
     pub fn value(table: &'static str) -> impl Fn(InvalidValue) -> Self {
         move |source| Self::Value { table, source }
+    }
+
+    pub fn unsafe_at(key: &'static str) -> impl Fn(steady_control::cycle::Unsafe) -> Self {
+        move |source| Self::Unsafe { key, source }
     }
 }
 

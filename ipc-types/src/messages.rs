@@ -204,6 +204,10 @@ pub mod result_code {
     pub const PHRI_ON: u32 = 14;
     /// A value outside its range or its `[limits]`.
     pub const OUT_OF_RANGE: u32 = 20;
+    /// Values each in range that together would fault the arm or hold it badly: a
+    /// set-point outside the workspace box, a move too fast for the speed or force
+    /// limit, gains the held arm is not stable or damped with, learning that diverges.
+    pub const UNSAFE_COMBINATION: u32 = 21;
 }
 
 /// Client -> plant (simulation events).

@@ -29,6 +29,14 @@ pub enum RequestError {
     Push { value: f64, max: f64 },
     #[error("guide target {distance:.3} m from the tool is out of range: at most {max} m")]
     GuideDistance { distance: f64, max: f64 },
+    #[error("{name} = {value} s is out of range: a hand lasts at most {max} s")]
+    HandDuration {
+        name: &'static str,
+        value: f64,
+        max: f64,
+    },
+    #[error("guide_stiffness_n_per_m = {value} is out of range: at most {max} N/m")]
+    GuideStiffness { value: f64, max: f64 },
 }
 
 /// Why a backend stopped the plant loop (which then ends with the outputs at zero).
@@ -41,8 +49,9 @@ pub enum BackendError {
 }
 
 /// What a simulation request may ask: a payload, push or guide beyond these is refused
-/// with the value and the limit; a longer hand or a stiffer guide is cut to them. The
-/// simulation's own table, not the daemon's safety limits (which act on its commands).
+/// with the value and the limit (nothing is cut silently: a user who asked for 90 s must
+/// learn it is 60 at most). The simulation's own table, not the daemon's safety limits
+/// (which act on its commands); `steady-plant sim --payload` is held to the same.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimLimits {
     /// The heaviest payload ATTACH_PAYLOAD may attach, kg.
@@ -66,6 +75,32 @@ impl Default for SimLimits {
             max_hand_s: 60.0,
             max_guide_stiffness_n_per_m: 500.0,
         }
+    }
+}
+
+impl SimLimits {
+    /// A payload the simulated arm may carry, at the start or attached later.
+    pub fn payload_kg(&self, kg: f64) -> Result<f64, RequestError> {
+        let kg = non_negative("payload_kg", kg)?;
+        if kg > self.max_payload_kg {
+            return Err(RequestError::Payload {
+                value: kg,
+                max: self.max_payload_kg,
+            });
+        }
+        Ok(kg)
+    }
+
+    fn hand_s(&self, name: &'static str, s: f64) -> Result<f64, RequestError> {
+        let s = positive(name, s)?;
+        if s > self.max_hand_s {
+            return Err(RequestError::HandDuration {
+                name,
+                value: s,
+                max: self.max_hand_s,
+            });
+        }
+        Ok(s)
     }
 }
 
@@ -178,13 +213,7 @@ impl Backend for SimBackend {
         match r.kind {
             plant_request::STATUS => Ok(()),
             plant_request::ATTACH_PAYLOAD => {
-                let kg = non_negative("payload_kg", v[0])?;
-                if kg > limits.max_payload_kg {
-                    return Err(RequestError::Payload {
-                        value: kg,
-                        max: limits.max_payload_kg,
-                    });
-                }
+                let kg = limits.payload_kg(v[0])?;
                 Ok(self.plant.set_payload_kg(kg)?)
             }
             plant_request::DETACH_PAYLOAD => Ok(self.plant.set_payload_kg(0.0)?),
@@ -197,10 +226,10 @@ impl Backend for SimBackend {
                         max: limits.max_push_n,
                     });
                 }
-                let d = positive("push_duration_s", v[3])?;
+                let d = limits.hand_s("push_duration_s", v[3])?;
                 self.hand = Some(Hand::Push {
                     force_n: f,
-                    until_s: now + d.min(limits.max_hand_s),
+                    until_s: now + d,
                 });
                 Ok(())
             }
@@ -214,12 +243,18 @@ impl Backend for SimBackend {
                         max: limits.max_guide_distance_m,
                     });
                 }
-                let d = positive("guide_duration_s", v[3])?;
+                let d = limits.hand_s("guide_duration_s", v[3])?;
                 let k = positive("guide_stiffness_n_per_m", v[4])?;
+                if k > limits.max_guide_stiffness_n_per_m {
+                    return Err(RequestError::GuideStiffness {
+                        value: k,
+                        max: limits.max_guide_stiffness_n_per_m,
+                    });
+                }
                 self.hand = Some(Hand::Guide {
                     target_m: target,
-                    stiffness_n_per_m: k.min(limits.max_guide_stiffness_n_per_m),
-                    until_s: now + d.min(limits.max_hand_s),
+                    stiffness_n_per_m: k,
+                    until_s: now + d,
                 });
                 Ok(())
             }
@@ -303,7 +338,35 @@ mod tests {
         assert!(b.hand.is_none(), "nothing refused took effect");
         assert_eq!(b.payload_kg(), 0.0);
 
-        // At the limits: accepted; a longer hand and a stiffer guide are cut to them.
+        // A longer hand and a stiffer guide are refused, not cut.
+        assert_eq!(
+            refusal(
+                &mut b,
+                plant_request::PUSH,
+                [limits.max_push_n, 0.0, 0.0, 1e6, 0.0, 0.0]
+            ),
+            "push_duration_s = 1000000 s is out of range: a hand lasts at most 60 s"
+        );
+        let near = [tool.x, tool.y + 0.1, tool.z];
+        assert_eq!(
+            refusal(
+                &mut b,
+                plant_request::GUIDE,
+                [near[0], near[1], near[2], 61.0, 40.0, 0.0]
+            ),
+            "guide_duration_s = 61 s is out of range: a hand lasts at most 60 s"
+        );
+        assert_eq!(
+            refusal(
+                &mut b,
+                plant_request::GUIDE,
+                [near[0], near[1], near[2], 1.0, 1e6, 0.0]
+            ),
+            "guide_stiffness_n_per_m = 1000000 is out of range: at most 500 N/m"
+        );
+        assert!(b.hand.is_none(), "nothing refused took effect");
+
+        // At the limits: accepted as asked.
         b.event(&PlantRequest::new(
             plant_request::ATTACH_PAYLOAD,
             [limits.max_payload_kg, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -312,13 +375,20 @@ mod tests {
         assert_eq!(b.payload_kg(), limits.max_payload_kg);
         b.event(&PlantRequest::new(
             plant_request::PUSH,
-            [limits.max_push_n, 0.0, 0.0, 1e6, 0.0, 0.0],
+            [limits.max_push_n, 0.0, 0.0, limits.max_hand_s, 0.0, 0.0],
         ))
         .unwrap();
         assert!(matches!(b.hand, Some(Hand::Push { until_s, .. }) if until_s == limits.max_hand_s));
         b.event(&PlantRequest::new(
             plant_request::GUIDE,
-            [tool.x, tool.y + 0.1, tool.z, 1e6, 1e6, 0.0],
+            [
+                near[0],
+                near[1],
+                near[2],
+                limits.max_hand_s,
+                limits.max_guide_stiffness_n_per_m,
+                0.0,
+            ],
         ))
         .unwrap();
         assert!(matches!(

@@ -20,6 +20,9 @@ pub enum PlantError {
     /// The simulated arm's parameters, payload or start.
     #[error(transparent)]
     Model(#[from] steady_model::ModelError),
+    /// A start payload beyond what ATTACH_PAYLOAD may ask (SimLimits).
+    #[error("--payload: {0}")]
+    Payload(crate::backend::RequestError),
     #[error("--q0 is outside the joint range: {0}")]
     InitialPose(steady_model::JointLimitViolation),
     #[error("substeps = {0} is out of range: must be 1 to 64")]

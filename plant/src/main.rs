@@ -9,7 +9,7 @@ use steady_model::{
     PlantSimulator,
 };
 use steady_plant::backend::Backend;
-use steady_plant::backend::SimBackend;
+use steady_plant::backend::{SimBackend, SimLimits};
 use steady_plant::error::PlantError;
 use steady_plant::hw::backend::HwBackend;
 use steady_plant::hw::board::{Board, BoardWatchdog};
@@ -166,8 +166,12 @@ fn start_sim(a: SimArgs) -> Result<(), PlantError> {
         ClockArg::Free => Clock::Free,
     };
     let cfg = loop_config(clock, &a.run)?;
+    // The start payload is held to the limit a later ATTACH_PAYLOAD is.
+    let payload_kg = SimLimits::default()
+        .payload_kg(a.payload)
+        .map_err(PlantError::Payload)?;
     let model =
-        PhantomModel::new(PhantomParams::with_error(a.model_error)?)?.with_payload(a.payload)?;
+        PhantomModel::new(PhantomParams::with_error(a.model_error)?)?.with_payload(payload_kg)?;
     let q0 = a.q0.unwrap_or_else(Vector3::zeros);
     if let Some(v) = steady_model::JointLimits::default().violation(&q0) {
         return Err(PlantError::InitialPose(v));

@@ -59,6 +59,14 @@ impl ControlCycle {
                 }
                 let over_s = self.limits.transition_s(over_s)?;
                 let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
+                let running = c.config();
+                self.combination.transition(
+                    &from,
+                    &target_m,
+                    over_s,
+                    &running.gains,
+                    running.git.gamma(),
+                )?;
                 let reference = if over_s > 0.0 {
                     StandardReference::Transition(
                         Transition::new(from, target_m, over_s).map_err(invalid)?,
@@ -77,6 +85,9 @@ impl ControlCycle {
                     });
                 }
                 self.limits.track(square.radius_m(), square.period_s())?;
+                let running = c.config();
+                self.combination
+                    .square(&square, &running.gains, running.git.gamma())?;
                 c.set_reference(StandardReference::ConcaveSquare(square));
                 Ok(())
             }
@@ -98,6 +109,7 @@ impl ControlCycle {
             }
             Command::SetGains(change) => {
                 let (gains, git) = merged(c.config(), &change, &self.limits)?;
+                self.combination.gains(&gains, &git)?;
                 // The learning parameters can still be refused (T_it); the gains cannot.
                 c.set_git_config(git).map_err(invalid)?;
                 c.set_gains(gains);

@@ -1,6 +1,7 @@
 //! What a client may ask of the running loop, already decoded and range-checked against
 //! the limits, and why the loop may still refuse it (the mode decides the rest).
 
+use super::combination::Unsafe;
 use crate::reference::ConcaveSquare;
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
@@ -47,6 +48,9 @@ pub enum Refusal {
     },
     /// The value is out of its range or its limit.
     Invalid(InvalidValue),
+    /// Each value may be in range, but together they would fault the arm or hold it
+    /// badly (cycle::combination).
+    Unsafe(Unsafe),
 }
 
 impl Refusal {
@@ -59,7 +63,14 @@ impl Refusal {
             Self::PhriAlreadyOff => 13,
             Self::PhriOn { .. } => 14,
             Self::Invalid(_) => 20,
+            Self::Unsafe(_) => 21,
         }
+    }
+}
+
+impl From<Unsafe> for Refusal {
+    fn from(e: Unsafe) -> Self {
+        Self::Unsafe(e)
     }
 }
 
@@ -80,6 +91,7 @@ impl core::fmt::Display for Refusal {
                 write!(f, "pHRI is on: switch it off before {command}")
             }
             Self::Invalid(e) => e.fmt(f),
+            Self::Unsafe(e) => e.fmt(f),
         }
     }
 }

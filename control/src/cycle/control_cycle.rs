@@ -4,6 +4,7 @@
 //! period and clock checks and the safety monitor around the Git-impedance step. The
 //! daemon wraps it with IO; the lab runs it against the model, faster than real time.
 
+use super::combination::Combination;
 use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record};
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
@@ -89,6 +90,8 @@ pub struct ControlCycle {
     pub(super) calibration_id: u64,
     pub(super) pinned_calibration_id: Option<u64>,
     pub(super) limits: CommandLimits,
+    /// The rules on combinations of values, sampled from the model once.
+    pub(super) combination: Combination,
     pub(super) lockstep: bool,
     pub(super) period_s: f64,
     pub(super) ramp_step: f64,
@@ -128,6 +131,7 @@ impl ControlCycle {
             calibration_id: cfg.calibration_id,
             pinned_calibration_id: cfg.pinned_calibration_id,
             limits: cfg.limits,
+            combination: Combination::new(&cfg.model, &cfg.safety, &cfg.controller, &cfg.limits)?,
             lockstep: cfg.lockstep,
             period_s: cfg.controller.period_s,
             ramp_step: 1.0 / cfg.ramp_cycles as f64,

@@ -3,13 +3,17 @@
 //! the time is an input, nothing is read, nothing allocates.
 
 mod apply;
+mod closed_loop;
+pub mod combination;
 mod command;
 mod control_cycle;
 mod io;
 mod limits;
 mod mode;
 pub mod plant_period;
+mod unsafe_combination;
 
+pub use combination::{Combination, Unsafe};
 pub use command::{Command, GainsChange, Refusal};
 pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};

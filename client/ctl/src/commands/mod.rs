@@ -15,7 +15,7 @@ use crate::error::CtlError;
 use crate::status;
 use std::time::Duration;
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, RESULT_OK, Request, ServiceNames};
+use steady_ipc::{DaemonStatus, RESULT_OK, Request, ServiceNames, result_code};
 
 pub fn connect(cli: &Cli) -> Result<Clients, CtlError> {
     let names = ServiceNames::new(&cli.prefix)?;
@@ -31,7 +31,7 @@ pub fn ask(c: &Clients, request: &Request) -> Result<DaemonStatus, CtlError> {
 /// JSON with `--json`; a refusal is the error.
 pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), CtlError> {
     if s.result != RESULT_OK {
-        return Err(CtlError::Refused(s.reason.text()));
+        return Err(CtlError::Refused(refusal_line(&s)));
     }
     if cli.json {
         println!("{}", status::to_json(&s));
@@ -41,6 +41,16 @@ pub fn report(cli: &Cli, s: DaemonStatus, done: &str) -> Result<(), CtlError> {
         println!("{done}");
     }
     Ok(())
+}
+
+/// The refusal as one readable line: the reason, and for the kinds a user acts on
+/// differently, what kind it is.
+fn refusal_line(s: &DaemonStatus) -> String {
+    let reason = s.reason.text();
+    match s.result {
+        result_code::UNSAFE_COMBINATION => format!("unsafe combination, nothing changed: {reason}"),
+        _ => reason,
+    }
 }
 
 /// Connects, sends one request and reports the answer.
