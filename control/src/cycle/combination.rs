@@ -318,7 +318,9 @@ impl Combination {
         let t_it_s = n as f64 * self.period_s;
         let rate_n_per_s = git.eta() / t_it_s * self.safety.force_max_n;
         let limit_n_per_s = self.safety.torque_rate_max_nm_per_s / self.jacobian_norm_max_m;
-        if !(rate_n_per_s <= limit_n_per_s) {
+        // NaN-safe: a rate that is not a number is refused too.
+        let within = rate_n_per_s <= limit_n_per_s;
+        if !within {
             return Err(Unsafe::LearningRate {
                 eta: git.eta(),
                 t_it_s: git.t_it_s(),
@@ -348,10 +350,12 @@ impl Combination {
             spectral_radius,
         };
         let poles = axis.mechanical().ok_or(unstable(f64::INFINITY))?;
-        if !(poles.spectral_radius < 1.0) {
+        let stable = poles.spectral_radius < 1.0;
+        if !stable {
             return Err(unstable(poles.spectral_radius));
         }
-        if !(poles.min_damping_ratio >= MIN_DAMPING_RATIO) {
+        let damped = poles.min_damping_ratio >= MIN_DAMPING_RATIO;
+        if !damped {
             return Err(Unsafe::Underdamped {
                 stiffness_n_per_m: km,
                 damping_n_s_per_m: dm,
@@ -363,7 +367,8 @@ impl Combination {
         }
         if git.eta() > 0.0 {
             let r = axis.learning_radius().unwrap_or(f64::INFINITY);
-            if !(r < 1.0) {
+            let contracts = r < 1.0;
+            if !contracts {
                 return Err(Unsafe::LearningDiverges {
                     eta: git.eta(),
                     gamma,
