@@ -1,6 +1,7 @@
 //! What a client may ask of the running loop, already decoded and range-checked against
 //! the limits, and why the loop may still refuse it (the mode decides the rest).
 
+use super::combination::Unsafe;
 use crate::reference::ConcaveSquare;
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
@@ -51,6 +52,9 @@ pub enum Refusal {
     ResetBlocked(ResetBlocked),
     /// pHRI only from a settled hold: the learned force must carry the load as it is now.
     PhriUnsettled(Unsettled),
+    /// Each value may be in range, but together they would fault the arm or hold it
+    /// badly (cycle::combination).
+    Unsafe(Unsafe),
 }
 
 /// What still holds at a reset that would fault the arm again at once.
@@ -105,7 +109,14 @@ impl Refusal {
             Self::ResetBlocked(_) => 15,
             Self::PhriUnsettled(_) => 16,
             Self::Invalid(_) => 20,
+            Self::Unsafe(_) => 21,
         }
+    }
+}
+
+impl From<Unsafe> for Refusal {
+    fn from(e: Unsafe) -> Self {
+        Self::Unsafe(e)
     }
 }
 
@@ -128,6 +139,7 @@ impl core::fmt::Display for Refusal {
             Self::Invalid(e) => e.fmt(f),
             Self::ResetBlocked(b) => b.fmt(f),
             Self::PhriUnsettled(u) => u.fmt(f),
+            Self::Unsafe(e) => e.fmt(f),
         }
     }
 }

@@ -3,6 +3,8 @@
 //! the time is an input, nothing is read, nothing allocates.
 
 mod apply;
+mod closed_loop;
+pub mod combination;
 mod command;
 mod control_cycle;
 mod gates;
@@ -10,8 +12,10 @@ mod io;
 mod limits;
 mod mode;
 pub mod plant_period;
+mod unsafe_combination;
 
 pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled};
+pub use combination::{Combination, Unsafe};
 pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
 pub use gates::{SETTLE_FORCE_N, SETTLE_S, SETTLE_SPEED_M_PER_S};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
