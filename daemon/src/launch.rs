@@ -143,6 +143,24 @@ fn spawn<T: Send + 'static>(
         })
 }
 
+/// This run's session: random and nonzero, in every DacCommand, so that a plant applies
+/// one daemon's commands only (docs/ipc.md, "One writer per plant"). From getrandom; if
+/// the kernel refuses, the clock and the pid mixed (splitmix64), still unique per start.
+pub fn session_id() -> u64 {
+    let mut bytes = [0u8; 8];
+    // SAFETY: a buffer of the length passed.
+    let n = unsafe { libc::getrandom(bytes.as_mut_ptr().cast(), bytes.len(), 0) };
+    let drawn = u64::from_ne_bytes(bytes);
+    if n == bytes.len() as isize && drawn != 0 {
+        return drawn;
+    }
+    let seed = steady_rt::now_ns() as u64 ^ (u64::from(std::process::id()) << 32);
+    let mut z = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    (z ^ (z >> 31)).max(1)
+}
+
 /// The service thread first, its ports open, then the RT thread; both joined.
 fn run_threads(
     config: &Config,
@@ -193,6 +211,7 @@ fn run_threads(
         });
     }
     let (core, priority, telemetry_every) = (config.core, config.priority, config.telemetry_every);
+    let session_id = session_id();
     let rt_thread = spawn("rt", move || {
         if let Some(core) = core
             && !steady_rt::pin_to_core(core)
@@ -212,6 +231,7 @@ fn run_threads(
             sync,
             telemetry_every,
             sched_fifo,
+            session_id,
         };
         let queues = Queues {
             commands: cmd_rx,
@@ -259,4 +279,14 @@ fn report(summary: &RtSummary) {
             "NOT zero"
         }
     );
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn each_start_draws_its_own_nonzero_session() {
+        let ids: std::collections::BTreeSet<u64> = (0..64).map(|_| super::session_id()).collect();
+        assert_eq!(ids.len(), 64);
+        assert!(!ids.contains(&0));
+    }
 }

@@ -57,6 +57,7 @@ fn echo(prefix: &str, core: usize) -> Result<(), services::BoxError> {
                 daemon_time_ns: 0,
                 dac: [0; 3],
                 reserved: 0,
+                session_id: 1,
             })?;
             polls = 0;
             last_seen = Instant::now();

@@ -56,12 +56,16 @@ pub struct DacCommand {
     /// Signed DAC codes of joints 1..3.
     pub dac: [i32; 3],
     pub reserved: u32,
+    /// The sending daemon's session: a random nonzero number it draws at start. A plant
+    /// drives its outputs from one session only (docs/ipc.md, "One writer per plant").
+    pub session_id: u64,
 }
 
 pub mod dac_flags {
     /// Amplifiers enabled; without it the plant outputs zero.
     pub const ENABLE: u32 = 1;
-    /// The daemon's last command before it exits.
+    /// The daemon's last command before it exits: the plant zeroes its outputs and
+    /// applies nothing more from that session.
     pub const FINAL: u32 = 2;
 }
 
@@ -309,10 +313,18 @@ pub struct PlantStatus {
     pub samples: u64,
     pub commands: u64,
     pub watchdog_trips: u64,
+    /// Every message refused: another protocol version, and the two kinds below.
     pub rejected_messages: u64,
     pub payload_kg: f64,
     pub q_rad: [f64; 3],
     pub x_m: [f64; 3],
+    /// The daemon session whose commands the plant applies (0: none yet).
+    pub session_id: u64,
+    /// DacCommands refused for their session: another one than the bound one, session 0,
+    /// or the bound one after its FINAL.
+    pub session_refusals: u64,
+    /// DacCommands refused because they answer a sample this plant never sent.
+    pub unsent_seq_refusals: u64,
 }
 
 /// Client -> a loop, on `{prefix}/daemon/stats` or `{prefix}/plant/stats`.

@@ -23,11 +23,20 @@ pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
         .create::<Ipc>()?)
 }
 
+/// How many processes may publish on a service. The arm's two loops admit one writer
+/// each (docs/ipc.md, "One writer per plant"); the rest admit a second, for tools.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Writers {
+    One,
+    Two,
+}
+
 fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<Ipc>,
     name: &str,
     buffer: usize,
     history: usize,
+    writers: Writers,
 ) -> Result<PubSubFactory<Ipc, T, ()>, BoxError> {
     Ok(node
         .service_builder(&name.try_into()?)
@@ -35,17 +44,21 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
         .subscriber_max_buffer_size(buffer)
         .history_size(history)
         .enable_safe_overflow(true)
-        .max_publishers(2)
+        .max_publishers(match writers {
+            Writers::One => 1,
+            Writers::Two => 2,
+        })
         .max_subscribers(8)
         .open_or_create()?)
 }
 
-/// Encoder samples: history 1 so a daemon that starts late sees the plant at once.
+/// Encoder samples: history 1 so a daemon that starts late sees the plant at once. One
+/// publisher: the plant.
 pub fn encoder(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, EncoderSample, ()>, BoxError> {
-    pubsub(node, &names.encoder, 4, 1)
+    pubsub(node, &names.encoder, 4, 1, Writers::One)
 }
 
 /// The plant's PlantInfo: history 1 and one deep, newest wins. iceoryx2 delivers a
@@ -57,7 +70,7 @@ pub fn plant_info(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, PlantInfo, ()>, BoxError> {
-    pubsub(node, &names.plant_info, 1, 1)
+    pubsub(node, &names.plant_info, 1, 1, Writers::Two)
 }
 
 /// A subscriber to `{prefix}/plant/info` (the plant's published PlantInfo, or the next
@@ -82,11 +95,12 @@ pub fn latest_plant_info(
     Ok(latest)
 }
 
+/// DAC commands. One publisher: the daemon.
 pub fn dac(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, DacCommand, ()>, BoxError> {
-    pubsub(node, &names.dac, 4, 1)
+    pubsub(node, &names.dac, 4, 1, Writers::One)
 }
 
 /// Telemetry: a deep buffer so a recorder can take every cycle.
@@ -94,7 +108,7 @@ pub fn telemetry(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
-    pubsub(node, &names.telemetry, 4096, 0)
+    pubsub(node, &names.telemetry, 4096, 0, Writers::Two)
 }
 
 /// Every cycle's telemetry, stale cycles flagged: 4096 deep, seconds of slack at 1 kHz
@@ -103,7 +117,7 @@ pub fn cycles(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
-    pubsub(node, &names.cycles, CYCLES_BUFFER, 0)
+    pubsub(node, &names.cycles, CYCLES_BUFFER, 0, Writers::Two)
 }
 
 /// The deepest subscriber buffer `cycles` allows.
@@ -143,13 +157,39 @@ pub fn plant_command(
         .open_or_create()?)
 }
 
+/// Why a publisher could not be created, naming the service.
+#[derive(Debug, thiserror::Error)]
+pub enum PublisherError {
+    /// The service's publishers are all taken by live processes: on the DAC and encoder
+    /// services, the one writer (a daemon, a plant, or a foreign process).
+    #[error(
+        "{service} admits {max} publisher(s) and a live process holds it: refused (one publisher per service; is another daemon, plant or tool publishing under this prefix?)"
+    )]
+    Taken { service: String, max: usize },
+    #[error("cannot create a publisher on {service}: {reason}")]
+    Other { service: String, reason: String },
+}
+
 pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
     factory: &PubSubFactory<Ipc, T, ()>,
-) -> Result<Publisher<Ipc, T, ()>, BoxError> {
-    Ok(factory
+) -> Result<Publisher<Ipc, T, ()>, PublisherError> {
+    let service = || factory.name().as_str().to_string();
+    factory
         .publisher_builder()
         .backpressure_strategy(BackpressureStrategy::DiscardData)
-        .create()?)
+        .create()
+        .map_err(|e| match e {
+            iceoryx2::port::publisher::PublisherCreateError::ExceedsMaxSupportedPublishers => {
+                PublisherError::Taken {
+                    service: service(),
+                    max: factory.static_config().max_publishers(),
+                }
+            }
+            other => PublisherError::Other {
+                service: service(),
+                reason: other.to_string(),
+            },
+        })
 }
 
 pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
@@ -169,27 +209,57 @@ pub struct InstanceLock {
     pub dead_nodes_cleaned: u64,
 }
 
-pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, BoxError> {
-    let node = node(&format!("{role}-instance"))?;
+/// Why `claim_instance` refused.
+#[derive(Debug, thiserror::Error)]
+pub enum InstanceError {
+    #[error(
+        "another {role} is already running under prefix '{prefix}' ({reason}); stop it or use --prefix"
+    )]
+    Taken {
+        role: String,
+        prefix: String,
+        reason: String,
+    },
+    /// iceoryx2 refused the node or the service.
+    #[error("cannot claim the {role} instance under prefix '{prefix}': {reason}")]
+    Ipc {
+        role: String,
+        prefix: String,
+        reason: String,
+    },
+}
+
+pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, InstanceError> {
+    let ipc = |reason: String| InstanceError::Ipc {
+        role: role.into(),
+        prefix: names.prefix.clone(),
+        reason,
+    };
+    let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
     let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
+    let name = format!("{}/{role}/instance", names.prefix);
     let service = node
         .service_builder(
-            &format!("{}/{role}/instance", names.prefix)
+            &name
                 .as_str()
-                .try_into()?,
+                .try_into()
+                .map_err(|e| ipc(format!("{e:?}")))?,
         )
         .publish_subscribe::<u64>()
         .max_publishers(1)
         .max_subscribers(1)
         .history_size(0)
         .subscriber_max_buffer_size(1)
-        .open_or_create()?;
-    let publisher = service.publisher_builder().create().map_err(|e| {
-        format!(
-            "another {role} is already running under prefix '{}' ({e:?}); stop it or use --prefix",
-            names.prefix
-        )
-    })?;
+        .open_or_create()
+        .map_err(|e| ipc(e.to_string()))?;
+    let publisher = service
+        .publisher_builder()
+        .create()
+        .map_err(|e| InstanceError::Taken {
+            role: role.into(),
+            prefix: names.prefix.clone(),
+            reason: format!("{e:?}"),
+        })?;
     Ok(InstanceLock {
         _publisher: publisher,
         _node: node,

@@ -40,7 +40,8 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             answers_seq,
             daemon_time_ns,
             dac,
-            reserved
+            reserved,
+            session_id
         }),
         layout!(Telemetry {
             protocol_version,
@@ -115,7 +116,10 @@ fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
             rejected_messages,
             payload_kg,
             q_rad,
-            x_m
+            x_m,
+            session_id,
+            session_refusals,
+            unsent_seq_refusals
         }),
         layout!(PlantInfo {
             protocol_version,

@@ -35,6 +35,9 @@ pub enum PlantError {
     Board(#[from] BoardError),
     #[error(transparent)]
     HwStart(#[from] HwStartError),
+    /// Another plant runs under the prefix.
+    #[error(transparent)]
+    Instance(#[from] steady_ipc::services::InstanceError),
     #[error("cannot install the signal handlers: {0}")]
     Signals(std::io::Error),
     /// iceoryx2 refused a port, or a send or receive failed.

@@ -3,6 +3,7 @@
 
 pub mod backend;
 pub mod error;
+pub mod gate;
 pub mod hw;
 pub mod runner;
 pub mod stats_service;

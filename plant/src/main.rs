@@ -87,7 +87,8 @@ struct LoopArgs {
     /// Pin the plant loop to this core.
     #[arg(long)]
     core: Option<usize>,
-    /// Run the plant loop SCHED_FIFO at this priority (1-99), with memory locked.
+    /// Run the plant loop SCHED_FIFO at this priority (1-99), with memory locked (hw: 80
+    /// when not given).
     #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
     priority: Option<i32>,
     #[arg(long, default_value = steady_ipc::DEFAULT_PREFIX)]
@@ -151,6 +152,12 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, PlantError> {
     })
 }
 
+/// Before the plant opens anything (a board included): two plants under one prefix would
+/// both take the daemon's commands. Held until the process ends.
+fn claim_instance(cfg: &PlantConfig) -> Result<steady_ipc::services::InstanceLock, PlantError> {
+    Ok(steady_ipc::services::claim_instance(&cfg.names, "plant")?)
+}
+
 /// Runs until SIGINT or SIGTERM; the backend is dropped (outputs zeroed) on every way out.
 fn run_until_signal(backend: Box<dyn Backend>, cfg: &PlantConfig) -> Result<(), PlantError> {
     let stop = Arc::new(AtomicBool::new(false));
@@ -166,6 +173,7 @@ fn start_sim(a: SimArgs) -> Result<(), PlantError> {
         ClockArg::Free => Clock::Free,
     };
     let cfg = loop_config(clock, &a.run)?;
+    let _instance = claim_instance(&cfg)?;
     let model =
         PhantomModel::new(PhantomParams::with_error(a.model_error)?)?.with_payload(a.payload)?;
     let q0 = a.q0.unwrap_or_else(Vector3::zeros);
@@ -200,8 +208,16 @@ fn boxed<B: Board + 'static>(
     Box::new(backend)
 }
 
+/// The hardware plant's loop priority when `--priority` names none: steadyd's default.
+/// A board watchdog (50 ms) must be reloaded whatever else the machine runs, which a
+/// SCHED_OTHER process cannot be sure of under load; refused, it runs on SCHED_OTHER and
+/// says so in one line.
+const HW_PRIORITY: i32 = 80;
+
 fn start_hw(a: HwArgs) -> Result<(), PlantError> {
-    let cfg = loop_config(Clock::Free, &a.run)?;
+    let mut cfg = loop_config(Clock::Free, &a.run)?;
+    cfg.priority = Some(a.run.priority.unwrap_or(HW_PRIORITY));
+    let _instance = claim_instance(&cfg)?;
     let watchdog_ms = cfg.watchdog_ns as f64 / 1e6;
     let wiring = match &a.calibration {
         Some(path) => HwCalibration::load(path)?,

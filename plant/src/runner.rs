@@ -7,6 +7,7 @@
 
 use crate::backend::{Backend, RequestError};
 use crate::error::PlantError;
+use crate::gate::{Admitted, CommandGate};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_ipc::iceoryx2::port::update_connections::UpdateConnections;
@@ -144,6 +145,9 @@ struct Io<'a> {
     saturated: bool,
     published: PublishTimes,
     last_publish_ns: i64,
+    /// The newest sample published (0: none): a command answering a later one is refused.
+    last_sent_seq: u64,
+    gate: CommandGate,
 }
 
 impl<'a> Io<'a> {
@@ -177,6 +181,8 @@ impl<'a> Io<'a> {
             saturated: false,
             published: PublishTimes::default(),
             last_publish_ns: 0,
+            last_sent_seq: 0,
+            gate: CommandGate::default(),
         })
     }
 
@@ -259,26 +265,36 @@ impl<'a> Io<'a> {
         self.encoder_wake.wake()?;
         self.counts.samples += 1;
         self.published.insert(self.seq, t);
+        self.last_sent_seq = self.seq;
         self.last_publish_ns = now_ns();
         Ok(())
     }
 
-    /// Applies the newest valid command at once. Returns the sensor-to-actuator time if it
-    /// answers the current sample.
+    /// Applies the newest command the gate admits at once (one writer per plant: the
+    /// bound daemon session, answering a sample sent). Returns the sensor-to-actuator time
+    /// if it answers the current sample.
     fn take_command(&mut self) -> Result<Option<i64>, BoxError> {
-        let mut newest: Option<DacCommand> = None;
+        let mut newest: Option<(DacCommand, Admitted)> = None;
+        // Silent until a command is admitted: then its session is the one driving.
+        let mut silent = self.tripped;
         while let Some(sample) = self.dac.receive()? {
             let c = *sample.payload();
             if c.protocol_version != PROTOCOL_VERSION {
                 self.counts.rejected += 1;
                 continue;
             }
-            newest = Some(c);
+            match self.gate.admit(&c, self.last_sent_seq, silent) {
+                Ok(admitted) => {
+                    newest = Some((c, admitted));
+                    silent = false;
+                }
+                Err(_) => self.counts.rejected += 1,
+            }
         }
-        let Some(c) = newest else {
+        let Some((c, admitted)) = newest else {
             return Ok(None);
         };
-        let enabled = c.flags & dac_flags::ENABLE != 0;
+        let enabled = admitted == Admitted::Apply && c.flags & dac_flags::ENABLE != 0;
         self.backend
             .write_dac(if enabled { &c.dac } else { &[0; 3] });
         // After the write: on hardware the command has then reached the board.
@@ -326,6 +342,9 @@ impl<'a> Io<'a> {
                 payload_kg: self.backend.payload_kg(),
                 q_rad: [q.x, q.y, q.z],
                 x_m: [x.x, x.y, x.z],
+                session_id: self.gate.session_id(),
+                session_refusals: self.gate.counts.session_refusals,
+                unsent_seq_refusals: self.gate.counts.unsent_seq_refusals,
             })?;
         }
         Ok(())
@@ -437,10 +456,15 @@ fn run_loop(
             }
         }
     }
-    let c = &io.counts;
+    let (c, g) = (&io.counts, &io.gate.counts);
     eprintln!(
-        "steady-plant: stopped; {} samples, {} commands, {} watchdog trips, {} rejected messages",
-        c.samples, c.commands, c.watchdog_trips, c.rejected
+        "steady-plant: stopped; {} samples, {} commands, {} watchdog trips, {} rejected messages ({} for their session, {} answering a sample never sent)",
+        c.samples,
+        c.commands,
+        c.watchdog_trips,
+        c.rejected,
+        g.session_refusals,
+        g.unsent_seq_refusals
     );
     Ok(())
 }
@@ -517,12 +541,14 @@ mod tests {
         _node: iceoryx2::prelude::Node<services::Ipc>,
         samples: iceoryx2::port::subscriber::Subscriber<services::Ipc, EncoderSample, ()>,
         dac: iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
+        session_id: u64,
     }
 
     impl Daemon {
         fn new(cfg: &PlantConfig) -> Self {
             let node = services::node("runner-test-daemon").unwrap();
             Self {
+                session_id: 0x5e55_1011,
                 samples: services::subscriber(&services::encoder(&node, &cfg.names).unwrap(), 4)
                     .unwrap(),
                 dac: services::publisher(&services::dac(&node, &cfg.names).unwrap()).unwrap(),
@@ -539,6 +565,7 @@ mod tests {
                     daemon_time_ns: 0,
                     dac,
                     reserved: 0,
+                    session_id: self.session_id,
                 })
                 .unwrap();
         }
@@ -605,6 +632,7 @@ mod tests {
         };
         let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
         let daemon = Daemon::new(&cfg);
+        io.publish(now_ns()).unwrap();
         let on = dac_flags::ENABLE;
         let sat = encoder_status::DAC_SATURATED;
         assert_eq!(apply(&mut io, &daemon, on, [2046, -2046, 0]) & sat, 0);
@@ -640,6 +668,7 @@ mod tests {
         let mut fake = Fake::new(false);
         let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
         let daemon = Daemon::new(&cfg);
+        io.publish(now_ns()).unwrap();
         let tripped = encoder_status::WATCHDOG_TRIPPED;
         assert_eq!(
             apply(&mut io, &daemon, dac_flags::ENABLE, [9, 9, 9]) & tripped,
@@ -660,6 +689,69 @@ mod tests {
         assert_eq!(apply(&mut io, &daemon, 0, [0; 3]) & tripped, 0);
         drop(io);
         assert_eq!(fake.written, [[9, 9, 9], [0, 0, 0], [0, 0, 0]]);
+    }
+
+    /// One writer per plant, through the loop's own receive path: only the bound
+    /// session's commands answering samples sent reach the outputs; FINAL sticks.
+    #[test]
+    fn only_the_bound_sessions_commands_reach_the_outputs_and_final_sticks() {
+        let cfg = config("sessions", Clock::Free);
+        let node = services::node("runner-test").unwrap();
+        let mut fake = Fake::new(true);
+        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut daemon = Daemon::new(&cfg);
+        let daemon_session = daemon.session_id;
+        let on = dac_flags::ENABLE;
+        io.publish(now_ns()).unwrap();
+        apply(&mut io, &daemon, on, [100, 0, 0]);
+        // Another session on the same port, answering the newest sample: refused.
+        daemon.session_id = 0xf0e1_9000;
+        apply(&mut io, &daemon, on, [32767; 3]);
+        daemon.session_id = 0;
+        apply(&mut io, &daemon, on, [32767; 3]);
+        // The bound session answering a sample not sent yet, or none: refused.
+        daemon.session_id = daemon_session;
+        daemon.command(on, [32767; 3], io.seq + 1);
+        daemon.command(on, [32767; 3], 0);
+        assert_eq!(io.take_command().unwrap(), None);
+        // Another protocol: refused.
+        daemon
+            .dac
+            .send_copy(DacCommand {
+                protocol_version: PROTOCOL_VERSION - 1,
+                flags: on,
+                answers_seq: io.seq,
+                daemon_time_ns: 0,
+                dac: [32767; 3],
+                reserved: 0,
+                session_id: daemon_session,
+            })
+            .unwrap();
+        io.take_command().unwrap();
+        apply(&mut io, &daemon, on, [200, 0, 0]);
+        // FINAL: zero, and nothing more from this session.
+        apply(&mut io, &daemon, dac_flags::FINAL, [0; 3]);
+        apply(&mut io, &daemon, on, [32767; 3]);
+        let server_side = (
+            io.gate.session_id(),
+            io.gate.counts,
+            io.counts.rejected,
+            io.counts.commands,
+        );
+        drop(io);
+        assert_eq!(fake.written, [[100, 0, 0], [200, 0, 0], [0, 0, 0]]);
+        assert_eq!(
+            server_side,
+            (
+                daemon_session,
+                crate::gate::GateCounts {
+                    session_refusals: 3,
+                    unsent_seq_refusals: 2
+                },
+                6,
+                3
+            )
+        );
     }
 
     #[test]

@@ -42,6 +42,35 @@ fn a_second_daemon_under_the_same_prefix_refuses_to_start() {
     assert_eq!(s.fault_bits, 0);
 }
 
+/// Issue 16, hazard 2 (the plant's side): a second plant under a running prefix would take
+/// the daemon's commands too. It exits 1 with one line before it opens anything, and the
+/// running pair never notices.
+#[test]
+fn a_second_plant_under_the_same_prefix_refuses_to_start() {
+    let _s = serial();
+    let rig = Rig::start(
+        "second-plant",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
+    let before = rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let second = plant(&rig.names.prefix, &[]);
+    let (code, err) = second.wait(Duration::from_secs(10));
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "another plant is already running under prefix '{}'",
+            rig.names.prefix
+        )),
+        "{err}"
+    );
+    let s = rig.wait_until(Duration::from_secs(5), |s| s.cycle > before.cycle + 500);
+    assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
+    assert_eq!(s.plant_restarts, before.plant_restarts);
+    assert_eq!(s.mode, Mode::Holding as u32);
+}
+
 #[test]
 fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
     let _s = serial();

@@ -1,48 +1,24 @@
-//! A foreign process speaking the wrong protocol version on every channel: rejected,
-//! counted, and nothing else happens.
+//! Foreign processes (same user) on a running rig: a request of another version is
+//! refused and counted; a foreign publisher on the DAC or encoder service is refused, so
+//! it can neither drive the arm nor fake its samples (issue 16, hazard 1).
 
 use std::time::Duration;
+use steady_ipc::services::CYCLES_BUFFER;
 use steady_ipc::*;
 use steady_tests::Rig;
 
+/// A request of another protocol version is refused with its reason and counted, and
+/// changes nothing. (Samples and commands of another version cannot come from a foreign
+/// process: the encoder and DAC services admit one publisher each, tested below; the
+/// plant's and the daemon's own tests send them through that one.)
 #[test]
-fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
+fn wrong_version_requests_are_rejected_and_counted() {
     let rig = Rig::start(
         "foreign",
         &["--clock", "lockstep"],
         &["--clock", "lockstep"],
     );
     let before = rig.wait_until(Duration::from_secs(10), |s| s.mode == Mode::Holding as u32);
-    let plant_before = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
-
-    let node = services::node("foreign").unwrap();
-    let encoder = services::publisher(&services::encoder(&node, &rig.names).unwrap()).unwrap();
-    let dac = services::publisher(&services::dac(&node, &rig.names).unwrap()).unwrap();
-    for k in 0..10u64 {
-        encoder
-            .send_copy(EncoderSample {
-                protocol_version: PROTOCOL_VERSION + 1,
-                status: 0,
-                seq: u64::MAX - k,
-                applied_command_seq: 0,
-                plant_time_ns: 0,
-                counts: [i64::MAX, i64::MIN, 0],
-                publish_time_ns: u64::MAX,
-                command_latency_ns: i64::MIN,
-                calibration_id: u64::MAX,
-            })
-            .unwrap();
-        dac.send_copy(DacCommand {
-            protocol_version: 0,
-            flags: dac_flags::ENABLE,
-            answers_seq: u64::MAX,
-            daemon_time_ns: 0,
-            dac: [i32::MAX, i32::MIN, 0],
-            reserved: 0,
-        })
-        .unwrap();
-        std::thread::sleep(Duration::from_millis(20));
-    }
     let mut request = Request::PhriOn.encode();
     request.protocol_version = 7;
     let stale_request = rig.clients.daemon_raw(request).unwrap();
@@ -53,9 +29,8 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
             .text()
             .contains(&format!("protocol_version 7 is not {PROTOCOL_VERSION}"))
     );
-
     let after = rig.wait_until(Duration::from_secs(5), |s| {
-        s.rejected_messages >= before.rejected_messages + 11
+        s.rejected_messages > before.rejected_messages
     });
     assert_eq!(after.fault_bits, 0, "{}", after.fault_reason.text());
     assert_eq!(
@@ -63,16 +38,151 @@ fn wrong_version_messages_are_rejected_and_counted_on_every_channel() {
         0,
         "the refused request changed state"
     );
-    let plant_after = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
-    assert!(
-        plant_after.rejected_messages >= plant_before.rejected_messages + 10,
-        "plant rejected {} -> {}",
-        plant_before.rejected_messages,
-        plant_after.rejected_messages
-    );
-    // The daemon still runs on the real plant's samples.
     let c0 = after.cycle;
     rig.wait_until(Duration::from_secs(5), |s| {
         s.cycle > c0 + 200 && s.fault_bits == 0
     });
+}
+
+/// The worst |x - x_d| and the fault bits over every cycle the daemon ran while `f` ran.
+fn watch_hold<T>(rig: &Rig, f: impl FnOnce() -> T) -> (T, f64, u32, u64) {
+    let node = services::node("foreign-watch").unwrap();
+    let cycles =
+        services::subscriber(&services::cycles(&node, &rig.names).unwrap(), CYCLES_BUFFER).unwrap();
+    let result = f();
+    // What the daemon ran after `f` too: 100 ms more.
+    std::thread::sleep(Duration::from_millis(100));
+    let (mut worst_m, mut faults, mut seen) = (0.0f64, 0u32, 0u64);
+    while let Some(t) = cycles.receive().unwrap() {
+        let t = *t.payload();
+        let e = (0..3)
+            .map(|i| (t.x_m[i] - t.x_d_m[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        worst_m = worst_m.max(e);
+        faults |= t.fault_bits;
+        seen += 1;
+    }
+    (result, worst_m, faults, seen)
+}
+
+/// Issue 16, hazard 1: a foreign process (same user) publishes full-scale DAC codes of the
+/// current protocol version for 0.5 s, answering the plant's newest sample as a daemon
+/// would. It must not drive the arm: its publisher is refused (one writer per service),
+/// or, if it got one, the plant rejects and counts every one of its commands.
+#[test]
+fn a_foreign_dac_publisher_cannot_drive_the_arm() {
+    let rig = Rig::start("foreign-dac", &["--clock", "free"], &["--clock", "free"]);
+    rig.wait_until(Duration::from_secs(20), |s| {
+        s.mode == Mode::Holding as u32 && s.cycle > 3000
+    });
+    let plant_before = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
+    let node = services::node("foreign-dac").unwrap();
+    let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
+    let (outcome, worst_m, faults, seen) = watch_hold(&rig, || {
+        let publisher = match services::publisher(&services::dac(&node, &rig.names).unwrap()) {
+            Ok(p) => p,
+            Err(e) => return Err(e.to_string()),
+        };
+        let (mut sent, mut newest_seq) = (0u64, 0u64);
+        let since = std::time::Instant::now();
+        while since.elapsed() < Duration::from_millis(500) {
+            while let Some(s) = samples.receive().unwrap() {
+                newest_seq = s.payload().seq;
+            }
+            publisher
+                .send_copy(DacCommand {
+                    protocol_version: PROTOCOL_VERSION,
+                    flags: dac_flags::ENABLE,
+                    answers_seq: newest_seq,
+                    daemon_time_ns: 0,
+                    dac: [32767; 3],
+                    reserved: 0,
+                    // A session of its own: a daemon's is random, this one guesses.
+                    session_id: 0x0bad_5e55_1011 + sent,
+                })
+                .unwrap();
+            sent += 1;
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        Ok(sent)
+    });
+    assert!(seen > 300, "only {seen} cycles watched");
+    let plant_after = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
+    println!(
+        "foreign DAC publisher: {outcome:?}; worst hold error {:.3} mm over {seen} cycles; fault bits {faults}; plant rejected {} -> {}",
+        worst_m * 1e3,
+        plant_before.rejected_messages,
+        plant_after.rejected_messages
+    );
+    match &outcome {
+        Err(refusal) => assert!(
+            refusal.contains(&rig.names.dac) && refusal.contains("one publisher"),
+            "{refusal}"
+        ),
+        Ok(sent) => assert!(
+            plant_after.rejected_messages >= plant_before.rejected_messages + sent,
+            "{sent} foreign commands, plant rejected {} -> {}",
+            plant_before.rejected_messages,
+            plant_after.rejected_messages
+        ),
+    }
+    assert_eq!(faults, 0, "{}", rig.status().fault_reason.text());
+    assert!(worst_m < 1e-3, "hold error up to {} mm", worst_m * 1e3);
+}
+
+/// The other direction: a foreign process publishes encoder samples of the current
+/// protocol, in the plant's calibration, numbered as the plant's next ones, with the arm
+/// 5 cm away. Its publisher is refused, or the daemon rejects what it sends: the hold
+/// does not move and nothing faults.
+#[test]
+fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
+    let rig = Rig::start(
+        "foreign-encoder",
+        &["--clock", "free"],
+        &["--clock", "free"],
+    );
+    let before = rig.wait_until(Duration::from_secs(20), |s| {
+        s.mode == Mode::Holding as u32 && s.cycle > 3000
+    });
+    let node = services::node("foreign-encoder").unwrap();
+    let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
+    let (outcome, worst_m, faults, seen) = watch_hold(&rig, || {
+        let publisher = match services::publisher(&services::encoder(&node, &rig.names).unwrap()) {
+            Ok(p) => p,
+            Err(e) => return Err(e.to_string()),
+        };
+        let mut sent = 0u64;
+        let since = std::time::Instant::now();
+        while since.elapsed() < Duration::from_millis(500) {
+            let mut newest = None;
+            while let Some(s) = samples.receive().unwrap() {
+                newest = Some(*s.payload());
+            }
+            if let Some(mut s) = newest {
+                s.seq += 1;
+                s.counts[1] += 2000;
+                publisher.send_copy(s).unwrap();
+                sent += 1;
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+        Ok(sent)
+    });
+    let after = rig.status();
+    println!(
+        "foreign encoder publisher: {outcome:?}; worst hold error {:.3} mm over {seen} cycles; fault bits {faults}; daemon rejected {} -> {}",
+        worst_m * 1e3,
+        before.rejected_messages,
+        after.rejected_messages
+    );
+    if let Err(refusal) = &outcome {
+        assert!(
+            refusal.contains(&rig.names.encoder) && refusal.contains("one publisher"),
+            "{refusal}"
+        );
+    }
+    assert!(seen > 300, "only {seen} cycles watched");
+    assert_eq!(faults, 0, "{}", after.fault_reason.text());
+    assert!(worst_m < 1e-3, "hold error up to {} mm", worst_m * 1e3);
 }

@@ -134,6 +134,16 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let s = status.expect("15 s of control within 60 s");
+    // How late the plant's loop woke over the run: the board's watchdog allows 50 ms.
+    if let Ok(stats) = c.plant_stats(false, None) {
+        println!(
+            "hw plant loop: {} cycles, {} overruns, wake latency p99 {} us, max {} us",
+            stats.cycles,
+            stats.overruns,
+            stats.wake_latency.p99 / 1000,
+            stats.wake_latency.max / 1000
+        );
+    }
     let mg = 0.125 * G;
     let uy = s.learned_force_n[1];
     assert!((uy - mg).abs() < 0.02 * mg, "u_y = {uy} N, m g = {mg} N");

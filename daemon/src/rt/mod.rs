@@ -31,6 +31,8 @@ pub struct RtConfig {
     pub sync: Sync,
     pub telemetry_every: u32,
     pub sched_fifo: bool,
+    /// This daemon's session, in every command it sends (nonzero).
+    pub session_id: u64,
 }
 
 pub struct RtSummary {
@@ -123,7 +125,8 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
             } else {
                 dac_flags::ENABLE
             };
-            allocs.ipc(|| send(&dac, &dac_wake, a.answers_seq, &a.dac_codes, flags))?;
+            let session = cfg.session_id;
+            allocs.ipc(|| send(&dac, &dac_wake, session, a.answers_seq, &a.dac_codes, flags))?;
         }
         let compute_ns = if output.record.stale {
             0
@@ -231,6 +234,7 @@ fn record_timing(
 fn send(
     dac: &iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
     wake: &Waker,
+    session_id: u64,
     answers_seq: u64,
     codes: &[i32; 3],
     flags: u32,
@@ -242,6 +246,7 @@ fn send(
         daemon_time_ns: now_ns() as u64,
         dac: *codes,
         reserved: 0,
+        session_id,
     })?;
     wake.wake()
 }

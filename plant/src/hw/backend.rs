@@ -67,8 +67,12 @@ impl<B: Board> HwBackend<B> {
         &self.board_watchdog
     }
 
-    fn read(&mut self) -> Result<(), BoardError> {
-        let raw = self.board.read_encoders(&self.wiring.encoder_channels())?;
+    fn read_raw(&mut self) -> Result<[i32; 3], BoardError> {
+        self.board.read_encoders(&self.wiring.encoder_channels())
+    }
+
+    /// Counts since home from the board's raw counters.
+    fn unwrap(&mut self, raw: [i32; 3]) {
         let bits = self.wiring.board.encoder_bits;
         for ((total, last), now) in self
             .counts_since_home
@@ -79,7 +83,6 @@ impl<B: Board> HwBackend<B> {
             *total += count_delta(*last, *now, bits);
         }
         self.last_raw = raw;
-        Ok(())
     }
 }
 
@@ -106,10 +109,19 @@ impl<B: Board> Backend for HwBackend<B> {
         }
     }
 
+    /// Reads, then reloads: the reload says whether the watchdog expired at any time
+    /// since the last one, the read included, so counts of an arm the board had let go
+    /// (outputs at 0 V) are never published as those of a driven one.
     fn poll(&mut self) -> Result<(), BackendError> {
         let result = match self.write_error.take() {
             Some(e) => Err(e),
-            None => self.board.reload_watchdog().and_then(|()| self.read()),
+            None => {
+                let raw = self.read_raw();
+                self.board
+                    .reload_watchdog()
+                    .and(raw)
+                    .map(|raw| self.unwrap(raw))
+            }
         };
         result.map_err(|e| {
             self.board.shut_down(&self.wiring.dac_channels());
@@ -230,6 +242,59 @@ mod tests {
         assert!(
             shut_down.get(),
             "dropping the backend must zero the outputs"
+        );
+    }
+
+    /// A board whose watchdog expired while the plant was not running: its counters show
+    /// the arm fallen, and its reload says expired.
+    struct Expired {
+        raw: [i32; 3],
+        expired: bool,
+    }
+
+    impl Board for Expired {
+        fn read_encoders(&mut self, _: &[u32; 3]) -> Result<[i32; 3], BoardError> {
+            Ok(self.raw)
+        }
+        fn write_analog(&mut self, _: &[u32; 3], _: &[f64; 3]) -> Result<(), BoardError> {
+            Ok(())
+        }
+        fn set_encoder_counts(&mut self, _: &[u32; 3], c: &[i32; 3]) -> Result<(), BoardError> {
+            self.raw = *c;
+            Ok(())
+        }
+        fn start_watchdog(&mut self, _: &[u32; 3], _: f64) -> Result<BoardWatchdog, BoardError> {
+            Ok(BoardWatchdog::Armed)
+        }
+        fn reload_watchdog(&mut self) -> Result<(), BoardError> {
+            match self.expired {
+                true => Err(BoardError::WatchdogExpired { timeout_s: 0.05 }),
+                false => Ok(()),
+            }
+        }
+        fn shut_down(&mut self, _: &[u32; 3]) {}
+    }
+
+    #[test]
+    fn counts_read_across_a_board_watchdog_expiry_are_never_taken() {
+        let board = Expired {
+            raw: [0; 3],
+            expired: false,
+        };
+        let mut b = HwBackend::new(board, HwCalibration::reference_phantom(), true).unwrap();
+        b.board.raw = [10, 20, 30];
+        b.poll().unwrap();
+        assert_eq!(b.read_counts(), [10, 20, 30]);
+        // The stall: the board let the arm go and it fell; the read comes before the
+        // reload that says so.
+        b.board.raw = [10, 2000, 30];
+        b.board.expired = true;
+        let err = b.poll().unwrap_err();
+        assert!(err.to_string().contains("watchdog expired"), "{err}");
+        assert_eq!(
+            b.read_counts(),
+            [10, 20, 30],
+            "the fallen counts are not published"
         );
     }
 

@@ -8,7 +8,9 @@
 //! raw (0 to 2^24 - 1), so a joint moving below its zero wraps at once. Outputs saturate
 //! at +-10 V. The simulation advances on the wall clock, in 1 ms steps, whenever the
 //! encoders are read, from the first non-zero output on (before it the arm rests at the
-//! reset pose, as a real one rests on its stop). STEADY_HIL_EMULATOR_PAYLOAD_KG sets the
+//! reset pose, as a real one rests on its stop). Its watchdog zeroes the outputs at the
+//! moment it expires, as a board's does: the arm is driven until then and falls after,
+//! whenever the next call comes. STEADY_HIL_EMULATOR_PAYLOAD_KG sets the
 //! tool's weight; STEADY_HIL_EMULATOR_WATCHDOG=none makes it a card without a watchdog,
 //! which answers every watchdog function with its "not supported by this card" code.
 
@@ -115,25 +117,38 @@ impl Emulator {
             .map_or(0, |joint| self.joint_counts(joint))
     }
 
-    fn check_watchdog(&mut self) {
-        if let Some(w) = &mut self.watchdog
-            && !w.expired
-            && w.last_reload.elapsed().as_secs_f64() > w.timeout_s
-        {
-            w.expired = true;
-            self.volts = [0.0; CHANNELS as usize];
-        }
+    /// When the running watchdog expires (or expired) if not reloaded before.
+    fn expiry(&self) -> Option<Instant> {
+        let w = self.watchdog.as_ref().filter(|w| !w.expired)?;
+        // A stopped watchdog has an infinite timeout: it never expires.
+        std::time::Duration::try_from_secs_f64(w.timeout_s)
+            .ok()
+            .and_then(|t| w.last_reload.checked_add(t))
     }
 
     fn expired(&self) -> bool {
         self.watchdog.as_ref().is_some_and(|w| w.expired)
     }
 
-    /// Integrates the time since the last call (at most 50 ms of it) under the outputs.
+    /// Integrates the time since the last call under the outputs, as a real board would
+    /// have held them: until the watchdog's expiry, if it came in between, and 0 V after.
     fn run_to_now(&mut self) {
-        self.check_watchdog();
         let now = Instant::now();
-        let steps = ((now - self.last_step).as_secs_f64() / 1e-3).floor() as u32;
+        if let Some(at) = self.expiry().filter(|at| *at < now) {
+            self.integrate_until(at);
+            if let Some(w) = &mut self.watchdog {
+                w.expired = true;
+            }
+            self.volts = [0.0; CHANNELS as usize];
+        }
+        self.integrate_until(now);
+    }
+
+    /// Whole 1 ms steps from the last one to `t` (at most 50 of them: a longer gap is
+    /// dropped) under the outputs as they are.
+    fn integrate_until(&mut self, t: Instant) {
+        let steps =
+            (t.saturating_duration_since(self.last_step).as_secs_f64() / 1e-3).floor() as u32;
         let tau = Vector3::from_fn(|i, _| {
             let v = self.volts[ANALOG[i] as usize];
             DIRECTION[i] * v * AMPLIFIER_A_PER_V * KT_NM_PER_A * CAPSTAN[i]
@@ -145,7 +160,7 @@ impl Emulator {
         }
         self.last_step += std::time::Duration::from_millis(u64::from(steps));
         if steps > 50 {
-            self.last_step = now;
+            self.last_step = t;
         }
     }
 }
@@ -363,7 +378,7 @@ pub extern "C" fn hil_watchdog_reload(card_handle: *mut c_void) -> i32 {
         if !b.has_watchdog {
             return WATCHDOG_RELOAD_NOT_SUPPORTED;
         }
-        b.check_watchdog();
+        b.run_to_now();
         match &mut b.watchdog {
             Some(w) if w.expired => 0,
             Some(w) => {
