@@ -301,8 +301,9 @@ fn a_stop_ramps_out_and_ends_on_a_last_zero_command() {
             break;
         }
     }
-    // 200 cycles of ramp: the 200th sends zero.
-    assert_eq!(finished_at, Some(199));
+    // A stop ramps over STOP_RAMP_S (50 cycles), not the 200-cycle fault ramp: the 50th
+    // sends zero (control/tests/stop.rs has the other cases).
+    assert_eq!(finished_at, Some(49));
 }
 
 #[test]

@@ -1,17 +1,21 @@
-//! The black box: the last 2 s of cycles, every cycle, kept on the service thread and
-//! written to the run folder whenever a fault latches (once the torque ramp is over, so
-//! the file shows the cycles before the fault and the ramp to zero after it).
+//! The black box: the last 2 s of cycles, every cycle, kept on the service thread. A fault
+//! is seen in the cycles themselves (the first record in mode fault), not in a snapshot:
+//! the file always holds the fault's cycle, however far the service thread lags the RT
+//! thread. Once the ramp is over (or a second later, or at shutdown) the ring is copied
+//! and handed to the writer, a low-priority thread of its own, so that formatting and
+//! writing the file never hold up the service thread's replies.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use steady_ipc::{Mode, Telemetry, fault_bits, status_flags};
 
 pub const CYCLES: usize = 2000;
 /// Cycles written after the fault: the 200-cycle ramp and a margin.
-const AFTER: u64 = 250;
-/// Written at the latest this long after the fault is seen (a lockstep cycle without a
-/// sample lasts 50 ms, so 250 of them would take too long).
+pub const AFTER: u64 = 250;
+/// Written at the latest this long after the fault cycle was recorded (a lockstep cycle
+/// without a sample lasts 50 ms, so 250 of them would take too long).
 const AT_MOST: Duration = Duration::from_secs(1);
 
 /// A file the black box wrote, and the fault it is for.
@@ -22,102 +26,171 @@ pub struct Written {
     pub reason: String,
 }
 
+/// The ring as it was once a fault's cycles were in: what the writer writes.
+#[derive(Debug)]
+pub struct Dump {
+    pub fault_cycle: u64,
+    pub reason: String,
+    pub cycles: Vec<Telemetry>,
+}
+
 pub struct BlackBox {
-    dir: PathBuf,
     ring: VecDeque<Telemetry>,
-    /// A fault's cycle whose file is still to be written.
-    /// The fault's cycle, when it was seen and why it latched.
-    pending: Option<(u64, Instant, String)>,
-    written_for: Option<u64>,
+    /// The fault's cycle whose file is still to be written, and when it was recorded.
+    pending: Option<(u64, Instant)>,
+    last_mode: Option<u32>,
+}
+
+impl Default for BlackBox {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl BlackBox {
-    pub fn new(dir: &Path) -> Self {
+    pub fn new() -> Self {
         Self {
-            dir: dir.to_path_buf(),
             ring: VecDeque::with_capacity(CYCLES),
             pending: None,
-            written_for: None,
+            last_mode: None,
         }
     }
 
-    pub fn record(&mut self, t: Telemetry) {
+    /// One cycle, in order. A record entering fault starts a pending file; the record
+    /// `AFTER` cycles later closes it: the copy returned holds both. `reason` is asked for
+    /// then (the service thread's latest snapshot).
+    pub fn record(&mut self, t: Telemetry, reason: impl FnOnce() -> String) -> Option<Dump> {
         if self.ring.len() == CYCLES {
             self.ring.pop_front();
         }
         self.ring.push_back(t);
+        let fault = Mode::Fault as u32;
+        if t.mode == fault && self.last_mode != Some(fault) && self.pending.is_none() {
+            self.pending = Some((t.cycle, Instant::now()));
+        }
+        self.last_mode = Some(t.mode);
+        match self.pending {
+            Some((f, _)) if t.cycle >= f + AFTER => self.dump(reason),
+            _ => None,
+        }
     }
 
-    /// Called with the daemon's state as of cycle `now`; writes the file once the ramp is
-    /// past, or at the latest a second after the fault was seen. Returns what was written.
-    pub fn observe(
-        &mut self,
-        mode: u32,
-        fault_cycle: u64,
-        now: u64,
-        reason: &str,
-    ) -> Result<Option<Written>, String> {
-        // (A fault in the very first cycle has fault_cycle 0: it is written too.)
-        if mode == Mode::Fault as u32
-            && self.written_for != Some(fault_cycle)
-            && self.pending.is_none()
-        {
-            self.pending = Some((fault_cycle, Instant::now(), reason.to_string()));
-        }
+    /// Called every pass of the service thread: a fault recorded more than a second ago
+    /// is written with what there is (its cycle is in the ring).
+    pub fn tick(&mut self, reason: impl FnOnce() -> String) -> Option<Dump> {
         match self.pending {
-            Some((f, seen, _)) if now >= f + AFTER || seen.elapsed() > AT_MOST => {
-                self.write().map(Some)
-            }
-            _ => Ok(None),
+            Some((_, seen)) if seen.elapsed() > AT_MOST => self.dump(reason),
+            _ => None,
         }
     }
 
     /// At shutdown: a fault still waiting for its ramp is written with what there is.
-    pub fn flush(&mut self) -> Result<Option<Written>, String> {
-        match self.pending {
-            Some(_) => self.write().map(Some),
-            None => Ok(None),
+    pub fn flush(&mut self, reason: impl FnOnce() -> String) -> Option<Dump> {
+        self.dump(reason)
+    }
+
+    fn dump(&mut self, reason: impl FnOnce() -> String) -> Option<Dump> {
+        let (fault_cycle, _) = self.pending.take()?;
+        Some(Dump {
+            fault_cycle,
+            reason: reason(),
+            cycles: self.ring.iter().copied().collect(),
+        })
+    }
+}
+
+/// The writer thread: lowest priority (nice 19), one file per dump, one line for each.
+pub struct Writer {
+    to_writer: Option<mpsc::Sender<Dump>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Writer {
+    /// `keep_off` is the RT thread's core.
+    pub fn start(dir: &Path, keep_off: Option<usize>) -> std::io::Result<Self> {
+        let (to_writer, dumps) = mpsc::channel::<Dump>();
+        let dir = dir.to_path_buf();
+        let thread = std::thread::Builder::new()
+            .name("steadyd-blackbox".into())
+            .spawn(move || {
+                if let Some(core) = keep_off {
+                    let _ = steady_rt::keep_off_core(core);
+                }
+                // SAFETY: setpriority(2) on this thread's own id (Linux: per thread).
+                unsafe {
+                    let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+                    libc::setpriority(libc::PRIO_PROCESS, tid, 19);
+                }
+                for dump in dumps {
+                    report(write(&dir, &dump));
+                }
+            })?;
+        Ok(Self {
+            to_writer: Some(to_writer),
+            thread: Some(thread),
+        })
+    }
+
+    pub fn send(&self, dump: Option<Dump>) {
+        if let (Some(d), Some(tx)) = (dump, &self.to_writer) {
+            let _ = tx.send(d);
         }
     }
 
-    fn write(&mut self) -> Result<Written, String> {
-        let Some((fault_cycle, _, reason)) = self.pending.take() else {
-            return Err("no fault pending".into());
-        };
-        self.written_for = Some(fault_cycle);
-        std::fs::create_dir_all(&self.dir)
-            .map_err(|e| format!("cannot create {}: {e}", self.dir.display()))?;
-        let path = self.dir.join(format!("blackbox-cycle{fault_cycle}.csv"));
-        let mut out = String::with_capacity(self.ring.len() * 200);
-        out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
-                tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
-                compute_ns,sensor_to_actuator_ns\n";
-        for t in &self.ring {
-            let v = |a: &[f64; 3]| format!("{:e},{:e},{:e}", a[0], a[1], a[2]);
-            out += &format!(
-                "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                t.cycle,
-                t.time_ns,
-                t.mode,
-                u8::from(t.flags & status_flags::STALE_CYCLE != 0),
-                v(&t.q_rad),
-                v(&t.x_m),
-                v(&t.x_d_m),
-                v(&t.tau_nm),
-                v(&t.learned_force_n),
-                t.fault_bits,
-                fault_bits::describe(t.fault_bits).join("; "),
-                t.wake_latency_ns,
-                format_args!("{},{}", t.compute_ns, t.sensor_to_actuator_ns),
-            );
+    /// Writes what was sent, then ends the thread.
+    pub fn finish(mut self) {
+        self.to_writer = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
         }
-        std::fs::write(&path, out).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
-        Ok(Written {
-            path,
-            fault_cycle,
-            reason,
-        })
     }
+}
+
+/// One line per black-box file, or why it failed.
+fn report(written: Result<Written, String>) {
+    match written {
+        Ok(w) => eprintln!(
+            "steadyd: fault at cycle {} ({}): black box written to {}",
+            w.fault_cycle,
+            w.reason,
+            w.path.display()
+        ),
+        Err(e) => eprintln!("steadyd: black box not written: {e}"),
+    }
+}
+
+pub fn write(dir: &Path, dump: &Dump) -> Result<Written, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let path = dir.join(format!("blackbox-cycle{}.csv", dump.fault_cycle));
+    let mut out = String::with_capacity(dump.cycles.len() * 200);
+    out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
+            tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
+            compute_ns,sensor_to_actuator_ns\n";
+    for t in &dump.cycles {
+        let v = |a: &[f64; 3]| format!("{:e},{:e},{:e}", a[0], a[1], a[2]);
+        out += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            t.cycle,
+            t.time_ns,
+            t.mode,
+            u8::from(t.flags & status_flags::STALE_CYCLE != 0),
+            v(&t.q_rad),
+            v(&t.x_m),
+            v(&t.x_d_m),
+            v(&t.tau_nm),
+            v(&t.learned_force_n),
+            t.fault_bits,
+            fault_bits::describe(t.fault_bits).join("; "),
+            t.wake_latency_ns,
+            format_args!("{},{}", t.compute_ns, t.sensor_to_actuator_ns),
+        );
+    }
+    std::fs::write(&path, out).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    Ok(Written {
+        path,
+        fault_cycle: dump.fault_cycle,
+        reason: dump.reason.clone(),
+    })
 }
 
 #[cfg(test)]
@@ -132,74 +205,80 @@ mod tests {
         }
     }
 
+    fn reason() -> String {
+        "test".into()
+    }
+
     #[test]
-    fn keeps_two_seconds_and_writes_once_per_fault_after_the_ramp() {
+    fn keeps_two_seconds_and_dumps_once_per_fault_after_the_ramp() {
+        let mut bb = BlackBox::new();
+        for c in 1..5000 {
+            assert!(bb.record(t(c, Mode::Holding), reason).is_none());
+        }
+        // The fault at 5000: nothing until 250 cycles later.
+        for c in 5000..5250 {
+            assert!(bb.record(t(c, Mode::Fault), reason).is_none(), "cycle {c}");
+        }
+        let dump = bb.record(t(5250, Mode::Fault), reason).expect("dumped");
+        assert_eq!((dump.fault_cycle, dump.reason.as_str()), (5000, "test"));
+        assert_eq!(dump.cycles.len(), CYCLES);
+        assert_eq!(dump.cycles[0].cycle, 3251);
+        assert_eq!(dump.cycles.last().unwrap().cycle, 5250);
+        // The same fault is not dumped again; a later one (after a reset) is.
+        for c in 5251..6000 {
+            assert!(bb.record(t(c, Mode::Fault), reason).is_none());
+        }
+        bb.record(t(6000, Mode::Starting), reason);
+        bb.record(t(6001, Mode::Fault), reason);
+        assert!(bb.tick(reason).is_none(), "not a second yet");
+        let dump = bb
+            .flush(reason)
+            .expect("a pending fault is flushed at shutdown");
+        assert_eq!(dump.fault_cycle, 6001);
+        assert!(bb.flush(reason).is_none());
+    }
+
+    /// The hazard: the cycles came 4 000 behind the snapshots, and the file written a
+    /// second after the fault was seen held cycles 8 619-10 617 for a fault at 12 800.
+    /// The fault is now found in the cycles, so however late they come the dump holds it.
+    #[test]
+    fn a_lagging_ring_still_dumps_the_fault_cycle_and_the_ramp_after_it() {
+        let mut bb = BlackBox::new();
+        let mut dumps = Vec::new();
+        // All at once, as after a stall of the service thread.
+        for c in 1..=20_000 {
+            let mode = if c >= 12_800 {
+                Mode::Fault
+            } else {
+                Mode::Holding
+            };
+            dumps.extend(bb.record(t(c, mode), reason));
+        }
+        assert_eq!(dumps.len(), 1);
+        let d = &dumps[0];
+        assert_eq!(d.fault_cycle, 12_800);
+        assert_eq!(
+            d.cycles.first().unwrap().cycle,
+            12_800 + AFTER - CYCLES as u64 + 1
+        );
+        assert_eq!(d.cycles.last().unwrap().cycle, 12_800 + AFTER);
+        assert!(d.cycles.iter().any(|r| r.cycle == 12_800));
+    }
+
+    #[test]
+    fn the_writer_thread_writes_every_dump_it_was_sent() {
         let dir = std::env::temp_dir().join(format!("steady-bb-{}", std::process::id()));
-        let mut bb = BlackBox::new(&dir);
-        for c in 1..=5000 {
-            bb.record(t(c, Mode::Holding));
+        let writer = Writer::start(&dir, None).unwrap();
+        let mut bb = BlackBox::new();
+        for c in 1..=300 {
+            let mode = if c >= 40 { Mode::Fault } else { Mode::Holding };
+            writer.send(bb.record(t(c, mode), reason));
         }
-        assert_eq!(bb.ring.len(), CYCLES);
-        assert_eq!(bb.ring.front().unwrap().cycle, 3001);
-        // Fault at 5000: nothing until 250 cycles later.
-        assert_eq!(
-            bb.observe(
-                Mode::Fault as u32,
-                5000,
-                bb.ring.back().unwrap().cycle,
-                "test"
-            ),
-            Ok(None)
-        );
-        for c in 5001..5250 {
-            bb.record(t(c, Mode::Fault));
-            assert_eq!(
-                bb.observe(
-                    Mode::Fault as u32,
-                    5000,
-                    bb.ring.back().unwrap().cycle,
-                    "test"
-                ),
-                Ok(None),
-                "cycle {c}"
-            );
-        }
-        bb.record(t(5250, Mode::Fault));
-        let written = bb
-            .observe(
-                Mode::Fault as u32,
-                5000,
-                bb.ring.back().unwrap().cycle,
-                "test",
-            )
-            .unwrap()
-            .expect("written");
-        assert_eq!(
-            (written.fault_cycle, written.reason.as_str()),
-            (5000, "test")
-        );
-        let path = written.path;
-        let text = std::fs::read_to_string(&path).unwrap();
-        assert_eq!(text.lines().count(), 1 + CYCLES);
-        assert!(text.lines().nth(1).unwrap().starts_with("3251,"));
-        assert!(text.lines().last().unwrap().starts_with("5250,"));
-        // The same fault is not written again; a later one is.
-        bb.record(t(5300, Mode::Fault));
-        assert_eq!(
-            bb.observe(
-                Mode::Fault as u32,
-                5000,
-                bb.ring.back().unwrap().cycle,
-                "test"
-            ),
-            Ok(None)
-        );
-        bb.record(t(5301, Mode::Fault));
-        assert_eq!(bb.observe(Mode::Fault as u32, 5301, 5301, "test"), Ok(None));
-        assert!(
-            bb.flush().unwrap().is_some(),
-            "a pending fault is flushed at shutdown"
-        );
+        writer.finish();
+        let text = std::fs::read_to_string(dir.join("blackbox-cycle40.csv")).unwrap();
+        assert_eq!(text.lines().count(), 1 + 290);
+        assert!(text.lines().nth(1).unwrap().starts_with("1,"));
+        assert!(text.lines().last().unwrap().starts_with("290,"));
         std::fs::remove_dir_all(&dir).ok();
     }
 }

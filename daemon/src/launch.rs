@@ -14,7 +14,8 @@ use steady_control::{SetPoint, StandardReference};
 use steady_ipc::ServiceNames;
 use steady_model::{Calibration, PhantomModel};
 
-/// Cycles over which the torque ramps to zero on a fault or at shutdown: 0.2 s at 1 kHz.
+/// Cycles over which the torque ramps to zero on a fault: 0.2 s at 1 kHz (a stop takes
+/// at most `steady_control::cycle::STOP_RAMP_S`).
 pub const RAMP_CYCLES: u32 = 200;
 /// How long a lockstep cycle waits for the sample answering its command.
 const LOCKSTEP_WAIT_NS: i64 = 50_000_000;
@@ -152,13 +153,21 @@ fn run_threads(
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, DaemonError> {
     let rt_done = Arc::new(AtomicBool::new(false));
-    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(64);
+    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(service::PENDING);
+    let (reply_tx, reply_rx) = rtrb::RingBuffer::new(service::PENDING);
     let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
     // Ten seconds of cycle timings: the service thread drains it every millisecond.
     let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
     let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * crate::blackbox::CYCLES);
     let (calibration_tx, calibration_rx) = rtrb::RingBuffer::new(8);
-    let blackbox = crate::blackbox::BlackBox::new(&config.blackbox_dir);
+    // Its own low-priority thread: formatting and writing a file never delays a reply.
+    let blackbox =
+        crate::blackbox::Writer::start(&config.blackbox_dir, config.core).map_err(|e| {
+            DaemonError::Thread {
+                thread: "blackbox",
+                reason: e.to_string(),
+            }
+        })?;
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
@@ -172,6 +181,7 @@ fn run_threads(
             }
             let from_rt = service::FromRt {
                 outbound: out_rx,
+                replies: reply_rx,
                 timings: timing_rx,
                 cycles: blackbox_rx,
             };
@@ -217,13 +227,15 @@ fn run_threads(
             commands: cmd_rx,
             calibrations: calibration_rx,
             out: out_tx,
+            replies: reply_tx,
             timings: timing_tx,
             blackbox: blackbox_tx,
         };
         rt::run(cfg, queues, stop).map_err(|e| DaemonError::Ipc(e.to_string()))
     })?;
     let summary = rt_thread.join().map_err(|_| DaemonError::Panicked("RT"));
-    rt_done.store(true, Ordering::Relaxed);
+    // Release: the service thread that sees it sees all the RT thread queued.
+    rt_done.store(true, Ordering::Release);
     let service = service_thread
         .join()
         .map_err(|_| DaemonError::Panicked("service"))?;

@@ -8,6 +8,7 @@ pub mod command;
 pub mod config;
 pub mod error;
 pub mod launch;
+pub mod rate_limit;
 pub mod request;
 pub mod rt;
 pub mod sample_source;

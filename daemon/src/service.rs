@@ -1,23 +1,35 @@
 //! The non-RT side: serves the command service, validates every request, hands valid ones
 //! to the RT thread, and publishes telemetry (decimated for views, every cycle for
-//! recorders). It may allocate and block; the RT thread never waits for it.
+//! recorders). It may allocate; it never blocks on a client or on the RT thread, so that
+//! under any client load it keeps draining the RT thread's queues (timings, cycles, the
+//! black box). `status` is answered here from the latest snapshot, in every mode; a
+//! command is answered once the cycle that took it has answered, and every command taken
+//! is answered: applied, refused, or not taken because the loop ended.
 
-use crate::command::{Envelope, Reply};
+use crate::blackbox::{BlackBox, Writer};
+use crate::command::{Command, Envelope, Reply};
+use crate::rate_limit::RateLimit;
 use crate::request::Refused;
 use crate::snapshot::{Outbound, Snapshot};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::iceoryx2::active_request::ActiveRequest;
+use steady_ipc::services::{self, BoxError, Ipc};
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
 
-/// How long a request waits for the RT thread to take it at a cycle boundary.
-const REPLY_TIMEOUT: Duration = Duration::from_millis(500);
+/// Commands handed to the RT thread and not yet answered, at most: the RT thread takes
+/// one a cycle, and its reply queue (as long) can never overflow.
+pub const PENDING: usize = 64;
+/// A reply whose cycle's snapshot has not come this long after it is sent as it stands.
+const SNAPSHOT_WAIT: Duration = Duration::from_millis(100);
 
 /// What the RT thread sends this thread, each through its own wait-free queue.
 pub struct FromRt {
     pub outbound: rtrb::Consumer<Outbound>,
+    /// The cycle's answer to each command, `PENDING` long: never full.
+    pub replies: rtrb::Consumer<Reply>,
     pub timings: rtrb::Consumer<steady_ipc::timing::CycleRecord>,
     /// Every cycle, for the black box and the `cycles` stream.
     pub cycles: rtrb::Consumer<Telemetry>,
@@ -32,11 +44,62 @@ pub struct ToRt {
     pub pinned_calibration_id: Option<u64>,
 }
 
+type CommandRequest = ActiveRequest<Ipc, DaemonRequest, (), DaemonStatus, ()>;
+
+/// A command the RT thread has, its client's request kept open for the answer.
+struct Pending {
+    id: u64,
+    request: CommandRequest,
+    /// The cycle's answer, and when it came.
+    reply: Option<(Reply, Instant)>,
+}
+
+/// The state the replies show.
+struct Replies {
+    latest: Snapshot,
+    stats: steady_ipc::timing::LoopStatsCollector,
+    rejected: u64,
+}
+
+impl Replies {
+    fn status(&mut self, result: Result<(), Refused>) -> DaemonStatus {
+        let LoopStats {
+            wake_latency: wake,
+            compute,
+            ..
+        } = self.stats.stats();
+        self.latest.wake_latency_ns = [wake.p50, wake.p99, wake.p999, wake.max];
+        self.latest.compute_ns = [compute.p50, compute.p99, compute.p999, compute.max];
+        status(&self.latest, result, self.rejected)
+    }
+
+    /// Sends the answer; a client gone before it is not this thread's failure.
+    fn answer(&mut self, request: &CommandRequest, result: Result<(), Refused>) {
+        let _ = request.send_copy(self.status(result));
+    }
+
+    fn snapshot(&mut self, s: Snapshot) {
+        // The RT thread's last word carries only the final cycle count.
+        if s.protocol_version == 0 {
+            self.latest.cycle = s.cycle;
+        } else {
+            self.latest = s;
+        }
+    }
+}
+
+fn refusal(r: &Reply) -> Result<(), Refused> {
+    r.result.map_err(|refusal| Refused {
+        code: refusal.code(),
+        reason: refusal.to_string(),
+    })
+}
+
 pub fn run(
     names: ServiceNames,
     to_rt: ToRt,
     from_rt: FromRt,
-    mut blackbox: crate::blackbox::BlackBox,
+    blackbox_writer: Writer,
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
     ready: std::sync::mpsc::SyncSender<()>,
@@ -58,155 +121,152 @@ pub fn run(
     let telemetry = services::publisher(&services::telemetry(&node, &names)?)?;
     let cycles = services::publisher(&services::cycles(&node, &names)?)?;
     let FromRt {
-        outbound: mut inbound,
+        mut outbound,
+        mut replies,
         mut timings,
         cycles: mut cycle_records,
     } = from_rt;
-    // Every cycle goes to the black box and to the recorders' stream.
-    let mut take_cycles = |blackbox: &mut crate::blackbox::BlackBox| -> Result<(), BoxError> {
-        while let Ok(t) = cycle_records.pop() {
-            blackbox.record(t);
-            cycles.send_copy(t)?;
-        }
-        Ok(())
-    };
     let stats_server = services::loop_stats(&node, &names.daemon_stats)?
         .server_builder()
         .create()?;
     // Opening the ports maps and (memory locked) populates their segments: milliseconds of
     // CPU that must be spent before the RT loop's first cycle, not on the plant's core during it.
     let _ = ready.send(());
-    let mut stats = steady_ipc::timing::LoopStatsCollector::default();
-    let mut latest = Snapshot::default();
+    let mut out = Replies {
+        latest: Snapshot::default(),
+        stats: steady_ipc::timing::LoopStatsCollector::default(),
+        rejected: 0,
+    };
+    let mut blackbox = BlackBox::new();
+    let mut pending: Vec<Pending> = Vec::with_capacity(PENDING);
+    let mut command_limit = RateLimit::default();
+    let mut stats_limit = RateLimit::default();
     let mut next_id = 1u64;
-    let mut rejected = 0u64;
     let model = PhantomModel::default();
 
-    let drain = |inbound: &mut rtrb::Consumer<Outbound>,
-                 latest: &mut Snapshot,
-                 want: Option<u64>|
-     -> Result<Option<Reply>, BoxError> {
-        let mut answer = None;
-        while let Ok(msg) = inbound.pop() {
+    loop {
+        // Read before the queues are drained: all the RT thread sent is in them then.
+        let done = rt_done.load(Ordering::Acquire);
+        if let Some(info) = services::latest_plant_info(&plant_info)? {
+            offer.consider(&info);
+        }
+        while let Ok(msg) = outbound.pop() {
             match msg {
                 Outbound::Telemetry(t) => {
                     telemetry.send_copy(t)?;
                 }
-                Outbound::Snapshot(s) => *latest = s,
-                Outbound::Reply(r) if Some(r.id) == want => answer = Some(r),
-                Outbound::Reply(_) => {}
+                Outbound::Snapshot(s) => out.snapshot(s),
             }
         }
-        Ok(answer)
-    };
-
-    while !rt_done.load(Ordering::Relaxed) {
-        if let Some(info) = services::latest_plant_info(&plant_info)? {
-            offer.consider(&info);
-        }
-        drain(&mut inbound, &mut latest, None)?;
         while let Ok(record) = timings.pop() {
-            stats.record(&record);
+            out.stats.record(&record);
         }
-        take_cycles(&mut blackbox)?;
-        let reason = latest.fault_reason.text();
-        report_blackbox(blackbox.observe(latest.mode, latest.fault_cycle, latest.cycle, &reason));
+        // Every cycle goes to the black box and to the recorders' stream.
+        while let Ok(t) = cycle_records.pop() {
+            let reason = || out.latest.fault_reason.text();
+            blackbox_writer.send(blackbox.record(t, reason));
+            cycles.send_copy(t)?;
+        }
+        blackbox_writer.send(blackbox.tick(|| out.latest.fault_reason.text()));
+        while let Ok(r) = replies.pop() {
+            if let Some(p) = pending.iter_mut().find(|p| p.id == r.id) {
+                p.reply = Some((r, Instant::now()));
+            }
+        }
         while let Some(request) = stats_server.receive()? {
             let r = *request.payload();
-            if r.protocol_version != PROTOCOL_VERSION {
-                rejected += 1;
-            }
-            request.send_copy(steady_ipc::timing::answer(
-                &mut stats,
-                &r,
-                "steadyd RT loop",
-            ))?;
+            let answer = match stats_limit.admit(request.origin(), Instant::now()) {
+                Ok(()) => {
+                    if r.protocol_version != PROTOCOL_VERSION {
+                        out.rejected += 1;
+                    }
+                    steady_ipc::timing::answer(&mut out.stats, &r, "steadyd RT loop")
+                }
+                Err(reason) => LoopStats {
+                    protocol_version: PROTOCOL_VERSION,
+                    result: result_code::RATE_LIMITED,
+                    reason: Reason::new(&reason),
+                    ..LoopStats::default()
+                },
+            };
+            let _ = request.send_copy(answer);
         }
         while let Some(request) = server.receive()? {
             let r = *request.payload();
-            let result = match crate::request::command(&r, &model) {
-                Err(refused) => {
-                    rejected += 1;
-                    Err(refused)
-                }
-                Ok(_) if stop.load(Ordering::Relaxed) => Err(Refused {
-                    code: result_code::SHUTTING_DOWN,
-                    reason: "the daemon is shutting down".into(),
-                }),
-                Ok(command) => {
-                    let id = next_id;
-                    next_id += 1;
-                    if commands.push(Envelope { id, command }).is_err() {
-                        Err(Refused {
-                            code: result_code::BUSY,
-                            reason: "the daemon is busy: too many pending commands".into(),
-                        })
-                    } else {
-                        await_reply(&drain, &mut inbound, &mut latest, id, &rt_done)?
+            let result = if let Err(reason) = command_limit.admit(request.origin(), Instant::now())
+            {
+                Err(Refused {
+                    code: result_code::RATE_LIMITED,
+                    reason,
+                })
+            } else {
+                match crate::request::command(&r, &model) {
+                    Err(refused) => {
+                        out.rejected += 1;
+                        Err(refused)
+                    }
+                    // The latest snapshot, in every mode (shutting down included).
+                    Ok(Command::Status) => Ok(()),
+                    Ok(_) if stop.load(Ordering::Relaxed) || done => Err(Refused {
+                        code: result_code::SHUTTING_DOWN,
+                        reason: "the daemon is shutting down: nothing done".into(),
+                    }),
+                    Ok(_) if pending.len() >= PENDING => Err(busy()),
+                    Ok(command) => {
+                        let id = next_id;
+                        next_id += 1;
+                        if commands.push(Envelope { id, command }).is_ok() {
+                            pending.push(Pending {
+                                id,
+                                request,
+                                reply: None,
+                            });
+                            continue;
+                        }
+                        Err(busy())
                     }
                 }
             };
-            let LoopStats {
-                wake_latency: wake,
-                compute,
-                ..
-            } = stats.stats();
-            latest.wake_latency_ns = [wake.p50, wake.p99, wake.p999, wake.max];
-            latest.compute_ns = [compute.p50, compute.p99, compute.p999, compute.max];
-            request.send_copy(status(&latest, result, rejected))?;
+            out.answer(&request, result);
+        }
+        // Answered once the snapshot of the cycle that took it is in (the reply shows the
+        // state the command left), or as it stands if that snapshot is late.
+        let mut k = 0;
+        while k < pending.len() {
+            match pending[k].reply {
+                Some((r, since))
+                    if out.latest.cycle >= r.cycle || since.elapsed() > SNAPSHOT_WAIT || done =>
+                {
+                    let p = pending.remove(k);
+                    out.answer(&p.request, refusal(&r));
+                }
+                _ => k += 1,
+            }
+        }
+        if done {
+            break;
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    drain(&mut inbound, &mut latest, None)?;
-    take_cycles(&mut blackbox)?;
-    let reason = latest.fault_reason.text();
-    report_blackbox(blackbox.observe(latest.mode, latest.fault_cycle, latest.cycle, &reason));
-    report_blackbox(blackbox.flush());
+    // The RT thread has ended: the commands it did not take never will be.
+    for p in pending.drain(..) {
+        out.answer(
+            &p.request,
+            Err(Refused {
+                code: result_code::NOT_TAKEN,
+                reason: "the control loop ended before taking the command: not applied".into(),
+            }),
+        );
+    }
+    blackbox_writer.send(blackbox.flush(|| out.latest.fault_reason.text()));
+    blackbox_writer.finish();
     Ok(())
 }
 
-type Drain<'a> = dyn Fn(&mut rtrb::Consumer<Outbound>, &mut Snapshot, Option<u64>) -> Result<Option<Reply>, BoxError>
-    + 'a;
-
-/// Waits for the cycle's answer to command `id`, then for the snapshot of that cycle, so
-/// the reply shows the state the command left.
-fn await_reply(
-    drain: &Drain,
-    inbound: &mut rtrb::Consumer<Outbound>,
-    latest: &mut Snapshot,
-    id: u64,
-    rt_done: &AtomicBool,
-) -> Result<Result<(), Refused>, BoxError> {
-    let since = Instant::now();
-    let mut reply: Option<Reply> = None;
-    loop {
-        if reply.is_none() {
-            reply = drain(inbound, latest, Some(id))?;
-        } else {
-            drain(inbound, latest, None)?;
-        }
-        if let Some(r) = reply
-            && latest.cycle >= r.cycle
-        {
-            return Ok(r.result.map_err(|refusal| Refused {
-                code: refusal.code(),
-                reason: refusal.to_string(),
-            }));
-        }
-        if since.elapsed() > REPLY_TIMEOUT || rt_done.load(Ordering::Relaxed) {
-            return Ok(match reply {
-                // Taken, but its snapshot did not come: the answer stands.
-                Some(r) => r.result.map_err(|refusal| Refused {
-                    code: refusal.code(),
-                    reason: refusal.to_string(),
-                }),
-                None => Err(Refused {
-                    code: result_code::NOT_TAKEN,
-                    reason: "the control loop did not take the command in time".into(),
-                }),
-            });
-        }
-        std::thread::sleep(Duration::from_micros(200));
+fn busy() -> Refused {
+    Refused {
+        code: result_code::BUSY,
+        reason: format!("the daemon is busy: {PENDING} commands pending; nothing done"),
     }
 }
 
@@ -240,20 +300,6 @@ impl CalibrationOffer {
                 }
             }
         }
-    }
-}
-
-/// One line per black-box file (on the edge: once per fault), or why it failed.
-fn report_blackbox(written: Result<Option<crate::blackbox::Written>, String>) {
-    match written {
-        Ok(Some(w)) => eprintln!(
-            "steadyd: fault at cycle {} ({}): black box written to {}",
-            w.fault_cycle,
-            w.reason,
-            w.path.display()
-        ),
-        Ok(None) => {}
-        Err(e) => eprintln!("steadyd: black box not written: {e}"),
     }
 }
 

@@ -13,5 +13,4 @@ pub type Snapshot = DaemonStatus;
 pub enum Outbound {
     Telemetry(Telemetry),
     Snapshot(Snapshot),
-    Reply(crate::command::Reply),
 }

@@ -43,7 +43,8 @@ impl Clients {
         })
     }
 
-    /// Sends a request to the daemon and waits for its answer.
+    /// Sends a request to the daemon and waits for its answer: the one to this request
+    /// (iceoryx2 pairs each answer with its request), never another's.
     pub fn request(&self, request: &Request) -> Result<DaemonStatus, BoxError> {
         self.daemon_raw(request.encode())
     }
@@ -51,7 +52,17 @@ impl Clients {
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).
     pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, BoxError> {
         let pending = self.daemon.send_copy(request)?;
-        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
+        let answer = self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())));
+        // The daemon answers every command it took; one the client gave up on may still be
+        // applied: say so rather than "timed out".
+        match answer {
+            Err(_) if request.kind != crate::messages::daemon_request::STATUS => Err(format!(
+                "no reply from steadyd within {} ms; the command may have been applied: check status",
+                self.timeout.as_millis()
+            )
+            .into()),
+            other => other,
+        }
     }
 
     /// Sends a request to the plant and waits for its answer.

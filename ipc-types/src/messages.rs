@@ -196,6 +196,8 @@ pub mod result_code {
     pub const BUSY: u32 = 5;
     /// The control loop did not take the command in time.
     pub const NOT_TAKEN: u32 = 6;
+    /// The client sent more requests than its limit (the reason says it); nothing done.
+    pub const RATE_LIMITED: u32 = 7;
     /// The control cycle's refusals (`steady_control::cycle::Refusal::code`).
     pub const NO_FAULT: u32 = 10;
     pub const FAULT_LATCHED: u32 = 11;

@@ -18,6 +18,17 @@ use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
 use steady_model::{Calibration, PhantomModel};
 
+/// A stop (SIGINT, SIGTERM) fades the torque over at most this long: with the signal's
+/// wake-up and the process exit it fits in 100 ms (docs/daemon.md). A fault's ramp
+/// (`ramp_cycles`) is longer; a stop during one finishes it at the stop's rate.
+pub const STOP_RAMP_S: f64 = 0.05;
+/// During a stop, a plant silent for this many periods is taken as gone: there is nothing
+/// left to ramp, the stop ends on one last zero command.
+pub const STOP_SILENT_PERIODS: i64 = 5;
+/// A stop ends at the latest this long after its first cycle, whatever the plant does (a
+/// lockstep plant that answers slowly): the last command is zero.
+pub const STOP_DEADLINE_S: f64 = 0.08;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleConfig {
     pub controller: ControllerConfig,
@@ -92,8 +103,12 @@ pub struct ControlCycle {
     pub(super) lockstep: bool,
     pub(super) period_s: f64,
     pub(super) ramp_step: f64,
+    /// The ramp's step per cycle while stopping: STOP_RAMP_S, or the fault's if shorter.
+    pub(super) stop_ramp_step: f64,
     pub(super) status: CycleStatus,
     pub(super) stopping: bool,
+    /// The time of the stop's first cycle.
+    pub(super) stop_since_ns: i64,
     /// A reset restarts the monitor from the torque being sent.
     pub(super) reset_monitor: bool,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
@@ -131,6 +146,8 @@ impl ControlCycle {
             lockstep: cfg.lockstep,
             period_s: cfg.controller.period_s,
             ramp_step: 1.0 / cfg.ramp_cycles as f64,
+            stop_ramp_step: (1.0 / cfg.ramp_cycles as f64)
+                .max(1.0 / (STOP_RAMP_S / cfg.controller.period_s).round().max(1.0)),
             status: CycleStatus {
                 mode: Mode::Waiting,
                 fault_bits: 0,
@@ -145,6 +162,7 @@ impl ControlCycle {
                 set_point_m,
             },
             stopping: false,
+            stop_since_ns: 0,
             reset_monitor: false,
             ramp: 1.0,
             last_seq: 0,
@@ -195,6 +213,7 @@ impl ControlCycle {
     pub fn step(&mut self, input: &CycleInput) -> CycleOutput {
         if input.stop && !self.stopping {
             self.stopping = true;
+            self.stop_since_ns = input.now_ns;
             self.status.mode = Mode::ShuttingDown;
         }
         let reply = input.command.map(|c| self.apply(c, input.now_ns));
@@ -238,7 +257,21 @@ impl ControlCycle {
     }
 
     fn ramp_down(&mut self) {
-        self.ramp = (self.ramp - self.ramp_step).max(0.0);
+        let step = if self.stopping {
+            self.stop_ramp_step
+        } else {
+            self.ramp_step
+        };
+        self.ramp = (self.ramp - step).max(0.0);
+        // n steps of 1/n may leave a rounding residue: that is zero.
+        if self.ramp < 1e-9 {
+            self.ramp = 0.0;
+        }
+    }
+
+    /// Stopping for longer than STOP_DEADLINE_S: end now.
+    fn stop_overdue(&self, now_ns: i64) -> bool {
+        self.stopping && now_ns - self.stop_since_ns >= (STOP_DEADLINE_S * 1e9) as i64
     }
 
     /// A cycle without a usable sample: the last torque is held (or ramped), nothing is
@@ -261,9 +294,15 @@ impl ControlCycle {
             self.ramp_down();
         }
         self.status.cycles += 1;
-        // Stopping with no plant to answer (none ever, or silent for the timeout): nothing
-        // more to ramp, one last zero command.
-        let finished = self.stopping && (self.last_seq == 0 || silent_ns >= self.hold.timeout_ns());
+        // Stopping with no plant to answer (none ever, or silent for a few periods, not the
+        // stale timeout: that may be a second), the ramp run out on time, or the stop's
+        // deadline passed: one last zero command.
+        let period_ns = (self.period_s * 1e9).round() as i64;
+        let finished = self.stopping
+            && (self.last_seq == 0
+                || silent_ns >= STOP_SILENT_PERIODS * period_ns
+                || self.ramp <= 0.0
+                || self.stop_overdue(now_ns));
         let actuation = if finished {
             Some(Actuation {
                 answers_seq: 0,
@@ -382,10 +421,12 @@ impl ControlCycle {
             self.ramp_down();
             self.last_tau_nm * self.ramp
         };
+        // The ramp out, or the stop's deadline: the last command is zero.
+        let finished = self.stopping && (self.ramp <= 0.0 || self.stop_overdue(now_ns));
+        let tau_nm = if finished { Vector3::zeros() } else { tau_nm };
         let dac_codes = self.calibration.dac_from_torque(&tau_nm).codes;
         self.last_codes = dac_codes;
         self.last_command_nm = tau_nm;
-        let finished = self.stopping && self.ramp <= 0.0;
         if self.driving() {
             self.status.mode = self.running_mode(&output);
         }

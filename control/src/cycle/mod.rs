@@ -11,7 +11,10 @@ mod mode;
 pub mod plant_period;
 
 pub use command::{Command, GainsChange, Refusal};
-pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
+pub use control_cycle::{
+    ControlCycle, CycleConfig, CycleError, CycleStatus, Offer, STOP_DEADLINE_S, STOP_RAMP_S,
+    STOP_SILENT_PERIODS,
+};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
 pub use limits::CommandLimits;
 pub use mode::{Fault, Mode, fault_bits, status_flags};

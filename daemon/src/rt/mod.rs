@@ -55,6 +55,8 @@ pub struct Queues {
     /// The plant's calibrations as it publishes them, checked: (fingerprint, calibration).
     pub calibrations: rtrb::Consumer<(u64, Calibration)>,
     pub out: rtrb::Producer<Outbound>,
+    /// The cycle's answer to each command taken: as long as the command queue, never full.
+    pub replies: rtrb::Producer<crate::command::Reply>,
     pub timings: rtrb::Producer<CycleRecord>,
     pub blackbox: rtrb::Producer<Telemetry>,
 }
@@ -81,10 +83,11 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         mut commands,
         mut calibrations,
         out,
+        replies,
         timings,
         blackbox,
     } = queues;
-    let mut outlets = Outlets::new(out, timings, blackbox, cfg.telemetry_every);
+    let mut outlets = Outlets::new(out, replies, timings, blackbox, cfg.telemetry_every);
     let daemon_flags = if cfg.sched_fifo {
         status_flags::SCHED_FIFO
     } else {

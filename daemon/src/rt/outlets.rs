@@ -1,6 +1,6 @@
 //! Where a cycle's results leave the RT thread: wait-free queues to the service thread
 //! (replies, telemetry, snapshots, timing records, the black box). A full queue loses
-//! the item, never waits.
+//! the item, never waits; the replies' queue cannot be full (as long as the commands').
 
 use crate::command::Reply;
 use crate::sample_source::Wake;
@@ -12,6 +12,7 @@ use steady_ipc::timing::CycleRecord;
 
 pub struct Outlets {
     pub out: rtrb::Producer<Outbound>,
+    pub replies: rtrb::Producer<Reply>,
     pub timings: rtrb::Producer<CycleRecord>,
     pub blackbox: rtrb::Producer<Telemetry>,
     pub telemetry_every: u32,
@@ -37,12 +38,14 @@ pub struct Seen<'a> {
 impl Outlets {
     pub fn new(
         out: rtrb::Producer<Outbound>,
+        replies: rtrb::Producer<Reply>,
         timings: rtrb::Producer<CycleRecord>,
         blackbox: rtrb::Producer<Telemetry>,
         telemetry_every: u32,
     ) -> Self {
         Self {
             out,
+            replies,
             timings,
             blackbox,
             telemetry_every: telemetry_every.max(1),
@@ -52,7 +55,7 @@ impl Outlets {
     }
 
     pub fn reply(&mut self, id: u64, result: Result<(), Refusal>, cycle: u64) {
-        let _ = self.out.push(Outbound::Reply(Reply { id, result, cycle }));
+        let _ = self.replies.push(Reply { id, result, cycle });
     }
 
     pub fn cycle(&mut self, cycle: &ControlCycle, o: &CycleOutput, seen: &Seen, replied: bool) {
