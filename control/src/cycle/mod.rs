@@ -14,9 +14,12 @@ mod mode;
 pub mod plant_period;
 mod unsafe_combination;
 
-pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled};
 pub use combination::{Combination, Unsafe};
-pub use control_cycle::{ControlCycle, CycleConfig, CycleError, CycleStatus, Offer};
+pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled};
+pub use control_cycle::{
+    ControlCycle, CycleConfig, CycleError, CycleStatus, Offer, STOP_DEADLINE_S, STOP_RAMP_S,
+    STOP_SILENT_PERIODS,
+};
 pub use gates::{SETTLE_FORCE_N, SETTLE_S, SETTLE_SPEED_M_PER_S};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
 pub use limits::CommandLimits;
