@@ -169,15 +169,18 @@ pub struct InstanceLock {
     pub dead_nodes_cleaned: u64,
 }
 
+/// `{prefix}/{role}/instance`: the service whose one publisher is a running instance.
+fn instance_service_name(names: &ServiceNames, role: &str) -> Result<ServiceName, BoxError> {
+    Ok(format!("{}/{role}/instance", names.prefix)
+        .as_str()
+        .try_into()?)
+}
+
 pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, BoxError> {
     let node = node(&format!("{role}-instance"))?;
     let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
     let service = node
-        .service_builder(
-            &format!("{}/{role}/instance", names.prefix)
-                .as_str()
-                .try_into()?,
-        )
+        .service_builder(&instance_service_name(names, role)?)
         .publish_subscribe::<u64>()
         .max_publishers(1)
         .max_subscribers(1)
@@ -195,4 +198,27 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
         _node: node,
         dead_nodes_cleaned,
     })
+}
+
+/// Whether a live process holds the `role` instance lock under `names.prefix` (what
+/// `claim_instance` would refuse), asked without taking it: the service is opened, never
+/// created, and no publisher is made. Dead processes' ports are removed first, as
+/// `claim_instance` does, so a crashed instance does not count.
+pub fn instance_running(names: &ServiceNames, role: &str) -> Result<bool, BoxError> {
+    use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
+    let node = node(&format!("{role}-instance-check"))?;
+    node.try_cleanup_dead_nodes();
+    match node
+        .service_builder(&instance_service_name(names, role)?)
+        .publish_subscribe::<u64>()
+        .open()
+    {
+        Ok(service) => Ok(service.dynamic_config().number_of_publishers() > 0),
+        Err(PublishSubscribeOpenError::DoesNotExist) => Ok(false),
+        Err(e) => Err(format!(
+            "cannot tell whether a {role} is running under prefix '{}' ({e:?})",
+            names.prefix
+        )
+        .into()),
+    }
 }

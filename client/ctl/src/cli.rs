@@ -98,7 +98,8 @@ pub enum Cmd {
         #[arg(long)]
         hdr: Option<PathBuf>,
     },
-    /// Launch the simulated plant and steadyd, pinned, and supervise them.
+    /// Launch the simulated plant and steadyd, pinned, and supervise them: a crashed plant
+    /// is replaced (steadyd stays up, faulted, until `reset`); refused on a running prefix.
     Up(UpArgs),
     /// Timing: steadyd and the plant pinned for --seconds, against the OS limit (a bare
     /// clock_nanosleep loop on the daemon's core and priority) before and after.
@@ -148,6 +149,9 @@ pub struct UpArgs {
     pub plant_core: usize,
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Plant restarts allowed within 60 s; the next crash ends the session (0: none).
+    #[arg(long, default_value_t = 3)]
+    pub max_plant_restarts: usize,
 }
 
 #[derive(Args)]

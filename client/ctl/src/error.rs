@@ -47,9 +47,6 @@ pub enum CtlError {
     TerminalIo(std::io::Error),
     #[error("the soak failed a check (see soak.json)")]
     SoakFailed,
-    /// `up`: one of the two children ended, and the other was stopped.
-    #[error("{0}; stopped the other")]
-    Died(LaunchError),
     #[error(transparent)]
     Tool(#[from] ToolError),
     #[error(transparent)]

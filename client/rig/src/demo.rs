@@ -52,6 +52,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), RigError> {
         quiet: true,
         log_dir: None,
         plant_args: Vec::new(),
+        own_process_groups: false,
     };
     let children = launch.start()?;
     let result = session(&names, out, json, wall);

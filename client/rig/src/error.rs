@@ -26,10 +26,35 @@ pub enum LaunchError {
     },
     #[error("steady-plant exited at once ({0})")]
     PlantExitedAtOnce(ExitStatus),
-    #[error("{name} exited: {status}")]
-    Exited {
+    #[error(transparent)]
+    Prefix(#[from] steady_ipc::NameError),
+    /// iceoryx2 refused a port.
+    #[error("{0}")]
+    Ipc(String),
+    #[error(
+        "{name} is already running under prefix '{prefix}': nothing started; stop it first or \
+         use another --prefix"
+    )]
+    AlreadyRunning { name: &'static str, prefix: String },
+    #[error("{name} exited during start-up ({status}); stopped the other")]
+    ExitedAtStart {
         name: &'static str,
         status: ExitStatus,
+    },
+    #[error("steadyd did not start controlling within {limit_s} s ({last}); stopped both")]
+    NotConfirmed { limit_s: u64, last: String },
+    #[error("steadyd exited ({0}); the plant's watchdog zeroes the arm; stopped the plant")]
+    DaemonExited(ExitStatus),
+    #[error(
+        "steady-plant exited ({status}) after {restarts} restarts within {window_s} s, the most \
+         up makes: gave up; stopped steadyd ({daemon})"
+    )]
+    PlantRestartsExhausted {
+        status: ExitStatus,
+        restarts: usize,
+        window_s: u64,
+        /// What steadyd said last (its mode and fault).
+        daemon: String,
     },
 }
 

@@ -3,8 +3,9 @@
 //! executable, where `cargo build` leaves them (target/<profile>), and builds nothing.
 
 use crate::LaunchError;
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::Duration;
 use steady_cli::FileError;
 
@@ -78,6 +79,11 @@ pub struct Launch {
     pub log_dir: Option<PathBuf>,
     /// Passed to steady-plant after the launcher's own.
     pub plant_args: Vec<String>,
+    /// Each child in a process group of its own, so a Ctrl-C at the terminal reaches the
+    /// launcher alone and it stops them in order (the daemon first, while the plant still
+    /// listens) rather than both at once, and a plant ended by the signal is not taken for
+    /// a crash (`steadyctl up`).
+    pub own_process_groups: bool,
 }
 
 pub struct Children {
@@ -89,7 +95,10 @@ impl Launch {
     fn spawn(&self, name: &'static str, args: &[String]) -> Result<Child, LaunchError> {
         let path = binary(name)?;
         let mut cmd = Command::new(&path);
-        cmd.args(args).stdout(Stdio::null());
+        cmd.args(args).stdin(Stdio::null()).stdout(Stdio::null());
+        if self.own_process_groups {
+            cmd.process_group(0);
+        }
         if let Some(dir) = &self.log_dir {
             let path = dir.join(format!("{name}.log"));
             // Appended: a restarted child keeps its predecessor's log.
@@ -127,6 +136,18 @@ impl Launch {
             return Err(LaunchError::PlantExitedAtOnce(status));
         }
         Ok(plant)
+    }
+
+    /// A plant with `extra` after the launch's plant arguments (`resume_args`), not waited
+    /// for: it replaces one that is gone.
+    pub fn spawn_plant_with(&self, extra: Vec<String>) -> Result<Child, LaunchError> {
+        let mut plant_args = self.plant_args.clone();
+        plant_args.extend(extra);
+        Launch {
+            plant_args,
+            ..self.clone()
+        }
+        .spawn_plant()
     }
 
     /// The plant alone, not waited for (a restart where every millisecond counts).
@@ -169,6 +190,39 @@ impl Launch {
     }
 }
 
+/// Where a plant's arm was and what it carried, as it last said.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArmState {
+    pub q_rad: [f64; 3],
+    pub payload_kg: f64,
+}
+
+impl From<&steady_ipc::PlantStatus> for ArmState {
+    fn from(s: &steady_ipc::PlantStatus) -> Self {
+        Self {
+            q_rad: s.q_rad,
+            payload_kg: s.payload_kg,
+        }
+    }
+}
+
+/// steady-plant arguments that start a new simulated arm where the old one was (`at`),
+/// with its payload, as a restarted driver would find the real arm. A pose outside the
+/// joint limits (an arm that fell while not driven) is left out: the new arm starts at
+/// rest at the default pose, where a person would put the real one back.
+pub fn resume_args(at: &ArmState) -> Vec<String> {
+    let q = at.q_rad;
+    let mut args = Vec::new();
+    let inside = steady_model::JointLimits::default()
+        .violation(&q.into())
+        .is_none();
+    if inside {
+        args.extend(["--q0".into(), format!("{},{},{}", q[0], q[1], q[2])]);
+    }
+    args.extend(["--payload".into(), at.payload_kg.to_string()]);
+    args
+}
+
 /// SIGTERM, up to 3 s to exit, then SIGKILL; always reaped.
 pub fn stop_child(child: &mut Child) {
     // SAFETY: kill(2) on our own child.
@@ -192,14 +246,14 @@ impl Children {
         }
     }
 
-    /// Which child died, and how, if one did.
-    pub fn died(&mut self) -> Option<LaunchError> {
+    /// Which child exited, and how, if one did.
+    pub fn exited(&mut self) -> Option<(&'static str, ExitStatus)> {
         for (name, child) in [
             ("steadyd", &mut self.daemon),
             ("steady-plant", &mut self.plant),
         ] {
             if let Ok(Some(status)) = child.try_wait() {
-                return Some(LaunchError::Exited { name, status });
+                return Some((name, status));
             }
         }
         None

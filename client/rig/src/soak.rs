@@ -5,7 +5,7 @@
 //! that no NaN appears in the telemetry; it writes soak.json and exits 1 if a check fails.
 
 use crate::RigError;
-use crate::launcher::{Launch, stop_child};
+use crate::launcher::{ArmState, Launch, resume_args, stop_child};
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::Child;
@@ -80,6 +80,7 @@ pub fn run(o: &Options) -> Result<bool, RigError> {
         quiet: true,
         log_dir: Some(out.clone()),
         plant_args: Vec::new(),
+        own_process_groups: false,
     };
     // Ctrl-C or SIGTERM ends the run early, children stopped, with no verdict.
     let stop = Arc::new(AtomicBool::new(false));
@@ -331,8 +332,7 @@ fn soak(
             // The injected fault: SIGKILL, the daemon must fault, a new plant, a reset. The
             // new simulation starts where the old arm was, as a restarted driver would
             // find the real one.
-            let before = c.plant(plant_request::STATUS, [0.0; 6])?;
-            let q = before.q_rad;
+            let before = ArmState::from(&c.plant(plant_request::STATUS, [0.0; 6])?);
             // SAFETY: kill(2) on our own child.
             unsafe { libc::kill(plant.id() as i32, libc::SIGKILL) };
             let _ = plant.wait();
@@ -342,13 +342,7 @@ fn soak(
                 "killing the plant did not fault the daemon within 2 s",
                 |s| s.mode == Mode::Fault as u32,
             )?;
-            let q0 = format!("{},{},{}", q[0], q[1], q[2]);
-            let args = vec![
-                "--q0".into(),
-                q0,
-                "--payload".into(),
-                before.payload_kg.to_string(),
-            ];
+            let args = resume_args(&before);
             replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
             rss.restarts_s.push(start.elapsed().as_secs_f64());
             tally.injected_faults += 1;
@@ -383,11 +377,7 @@ fn replace_plant(
     plant_args: Vec<String>,
     plant_restarts: &mut u32,
 ) -> Result<(), RigError> {
-    *plant = Launch {
-        plant_args,
-        ..launch.clone()
-    }
-    .spawn_plant()?;
+    *plant = launch.spawn_plant_with(plant_args)?;
     *plant_restarts += 1;
     let n = *plant_restarts;
     wait_for(

@@ -1,13 +1,15 @@
 //! `steadyctl up`: the plant and the daemon launched pinned (steady-rig's launcher) and
-//! supervised until Ctrl-C or until one of them dies.
+//! supervised (steady-rig's supervisor) until Ctrl-C or SIGTERM, or until the session
+//! cannot go on (the daemon died, or the plant crashed more often than allowed).
 
 use crate::cli::{Cli, UpArgs};
 use crate::error::CtlError;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 use steady_ipc::ServiceNames;
 use steady_rig::launcher::Launch;
+use steady_rig::supervisor::{self, Supervision};
 
 pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), CtlError> {
     if o.plant != "sim" {
@@ -31,22 +33,12 @@ pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), CtlError> {
         quiet: false,
         log_dir: None,
         plant_args: Vec::new(),
+        own_process_groups: true,
     };
-    let mut children = launch.start()?;
-    eprintln!(
-        "steadyctl: plant and daemon up under prefix '{}'; Ctrl-C stops both",
-        cli.prefix
-    );
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            children.stop();
-            eprintln!("steadyctl: stopped both");
-            return Ok(());
-        }
-        if let Some(why) = children.died() {
-            children.stop();
-            return Err(CtlError::Died(why));
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let supervision = Supervision {
+        max_plant_restarts: o.max_plant_restarts,
+        restart_window: Duration::from_secs(60),
+        confirm_timeout: Duration::from_secs(20),
+    };
+    Ok(supervisor::up(&launch, &supervision, &stop)?)
 }

@@ -101,6 +101,7 @@ pub fn run(o: &Options) -> Result<(), RigError> {
         quiet: true,
         log_dir: Some(log_dir.clone()),
         plant_args: Vec::new(),
+        own_process_groups: false,
     };
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;
