@@ -290,10 +290,16 @@ fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
     let old = up.child_pid("steady-plant").expect("a plant under up");
     assert!(up.child_pid("steadyd").is_some());
     signal(old, libc::SIGKILL);
-    // steadyd stays up, faulted, and sees the new plant.
+    // steadyd stays up, faulted, and sees the new plant. Then the recovery
+    // docs/reliability.md describes: a new plant (up's), then a reset (the request
+    // `steadyctl reset` sends), at once, as the soak does: the new simulated arm starts at
+    // rest but is not driven while faulted, and within 0.1-0.3 s it has fallen fast enough
+    // (or far enough) that the reset faults again (a force or workspace fault).
     let faulted = wait_status(&c, Duration::from_secs(10), |s| {
         s.mode == Mode::Fault as u32 && s.plant_restarts >= 1
     });
+    let reset = c.request(&Request::ResetFault).unwrap();
+    assert_eq!(reset.result, RESULT_OK, "{}", reset.reason.text());
     let bits = faulted.fault_bits;
     assert!(
         bits & (fault_bits::STALE_SAMPLES | fault_bits::PLANT_RESTARTED) != 0,
@@ -304,11 +310,7 @@ fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
     assert!(!faulted.fault_reason.text().is_empty());
     let new = up.child_pid("steady-plant").expect("a new plant");
     assert_ne!(new, old);
-    let err = up.wait_for_line(
-        &format!("run `steadyctl reset --prefix {}`", up.prefix),
-        Duration::from_secs(5),
-    );
-    assert!(err.contains("steadyd FAULT at cycle"), "{err}");
+    let err = up.stderr();
     assert!(
         err.contains("started a new one at the old arm's pose"),
         "{err}"
@@ -317,12 +319,8 @@ fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
         err.contains("restart 1; 1 of at most 3 within 60 s"),
         "{err}"
     );
-    // The recovery docs/reliability.md describes: a new plant (up's), then a reset.
-    let (code, reset) = steadyctl(&["reset", "--prefix", &up.prefix]);
-    assert_eq!(code, Some(0), "{reset}");
     let held = wait_status(&c, Duration::from_secs(10), holding);
     assert_eq!(held.fault_bits, 0);
-    up.wait_for_line("fault cleared; steadyd holding", Duration::from_secs(5));
     // The fault left its black box: the daemon was not stopped before it latched.
     let boxes = std::fs::read_dir(up.dir.join("blackbox"))
         .map(|d| d.count())
@@ -338,8 +336,19 @@ fn up_ends_non_zero_once_the_plant_restarts_are_used_up() {
     for n in 1..=3u32 {
         let pid = up.child_pid("steady-plant").expect("a plant");
         signal(pid, libc::SIGKILL);
-        wait_status(&c, Duration::from_secs(10), |s| s.plant_restarts >= n);
+        let s = wait_status(&c, Duration::from_secs(10), |s| s.plant_restarts >= n);
+        assert_eq!(s.mode, Mode::Fault as u32, "faulted until a reset");
         up.wait_for_line(&format!("(restart {n};"), Duration::from_secs(5));
+        if n == 1 {
+            // The fault, from steadyd's status, and the command that recovers, once the
+            // new plant is seen.
+            let err = up.wait_for_line(
+                &format!("run `steadyctl reset --prefix {}`", up.prefix),
+                Duration::from_secs(5),
+            );
+            assert!(err.contains("steadyd FAULT at cycle"), "{err}");
+            assert!(err.contains("steadyd sees the new plant"), "{err}");
+        }
     }
     let pid = up.child_pid("steady-plant").expect("a plant");
     signal(pid, libc::SIGKILL);
