@@ -37,10 +37,10 @@ pub enum ConfigError {
     #[error("set_point_m: {0}")]
     SetPoint(ControlError),
     /// Values that each pass but together would fault the arm (cycle::combination).
-    #[error("{key}: {source}")]
+    #[error("{key}: {reason}")]
     Unsafe {
         key: &'static str,
-        source: steady_control::cycle::Unsafe,
+        reason: steady_control::cycle::Unsafe,
     },
     #[error(
         "[calibration] is no longer read: the calibration is the plant's own (steady-plant publishes it, steadyd adopts it); remove the table, or pin the arm's with [plant] calibration_id"
@@ -56,7 +56,7 @@ impl ConfigError {
     }
 
     pub fn unsafe_at(key: &'static str) -> impl Fn(steady_control::cycle::Unsafe) -> Self {
-        move |source| Self::Unsafe { key, source }
+        move |reason| Self::Unsafe { key, reason }
     }
 }
 
