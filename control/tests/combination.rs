@@ -283,8 +283,10 @@ fn safety_limits_above_the_phantom_ratings_are_refused() {
         e.contains("peak_torque_nm = 100") && e.contains("rating 1.72"),
         "{e}"
     );
-    let mut l = SafetyLimits::default();
-    l.force_max_n = 1e6;
+    let l = SafetyLimits {
+        force_max_n: 1e6,
+        ..Default::default()
+    };
     let e = Combination::rated(&l).unwrap_err().to_string();
     assert!(
         e.contains("force_max_n = 1000000") && e.contains("rating 8.5"),
