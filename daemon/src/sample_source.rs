@@ -46,7 +46,8 @@ pub fn missed_cycles(gap_ns: i64, period_ns: i64) -> u64 {
     if period_ns <= 0 || gap_ns <= 0 {
         return 0;
     }
-    (gap_ns / period_ns).saturating_sub(1) as u64
+    // i64: a gap shorter than a period gives 0 - 1, which must not wrap to u64::MAX.
+    (gap_ns / period_ns - 1).max(0) as u64
 }
 
 pub struct SampleSource {
@@ -223,6 +224,8 @@ mod tests {
     #[test]
     fn a_wake_n_periods_late_counts_n_minus_one_missed_cycles() {
         assert_eq!(missed_cycles(P, P), 0);
+        // A wake early (a lockstep plant answering fast): nothing missed, no wrap.
+        assert_eq!(missed_cycles(P / 3, P), 0);
         // Jitter: a late wake followed by an early one misses nothing.
         assert_eq!(missed_cycles(P * 16 / 10, P), 0);
         assert_eq!(missed_cycles(2 * P, P), 1);

@@ -148,6 +148,20 @@ pub struct SimBackend {
     limits: SimLimits,
     tau_nm: Vector3<f64>,
     hand: Option<Hand>,
+    support: Support,
+}
+
+/// Whether the simulated arm is held still by a person, as the real one is while a plant
+/// is replaced: a sim arm at zero torque has no stops and falls anywhere, so a new plant
+/// under `steadyctl up` starts supported and is let go once steadyd drives it again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Support {
+    None,
+    /// Held; not yet seen a zero command (a fault ramp from the old plant may still run).
+    Held,
+    /// Held and the outputs have been zero: the next non-zero command is the loop taking
+    /// the arm back after a reset.
+    HeldAtZero,
 }
 
 /// A guiding hand's damping, N s/m: enough that it does not make the tool ring.
@@ -161,7 +175,19 @@ impl SimBackend {
             limits: SimLimits::default(),
             tau_nm: Vector3::zeros(),
             hand: None,
+            support: Support::None,
         }
+    }
+
+    /// The arm starts held where it is, until steadyd drives it after its outputs were zero.
+    pub fn held_until_driven(mut self) -> Self {
+        self.support = Support::Held;
+        self
+    }
+
+    /// True while a person's hand holds the arm.
+    pub fn is_held(&self) -> bool {
+        self.support != Support::None
     }
 
     fn hand_force(&self) -> Vector3<f64> {
@@ -199,11 +225,24 @@ impl Backend for SimBackend {
 
     fn write_dac(&mut self, codes: &[i32; 3]) {
         self.tau_nm = self.calibration.torque_from_dac(codes);
+        let zero = *codes == [0; 3];
+        self.support = match self.support {
+            Support::Held if zero => Support::HeldAtZero,
+            Support::HeldAtZero if !zero => Support::None,
+            s => s,
+        };
     }
 
     fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
         let force = self.hand_force();
-        Ok(self.plant.step(dt_s, &self.tau_nm, &force)?)
+        // The supporting hand carries the arm's weight and keeps it still: the simulator's
+        // own gravity torque, from rest, so the arm does not move.
+        let tau_nm = if self.is_held() {
+            self.plant.model().gravity(&self.plant.state().q_rad)
+        } else {
+            self.tau_nm
+        };
+        Ok(self.plant.step(dt_s, &tau_nm, &force)?)
     }
 
     fn event(&mut self, r: &PlantRequest) -> Result<(), RequestError> {
@@ -289,6 +328,41 @@ mod tests {
         )
         .unwrap();
         SimBackend::new(plant, Calibration::default())
+    }
+
+    /// A plant started to replace a crashed one: held still while the daemon is faulted
+    /// (its fault ramp, then zero), let go when the daemon drives it after the reset.
+    #[test]
+    fn a_held_arm_stays_put_until_driven_after_zero_then_falls_free() {
+        let mut b = sim().held_until_driven();
+        let x0 = b.x_m();
+        // The old loop's ramp still running: held.
+        b.write_dac(&[300, -200, 100]);
+        for _ in 0..500 {
+            b.advance(1e-3).unwrap();
+        }
+        b.write_dac(&[0; 3]);
+        for _ in 0..1500 {
+            b.advance(1e-3).unwrap();
+        }
+        assert!(b.is_held());
+        let moved_mm = (b.x_m() - x0).norm() * 1e3;
+        assert!(moved_mm < 1e-6, "held arm moved {moved_mm} mm in 2 s");
+        // Driven again (the reset's first torque): let go; at a small torque it falls.
+        b.write_dac(&[0, 1, 0]);
+        assert!(!b.is_held());
+        for _ in 0..200 {
+            b.advance(1e-3).unwrap();
+        }
+        let fell_mm = (b.x_m() - x0).norm() * 1e3;
+        assert!(fell_mm > 10.0, "released arm moved only {fell_mm} mm in 0.2 s");
+        // Without the support the same zero command lets it fall at once.
+        let mut free = sim();
+        free.write_dac(&[0; 3]);
+        for _ in 0..200 {
+            free.advance(1e-3).unwrap();
+        }
+        assert!((free.x_m() - x0).norm() * 1e3 > 10.0);
     }
 
     fn refusal(b: &mut SimBackend, kind: u32, values: [f64; 6]) -> String {

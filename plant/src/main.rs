@@ -65,6 +65,10 @@ struct SimArgs {
     /// RK4 sub-steps per 1 ms period (2, as in steady-lab, keeps runs comparable).
     #[arg(long, default_value_t = 2)]
     substeps: u32,
+    /// Start with the arm held still where it is (a person holding it while its plant is
+    /// replaced), let go once steadyd drives it after its outputs were zero.
+    #[arg(long)]
+    held_until_driven: bool,
 }
 
 #[derive(clap::Args)]
@@ -192,10 +196,11 @@ fn start_sim(a: SimArgs) -> Result<(), PlantError> {
         return Err(PlantError::Substeps(a.substeps));
     }
     let plant = PlantSimulator::new(model, extras, JointState::at_rest(q0), a.substeps)?;
-    run_until_signal(
-        Box::new(SimBackend::new(plant, Calibration::default())),
-        &cfg,
-    )
+    let mut backend = SimBackend::new(plant, Calibration::default());
+    if a.held_until_driven {
+        backend = backend.held_until_driven();
+    }
+    run_until_signal(Box::new(backend), &cfg)
 }
 
 /// The backend behind the trait, after one line if the board cannot zero its own outputs.

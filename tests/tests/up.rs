@@ -291,15 +291,15 @@ fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
     assert!(up.child_pid("steadyd").is_some());
     signal(old, libc::SIGKILL);
     // steadyd stays up, faulted, and sees the new plant. Then the recovery
-    // docs/reliability.md describes: a new plant (up's), then a reset (the request
-    // `steadyctl reset` sends), at once, as the soak does: the new simulated arm starts at
-    // rest but is not driven while faulted, and within 0.1-0.3 s it has fallen fast enough
-    // (or far enough) that the reset faults again (a force or workspace fault).
+    // docs/reliability.md describes, at a person's pace: a new plant (up's), whose arm is
+    // held where the old one was until driven (as a person holds the real one), then,
+    // a second later, `steadyctl reset`.
     let faulted = wait_status(&c, Duration::from_secs(10), |s| {
         s.mode == Mode::Fault as u32 && s.plant_restarts >= 1
     });
-    let reset = c.request(&Request::ResetFault).unwrap();
-    assert_eq!(reset.result, RESULT_OK, "{}", reset.reason.text());
+    std::thread::sleep(Duration::from_secs(1));
+    let (code, err) = steadyctl(&["reset", "--prefix", &up.prefix]);
+    assert_eq!(code, Some(0), "{err}");
     let bits = faulted.fault_bits;
     assert!(
         bits & (fault_bits::STALE_SAMPLES | fault_bits::PLANT_RESTARTED) != 0,

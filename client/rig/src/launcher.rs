@@ -220,6 +220,8 @@ pub fn resume_args(at: &ArmState) -> Vec<String> {
         args.extend(["--q0".into(), format!("{},{},{}", q[0], q[1], q[2])]);
     }
     args.extend(["--payload".into(), at.payload_kg.to_string()]);
+    // Held where it was, as a person holds the real arm, until the reset drives it.
+    args.push("--held-until-driven".into());
     args
 }
 

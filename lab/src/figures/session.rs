@@ -14,7 +14,8 @@ use steady_plot::{Figure, Panel};
 
 const PAYLOAD_KG: f64 = 0.05;
 const ATTACH_S: f64 = 2.0;
-const PHRI_S: (f64, f64) = (5.0, 8.0);
+/// pHRI is taken only from a settled hold: 5 s after the attach, Git has learned the tool.
+const PHRI_S: (f64, f64) = (7.0, 9.5);
 const GUIDE_TARGET_M: [f64; 3] = [0.03, 0.03, 0.0];
 /// The plant process dies at 10 s and a new one starts 60 ms later.
 const OUTAGE_S: (f64, f64) = (10.0, 10.06);
@@ -66,6 +67,7 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
     let learned_before = at(OUTAGE_S.0 - 0.01).u_n.norm();
     let learned_end = at(END_S).u_n.norm();
     let moved = (at(PHRI_S.1 - 0.1).x_m - at(PHRI_S.0).x_m).norm();
+    let phri_taken = at(PHRI_S.0 + 0.01).mode == Mode::Interaction;
     let recovered = s
         .iter()
         .skip_while(|x| x.t_s < RESET_S)
@@ -130,6 +132,7 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
     ];
     let fault_delay = fault_t - OUTAGE_S.0;
     let ok = (learned_before / mg - 1.0).abs() < 0.02
+        && phri_taken
         && moved > 0.01
         && stale
         && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay)
