@@ -139,7 +139,9 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     let steps = scenario.steps();
     let mut samples = Vec::with_capacity(steps);
     let mut next_payload = 0;
-    let mut phri = false;
+    // A refused pHRI request (the hold not settled yet) is asked again 100 ms later, as a
+    // person presses again; the time of the next ask.
+    let mut phri_ask_s = f64::NEG_INFINITY;
     let mut tau_applied = Vector3::zeros();
     let mut pending = std::collections::VecDeque::new();
     let mut seq = 0u64;
@@ -165,13 +167,12 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         let (tau_cmd, x_d, u_n, qd_used) = match &mut law {
             Law::Git(cycle) => {
                 let want_phri = scenario.phri_windows.iter().any(|&(a, b)| a <= t && t < b);
-                if want_phri != phri {
-                    phri = want_phri;
-                    pending.push_back(if want_phri {
-                        Command::PhriOn
-                    } else {
-                        Command::PhriOff
-                    });
+                let phri_on = cycle.controller().phri_enabled();
+                if want_phri && !phri_on && t >= phri_ask_s {
+                    pending.push_back(Command::PhriOn);
+                    phri_ask_s = t + 0.1;
+                } else if !want_phri && phri_on && pending.is_empty() {
+                    pending.push_back(Command::PhriOff);
                 }
                 if scenario
                     .resets_s

@@ -355,7 +355,10 @@ mod tests {
             b.advance(1e-3).unwrap();
         }
         let fell_mm = (b.x_m() - x0).norm() * 1e3;
-        assert!(fell_mm > 10.0, "released arm moved only {fell_mm} mm in 0.2 s");
+        assert!(
+            fell_mm > 10.0,
+            "released arm moved only {fell_mm} mm in 0.2 s"
+        );
         // Without the support the same zero command lets it fall at once.
         let mut free = sim();
         free.write_dac(&[0; 3]);

@@ -49,9 +49,12 @@ fn watch_hold<T>(rig: &Rig, f: impl FnOnce() -> T) -> (T, f64, u32, u64) {
     let node = services::node("foreign-watch").unwrap();
     let cycles =
         services::subscriber(&services::cycles(&node, &rig.names).unwrap(), CYCLES_BUFFER).unwrap();
+    let start = std::time::Instant::now();
     let result = f();
-    // What the daemon ran after `f` too: 100 ms more.
-    std::thread::sleep(Duration::from_millis(100));
+    // What the daemon ran after `f` too: 100 ms more, and at least 600 ms in all (a refused
+    // publisher returns at once, and the hold is still watched over the attack's 0.5 s).
+    let rest = Duration::from_millis(600).saturating_sub(start.elapsed());
+    std::thread::sleep(rest.max(Duration::from_millis(100)));
     let (mut worst_m, mut faults, mut seen) = (0.0f64, 0u32, 0u64);
     while let Some(t) = cycles.receive().unwrap() {
         let t = *t.payload();
@@ -76,6 +79,9 @@ fn a_foreign_dac_publisher_cannot_drive_the_arm() {
     rig.wait_until(Duration::from_secs(20), |s| {
         s.mode == Mode::Holding as u32 && s.cycle > 3000
     });
+    // The hold's own error over the same window, with nobody attacking (Git may still be
+    // learning the arm's gravity error).
+    let (_, baseline_m, _, _) = watch_hold(&rig, || ());
     let plant_before = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
     let node = services::node("foreign-dac").unwrap();
     let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
@@ -128,7 +134,13 @@ fn a_foreign_dac_publisher_cannot_drive_the_arm() {
         ),
     }
     assert_eq!(faults, 0, "{}", rig.status().fault_reason.text());
-    assert!(worst_m < 1e-3, "hold error up to {} mm", worst_m * 1e3);
+    // Full-scale codes for even a few cycles would move the arm by centimetres.
+    assert!(
+        worst_m < baseline_m + 0.5e-3,
+        "hold error up to {} mm, {} mm unattacked",
+        worst_m * 1e3,
+        baseline_m * 1e3
+    );
 }
 
 /// The other direction: a foreign process publishes encoder samples of the current
@@ -145,6 +157,7 @@ fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
     let before = rig.wait_until(Duration::from_secs(20), |s| {
         s.mode == Mode::Holding as u32 && s.cycle > 3000
     });
+    let (_, baseline_m, _, _) = watch_hold(&rig, || ());
     let node = services::node("foreign-encoder").unwrap();
     let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
     let (outcome, worst_m, faults, seen) = watch_hold(&rig, || {
@@ -184,5 +197,11 @@ fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
     }
     assert!(seen > 300, "only {seen} cycles watched");
     assert_eq!(faults, 0, "{}", after.fault_reason.text());
-    assert!(worst_m < 1e-3, "hold error up to {} mm", worst_m * 1e3);
+    // Full-scale codes for even a few cycles would move the arm by centimetres.
+    assert!(
+        worst_m < baseline_m + 0.5e-3,
+        "hold error up to {} mm, {} mm unattacked",
+        worst_m * 1e3,
+        baseline_m * 1e3
+    );
 }

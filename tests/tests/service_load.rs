@@ -43,7 +43,8 @@ fn hammer(names: ServiceNames, running: Arc<AtomicBool>, counts: Arc<Counts>) {
 #[test]
 fn status_load_leaves_replies_truthful_stats_whole_and_the_black_box_on_its_fault() {
     let prefix = unique_prefix("service-load");
-    let mut rig = Rig::start_with_prefix(&prefix, &[], &[]);
+    // Production timing: the free-running plant steadyctl up starts.
+    let mut rig = Rig::start_with_prefix(&prefix, &["--clock", "free"], &["--clock", "free"]);
     let blackbox = std::env::temp_dir().join(format!("steady-blackbox-{prefix}"));
     let held = rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
     let before = rig.clients.stats(false, None).unwrap();

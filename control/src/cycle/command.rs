@@ -87,11 +87,10 @@ pub enum ResetBlocked {
 pub enum Unsettled {
     /// Not holding (starting, tracking): `mode` is the loop's.
     NotHolding { mode: super::mode::Mode },
-    /// The spring still carries `force_n` of the load (or the tool moved at `speed`) within
-    /// the last `settle_s`; at most `max_force_n` is let go.
+    /// The spring still carries `force_n` of the load, or did within the last `settle_s`;
+    /// at most `max_force_n` is let go.
     Spring {
         force_n: f64,
-        speed_m_per_s: f64,
         max_force_n: f64,
         settle_s: f64,
     },
@@ -209,13 +208,11 @@ impl core::fmt::Display for Unsettled {
             ),
             Self::Spring {
                 force_n,
-                speed_m_per_s,
                 max_force_n,
                 settle_s,
             } => write!(
                 f,
-                "the hold has not settled ({force_n:.3} N on the spring, {:.0} mm/s; {max_force_n} N for {settle_s} s): let Git learn the tool",
-                speed_m_per_s * 1e3
+                "the hold has not settled ({force_n:.3} N on the spring; at most {max_force_n} N for {settle_s} s): let Git learn the tool"
             ),
         }
     }

@@ -12,8 +12,6 @@ use crate::ControlOutput;
 /// nothing else holds it, and the tool drifts at F / Dm (1.6 mm/s at Table I's 12.4 N s/m).
 /// 0.5 mm of hold error at Table I's 38.44 N/m, the accuracy the tests call converged.
 pub const SETTLE_FORCE_N: f64 = 0.02;
-/// Faster than this the tool is moving, not held (a transient passing through zero).
-pub const SETTLE_SPEED_M_PER_S: f64 = 0.005;
 /// How long the hold must have been settled: half of Git's 1 s time constant at Table I,
 /// so a force that is only passing through zero is not taken for a learned one.
 pub const SETTLE_S: f64 = 0.5;
@@ -72,8 +70,10 @@ impl ControlCycle {
         self.status.mode == Mode::Holding
             && !output.flags.phri_enabled
             && !output.flags.startup_active
+            // Every step of the window: an oscillation or a move passing through zero
+            // force does not count. No speed bound: through encoder counts a still arm's
+            // velocity reads 5-20 mm/s of quantisation, which refused every request.
             && self.spring_force_n(output) <= SETTLE_FORCE_N
-            && output.xdot_m_per_s.norm() <= SETTLE_SPEED_M_PER_S
     }
 
     /// pHRI may start: holding, and settled for the last `SETTLE_S`.
@@ -87,12 +87,12 @@ impl ControlCycle {
         if self.settled_steps >= needed {
             return Ok(());
         }
-        let (force_n, speed_m_per_s) = self.last_output.as_ref().map_or((0.0, 0.0), |o| {
-            (self.spring_force_n(o), o.xdot_m_per_s.norm())
-        });
+        let force_n = self
+            .last_output
+            .as_ref()
+            .map_or(0.0, |o| self.spring_force_n(o));
         Err(Unsettled::Spring {
             force_n,
-            speed_m_per_s,
             max_force_n: SETTLE_FORCE_N,
             settle_s: SETTLE_S,
         })

@@ -20,7 +20,7 @@ pub use control_cycle::{
     ControlCycle, CycleConfig, CycleError, CycleStatus, Offer, STOP_DEADLINE_S, STOP_RAMP_S,
     STOP_SILENT_PERIODS,
 };
-pub use gates::{SETTLE_FORCE_N, SETTLE_S, SETTLE_SPEED_M_PER_S};
+pub use gates::{SETTLE_FORCE_N, SETTLE_S};
 pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
 pub use limits::CommandLimits;
 pub use mode::{Fault, Mode, fault_bits, status_flags};

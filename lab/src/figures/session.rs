@@ -67,7 +67,12 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
     let learned_before = at(OUTAGE_S.0 - 0.01).u_n.norm();
     let learned_end = at(END_S).u_n.norm();
     let moved = (at(PHRI_S.1 - 0.1).x_m - at(PHRI_S.0).x_m).norm();
-    let phri_taken = at(PHRI_S.0 + 0.01).mode == Mode::Interaction;
+    // Asked for at PHRI_S.0 and again every 100 ms until the hold has settled.
+    let phri_taken_s = s
+        .iter()
+        .find(|x| x.t_s >= PHRI_S.0 && x.mode == Mode::Interaction)
+        .map_or(f64::NAN, |x| x.t_s);
+    let phri_taken = phri_taken_s < PHRI_S.0 + 1.0;
     let recovered = s
         .iter()
         .skip_while(|x| x.t_s < RESET_S)
@@ -87,6 +92,10 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
                 learned_before,
                 learned_before / mg * 100.0
             ),
+        ],
+        vec![
+            "pHRI taken (asked for at 7 s, again every 100 ms)".into(),
+            format!("{phri_taken_s:.3} s"),
         ],
         vec![
             "tool moved by hand, pHRI on".into(),
