@@ -67,6 +67,8 @@ pub mod dac_flags {
     /// The daemon's last command before it exits: the plant zeroes its outputs and
     /// applies nothing more from that session.
     pub const FINAL: u32 = 2;
+    /// The daemon drives the arm (not faulted, ramping out or stopping).
+    pub const DRIVING: u32 = 4;
 }
 
 /// Daemon -> anyone, every `telemetry_every` cycles.

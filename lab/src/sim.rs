@@ -221,6 +221,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                     dac_codes: [0; 3],
                     tau_nm: Vector3::zeros(),
                     last: false,
+                    driving: false,
                 });
                 let step = cycle.last_output().copied();
                 (

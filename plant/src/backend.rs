@@ -113,6 +113,9 @@ pub trait Backend {
     fn read_counts(&self) -> [i64; 3];
     /// Latch DAC codes (held until the next write).
     fn write_dac(&mut self, codes: &[i32; 3]);
+    /// The daemon drives the arm with this command (not a fault's ramp): a simulated arm
+    /// held by hand is let go.
+    fn driven(&mut self) {}
     /// Once per free-running tick, before `advance`: hardware reads its encoders and
     /// reloads its watchdog here; an error ends the plant with its outputs at zero.
     fn poll(&mut self) -> Result<(), BackendError> {
@@ -148,20 +151,11 @@ pub struct SimBackend {
     limits: SimLimits,
     tau_nm: Vector3<f64>,
     hand: Option<Hand>,
-    support: Support,
-}
-
-/// Whether the simulated arm is held still by a person, as the real one is while a plant
-/// is replaced: a sim arm at zero torque has no stops and falls anywhere, so a new plant
-/// under `steadyctl up` starts supported and is let go once steadyd drives it again.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Support {
-    None,
-    /// Held; not yet seen a zero command (a fault ramp from the old plant may still run).
-    Held,
-    /// Held and the outputs have been zero: the next non-zero command is the loop taking
-    /// the arm back after a reset.
-    HeldAtZero,
+    /// Held still by a person, as the real arm is while its plant is replaced: a sim arm
+    /// at zero torque has no stops and falls anywhere, so a plant that replaces a crashed
+    /// one under `steadyctl up` starts held and is let go once steadyd drives it again
+    /// (after the reset), not by a fault's ramp.
+    held: bool,
 }
 
 /// A guiding hand's damping, N s/m: enough that it does not make the tool ring.
@@ -175,19 +169,19 @@ impl SimBackend {
             limits: SimLimits::default(),
             tau_nm: Vector3::zeros(),
             hand: None,
-            support: Support::None,
+            held: false,
         }
     }
 
-    /// The arm starts held where it is, until steadyd drives it after its outputs were zero.
+    /// The arm starts held where it is, until steadyd drives it.
     pub fn held_until_driven(mut self) -> Self {
-        self.support = Support::Held;
+        self.held = true;
         self
     }
 
     /// True while a person's hand holds the arm.
     pub fn is_held(&self) -> bool {
-        self.support != Support::None
+        self.held
     }
 
     fn hand_force(&self) -> Vector3<f64> {
@@ -225,12 +219,10 @@ impl Backend for SimBackend {
 
     fn write_dac(&mut self, codes: &[i32; 3]) {
         self.tau_nm = self.calibration.torque_from_dac(codes);
-        let zero = *codes == [0; 3];
-        self.support = match self.support {
-            Support::Held if zero => Support::HeldAtZero,
-            Support::HeldAtZero if !zero => Support::None,
-            s => s,
-        };
+    }
+
+    fn driven(&mut self) {
+        self.held = false;
     }
 
     fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
@@ -333,10 +325,10 @@ mod tests {
     /// A plant started to replace a crashed one: held still while the daemon is faulted
     /// (its fault ramp, then zero), let go when the daemon drives it after the reset.
     #[test]
-    fn a_held_arm_stays_put_until_driven_after_zero_then_falls_free() {
+    fn a_held_arm_stays_put_until_driven_then_falls_free() {
         let mut b = sim().held_until_driven();
         let x0 = b.x_m();
-        // The old loop's ramp still running: held.
+        // The old loop's fault ramp, then zero: not driving, held.
         b.write_dac(&[300, -200, 100]);
         for _ in 0..500 {
             b.advance(1e-3).unwrap();
@@ -348,8 +340,9 @@ mod tests {
         assert!(b.is_held());
         let moved_mm = (b.x_m() - x0).norm() * 1e3;
         assert!(moved_mm < 1e-6, "held arm moved {moved_mm} mm in 2 s");
-        // Driven again (the reset's first torque): let go; at a small torque it falls.
+        // Driven (the reset's first command): let go; at a small torque it falls.
         b.write_dac(&[0, 1, 0]);
+        b.driven();
         assert!(!b.is_held());
         for _ in 0..200 {
             b.advance(1e-3).unwrap();

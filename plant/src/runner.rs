@@ -297,6 +297,9 @@ impl<'a> Io<'a> {
         let enabled = admitted == Admitted::Apply && c.flags & dac_flags::ENABLE != 0;
         self.backend
             .write_dac(if enabled { &c.dac } else { &[0; 3] });
+        if enabled && c.flags & dac_flags::DRIVING != 0 {
+            self.backend.driven();
+        }
         // After the write: on hardware the command has then reached the board.
         let now = now_ns();
         // At or beyond the calibration's full scale, on an enabled output: clipped.

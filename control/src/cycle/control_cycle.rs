@@ -347,6 +347,7 @@ impl ControlCycle {
                 dac_codes: [0; 3],
                 tau_nm: Vector3::zeros(),
                 last: true,
+                driving: false,
             })
         } else if self.lockstep && self.last_seq > 0 && self.status.mode != Mode::Fault {
             // A lockstep plant waits for the command answering its sample; if that one was
@@ -356,6 +357,7 @@ impl ControlCycle {
                 dac_codes: self.last_codes,
                 tau_nm: self.last_command_nm,
                 last: false,
+                driving: self.driving(),
             })
         } else {
             None
@@ -503,6 +505,7 @@ impl ControlCycle {
                 dac_codes,
                 tau_nm,
                 last: finished,
+                driving: self.driving(),
             }),
             reply: None,
             record,

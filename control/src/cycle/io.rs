@@ -67,6 +67,9 @@ pub struct Actuation {
     pub tau_nm: Vector3<f64>,
     /// The last command: the loop ends after sending it.
     pub last: bool,
+    /// The loop drives the arm (not faulted, ramping out or stopping): a simulated arm
+    /// held by hand while its plant was replaced is let go on the first such command.
+    pub driving: bool,
 }
 
 /// One cycle as it happened: the telemetry record.

@@ -125,6 +125,8 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
         if let Some(a) = output.actuation {
             let flags = if a.last {
                 dac_flags::FINAL
+            } else if a.driving {
+                dac_flags::ENABLE | dac_flags::DRIVING
             } else {
                 dac_flags::ENABLE
             };
