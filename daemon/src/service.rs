@@ -57,6 +57,9 @@ struct Pending {
 /// The state the replies show.
 struct Replies {
     latest: Snapshot,
+    /// The last fault's sentence, kept past a reset: the black box closes 250 cycles after
+    /// its fault, by when a quick reset has cleared the snapshot's.
+    last_fault_reason: String,
     stats: steady_ipc::timing::LoopStatsCollector,
     rejected: u64,
 }
@@ -83,6 +86,9 @@ impl Replies {
         if s.protocol_version == 0 {
             self.latest.cycle = s.cycle;
         } else {
+            if s.fault_cycle != self.latest.fault_cycle && s.fault_cycle != 0 {
+                self.last_fault_reason = s.fault_reason.text();
+            }
             self.latest = s;
         }
     }
@@ -134,6 +140,7 @@ pub fn run(
     let _ = ready.send(());
     let mut out = Replies {
         latest: Snapshot::default(),
+        last_fault_reason: String::new(),
         stats: steady_ipc::timing::LoopStatsCollector::default(),
         rejected: 0,
     };
@@ -163,11 +170,11 @@ pub fn run(
         }
         // Every cycle goes to the black box and to the recorders' stream.
         while let Ok(t) = cycle_records.pop() {
-            let reason = || out.latest.fault_reason.text();
+            let reason = || out.last_fault_reason.clone();
             blackbox_writer.send(blackbox.record(t, reason));
             cycles.send_copy(t)?;
         }
-        blackbox_writer.send(blackbox.tick(|| out.latest.fault_reason.text()));
+        blackbox_writer.send(blackbox.tick(|| out.last_fault_reason.clone()));
         while let Ok(r) = replies.pop() {
             if let Some(p) = pending.iter_mut().find(|p| p.id == r.id) {
                 p.reply = Some((r, Instant::now()));
@@ -258,7 +265,7 @@ pub fn run(
             }),
         );
     }
-    blackbox_writer.send(blackbox.flush(|| out.latest.fault_reason.text()));
+    blackbox_writer.send(blackbox.flush(|| out.last_fault_reason.clone()));
     blackbox_writer.finish();
     Ok(())
 }
@@ -314,5 +321,33 @@ fn status(s: &Snapshot, result: Result<(), Refused>, rejected: u64) -> DaemonSta
         reason,
         rejected_messages: s.rejected_messages + rejected,
         ..*s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The soak resets an injected fault within 250 cycles: the black box, closed after
+    /// that, still names the fault (its line said "fault at cycle N ()").
+    #[test]
+    fn a_reset_before_the_black_box_closes_keeps_the_faults_reason() {
+        let mut r = Replies {
+            latest: Snapshot::default(),
+            last_fault_reason: String::new(),
+            stats: steady_ipc::timing::LoopStatsCollector::default(),
+            rejected: 0,
+        };
+        let mut s = Snapshot {
+            protocol_version: steady_ipc::PROTOCOL_VERSION,
+            ..Snapshot::default()
+        };
+        s.fault_cycle = 5000;
+        s.fault_reason = steady_ipc::Reason::new("no encoder sample for 40 ms");
+        r.snapshot(s);
+        s.fault_cycle = 0;
+        s.fault_reason = steady_ipc::Reason::new("");
+        r.snapshot(s);
+        assert_eq!(r.last_fault_reason, "no encoder sample for 40 ms");
     }
 }
