@@ -21,18 +21,29 @@ pub struct Clients {
 impl Clients {
     pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, BoxError> {
         let node = services::node("steady-client")?;
-        let daemon = services::daemon_command(&node, names)?
-            .client_builder()
-            .create()?;
-        let plant = services::plant_command(&node, names)?
-            .client_builder()
-            .create()?;
-        let daemon_stats = services::loop_stats(&node, &names.daemon_stats)?
-            .client_builder()
-            .create()?;
-        let plant_stats = services::loop_stats(&node, &names.plant_stats)?
-            .client_builder()
-            .create()?;
+        let daemon_service = services::daemon_command(&node, names)?;
+        let plant_service = services::plant_command(&node, names)?;
+        let daemon_stats_service = services::loop_stats(&node, &names.daemon_stats)?;
+        let plant_stats_service = services::loop_stats(&node, &names.plant_stats)?;
+        let daemon = daemon_service.client_builder().create()?;
+        let plant = plant_service.client_builder().create()?;
+        let daemon_stats = daemon_stats_service.client_builder().create()?;
+        let plant_stats = plant_stats_service.client_builder().create()?;
+        for id in [daemon.id(), plant.id(), daemon_stats.id(), plant_stats.id()] {
+            crate::access::note_port(id.value());
+        }
+        services::share_and_nudge(|| {
+            let nudge = (
+                daemon_service.client_builder().create().ok()?,
+                plant_service.client_builder().create().ok()?,
+                daemon_stats_service.client_builder().create().ok()?,
+                plant_stats_service.client_builder().create().ok()?,
+            );
+            for id in [nudge.0.id(), nudge.1.id(), nudge.2.id(), nudge.3.id()] {
+                crate::access::note_port(id.value());
+            }
+            Some(nudge)
+        });
         Ok(Self {
             _node: node,
             daemon,

@@ -4,6 +4,7 @@
 //! language can use them through iceoryx2's own bindings. Byte layouts: docs/ipc.md (a
 //! test checks it against these definitions).
 
+pub mod access;
 pub mod client;
 mod messages;
 mod names;

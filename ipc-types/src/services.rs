@@ -2,6 +2,7 @@
 //! it, so creators and openers always agree. Publishers never block: a full subscriber
 //! buffer drops the oldest sample ("newest wins", what a control loop wants).
 
+use crate::access;
 use crate::messages::*;
 use crate::names::ServiceNames;
 use iceoryx2::port::publisher::Publisher;
@@ -14,13 +15,36 @@ pub type Ipc = ipc::Service;
 pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A node with iceoryx2's own signal handling off: each process uses signal-hook.
+/// Its files live under steady's IPC root (`access`), checked first: a user the root does
+/// not admit is told which group would, instead of iceoryx2's "internal error".
 pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
     // iceoryx2 warns on every start that it found no config file: defaults are intended.
-    set_log_level(LogLevel::Error);
-    Ok(NodeBuilder::new()
+    set_log_level(if std::env::var_os("STEADY_IOX_DEBUG").is_some() {
+        LogLevel::Warn
+    } else {
+        LogLevel::Error
+    });
+    let root = access::ipc_root();
+    let admission = access::check_root_for_client(root)?;
+    let mut config = iceoryx2::config::Config::default();
+    config.global.set_root_path(&iceoryx2::prelude::Path::new(
+        root.path.as_os_str().as_encoded_bytes(),
+    )?);
+    config.global.prefix = FileName::new(root.file_prefix.as_bytes())?;
+    let node = NodeBuilder::new()
         .name(&NodeName::new(name)?)
+        .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()?)
+        .create::<Ipc>()?;
+    share(admission);
+    Ok(node)
+}
+
+/// Hands the files this process made so far to the root's operator group, if it has one.
+pub fn share(admission: access::Admission) {
+    if let access::Admission::Group(gid) = admission {
+        access::share_with_group(access::ipc_root(), gid);
+    }
 }
 
 /// How many processes may publish on a service. The arm's two loops admit one writer
@@ -196,13 +220,33 @@ pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
     factory: &PubSubFactory<Ipc, T, ()>,
     buffer: usize,
 ) -> Result<Subscriber<Ipc, T, ()>, BoxError> {
-    Ok(factory.subscriber_builder().buffer_size(buffer).create()?)
+    let subscriber = factory.subscriber_builder().buffer_size(buffer).create()?;
+    access::note_port(subscriber.id().value());
+    share_and_nudge(|| {
+        let nudge = factory.subscriber_builder().buffer_size(1).create().ok()?;
+        access::note_port(nudge.id().value());
+        Some(nudge)
+    });
+    Ok(subscriber)
+}
+
+/// After making a port: shares its files (iceoryx2 made the connections to the peers
+/// already there, mode 0600), then makes and drops a second port of the same kind. A peer
+/// of another user that tried to open a connection before it was shared retries only when
+/// its list of peers changes: the second port changes it.
+pub fn share_and_nudge<P>(make_port: impl FnOnce() -> Option<P>) {
+    if let Ok(access::Admission::Group(gid)) = access::check_root_for_client(access::ipc_root())
+        && access::share_with_group(access::ipc_root(), gid) > 0
+    {
+        drop(make_port());
+    }
 }
 
 /// Held for a process's lifetime: a service under `{prefix}/{role}/instance` that admits
 /// one publisher, so a second daemon under the same prefix cannot start. The ports of dead
 /// processes are removed first (iceoryx2's dead-node cleanup), so only a live one blocks.
 pub struct InstanceLock {
+    _keeper: Option<access::Keeper>,
     _publisher: Publisher<Ipc, u64, ()>,
     _node: Node<Ipc>,
     /// Dead nodes whose stale resources were removed on the way.
@@ -242,7 +286,10 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
         prefix: names.prefix.clone(),
         reason,
     };
+    let admission =
+        access::prepare_root_for_service(access::ipc_root()).map_err(|e| ipc(e.to_string()))?;
     let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
+    let keeper = access::Keeper::start(admission);
     let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
     let name = format!("{}/{role}/instance", names.prefix);
     let service = node
@@ -268,6 +315,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
             reason: format!("{e:?}"),
         })?;
     Ok(InstanceLock {
+        _keeper: keeper,
         _publisher: publisher,
         _node: node,
         dead_nodes_cleaned,

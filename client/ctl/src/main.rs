@@ -15,7 +15,13 @@ use error::CtlError;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    steady_cli::main("steadyctl", |cli: Cli| run(&cli))
+    steady_cli::main("steadyctl", |cli: Cli| {
+        let result = run(&cli);
+        // Every port is gone by now: remove the connections this user made to a daemon of
+        // another user, which that daemon cannot remove (steady_ipc::access).
+        steady_ipc::access::remove_noted_connections();
+        result
+    })
 }
 
 fn run(cli: &Cli) -> Result<(), CtlError> {

@@ -1,0 +1,311 @@
+//! Who may command (issue 17): steadyd and steady-plant run as a service user under an IPC
+//! root of mode 2770 whose group is the operator group. A member of the group runs
+//! steadyctl's commands; any other user gets one line naming the group and reaches nothing;
+//! a root made by another user is refused at start. Real local users, made by the test:
+//! it needs root (CI runs as root) and says so otherwise.
+
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+use steady_tests::{binary, unique_prefix};
+
+const SERVICE: &str = "steadyt-svc";
+const OPERATOR: &str = "steadyt-op";
+const STRANGER: &str = "steadyt-other";
+const GROUP: &str = "steadyt-ops";
+
+fn is_root() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    unsafe { libc::geteuid() == 0 }
+}
+
+fn run(program: &str, args: &[&str]) -> Output {
+    Command::new(program)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{program}: {e}"))
+}
+
+/// The group and the three users, made once (idempotent: a second run finds them).
+fn make_users() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(make_users_now);
+}
+
+fn make_users_now() {
+    let _ = run("groupadd", &["-f", GROUP]);
+    for (user, groups) in [(SERVICE, GROUP), (OPERATOR, GROUP), (STRANGER, "")] {
+        if run("id", &[user]).status.success() {
+            continue;
+        }
+        let mut args = vec!["-M", "-s", "/usr/sbin/nologin", "-U"];
+        if !groups.is_empty() {
+            args.extend(["-G", groups]);
+        }
+        args.push(user);
+        let made = run("useradd", &args);
+        assert!(made.status.success(), "useradd {user}: {made:?}");
+    }
+}
+
+/// The binaries where every user may run them (the checkout may not be).
+fn install_binaries(dir: &Path) -> PathBuf {
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    for name in ["steadyd", "steady-plant", "steadyctl"] {
+        std::fs::copy(binary(name), bin.join(name)).unwrap();
+    }
+    for path in [dir, bin.as_path()] {
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    bin
+}
+
+fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
+    let mut command = Command::new("setpriv");
+    command
+        .args(["--reuid", user, "--regid", user, "--init-groups", "--"])
+        .arg(program)
+        .args(args)
+        .env("STEADY_IPC_ROOT", root)
+        .current_dir("/")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    command
+}
+
+struct Killed(Child);
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Every file under the root and every shared memory object of this root: who owns it,
+/// its group and mode.
+fn steady_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
+    let prefix = steady_ipc::access::file_prefix_for(root);
+    let mut files = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let meta = std::fs::symlink_metadata(entry.path()).unwrap();
+            if meta.is_dir() {
+                stack.push(entry.path());
+            }
+            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+        }
+    }
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if entry.file_name().to_string_lossy().starts_with(&prefix)
+            && let Ok(meta) = std::fs::symlink_metadata(entry.path())
+        {
+            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+        }
+    }
+    files
+}
+
+fn uid_of(user: &str) -> u32 {
+    String::from_utf8(run("id", &["-u", user]).stdout)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
+    if !is_root() {
+        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
+        return;
+    }
+    make_users();
+    let dir = std::env::temp_dir().join(format!("steady-access-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = install_binaries(&dir);
+    let root = dir.join("ipc");
+    let made = run(
+        "install",
+        &[
+            "-d",
+            "-o",
+            SERVICE,
+            "-g",
+            GROUP,
+            "-m",
+            "2770",
+            root.to_str().unwrap(),
+        ],
+    );
+    assert!(made.status.success(), "{made:?}");
+    let prefix = unique_prefix("access");
+    let p = ["--prefix", prefix.as_str()];
+
+    let _plant = Killed(
+        as_user(
+            SERVICE,
+            &root,
+            &bin.join("steady-plant"),
+            &["sim", p[0], p[1], "--clock", "free"],
+        )
+        .spawn()
+        .unwrap(),
+    );
+    let _daemon = Killed(
+        as_user(SERVICE, &root, &bin.join("steadyd"), &p)
+            .spawn()
+            .unwrap(),
+    );
+    let ctl = |user: &str, args: &[&str]| -> Output {
+        let mut all = args.to_vec();
+        all.extend(p);
+        as_user(user, &root, &bin.join("steadyctl"), &all)
+            .output()
+            .unwrap()
+    };
+    let since = Instant::now();
+    loop {
+        let status = ctl(OPERATOR, &["status"]);
+        if String::from_utf8_lossy(&status.stdout).contains("holding") {
+            break;
+        }
+        assert!(
+            since.elapsed() < Duration::from_secs(20),
+            "the operator never saw Holding: {status:?}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+
+    // An operator: commands, stats, a recording; each answered.
+    let record = dir.join("operator.mcap");
+    run(
+        "install",
+        &[
+            "-d",
+            "-o",
+            OPERATOR,
+            "-m",
+            "0755",
+            dir.join("rec").to_str().unwrap(),
+        ],
+    );
+    let record = dir.join("rec").join(record.file_name().unwrap());
+    for args in [
+        vec!["status"],
+        vec!["set", "km=300"],
+        vec!["hold"],
+        vec!["stats"],
+        vec!["watch", "--once"],
+        vec!["record", record.to_str().unwrap(), "--for", "0.5"],
+    ] {
+        let out = ctl(OPERATOR, &args);
+        assert!(
+            out.status.success(),
+            "operator `steadyctl {}` failed: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    assert!(std::fs::metadata(&record).unwrap().len() > 1000);
+
+    // A stranger: one line naming the group, exit 1, for every command.
+    for args in [
+        vec!["status"],
+        vec!["hold"],
+        vec!["set", "km=300"],
+        vec!["stats"],
+    ] {
+        let out = ctl(STRANGER, &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(1),
+            "stranger `{}`: {err}",
+            args.join(" ")
+        );
+        assert!(
+            err.contains(&format!("you are not in group {GROUP}")) && err.lines().count() == 1,
+            "stranger `{}`: {err}",
+            args.join(" ")
+        );
+    }
+
+    // Nothing of this root is open to others, everything is the group's, and no file the
+    // operator's commands made is left behind.
+    let operator = uid_of(OPERATOR);
+    let group = steady_ipc::access::group_id(GROUP).unwrap();
+    let files = steady_files(&root);
+    assert!(files.len() > 20, "{files:?}");
+    for (path, uid, gid, mode) in &files {
+        assert_eq!(
+            mode & 0o007,
+            0,
+            "{} is open to others: {mode:04o}",
+            path.display()
+        );
+        assert_eq!(*gid, group, "{} is not the group's", path.display());
+        assert_ne!(*uid, operator, "{} left by the operator", path.display());
+    }
+    // The stranger cannot open the daemon's shared memory directly either.
+    let shm = files
+        .iter()
+        .find(|(path, ..)| {
+            path.starts_with("/dev/shm") && path.to_string_lossy().ends_with(".data")
+        })
+        .expect("a data segment");
+    let read = as_user(
+        STRANGER,
+        &root,
+        Path::new("/bin/cat"),
+        &[shm.0.to_str().unwrap()],
+    )
+    .output()
+    .unwrap();
+    assert!(!read.status.success());
+    assert!(String::from_utf8_lossy(&read.stderr).contains("Permission denied"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_root_another_user_made_first_is_refused_at_start_with_its_owner() {
+    if !is_root() {
+        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
+        return;
+    }
+    make_users();
+    let dir = std::env::temp_dir().join(format!("steady-access-foreign-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = install_binaries(&dir);
+    let root = dir.join("ipc");
+    // The stranger got there first, open to all (the hazard of a fixed name in /tmp).
+    run(
+        "install",
+        &["-d", "-o", STRANGER, "-m", "0777", root.to_str().unwrap()],
+    );
+    let prefix = unique_prefix("foreign-root");
+    for program in ["steadyd", "steady-plant"] {
+        let args: Vec<&str> = if program == "steady-plant" {
+            vec!["sim", "--prefix", &prefix]
+        } else {
+            vec!["--prefix", &prefix]
+        };
+        let out = as_user(SERVICE, &root, &bin.join(program), &args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{program}: {err}");
+        assert!(
+            err.contains(&format!("owned by uid {}", uid_of(STRANGER)))
+                && err.contains(root.to_str().unwrap()),
+            "{program}: {err}"
+        );
+    }
+    // Nothing was made in it.
+    assert_eq!(std::fs::read_dir(&root).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
