@@ -6,9 +6,11 @@
 //! writing the file never hold up the service thread's replies.
 
 use std::collections::VecDeque;
-use std::path::{Path, PathBuf};
+use std::io::Write as _;
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use steady_ipc::files::{FilesError, OutputDir};
 use steady_ipc::{Mode, Telemetry, fault_bits, status_flags};
 
 pub const CYCLES: usize = 2000;
@@ -107,9 +109,8 @@ pub struct Writer {
 
 impl Writer {
     /// `keep_off` is the RT thread's core.
-    pub fn start(dir: &Path, keep_off: Option<usize>) -> std::io::Result<Self> {
+    pub fn start(dir: OutputDir, keep_off: Option<usize>) -> std::io::Result<Self> {
         let (to_writer, dumps) = mpsc::channel::<Dump>();
-        let dir = dir.to_path_buf();
         let thread = std::thread::Builder::new()
             .name("steadyd-blackbox".into())
             .spawn(move || {
@@ -159,9 +160,25 @@ fn report(written: Result<Written, String>) {
     }
 }
 
-pub fn write(dir: &Path, dump: &Dump) -> Result<Written, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let path = dir.join(format!("blackbox-cycle{}.csv", dump.fault_cycle));
+/// A new file, never over an earlier run's dump of the same cycle number: `-2`, `-3`...
+fn create(dir: &OutputDir, fault_cycle: u64) -> Result<(PathBuf, std::fs::File), String> {
+    let mut last = String::new();
+    for n in 1..=100 {
+        let name = match n {
+            1 => format!("blackbox-cycle{fault_cycle}.csv"),
+            n => format!("blackbox-cycle{fault_cycle}-{n}.csv"),
+        };
+        match dir.create(&name) {
+            Ok(created) => return Ok(created),
+            Err(e @ FilesError::Exists { .. }) => last = e.to_string(),
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    Err(last)
+}
+
+pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, String> {
+    let (path, mut file) = create(dir, dump.fault_cycle)?;
     let mut out = String::with_capacity(dump.cycles.len() * 200);
     out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
             tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
@@ -185,7 +202,8 @@ pub fn write(dir: &Path, dump: &Dump) -> Result<Written, String> {
             format_args!("{},{}", t.compute_ns, t.sensor_to_actuator_ns),
         );
     }
-    std::fs::write(&path, out).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    file.write_all(out.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     Ok(Written {
         path,
         fault_cycle: dump.fault_cycle,
@@ -268,7 +286,9 @@ mod tests {
     #[test]
     fn the_writer_thread_writes_every_dump_it_was_sent() {
         let dir = std::env::temp_dir().join(format!("steady-bb-{}", std::process::id()));
-        let writer = Writer::start(&dir, None).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let writer =
+            Writer::start(OutputDir::prepare("blackbox_dir", &dir).unwrap(), None).unwrap();
         let mut bb = BlackBox::new();
         for c in 1..=300 {
             let mode = if c >= 40 { Mode::Fault } else { Mode::Holding };
@@ -279,6 +299,21 @@ mod tests {
         assert_eq!(text.lines().count(), 1 + 290);
         assert!(text.lines().nth(1).unwrap().starts_with("1,"));
         assert!(text.lines().last().unwrap().starts_with("290,"));
+        // A second run's dump of the same cycle goes beside it, never over it.
+        let again = write(
+            &OutputDir::prepare("blackbox_dir", &dir).unwrap(),
+            &Dump {
+                fault_cycle: 40,
+                reason: "again".into(),
+                cycles: vec![t(40, Mode::Fault)],
+            },
+        )
+        .unwrap();
+        assert_eq!(again.path, dir.join("blackbox-cycle40-2.csv"));
+        assert_eq!(
+            std::fs::read_to_string(dir.join("blackbox-cycle40.csv")).unwrap(),
+            text
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -31,6 +31,9 @@ pub struct Config {
     pub limits: CommandLimits,
     /// Where the black box is written on every fault (relative to the working directory).
     pub blackbox_dir: std::path::PathBuf,
+    /// Where `steadyctl stats --hdr NAME` has the histogram log written (a file name in
+    /// it, never a path), relative to the working directory.
+    pub hdr_dir: std::path::PathBuf,
 }
 
 /// How the loop is clocked and how much silence it tolerates (docs/performance.md).
@@ -238,6 +241,7 @@ impl Default for Config {
             safety: SafetyConfig::default(),
             limits: CommandLimits::default(),
             blackbox_dir: "runs/steadyd".into(),
+            hdr_dir: "runs/steadyd".into(),
         }
     }
 }

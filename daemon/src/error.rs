@@ -76,6 +76,12 @@ pub enum DaemonError {
     /// Another steadyd on the prefix, or iceoryx2 refused its resources.
     #[error("{0}")]
     Ipc(String),
+    #[error(transparent)]
+    Files(#[from] steady_ipc::files::FilesError),
+    #[error(transparent)]
+    Priority(#[from] steady_rt::PriorityError),
+    #[error(transparent)]
+    Right(#[from] steady_rt::RightRefused),
     #[error("cannot install the signal handlers: {0}")]
     Signals(std::io::Error),
     #[error("cannot start the {thread} thread: {reason}")]

@@ -12,6 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use steady_control::cycle::CycleConfig;
 use steady_control::{SetPoint, StandardReference};
 use steady_ipc::ServiceNames;
+use steady_ipc::files::OutputDir;
 use steady_model::{Calibration, PhantomModel};
 
 /// Cycles over which the torque ramps to zero on a fault: 0.2 s at 1 kHz (a stop takes
@@ -39,6 +40,7 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         return Err(DaemonError::NoPacingWhileFree);
     }
     let names = ServiceNames::new(&o.prefix)?;
+    steady_rt::check_priority("priority", config.priority)?;
     let timing = timing(&config, o.lockstep)?;
     let sync = match (o.lockstep, timing.phase_offset_ns) {
         (true, _) => Sync::Lockstep {
@@ -64,6 +66,11 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
     };
     // Refused here, before any thread starts, rather than on the RT thread.
     steady_control::cycle::ControlCycle::new(cycle)?;
+    // A folder that cannot be written fails now, not at the first fault.
+    let folders = Folders {
+        blackbox: OutputDir::prepare("blackbox_dir", &config.blackbox_dir)?,
+        hdr: OutputDir::prepare("hdr_dir", &config.hdr_dir)?,
+    };
 
     // Before any thread starts: two daemons must never drive one plant.
     let instance = steady_ipc::services::claim_instance(&names, "steadyd")
@@ -79,9 +86,13 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(DaemonError::Signals)?;
     }
     // Process-wide, before any thread maps its ports, so that no page faults come later.
-    if let Err(e) = steady_rt::lock_memory() {
-        eprintln!("steadyd: mlockall refused ({e}); memory is not locked");
-    }
+    let memory_locked = steady_rt::demand_right(
+        timing.profile,
+        "steadyd",
+        "mlockall",
+        "memory is not locked",
+        steady_rt::lock_memory(),
+    )?;
     // Held until the process ends: the kernel drops the request when the file closes.
     let pm_qos =
         timing
@@ -103,7 +114,11 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
             g.latency_us
         ))
     );
-    let summary = run_threads(&config, names, cycle, sync, stop)?;
+    let rights = Rights {
+        profile: timing.profile,
+        memory_locked,
+    };
+    let summary = run_threads(&config, folders, rights, names, cycle, sync, stop)?;
     drop(pm_qos);
     report(&summary);
     Ok(())
@@ -162,9 +177,23 @@ pub fn session_id() -> u64 {
     (z ^ (z >> 31)).max(1)
 }
 
+/// The folders steadyd writes into, checked at start.
+struct Folders {
+    blackbox: OutputDir,
+    hdr: OutputDir,
+}
+
+/// What the OS granted, and what a refusal means (the timing profile).
+struct Rights {
+    profile: steady_rt::TimingProfile,
+    memory_locked: bool,
+}
+
 /// The service thread first, its ports open, then the RT thread; both joined.
 fn run_threads(
     config: &Config,
+    folders: Folders,
+    rights: Rights,
     names: ServiceNames,
     cycle: CycleConfig,
     sync: Sync,
@@ -179,13 +208,12 @@ fn run_threads(
     let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * crate::blackbox::CYCLES);
     let (calibration_tx, calibration_rx) = rtrb::RingBuffer::new(8);
     // Its own low-priority thread: formatting and writing a file never delays a reply.
-    let blackbox =
-        crate::blackbox::Writer::start(&config.blackbox_dir, config.core).map_err(|e| {
-            DaemonError::Thread {
-                thread: "blackbox",
-                reason: e.to_string(),
-            }
-        })?;
+    let blackbox = crate::blackbox::Writer::start(folders.blackbox, config.core).map_err(|e| {
+        DaemonError::Thread {
+            thread: "blackbox",
+            reason: e.to_string(),
+        }
+    })?;
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
@@ -208,7 +236,11 @@ fn run_threads(
                 calibrations: calibration_tx,
                 pinned_calibration_id: cycle.pinned_calibration_id,
             };
-            service::run(names, to_rt, from_rt, blackbox, stop, rt_done, ready_tx)
+            let outputs = service::Outputs {
+                blackbox,
+                hdr_dir: folders.hdr,
+            };
+            service::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
                 .map_err(|e| DaemonError::Ipc(e.to_string()))
         })?
     };
@@ -228,19 +260,20 @@ fn run_threads(
         {
             eprintln!("steadyd: could not pin the RT thread to core {core}");
         }
-        let sched_fifo = match steady_rt::set_fifo_priority(priority) {
-            Ok(()) => true,
-            Err(e) => {
-                eprintln!("steadyd: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER");
-                false
-            }
-        };
+        let sched_fifo = steady_rt::demand_right(
+            rights.profile,
+            "steadyd",
+            &format!("SCHED_FIFO {priority}"),
+            "running SCHED_OTHER",
+            steady_rt::set_fifo_priority(priority),
+        )?;
         let cfg = RtConfig {
             cycle,
             names,
             sync,
             telemetry_every,
             sched_fifo,
+            memory_locked: rights.memory_locked,
             session_id,
         };
         let queues = Queues {

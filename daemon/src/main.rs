@@ -22,8 +22,8 @@ struct Cli {
     /// Pin the RT thread to this core.
     #[arg(long)]
     core: Option<usize>,
-    /// SCHED_FIFO priority of the RT thread.
-    #[arg(long)]
+    /// SCHED_FIFO priority of the RT thread, 1 to 99.
+    #[arg(long, value_parser = clap::value_parser!(i32).range(1..=99))]
     priority: Option<i32>,
     #[arg(long)]
     period_us: Option<u32>,
@@ -42,6 +42,9 @@ struct Cli {
     /// Where the black box (the last 2 s of cycles) is written on every fault.
     #[arg(long)]
     blackbox_dir: Option<PathBuf>,
+    /// Where `steadyctl stats --hdr NAME` has the histogram log written (hdr_dir).
+    #[arg(long)]
+    hdr_dir: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -66,6 +69,9 @@ fn start(cli: Cli) -> Result<(), DaemonError> {
     config.telemetry_every = cli.telemetry_every.unwrap_or(config.telemetry_every);
     if let Some(dir) = cli.blackbox_dir {
         config.blackbox_dir = dir;
+    }
+    if let Some(dir) = cli.hdr_dir {
+        config.hdr_dir = dir;
     }
     launch::run(Options {
         config,

@@ -101,15 +101,26 @@ fn refusal(r: &Reply) -> Result<(), Refused> {
     })
 }
 
+/// What the service thread writes files with: the black box's writer and the folder of
+/// the histogram logs clients ask for.
+pub struct Outputs {
+    pub blackbox: Writer,
+    pub hdr_dir: steady_ipc::files::OutputDir,
+}
+
 pub fn run(
     names: ServiceNames,
     to_rt: ToRt,
     from_rt: FromRt,
-    blackbox_writer: Writer,
+    outputs: Outputs,
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
     ready: std::sync::mpsc::SyncSender<()>,
 ) -> Result<(), BoxError> {
+    let Outputs {
+        blackbox: blackbox_writer,
+        hdr_dir,
+    } = outputs;
     let node = services::node("steadyd-service")?;
     let ToRt {
         mut commands,
@@ -187,7 +198,7 @@ pub fn run(
                     if r.protocol_version != PROTOCOL_VERSION {
                         out.rejected += 1;
                     }
-                    steady_ipc::timing::answer(&mut out.stats, &r, "steadyd RT loop")
+                    steady_ipc::timing::answer(&mut out.stats, &r, "steadyd RT loop", &hdr_dir)
                 }
                 Err(reason) => LoopStats {
                     protocol_version: PROTOCOL_VERSION,

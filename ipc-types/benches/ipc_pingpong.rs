@@ -179,6 +179,8 @@ fn benches(c: &mut Criterion) {
 }
 
 fn main() {
+    // Both ends stand in for the daemon and the plant, which make their services.
+    steady_ipc::access::declare_serving();
     if let Ok(spec) = std::env::var(ECHO_ENV) {
         let (prefix, core) = spec.split_once(',').expect("prefix,core");
         if let Err(e) = echo(prefix, core.parse().expect("core")) {

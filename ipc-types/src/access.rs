@@ -94,6 +94,99 @@ pub fn file_prefix_for(path: &Path) -> String {
     format!("stdy{hash:08x}_")
 }
 
+static SERVING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// This process serves (steadyd, steady-plant, or a tool that stands in for one): it makes
+/// the services it uses. Every other process only opens them.
+pub fn declare_serving() {
+    SERVING.store(true, std::sync::atomic::Ordering::Relaxed);
+}
+
+pub fn serving() -> bool {
+    SERVING.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Who made the service `name` under the root: "uid N (user)" and its file, from the
+/// static config iceoryx2 keeps in `services/` (its `service_name` line).
+pub fn service_creator(name: &str) -> Option<String> {
+    let (path, uid) = service_file(name)?;
+    Some(format!(
+        "uid {uid} ({}), {}",
+        user_name(uid),
+        path.display()
+    ))
+}
+
+fn service_file(name: &str) -> Option<(PathBuf, u32)> {
+    let wanted = format!("service_name = \"{name}\"");
+    let dir = ipc_root().path.join("services");
+    for entry in std::fs::read_dir(dir).ok()?.flatten() {
+        let path = entry.path();
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        if text.lines().any(|line| line == wanted) {
+            let uid = std::fs::symlink_metadata(&path).ok()?.uid();
+            return Some((path, uid));
+        }
+    }
+    None
+}
+
+/// A service another user made under the root, refused by the process that serves it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "service {service} was made by uid {uid} ({user}), not by this service's user (uid {me}): stop that process (iceoryx2 removes a service with its last user; its file: {file}), then start again"
+)]
+pub struct ForeignService {
+    pub service: String,
+    pub uid: u32,
+    pub user: String,
+    pub me: u32,
+    pub file: String,
+}
+
+/// Refuses the service `name` if its static config is another user's: it was made first
+/// by someone else (a client that created it with settings of its own).
+pub fn refuse_foreign_service(name: &str) -> Result<(), ForeignService> {
+    let me = euid();
+    match service_file(name) {
+        Some((path, uid)) if uid != me => Err(ForeignService {
+            service: name.into(),
+            uid,
+            user: user_name(uid),
+            me,
+            file: path.display().to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// A user's name, or its number.
+pub fn user_name(uid: u32) -> String {
+    let mut buffer = vec![0u8; 16 * 1024];
+    let mut passwd: libc::passwd = unsafe { std::mem::zeroed() };
+    let mut result: *mut libc::passwd = std::ptr::null_mut();
+    // SAFETY: every pointer is valid for the call and the buffer's length is passed.
+    let rc = unsafe {
+        libc::getpwuid_r(
+            uid,
+            &mut passwd,
+            buffer.as_mut_ptr().cast(),
+            buffer.len(),
+            &mut result,
+        )
+    };
+    if rc == 0 && !result.is_null() {
+        // SAFETY: getpwuid_r filled pw_name with a NUL-terminated string inside buffer.
+        unsafe { std::ffi::CStr::from_ptr(passwd.pw_name) }
+            .to_string_lossy()
+            .into_owned()
+    } else {
+        uid.to_string()
+    }
+}
+
 /// How the root admits processes: its owner alone, or its owner and an operator group.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Admission {

@@ -7,51 +7,145 @@ use crate::request::Request;
 use crate::services::{self, BoxError, Ipc};
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::prelude::*;
+use std::cell::RefCell;
 use std::time::{Duration, Instant};
 
+type Factory<Req, Resp> =
+    iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
+type Port<Req, Resp> = IoxClient<Ipc, Req, (), Resp, ()>;
+type Opener<Req, Resp> = fn(&Node<Ipc>, &ServiceNames) -> Result<Factory<Req, Resp>, BoxError>;
+
+/// A client port opened when first used, and again until its service exists: a client
+/// never makes a service (services::settle), so one started before the daemon or the
+/// plant waits for it within its timeout.
+struct Lazy<
+    Req: std::fmt::Debug + ZeroCopySend + 'static,
+    Resp: std::fmt::Debug + ZeroCopySend + 'static,
+> {
+    open: Opener<Req, Resp>,
+    port: RefCell<Option<Port<Req, Resp>>>,
+}
+
+impl<Req, Resp> Lazy<Req, Resp>
+where
+    Req: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    Resp: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+{
+    fn new(open: Opener<Req, Resp>) -> Self {
+        Self {
+            open,
+            port: RefCell::new(None),
+        }
+    }
+
+    /// The port, opened now if its service exists; None while it does not.
+    fn ensure(&self, node: &Node<Ipc>, names: &ServiceNames) -> Result<bool, BoxError> {
+        if self.port.borrow().is_some() {
+            return Ok(true);
+        }
+        let Ok(factory) = (self.open)(node, names) else {
+            return Ok(false);
+        };
+        let port = factory.client_builder().create()?;
+        crate::access::note_port(port.id().value());
+        services::share_and_nudge(|| {
+            let nudge = factory.client_builder().create().ok()?;
+            crate::access::note_port(nudge.id().value());
+            Some(nudge)
+        });
+        *self.port.borrow_mut() = Some(port);
+        Ok(true)
+    }
+}
+
 pub struct Clients {
-    _node: Node<Ipc>,
-    daemon: IoxClient<Ipc, DaemonRequest, (), DaemonStatus, ()>,
-    plant: IoxClient<Ipc, PlantRequest, (), PlantStatus, ()>,
-    daemon_stats: IoxClient<Ipc, StatsRequest, (), LoopStats, ()>,
-    plant_stats: IoxClient<Ipc, StatsRequest, (), LoopStats, ()>,
+    node: Node<Ipc>,
+    names: ServiceNames,
+    daemon: Lazy<DaemonRequest, DaemonStatus>,
+    plant: Lazy<PlantRequest, PlantStatus>,
+    daemon_stats: Lazy<StatsRequest, LoopStats>,
+    plant_stats: Lazy<StatsRequest, LoopStats>,
     timeout: Duration,
+}
+
+/// Why a request got no answer: nothing serves it, or the answer did not come in time.
+enum Unanswered {
+    NotServed,
+    Late,
+    Failed(BoxError),
 }
 
 impl Clients {
     pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, BoxError> {
-        let node = services::node("steady-client")?;
-        let daemon_service = services::daemon_command(&node, names)?;
-        let plant_service = services::plant_command(&node, names)?;
-        let daemon_stats_service = services::loop_stats(&node, &names.daemon_stats)?;
-        let plant_stats_service = services::loop_stats(&node, &names.plant_stats)?;
-        let daemon = daemon_service.client_builder().create()?;
-        let plant = plant_service.client_builder().create()?;
-        let daemon_stats = daemon_stats_service.client_builder().create()?;
-        let plant_stats = plant_stats_service.client_builder().create()?;
-        for id in [daemon.id(), plant.id(), daemon_stats.id(), plant_stats.id()] {
-            crate::access::note_port(id.value());
-        }
-        services::share_and_nudge(|| {
-            let nudge = (
-                daemon_service.client_builder().create().ok()?,
-                plant_service.client_builder().create().ok()?,
-                daemon_stats_service.client_builder().create().ok()?,
-                plant_stats_service.client_builder().create().ok()?,
-            );
-            for id in [nudge.0.id(), nudge.1.id(), nudge.2.id(), nudge.3.id()] {
-                crate::access::note_port(id.value());
-            }
-            Some(nudge)
-        });
-        Ok(Self {
-            _node: node,
-            daemon,
-            plant,
-            daemon_stats,
-            plant_stats,
+        let clients = Self {
+            node: services::node("steady-client")?,
+            names: names.clone(),
+            daemon: Lazy::new(services::daemon_command),
+            plant: Lazy::new(services::plant_command),
+            daemon_stats: Lazy::new(|node, names| services::loop_stats(node, &names.daemon_stats)),
+            plant_stats: Lazy::new(|node, names| services::loop_stats(node, &names.plant_stats)),
             timeout,
-        })
+        };
+        // The daemon's port at once, when it runs: most commands are its.
+        clients.daemon.ensure(&clients.node, &clients.names)?;
+        Ok(clients)
+    }
+
+    /// Sends `request` once its service exists and waits for the answer to it (iceoryx2
+    /// pairs each answer with its request), all within the timeout.
+    fn ask<Req, Resp>(&self, lazy: &Lazy<Req, Resp>, request: Req) -> Result<Resp, Unanswered>
+    where
+        Req: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+        Resp: std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    {
+        let since = Instant::now();
+        while !lazy
+            .ensure(&self.node, &self.names)
+            .map_err(Unanswered::Failed)?
+        {
+            if since.elapsed() > self.timeout {
+                return Err(Unanswered::NotServed);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let port = lazy.port.borrow();
+        let port = port.as_ref().ok_or(Unanswered::NotServed)?;
+        let pending = port
+            .send_copy(request)
+            .map_err(|e| Unanswered::Failed(e.into()))?;
+        loop {
+            if let Some(answer) = pending
+                .receive()
+                .map_err(|e| Unanswered::Failed(e.into()))?
+            {
+                return Ok(*answer.payload());
+            }
+            if since.elapsed() > self.timeout {
+                return Err(Unanswered::Late);
+            }
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+
+    fn no_answer(&self, who: &str) -> BoxError {
+        format!(
+            "no answer from {who} within {} ms: is it running?",
+            self.timeout.as_millis()
+        )
+        .into()
+    }
+
+    /// An answer, or the sentence for its absence.
+    fn answered<Resp>(
+        &self,
+        who: &str,
+        answer: Result<Resp, Unanswered>,
+    ) -> Result<Resp, BoxError> {
+        match answer {
+            Ok(answer) => Ok(answer),
+            Err(Unanswered::Failed(e)) => Err(e),
+            Err(_) => Err(self.no_answer(who)),
+        }
     }
 
     /// Sends a request to the daemon and waits for its answer: the one to this request
@@ -62,65 +156,37 @@ impl Clients {
 
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).
     pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, BoxError> {
-        let pending = self.daemon.send_copy(request)?;
-        let answer = self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())));
-        // The daemon answers every command it took; one the client gave up on may still be
-        // applied: say so rather than "timed out".
-        match answer {
-            Err(_) if request.kind != crate::messages::daemon_request::STATUS => Err(format!(
-                "no reply from steadyd within {} ms; the command may have been applied: check status",
-                self.timeout.as_millis()
-            )
-            .into()),
-            other => other,
+        match self.ask(&self.daemon, request) {
+            // The daemon answers every command it took; one the client gave up on may
+            // still be applied: say so rather than "timed out".
+            Err(Unanswered::Late) if request.kind != crate::messages::daemon_request::STATUS => {
+                Err(format!(
+                    "no reply from steadyd within {} ms; the command may have been applied: check status",
+                    self.timeout.as_millis()
+                )
+                .into())
+            }
+            other => self.answered("steadyd", other),
         }
     }
 
     /// Sends a request to the plant and waits for its answer.
     pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, BoxError> {
-        let pending = self.plant.send_copy(PlantRequest::new(kind, values))?;
-        self.wait("steady-plant", || {
-            Ok(pending.receive()?.map(|r| *r.payload()))
-        })
+        let answer = self.ask(&self.plant, PlantRequest::new(kind, values));
+        self.answered("steady-plant", answer)
     }
 
-    /// The daemon's timing histograms; `reset` clears them after answering; `hdr_path`
-    /// (absolute) asks the daemon to write them as an HdrHistogram interval log.
-    pub fn stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<LoopStats, BoxError> {
-        let pending = self
-            .daemon_stats
-            .send_copy(StatsRequest::new(reset, hdr_path))?;
-        self.wait("steadyd", || Ok(pending.receive()?.map(|r| *r.payload())))
+    /// The daemon's timing histograms; `reset` clears them after answering; `hdr_name`
+    /// asks the daemon to write them as an HdrHistogram interval log, a new file of that
+    /// name in its hdr_dir.
+    pub fn stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, BoxError> {
+        let answer = self.ask(&self.daemon_stats, StatsRequest::new(reset, hdr_name));
+        self.answered("steadyd", answer)
     }
 
     /// The same for the plant's loop.
-    pub fn plant_stats(&self, reset: bool, hdr_path: Option<&str>) -> Result<LoopStats, BoxError> {
-        let pending = self
-            .plant_stats
-            .send_copy(StatsRequest::new(reset, hdr_path))?;
-        self.wait("steady-plant", || {
-            Ok(pending.receive()?.map(|r| *r.payload()))
-        })
-    }
-
-    fn wait<T>(
-        &self,
-        who: &str,
-        mut poll: impl FnMut() -> Result<Option<T>, BoxError>,
-    ) -> Result<T, BoxError> {
-        let since = Instant::now();
-        loop {
-            if let Some(answer) = poll()? {
-                return Ok(answer);
-            }
-            if since.elapsed() > self.timeout {
-                return Err(format!(
-                    "no answer from {who} within {} ms: is it running?",
-                    self.timeout.as_millis()
-                )
-                .into());
-            }
-            std::thread::sleep(Duration::from_micros(500));
-        }
+    pub fn plant_stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, BoxError> {
+        let answer = self.ask(&self.plant_stats, StatsRequest::new(reset, hdr_name));
+        self.answered("steady-plant", answer)
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod access;
 pub mod client;
+pub mod files;
 mod messages;
 mod names;
 mod plant_info;

@@ -62,18 +62,47 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     history: usize,
     writers: Writers,
 ) -> Result<PubSubFactory<Ipc, T, ()>, BoxError> {
-    Ok(node
-        .service_builder(&name.try_into()?)
-        .publish_subscribe::<T>()
-        .subscriber_max_buffer_size(buffer)
-        .history_size(history)
-        .enable_safe_overflow(true)
-        .max_publishers(match writers {
-            Writers::One => 1,
-            Writers::Two => 2,
+    let service_name: ServiceName = name.try_into()?;
+    let builder = || {
+        node.service_builder(&service_name)
+            .publish_subscribe::<T>()
+            .subscriber_max_buffer_size(buffer)
+            .history_size(history)
+            .enable_safe_overflow(true)
+            .max_publishers(match writers {
+                Writers::One => 1,
+                Writers::Two => 2,
+            })
+            .max_subscribers(8)
+    };
+    settle(name, || builder().open_or_create(), || builder().open())
+}
+
+/// A service made or opened as this process's role says: steadyd and steady-plant (which
+/// `claim_instance`) make their services, or open their peer's, and refuse one another
+/// user made; every other process only opens, so that no client can make a service first
+/// with settings of its own (a telemetry buffer of 2 that steadyd could then not use).
+fn settle<F, C: std::fmt::Debug, O: std::fmt::Debug>(
+    name: &str,
+    open_or_create: impl FnOnce() -> Result<F, C>,
+    open: impl FnOnce() -> Result<F, O>,
+) -> Result<F, BoxError> {
+    if access::serving() {
+        let factory = open_or_create().map_err(|e| {
+            let by = access::service_creator(name)
+                .map(|c| format!(", made by {c}"))
+                .unwrap_or_default();
+            format!(
+                "service {name} exists with other settings ({e:?}){by}: stop the process that made it (iceoryx2 removes a service with its last user), then start again"
+            )
+        })?;
+        access::refuse_foreign_service(name)?;
+        Ok(factory)
+    } else {
+        open().map_err(|e| {
+            format!("cannot open {name} ({e:?}): is steadyd (and steady-plant) running under this prefix?").into()
         })
-        .max_subscribers(8)
-        .open_or_create()?)
+    }
 }
 
 /// Encoder samples: history 1 so a daemon that starts late sees the plant at once. One
@@ -151,11 +180,14 @@ pub fn daemon_command(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<ReqResFactory<Ipc, DaemonRequest, (), DaemonStatus, ()>, BoxError> {
-    Ok(node
-        .service_builder(&names.daemon_command.as_str().try_into()?)
-        .request_response::<DaemonRequest, DaemonStatus>()
-        .max_clients(16)
-        .open_or_create()?)
+    let name: &str = names.daemon_command.as_str();
+    let service_name: ServiceName = name.try_into()?;
+    let builder = || {
+        node.service_builder(&service_name)
+            .request_response::<DaemonRequest, DaemonStatus>()
+            .max_clients(16)
+    };
+    settle(name, || builder().open_or_create(), || builder().open())
 }
 
 /// A loop's timing statistics: `names.daemon_stats` or `names.plant_stats`.
@@ -163,22 +195,28 @@ pub fn loop_stats(
     node: &Node<Ipc>,
     service_name: &str,
 ) -> Result<ReqResFactory<Ipc, StatsRequest, (), LoopStats, ()>, BoxError> {
-    Ok(node
-        .service_builder(&service_name.try_into()?)
-        .request_response::<StatsRequest, LoopStats>()
-        .max_clients(16)
-        .open_or_create()?)
+    let name: &str = service_name;
+    let service_name: ServiceName = name.try_into()?;
+    let builder = || {
+        node.service_builder(&service_name)
+            .request_response::<StatsRequest, LoopStats>()
+            .max_clients(16)
+    };
+    settle(name, || builder().open_or_create(), || builder().open())
 }
 
 pub fn plant_command(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<ReqResFactory<Ipc, PlantRequest, (), PlantStatus, ()>, BoxError> {
-    Ok(node
-        .service_builder(&names.plant_command.as_str().try_into()?)
-        .request_response::<PlantRequest, PlantStatus>()
-        .max_clients(16)
-        .open_or_create()?)
+    let name: &str = names.plant_command.as_str();
+    let service_name: ServiceName = name.try_into()?;
+    let builder = || {
+        node.service_builder(&service_name)
+            .request_response::<PlantRequest, PlantStatus>()
+            .max_clients(16)
+    };
+    settle(name, || builder().open_or_create(), || builder().open())
 }
 
 /// Why a publisher could not be created, naming the service.
@@ -288,6 +326,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
     };
     let admission =
         access::prepare_root_for_service(access::ipc_root()).map_err(|e| ipc(e.to_string()))?;
+    access::declare_serving();
     let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
     let keeper = access::Keeper::start(admission);
     let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;

@@ -189,13 +189,29 @@ impl LoopStatsCollector {
         };
     }
 
-    /// The four histograms as one interval of an HdrHistogram interval log.
-    pub fn write_hdr(&self, path: &str, comment: &str) -> Result<(), String> {
+    /// The four histograms as one interval of an HdrHistogram interval log, in a new file
+    /// `name` of `folder`; the path written.
+    pub fn write_hdr(
+        &self,
+        folder: &crate::files::OutputDir,
+        name: &str,
+        comment: &str,
+    ) -> Result<String, String> {
         let named = FIGURES
             .into_iter()
             .zip(self.timing.all())
             .collect::<Vec<_>>();
-        write_interval_log(path, comment, self.since_wall, self.since.elapsed(), &named)
+        let (path, mut file) = folder.create(name).map_err(|e| e.to_string())?;
+        let shown = path.display().to_string();
+        write_interval_log_to(
+            &mut file,
+            &shown,
+            comment,
+            self.since_wall,
+            self.since.elapsed(),
+            &named,
+        )?;
+        Ok(shown)
     }
 }
 
@@ -208,13 +224,24 @@ pub fn write_interval_log(
     histograms: &[(&str, &Histogram<u64>)],
 ) -> Result<(), String> {
     let mut file = std::fs::File::create(path).map_err(|e| format!("cannot create {path}: {e}"))?;
+    write_interval_log_to(&mut file, path, comment, start, duration, histograms)
+}
+
+fn write_interval_log_to(
+    file: &mut std::fs::File,
+    path: &str,
+    comment: &str,
+    start: SystemTime,
+    duration: Duration,
+    histograms: &[(&str, &Histogram<u64>)],
+) -> Result<(), String> {
     let mut serializer = V2DeflateSerializer::new();
     let mut log = IntervalLogWriterBuilder::new()
         .add_comment(comment)
         .add_comment("values in nanoseconds")
         .with_start_time(start)
         .with_base_time(start)
-        .begin_log_with(&mut file, &mut serializer)
+        .begin_log_with(file, &mut serializer)
         .map_err(|e| format!("cannot write {path}: {e}"))?;
     for (tag, h) in histograms {
         log.write_histogram(h, Duration::ZERO, duration, Tag::new(tag))
@@ -253,38 +280,43 @@ pub fn read_interval_log(path: &std::path::Path) -> Result<Vec<(String, Histogra
     Ok(out)
 }
 
-/// Answers a stats request: the figures, the log file if one was asked for, then the reset.
-/// A wrong protocol version or an unwritable file is a rejection, and nothing is reset.
+/// Answers a stats request: the figures, the log file if one was asked for (a new file of
+/// that name in `hdr_dir`; its path is the reply's reason), then the reset. A wrong
+/// protocol version, a name that is a path or an existing file is a rejection, and
+/// nothing is reset.
 pub fn answer(
     collector: &mut LoopStatsCollector,
     request: &crate::StatsRequest,
     comment: &str,
+    hdr_dir: &crate::files::OutputDir,
 ) -> LoopStats {
     use crate::{PROTOCOL_VERSION, RESULT_REJECTED, Reason};
     let mut reply = LoopStats {
         protocol_version: PROTOCOL_VERSION,
         ..collector.stats()
     };
-    let path = request.hdr_path.text();
+    let name = request.hdr_path.text();
     let outcome = if request.protocol_version != PROTOCOL_VERSION {
         Err(format!(
             "protocol_version {} is not {PROTOCOL_VERSION}",
             request.protocol_version
         ))
-    } else if path.is_empty() {
-        Ok(())
-    } else if !std::path::Path::new(&path).is_absolute() {
-        Err(format!("hdr_path '{path}' is not an absolute path"))
+    } else if name.is_empty() {
+        Ok(None)
     } else {
-        collector.write_hdr(&path, comment)
+        collector.write_hdr(hdr_dir, &name, comment).map(Some)
     };
     match outcome {
         Err(e) => {
             reply.result = RESULT_REJECTED;
             reply.reason = Reason::new(&e);
+            return reply;
         }
-        Ok(()) if request.reset != 0 => collector.reset(),
-        Ok(()) => {}
+        Ok(Some(written)) => reply.reason = Reason::new(&written),
+        Ok(None) => {}
+    }
+    if request.reset != 0 {
+        collector.reset();
     }
     reply
 }

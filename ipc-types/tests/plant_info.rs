@@ -257,6 +257,8 @@ fn unique_prefix(test: &str) -> String {
 
 #[test]
 fn a_subscriber_that_comes_later_gets_the_published_info() {
+    // This process stands in for the plant, which makes its services.
+    steady_ipc::access::declare_serving();
     let names = ServiceNames::new(&unique_prefix("info-history")).unwrap();
     let plant = services::node("plant-info-test").unwrap();
     let publisher = services::publisher(&services::plant_info(&plant, &names).unwrap()).unwrap();

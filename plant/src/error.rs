@@ -11,6 +11,10 @@ use steady_ipc::services::BoxError;
 pub enum PlantError {
     #[error(transparent)]
     Prefix(#[from] steady_ipc::NameError),
+    #[error(transparent)]
+    Files(#[from] steady_ipc::files::FilesError),
+    #[error(transparent)]
+    Right(#[from] steady_rt::RightRefused),
     #[error("--core {0} does not exist on this machine")]
     NoSuchCore(usize),
     #[error(transparent)]

@@ -105,6 +105,10 @@ struct LoopArgs {
     /// Overrides the profile's watchdog, ms (a lockstep plant waits 500 ms by default).
     #[arg(long)]
     watchdog_ms: Option<f64>,
+    /// Where `steadyctl stats --plant --hdr NAME` has the histogram log written (made if
+    /// missing, checked writable at start).
+    #[arg(long, default_value = "runs/steady-plant")]
+    hdr_dir: std::path::PathBuf,
     /// Hold /dev/cpu_dma_latency at this bound while running (PM QoS), us.
     #[arg(long, default_value_t = 0)]
     cpu_dma_latency_us: u32,
@@ -153,6 +157,8 @@ fn loop_config(clock: Clock, a: &LoopArgs) -> Result<PlantConfig, PlantError> {
         core: a.core,
         priority: a.priority,
         cpu_dma_latency_us: (!a.no_pm_qos).then_some(a.cpu_dma_latency_us),
+        hdr_dir: steady_ipc::files::OutputDir::prepare("--hdr-dir", &a.hdr_dir)?,
+        profile: a.timing_profile,
     })
 }
 

@@ -36,6 +36,10 @@ pub struct PlantConfig {
     pub priority: Option<i32>,
     /// Hold /dev/cpu_dma_latency at this bound while running (None: do not).
     pub cpu_dma_latency_us: Option<u32>,
+    /// Strict: a refused SCHED_FIFO or mlockall ends the plant; general: one line each.
+    pub profile: steady_rt::TimingProfile,
+    /// Where `steadyctl stats --plant --hdr NAME` has the histogram log written.
+    pub hdr_dir: steady_ipc::files::OutputDir,
 }
 
 #[derive(Default)]
@@ -79,11 +83,14 @@ pub fn run(
     stop: Arc<AtomicBool>,
 ) -> Result<(), PlantError> {
     let (mut records, records_rx) = rtrb::RingBuffer::new(crate::stats_service::QUEUE_RECORDS);
-    let stats_thread =
-        crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop), cfg.core)
-            .map_err(PlantError::StatsThread)?;
+    let stats_thread = crate::stats_service::spawn(&cfg.names, records_rx, Arc::clone(&stop), cfg)
+        .map_err(PlantError::StatsThread)?;
     // After the spawn, so the stats thread inherits neither the core nor the priority.
-    make_real_time(cfg);
+    if let Err(refused) = make_real_time(cfg) {
+        stop.store(true, Ordering::Relaxed);
+        let _ = stats_thread.join();
+        return Err(refused.into());
+    }
     let pm_qos = cfg.cpu_dma_latency_us.and_then(|us| {
         steady_rt::hold_cpu_dma_latency(us)
             .map_err(|e| eprintln!("steady-plant: PM QoS refused: {e}"))
@@ -99,21 +106,26 @@ pub fn run(
     Ok(())
 }
 
-/// Each refusal is one line and the loop runs on without it.
-fn make_real_time(cfg: &PlantConfig) {
+/// Under the general profile each refusal is one line and the loop runs on without it;
+/// under the strict one a refused SCHED_FIFO or mlockall is an error.
+fn make_real_time(cfg: &PlantConfig) -> Result<(), steady_rt::RightRefused> {
     if let Some(core) = cfg.core
         && !steady_rt::pin_to_core(core)
     {
         eprintln!("steady-plant: could not pin to core {core}; running unpinned");
     }
     if let Some(priority) = cfg.priority {
-        if let Err(e) = steady_rt::lock_memory() {
-            eprintln!("steady-plant: mlockall refused ({e}); memory is not locked");
-        }
-        if let Err(e) = steady_rt::set_fifo_priority(priority) {
-            eprintln!("steady-plant: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER");
-        }
+        let demand = |right: &str, fallback: &str, result| {
+            steady_rt::demand_right(cfg.profile, "steady-plant", right, fallback, result)
+        };
+        demand("mlockall", "memory is not locked", steady_rt::lock_memory())?;
+        demand(
+            &format!("SCHED_FIFO {priority}"),
+            "running SCHED_OTHER",
+            steady_rt::set_fifo_priority(priority),
+        )?;
     }
+    Ok(())
 }
 
 /// The loop's ports and counters.
@@ -536,6 +548,12 @@ mod tests {
             core: None,
             priority: None,
             cpu_dma_latency_us: None,
+            profile: steady_rt::TimingProfile::General,
+            hdr_dir: steady_ipc::files::OutputDir::prepare(
+                "--hdr-dir",
+                &std::env::temp_dir().join("steady-plant-test-hdr"),
+            )
+            .unwrap(),
         }
     }
 

@@ -18,9 +18,10 @@ pub fn spawn(
     names: &ServiceNames,
     mut records: rtrb::Consumer<CycleRecord>,
     stop: Arc<AtomicBool>,
-    loop_core: Option<usize>,
+    cfg: &crate::runner::PlantConfig,
 ) -> std::io::Result<std::thread::JoinHandle<Result<(), BoxError>>> {
     let service_name = names.plant_stats.clone();
+    let (loop_core, hdr_dir) = (cfg.core, cfg.hdr_dir.clone());
     std::thread::Builder::new()
         .name("steady-plant-stats".into())
         .spawn(move || {
@@ -38,7 +39,7 @@ pub fn spawn(
                 }
                 while let Some(request) = server.receive()? {
                     let r = *request.payload();
-                    request.send_copy(answer(&mut stats, &r, "steady-plant loop"))?;
+                    request.send_copy(answer(&mut stats, &r, "steady-plant loop", &hdr_dir))?;
                 }
                 std::thread::sleep(Duration::from_millis(1));
             }

@@ -13,4 +13,7 @@ pub use clock::{now_ns, sleep_until_ns};
 pub use pacer::{Pacer, PacerError, Tick};
 pub use pm_qos::{PmQosError, PmQosGuard, hold_cpu_dma_latency};
 pub use profile::TimingProfile;
-pub use setup::{core_exists, keep_off_core, lock_memory, pin_to_core, set_fifo_priority};
+pub use setup::{
+    PRIORITY_RANGE, PriorityError, RightRefused, check_priority, core_exists, demand_right,
+    keep_off_core, lock_memory, pin_to_core, set_fifo_priority,
+};

@@ -66,3 +66,91 @@ pub fn core_exists(core: usize) -> bool {
     let configured = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
     configured > 0 && core < configured as usize
 }
+
+/// The one rule for a SCHED_FIFO priority in every binary and config: 1 to 99.
+pub const PRIORITY_RANGE: std::ops::RangeInclusive<i32> = 1..=99;
+
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{setting} = {priority} is out of range: SCHED_FIFO priorities are 1 to 99")]
+pub struct PriorityError {
+    pub setting: &'static str,
+    pub priority: i32,
+}
+
+/// `priority` if it is a SCHED_FIFO priority; `setting` names it in the refusal.
+pub fn check_priority(setting: &'static str, priority: i32) -> Result<i32, PriorityError> {
+    if PRIORITY_RANGE.contains(&priority) {
+        Ok(priority)
+    } else {
+        Err(PriorityError { setting, priority })
+    }
+}
+
+/// A real-time right the OS refused (SCHED_FIFO, mlockall) under the strict profile,
+/// where the loop must not run without it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{right} refused ({reason}) and the timing profile is strict: not running without it (grant CAP_SYS_NICE and CAP_IPC_LOCK, or rtprio and memlock limits: docs/deployment.md; or use the general profile)"
+)]
+pub struct RightRefused {
+    pub right: String,
+    pub reason: String,
+}
+
+/// What a refused right means: under the strict profile an error; otherwise one line on
+/// stderr (`binary: right refused (reason); fallback`) and false, which the caller shows
+/// in its status flags. True when granted.
+pub fn demand_right(
+    profile: crate::TimingProfile,
+    binary: &str,
+    right: &str,
+    fallback: &str,
+    result: Result<(), String>,
+) -> Result<bool, RightRefused> {
+    match (result, profile) {
+        (Ok(()), _) => Ok(true),
+        (Err(reason), crate::TimingProfile::Strict) => Err(RightRefused {
+            right: right.into(),
+            reason,
+        }),
+        (Err(reason), crate::TimingProfile::General) => {
+            eprintln!("{binary}: {right} refused ({reason}); {fallback}");
+            Ok(false)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TimingProfile;
+
+    #[test]
+    fn priorities_outside_1_to_99_are_refused_with_the_setting() {
+        assert_eq!(check_priority("priority", 80), Ok(80));
+        for bad in [0, 100, 200, -1] {
+            let e = check_priority("priority", bad).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("priority = {bad} is out of range: SCHED_FIFO priorities are 1 to 99")
+            );
+        }
+    }
+
+    #[test]
+    fn a_refused_right_is_fatal_when_strict_and_a_flag_when_general() {
+        let refused = || Err("Operation not permitted".to_string());
+        let strict = demand_right(TimingProfile::Strict, "t", "SCHED_FIFO 80", "x", refused());
+        assert!(strict.unwrap_err().to_string().starts_with(
+            "SCHED_FIFO 80 refused (Operation not permitted) and the timing profile is strict"
+        ));
+        assert_eq!(
+            demand_right(TimingProfile::General, "t", "mlockall", "x", refused()),
+            Ok(false)
+        );
+        assert_eq!(
+            demand_right(TimingProfile::Strict, "t", "mlockall", "x", Ok(())),
+            Ok(true)
+        );
+    }
+}

@@ -62,14 +62,24 @@ fn install_binaries(dir: &Path) -> PathBuf {
     bin
 }
 
+/// `program` as `user` under `root`, in the folder next to the root that the service
+/// user owns (its black box and histogram logs go there).
 fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
+    let work = root.with_file_name("work");
+    if !work.exists() {
+        let made = run(
+            "install",
+            &["-d", "-o", SERVICE, "-m", "0755", work.to_str().unwrap()],
+        );
+        assert!(made.status.success(), "{made:?}");
+    }
     let mut command = Command::new("setpriv");
     command
         .args(["--reuid", user, "--regid", user, "--init-groups", "--"])
         .arg(program)
         .args(args)
         .env("STEADY_IPC_ROOT", root)
-        .current_dir("/")
+        .current_dir(&work)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     command
@@ -307,5 +317,76 @@ fn a_root_another_user_made_first_is_refused_at_start_with_its_owner() {
     }
     // Nothing was made in it.
     assert_eq!(std::fs::read_dir(&root).unwrap().count(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The service user gets SCHED_FIFO and locked memory the standard way (CAP_SYS_NICE and
+/// CAP_IPC_LOCK, as deploy/steadyd.service grants them), never as root; under the strict
+/// profile a refused right is fatal, in one line.
+#[test]
+fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without() {
+    if !is_root() {
+        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
+        return;
+    }
+    make_users();
+    let dir = std::env::temp_dir().join(format!("steady-access-caps-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = install_binaries(&dir);
+    let root = dir.join("ipc");
+    let made = run(
+        "install",
+        &["-d", "-o", SERVICE, "-g", GROUP, "-m", "2770", root.to_str().unwrap()],
+    );
+    assert!(made.status.success(), "{made:?}");
+    let prefix = unique_prefix("caps");
+    let caps = "+sys_nice,+ipc_lock";
+    let mut granted = as_user(SERVICE, &root, &bin.join("steadyd"), &["--prefix", &prefix]);
+    // setpriv's options before the `--` as_user put: rebuild with the capabilities.
+    let args: Vec<String> = granted
+        .get_args()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
+    let mut with_caps = Command::new("setpriv");
+    with_caps
+        .args(["--inh-caps", caps, "--ambient-caps", caps])
+        .args(&args)
+        .env("STEADY_IPC_ROOT", &root)
+        .current_dir(root.with_file_name("work"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    granted = with_caps;
+    let daemon = granted.spawn().unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: kill(2) on our own child.
+    unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
+    let out = daemon.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(
+        !err.contains("mlockall refused") && !err.contains("SCHED_FIFO 80 refused"),
+        "{err}"
+    );
+    // Without them, strict: one line, exit 1, nothing run.
+    let strict = dir.join("strict.toml");
+    std::fs::write(&strict, "[timing]\nprofile = \"strict\"\n").unwrap();
+    std::fs::set_permissions(&strict, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let out = as_user(
+        SERVICE,
+        &root,
+        &bin.join("steadyd"),
+        &["--prefix", &prefix, "--config", strict.to_str().unwrap()],
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("steadyd: mlockall refused")
+            && last.contains("the timing profile is strict: not running without it"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

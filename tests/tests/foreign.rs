@@ -205,3 +205,52 @@ fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
         baseline_m * 1e3
     );
 }
+
+/// Issue 17, hazard 4: a client that makes the telemetry service first, as iceoryx2's own
+/// examples do (`open_or_create`, a buffer of 2), no longer leaves steadyd unable to start
+/// with an iceoryx2 error: steadyd names the service, who made it, and what to do. And a
+/// client of steady's library never makes a service: with no daemon running it creates
+/// nothing and says so.
+#[test]
+fn a_service_a_client_made_first_is_named_and_a_library_client_makes_none() {
+    let prefix = steady_tests::unique_prefix("shadow");
+    let names = ServiceNames::new(&prefix).unwrap();
+    // steady's own client, nothing running: no answer, and nothing made.
+    let clients = steady_ipc::client::Clients::new(&names, Duration::from_millis(300)).unwrap();
+    let err = clients.request(&Request::Status).unwrap_err().to_string();
+    assert!(err.contains("is it running"), "{err}");
+    let services_dir = steady_ipc::access::ipc_root().path.join("services");
+    let made: Vec<_> = std::fs::read_dir(&services_dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            std::fs::read_to_string(e.path()).is_ok_and(|t| t.contains(&format!("\"{prefix}/")))
+        })
+        .collect();
+    assert!(made.is_empty(), "the client made {made:?}");
+    drop(clients);
+
+    // A foreign client, the way iceoryx2's examples make a subscriber's service.
+    let node = steady_ipc::services::node("foreign-shadow").unwrap();
+    let _shadow = node
+        .service_builder(&names.telemetry.as_str().try_into().unwrap())
+        .publish_subscribe::<Telemetry>()
+        .subscriber_max_buffer_size(2)
+        .open_or_create()
+        .unwrap();
+    let daemon = std::process::Command::new(steady_tests::binary("steadyd"))
+        .args(["--prefix", &prefix])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&daemon.stderr);
+    let last = err.lines().last().unwrap_or_default();
+    assert_eq!(daemon.status.code(), Some(1), "{err}");
+    assert!(
+        last.contains(&format!(
+            "service {}/daemon/telemetry exists with other settings",
+            prefix
+        )) && last.contains("made by uid")
+            && last.contains("stop the process that made it"),
+        "{last}"
+    );
+}

@@ -233,19 +233,32 @@ mod serde_json_lite {
             v.as_f64()
                 .unwrap_or_else(|| panic!("{path} is not a number in {}", self.0))
         }
+
+        pub fn text(&self, path: &str) -> String {
+            let v = path.split('.').fold(&self.0, |v, key| &v[key]);
+            v.as_str()
+                .unwrap_or_else(|| panic!("{path} is not a string in {}", self.0))
+                .to_string()
+        }
     }
 }
 
 #[test]
 fn stats_report_histograms_write_hdr_logs_and_reset() {
     let _s = serial();
-    let rig = Rig::start("ctl-stats", &[], &["--clock", "lockstep"]);
+    let dir = home().join("hdr");
+    let _ = std::fs::remove_dir_all(&dir);
+    let folder = dir.to_str().unwrap();
+    let rig = Rig::start(
+        "ctl-stats",
+        &["--hdr-dir", folder],
+        &["--clock", "lockstep", "--hdr-dir", folder],
+    );
     rig.wait_until(Duration::from_secs(20), |s| s.cycle > 1500);
-    let dir = home();
-    std::fs::create_dir_all(&dir).unwrap();
     let hlog = dir.join("timing.hlog");
-    let out = ok(&rig, &["stats", "--json", "--hdr", hlog.to_str().unwrap()]);
+    let out = ok(&rig, &["stats", "--json", "--hdr", "timing.hlog"]);
     let v = serde_json_lite::parse(&out);
+    assert_eq!(v.text("hdr_file"), hlog.display().to_string(), "{out}");
     let cycles = v.number("cycles") - v.number("dropped_records");
     let stale = v.number("stale_cycles");
     let count = |figure: &str| {
@@ -281,29 +294,31 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
         after.number("wake_latency.count") < 200.0,
         "reset did not clear the histograms"
     );
-    let (ok_bad, _, err) = ctl(&rig, &["stats", "--hdr", "/nonexistent-dir/x.hlog"]);
+    // Issue 17, hazard 1: a path is refused before anything is sent; an existing file is
+    // never truncated; a link planted in the folder is never followed.
+    let (ok_path, _, err) = ctl(&rig, &["stats", "--hdr", "/etc/x.hlog"]);
     assert!(
-        !ok_bad && err.contains("cannot create /nonexistent-dir/x.hlog"),
+        !ok_path && err.contains("give a file name, not a path"),
         "{err}"
     );
+    let (ok_again, _, err) = ctl(&rig, &["stats", "--hdr", "timing.hlog"]);
+    assert!(!ok_again && err.contains("already exists"), "{err}");
+    assert_eq!(std::fs::read_to_string(&hlog).unwrap(), log);
+    let victim = home().join("victim.txt");
+    std::fs::write(&victim, "keep").unwrap();
+    std::os::unix::fs::symlink(&victim, dir.join("link.hlog")).unwrap();
+    let (ok_link, _, err) = ctl(&rig, &["stats", "--hdr", "link.hlog"]);
+    assert!(!ok_link && err.contains("link.hlog"), "{err}");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
     // The plant's loop answers the same request on its own service (lockstep: no wake).
-    let plant_log = dir.join("plant.hlog");
-    let out = ok(
-        &rig,
-        &[
-            "stats",
-            "--plant",
-            "--json",
-            "--hdr",
-            plant_log.to_str().unwrap(),
-        ],
-    );
+    let out = ok(&rig, &["stats", "--plant", "--json", "--hdr", "plant.hlog"]);
     let v = serde_json_lite::parse(&out);
     assert!(v.number("cycles") > 100.0, "{out}");
     assert!(
-        std::fs::read_to_string(&plant_log)
+        std::fs::read_to_string(dir.join("plant.hlog"))
             .unwrap()
             .contains("Tag=step")
     );
     std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_file(&victim).ok();
 }

@@ -94,7 +94,8 @@ pub enum Cmd {
         /// Clear the histograms after reading them.
         #[arg(long)]
         reset: bool,
-        /// Have the daemon write them to FILE in HdrHistogram's interval-log format.
+        /// Have the daemon (or the plant) write them in HdrHistogram's interval-log format
+        /// to a new file NAME in its hdr_dir (steadyd.toml; the plant's --hdr-dir).
         #[arg(long)]
         hdr: Option<PathBuf>,
     },

@@ -31,10 +31,12 @@ pub enum CtlError {
     PayloadUsage(String),
     #[error("the plant is hardware: payloads and pushes exist only in simulation")]
     HardwarePlant,
-    #[error("--hdr path is longer than 119 bytes")]
+    #[error("--hdr name is longer than 96 bytes")]
     HdrTooLong,
-    #[error("cannot read the current folder: {0}")]
-    CurrentDir(std::io::Error),
+    #[error(
+        "--hdr {0}: give a file name, not a path; steadyd writes it in its hdr_dir (the plant in its --hdr-dir)"
+    )]
+    HdrNotAName(String),
     #[error("--plant {0}: only 'sim' exists yet")]
     PlantKind(String),
     #[error("--clock {0}: use free or lockstep")]

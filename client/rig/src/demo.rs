@@ -40,6 +40,9 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), RigError> {
         .canonicalize()
         .map_err(|e| FileError::new("resolve", out, e))?;
     crate::launcher::check_binaries()?;
+    // The daemon creates its log new (never over a file): a rerun into this folder
+    // replaces the earlier run's.
+    let _ = std::fs::remove_file(out.join(TIMING_LOG));
     let config = crate::launcher::write_tool_config(out)?;
     let wall = Instant::now();
     let launch = Launch {
@@ -53,6 +56,7 @@ pub fn run(prefix: &str, out: &Path, json: bool) -> Result<(), RigError> {
         log_dir: None,
         plant_args: Vec::new(),
         own_process_groups: false,
+        hdr_dir: Some(out.to_path_buf()),
     };
     let children = launch.start()?;
     let result = session(&names, out, json, wall);
@@ -83,7 +87,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         "steadyctl demo",
         Duration::from_secs(10),
     );
-    let observed = script(&c, out, json);
+    let observed = script(&c, json);
     // Finished either way: a failed demo's recording is the one worth reading.
     let recording = recorder.finish();
     let o = observed.map_err(|e| match &recording {
@@ -147,7 +151,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
 }
 
 /// The paper's use, step by step, against the running daemon and plant.
-fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, RigError> {
+fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
     // A fault on this non-RT host is a real event: it is reported, reset (at most
     // MAX_FAULT_RESETS times in a demo) and the demo goes on; the summary counts them.
     let resets = std::cell::Cell::new(0u32);
@@ -290,9 +294,8 @@ fn script(c: &Clients, out: &Path, json: bool) -> Result<Observed, RigError> {
     })?;
     pause(std::f64::consts::TAU);
     let last = d(Request::Hold)?;
-    // The run folder is absolute (run), as the daemon, which writes the log, needs.
-    let hlog = out.join(TIMING_LOG);
-    let stats = c.stats(false, Some(&hlog.display().to_string()))?;
+    // The daemon writes it in its hdr_dir, the run folder.
+    let stats = c.stats(false, Some(TIMING_LOG))?;
     if stats.result != RESULT_OK {
         return Err(RigError::StatsRefused {
             who: "steadyd",

@@ -95,9 +95,6 @@ pub enum RigError {
         core: usize,
         cores: usize,
     },
-    /// The daemon and the plant write their logs there; the path travels in 120 bytes.
-    #[error("--out {} is too long a path (over 100 bytes)", .0.display())]
-    OutTooLong(PathBuf),
     #[error(transparent)]
     File(#[from] FileError),
     #[error(transparent)]

@@ -84,6 +84,9 @@ pub struct Launch {
     /// listens) rather than both at once, and a plant ended by the signal is not taken for
     /// a crash (`steadyctl up`).
     pub own_process_groups: bool,
+    /// Where both write the histogram logs `stats --hdr NAME` asks for (their --hdr-dir);
+    /// None: their defaults.
+    pub hdr_dir: Option<PathBuf>,
 }
 
 pub struct Children {
@@ -166,6 +169,9 @@ impl Launch {
         // daemon's unless told otherwise.
         let priority = self.priority.unwrap_or(PLANT_PRIORITY);
         plant_args.extend(["--priority".into(), priority.to_string()]);
+        if let Some(dir) = &self.hdr_dir {
+            plant_args.extend(["--hdr-dir".into(), dir.display().to_string()]);
+        }
         plant_args.extend(self.plant_args.iter().cloned());
         self.spawn("steady-plant", &plant_args)
     }
@@ -185,6 +191,9 @@ impl Launch {
         }
         if let Some(priority) = self.priority {
             daemon_args.extend(["--priority".into(), priority.to_string()]);
+        }
+        if let Some(dir) = &self.hdr_dir {
+            daemon_args.extend(["--hdr-dir".into(), dir.display().to_string()]);
         }
         self.spawn("steadyd", &daemon_args)
     }

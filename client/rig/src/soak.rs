@@ -81,6 +81,7 @@ pub fn run(o: &Options) -> Result<bool, RigError> {
         log_dir: Some(out.clone()),
         plant_args: Vec::new(),
         own_process_groups: false,
+        hdr_dir: None,
     };
     // Ctrl-C or SIGTERM ends the run early, children stopped, with no verdict.
     let stop = Arc::new(AtomicBool::new(false));

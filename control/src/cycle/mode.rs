@@ -62,6 +62,8 @@ pub mod status_flags {
     pub const PLANT_WATCHDOG_TRIPPED: u32 = 64;
     /// The plant clipped the last command at the DAC's full scale.
     pub const PLANT_DAC_SATURATED: u32 = 128;
+    /// Set by the daemon: its memory is locked (mlockall), so the loop never page-faults.
+    pub const MEMORY_LOCKED: u32 = 256;
 }
 
 pub mod fault_bits {

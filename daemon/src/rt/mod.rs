@@ -31,6 +31,8 @@ pub struct RtConfig {
     pub sync: Sync,
     pub telemetry_every: u32,
     pub sched_fifo: bool,
+    /// mlockall was granted.
+    pub memory_locked: bool,
     /// This daemon's session, in every command it sends (nonzero).
     pub session_id: u64,
 }
@@ -92,6 +94,10 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
     let mut outlets = Outlets::new(out, replies, timings, blackbox, cfg.telemetry_every);
     let daemon_flags = if cfg.sched_fifo {
         status_flags::SCHED_FIFO
+    } else {
+        0
+    } | if cfg.memory_locked {
+        status_flags::MEMORY_LOCKED
     } else {
         0
     };

@@ -1,5 +1,6 @@
-//! `stats [--plant] [--reset] [--hdr FILE]`: the daemon's (or the plant's) timing
-//! histograms as a table or JSON, optionally written as an HdrHistogram log.
+//! `stats [--plant] [--reset] [--hdr NAME]`: the daemon's (or the plant's) timing
+//! histograms as a table or JSON, optionally written as an HdrHistogram log: a new file
+//! NAME in that process's `hdr_dir`.
 
 use super::connect;
 use crate::cli::Cli;
@@ -11,20 +12,21 @@ use steady_rig::bench::report::percentiles_json;
 
 pub fn stats(cli: &Cli, plant: bool, reset: bool, hdr: Option<&Path>) -> Result<(), CtlError> {
     let c = connect(cli)?;
-    // The other process writes the file, so give it an absolute path.
-    let hdr = match hdr {
-        Some(p) if p.is_absolute() => Some(p.to_path_buf()),
-        Some(p) => Some(
-            std::env::current_dir()
-                .map_err(CtlError::CurrentDir)?
-                .join(p),
-        ),
+    // The serving process writes the file, in its own folder: a name, never a path.
+    let name = match hdr {
+        Some(p) if p.components().count() != 1 || p.is_absolute() => {
+            return Err(CtlError::HdrNotAName(p.display().to_string()));
+        }
+        Some(p) => Some(p.display().to_string()),
         None => None,
     };
-    let path = hdr.as_ref().map(|p| p.display().to_string());
-    if path.as_ref().is_some_and(|p| p.len() > 119) {
+    if name
+        .as_ref()
+        .is_some_and(|p| p.len() > steady_ipc::files::MAX_NAME_LEN)
+    {
         return Err(CtlError::HdrTooLong);
     }
+    let path = name;
     let st = if plant {
         c.plant_stats(reset, path.as_deref())
     } else {
@@ -33,7 +35,9 @@ pub fn stats(cli: &Cli, plant: bool, reset: bool, hdr: Option<&Path>) -> Result<
     if st.result != RESULT_OK {
         return Err(CtlError::Refused(st.reason.text()));
     }
-    print_stats(cli, &st, path.as_deref());
+    // The reply names the file the process wrote.
+    let written = path.as_ref().map(|_| st.reason.text());
+    print_stats(cli, &st, written.as_deref());
     Ok(())
 }
 

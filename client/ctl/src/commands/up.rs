@@ -34,6 +34,7 @@ pub fn up(cli: &Cli, o: &UpArgs) -> Result<(), CtlError> {
         log_dir: None,
         plant_args: Vec::new(),
         own_process_groups: true,
+        hdr_dir: None,
     };
     let supervision = Supervision {
         max_plant_restarts: o.max_plant_restarts,

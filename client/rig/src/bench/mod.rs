@@ -102,6 +102,7 @@ pub fn run(o: &Options) -> Result<(), RigError> {
         log_dir: Some(log_dir.clone()),
         plant_args: Vec::new(),
         own_process_groups: false,
+        hdr_dir: out.clone(),
     };
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;
@@ -193,9 +194,10 @@ fn prepare_out(dir: &Path) -> Result<PathBuf, RigError> {
     let abs = dir
         .canonicalize()
         .map_err(|e| FileError::new("resolve", dir, e))?;
-    // The daemon and the plant write their logs there; the path travels in 120 bytes.
-    if abs.join("steady-plant.hlog").as_os_str().len() > 119 {
-        return Err(RigError::OutTooLong(abs));
+    // The daemon and the plant create their logs new (never over a file): this run's
+    // logs replace an earlier run's in the same folder.
+    for name in ["steadyd.hlog", "steady-plant.hlog"] {
+        let _ = std::fs::remove_file(abs.join(name));
     }
     Ok(abs)
 }
@@ -302,14 +304,12 @@ fn measure_live(
             alive(plant, "steady-plant")?;
             std::thread::sleep(Duration::from_millis(50).min(until - Instant::now()));
         }
-        let path = |name: &str| out.map(|d| d.join(name).display().to_string());
-        let daemon_stats = answered(
-            "steadyd",
-            clients.stats(false, path("steadyd.hlog").as_deref()),
-        )?;
+        // Each writes its log in its --hdr-dir, the output folder.
+        let name = |name: &'static str| out.map(|_| name);
+        let daemon_stats = answered("steadyd", clients.stats(false, name("steadyd.hlog")))?;
         let plant_stats = answered(
             "steady-plant",
-            clients.plant_stats(false, path("steady-plant.hlog").as_deref()),
+            clients.plant_stats(false, name("steady-plant.hlog")),
         )?;
         Ok::<_, RigError>((
             daemon_stats,

@@ -1,0 +1,176 @@
+//! The folders a serving process writes into when asked (the histogram log, the black box):
+//! configured, checked writable at start, and written only with new files, never through a
+//! link and never over an existing file. A request names a file, never a path.
+
+use std::fs::{File, OpenOptions};
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
+use std::path::{Path, PathBuf};
+
+/// Why a folder or a file name was refused, naming the setting or the name and the reason.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FilesError {
+    #[error("{setting} = {path}: {reason}")]
+    Folder {
+        setting: &'static str,
+        path: String,
+        reason: String,
+    },
+    #[error(
+        "file name '{name}' refused: {reason} (give a name of letters, digits, '.', '_' or '-'; the file goes in {folder})"
+    )]
+    Name {
+        name: String,
+        folder: String,
+        reason: &'static str,
+    },
+    #[error("{path} already exists: refused (files are never overwritten; pick another name)")]
+    Exists { path: String },
+    #[error("cannot create {path}: {reason}")]
+    Create { path: String, reason: String },
+}
+
+/// A folder checked writable, kept as an absolute path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputDir {
+    path: PathBuf,
+}
+
+/// The longest file name a request may carry.
+pub const MAX_NAME_LEN: usize = 96;
+
+impl OutputDir {
+    /// Makes `path` (0750) if missing, refuses a link or a non-folder, and proves it
+    /// writable by making and removing a file: a wrong folder fails at start, not at the
+    /// first fault.
+    pub fn prepare(setting: &'static str, path: &Path) -> Result<Self, FilesError> {
+        let shown = path.display().to_string();
+        let folder = |reason: String| FilesError::Folder {
+            setting,
+            path: shown.clone(),
+            reason,
+        };
+        let absolute = if path.is_absolute() {
+            path.to_path_buf()
+        } else {
+            std::env::current_dir()
+                .map_err(|e| folder(format!("no working directory: {e}")))?
+                .join(path)
+        };
+        std::fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o750)
+            .create(&absolute)
+            .map_err(|e| folder(format!("cannot create it: {e}")))?;
+        let meta = std::fs::symlink_metadata(&absolute).map_err(|e| folder(e.to_string()))?;
+        if !meta.file_type().is_dir() {
+            return Err(folder("is a link or not a folder".into()));
+        }
+        let probe = absolute.join(format!(".steady-probe-{}", std::process::id()));
+        let _ = std::fs::remove_file(&probe);
+        create_new(&probe).map_err(|e| folder(format!("not writable: {e}")))?;
+        let _ = std::fs::remove_file(&probe);
+        Ok(Self { path: absolute })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Where `name` would go, after checking it is a plain file name.
+    pub fn file(&self, name: &str) -> Result<PathBuf, FilesError> {
+        let refuse = |reason| FilesError::Name {
+            name: name.into(),
+            folder: self.path.display().to_string(),
+            reason,
+        };
+        if name.is_empty() || name.len() > MAX_NAME_LEN {
+            return Err(refuse("must be 1 to 96 bytes"));
+        }
+        if name.starts_with('.') {
+            return Err(refuse("may not start with '.'"));
+        }
+        if !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
+        {
+            return Err(refuse("is not a plain file name"));
+        }
+        Ok(self.path.join(name))
+    }
+
+    /// Creates `name` new (O_EXCL, O_NOFOLLOW, 0640): an existing file or a link in its
+    /// place is refused, never truncated or followed.
+    pub fn create(&self, name: &str) -> Result<(PathBuf, File), FilesError> {
+        let path = self.file(name)?;
+        let shown = path.display().to_string();
+        match create_new(&path) {
+            Ok(file) => Ok((path, file)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                Err(FilesError::Exists { path: shown })
+            }
+            Err(e) => Err(FilesError::Create {
+                path: shown,
+                reason: e.to_string(),
+            }),
+        }
+    }
+}
+
+fn create_new(path: &Path) -> std::io::Result<File> {
+    OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o640)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(tag: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("steady-files-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        dir
+    }
+
+    #[test]
+    fn a_file_is_created_once_and_never_over_an_existing_one_or_through_a_link() {
+        let dir = scratch("create");
+        let out = OutputDir::prepare("hdr_dir", &dir).unwrap();
+        let (path, _) = out.create("timing.hlog").unwrap();
+        assert_eq!(path, dir.join("timing.hlog"));
+        assert!(matches!(
+            out.create("timing.hlog"),
+            Err(FilesError::Exists { .. })
+        ));
+        let victim = dir.join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("link.hlog")).unwrap();
+        assert!(out.create("link.hlog").is_err());
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_path_instead_of_a_name_is_refused_with_the_folder() {
+        let dir = scratch("names");
+        let out = OutputDir::prepare("hdr_dir", &dir).unwrap();
+        for bad in ["/etc/passwd", "../x", "a/b", "", ".hidden", "a b"] {
+            let refused = out.file(bad).unwrap_err();
+            assert!(
+                refused.to_string().contains(&dir.display().to_string()),
+                "{refused}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_folder_that_cannot_be_made_is_refused_at_prepare_with_its_setting() {
+        let refused = OutputDir::prepare("blackbox_dir", Path::new("/proc/1/nope")).unwrap_err();
+        let text = refused.to_string();
+        assert!(text.starts_with("blackbox_dir = /proc/1/nope:"), "{text}");
+    }
+}
