@@ -34,6 +34,20 @@ fn bad_configuration_is_one_clear_line() {
             "[plant]\ncalibration_id = \"0xzz\"\n",
             "[plant] calibration_id = '0xzz' is not a 64-bit hexadecimal fingerprint",
         ),
+        // Issue 17: the priority rule of every binary, and the folders checked at start
+        // rather than at the first fault.
+        (
+            "priority = 200\n",
+            "priority = 200 is out of range: SCHED_FIFO priorities are 1 to 99",
+        ),
+        (
+            "blackbox_dir = \"/proc/1/nope\"\n",
+            "blackbox_dir = /proc/1/nope: cannot create it",
+        ),
+        (
+            "hdr_dir = \"/proc/1/nope\"\n",
+            "hdr_dir = /proc/1/nope: cannot create it",
+        ),
     ];
     for (i, (toml, needle)) in cases.iter().enumerate() {
         let path = dir.join(format!("c{i}.toml"));

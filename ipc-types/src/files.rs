@@ -65,7 +65,9 @@ impl OutputDir {
         if !meta.file_type().is_dir() {
             return Err(folder("is a link or not a folder".into()));
         }
-        let probe = absolute.join(format!(".steady-probe-{}", std::process::id()));
+        static PROBES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let probe = absolute.join(format!(".steady-probe-{}-{n}", std::process::id()));
         let _ = std::fs::remove_file(&probe);
         create_new(&probe).map_err(|e| folder(format!("not writable: {e}")))?;
         let _ = std::fs::remove_file(&probe);

@@ -268,6 +268,23 @@ pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
     Ok(subscriber)
 }
 
+/// `open` again every 10 ms until it succeeds or `wait` has passed (then its last error):
+/// a client never makes the daemon's services, so one started with the daemon waits for
+/// them to appear.
+pub fn open_within<F>(
+    wait: std::time::Duration,
+    mut open: impl FnMut() -> Result<F, BoxError>,
+) -> Result<F, BoxError> {
+    let since = std::time::Instant::now();
+    loop {
+        match open() {
+            Ok(opened) => return Ok(opened),
+            Err(e) if since.elapsed() >= wait => return Err(e),
+            Err(_) => std::thread::sleep(std::time::Duration::from_millis(10)),
+        }
+    }
+}
+
 /// After making a port: shares its files (iceoryx2 made the connections to the peers
 /// already there, mode 0600), then makes and drops a second port of the same kind. A peer
 /// of another user that tried to open a connection before it was shared retries only when

@@ -540,6 +540,8 @@ mod tests {
     }
 
     fn config(test: &str, clock: Clock) -> PlantConfig {
+        // The test process is the plant and the daemon both: it makes their services.
+        steady_ipc::access::declare_serving();
         PlantConfig {
             clock,
             period_s: 0.001,

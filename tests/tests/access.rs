@@ -337,7 +337,16 @@ fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without(
     let root = dir.join("ipc");
     let made = run(
         "install",
-        &["-d", "-o", SERVICE, "-g", GROUP, "-m", "2770", root.to_str().unwrap()],
+        &[
+            "-d",
+            "-o",
+            SERVICE,
+            "-g",
+            GROUP,
+            "-m",
+            "2770",
+            root.to_str().unwrap(),
+        ],
     );
     assert!(made.status.success(), "{made:?}");
     let prefix = unique_prefix("caps");

@@ -116,9 +116,6 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
     let dir = std::env::temp_dir().join(format!("steady-blackbox-{}", std::process::id()));
     let prefix = unique_prefix("killplant-resume");
     let names = ServiceNames::new(&prefix).unwrap();
-    let node = services::node("test-telemetry").unwrap();
-    let telemetry =
-        services::subscriber(&services::telemetry(&node, &names).unwrap(), 4096).unwrap();
     let mut rig = Rig::start_with_prefix(
         &prefix,
         &["--clock", "lockstep"],
@@ -131,6 +128,11 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
             dir.to_str().unwrap(),
         ],
     );
+    // A client opens the daemon's telemetry once the daemon has made it (it never makes
+    // it itself: issue 17).
+    let node = services::node("test-telemetry").unwrap();
+    let telemetry =
+        services::subscriber(&services::telemetry(&node, &names).unwrap(), 4096).unwrap();
     rig.wait_until(Duration::from_secs(10), |s| {
         s.mode == Mode::Holding as u32 && s.cycle > 2500
     });

@@ -265,7 +265,10 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
         .collect();
     assert_eq!(lab.len(), 5000);
 
-    // Subscribe to every cycle's telemetry before the daemon starts.
+    // Subscribe to every cycle's telemetry before the daemon starts. A client only opens
+    // the daemon's services (issue 17); the test makes this one first, as the daemon's
+    // user and with its settings, which the daemon accepts.
+    steady_ipc::access::declare_serving();
     let prefix = steady_tests::unique_prefix("bitexact");
     let names = ServiceNames::new(&prefix).unwrap();
     let node = services::node("test-telemetry").unwrap();

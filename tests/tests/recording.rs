@@ -46,7 +46,9 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("run.mcap");
 
-    // What the daemon sends, as this test sees it, by cycle.
+    // What the daemon sends, as this test sees it, by cycle, from the first: the test makes
+    // the service first, as the daemon's user and with its settings (a client only opens).
+    steady_ipc::access::declare_serving();
     let node = services::node("test-recording").unwrap();
     let cycles = services::subscriber(
         &services::cycles(&node, &names).unwrap(),
@@ -351,6 +353,12 @@ fn record_export_and_plot_refuse_clearly() {
         dir.to_str().unwrap(),
     ]));
     assert!(err.contains("not a readable MCAP file"), "{err}");
+    // Issue 17, hazard 5: an existing file is never overwritten without --force.
+    let err = one_line(&steadyctl(&[
+        "record", file_arg, "--wait", "0.5", "--prefix", &prefix,
+    ]));
+    assert!(err.contains("exists: refused (give --force"), "{err}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"not an mcap file at all");
     let missing = dir.join("missing.mcap");
     let err = one_line(&steadyctl(&[
         "plot",

@@ -112,6 +112,9 @@ pub enum Cmd {
     /// --for seconds, or the daemon stops.
     Record {
         file: PathBuf,
+        /// Overwrite FILE if it exists (without it, an existing file is refused).
+        #[arg(long)]
+        force: bool,
         #[arg(long = "for")]
         for_s: Option<f64>,
         /// How long to wait for the daemon's first cycle, s.

@@ -45,9 +45,12 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
         Cmd::Up(a) => up::up(cli, a),
         Cmd::Bench(a) => runs::bench(cli, a),
         Cmd::Soak(a) => runs::soak(cli, a),
-        Cmd::Record { file, for_s, wait } => {
-            recording::record(&cli.prefix, file, *for_s, *wait, cli.json)
-        }
+        Cmd::Record {
+            file,
+            force,
+            for_s,
+            wait,
+        } => recording::record(&cli.prefix, file, *force, *for_s, *wait, cli.json),
         Cmd::Export { file, csv } => recording::export(file, csv, cli.json),
         Cmd::Plot { file, out } => recording::plot(file, out, cli.json),
         Cmd::Demo { out } => runs::demo(cli, out),

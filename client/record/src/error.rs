@@ -9,22 +9,20 @@ pub enum RecordError {
     #[error(transparent)]
     File(#[from] FileError),
     /// The MCAP writer refused to start, write or finish the file.
-    #[error("cannot {action} {}: {source}", path.display())]
+    /// `cause` is the error and every error beneath it: "I/O error from writing, or
+    /// reading a compression stream: No space left on device (os error 28)".
+    #[error("cannot {action} {}: {cause}", path.display())]
     Mcap {
         action: &'static str,
         path: PathBuf,
-        source: mcap::McapError,
+        cause: String,
     },
-    #[error("cannot add schema {name}: {source}")]
-    Schema {
-        name: &'static str,
-        source: mcap::McapError,
-    },
-    #[error("cannot add channel {topic}: {source}")]
-    Channel {
-        topic: &'static str,
-        source: mcap::McapError,
-    },
+    #[error("{} exists: refused (give --force to overwrite it, or another name)", path.display())]
+    Exists { path: PathBuf },
+    #[error("cannot add schema {name}: {cause}")]
+    Schema { name: &'static str, cause: String },
+    #[error("cannot add channel {topic}: {cause}")]
+    Channel { topic: &'static str, cause: String },
     #[error("{topic}: {source}")]
     Encode {
         topic: String,
@@ -95,7 +93,19 @@ impl RecordError {
         Self::Mcap {
             action,
             path: path.to_path_buf(),
-            source,
+            cause: cause(&source),
         }
     }
+}
+
+/// An error and every error beneath it, so that the cause is not lost: mcap's own
+/// message for an I/O error does not name it.
+pub fn cause(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut next = error.source();
+    while let Some(e) = next {
+        text = format!("{text}: {e}");
+        next = e.source();
+    }
+    text
 }

@@ -19,6 +19,8 @@ const SILENCE: Duration = Duration::from_secs(2);
 pub struct RecordOptions<'a> {
     pub names: &'a ServiceNames,
     pub file: &'a Path,
+    /// Overwrite an existing file (else it is refused).
+    pub force: bool,
     /// Stop this long after the first cycle; None: until stopped or the daemon ends.
     pub duration: Option<Duration>,
     /// How long to wait for the first cycle.
@@ -64,6 +66,8 @@ impl Background {
                 &RecordOptions {
                     names: &names,
                     file: &file,
+                    // The session's own file in its run folder: a rerun replaces it.
+                    force: true,
                     duration: None,
                     wait_for_daemon: wait,
                     keep_off_core: Some(daemon_core),
@@ -92,9 +96,22 @@ pub fn record(
     if let Some(core) = o.keep_off_core {
         steady_rt::keep_off_core(core);
     }
+    // Said at once rather than after waiting for the daemon; Recorder::create refuses it
+    // again, atomically, if the file appears meanwhile.
+    if !o.force && std::fs::symlink_metadata(o.file).is_ok() {
+        return Err(RecordError::Exists {
+            path: o.file.to_path_buf(),
+        });
+    }
     let node = services::node("steadyctl-recorder")?;
-    let cycles = services::subscriber(&services::cycles(&node, o.names)?, services::CYCLES_BUFFER)?;
-    let mut recorder = Recorder::create(o.file)?;
+    let cycles = services::open_within(o.wait_for_daemon, || {
+        services::subscriber(&services::cycles(&node, o.names)?, services::CYCLES_BUFFER)
+    })
+    .map_err(|_| RecordError::NoCycles {
+        prefix: o.names.prefix.clone(),
+        wait_s: o.wait_for_daemon.as_secs_f64(),
+    })?;
+    let mut recorder = Recorder::create(o.file, o.force)?;
     let mut clients: Option<Clients> = None;
     let since = Instant::now();
     let mut first_at: Option<Instant> = None;

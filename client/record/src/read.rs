@@ -9,7 +9,9 @@ use steady_cli::FileError;
 pub struct Recording {
     path: PathBuf,
     bytes: Vec<u8>,
-    summary: mcap::read::Summary,
+    /// None: the file was cut off (a full disk, a crash) before its summary; its whole
+    /// chunks are still read, in order, up to the first that is not whole.
+    summary: Option<mcap::read::Summary>,
 }
 
 /// One message: its topic, log time (ns since the Unix epoch) and JSON body.
@@ -19,17 +21,48 @@ pub struct Message {
     pub value: serde_json::Value,
 }
 
+/// Whether the file lacks MCAP's end magic (cut off before it was finished), read from
+/// its last 8 bytes only.
+pub fn is_cut_off(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut end = [0u8; 8];
+    let Ok(mut file) = std::fs::File::open(path) else {
+        return false;
+    };
+    let read = file
+        .seek(SeekFrom::End(-8))
+        .and_then(|_| file.read_exact(&mut end));
+    read.is_err() || end[..] != *mcap::MAGIC
+}
+
 impl Recording {
     pub fn open(path: &Path) -> Result<Self, RecordError> {
         let bytes = std::fs::read(path).map_err(|e| FileError::new("read", path, e))?;
-        let summary = mcap::read::Summary::read(&bytes)
-            .map_err(|source| RecordError::NotMcap {
-                path: path.to_path_buf(),
-                source,
-            })?
-            .ok_or_else(|| RecordError::NoSummary {
-                path: path.to_path_buf(),
-            })?;
+        let summary = match mcap::read::Summary::read(&bytes) {
+            Ok(Some(summary)) => Some(summary),
+            // Cut off: readable if it starts as an MCAP file and holds a whole message.
+            _ => {
+                let mut stream =
+                    mcap::MessageStream::new(&bytes).map_err(|source| RecordError::NotMcap {
+                        path: path.to_path_buf(),
+                        source,
+                    })?;
+                match stream.next() {
+                    Some(Ok(_)) => None,
+                    Some(Err(source)) => {
+                        return Err(RecordError::NotMcap {
+                            path: path.to_path_buf(),
+                            source,
+                        });
+                    }
+                    None => {
+                        return Err(RecordError::NoSummary {
+                            path: path.to_path_buf(),
+                        });
+                    }
+                }
+            }
+        };
         Ok(Self {
             path: path.to_path_buf(),
             bytes,
@@ -37,12 +70,26 @@ impl Recording {
         })
     }
 
-    /// Topic -> message count, from the summary's statistics.
+    /// Whether the file was cut off before its summary (read up to its last whole chunk).
+    pub fn cut_off(&self) -> bool {
+        self.summary.is_none()
+    }
+
+    /// Topic -> message count, from the summary's statistics (counted, when cut off).
     pub fn counts(&self) -> BTreeMap<String, u64> {
-        let Some(stats) = &self.summary.stats else {
+        let Some(summary) = &self.summary else {
+            let mut counts = BTreeMap::new();
+            if let Ok(stream) = mcap::MessageStream::new(&self.bytes) {
+                for message in stream.map_while(Result::ok) {
+                    *counts.entry(message.channel.topic.clone()).or_insert(0) += 1;
+                }
+            }
+            return counts;
+        };
+        let Some(stats) = &summary.stats else {
             return BTreeMap::new();
         };
-        self.summary
+        summary
             .channels
             .iter()
             .map(|(id, c)| {
@@ -52,9 +99,12 @@ impl Recording {
             .collect()
     }
 
-    /// Every metadata record, by name.
+    /// Every metadata record, by name (none when cut off: they are written at the end).
     pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
-        self.summary
+        let Some(summary) = &self.summary else {
+            return Ok(BTreeMap::new());
+        };
+        summary
             .metadata_indexes
             .iter()
             .map(|index| {
@@ -81,11 +131,18 @@ impl Recording {
                 source,
             })?;
         for (index, message) in stream.enumerate() {
-            let m = message.map_err(|source| RecordError::Message {
-                path: path(),
-                index,
-                source,
-            })?;
+            let m = match message {
+                Ok(m) => m,
+                // The end of what a cut-off file holds.
+                Err(_) if self.cut_off() => break,
+                Err(source) => {
+                    return Err(RecordError::Message {
+                        path: path(),
+                        index,
+                        source,
+                    });
+                }
+            };
             if m.channel.message_encoding != "json" {
                 return Err(RecordError::NotJson {
                     path: path(),

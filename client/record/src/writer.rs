@@ -27,6 +27,9 @@ pub struct RecordSummary {
     pub bytes: u64,
 }
 
+/// Cycles per MCAP chunk: one second at 1 kHz.
+pub const CHUNK_CYCLES: u64 = 1000;
+
 pub struct Recorder {
     mcap: mcap::Writer<BufWriter<File>>,
     file: PathBuf,
@@ -46,8 +49,22 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    pub fn create(file: &Path) -> Result<Self, RecordError> {
-        let out = File::create(file).map_err(|e| FileError::new("create", file, e))?;
+    /// A new file; an existing one only with `force` (never through a symbolic link).
+    pub fn create(file: &Path, force: bool) -> Result<Self, RecordError> {
+        use std::os::unix::fs::OpenOptionsExt;
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).custom_flags(libc::O_NOFOLLOW);
+        if force {
+            options.create(true).truncate(true);
+        } else {
+            options.create_new(true);
+        }
+        let out = options.open(file).map_err(|e| match e.kind() {
+            std::io::ErrorKind::AlreadyExists => RecordError::Exists {
+                path: file.to_path_buf(),
+            },
+            _ => FileError::new("create", file, e).into(),
+        })?;
         let mut mcap = mcap::WriteOptions::new()
             .profile("")
             .library(concat!("steadyctl ", env!("CARGO_PKG_VERSION")))
@@ -58,13 +75,16 @@ impl Recorder {
         for (topic, schema_name) in ch::TOPICS {
             let schema = mcap
                 .add_schema(schema_name, "jsonschema", &ch::schema_for_name(schema_name))
-                .map_err(|source| RecordError::Schema {
+                .map_err(|e| RecordError::Schema {
                     name: schema_name,
-                    source,
+                    cause: crate::error::cause(&e),
                 })?;
             let id = mcap
                 .add_channel(schema, topic, "json", &BTreeMap::new())
-                .map_err(|source| RecordError::Channel { topic, source })?;
+                .map_err(|e| RecordError::Channel {
+                    topic,
+                    cause: crate::error::cause(&e),
+                })?;
             channel_ids.insert(topic, id);
         }
         Ok(Self {
@@ -113,6 +133,7 @@ impl Recorder {
         }
         self.last_cycle = t.cycle;
         self.cycles += 1;
+
         let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
         let at = Timestamp::from_ns(log_time);
         self.put(ch::JOINT_STATES, log_time, &ch::joint_states(t, at))?;
@@ -136,6 +157,13 @@ impl Recorder {
                 fault_reason.to_string()
             };
             self.put(ch::FAULT, log_time, &ch::fault(t, at, reason))?;
+        }
+        // Each second's chunk closed and on disk: a recording cut off by a full disk or a
+        // crash is readable up to its last second.
+        if self.cycles.is_multiple_of(CHUNK_CYCLES) {
+            self.mcap
+                .flush()
+                .map_err(|e| RecordError::mcap("write", &self.file, e))?;
         }
         Ok(())
     }
@@ -243,7 +271,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("steady-writer-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("gaps.mcap");
-        let mut r = Recorder::create(&file).unwrap();
+        let mut r = Recorder::create(&file, false).unwrap();
         let stale = Telemetry {
             flags: status_flags::LEARNING_ENABLED | status_flags::STALE_CYCLE,
             ..cycle(2, Mode::Holding, 0)
@@ -297,6 +325,88 @@ mod tests {
         assert_eq!(faults[1]["fault_bits"], 0);
         assert_eq!(faults[1]["reason"], "");
         assert!(taus.iter().all(|t| t.to_bits() == (1.0f64 / 3.0).to_bits()));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Issue 17, hazard 5: an existing file is refused without --force; a full disk's
+    /// cause reaches the user; a file cut off mid-recording reads up to its last chunk.
+    #[test]
+    fn an_existing_file_is_kept_unless_forced() {
+        let dir = std::env::temp_dir().join(format!("steady-writer-force-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("kept.mcap");
+        std::fs::write(&file, "earlier").unwrap();
+        let refused = Recorder::create(&file, false).err().unwrap();
+        assert!(refused.to_string().contains("give --force"), "{refused}");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "earlier");
+        Recorder::create(&file, true)
+            .unwrap()
+            .finish(BTreeMap::new())
+            .unwrap();
+        assert!(Recording::open(&file).is_ok());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_full_disk_names_no_space_left() {
+        // /dev/full answers every write with ENOSPC, as a full disk does: at the start, or
+        // at the first chunk, whichever writes first.
+        let failed = Recorder::create(Path::new("/dev/full"), true).and_then(|mut r| {
+            for n in 1..=3 * CHUNK_CYCLES {
+                r.write(&cycle(n, Mode::Holding, 0), "")?;
+            }
+            Ok(())
+        });
+        let failed = failed.expect_err("a write to /dev/full failed").to_string();
+        assert!(failed.contains("No space left on device"), "{failed}");
+    }
+
+    #[test]
+    fn a_recording_cut_off_reads_up_to_its_last_chunk() {
+        let dir = std::env::temp_dir().join(format!("steady-writer-cut-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("cut.mcap");
+        let mut r = Recorder::create(&file, false).unwrap();
+        let mut first_chunk_end = 0;
+        for n in 1..=2500 {
+            r.write(&cycle(n, Mode::Holding, 0), "").unwrap();
+            if n == CHUNK_CYCLES {
+                first_chunk_end = std::fs::metadata(&file).unwrap().len() as usize;
+            }
+        }
+        // The process dies here: two chunks closed, the third never written.
+        let bytes = std::fs::metadata(&file).unwrap().len();
+        drop(r);
+        let cut = dir.join("cut-copy.mcap");
+        let whole = std::fs::read(&file).unwrap();
+        std::fs::write(&cut, &whole[..bytes as usize]).unwrap();
+        let rec = Recording::open(&cut).unwrap();
+        assert!(rec.cut_off());
+        let mut cycles = Vec::new();
+        rec.for_each(|m| {
+            if m.topic == ch::JOINT_STATES {
+                cycles.push(m.log_time_ns);
+            }
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(cycles.len() as u64, 2 * CHUNK_CYCLES);
+        assert_eq!(rec.counts()[ch::JOINT_STATES], 2 * CHUNK_CYCLES);
+        // Cut in the middle of a chunk: the chunks before it still read, and of the cut
+        // one what its compressed prefix holds (the reader decodes a zstd prefix), each
+        // message whole: for_each decodes every one as JSON.
+        let mid_second_chunk = first_chunk_end + (bytes as usize - first_chunk_end) / 2;
+        std::fs::write(&cut, &whole[..mid_second_chunk]).unwrap();
+        let rec = Recording::open(&cut).unwrap();
+        let read = rec.counts()[ch::JOINT_STATES];
+        assert!((CHUNK_CYCLES..2 * CHUNK_CYCLES).contains(&read), "{read}");
+        let mut cycles = 0;
+        rec.for_each(|m| {
+            cycles += u64::from(m.topic == ch::JOINT_STATES);
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(cycles, read);
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -231,7 +231,9 @@ fn watch(
     counts: &TelemetryCounts,
 ) -> Result<(), BoxError> {
     let node = services::node("steadyctl-soak-watch")?;
-    let sub = services::subscriber(&services::telemetry(&node, names)?, 4096)?;
+    let sub = services::open_within(Duration::from_secs(10), || {
+        services::subscriber(&services::telemetry(&node, names)?, 4096)
+    })?;
     while watching.load(Ordering::Relaxed) {
         while let Some(t) = sub.receive()? {
             let t = t.payload();

@@ -13,6 +13,7 @@ use steady_record::{Ended, RecordOptions, RecordSummary};
 pub fn record(
     prefix: &str,
     file: &Path,
+    force: bool,
     for_s: Option<f64>,
     wait_s: f64,
     json: bool,
@@ -30,6 +31,7 @@ pub fn record(
         &RecordOptions {
             names: &names,
             file,
+            force,
             duration,
             wait_for_daemon,
             keep_off_core: None,
@@ -70,8 +72,19 @@ pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool)
     }
 }
 
+/// One line on stderr for a file cut off before its summary (a full disk, a crash).
+fn note_cut_off(file: &Path) {
+    if steady_record::read::is_cut_off(file) {
+        eprintln!(
+            "steadyctl: {} was cut off before its summary (a full disk or a crash): read up to its last whole chunk, no summary metadata",
+            file.display()
+        );
+    }
+}
+
 pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), CtlError> {
     let written = steady_record::export::export_csv(file, dir)?;
+    note_cut_off(file);
     if json {
         let files: BTreeMap<_, _> = written
             .iter()
@@ -88,6 +101,7 @@ pub fn export(file: &Path, dir: &Path, json: bool) -> Result<(), CtlError> {
 
 pub fn plot(file: &Path, dir: &Path, json: bool) -> Result<(), CtlError> {
     let written = steady_record::plot::plot(file, dir)?;
+    note_cut_off(file);
     if json {
         println!("{}", json!({ "png": written }));
     } else {
