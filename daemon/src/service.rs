@@ -148,6 +148,9 @@ pub fn run(
         .create()?;
     // Opening the ports maps and (memory locked) populates their segments: milliseconds of
     // CPU that must be spent before the RT loop's first cycle, not on the plant's core during it.
+    // The operators' services shared with the root's group now, not at the keeper's
+    // next pass (steady_ipc::access).
+    services::share_now();
     let _ = ready.send(());
     let mut out = Replies {
         latest: Snapshot::default(),

@@ -19,25 +19,57 @@ pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 /// not admit is told which group would, instead of iceoryx2's "internal error".
 pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
     // iceoryx2 warns on every start that it found no config file: defaults are intended.
-    set_log_level(if std::env::var_os("STEADY_IOX_DEBUG").is_some() {
-        LogLevel::Warn
-    } else {
-        LogLevel::Error
-    });
+    set_log_level(LogLevel::Error);
     let root = access::ipc_root();
     let admission = access::check_root_for_client(root)?;
+    // Under a group root the service makes iceoryx2's folders: an operator who came first
+    // would own them.
+    if matches!(admission, access::Admission::Group(_))
+        && !access::serving()
+        && !root.path.join("services").is_dir()
+    {
+        return Err(access::AccessError::NotStarted {
+            path: root.path.display().to_string(),
+        }
+        .into());
+    }
     let mut config = iceoryx2::config::Config::default();
     config.global.set_root_path(&iceoryx2::prelude::Path::new(
         root.path.as_os_str().as_encoded_bytes(),
     )?);
     config.global.prefix = FileName::new(root.file_prefix.as_bytes())?;
-    let node = NodeBuilder::new()
-        .name(&NodeName::new(name)?)
-        .config(&config)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()?;
+    let node_name = NodeName::new(name)?;
+    let create = || {
+        NodeBuilder::new()
+            .name(&node_name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+    };
+    // Two processes that make their first nodes in a new root at once (the plant and
+    // steadyd, started together) can meet halfway: iceoryx2 then says InternalError to
+    // one of them (seen in about one of eight runs of tests/tests/access.rs, which starts
+    // both at once in a new root). A later try finds the root made.
+    let mut tries = 0;
+    let node = loop {
+        match create() {
+            Err(iceoryx2::node::NodeCreationFailure::InternalError) if tries < 10 => {
+                tries += 1;
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            other => break other?,
+        }
+    };
     share(admission);
     Ok(node)
+}
+
+/// `share` under the root's admission, now: a serving process calls it once its ports are
+/// made, so that clients need not wait for its keeper thread.
+pub fn share_now() {
+    if let Ok(admission) = access::check_root_for_client(access::ipc_root()) {
+        share(admission);
+    }
 }
 
 /// Hands the files this process made so far to the root's operator group, if it has one.

@@ -388,6 +388,8 @@ fn run_loop(
 ) -> Result<(), PlantError> {
     let node = services::node("steady-plant")?;
     let mut io = Io::open(&node, backend, cfg)?;
+    // Before the loop: the operators' services shared with the root's group now.
+    services::share_now();
     let period_ns = io.period_ns;
     let mut dropped_records = 0u64;
     let mut push = |mut r: CycleRecord| {

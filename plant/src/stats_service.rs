@@ -32,6 +32,7 @@ pub fn spawn(
             let server = services::loop_stats(&node, &service_name)?
                 .server_builder()
                 .create()?;
+            services::share_now();
             let mut stats = LoopStatsCollector::default();
             while !stop.load(Ordering::Relaxed) {
                 while let Ok(r) = records.pop() {

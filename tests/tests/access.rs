@@ -49,17 +49,25 @@ fn make_users_now() {
     }
 }
 
-/// The binaries where every user may run them (the checkout may not be).
-fn install_binaries(dir: &Path) -> PathBuf {
-    let bin = dir.join("bin");
-    std::fs::create_dir_all(&bin).unwrap();
-    for name in ["steadyd", "steady-plant", "steadyctl"] {
-        std::fs::copy(binary(name), bin.join(name)).unwrap();
-    }
-    for path in [dir, bin.as_path()] {
-        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755)).unwrap();
-    }
-    bin
+/// The binaries where every user may run them (the checkout may not be), once for all the
+/// tests here: hard links when the folders share a file system (copying 250 MB of debug
+/// binaries while another test's loops start stalls them past their stale timeout).
+fn install_binaries(_dir: &Path) -> PathBuf {
+    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BIN.get_or_init(|| {
+        let bin = std::env::temp_dir().join(format!("steady-access-bin-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&bin);
+        std::fs::create_dir_all(&bin).unwrap();
+        for name in ["steadyd", "steady-plant", "steadyctl"] {
+            let (from, to) = (binary(name), bin.join(name));
+            if std::fs::hard_link(&from, &to).is_err() {
+                std::fs::copy(&from, &to).unwrap();
+            }
+        }
+        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+        bin
+    })
+    .clone()
 }
 
 /// `program` as `user` under `root`, in the folder next to the root that the service
@@ -85,11 +93,31 @@ fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
     command
 }
 
+/// Stopped with SIGTERM when dropped (SIGKILL after 5 s), so that it removes its files.
 struct Killed(Child);
 impl Drop for Killed {
     fn drop(&mut self) {
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        let since = Instant::now();
+        while since.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+/// Removes what is left of a test root's shared memory (its processes are stopped).
+fn remove_shared_memory(root: &Path) {
+    let prefix = steady_ipc::access::file_prefix_for(root);
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if entry.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_file(entry.path());
+        }
     }
 }
 
@@ -155,6 +183,13 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
     let prefix = unique_prefix("access");
     let p = ["--prefix", prefix.as_str()];
 
+    // Their stderr in files: a failure below shows what they said.
+    let log = |name: &str| std::fs::File::create(dir.join(name)).unwrap();
+    let logs = || {
+        ["plant.log", "steadyd.log"]
+            .map(|name| std::fs::read_to_string(dir.join(name)).unwrap_or_default())
+            .join("\n")
+    };
     let _plant = Killed(
         as_user(
             SERVICE,
@@ -162,11 +197,13 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
             &bin.join("steady-plant"),
             &["sim", p[0], p[1], "--clock", "free"],
         )
+        .stderr(log("plant.log"))
         .spawn()
         .unwrap(),
     );
     let _daemon = Killed(
         as_user(SERVICE, &root, &bin.join("steadyd"), &p)
+            .stderr(log("steadyd.log"))
             .spawn()
             .unwrap(),
     );
@@ -185,7 +222,8 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
         }
         assert!(
             since.elapsed() < Duration::from_secs(20),
-            "the operator never saw Holding: {status:?}"
+            "the operator never saw Holding: {status:?}; the service said: {}",
+            logs()
         );
         std::thread::sleep(Duration::from_millis(200));
     }
@@ -277,6 +315,8 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
     .unwrap();
     assert!(!read.status.success());
     assert!(String::from_utf8_lossy(&read.stderr).contains("Permission denied"));
+    drop((_daemon, _plant));
+    remove_shared_memory(&root);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -397,5 +437,6 @@ fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without(
             && last.contains("the timing profile is strict: not running without it"),
         "{err}"
     );
+    remove_shared_memory(&root);
     let _ = std::fs::remove_dir_all(&dir);
 }

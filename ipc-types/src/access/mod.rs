@@ -13,16 +13,19 @@
 //!   nobody else, can open them.
 
 use std::ffi::CString;
-use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+use std::os::unix::fs::{DirBuilderExt, FileTypeExt, MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+
+mod keeper;
+pub use keeper::Keeper;
 
 /// The variable that names the root directory for every steady binary and client.
 pub const IPC_ROOT_ENV: &str = "STEADY_IPC_ROOT";
 /// The root a deployed service's systemd unit makes (`RuntimeDirectory=steady`).
 pub const DEPLOYED_ROOT: &str = "/run/steady";
 /// Where iceoryx2's POSIX shared memory lives on Linux: one flat, world-writable folder.
-const SHM_DIR: &str = "/dev/shm";
+pub(crate) const SHM_DIR: &str = "/dev/shm";
 
 /// Why the IPC root cannot be used, in a sentence that says how to fix it.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -43,8 +46,14 @@ pub enum AccessError {
         "you are not in group {group}: the steady service at {path} admits its operators only (ask for: usermod -aG {group} $USER, then log in again)"
     )]
     NotInGroup { group: String, path: String },
+    #[error(
+        "the steady service at {path} is {user}'s alone (mode 0700): no other user may reach it; a deployed service admits an operator group (docs/deployment.md)"
+    )]
+    OwnerOnly { user: String, path: String },
     #[error("IPC root {path}: {reason}")]
     Io { path: String, reason: String },
+    #[error("no steady service has started under {path} yet: is steadyd running?")]
+    NotStarted { path: String },
 }
 
 /// The resolved root and the iceoryx2 prefix that goes with it.
@@ -55,7 +64,7 @@ pub struct IpcRoot {
     pub file_prefix: String,
 }
 
-fn euid() -> u32 {
+pub(crate) fn euid() -> u32 {
     // SAFETY: geteuid has no preconditions and cannot fail.
     unsafe { libc::geteuid() }
 }
@@ -271,11 +280,8 @@ pub fn check_root_for_client(root: &IpcRoot) -> Result<Admission, AccessError> {
             group: group_name(gid),
             path,
         }),
-        Admission::OwnerOnly => Err(AccessError::NotInGroup {
-            group: format!(
-                "of uid {} (the root is 0700: no group admitted)",
-                meta.uid()
-            ),
+        Admission::OwnerOnly => Err(AccessError::OwnerOnly {
+            user: user_name(meta.uid()),
             path,
         }),
     }
@@ -360,7 +366,7 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
             if meta.file_type().is_dir() {
                 stack.push(path.clone());
             }
-            if share_one(&path, &meta, me, gid) {
+            if share_one(&path, &meta, me, gid, Place::Root) {
                 changed += 1;
             }
         }
@@ -376,7 +382,7 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
             }
             let path = entry.path();
             if let Ok(meta) = std::fs::symlink_metadata(&path)
-                && share_one(&path, &meta, me, gid)
+                && share_one(&path, &meta, me, gid, Place::SharedMemory)
             {
                 changed += 1;
             }
@@ -428,52 +434,53 @@ pub fn remove_noted_connections() -> usize {
     removed
 }
 
-/// A thread that shares the files this process makes with the operator group as they
-/// appear (iceoryx2 makes a connection's files when a peer arrives), every 10 ms, at the
-/// lowest priority. Stopped when dropped.
-pub struct Keeper {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
+/// Where a file is: iceoryx2 marks "still being made" differently in each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Place {
+    /// `/dev/shm`: shared memory is made 0000 or 0200 and set to 0600 once initialized.
+    SharedMemory,
+    /// The root's tree: static storage (service and node configs) is 0600 while written
+    /// and 0400 once done; node monitors and event sockets are made 0600.
+    Root,
 }
 
-impl Keeper {
-    /// None when the root admits its owner only: there is nothing to share.
-    pub fn start(admission: Admission) -> Option<Self> {
-        let Admission::Group(gid) = admission else {
-            return None;
-        };
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let flag = stop.clone();
-        let thread = std::thread::Builder::new()
-            .name("ipc-share".into())
-            .spawn(move || {
-                // SAFETY: nice on this thread only; a failure leaves it at normal priority.
-                unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, 19) };
-                while !flag.load(std::sync::atomic::Ordering::Relaxed) {
-                    share_with_group(ipc_root(), gid);
-                    std::thread::sleep(std::time::Duration::from_millis(10));
-                }
-            })
-            .ok()?;
-        Some(Self {
-            stop,
-            thread: Some(thread),
-        })
+/// Whether iceoryx2 has finished making the file (its final mode), so that changing the
+/// mode cannot break its marker: a static config handed over at 0600 would look finished
+/// to a reader before it is written, and shared memory at 0200 would lose the read bit
+/// iceoryx2 then sets (the keeper read the mode before iceoryx2's last chmod).
+fn finished(path: &Path, meta: &std::fs::Metadata, place: Place) -> bool {
+    let owner = meta.mode() & 0o700;
+    let file_type = meta.file_type();
+    if file_type.is_dir() {
+        return true;
     }
-}
-
-impl Drop for Keeper {
-    fn drop(&mut self) {
-        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        if let Some(thread) = self.thread.take() {
-            let _ = thread.join();
+    match place {
+        Place::SharedMemory => owner == 0o600,
+        Place::Root if file_type.is_socket() => owner == 0o600,
+        Place::Root => {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default();
+            owner == 0o400
+                || (owner == 0o600
+                    && (name.ends_with(".node_monitor")
+                        || name.ends_with(".node_monitor_owner_lock")))
         }
     }
 }
 
-fn share_one(path: &Path, meta: &std::fs::Metadata, me: u32, gid: u32) -> bool {
+/// Gives one of this user's finished files to the group: the group gets the owner's read
+/// and write (directories also enter, and setgid), others nothing.
+pub(crate) fn share_one(
+    path: &Path,
+    meta: &std::fs::Metadata,
+    me: u32,
+    gid: u32,
+    place: Place,
+) -> bool {
     let file_type = meta.file_type();
-    if file_type.is_symlink() || meta.uid() != me {
+    if file_type.is_symlink() || meta.uid() != me || !finished(path, meta, place) {
         return false;
     }
     let mode = meta.mode() & 0o7777;
@@ -504,6 +511,8 @@ mod tests {
         let b = file_prefix_for(Path::new("/tmp/steady-1000"));
         assert_ne!(a, b);
         assert_eq!(a, file_prefix_for(Path::new("/run/steady")));
+        // docs/ipc.md gives this value for clients in other languages.
+        assert_eq!(a, "stdy1b693c56_");
         assert_eq!(a.len(), "stdy".len() + 8 + 1);
     }
 
