@@ -38,28 +38,11 @@ pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
         root.path.as_os_str().as_encoded_bytes(),
     )?);
     config.global.prefix = FileName::new(root.file_prefix.as_bytes())?;
-    let node_name = NodeName::new(name)?;
-    let create = || {
-        NodeBuilder::new()
-            .name(&node_name)
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-    };
-    // Two processes that make their first nodes in a new root at once (the plant and
-    // steadyd, started together) can meet halfway: iceoryx2 then says InternalError to
-    // one of them (seen in about one of eight runs of tests/tests/access.rs, which starts
-    // both at once in a new root). A later try finds the root made.
-    let mut tries = 0;
-    let node = loop {
-        match create() {
-            Err(iceoryx2::node::NodeCreationFailure::InternalError) if tries < 10 => {
-                tries += 1;
-                std::thread::sleep(std::time::Duration::from_millis(20));
-            }
-            other => break other?,
-        }
-    };
+    let node = NodeBuilder::new()
+        .name(&NodeName::new(name)?)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()?;
     share(admission);
     Ok(node)
 }
