@@ -52,7 +52,7 @@ fn make_users_now() {
 /// The binaries where every user may run them (the checkout may not be), once for all the
 /// tests here: hard links when the folders share a file system (copying 250 MB of debug
 /// binaries while another test's loops start stalls them past their stale timeout).
-fn install_binaries(_dir: &Path) -> PathBuf {
+fn install_binaries() -> PathBuf {
     static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BIN.get_or_init(|| {
         let bin = std::env::temp_dir().join(format!("steady-access-bin-{}", std::process::id()));
@@ -70,9 +70,45 @@ fn install_binaries(_dir: &Path) -> PathBuf {
     .clone()
 }
 
+/// The users made, a fresh folder for the test and, in it, an IPC root of the service
+/// user's, mode 2770, of the operator group: (folder, binaries, root).
+fn group_root(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
+    make_users();
+    let dir = std::env::temp_dir().join(format!("steady-access-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = dir.join("ipc");
+    let made = run(
+        "install",
+        &[
+            "-d",
+            "-o",
+            SERVICE,
+            "-g",
+            GROUP,
+            "-m",
+            "2770",
+            root.to_str().unwrap(),
+        ],
+    );
+    assert!(made.status.success(), "{made:?}");
+    (dir, install_binaries(), root)
+}
+
 /// `program` as `user` under `root`, in the folder next to the root that the service
 /// user owns (its black box and histogram logs go there).
 fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
+    as_user_with(user, &[], root, program, args)
+}
+
+/// `as_user` with more setpriv options (capabilities).
+fn as_user_with(
+    user: &str,
+    setpriv: &[&str],
+    root: &Path,
+    program: &Path,
+    args: &[&str],
+) -> Command {
     let work = root.with_file_name("work");
     if !work.exists() {
         let made = run(
@@ -83,6 +119,7 @@ fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
     }
     let mut command = Command::new("setpriv");
     command
+        .args(setpriv)
         .args(["--reuid", user, "--regid", user, "--init-groups", "--"])
         .arg(program)
         .args(args)
@@ -160,26 +197,7 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
         eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
         return;
     }
-    make_users();
-    let dir = std::env::temp_dir().join(format!("steady-access-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let bin = install_binaries(&dir);
-    let root = dir.join("ipc");
-    let made = run(
-        "install",
-        &[
-            "-d",
-            "-o",
-            SERVICE,
-            "-g",
-            GROUP,
-            "-m",
-            "2770",
-            root.to_str().unwrap(),
-        ],
-    );
-    assert!(made.status.success(), "{made:?}");
+    let (dir, bin, root) = group_root("access");
     let prefix = unique_prefix("access");
     let p = ["--prefix", prefix.as_str()];
 
@@ -330,7 +348,7 @@ fn a_root_another_user_made_first_is_refused_at_start_with_its_owner() {
     let dir = std::env::temp_dir().join(format!("steady-access-foreign-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let bin = install_binaries(&dir);
+    let bin = install_binaries();
     let root = dir.join("ipc");
     // The stranger got there first, open to all (the hazard of a fixed name in /tmp).
     run(
@@ -369,43 +387,17 @@ fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without(
         eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
         return;
     }
-    make_users();
-    let dir = std::env::temp_dir().join(format!("steady-access-caps-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let bin = install_binaries(&dir);
-    let root = dir.join("ipc");
-    let made = run(
-        "install",
-        &[
-            "-d",
-            "-o",
-            SERVICE,
-            "-g",
-            GROUP,
-            "-m",
-            "2770",
-            root.to_str().unwrap(),
-        ],
-    );
-    assert!(made.status.success(), "{made:?}");
+    let (dir, bin, root) = group_root("caps");
     let prefix = unique_prefix("caps");
     let caps = "+sys_nice,+ipc_lock";
-    let mut granted = as_user(SERVICE, &root, &bin.join("steadyd"), &["--prefix", &prefix]);
-    // setpriv's options before the `--` as_user put: rebuild with the capabilities.
-    let args: Vec<String> = granted
-        .get_args()
-        .map(|a| a.to_string_lossy().into_owned())
-        .collect();
-    let mut with_caps = Command::new("setpriv");
-    with_caps
-        .args(["--inh-caps", caps, "--ambient-caps", caps])
-        .args(&args)
-        .env("STEADY_IPC_ROOT", &root)
-        .current_dir(root.with_file_name("work"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    granted = with_caps;
+    let mut granted = as_user_with(
+        SERVICE,
+        &["--inh-caps", caps, "--ambient-caps", caps],
+        &root,
+        &bin.join("steadyd"),
+        &["--prefix", &prefix],
+    );
+    granted.stdout(Stdio::null());
     let daemon = granted.spawn().unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     // SAFETY: kill(2) on our own child.
