@@ -134,13 +134,7 @@ fn a_foreign_dac_publisher_cannot_drive_the_arm() {
         ),
     }
     assert_eq!(faults, 0, "{}", rig.status().fault_reason.text());
-    // Full-scale codes for even a few cycles would move the arm by centimetres.
-    assert!(
-        worst_m < baseline_m + 0.5e-3,
-        "hold error up to {} mm, {} mm unattacked",
-        worst_m * 1e3,
-        baseline_m * 1e3
-    );
+    assert_hold_kept(worst_m, baseline_m);
 }
 
 /// The other direction: a foreign process publishes encoder samples of the current
@@ -197,7 +191,12 @@ fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
     }
     assert!(seen > 300, "only {seen} cycles watched");
     assert_eq!(faults, 0, "{}", after.fault_reason.text());
-    // Full-scale codes for even a few cycles would move the arm by centimetres.
+    assert_hold_kept(worst_m, baseline_m);
+}
+
+/// The attacked hold stays within 0.5 mm of the unattacked one: full-scale codes (or a
+/// sample 5 cm off) for even a few cycles would move the arm by centimetres.
+fn assert_hold_kept(worst_m: f64, baseline_m: f64) {
     assert!(
         worst_m < baseline_m + 0.5e-3,
         "hold error up to {} mm, {} mm unattacked",
