@@ -34,6 +34,9 @@ pub struct Config {
     /// Where `steadyctl stats --hdr NAME` has the histogram log written (a file name in
     /// it, never a path), relative to the working directory.
     pub hdr_dir: std::path::PathBuf,
+    /// A second IPC root that steadyd relays its telemetry into, read-only, for a wider
+    /// group than the operators (docs/deployment.md); none by default.
+    pub view_root: Option<std::path::PathBuf>,
 }
 
 /// How the loop is clocked and how much silence it tolerates (docs/performance.md).
@@ -242,6 +245,7 @@ impl Default for Config {
             limits: CommandLimits::default(),
             blackbox_dir: "runs/steadyd".into(),
             hdr_dir: "runs/steadyd".into(),
+            view_root: None,
         }
     }
 }

@@ -91,6 +91,8 @@ pub enum DaemonError {
     },
     #[error("the {0} thread panicked")]
     Panicked(&'static str),
+    #[error("view_root: {0}")]
+    View(steady_ipc::access::AccessError),
     #[error("the service thread ended before it was ready")]
     ServiceNotReady,
 }

@@ -71,6 +71,11 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         blackbox: OutputDir::prepare("blackbox_dir", &config.blackbox_dir)?,
         hdr: OutputDir::prepare("hdr_dir", &config.hdr_dir)?,
     };
+    let view = config
+        .view_root
+        .as_deref()
+        .map(crate::view::View::prepare)
+        .transpose()?;
 
     // Before any thread starts: two daemons must never drive one plant.
     let instance = steady_ipc::services::claim_instance(&names, "steadyd")
@@ -118,7 +123,13 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         profile: timing.profile,
         memory_locked,
     };
-    let summary = run_threads(&config, folders, rights, names, cycle, sync, stop)?;
+    if let Some(view) = &view {
+        eprintln!(
+            "steadyd: telemetry relayed read-only into {}",
+            view.path().display()
+        );
+    }
+    let summary = run_threads(&config, folders, view, rights, names, cycle, sync, stop)?;
     drop(pm_qos);
     report(&summary);
     Ok(())
@@ -190,9 +201,11 @@ struct Rights {
 }
 
 /// The service thread first, its ports open, then the RT thread; both joined.
+#[allow(clippy::too_many_arguments)]
 fn run_threads(
     config: &Config,
     folders: Folders,
+    view: Option<crate::view::View>,
     rights: Rights,
     names: ServiceNames,
     cycle: CycleConfig,
@@ -214,6 +227,20 @@ fn run_threads(
             reason: e.to_string(),
         }
     })?;
+    let view_done = Arc::new(AtomicBool::new(false));
+    let (to_view, view_thread) = match view {
+        Some(view) => {
+            let (tx, rx) = rtrb::RingBuffer::new(crate::view::QUEUE);
+            let thread =
+                crate::view::start(view, names.clone(), rx, Arc::clone(&view_done), config.core)
+                    .map_err(|e| DaemonError::Thread {
+                        thread: "view",
+                        reason: e.to_string(),
+                    })?;
+            (Some(tx), Some(thread))
+        }
+        None => (None, None),
+    };
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
         let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
@@ -239,6 +266,7 @@ fn run_threads(
             let outputs = service::Outputs {
                 blackbox,
                 hdr_dir: folders.hdr,
+                view: to_view,
             };
             service::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
                 .map_err(|e| DaemonError::Ipc(e.to_string()))
@@ -291,7 +319,13 @@ fn run_threads(
     rt_done.store(true, Ordering::Release);
     let service = service_thread
         .join()
-        .map_err(|_| DaemonError::Panicked("service"))?;
+        .map_err(|_| DaemonError::Panicked("service"));
+    // Release: the relay that sees it sees all the service thread queued.
+    view_done.store(true, Ordering::Release);
+    if let Some(thread) = view_thread {
+        thread.join().map_err(|_| DaemonError::Panicked("view"))?;
+    }
+    let service = service?;
     let summary = summary??;
     service?;
     Ok(summary)

@@ -14,4 +14,5 @@ pub mod rt;
 pub mod sample_source;
 pub mod service;
 pub mod snapshot;
+pub mod view;
 pub mod wire;

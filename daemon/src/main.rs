@@ -45,6 +45,9 @@ struct Cli {
     /// Where `steadyctl stats --hdr NAME` has the histogram log written (hdr_dir).
     #[arg(long)]
     hdr_dir: Option<PathBuf>,
+    /// Relay the telemetry, read-only, into this second IPC root (view_root).
+    #[arg(long)]
+    view_root: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -72,6 +75,9 @@ fn start(cli: Cli) -> Result<(), DaemonError> {
     }
     if let Some(dir) = cli.hdr_dir {
         config.hdr_dir = dir;
+    }
+    if let Some(dir) = cli.view_root {
+        config.view_root = Some(dir);
     }
     launch::run(Options {
         config,

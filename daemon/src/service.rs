@@ -106,6 +106,9 @@ fn refusal(r: &Reply) -> Result<(), Refused> {
 pub struct Outputs {
     pub blackbox: Writer,
     pub hdr_dir: steady_ipc::files::OutputDir,
+    /// The telemetry view's relay (`view_root`), if configured: handed each record
+    /// published here. A full queue drops the record for the view only.
+    pub view: Option<rtrb::Producer<crate::view::Relayed>>,
 }
 
 pub fn run(
@@ -120,7 +123,13 @@ pub fn run(
     let Outputs {
         blackbox: blackbox_writer,
         hdr_dir,
+        mut view,
     } = outputs;
+    let mut relay = |item| {
+        if let Some(view) = view.as_mut() {
+            let _ = view.push(item);
+        }
+    };
     let node = services::node("steadyd-service")?;
     let ToRt {
         mut commands,
@@ -175,6 +184,7 @@ pub fn run(
             match msg {
                 Outbound::Telemetry(t) => {
                     telemetry.send_copy(t)?;
+                    relay(crate::view::Relayed::Live(t));
                 }
                 Outbound::Snapshot(s) => out.snapshot(s),
             }
@@ -187,6 +197,7 @@ pub fn run(
             let reason = || out.last_fault_reason.clone();
             blackbox_writer.send(blackbox.record(t, reason));
             cycles.send_copy(t)?;
+            relay(crate::view::Relayed::Cycle(t));
         }
         blackbox_writer.send(blackbox.tick(|| out.last_fault_reason.clone()));
         while let Ok(r) = replies.pop() {

@@ -77,6 +77,8 @@ enum Unanswered {
 
 impl Clients {
     pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, BoxError> {
+        // A telemetry view serves none of these: said at once, not after the timeout.
+        crate::access::ipc_root().refuse_view()?;
         let clients = Self {
             node: services::node("steady-client")?,
             names: names.clone(),

@@ -18,9 +18,13 @@ pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 /// Its files live under steady's IPC root (`access`), checked first: a user the root does
 /// not admit is told which group would, instead of iceoryx2's "internal error".
 pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
+    node_at(name, access::ipc_root())
+}
+
+/// `node` under another root than the process's: steadyd's telemetry view.
+pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError> {
     // iceoryx2 warns on every start that it found no config file: defaults are intended.
     set_log_level(LogLevel::Error);
-    let root = access::ipc_root();
     let admission = access::check_root_for_client(root)?;
     // Under a group root the service makes iceoryx2's folders: an operator who came first
     // would own them.
@@ -43,23 +47,25 @@ pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()?;
-    share(admission);
+    access::note_root(root);
+    access::share_everywhere();
     Ok(node)
 }
 
-/// `share` under the root's admission, now: a serving process calls it once its ports are
-/// made, so that clients need not wait for its keeper thread.
-pub fn share_now() {
-    if let Ok(admission) = access::check_root_for_client(access::ipc_root()) {
-        share(admission);
+/// The root a node's files are under.
+fn root_of(node: &Node<Ipc>) -> access::IpcRoot {
+    let global = &node.config().global;
+    access::IpcRoot {
+        path: std::path::PathBuf::from(global.root_path().to_string()),
+        file_prefix: global.prefix.to_string(),
     }
 }
 
-/// Hands the files this process made so far to the root's operator group, if it has one.
-pub fn share(admission: access::Admission) {
-    if let access::Admission::Group(gid) = admission {
-        access::share_with_group(access::ipc_root(), gid);
-    }
+/// Shares the files this process made so far with each root's group, now: a serving
+/// process calls it once its ports are made, so that clients need not wait for its keeper
+/// thread.
+pub fn share_now() {
+    access::share_everywhere();
 }
 
 /// How many processes may publish on a service. The arm's two loops admit one writer
@@ -70,6 +76,8 @@ enum Writers {
     Two,
 }
 
+/// Openers ask only for what they use (buffer and history): a view's services admit one
+/// writer, the operator root's two, and a reader opens either.
 fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<Ipc>,
     name: &str,
@@ -78,19 +86,22 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     writers: Writers,
 ) -> Result<PubSubFactory<Ipc, T, ()>, BoxError> {
     let service_name: ServiceName = name.try_into()?;
-    let builder = || {
+    let opener = || {
         node.service_builder(&service_name)
             .publish_subscribe::<T>()
             .subscriber_max_buffer_size(buffer)
             .history_size(history)
             .enable_safe_overflow(true)
+    };
+    let maker = || {
+        opener()
             .max_publishers(match writers {
                 Writers::One => 1,
                 Writers::Two => 2,
             })
             .max_subscribers(8)
     };
-    settle(name, || builder().open_or_create(), || builder().open())
+    settle(node, name, || maker().open_or_create(), || opener().open())
 }
 
 /// A service made or opened as this process's role says: steadyd and steady-plant (which
@@ -98,23 +109,28 @@ fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
 /// user made; every other process only opens, so that no client can make a service first
 /// with settings of its own (a telemetry buffer of 2 that steadyd could then not use).
 fn settle<F, C: std::fmt::Debug, O: std::fmt::Debug>(
+    node: &Node<Ipc>,
     name: &str,
     open_or_create: impl FnOnce() -> Result<F, C>,
     open: impl FnOnce() -> Result<F, O>,
 ) -> Result<F, BoxError> {
+    let root = root_of(node);
     if access::serving() {
         let factory = open_or_create().map_err(|e| {
-            let by = access::service_creator(name)
+            let by = access::service_creator(&root, name)
                 .map(|c| format!(", made by {c}"))
                 .unwrap_or_default();
             format!(
                 "service {name} exists with other settings ({e:?}){by}: stop the process that made it (iceoryx2 removes a service with its last user), then start again"
             )
         })?;
-        access::refuse_foreign_service(name)?;
+        access::refuse_foreign_service(&root, name)?;
         Ok(factory)
     } else {
         open().map_err(|e| {
+            if let Err(view) = root.refuse_view() {
+                return view.into();
+            }
             format!("cannot open {name} ({e:?}): is steadyd (and steady-plant) running under this prefix?").into()
         })
     }
@@ -188,6 +204,23 @@ pub fn cycles(
     pubsub(node, &names.cycles, CYCLES_BUFFER, 0, Writers::Two)
 }
 
+/// `telemetry` in a telemetry view: its one writer is steadyd's relay, so that no reader
+/// of the view can publish into it.
+pub fn view_telemetry(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+    pubsub(node, &names.telemetry, 4096, 0, Writers::One)
+}
+
+/// `cycles` in a telemetry view, one writer (see `view_telemetry`).
+pub fn view_cycles(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+    pubsub(node, &names.cycles, CYCLES_BUFFER, 0, Writers::One)
+}
+
 /// The deepest subscriber buffer `cycles` allows.
 pub const CYCLES_BUFFER: usize = 4096;
 
@@ -202,7 +235,12 @@ pub fn daemon_command(
             .request_response::<DaemonRequest, DaemonStatus>()
             .max_clients(16)
     };
-    settle(name, || builder().open_or_create(), || builder().open())
+    settle(
+        node,
+        name,
+        || builder().open_or_create(),
+        || builder().open(),
+    )
 }
 
 /// A loop's timing statistics: `names.daemon_stats` or `names.plant_stats`.
@@ -217,7 +255,12 @@ pub fn loop_stats(
             .request_response::<StatsRequest, LoopStats>()
             .max_clients(16)
     };
-    settle(name, || builder().open_or_create(), || builder().open())
+    settle(
+        node,
+        name,
+        || builder().open_or_create(),
+        || builder().open(),
+    )
 }
 
 pub fn plant_command(
@@ -231,7 +274,12 @@ pub fn plant_command(
             .request_response::<PlantRequest, PlantStatus>()
             .max_clients(16)
     };
-    settle(name, || builder().open_or_create(), || builder().open())
+    settle(
+        node,
+        name,
+        || builder().open_or_create(),
+        || builder().open(),
+    )
 }
 
 /// Why a publisher could not be created, naming the service.
@@ -305,9 +353,7 @@ pub fn open_within<F>(
 /// of another user that tried to open a connection before it was shared retries only when
 /// its list of peers changes: the second port changes it.
 pub fn share_and_nudge<P>(make_port: impl FnOnce() -> Option<P>) {
-    if let Ok(access::Admission::Group(gid)) = access::check_root_for_client(access::ipc_root())
-        && access::share_with_group(access::ipc_root(), gid) > 0
-    {
+    if access::share_everywhere() > 0 {
         drop(make_port());
     }
 }
@@ -360,7 +406,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
         access::prepare_root_for_service(access::ipc_root()).map_err(|e| ipc(e.to_string()))?;
     access::declare_serving();
     let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
-    let keeper = access::Keeper::start(admission);
+    let keeper = access::Keeper::start(access::ipc_root(), admission);
     let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
     let name = format!("{}/{role}/instance", names.prefix);
     let service = node

@@ -1,8 +1,9 @@
 //! Who may command (issue 17): steadyd and steady-plant run as a service user under an IPC
 //! root of mode 2770 whose group is the operator group. A member of the group runs
 //! steadyctl's commands; any other user gets one line naming the group and reaches nothing;
-//! a root made by another user is refused at start. Real local users, made by the test:
-//! it needs root (CI runs as root) and says so otherwise.
+//! a root made by another user is refused at start; a viewers' group reads the telemetry
+//! view steadyd relays into a root of its own, and reaches nothing else. Real local users,
+//! made by the test: it needs root (CI runs as root) and says so otherwise.
 
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
@@ -14,6 +15,8 @@ const SERVICE: &str = "steadyt-svc";
 const OPERATOR: &str = "steadyt-op";
 const STRANGER: &str = "steadyt-other";
 const GROUP: &str = "steadyt-ops";
+const VIEWER: &str = "steadyt-viewer";
+const VIEW_GROUP: &str = "steadyt-view";
 
 fn is_root() -> bool {
     // SAFETY: geteuid has no preconditions.
@@ -35,7 +38,14 @@ fn make_users() {
 
 fn make_users_now() {
     let _ = run("groupadd", &["-f", GROUP]);
-    for (user, groups) in [(SERVICE, GROUP), (OPERATOR, GROUP), (STRANGER, "")] {
+    let _ = run("groupadd", &["-f", VIEW_GROUP]);
+    let service_groups = format!("{GROUP},{VIEW_GROUP}");
+    for (user, groups) in [
+        (SERVICE, service_groups.as_str()),
+        (OPERATOR, GROUP),
+        (STRANGER, ""),
+        (VIEWER, VIEW_GROUP),
+    ] {
         if run("id", &[user]).status.success() {
             continue;
         }
@@ -47,6 +57,9 @@ fn make_users_now() {
         let made = run("useradd", &args);
         assert!(made.status.success(), "useradd {user}: {made:?}");
     }
+    // A service user made by an earlier run, before the viewers' group.
+    let added = run("usermod", &["-aG", VIEW_GROUP, SERVICE]);
+    assert!(added.status.success(), "usermod: {added:?}");
 }
 
 /// The binaries where every user may run them (the checkout may not be), once for all the
@@ -78,6 +91,12 @@ fn group_root(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let root = dir.join("ipc");
+    service_root(&root, GROUP);
+    (dir, install_binaries(), root)
+}
+
+/// A root of the service user's at `path`, mode 2770, of `group`: what tmpfiles.d makes.
+fn service_root(path: &Path, group: &str) {
     let made = run(
         "install",
         &[
@@ -85,14 +104,13 @@ fn group_root(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
             "-o",
             SERVICE,
             "-g",
-            GROUP,
+            group,
             "-m",
             "2770",
-            root.to_str().unwrap(),
+            path.to_str().unwrap(),
         ],
     );
     assert!(made.status.success(), "{made:?}");
-    (dir, install_binaries(), root)
 }
 
 /// `program` as `user` under `root`, in the folder next to the root that the service
@@ -183,6 +201,83 @@ fn steady_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
     files
 }
 
+/// steady-plant and steadyd as the service user under `root` (steadyd with `daemon_args`
+/// too), once an operator's `status` shows them holding. Their stderr goes to files in
+/// `dir`, shown if they never do.
+fn start_service(
+    dir: &Path,
+    bin: &Path,
+    root: &Path,
+    prefix: &str,
+    daemon_args: &[&str],
+) -> (Killed, Killed) {
+    let log = |name: &str| std::fs::File::create(dir.join(name)).unwrap();
+    let logs = || {
+        ["plant.log", "steadyd.log"]
+            .map(|name| std::fs::read_to_string(dir.join(name)).unwrap_or_default())
+            .join("\n")
+    };
+    let plant = Killed(
+        as_user(
+            SERVICE,
+            root,
+            &bin.join("steady-plant"),
+            &["sim", "--prefix", prefix, "--clock", "free"],
+        )
+        .stderr(log("plant.log"))
+        .spawn()
+        .unwrap(),
+    );
+    let mut args = vec!["--prefix", prefix];
+    args.extend(daemon_args);
+    let daemon = Killed(
+        as_user(SERVICE, root, &bin.join("steadyd"), &args)
+            .stderr(log("steadyd.log"))
+            .spawn()
+            .unwrap(),
+    );
+    let since = Instant::now();
+    loop {
+        let status = as_user(
+            OPERATOR,
+            root,
+            &bin.join("steadyctl"),
+            &["status", "--prefix", prefix],
+        )
+        .output()
+        .unwrap();
+        if String::from_utf8_lossy(&status.stdout).contains("holding") {
+            return (plant, daemon);
+        }
+        assert!(
+            since.elapsed() < Duration::from_secs(20),
+            "the operator never saw Holding: {status:?}; the service said: {}",
+            logs()
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// A folder `user` may write in (for its recordings).
+fn user_dir(path: &Path, user: &str) -> PathBuf {
+    let made = run(
+        "install",
+        &["-d", "-o", user, "-m", "0755", path.to_str().unwrap()],
+    );
+    assert!(made.status.success(), "{made:?}");
+    path.to_path_buf()
+}
+
+/// Asserts `out` failed with exit 1 and one line containing `expected`.
+fn one_line_refusal(out: &Output, expected: &str, what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{what}: {err}");
+    assert!(
+        err.contains(expected) && err.lines().count() == 1,
+        "{what}: {err}"
+    );
+}
+
 fn uid_of(user: &str) -> u32 {
     String::from_utf8(run("id", &["-u", user]).stdout)
         .unwrap()
@@ -200,31 +295,7 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
     let (dir, bin, root) = group_root("access");
     let prefix = unique_prefix("access");
     let p = ["--prefix", prefix.as_str()];
-
-    // Their stderr in files: a failure below shows what they said.
-    let log = |name: &str| std::fs::File::create(dir.join(name)).unwrap();
-    let logs = || {
-        ["plant.log", "steadyd.log"]
-            .map(|name| std::fs::read_to_string(dir.join(name)).unwrap_or_default())
-            .join("\n")
-    };
-    let _plant = Killed(
-        as_user(
-            SERVICE,
-            &root,
-            &bin.join("steady-plant"),
-            &["sim", p[0], p[1], "--clock", "free"],
-        )
-        .stderr(log("plant.log"))
-        .spawn()
-        .unwrap(),
-    );
-    let _daemon = Killed(
-        as_user(SERVICE, &root, &bin.join("steadyd"), &p)
-            .stderr(log("steadyd.log"))
-            .spawn()
-            .unwrap(),
-    );
+    let (_plant, _daemon) = start_service(&dir, &bin, &root, &prefix, &[]);
     let ctl = |user: &str, args: &[&str]| -> Output {
         let mut all = args.to_vec();
         all.extend(p);
@@ -232,34 +303,9 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
             .output()
             .unwrap()
     };
-    let since = Instant::now();
-    loop {
-        let status = ctl(OPERATOR, &["status"]);
-        if String::from_utf8_lossy(&status.stdout).contains("holding") {
-            break;
-        }
-        assert!(
-            since.elapsed() < Duration::from_secs(20),
-            "the operator never saw Holding: {status:?}; the service said: {}",
-            logs()
-        );
-        std::thread::sleep(Duration::from_millis(200));
-    }
 
     // An operator: commands, stats, a recording; each answered.
-    let record = dir.join("operator.mcap");
-    run(
-        "install",
-        &[
-            "-d",
-            "-o",
-            OPERATOR,
-            "-m",
-            "0755",
-            dir.join("rec").to_str().unwrap(),
-        ],
-    );
-    let record = dir.join("rec").join(record.file_name().unwrap());
+    let record = user_dir(&dir.join("rec"), OPERATOR).join("operator.mcap");
     for args in [
         vec!["status"],
         vec!["set", "km=300"],
@@ -285,18 +331,10 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
         vec!["set", "km=300"],
         vec!["stats"],
     ] {
-        let out = ctl(STRANGER, &args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(
-            out.status.code(),
-            Some(1),
-            "stranger `{}`: {err}",
-            args.join(" ")
-        );
-        assert!(
-            err.contains(&format!("you are not in group {GROUP}")) && err.lines().count() == 1,
-            "stranger `{}`: {err}",
-            args.join(" ")
+        one_line_refusal(
+            &ctl(STRANGER, &args),
+            &format!("you are not in group {GROUP}"),
+            &format!("stranger `{}`", args.join(" ")),
         );
     }
 
@@ -430,5 +468,97 @@ fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without(
         "{err}"
     );
     remove_shared_memory(&root);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Telemetry opened to a wider read-only group: steadyd relays it into a view root of the
+/// viewers' group. A viewer records it there; the view serves no command, the operator
+/// root does not admit the viewer, and the view does not admit operators or strangers.
+#[test]
+fn viewers_record_the_telemetry_view_and_reach_nothing_else() {
+    if !is_root() {
+        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
+        return;
+    }
+    let (dir, bin, root) = group_root("view");
+    let view = dir.join("view");
+    service_root(&view, VIEW_GROUP);
+    let prefix = unique_prefix("view");
+    let (_plant, _daemon) = start_service(
+        &dir,
+        &bin,
+        &root,
+        &prefix,
+        &["--view-root", view.to_str().unwrap()],
+    );
+    let ctl = |user: &str, under: &Path, args: &[&str]| -> Output {
+        let mut all = args.to_vec();
+        all.extend(["--prefix", prefix.as_str()]);
+        as_user(user, under, &bin.join("steadyctl"), &all)
+            .output()
+            .unwrap()
+    };
+    let record = user_dir(&dir.join("rec"), VIEWER).join("viewer.mcap");
+    let out = ctl(
+        VIEWER,
+        &view,
+        &["record", record.to_str().unwrap(), "--for", "0.5", "--json"],
+    );
+    assert!(
+        out.status.success(),
+        "viewer `record`: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        summary["recording"]["cycles"].as_f64().unwrap() >= 400.0,
+        "{summary}"
+    );
+
+    let operator_root = root.to_str().unwrap();
+    for args in [vec!["status"], vec!["hold"], vec!["phri", "on"]] {
+        let what = format!("viewer `{}`", args.join(" "));
+        one_line_refusal(&ctl(VIEWER, &view, &args), operator_root, &what);
+        one_line_refusal(
+            &ctl(VIEWER, &root, &args),
+            &format!("you are not in group {GROUP}"),
+            &what,
+        );
+    }
+    let elsewhere = user_dir(&dir.join("rec-op"), OPERATOR).join("x.mcap");
+    for user in [OPERATOR, STRANGER] {
+        one_line_refusal(
+            &ctl(
+                user,
+                &view,
+                &["record", elsewhere.to_str().unwrap(), "--for", "0.2"],
+            ),
+            &format!("you are not in group {VIEW_GROUP}"),
+            &format!("{user} in the view"),
+        );
+    }
+    // The arm held through it all.
+    let status = ctl(OPERATOR, &root, &["status", "--json"]);
+    let status: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
+    assert_eq!(status["fault_bits"].as_f64(), Some(0.0), "{status}");
+    assert_eq!(status["mode"], "holding", "{status}");
+
+    // The view's files are the viewers' group's, none open to others, none left by the
+    // viewer; the operator root's are not the viewers' group's.
+    let view_group = steady_ipc::access::group_id(VIEW_GROUP).unwrap();
+    let viewer = uid_of(VIEWER);
+    let files = steady_files(&view);
+    assert!(files.len() > 10, "{files:?}");
+    for (path, uid, gid, mode) in &files {
+        assert_eq!(mode & 0o007, 0, "{} is open to others", path.display());
+        assert_eq!(*gid, view_group, "{} is not the viewers'", path.display());
+        assert_ne!(*uid, viewer, "{} left by the viewer", path.display());
+    }
+    for (path, _, gid, _) in steady_files(&root) {
+        assert_ne!(gid, view_group, "{} is the viewers'", path.display());
+    }
+    drop((_daemon, _plant));
+    remove_shared_memory(&root);
+    remove_shared_memory(&view);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -188,6 +188,10 @@ pub fn record(
 /// bits; after 2 s (2000 cycles, half the buffer) the recording goes on without it.
 fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) -> String {
     const PATIENCE: Duration = Duration::from_secs(2);
+    // A telemetry view carries the cycles, not the daemon's status.
+    if steady_ipc::access::ipc_root().view_of().is_some() {
+        return "(recorded from a read-only telemetry view: the fault's sentence is served to operators only)".into();
+    }
     if clients.is_none() {
         *clients = Clients::new(names, Duration::from_millis(500)).ok();
     }

@@ -2,14 +2,14 @@
 //! one per service in `services/`, with a `service_name` line), and refused by the process
 //! that serves it.
 
-use super::{euid, ipc_root, users::user_name};
+use super::{IpcRoot, euid, users::user_name};
 use std::os::unix::fs::MetadataExt;
 use std::path::PathBuf;
 
 /// Who made the service `name` under the root: "uid N (user)" and its file, from the
 /// static config iceoryx2 keeps in `services/` (its `service_name` line).
-pub fn service_creator(name: &str) -> Option<String> {
-    let (path, uid) = service_file(name)?;
+pub fn service_creator(root: &IpcRoot, name: &str) -> Option<String> {
+    let (path, uid) = service_file(root, name)?;
     Some(format!(
         "uid {uid} ({}), {}",
         user_name(uid),
@@ -17,9 +17,9 @@ pub fn service_creator(name: &str) -> Option<String> {
     ))
 }
 
-fn service_file(name: &str) -> Option<(PathBuf, u32)> {
+fn service_file(root: &IpcRoot, name: &str) -> Option<(PathBuf, u32)> {
     let wanted = format!("service_name = \"{name}\"");
-    let dir = ipc_root().path.join("services");
+    let dir = root.path.join("services");
     for entry in std::fs::read_dir(dir).ok()?.flatten() {
         let path = entry.path();
         let Ok(text) = std::fs::read_to_string(&path) else {
@@ -48,9 +48,9 @@ pub struct ForeignService {
 
 /// Refuses the service `name` if its static config is another user's: it was made first
 /// by someone else (a client that created it with settings of its own).
-pub fn refuse_foreign_service(name: &str) -> Result<(), ForeignService> {
+pub fn refuse_foreign_service(root: &IpcRoot, name: &str) -> Result<(), ForeignService> {
     let me = euid();
-    match service_file(name) {
+    match service_file(root, name) {
         Some((path, uid)) if uid != me => Err(ForeignService {
             service: name.into(),
             uid,

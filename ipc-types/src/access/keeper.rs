@@ -4,7 +4,7 @@
 //! that one file. A full pass once a second catches anything else (a node's files).
 //! Nothing is done while nothing changes: no scan of /dev/shm every few milliseconds.
 
-use super::{Place, SHM_DIR, euid, ipc_root, share_one, share_with_group};
+use super::{IpcRoot, Place, SHM_DIR, euid, share_one, share_with_group};
 use std::ffi::CString;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::ffi::OsStrExt;
@@ -25,16 +25,18 @@ pub struct Keeper {
 }
 
 impl Keeper {
-    /// None when the root admits its owner only (nothing to share) or no thread could start.
-    pub fn start(admission: super::Admission) -> Option<Self> {
+    /// Keeps `root`'s files shared. None when the root admits its owner only (nothing to
+    /// share) or no thread could start.
+    pub fn start(root: &IpcRoot, admission: super::Admission) -> Option<Self> {
         let super::Admission::Group(gid) = admission else {
             return None;
         };
         let stop = Arc::new(AtomicBool::new(false));
         let flag = Arc::clone(&stop);
+        let root = root.clone();
         let thread = std::thread::Builder::new()
             .name("ipc-share".into())
-            .spawn(move || keep(gid, &flag))
+            .spawn(move || keep(&root, gid, &flag))
             .ok()?;
         Some(Self {
             stop,
@@ -74,8 +76,7 @@ fn watch_shared_memory() -> Option<OwnedFd> {
     (watch >= 0).then_some(fd)
 }
 
-fn keep(gid: u32, stop: &AtomicBool) {
-    let root = ipc_root();
+fn keep(root: &IpcRoot, gid: u32, stop: &AtomicBool) {
     let me = euid();
     let inotify = watch_shared_memory();
     let mut events = [0u8; 4096];

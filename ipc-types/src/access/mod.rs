@@ -10,7 +10,10 @@
 //!   per root and per user;
 //! - when the root's group is an operator group (mode 2770), every steady process hands
 //!   the files it made to that group (`share_with_group`), so members of the group, and
-//!   nobody else, can open them.
+//!   nobody else, can open them;
+//! - a second root may carry a read-only view of the telemetry for a wider group
+//!   (steadyd's `view_root`): steadyd relays into it and reads nothing from it, and its
+//!   marker file (`VIEW_MARKER`) tells a client that commands are not served there.
 
 use std::os::unix::fs::{DirBuilderExt, MetadataExt};
 use std::path::{Path, PathBuf};
@@ -23,13 +26,17 @@ mod users;
 pub use foreign::{ForeignService, refuse_foreign_service, service_creator};
 pub use keeper::Keeper;
 pub(crate) use share::{Place, share_one};
-pub use share::{note_port, remove_noted_connections, share_with_group};
+pub use share::{
+    note_port, note_root, remove_noted_connections, share_everywhere, share_with_group,
+};
 pub use users::{group_id, group_name, in_group, user_name};
 
 /// The variable that names the root directory for every steady binary and client.
 pub const IPC_ROOT_ENV: &str = "STEADY_IPC_ROOT";
 /// The root a deployed service's systemd unit makes (`RuntimeDirectory=steady`).
 pub const DEPLOYED_ROOT: &str = "/run/steady";
+/// The file steadyd puts in a view root: its text names the operator root it views.
+pub const VIEW_MARKER: &str = "steady-view";
 /// Where iceoryx2's POSIX shared memory lives on Linux: one flat, world-writable folder.
 pub(crate) const SHM_DIR: &str = "/dev/shm";
 
@@ -49,7 +56,7 @@ pub enum AccessError {
     )]
     NotADirectory { path: String },
     #[error(
-        "you are not in group {group}: the steady service at {path} admits its operators only (ask for: usermod -aG {group} $USER, then log in again)"
+        "you are not in group {group}: the steady service at {path} admits that group's members only (ask for: usermod -aG {group} $USER, then log in again)"
     )]
     NotInGroup { group: String, path: String },
     #[error(
@@ -60,6 +67,14 @@ pub enum AccessError {
     Io { path: String, reason: String },
     #[error("no steady service has started under {path} yet: is steadyd running?")]
     NotStarted { path: String },
+    #[error(
+        "{path} is a read-only view of steady's telemetry (of {operator_root}): commands, status and stats are served to operators at {operator_root}; here, `steadyctl record` and other telemetry readers work"
+    )]
+    ViewOnly { path: String, operator_root: String },
+    #[error(
+        "view_root = {path} is the operator root itself: the telemetry view must be a directory of its own (docs/deployment.md, \"A read-only telemetry view\")"
+    )]
+    ViewIsOperatorRoot { path: String },
 }
 
 /// The resolved root and the iceoryx2 prefix that goes with it.
@@ -68,6 +83,45 @@ pub struct IpcRoot {
     pub path: PathBuf,
     /// iceoryx2's `global.prefix`: every file and shared memory object starts with it.
     pub file_prefix: String,
+}
+
+impl IpcRoot {
+    /// The root at `path`, with its file prefix.
+    pub fn at(path: PathBuf) -> Self {
+        resolve(Some(path))
+    }
+
+    /// The operator root this root is a view of, if it is a telemetry view.
+    pub fn view_of(&self) -> Option<String> {
+        let text = std::fs::read_to_string(self.path.join(VIEW_MARKER)).ok()?;
+        Some(text.lines().next().unwrap_or_default().to_string())
+    }
+
+    /// Refused when it is a telemetry view: for a client of the daemon's commands.
+    pub fn refuse_view(&self) -> Result<(), AccessError> {
+        match self.view_of() {
+            Some(operator_root) => Err(AccessError::ViewOnly {
+                path: self.path.display().to_string(),
+                operator_root,
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+/// For steadyd's telemetry view: a root of its own (never the operator root), prepared as
+/// any service root is.
+pub fn prepare_view_root(view: &IpcRoot, operator: &IpcRoot) -> Result<Admission, AccessError> {
+    let same = match (view.path.canonicalize(), operator.path.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => view.path == operator.path,
+    };
+    if same {
+        return Err(AccessError::ViewIsOperatorRoot {
+            path: view.path.display().to_string(),
+        });
+    }
+    prepare_root_for_service(view)
 }
 
 pub(crate) fn euid() -> u32 {

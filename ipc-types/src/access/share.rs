@@ -2,7 +2,7 @@
 //! connections a client made that the daemon's user cannot remove.
 
 use super::{Admission, check_root_for_client};
-use super::{IpcRoot, SHM_DIR, euid, ipc_root};
+use super::{IpcRoot, SHM_DIR, euid};
 use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
 use std::path::Path;
 
@@ -51,6 +51,36 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
     changed
 }
 
+/// Every root this process has made a node under: one for a client, two for a steadyd
+/// that serves a telemetry view.
+static ROOTS: std::sync::Mutex<Vec<IpcRoot>> = std::sync::Mutex::new(Vec::new());
+
+/// Remembers a root this process uses, for `share_everywhere` and
+/// `remove_noted_connections`.
+pub fn note_root(root: &IpcRoot) {
+    if let Ok(mut roots) = ROOTS.lock()
+        && !roots.contains(root)
+    {
+        roots.push(root.clone());
+    }
+}
+
+fn noted_roots() -> Vec<IpcRoot> {
+    ROOTS.lock().map(|roots| roots.clone()).unwrap_or_default()
+}
+
+/// `share_with_group` under every noted root that admits a group. Returns how many files
+/// were changed.
+pub fn share_everywhere() -> usize {
+    noted_roots()
+        .iter()
+        .map(|root| match check_root_for_client(root) {
+            Ok(Admission::Group(gid)) => share_with_group(root, gid),
+            _ => 0,
+        })
+        .sum()
+}
+
 static NOTED_PORTS: std::sync::Mutex<Vec<u128>> = std::sync::Mutex::new(Vec::new());
 
 /// Remembers a port this process made, for `remove_noted_connections` at its end.
@@ -66,15 +96,22 @@ pub fn note_port(port_id: u128) {
 /// owner may remove it, so the daemon's user cannot, and they would outlive both ends. A
 /// peer still mapping one keeps its mapping. Returns how many were removed.
 pub fn remove_noted_connections() -> usize {
-    let root = ipc_root();
     let ports = NOTED_PORTS
         .lock()
         .map(|mut ports| std::mem::take(&mut *ports))
         .unwrap_or_default();
-    if ports.is_empty() || !matches!(check_root_for_client(root), Ok(Admission::Group(_))) {
+    if ports.is_empty() {
         return 0;
     }
     let ids: Vec<String> = ports.iter().map(|id| format!("_{id}")).collect();
+    let prefixes: Vec<String> = noted_roots()
+        .into_iter()
+        .filter(|root| matches!(check_root_for_client(root), Ok(Admission::Group(_))))
+        .map(|root| root.file_prefix)
+        .collect();
+    if prefixes.is_empty() {
+        return 0;
+    }
     let me = euid();
     let mut removed = 0;
     let Ok(entries) = std::fs::read_dir(SHM_DIR) else {
@@ -82,7 +119,8 @@ pub fn remove_noted_connections() -> usize {
     };
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        if !name.starts_with(&root.file_prefix) || !ids.iter().any(|id| name.contains(id.as_str()))
+        if !prefixes.iter().any(|p| name.starts_with(p.as_str()))
+            || !ids.iter().any(|id| name.contains(id.as_str()))
         {
             continue;
         }
