@@ -7,6 +7,7 @@
 pub mod access;
 pub mod client;
 pub mod files;
+pub mod layout;
 mod messages;
 mod names;
 mod plant_info;

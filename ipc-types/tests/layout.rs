@@ -2,173 +2,10 @@
 //! checks each field's offset and size against the Rust definitions, and each type's size.
 
 use std::collections::BTreeMap;
-use std::mem::{offset_of, size_of};
 use steady_ipc::*;
 
-type Layout = BTreeMap<&'static str, (usize, usize)>;
 /// Type name -> (size, field -> (offset, size)).
 type Documented = BTreeMap<String, (usize, BTreeMap<String, (usize, usize)>)>;
-
-macro_rules! layout {
-    ($t:ty { $($f:ident),* $(,)? }) => {{
-        let mut m: Layout = BTreeMap::new();
-        $( m.insert(stringify!($f), (offset_of!($t, $f), size_of_field(|x: &$t| &x.$f))); )*
-        (stringify!($t), size_of::<$t>(), m)
-    }};
-}
-
-fn size_of_field<T, F>(_: impl Fn(&T) -> &F) -> usize {
-    size_of::<F>()
-}
-
-fn rust_layouts() -> Vec<(&'static str, usize, Layout)> {
-    vec![
-        layout!(EncoderSample {
-            protocol_version,
-            status,
-            seq,
-            applied_command_seq,
-            plant_time_ns,
-            counts,
-            publish_time_ns,
-            command_latency_ns,
-            calibration_id
-        }),
-        layout!(DacCommand {
-            protocol_version,
-            flags,
-            answers_seq,
-            daemon_time_ns,
-            dac,
-            reserved,
-            session_id
-        }),
-        layout!(Telemetry {
-            protocol_version,
-            mode,
-            cycle,
-            time_ns,
-            q_rad,
-            x_m,
-            x_d_m,
-            tau_nm,
-            learned_force_n,
-            payload_estimate_kg,
-            fault_bits,
-            flags,
-            wake_latency_ns,
-            compute_ns,
-            sensor_to_actuator_ns,
-            period_ns,
-            control_step
-        }),
-        layout!(DaemonRequest {
-            protocol_version,
-            kind,
-            given,
-            reserved,
-            values
-        }),
-        layout!(DaemonStatus {
-            protocol_version,
-            result,
-            reason,
-            mode,
-            flags,
-            fault_bits,
-            plant_restarts,
-            cycle,
-            overruns,
-            stale_samples,
-            rejected_messages,
-            last_sample_cycle,
-            fault_cycle,
-            x_m,
-            x_d_m,
-            set_point_m,
-            learned_force_n,
-            payload_estimate_kg,
-            stiffness_n_per_m,
-            damping_n_s_per_m,
-            eta,
-            gamma,
-            t_it_s,
-            wake_latency_ns,
-            compute_ns,
-            fault_reason,
-            calibration_id
-        }),
-        layout!(PlantRequest {
-            protocol_version,
-            kind,
-            values
-        }),
-        layout!(PlantStatus {
-            protocol_version,
-            result,
-            reason,
-            backend,
-            clock,
-            plant_time_ns,
-            samples,
-            commands,
-            watchdog_trips,
-            rejected_messages,
-            payload_kg,
-            q_rad,
-            x_m,
-            session_id,
-            session_refusals,
-            unsent_seq_refusals
-        }),
-        layout!(PlantInfo {
-            protocol_version,
-            backend,
-            clock,
-            dac_bits,
-            period_ns,
-            calibration_id,
-            counts_per_motor_rev,
-            capstan_ratio,
-            direction,
-            reserved,
-            zero_offset_counts,
-            torque_constant_nm_per_a,
-            dac_full_scale_v,
-            amplifier_a_per_v
-        }),
-        layout!(StatsRequest {
-            protocol_version,
-            reset,
-            hdr_path
-        }),
-        layout!(Percentiles {
-            count,
-            p50,
-            p90,
-            p99,
-            p999,
-            p9999,
-            max
-        }),
-        layout!(LoopStats {
-            protocol_version,
-            result,
-            reason,
-            cycles,
-            overruns,
-            stale_cycles,
-            dropped_records,
-            wake_latency,
-            compute,
-            sensor_to_actuator,
-            period,
-            step,
-            rt_system_allocations,
-            rt_pool_allocations
-        }),
-    ]
-}
 
 /// "### Name (N bytes)" followed by "| field | offset | size | ... |" rows.
 fn documented() -> Documented {
@@ -196,7 +33,13 @@ fn documented() -> Documented {
 #[test]
 fn documented_layouts_match_the_rust_types() {
     let docs = documented();
-    for (name, size, fields) in rust_layouts() {
+    for layout in steady_ipc::layout::layouts() {
+        let (name, size) = (layout.name, layout.size);
+        let fields: BTreeMap<&str, (usize, usize)> = layout
+            .fields
+            .iter()
+            .map(|(f, o, s)| (*f, (*o, *s)))
+            .collect();
         let (doc_size, doc_fields) = docs
             .get(name)
             .unwrap_or_else(|| panic!("docs/ipc.md lacks ### {name}"));

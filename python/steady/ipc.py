@@ -1,0 +1,178 @@
+"""Where steady's iceoryx2 files are, and the node every client makes there.
+
+The same rules as the Rust client library (docs/ipc.md, "Where the files are"): the root
+is STEADY_IPC_ROOT, else /run/steady if it exists, else $XDG_RUNTIME_DIR/steady, else
+/tmp/steady-UID; iceoryx2's prefix is hashed from the root's path. Under a group root
+(mode 2770), the files this process makes are handed to the root's group, as steady's
+own clients do, so that the daemon's user can open them.
+"""
+
+import os
+import stat
+from typing import Optional
+
+import iceoryx2 as iox2
+
+from .errors import AccessError, NotRunning
+
+IPC_ROOT_ENV = "STEADY_IPC_ROOT"
+DEPLOYED_ROOT = "/run/steady"
+VIEW_MARKER = "steady-view"
+SHM_DIR = "/dev/shm"
+
+
+def ipc_root() -> str:
+    explicit = os.environ.get(IPC_ROOT_ENV)
+    if explicit:
+        return explicit
+    if os.path.isdir(DEPLOYED_ROOT):
+        return DEPLOYED_ROOT
+    run = os.environ.get("XDG_RUNTIME_DIR")
+    if run:
+        return os.path.join(run, "steady")
+    return f"/tmp/steady-{os.geteuid()}"
+
+
+def file_prefix(root: str) -> str:
+    """`stdy`, the 32-bit FNV-1a of the root's path bytes in 8 hex digits, `_`."""
+    h = 0x811C9DC5
+    for byte in os.fsencode(root):
+        h ^= byte
+        h = (h * 0x01000193) & 0xFFFFFFFF
+    return f"stdy{h:08x}_"
+
+
+def view_of(root: str) -> Optional[str]:
+    """The operator root a telemetry view stands for; None if `root` is not a view."""
+    try:
+        with open(os.path.join(root, VIEW_MARKER), encoding="utf-8") as marker:
+            return marker.readline().strip()
+    except OSError:
+        return None
+
+
+def _group_of(root: str) -> Optional[int]:
+    """The root's operator group, if it admits one (mode 2770); checks this user may enter."""
+    try:
+        st = os.lstat(root)
+    except FileNotFoundError:
+        return None
+    if not stat.S_ISDIR(st.st_mode):
+        raise AccessError(f"IPC root {root} is a symbolic link or not a directory: refused")
+    mode = st.st_mode & 0o7777
+    if mode & 0o007:
+        raise AccessError(f"IPC root {root} has mode {mode:04o}: others may read or write it")
+    group = st.st_gid if mode & 0o070 == 0o070 else None
+    me = os.geteuid()
+    if me in (0, st.st_uid):
+        return group
+    if group is not None and (group in os.getgroups() or os.getegid() == group):
+        return group
+    if group is not None:
+        import grp
+
+        try:
+            name = grp.getgrgid(group).gr_name
+        except KeyError:
+            name = str(group)
+        raise AccessError(
+            f"you are not in group {name}: the steady service at {root} admits that "
+            f"group's members only (ask for: usermod -aG {name} $USER, then log in again)"
+        )
+    raise AccessError(f"the steady service at {root} is another user's alone (mode 0700)")
+
+
+def _finished(path: str, st: os.stat_result, in_shm: bool) -> bool:
+    """iceoryx2 marks a file still being made by its mode: touch only finished ones."""
+    if stat.S_ISDIR(st.st_mode):
+        return True
+    owner = st.st_mode & 0o700
+    if in_shm or stat.S_ISSOCK(st.st_mode):
+        return owner == 0o600
+    name = os.path.basename(path)
+    return owner == 0o400 or (
+        owner == 0o600
+        and (name.endswith(".node_monitor") or name.endswith(".node_monitor_owner_lock"))
+    )
+
+
+def _share_one(path: str, gid: int, in_shm: bool) -> bool:
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    if stat.S_ISLNK(st.st_mode) or st.st_uid != os.geteuid() or not _finished(path, st, in_shm):
+        return False
+    mode = st.st_mode & 0o7777
+    if stat.S_ISDIR(st.st_mode):
+        wanted = (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
+    else:
+        wanted = (mode & 0o700) | ((mode & 0o600) >> 3)
+    changed = False
+    try:
+        if st.st_gid != gid:
+            os.lchown(path, -1, gid)
+            changed = True
+        if mode != wanted:
+            os.chmod(path, wanted)
+            changed = True
+    except OSError:
+        pass
+    return changed
+
+
+class Root:
+    """The IPC root a client uses: its path, prefix and operator group."""
+
+    def __init__(self, path: Optional[str] = None):
+        self.path = path or ipc_root()
+        self.prefix = file_prefix(self.path)
+        self.group = _group_of(self.path)
+        if self.group is not None and not os.path.isdir(os.path.join(self.path, "services")):
+            raise NotRunning(f"no steady service has started under {self.path} yet: is steadyd running?")
+
+    def node(self, name: str) -> "iox2.Node":
+        iox2.set_log_level(iox2.LogLevel.Error)
+        config = iox2.config.default()
+        config.global_cfg.root_path = iox2.Path.new(self.path)
+        config.global_cfg.prefix = iox2.FileName.new(self.prefix)
+        node = (
+            iox2.NodeBuilder.new()
+            .name(iox2.NodeName.new(name))
+            .config(config)
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
+        self.share()
+        return node
+
+    def share(self) -> int:
+        """Hands this process's files under the root, and its shared memory, to the group."""
+        if self.group is None:
+            return 0
+        changed = 0
+        for top, dirs, files in os.walk(self.path):
+            for name in dirs + files:
+                changed += _share_one(os.path.join(top, name), self.group, False)
+        for name in os.listdir(SHM_DIR):
+            if name.startswith(self.prefix):
+                changed += _share_one(os.path.join(SHM_DIR, name), self.group, True)
+        return changed
+
+    def remove_connections(self, port_ids) -> int:
+        """At the end: this user's connections of `port_ids` in /dev/shm (sticky: the
+        daemon's user could not remove them)."""
+        if self.group is None:
+            return 0
+        ids = [f"_{i}" for i in port_ids]
+        removed = 0
+        for name in os.listdir(SHM_DIR):
+            if name.startswith(self.prefix) and any(i in name for i in ids):
+                path = os.path.join(SHM_DIR, name)
+                try:
+                    if os.lstat(path).st_uid == os.geteuid():
+                        os.remove(path)
+                        removed += 1
+                except OSError:
+                    pass
+        return removed

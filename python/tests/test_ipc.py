@@ -1,0 +1,72 @@
+"""Where the files are and who may open them: the same rules as the Rust client."""
+
+import os
+import stat
+import tempfile
+import unittest
+
+from steady import ipc
+from steady.errors import AccessError
+
+
+class Root(unittest.TestCase):
+    def test_the_prefix_is_the_rust_clients(self):
+        # ipc-types/src/access/mod.rs tests the same value.
+        self.assertEqual(ipc.file_prefix("/run/steady"), "stdy1b693c56_")
+        self.assertNotEqual(ipc.file_prefix("/tmp/steady-1000"), ipc.file_prefix("/run/steady"))
+
+    def test_the_root_follows_the_variable(self):
+        old = os.environ.get(ipc.IPC_ROOT_ENV)
+        os.environ[ipc.IPC_ROOT_ENV] = "/tmp/somewhere"
+        try:
+            self.assertEqual(ipc.ipc_root(), "/tmp/somewhere")
+        finally:
+            if old is None:
+                del os.environ[ipc.IPC_ROOT_ENV]
+            else:
+                os.environ[ipc.IPC_ROOT_ENV] = old
+
+    def test_a_root_open_to_others_is_refused(self):
+        root = tempfile.mkdtemp(prefix="steady-py-open-")
+        os.chmod(root, 0o777)
+        with self.assertRaises(AccessError) as refused:
+            ipc.Root(root)
+        self.assertIn("0777", str(refused.exception))
+
+    def test_under_a_group_root_finished_files_go_to_the_group_and_others_get_nothing(self):
+        root = tempfile.mkdtemp(prefix="steady-py-group-")
+        os.chmod(root, 0o2770)
+        os.mkdir(os.path.join(root, "services"), 0o700)
+        finished = os.path.join(root, "services", "x.service")
+        being_made = os.path.join(root, "services", "y.service")
+        for path, mode in ((finished, 0o400), (being_made, 0o600)):
+            with open(path, "w"):
+                pass
+            os.chmod(path, mode)
+        r = ipc.Root(root)
+        self.assertEqual(r.group, os.stat(root).st_gid)
+        shm = os.path.join(ipc.SHM_DIR, r.prefix + "test.data")
+        fd = os.open(shm, os.O_CREAT | os.O_WRONLY, 0o600)
+        os.close(fd)
+        os.chmod(shm, 0o600)
+        try:
+            self.assertGreater(r.share(), 0)
+            self.assertEqual(stat.S_IMODE(os.stat(finished).st_mode), 0o440)
+            # Still being made (iceoryx2's 0600 static config): left alone.
+            self.assertEqual(stat.S_IMODE(os.stat(being_made).st_mode), 0o600)
+            self.assertEqual(stat.S_IMODE(os.stat(shm).st_mode), 0o660)
+            self.assertEqual(stat.S_IMODE(os.stat(os.path.join(root, "services")).st_mode), 0o2770)
+            self.assertEqual(r.remove_connections([]), 0)
+        finally:
+            os.remove(shm)
+
+    def test_a_view_root_names_its_operator_root(self):
+        root = tempfile.mkdtemp(prefix="steady-py-view-")
+        self.assertIsNone(ipc.view_of(root))
+        with open(os.path.join(root, ipc.VIEW_MARKER), "w") as marker:
+            marker.write("/run/steady\ntelemetry of prefix 'steady'\n")
+        self.assertEqual(ipc.view_of(root), "/run/steady")
+
+
+if __name__ == "__main__":
+    unittest.main()
