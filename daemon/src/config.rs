@@ -327,6 +327,16 @@ impl Config {
         }
         self.plant.pinned_calibration_id()?;
         let safety = self.safety.limits()?;
+        // Git saturates at its bound: above the monitor's limit, a heavy tool would fault
+        // the arm instead of sagging on a saturated learned force.
+        if let Some(bound_n) = l.bound_n
+            && bound_n > safety.learned_force_max_n
+        {
+            return Err(ConfigError::LearningBound {
+                bound_n,
+                max_n: safety.learned_force_max_n,
+            });
+        }
         // The same rules the cycle applies to every command (cycle::combination).
         let model = steady_model::PhantomModel::default();
         let rules = Combination::new(&model, &safety, &config, &self.limits)?;

@@ -48,6 +48,10 @@ pub enum ConfigError {
     CalibrationMoved,
     #[error("[plant] calibration_id = '{0}' is not a 64-bit hexadecimal fingerprint")]
     CalibrationId(String),
+    #[error(
+        "[learning] bound_n = {bound_n} N is above [safety] learned_force_max_n = {max_n} N: Git would learn a force the safety monitor faults on; at most {max_n}"
+    )]
+    LearningBound { bound_n: f64, max_n: f64 },
 }
 
 impl ConfigError {

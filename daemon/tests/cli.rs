@@ -48,6 +48,15 @@ fn bad_configuration_is_one_clear_line() {
             "hdr_dir = \"/proc/1/nope\"\n",
             "hdr_dir = /proc/1/nope: cannot create it",
         ),
+        // Git would learn up to 7 N, and the safety monitor faults at 6 N.
+        (
+            "[learning]\nbound_n = 7.0\n",
+            "[learning] bound_n = 7 N is above [safety] learned_force_max_n = 6 N",
+        ),
+        (
+            "view_root = \"/proc/1/nope\"\n",
+            "view_root: IPC root /proc/1/nope",
+        ),
     ];
     for (i, (toml, needle)) in cases.iter().enumerate() {
         let path = dir.join(format!("c{i}.toml"));
