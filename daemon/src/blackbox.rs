@@ -117,11 +117,7 @@ impl Writer {
                 if let Some(core) = keep_off {
                     let _ = steady_rt::keep_off_core(core);
                 }
-                // SAFETY: setpriority(2) on this thread's own id (Linux: per thread).
-                unsafe {
-                    let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-                    libc::setpriority(libc::PRIO_PROCESS, tid, 19);
-                }
+                steady_rt::set_thread_nice(19);
                 for dump in dumps {
                     report(write(&dir, &dump));
                 }

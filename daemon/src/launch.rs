@@ -18,6 +18,9 @@ use steady_model::{Calibration, PhantomModel};
 /// Cycles over which the torque ramps to zero on a fault: 0.2 s at 1 kHz (a stop takes
 /// at most `steady_control::cycle::STOP_RAMP_S`).
 pub const RAMP_CYCLES: u32 = 200;
+/// The service thread's nice value: CFS gives it about nine times an ordinary thread's
+/// share of a busy core, never more than it asks for.
+const SERVICE_NICE: i32 = -10;
 /// How long a lockstep cycle waits for the sample answering its command.
 const LOCKSTEP_WAIT_NS: i64 = 50_000_000;
 
@@ -251,6 +254,13 @@ fn run_threads(
                 && !steady_rt::keep_off_core(core)
             {
                 eprintln!("steadyd: could not keep the service thread off core {core}");
+            }
+            // Ahead of the host's ordinary work (a build, a browser): this thread drains
+            // the RT thread's queues (the black box, the timings) and answers commands.
+            if !steady_rt::set_thread_nice(SERVICE_NICE) {
+                eprintln!(
+                    "steadyd: the service thread runs at nice 0, not {SERVICE_NICE} (CAP_SYS_NICE refused): a loaded host may delay its replies"
+                );
             }
             let from_rt = service::FromRt {
                 outbound: out_rx,

@@ -15,5 +15,5 @@ pub use pm_qos::{PmQosError, PmQosGuard, hold_cpu_dma_latency};
 pub use profile::TimingProfile;
 pub use setup::{
     PRIORITY_RANGE, PriorityError, RightRefused, check_priority, core_exists, demand_right,
-    keep_off_core, lock_memory, pin_to_core, set_fifo_priority,
+    keep_off_core, lock_memory, pin_to_core, set_fifo_priority, set_thread_nice,
 };

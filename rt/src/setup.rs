@@ -34,6 +34,16 @@ pub fn lock_memory() -> Result<(), String> {
     }
 }
 
+/// Sets the calling thread's nice value (Linux: per thread). A value below 0 needs
+/// CAP_SYS_NICE or an RLIMIT_NICE that allows it; false if the OS refused.
+pub fn set_thread_nice(nice: i32) -> bool {
+    // SAFETY: gettid and setpriority(2) on this thread's own id; no memory is passed.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        libc::setpriority(libc::PRIO_PROCESS, tid, nice) == 0
+    }
+}
+
 /// Keeps the calling thread off `core`: its affinity becomes every other online core, so a
 /// non-RT thread never competes with the RT thread pinned there. False if there is no
 /// other core or the OS refused.
