@@ -1,4 +1,4 @@
-"""The example script plots a live session (headless, to a file)."""
+"""The example scripts: a live session plotted (headless, to a file), and requests timed."""
 
 import os
 import subprocess
@@ -14,7 +14,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 class Example(unittest.TestCase):
-    def test_live_plot_writes_a_figure_of_the_session(self):
+    def test_the_examples_plot_a_session_and_time_its_requests(self):
         rig = Rig()
         try:
             with steady.connect(rig.prefix) as arm:
@@ -33,6 +33,19 @@ class Example(unittest.TestCase):
                 self.assertEqual(png.read(8), b"\x89PNG\r\n\x1a\n")
             samples = int(done.stdout.split()[0])
             self.assertGreater(samples, 80)  # 1 s at about 100 Hz
+            timed = subprocess.run(
+                [sys.executable, os.path.join(HERE, "..", "examples", "round_trip.py"), "--prefix", rig.prefix, "--count", "20"],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
+            self.assertEqual(timed.returncode, 0, timed.stderr)
+            lines = timed.stdout.splitlines()
+            self.assertEqual([line.split()[:2] for line in lines], [["status", "20"], ["hold", "20"]])
+            for line in lines:
+                p50, worst = float(line.split()[4]), float(line.split()[-2])
+                self.assertGreater(p50, 0.0)
+                self.assertLessEqual(p50, worst)
         finally:
             rig.stop()
 
