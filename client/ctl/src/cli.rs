@@ -121,6 +121,22 @@ pub enum Cmd {
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
     },
+    /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1):
+    /// the recording's channels and the arm in 3D. Read-only unless --allow-commands.
+    Foxglove {
+        #[arg(long, default_value_t = 8765)]
+        port: u16,
+        /// The address to listen on: 127.0.0.1 keeps it to this machine.
+        #[arg(long, default_value = "127.0.0.1")]
+        bind: String,
+        /// Expose pHRI, hold, set-point and gains as Foxglove services (each validated by
+        /// the daemon, as steadyctl's commands are).
+        #[arg(long)]
+        allow_commands: bool,
+        /// How long to wait for the daemon's telemetry, s.
+        #[arg(long, default_value_t = 5.0)]
+        wait: f64,
+    },
     /// A recording as CSV: one file per channel in --csv DIR.
     Export {
         file: PathBuf,

@@ -9,6 +9,8 @@ use steady_rig::{LaunchError, RigError};
 pub enum CtlError {
     #[error(transparent)]
     Prefix(#[from] steady_ipc::NameError),
+    #[error(transparent)]
+    Foxglove(#[from] steady_foxglove::FoxgloveError),
     /// No answer, or iceoryx2 refused a port.
     #[error("{0}")]
     Ipc(#[from] BoxError),

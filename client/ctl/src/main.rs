@@ -51,6 +51,12 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
             for_s,
             wait,
         } => recording::record(&cli.prefix, file, *force, *for_s, *wait, cli.json),
+        Cmd::Foxglove {
+            port,
+            bind,
+            allow_commands,
+            wait,
+        } => recording::foxglove(cli, bind, *port, *allow_commands, *wait),
         Cmd::Export { file, csv } => recording::export(file, csv, cli.json),
         Cmd::Plot { file, out } => recording::plot(file, out, cli.json),
         Cmd::Demo { out } => runs::demo(cli, out),

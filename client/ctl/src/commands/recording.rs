@@ -43,6 +43,47 @@ pub fn record(
     Ok(())
 }
 
+/// `foxglove`: serves until Ctrl-C; says where once it listens.
+pub fn foxglove(
+    cli: &crate::cli::Cli,
+    bind: &str,
+    port: u16,
+    allow_commands: bool,
+    wait_s: f64,
+) -> Result<(), CtlError> {
+    let names = ServiceNames::new(&cli.prefix)?;
+    let wait_for_daemon = steady_rig::args::seconds("--wait", wait_s)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
+    }
+    let options = steady_foxglove::Options {
+        names,
+        bind: bind.to_string(),
+        port,
+        allow_commands,
+        timeout: std::time::Duration::from_millis(cli.timeout_ms),
+        wait_for_daemon,
+    };
+    let served = steady_foxglove::serve(&options, &stop, |port| {
+        let mode = if allow_commands {
+            "commands allowed"
+        } else {
+            "read-only"
+        };
+        println!(
+            "serving ws://{bind}:{port} ({mode}): open it in Foxglove, layout docs/foxglove/steady.json"
+        );
+        use std::io::Write as _;
+        let _ = std::io::stdout().flush();
+    })?;
+    eprintln!(
+        "steadyctl foxglove: served {} telemetry records ({} of another version refused)",
+        served.records, served.rejected
+    );
+    Ok(())
+}
+
 pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool) {
     if json {
         println!(

@@ -1,0 +1,233 @@
+//! `--allow-commands`: pHRI, hold, set-point and gains as Foxglove services. A call's JSON
+//! becomes the same `steady_ipc::Request` steadyctl sends, and the daemon validates it as
+//! it validates steadyctl's: the answer is the daemon's status, or its refusal with the
+//! daemon's code and sentence. Unknown fields, a missing value or a non-number are refused
+//! here, before anything is sent.
+
+use foxglove::Schema;
+use foxglove::websocket::service::{Service, ServiceSchema};
+use serde::Deserialize;
+use std::sync::mpsc;
+use std::time::Duration;
+use steady_ipc::client::Clients;
+use steady_ipc::{DaemonStatus, Mode, Request, ServiceNames, status_flags};
+
+/// steadyctl's default transition time for `setpoint`.
+const SET_POINT_OVER_S: f64 = 1.0;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Phri {
+    on: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Hold {}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SetPoint {
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    over_s: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Gains {
+    stiffness_n_per_m: Option<f64>,
+    damping_n_s_per_m: Option<f64>,
+    eta: Option<f64>,
+    gamma: Option<f64>,
+    t_it_s: Option<f64>,
+}
+
+/// The services, their request schemas (JSON Schema) and how each call becomes a request.
+const SERVICES: [(&str, &str); 4] = [
+    (
+        "/phri",
+        r#"{"type":"object","properties":{"on":{"type":"boolean"}},"required":["on"],"additionalProperties":false}"#,
+    ),
+    (
+        "/hold",
+        r#"{"type":"object","properties":{},"additionalProperties":false}"#,
+    ),
+    (
+        "/set_point",
+        r#"{"type":"object","properties":{"x_m":{"type":"number"},"y_m":{"type":"number"},"z_m":{"type":"number"},"over_s":{"type":"number"}},"required":["x_m","y_m","z_m"],"additionalProperties":false}"#,
+    ),
+    (
+        "/gains",
+        r#"{"type":"object","properties":{"stiffness_n_per_m":{"type":"number"},"damping_n_s_per_m":{"type":"number"},"eta":{"type":"number"},"gamma":{"type":"number"},"t_it_s":{"type":"number"}},"additionalProperties":false}"#,
+    ),
+];
+
+const RESPONSE_SCHEMA: &str = r#"{"type":"object","properties":{"mode":{"type":"string"},"phri_enabled":{"type":"boolean"},"set_point_m":{"type":"array","items":{"type":"number"}},"stiffness_n_per_m":{"type":"number"},"damping_n_s_per_m":{"type":"number"},"eta":{"type":"number"},"gamma":{"type":"number"},"t_it_s":{"type":"number"}}}"#;
+
+/// The request a call asks for, or why it is refused before sending.
+pub fn request(service: &str, payload: &[u8]) -> Result<Request, String> {
+    let parse_error = |e: serde_json::Error| format!("{service}: {e}");
+    Ok(match service {
+        "/phri" => {
+            let p: Phri = serde_json::from_slice(payload).map_err(parse_error)?;
+            if p.on {
+                Request::PhriOn
+            } else {
+                Request::PhriOff
+            }
+        }
+        "/hold" => {
+            let _: Hold = serde_json::from_slice(payload).map_err(parse_error)?;
+            Request::Hold
+        }
+        "/set_point" => {
+            let s: SetPoint = serde_json::from_slice(payload).map_err(parse_error)?;
+            Request::SetPoint {
+                target_m: [s.x_m, s.y_m, s.z_m],
+                over_s: Some(s.over_s.unwrap_or(SET_POINT_OVER_S)),
+            }
+        }
+        "/gains" => {
+            let g: Gains = serde_json::from_slice(payload).map_err(parse_error)?;
+            Request::SetGains {
+                stiffness_n_per_m: g.stiffness_n_per_m,
+                damping_n_s_per_m: g.damping_n_s_per_m,
+                eta: g.eta,
+                gamma: g.gamma,
+                t_it_s: g.t_it_s,
+            }
+        }
+        other => return Err(format!("{other}: no such service")),
+    })
+}
+
+/// The answer's JSON: the state the command left.
+pub fn answer(s: &DaemonStatus) -> Vec<u8> {
+    let mode = Mode::from_u32(s.mode).map_or("unknown", Mode::name);
+    serde_json::json!({
+        "mode": mode,
+        "phri_enabled": s.flags & status_flags::PHRI_ENABLED != 0,
+        "set_point_m": s.set_point_m,
+        "stiffness_n_per_m": s.stiffness_n_per_m,
+        "damping_n_s_per_m": s.damping_n_s_per_m,
+        "eta": s.eta,
+        "gamma": s.gamma,
+        "t_it_s": s.t_it_s,
+    })
+    .to_string()
+    .into_bytes()
+}
+
+type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, String>>);
+
+/// The thread that owns the daemon's client port (iceoryx2 ports stay on one thread):
+/// services hand it their requests. Ends when every sender is dropped.
+pub fn start_sender(
+    names: ServiceNames,
+    timeout: Duration,
+) -> std::io::Result<(mpsc::Sender<Call>, std::thread::JoinHandle<()>)> {
+    let (to_sender, calls) = mpsc::channel::<Call>();
+    let thread = std::thread::Builder::new()
+        .name("foxglove-commands".into())
+        .spawn(move || {
+            let clients = Clients::new(&names, timeout).map_err(|e| e.to_string());
+            for (request, reply) in calls {
+                let answer = match &clients {
+                    Ok(c) => c.request(&request).map_err(|e| e.to_string()),
+                    Err(e) => Err(e.clone()),
+                };
+                let _ = reply.send(answer);
+            }
+        })?;
+    Ok((to_sender, thread))
+}
+
+/// The four services, each sending through `sender`.
+pub fn services(sender: &mpsc::Sender<Call>) -> Vec<Service> {
+    SERVICES
+        .iter()
+        .map(|(name, schema)| {
+            let schema = ServiceSchema::new(name.trim_start_matches('/'))
+                .with_request(
+                    "json",
+                    Schema::new(
+                        format!("steady{name}"),
+                        "jsonschema",
+                        schema.as_bytes().to_vec(),
+                    ),
+                )
+                .with_response(
+                    "json",
+                    Schema::new(
+                        "steady.CommandAnswer",
+                        "jsonschema",
+                        RESPONSE_SCHEMA.as_bytes().to_vec(),
+                    ),
+                );
+            let sender = sender.clone();
+            let name = *name;
+            Service::builder(name, schema).blocking_handler_fn(move |call| {
+                let request = request(name, call.payload())?;
+                let (reply, answer) = mpsc::sync_channel(1);
+                sender
+                    .send((request, reply))
+                    .map_err(|_| "the command thread has ended".to_string())?;
+                let status = answer
+                    .recv()
+                    .map_err(|_| "the command thread has ended".to_string())??;
+                if status.result != steady_ipc::RESULT_OK {
+                    return Err(format!(
+                        "refused (result {}): {}",
+                        status.result,
+                        status.reason.text()
+                    ));
+                }
+                Ok::<_, String>(answer_bytes(&status))
+            })
+        })
+        .collect()
+}
+
+fn answer_bytes(s: &DaemonStatus) -> Vec<u8> {
+    answer(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calls_become_steadyctls_requests_and_anything_else_is_refused() {
+        assert_eq!(request("/phri", br#"{"on":true}"#), Ok(Request::PhriOn));
+        assert_eq!(request("/phri", br#"{"on":false}"#), Ok(Request::PhriOff));
+        assert_eq!(request("/hold", b"{}"), Ok(Request::Hold));
+        assert_eq!(
+            request("/set_point", br#"{"x_m":0.01,"y_m":0.04,"z_m":0}"#),
+            Ok(Request::SetPoint {
+                target_m: [0.01, 0.04, 0.0],
+                over_s: Some(1.0)
+            })
+        );
+        assert_eq!(
+            request("/gains", br#"{"damping_n_s_per_m":12}"#),
+            Ok(Request::SetGains {
+                stiffness_n_per_m: None,
+                damping_n_s_per_m: Some(12.0),
+                eta: None,
+                gamma: None,
+                t_it_s: None,
+            })
+        );
+        let refused = |service: &str, payload: &[u8]| request(service, payload).unwrap_err();
+        assert!(refused("/phri", br#"{"on":1}"#).contains("invalid type"));
+        assert!(
+            refused("/set_point", br#"{"x_m":0.01,"y_m":0.04}"#).contains("missing field `z_m`")
+        );
+        assert!(refused("/gains", br#"{"km":300}"#).contains("unknown field `km`"));
+        assert!(refused("/reset", b"{}").contains("no such service"));
+        // A NaN cannot be written in JSON; the daemon refuses an empty gains call itself.
+        assert!(refused("/gains", br#"{"eta":NaN}"#).starts_with("/gains:"));
+    }
+}

@@ -1,0 +1,247 @@
+//! `steadyctl foxglove`: the running daemon, live, in the Foxglove app, over the Foxglove
+//! WebSocket protocol (`foxglove.sdk.v1`) with the official SDK. The channels are
+//! the recording's (steady_record::channels: the same topics, schemas and JSON), plus the
+//! arm in 3D: `/tf` (a frame per link, the set-point), `/scene` (the learned force as an
+//! arrow, the set-point as a sphere) and a URDF of the PHANTOM served as an asset.
+//! Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
+
+pub mod arm;
+pub mod commands;
+pub mod urdf;
+
+use foxglove::messages::{FrameTransforms, SceneUpdate, Timestamp};
+use foxglove::websocket::Capability;
+use foxglove::{Context, PartialMetadata, RawChannel, Schema};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+use steady_ipc::client::Clients;
+use steady_ipc::services::{self, BoxError};
+use steady_ipc::{PROTOCOL_VERSION, Request, ServiceNames, Telemetry};
+use steady_record::channels as ch;
+
+/// Why the server could not start or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum FoxgloveError {
+    #[error("cannot serve on {bind}:{port}: {reason}")]
+    Bind {
+        bind: String,
+        port: u16,
+        reason: String,
+    },
+    #[error("no telemetry under prefix '{prefix}' within {wait_s} s: is steadyd running?")]
+    NoDaemon { prefix: String, wait_s: f64 },
+    #[error("{0}")]
+    Ipc(String),
+}
+
+impl From<BoxError> for FoxgloveError {
+    fn from(e: BoxError) -> Self {
+        Self::Ipc(e.to_string())
+    }
+}
+
+pub struct Options {
+    pub names: ServiceNames,
+    pub bind: String,
+    /// 0: any free port (the one taken is passed to `on_listening`).
+    pub port: u16,
+    pub allow_commands: bool,
+    /// A command's wait for the daemon's answer.
+    pub timeout: Duration,
+    /// How long to wait for the daemon's telemetry at start.
+    pub wait_for_daemon: Duration,
+}
+
+/// What a session served.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Served {
+    pub records: u64,
+    pub rejected: u64,
+}
+
+/// The recording's channels, JSON with their JSON Schemas, on `ctx`.
+fn recording_channels(
+    ctx: &Arc<Context>,
+) -> Result<BTreeMap<&'static str, Arc<RawChannel>>, FoxgloveError> {
+    let mut channels = BTreeMap::new();
+    for (topic, schema_name) in ch::TOPICS {
+        let schema = Schema::new(schema_name, "jsonschema", ch::schema_for_name(schema_name));
+        let channel = ctx
+            .channel_builder(topic)
+            .message_encoding("json")
+            .schema(schema)
+            .build_raw()
+            .map_err(|e| FoxgloveError::Ipc(format!("channel {topic}: {e}")))?;
+        channels.insert(topic, channel);
+    }
+    Ok(channels)
+}
+
+/// One telemetry record on every channel, at its cycle's time. Mode and fault only when
+/// they change, as in a recording.
+struct Live {
+    channels: BTreeMap<&'static str, Arc<RawChannel>>,
+    tf: foxglove::Channel<FrameTransforms>,
+    scene: foxglove::Channel<SceneUpdate>,
+    links: arm::Links,
+    /// CLOCK_REALTIME minus CLOCK_MONOTONIC: telemetry carries the monotonic clock.
+    realtime_offset_ns: i64,
+    last_mode: Option<(u32, u32)>,
+    last_fault_bits: Option<u32>,
+}
+
+impl Live {
+    fn put<T: serde::Serialize>(&self, topic: &str, log_time: u64, message: &T) {
+        if let (Some(channel), Ok(bytes)) = (self.channels.get(topic), serde_json::to_vec(message))
+        {
+            channel.log_with_meta(
+                &bytes,
+                PartialMetadata {
+                    log_time: Some(log_time),
+                },
+            );
+        }
+    }
+
+    fn publish(&mut self, t: &Telemetry, fault_reason: impl FnOnce() -> String) {
+        let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
+        let at = ch::Timestamp::from_ns(log_time);
+        self.put(ch::JOINT_STATES, log_time, &ch::joint_states(t, at));
+        self.put(ch::POSE, log_time, &ch::pose(&t.x_m, at));
+        self.put(ch::SET_POINT, log_time, &ch::pose(&t.x_d_m, at));
+        self.put(ch::TORQUE, log_time, &ch::torque(t, at));
+        self.put(ch::LEARNING, log_time, &ch::learning(t, at));
+        self.put(ch::TIMING, log_time, &ch::timing(t, at));
+        let key = ch::mode_key(t);
+        if self.last_mode != Some(key) {
+            self.last_mode = Some(key);
+            self.put(ch::MODE, log_time, &ch::mode_change(t, at));
+        }
+        if self.last_fault_bits != Some(t.fault_bits) {
+            self.last_fault_bits = Some(t.fault_bits);
+            let reason = if t.fault_bits == 0 {
+                String::new()
+            } else {
+                fault_reason()
+            };
+            self.put(ch::FAULT, log_time, &ch::fault(t, at, reason));
+        }
+        let stamp = Timestamp::new(at.sec, at.nsec);
+        self.tf
+            .log_with_time(&arm::transforms(&self.links, t, stamp), log_time);
+        self.scene.log_with_time(&arm::scene(t, stamp), log_time);
+    }
+}
+
+fn realtime_offset_ns() -> i64 {
+    let realtime = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64);
+    realtime - steady_rt::now_ns()
+}
+
+/// Serves until `stop` is set. `on_listening` is told the port once clients may connect.
+pub fn serve(
+    o: &Options,
+    stop: &AtomicBool,
+    on_listening: impl FnOnce(u16),
+) -> Result<Served, FoxgloveError> {
+    let ctx = Context::new();
+    let links = arm::Links::of_the_model();
+    let urdf_text = urdf::phantom(&links);
+    let mut live = Live {
+        channels: recording_channels(&ctx)?,
+        tf: ctx.channel_builder("/tf").build::<FrameTransforms>(),
+        scene: ctx.channel_builder("/scene").build::<SceneUpdate>(),
+        links,
+        realtime_offset_ns: realtime_offset_ns(),
+        last_mode: None,
+        last_fault_bits: None,
+    };
+
+    // The daemon's telemetry first: without it there is nothing to serve.
+    let node = services::node("steadyctl-foxglove")?;
+    let telemetry = services::open_within(o.wait_for_daemon, || {
+        services::subscriber(&services::telemetry(&node, &o.names)?, 4096)
+    })
+    .map_err(|_| FoxgloveError::NoDaemon {
+        prefix: o.names.prefix.clone(),
+        wait_s: o.wait_for_daemon.as_secs_f64(),
+    })?;
+
+    let mut server = foxglove::WebSocketServer::new()
+        .context(&ctx)
+        .name(format!("steady (prefix '{}')", o.names.prefix))
+        .bind(o.bind.clone(), o.port)
+        .fetch_asset_handler_blocking_fn(move |_client, uri: String| {
+            if uri == urdf::URL {
+                Ok(urdf_text.clone().into_bytes())
+            } else {
+                Err(format!("no asset {uri}: steady serves {}", urdf::URL))
+            }
+        });
+    let sender = if o.allow_commands {
+        let (sender, thread) = commands::start_sender(o.names.clone(), o.timeout)
+            .map_err(|e| FoxgloveError::Ipc(format!("cannot start the command thread: {e}")))?;
+        server = server
+            .capabilities([Capability::Services])
+            .supported_encodings(["json"])
+            .services(commands::services(&sender));
+        Some((sender, thread))
+    } else {
+        None
+    };
+    let handle = server.start_blocking().map_err(|e| FoxgloveError::Bind {
+        bind: o.bind.clone(),
+        port: o.port,
+        reason: e.to_string(),
+    })?;
+    on_listening(handle.port());
+
+    // The fault's sentence comes from the daemon's status (telemetry has the bits).
+    let mut status_client: Option<Clients> = None;
+    let mut served = Served::default();
+    while !stop.load(Ordering::Relaxed) {
+        let mut got = false;
+        while let Some(sample) = telemetry
+            .receive()
+            .map_err(|e| FoxgloveError::Ipc(e.to_string()))?
+        {
+            let t = *sample.payload();
+            drop(sample);
+            if t.protocol_version != PROTOCOL_VERSION {
+                served.rejected += 1;
+                continue;
+            }
+            got = true;
+            served.records += 1;
+            live.publish(&t, || fault_reason(&o.names, &mut status_client));
+        }
+        if !got {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+    handle.stop().wait_blocking();
+    if let Some((sender, thread)) = sender {
+        drop(sender);
+        let _ = thread.join();
+    }
+    Ok(served)
+}
+
+/// The daemon's sentence for the fault just seen, asked once (a live view does not wait).
+fn fault_reason(names: &ServiceNames, client: &mut Option<Clients>) -> String {
+    if client.is_none() {
+        *client = Clients::new(names, Duration::from_millis(500)).ok();
+    }
+    let since = Instant::now();
+    match client.as_ref().map(|c| c.request(&Request::Status)) {
+        Some(Ok(s)) if s.fault_bits != 0 => s.fault_reason.text(),
+        _ => format!(
+            "(no fault sentence from the daemon within {} ms)",
+            since.elapsed().as_millis()
+        ),
+    }
+}

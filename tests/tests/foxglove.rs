@@ -1,0 +1,399 @@
+//! `steadyctl foxglove` against a real daemon and plant, with a real WebSocket client
+//! speaking the Foxglove WebSocket protocol v1 (`foxglove.sdk.v1`, the SDK's name for `foxglove.websocket.v1`, as the Foxglove app offers it): it lists the channels,
+//! subscribes, decodes JSON and protobuf messages, fetches the URDF, and (with
+//! `--allow-commands` only) calls services that the daemon validates.
+
+use foxglove::Decode;
+use foxglove::messages::FrameTransforms;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use steady_ipc::Mode;
+use steady_tests::{Rig, binary};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
+
+struct Server(Child);
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// `steadyctl foxglove` on a free port, once it says it listens: (server, port).
+fn start_server(prefix: &str, extra: &[&str]) -> (Server, u16) {
+    let mut child = Command::new(binary("steadyctl"))
+        .args(["foxglove", "--prefix", prefix, "--port", "0"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let port = line
+        .split("ws://127.0.0.1:")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    (Server(child), port)
+}
+
+fn connect(port: u16) -> Socket {
+    let mut request = format!("ws://127.0.0.1:{port}")
+        .into_client_request()
+        .unwrap();
+    request
+        .headers_mut()
+        .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut socket, response) = tungstenite::connect(request).unwrap();
+    assert_eq!(
+        response.headers()["Sec-WebSocket-Protocol"],
+        "foxglove.sdk.v1"
+    );
+    if let MaybeTlsStream::Plain(stream) = socket.get_mut() {
+        stream
+            .set_read_timeout(Some(Duration::from_secs(10)))
+            .unwrap();
+    }
+    socket
+}
+
+/// Text messages until `op` has been seen (serverInfo, advertise, ...), by op.
+fn read_until(socket: &mut Socket, op: &str) -> BTreeMap<String, Value> {
+    let mut seen = BTreeMap::new();
+    let since = Instant::now();
+    while !seen.contains_key(op) {
+        assert!(
+            since.elapsed() < Duration::from_secs(10),
+            "no {op}: {seen:?}"
+        );
+        if let Message::Text(text) = socket.read().unwrap() {
+            let v: Value = serde_json::from_str(&text).unwrap();
+            seen.insert(v["op"].as_str().unwrap().to_string(), v);
+        }
+    }
+    seen
+}
+
+/// One data message: (subscription, log time, payload).
+fn data(bytes: &[u8]) -> Option<(u32, u64, Vec<u8>)> {
+    (bytes.first() == Some(&1)).then(|| {
+        (
+            u32::from_le_bytes(bytes[1..5].try_into().unwrap()),
+            u64::from_le_bytes(bytes[5..13].try_into().unwrap()),
+            bytes[13..].to_vec(),
+        )
+    })
+}
+
+fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String)> {
+    advertise["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["topic"].as_str().unwrap().to_string(),
+                (
+                    c["id"].as_u64().unwrap(),
+                    c["encoding"].as_str().unwrap().to_string(),
+                    c["schemaName"].as_str().unwrap().to_string(),
+                ),
+            )
+        })
+        .collect()
+}
+
+/// Every topic a layout names: message paths ("/pose.pose.position.x"), topic paths and
+/// the 3D panel's topic keys.
+fn collect_topics(v: &Value, into: &mut Vec<String>) {
+    match v {
+        Value::String(s) if s.starts_with('/') => {
+            let topic = s.split(['.', '[']).next().unwrap().to_string();
+            into.push(topic);
+        }
+        Value::Array(items) => items.iter().for_each(|i| collect_topics(i, into)),
+        Value::Object(map) => {
+            for (key, value) in map {
+                if key.starts_with('/') {
+                    into.push(key.clone());
+                }
+                collect_topics(value, into);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The tool's position in the model's frame, composed from a `/tf` message.
+fn tool_position(tf: &FrameTransforms) -> [f64; 3] {
+    let by_child: BTreeMap<&str, Isometry3<f64>> = tf
+        .transforms
+        .iter()
+        .map(|t| {
+            let (v, q) = (t.translation.unwrap(), t.rotation.unwrap());
+            (
+                t.child_frame_id.as_str(),
+                Isometry3::from_parts(
+                    Translation3::new(v.x, v.y, v.z),
+                    UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z)),
+                ),
+            )
+        })
+        .collect();
+    let pose = ["yaw", "upper_arm", "forearm", "tool"]
+        .iter()
+        .fold(Isometry3::identity(), |pose, frame| pose * by_child[frame]);
+    pose.translation.vector.into()
+}
+
+#[test]
+fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
+    let rig = Rig::start("foxglove", &["--clock", "free"], &["--clock", "free"]);
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let (_server, port) = start_server(&rig.names.prefix, &[]);
+    let mut socket = connect(port);
+    let seen = read_until(&mut socket, "advertise");
+    let info = &seen["serverInfo"];
+    assert!(info["name"].as_str().unwrap().contains(&rig.names.prefix));
+    let capabilities = info["capabilities"].as_array().unwrap();
+    assert!(
+        !capabilities.iter().any(|c| c == "services"),
+        "read-only by default: {capabilities:?}"
+    );
+
+    // The recording's channels, with its schema names, and the 3D ones.
+    let channels = channel_ids(&seen["advertise"]);
+    for (topic, schema) in steady_record::channels::TOPICS {
+        let (_, encoding, schema_name) = &channels[topic];
+        assert_eq!(
+            (encoding.as_str(), schema_name.as_str()),
+            ("json", schema),
+            "{topic}"
+        );
+    }
+    assert_eq!(channels["/tf"].2, "foxglove.FrameTransforms");
+    assert_eq!(channels["/tf"].1, "protobuf");
+    assert_eq!(channels["/scene"].2, "foxglove.SceneUpdate");
+    // The layout in the repo names only topics the server has.
+    let layout: Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../docs/foxglove/steady.json"
+        ))
+        .unwrap(),
+    )
+    .unwrap();
+    let mut named = Vec::new();
+    collect_topics(&layout, &mut named);
+    assert!(named.len() >= 8, "{named:?}");
+    for topic in &named {
+        assert!(
+            channels.contains_key(topic),
+            "the layout names {topic}, not served"
+        );
+    }
+
+    let subscribe = |socket: &mut Socket, subs: &[(u32, &str)]| {
+        let subscriptions: Vec<Value> = subs
+            .iter()
+            .map(|(id, topic)| json!({"id": id, "channelId": channels[*topic].0}))
+            .collect();
+        socket
+            .send(Message::text(
+                json!({"op": "subscribe", "subscriptions": subscriptions}).to_string(),
+            ))
+            .unwrap();
+    };
+    subscribe(&mut socket, &[(1, "/pose"), (2, "/tf"), (3, "/learning")]);
+    let (mut poses, mut frames) = (BTreeMap::new(), BTreeMap::new());
+    let mut learning = 0;
+    let since = Instant::now();
+    while poses.len() < 50 || frames.len() < 50 || learning < 50 {
+        assert!(
+            since.elapsed() < Duration::from_secs(20),
+            "too few messages"
+        );
+        if let Message::Binary(bytes) = socket.read().unwrap()
+            && let Some((sub, log_time, payload)) = data(&bytes)
+        {
+            match sub {
+                1 => {
+                    let v: Value = serde_json::from_slice(&payload).unwrap();
+                    let p = &v["pose"]["position"];
+                    assert_eq!(v["frame_id"], "phantom_base");
+                    poses.insert(
+                        log_time,
+                        [
+                            p["x"].as_f64().unwrap(),
+                            p["y"].as_f64().unwrap(),
+                            p["z"].as_f64().unwrap(),
+                        ],
+                    );
+                }
+                2 => {
+                    frames.insert(
+                        log_time,
+                        FrameTransforms::decode(payload.as_slice()).unwrap(),
+                    );
+                }
+                3 => {
+                    let v: Value = serde_json::from_slice(&payload).unwrap();
+                    assert!(v["payload_estimate_kg"].as_f64().unwrap().is_finite());
+                    learning += 1;
+                }
+                other => panic!("subscription {other}"),
+            }
+        }
+    }
+    // The arm's frames put the tool where the pose channel says, cycle for cycle.
+    let mut matched = 0;
+    for (log_time, tf) in &frames {
+        if let Some(pose) = poses.get(log_time) {
+            let tool = tool_position(tf);
+            for i in 0..3 {
+                assert!(
+                    (tool[i] - pose[i]).abs() < 1e-9,
+                    "{tool:?} against {pose:?}"
+                );
+            }
+            matched += 1;
+        }
+    }
+    assert!(matched >= 40, "{matched} cycles on both channels");
+    // And where the daemon holds it.
+    let status = rig.status();
+    let last = poses.values().next_back().unwrap();
+    for (held, served) in status.x_m.iter().zip(last) {
+        assert!(
+            (served - held).abs() < 0.002,
+            "{last:?} against {:?}",
+            status.x_m
+        );
+    }
+
+    // The URDF, as the app's 3D panel fetches it.
+    socket
+        .send(Message::text(
+            json!({"op": "fetchAsset", "uri": "package://steady/phantom.urdf", "requestId": 7})
+                .to_string(),
+        ))
+        .unwrap();
+    let urdf = loop {
+        if let Message::Binary(bytes) = socket.read().unwrap()
+            && bytes[0] == 4
+        {
+            assert_eq!(u32::from_le_bytes(bytes[1..5].try_into().unwrap()), 7);
+            assert_eq!(bytes[5], 0, "fetch failed");
+            let error_len = u32::from_le_bytes(bytes[6..10].try_into().unwrap()) as usize;
+            break String::from_utf8(bytes[10 + error_len..].to_vec()).unwrap();
+        }
+    };
+    assert!(
+        urdf.contains("<robot name=\"phantom_premium_1_5a\">"),
+        "{urdf}"
+    );
+    assert!(urdf.contains("length=\"0.215\""));
+}
+
+/// Sends a service call; the daemon's answer, or the failure's message.
+fn call(
+    socket: &mut Socket,
+    service_id: u32,
+    call_id: u32,
+    payload: &Value,
+) -> Result<Value, String> {
+    let mut bytes = vec![2u8];
+    bytes.extend(service_id.to_le_bytes());
+    bytes.extend(call_id.to_le_bytes());
+    bytes.extend(4u32.to_le_bytes());
+    bytes.extend(b"json");
+    bytes.extend(payload.to_string().as_bytes());
+    socket.send(Message::binary(bytes)).unwrap();
+    let since = Instant::now();
+    loop {
+        assert!(
+            since.elapsed() < Duration::from_secs(10),
+            "no answer to call {call_id}"
+        );
+        match socket.read().unwrap() {
+            Message::Binary(b) if b[0] == 3 => {
+                assert_eq!(u32::from_le_bytes(b[5..9].try_into().unwrap()), call_id);
+                let len = u32::from_le_bytes(b[9..13].try_into().unwrap()) as usize;
+                return Ok(serde_json::from_slice(&b[13 + len..]).unwrap());
+            }
+            Message::Text(t) => {
+                let v: Value = serde_json::from_str(&t).unwrap();
+                if v["op"] == "serviceCallFailure" && v["callId"] == call_id {
+                    return Err(v["message"].as_str().unwrap().to_string());
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn with_allow_commands_services_go_through_the_daemons_validation() {
+    let rig = Rig::start("foxglove-cmd", &["--clock", "free"], &["--clock", "free"]);
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let (_server, port) = start_server(&rig.names.prefix, &["--allow-commands"]);
+    let mut socket = connect(port);
+    let seen = read_until(&mut socket, "advertiseServices");
+    let services: BTreeMap<String, u32> = seen["advertiseServices"]["services"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s["name"].as_str().unwrap().to_string(),
+                s["id"].as_u64().unwrap() as u32,
+            )
+        })
+        .collect();
+    assert_eq!(
+        services.keys().collect::<Vec<_>>(),
+        ["/gains", "/hold", "/phri", "/set_point"]
+    );
+    // Refused by the daemon, with its code and sentence; nothing changed.
+    let before = rig.status();
+    let refused = call(
+        &mut socket,
+        services["/gains"],
+        1,
+        &json!({"stiffness_n_per_m": 900}),
+    )
+    .unwrap_err();
+    assert!(
+        refused.contains("refused (result 20)") && refused.contains("max_stiffness_n_per_m = 500"),
+        "{refused}"
+    );
+    assert_eq!(rig.status().stiffness_n_per_m, before.stiffness_n_per_m);
+    // Refused before sending: not a field of the service.
+    let unknown = call(&mut socket, services["/gains"], 2, &json!({"km": 300})).unwrap_err();
+    assert!(unknown.contains("unknown field `km`"), "{unknown}");
+    // Applied: the answer is the state the command left, and status agrees.
+    let applied = call(
+        &mut socket,
+        services["/gains"],
+        3,
+        &json!({"damping_n_s_per_m": 13.0}),
+    )
+    .unwrap();
+    assert_eq!(applied["damping_n_s_per_m"], 13.0);
+    assert_eq!(rig.status().damping_n_s_per_m, 13.0);
+    let held = call(&mut socket, services["/hold"], 4, &json!({})).unwrap();
+    assert_eq!(held["mode"], "holding");
+}
