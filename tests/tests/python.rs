@@ -100,6 +100,14 @@ fn the_python_package_installs_matches_the_layouts_and_drives_a_real_daemon() {
                 .ok()
         })
         .unwrap_or(0);
-    assert!(ran >= 17, "only {ran} Python tests ran:\n{said}");
+    // Every test the package has ran: none skipped, none missed by discovery.
+    let written: usize = std::fs::read_dir(workspace().join("python/tests"))
+        .unwrap()
+        .filter_map(|e| std::fs::read_to_string(e.unwrap().path()).ok())
+        .map(|text| text.matches("    def test_").count())
+        .sum();
+    assert!(written >= 16, "{written} tests in python/tests");
+    assert_eq!(ran, written, "{ran} of {written} Python tests ran:\n{said}");
+    assert!(!said.contains("skipped"), "{said}");
     let _ = std::fs::remove_dir_all(&work);
 }
