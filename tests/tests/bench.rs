@@ -284,7 +284,10 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         .unwrap()
         .stats
         .unwrap();
-    assert_eq!(stats.channel_count, 8);
+    assert_eq!(
+        stats.channel_count as usize,
+        steady_record::channels::TOPICS.len()
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

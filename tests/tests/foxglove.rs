@@ -3,8 +3,9 @@
 //! subscribes, decodes JSON and protobuf messages, fetches the URDF, and (with
 //! `--allow-commands` only) calls services that the daemon validates.
 
+use base64::prelude::*;
 use foxglove::Decode;
-use foxglove::messages::FrameTransforms;
+use foxglove::messages::{FrameTransforms, PoseInFrame};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
@@ -98,7 +99,8 @@ fn data(bytes: &[u8]) -> Option<(u32, u64, Vec<u8>)> {
     })
 }
 
-fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String)> {
+/// Topic -> (channel id, message encoding, schema name, schema bytes).
+fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String, Vec<u8>)> {
     advertise["channels"]
         .as_array()
         .unwrap()
@@ -110,6 +112,9 @@ fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String)> {
                     c["id"].as_u64().unwrap(),
                     c["encoding"].as_str().unwrap().to_string(),
                     c["schemaName"].as_str().unwrap().to_string(),
+                    BASE64_STANDARD
+                        .decode(c["schema"].as_str().unwrap())
+                        .unwrap(),
                 ),
             )
         })
@@ -174,19 +179,25 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
         "read-only by default: {capabilities:?}"
     );
 
-    // The recording's channels, with its schema names, and the 3D ones.
+    // The recording's channels, the 3D ones among them, with its schemas.
     let channels = channel_ids(&seen["advertise"]);
+    assert_eq!(channels.len(), steady_record::channels::TOPICS.len());
     for (topic, schema) in steady_record::channels::TOPICS {
-        let (_, encoding, schema_name) = &channels[topic];
+        let (_, encoding, schema_name, _) = &channels[topic];
         assert_eq!(
             (encoding.as_str(), schema_name.as_str()),
-            ("json", schema),
+            ("protobuf", schema),
             "{topic}"
         );
     }
     assert_eq!(channels["/tf"].2, "foxglove.FrameTransforms");
-    assert_eq!(channels["/tf"].1, "protobuf");
     assert_eq!(channels["/scene"].2, "foxglove.SceneUpdate");
+    // steady's own types decode with the schema the server advertised, as the app does.
+    let learning_pool =
+        prost_reflect::DescriptorPool::decode(&channels["/learning"].3[..]).unwrap();
+    let learning_type = learning_pool
+        .get_message_by_name("learning.Learning")
+        .unwrap();
     // The layout in the repo names only topics the server has.
     let layout: Value = serde_json::from_str(
         &std::fs::read_to_string(concat!(
@@ -231,17 +242,10 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
         {
             match sub {
                 1 => {
-                    let v: Value = serde_json::from_slice(&payload).unwrap();
-                    let p = &v["pose"]["position"];
-                    assert_eq!(v["frame_id"], "phantom_base");
-                    poses.insert(
-                        log_time,
-                        [
-                            p["x"].as_f64().unwrap(),
-                            p["y"].as_f64().unwrap(),
-                            p["z"].as_f64().unwrap(),
-                        ],
-                    );
+                    let pose = PoseInFrame::decode(payload.as_slice()).unwrap();
+                    assert_eq!(pose.frame_id, "phantom_base");
+                    let p = pose.pose.unwrap().position.unwrap();
+                    poses.insert(log_time, [p.x, p.y, p.z]);
                 }
                 2 => {
                     frames.insert(
@@ -250,8 +254,24 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
                     );
                 }
                 3 => {
-                    let v: Value = serde_json::from_slice(&payload).unwrap();
-                    assert!(v["payload_estimate_kg"].as_f64().unwrap().is_finite());
+                    let message = prost_reflect::DynamicMessage::decode(
+                        learning_type.clone(),
+                        payload.as_slice(),
+                    )
+                    .unwrap();
+                    let payload_kg = message
+                        .get_field_by_name("payload_estimate_kg")
+                        .unwrap()
+                        .as_f64()
+                        .unwrap();
+                    let forces = message.get_field_by_name("learned_force_n").unwrap();
+                    assert_eq!(forces.as_list().unwrap().len(), 3);
+                    // Within what the daemon accepts as a payload (2 kg): a decoded double,
+                    // not misread bytes.
+                    assert!(
+                        payload_kg.is_finite() && payload_kg.abs() <= 2.0,
+                        "{payload_kg} kg"
+                    );
                     learning += 1;
                 }
                 other => panic!("subscription {other}"),

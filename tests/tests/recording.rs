@@ -1,7 +1,9 @@
 //! `steadyctl record`, `export` and `plot` against a real lockstep daemon and plant: the
-//! file is read back with the mcap crate and compared, cycle by cycle, with the telemetry
-//! this test received from the daemon itself.
+//! file is read back with the mcap crate, its protobuf decoded with the schemas it carries
+//! (prost-reflect) and Foxglove's channels also with the SDK's own message types, and
+//! compared, cycle by cycle, with the telemetry this test received from the daemon itself.
 
+use foxglove::messages::JointStates;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::process::{Command, Stdio};
@@ -9,13 +11,15 @@ use std::time::{Duration, Instant};
 use steady_ipc::*;
 use steady_tests::{Proc, binary, unique_prefix};
 
-const CYCLE_TOPICS: [&str; 6] = [
+const CYCLE_TOPICS: [&str; 8] = [
     "/joint_states",
     "/pose",
     "/set_point",
     "/torque",
     "/learning",
     "/timing",
+    "/tf",
+    "/scene",
 ];
 
 fn steadyctl(args: &[&str]) -> std::process::Output {
@@ -23,6 +27,21 @@ fn steadyctl(args: &[&str]) -> std::process::Output {
         .args(args)
         .env_remove("CARGO")
         .output()
+        .unwrap()
+}
+
+/// A protobuf message as JSON, with the message type the channel's schema names.
+fn decode(channel: &mcap::Channel, data: &[u8]) -> Value {
+    let schema = channel.schema.as_ref().unwrap();
+    let pool = prost_reflect::DescriptorPool::decode(schema.data.as_ref()).unwrap();
+    let descriptor = pool.get_message_by_name(&schema.name).unwrap();
+    let message = prost_reflect::DynamicMessage::decode(descriptor, data).unwrap();
+    let options = prost_reflect::SerializeOptions::new()
+        .use_proto_field_name(true)
+        .stringify_64_bit_integers(false)
+        .skip_default_fields(false);
+    message
+        .serialize_with_options(serde_json::value::Serializer, &options)
         .unwrap()
 }
 
@@ -154,11 +173,13 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         ("/joint_states", "foxglove.JointStates"),
         ("/pose", "foxglove.PoseInFrame"),
         ("/set_point", "foxglove.PoseInFrame"),
-        ("/torque", "steady.Torque"),
-        ("/learning", "steady.Learning"),
-        ("/timing", "steady.Timing"),
-        ("/mode", "steady.Mode"),
-        ("/fault", "steady.Fault"),
+        ("/torque", "torque.Torque"),
+        ("/learning", "learning.Learning"),
+        ("/timing", "timing.Timing"),
+        ("/mode", "mode.Mode"),
+        ("/fault", "fault.Fault"),
+        ("/tf", "foxglove.FrameTransforms"),
+        ("/scene", "foxglove.SceneUpdate"),
     ]
     .into();
     assert_eq!(
@@ -167,24 +188,24 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     );
     for (topic, (schema, schema_encoding, encoding)) in &channels {
         assert_eq!(schema, expected[topic.as_str()], "{topic}");
-        assert_eq!(schema_encoding, "jsonschema", "{topic}");
-        assert_eq!(encoding, "json", "{topic}");
-    }
-    for c in summary_section.schemas.values() {
-        let schema: Value = serde_json::from_slice(&c.data).unwrap();
-        assert_eq!(schema["type"], "object", "schema {}", c.name);
+        assert_eq!(schema_encoding, "protobuf", "{topic}");
+        assert_eq!(encoding, "protobuf", "{topic}");
     }
 
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
+    let mut joint_states = Vec::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
-        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        let v = decode(&m.channel, &m.data);
+        if m.channel.topic == "/joint_states" {
+            joint_states.push(<JointStates as prost::Message>::decode(&m.data[..]).unwrap());
+        }
         by_topic.entry(m.channel.topic.clone()).or_default().push(v);
     }
     for topic in CYCLE_TOPICS {
         assert_eq!(by_topic[topic].len() as u64, last, "{topic} message count");
     }
-    // The values are the telemetry sent, bit for bit (JSON keeps every digit).
+    // The values are the telemetry sent, bit for bit (protobuf's doubles are the f64s).
     let bits = |v: &Value, path: &str| number(v, path).to_bits();
     for (k, t) in sent.values().enumerate() {
         let torque = &by_topic["/torque"][k];
@@ -193,6 +214,10 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
             assert_eq!(bits(torque, &format!("tau_nm.{j}")), t.tau_nm[j].to_bits());
             let joint = &by_topic["/joint_states"][k]["joints"][j];
             assert_eq!(bits(joint, "position"), t.q_rad[j].to_bits());
+            // Foxglove's own type reads the same.
+            let sdk = &joint_states[k].joints[j];
+            assert_eq!(sdk.position.map(f64::to_bits), Some(t.q_rad[j].to_bits()));
+            assert_eq!(sdk.effort.map(f64::to_bits), Some(t.tau_nm[j].to_bits()));
             assert_eq!(bits(joint, "effort"), t.tau_nm[j].to_bits());
             let learning = &by_topic["/learning"][k];
             assert_eq!(
@@ -267,8 +292,7 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         header,
         [
             "log_time_ns",
-            "timestamp.sec",
-            "timestamp.nsec",
+            "timestamp",
             "cycle",
             "tau_nm[0]",
             "tau_nm[1]",
@@ -278,9 +302,9 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len() as u64, last);
     let t = sent.values().nth(1234).unwrap();
-    assert_eq!(rows[1234][3].parse::<u64>().unwrap(), t.cycle);
+    assert_eq!(rows[1234][2].parse::<u64>().unwrap(), t.cycle);
     assert_eq!(
-        rows[1234][5].parse::<f64>().unwrap().to_bits(),
+        rows[1234][4].parse::<f64>().unwrap().to_bits(),
         t.tau_nm[1].to_bits()
     );
     for topic in [
@@ -291,6 +315,8 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         "timing",
         "mode",
         "fault",
+        "tf",
+        "scene",
     ] {
         assert!(csv_dir.join(format!("{topic}.csv")).exists(), "{topic}.csv");
     }

@@ -1,17 +1,16 @@
 //! `steadyctl foxglove`: the running daemon, live, in the Foxglove app, over the Foxglove
-//! WebSocket protocol (`foxglove.sdk.v1`) with the official SDK. The channels are
-//! the recording's (steady_record::channels: the same topics, schemas and JSON), plus the
-//! arm in 3D: `/tf` (a frame per link, the set-point), `/scene` (the learned force as an
-//! arrow, the set-point as a sphere) and a URDF of the PHANTOM served as an asset.
+//! WebSocket protocol (`foxglove.sdk.v1`) with the official SDK. The channels are the
+//! recording's, encoded by the same code (steady_record::channels: topics, protobuf
+//! schemas, messages), the arm in 3D among them: `/tf` (a frame per link, the set-point)
+//! and `/scene` (the learned force as an arrow, the set-point as a sphere), with a URDF of
+//! the PHANTOM served as an asset.
 //! Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
 
-pub mod arm;
 pub mod commands;
 pub mod urdf;
 
-use foxglove::messages::{FrameTransforms, SceneUpdate, Timestamp};
 use foxglove::websocket::Capability;
-use foxglove::{Context, PartialMetadata, RawChannel, Schema};
+use foxglove::{Context, PartialMetadata, RawChannel};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -19,7 +18,8 @@ use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::{PROTOCOL_VERSION, Request, ServiceNames, Telemetry};
-use steady_record::channels as ch;
+use steady_record::arm;
+use steady_record::channels::{self as ch, CycleEncoder};
 
 /// Why the server could not start or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -61,16 +61,15 @@ pub struct Served {
     pub rejected: u64,
 }
 
-/// The recording's channels, JSON with their JSON Schemas, on `ctx`.
+/// The recording's channels, with their protobuf schemas, on `ctx`.
 fn recording_channels(
     ctx: &Arc<Context>,
 ) -> Result<BTreeMap<&'static str, Arc<RawChannel>>, FoxgloveError> {
     let mut channels = BTreeMap::new();
-    for (topic, schema_name) in ch::TOPICS {
-        let schema = Schema::new(schema_name, "jsonschema", ch::schema_for_name(schema_name));
+    for (topic, schema) in ch::schemas() {
         let channel = ctx
             .channel_builder(topic)
-            .message_encoding("json")
+            .message_encoding(ch::ENCODING)
             .schema(schema)
             .build_raw()
             .map_err(|e| FoxgloveError::Ipc(format!("channel {topic}: {e}")))?;
@@ -79,59 +78,31 @@ fn recording_channels(
     Ok(channels)
 }
 
-/// One telemetry record on every channel, at its cycle's time. Mode and fault only when
-/// they change, as in a recording.
+/// One telemetry record on every channel, at its cycle's time, as a recording writes it.
 struct Live {
     channels: BTreeMap<&'static str, Arc<RawChannel>>,
-    tf: foxglove::Channel<FrameTransforms>,
-    scene: foxglove::Channel<SceneUpdate>,
-    links: arm::Links,
+    encoder: CycleEncoder,
     /// CLOCK_REALTIME minus CLOCK_MONOTONIC: telemetry carries the monotonic clock.
     realtime_offset_ns: i64,
-    last_mode: Option<(u32, u32)>,
-    last_fault_bits: Option<u32>,
 }
 
 impl Live {
-    fn put<T: serde::Serialize>(&self, topic: &str, log_time: u64, message: &T) {
-        if let (Some(channel), Ok(bytes)) = (self.channels.get(topic), serde_json::to_vec(message))
-        {
-            channel.log_with_meta(
-                &bytes,
-                PartialMetadata {
-                    log_time: Some(log_time),
-                },
-            );
-        }
-    }
-
     fn publish(&mut self, t: &Telemetry, fault_reason: impl FnOnce() -> String) {
         let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
-        let at = ch::Timestamp::from_ns(log_time);
-        self.put(ch::JOINT_STATES, log_time, &ch::joint_states(t, at));
-        self.put(ch::POSE, log_time, &ch::pose(&t.x_m, at));
-        self.put(ch::SET_POINT, log_time, &ch::pose(&t.x_d_m, at));
-        self.put(ch::TORQUE, log_time, &ch::torque(t, at));
-        self.put(ch::LEARNING, log_time, &ch::learning(t, at));
-        self.put(ch::TIMING, log_time, &ch::timing(t, at));
-        let key = ch::mode_key(t);
-        if self.last_mode != Some(key) {
-            self.last_mode = Some(key);
-            self.put(ch::MODE, log_time, &ch::mode_change(t, at));
-        }
-        if self.last_fault_bits != Some(t.fault_bits) {
-            self.last_fault_bits = Some(t.fault_bits);
-            let reason = if t.fault_bits == 0 {
-                String::new()
-            } else {
-                fault_reason()
-            };
-            self.put(ch::FAULT, log_time, &ch::fault(t, at, reason));
-        }
-        let stamp = Timestamp::new(at.sec, at.nsec);
-        self.tf
-            .log_with_time(&arm::transforms(&self.links, t, stamp), log_time);
-        self.scene.log_with_time(&arm::scene(t, stamp), log_time);
+        let channels = &self.channels;
+        let _ = self
+            .encoder
+            .encode(t, log_time, fault_reason, |topic, bytes| {
+                if let Some(channel) = channels.get(topic) {
+                    channel.log_with_meta(
+                        bytes,
+                        PartialMetadata {
+                            log_time: Some(log_time),
+                        },
+                    );
+                }
+                Ok::<(), ()>(())
+            });
     }
 }
 
@@ -153,12 +124,8 @@ pub fn serve(
     let urdf_text = urdf::phantom(&links);
     let mut live = Live {
         channels: recording_channels(&ctx)?,
-        tf: ctx.channel_builder("/tf").build::<FrameTransforms>(),
-        scene: ctx.channel_builder("/scene").build::<SceneUpdate>(),
-        links,
+        encoder: CycleEncoder::default(),
         realtime_offset_ns: realtime_offset_ns(),
-        last_mode: None,
-        last_fault_bits: None,
     };
 
     // The daemon's telemetry first: without it there is nothing to serve.

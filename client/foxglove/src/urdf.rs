@@ -3,7 +3,7 @@
 //! Its links are named as the frames of `/tf` (arm.rs), which place them live and on
 //! replay. Served to the Foxglove app as the asset `package://steady/phantom.urdf`.
 
-use crate::arm::{FOREARM, Links, TOOL, UPPER_ARM, YAW};
+use steady_record::arm::{FOREARM, Links, TOOL, UPPER_ARM, YAW};
 use steady_record::channels::FRAME_ID;
 
 /// The URL the layout's URDF layer loads.

@@ -1,26 +1,22 @@
-//! The recording's channels: one serde type per channel, its JSON Schema derived from the
-//! same type, so what is written and what is described cannot drift apart. Pose and joint
-//! channels use Foxglove's own schema names, which its 3D and plot panels know.
+//! The channels of a recording and of the live Foxglove view, one definition for both:
+//! protobuf messages encoded with the Foxglove SDK. Joints, poses, frames and the scene use
+//! Foxglove's well-known schemas, which its 3D and plot panels know; steady's own figures
+//! are types below whose protobuf schema the SDK derives, so what is written and what is
+//! described cannot drift apart.
 
-use schemars::JsonSchema;
-use serde::Serialize;
-use steady_ipc::{Mode, Telemetry, fault_bits, status_flags};
+use crate::arm;
+use foxglove::Encode;
+use foxglove::Schema;
+use foxglove::messages::{
+    FrameTransforms, JointState, JointStates, Pose, PoseInFrame, Quaternion, SceneUpdate,
+    Timestamp, Vector3,
+};
+use steady_ipc::{Mode as IpcMode, Telemetry, fault_bits, status_flags};
 
 /// The frame the Cartesian channels are in: the PHANTOM's base frame of the model.
 pub const FRAME_ID: &str = "phantom_base";
 pub const JOINT_NAMES: [&str; 3] = ["joint_1", "joint_2", "joint_3"];
 
-/// Every channel: topic and schema name, in the order they are created.
-pub const TOPICS: [(&str, &str); 8] = [
-    (JOINT_STATES, "foxglove.JointStates"),
-    (POSE, "foxglove.PoseInFrame"),
-    (SET_POINT, "foxglove.PoseInFrame"),
-    (TORQUE, "steady.Torque"),
-    (LEARNING, "steady.Learning"),
-    (TIMING, "steady.Timing"),
-    (MODE, "steady.Mode"),
-    (FAULT, "steady.Fault"),
-];
 pub const JOINT_STATES: &str = "/joint_states";
 pub const POSE: &str = "/pose";
 pub const SET_POINT: &str = "/set_point";
@@ -29,79 +25,50 @@ pub const LEARNING: &str = "/learning";
 pub const TIMING: &str = "/timing";
 pub const MODE: &str = "/mode";
 pub const FAULT: &str = "/fault";
+/// The arm's frames, one per link, and the set-point's.
+pub const TF: &str = "/tf";
+/// The learned force as an arrow at the tool, the set-point as a sphere.
+pub const SCENE: &str = "/scene";
 
-#[derive(Serialize, JsonSchema, Clone, Copy, Debug, PartialEq)]
-pub struct Timestamp {
-    pub sec: u32,
-    pub nsec: u32,
-}
+/// Every channel's message encoding.
+pub const ENCODING: &str = "protobuf";
 
-impl Timestamp {
-    pub fn from_ns(ns: u64) -> Self {
-        Self {
-            sec: (ns / 1_000_000_000) as u32,
-            nsec: (ns % 1_000_000_000) as u32,
-        }
-    }
-}
+/// Every channel: topic and schema name, in the order they are created.
+pub const TOPICS: [(&str, &str); 10] = [
+    (JOINT_STATES, "foxglove.JointStates"),
+    (POSE, "foxglove.PoseInFrame"),
+    (SET_POINT, "foxglove.PoseInFrame"),
+    (TORQUE, "torque.Torque"),
+    (LEARNING, "learning.Learning"),
+    (TIMING, "timing.Timing"),
+    (MODE, "mode.Mode"),
+    (FAULT, "fault.Fault"),
+    (TF, "foxglove.FrameTransforms"),
+    (SCENE, "foxglove.SceneUpdate"),
+];
 
-#[derive(Serialize, JsonSchema)]
-pub struct JointState {
-    pub name: &'static str,
-    /// rad.
-    pub position: f64,
-    /// N m: the commanded torque after DAC quantisation.
-    pub effort: f64,
-}
+/// Written every cycle (the others, mode and fault, on change only).
+pub const EVERY_CYCLE: [&str; 8] = [
+    JOINT_STATES,
+    POSE,
+    SET_POINT,
+    TORQUE,
+    LEARNING,
+    TIMING,
+    TF,
+    SCENE,
+];
 
-/// foxglove.JointStates: measured joint angles and commanded torques.
-#[derive(Serialize, JsonSchema)]
-pub struct JointStates {
-    pub timestamp: Timestamp,
-    pub joints: [JointState; 3],
-}
-
-#[derive(Serialize, JsonSchema)]
-pub struct Vector3 {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
-
-#[derive(Serialize, JsonSchema)]
-pub struct Quaternion {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub w: f64,
-}
-
-#[derive(Serialize, JsonSchema)]
-pub struct Pose {
-    /// m.
-    pub position: Vector3,
-    /// Identity: the 3-DOF arm positions the tool, it does not orient it.
-    pub orientation: Quaternion,
-}
-
-/// foxglove.PoseInFrame: the measured tool position (/pose) or the reference (/set_point).
-#[derive(Serialize, JsonSchema)]
-pub struct PoseInFrame {
-    pub timestamp: Timestamp,
-    pub frame_id: &'static str,
-    pub pose: Pose,
-}
-
-/// steady.Torque: the joint torques sent, after DAC quantisation.
-#[derive(Serialize, JsonSchema)]
+/// `/torque` (torque.Torque): the joint torques sent, after DAC quantisation.
+#[derive(Encode, Debug, Clone, PartialEq)]
 pub struct Torque {
     pub timestamp: Timestamp,
     pub cycle: u64,
     pub tau_nm: [f64; 3],
 }
 
-/// steady.Learning: the Git term and what it says the tool weighs.
-#[derive(Serialize, JsonSchema)]
+/// `/learning` (learning.Learning): the Git term and what it says the tool weighs.
+#[derive(Encode, Debug, Clone, PartialEq)]
 pub struct Learning {
     pub timestamp: Timestamp,
     pub cycle: u64,
@@ -109,9 +76,9 @@ pub struct Learning {
     pub payload_estimate_kg: f64,
 }
 
-/// steady.Timing: the cycle's own figures. A stale cycle had no new encoder sample: the
+/// `/timing` (timing.Timing): the cycle's own figures. A stale cycle had no new encoder sample: the
 /// other channels repeat the last measured values for it.
-#[derive(Serialize, JsonSchema)]
+#[derive(Encode, Debug, Clone, PartialEq)]
 pub struct Timing {
     pub timestamp: Timestamp,
     pub cycle: u64,
@@ -120,14 +87,14 @@ pub struct Timing {
     pub wake_latency_ns: i64,
     pub compute_ns: i64,
     /// The plant's publish of a sample to its receiving the command that answers it, as
-    /// reported in this cycle's sample; null on cycles that brought no new report.
+    /// reported in this cycle's sample; absent on cycles that brought no new report.
     pub sensor_to_actuator_ns: Option<i64>,
     pub period_ns: i64,
 }
 
-/// steady.Mode: written when the mode or a switch changes.
-#[derive(Serialize, JsonSchema)]
-pub struct ModeChange {
+/// `/mode` (mode.Mode): written when the mode or a switch changes.
+#[derive(Encode, Debug, Clone, PartialEq)]
+pub struct Mode {
     pub timestamp: Timestamp,
     pub cycle: u64,
     pub mode: String,
@@ -141,8 +108,8 @@ pub struct ModeChange {
     pub plant_dac_saturated: bool,
 }
 
-/// steady.Fault: written when the latched fault bits change (0 when a reset cleared them).
-#[derive(Serialize, JsonSchema)]
+/// `/fault` (fault.Fault): written when the latched fault bits change (0 when a reset cleared them).
+#[derive(Encode, Debug, Clone, PartialEq)]
 pub struct Fault {
     pub timestamp: Timestamp,
     pub cycle: u64,
@@ -153,53 +120,65 @@ pub struct Fault {
     pub reason: String,
 }
 
-/// The JSON Schema of a channel's type.
-pub fn schema_of<T: JsonSchema>() -> Vec<u8> {
-    serde_json::to_vec(&schemars::schema_for!(T)).unwrap_or_default()
+fn schema_of<T: Encode>() -> Schema {
+    T::get_schema().expect("every channel type has a protobuf schema")
 }
 
-/// The channel's schema by schema name (see `TOPICS`).
-pub fn schema_for_name(name: &str) -> Vec<u8> {
-    match name {
-        "foxglove.JointStates" => schema_of::<JointStates>(),
-        "foxglove.PoseInFrame" => schema_of::<PoseInFrame>(),
-        "steady.Torque" => schema_of::<Torque>(),
-        "steady.Learning" => schema_of::<Learning>(),
-        "steady.Timing" => schema_of::<Timing>(),
-        "steady.Mode" => schema_of::<ModeChange>(),
-        _ => schema_of::<Fault>(),
-    }
+/// Every channel's schema, in `TOPICS` order.
+pub fn schemas() -> [(&'static str, Schema); 10] {
+    [
+        (JOINT_STATES, schema_of::<JointStates>()),
+        (POSE, schema_of::<PoseInFrame>()),
+        (SET_POINT, schema_of::<PoseInFrame>()),
+        (TORQUE, schema_of::<Torque>()),
+        (LEARNING, schema_of::<Learning>()),
+        (TIMING, schema_of::<Timing>()),
+        (MODE, schema_of::<Mode>()),
+        (FAULT, schema_of::<Fault>()),
+        (TF, schema_of::<FrameTransforms>()),
+        (SCENE, schema_of::<SceneUpdate>()),
+    ]
+}
+
+/// Nanoseconds since the Unix epoch as a protobuf timestamp.
+pub fn timestamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
 }
 
 pub fn joint_states(t: &Telemetry, at: Timestamp) -> JointStates {
-    let joint = |i: usize| JointState {
-        name: JOINT_NAMES[i],
-        position: t.q_rad[i],
-        effort: t.tau_nm[i],
-    };
     JointStates {
-        timestamp: at,
-        joints: [joint(0), joint(1), joint(2)],
+        timestamp: Some(at),
+        joints: (0..3)
+            .map(|i| JointState {
+                name: JOINT_NAMES[i].into(),
+                position: Some(t.q_rad[i]),
+                velocity: None,
+                acceleration: None,
+                effort: Some(t.tau_nm[i]),
+            })
+            .collect(),
     }
 }
 
+/// The tool's position in `FRAME_ID`; the orientation is the identity: the 3-DOF arm
+/// positions the tool, it does not orient it.
 pub fn pose(x_m: &[f64; 3], at: Timestamp) -> PoseInFrame {
     PoseInFrame {
-        timestamp: at,
-        frame_id: FRAME_ID,
-        pose: Pose {
-            position: Vector3 {
+        timestamp: Some(at),
+        frame_id: FRAME_ID.into(),
+        pose: Some(Pose {
+            position: Some(Vector3 {
                 x: x_m[0],
                 y: x_m[1],
                 z: x_m[2],
-            },
-            orientation: Quaternion {
+            }),
+            orientation: Some(Quaternion {
                 x: 0.0,
                 y: 0.0,
                 z: 0.0,
                 w: 1.0,
-            },
-        },
+            }),
+        }),
     }
 }
 
@@ -233,10 +212,10 @@ pub fn timing(t: &Telemetry, at: Timestamp) -> Timing {
     }
 }
 
-pub fn mode_change(t: &Telemetry, at: Timestamp) -> ModeChange {
-    let mode =
-        Mode::from_u32(t.mode).map_or_else(|| format!("unknown {}", t.mode), |m| format!("{m:?}"));
-    ModeChange {
+pub fn mode(t: &Telemetry, at: Timestamp) -> Mode {
+    let mode = IpcMode::from_u32(t.mode)
+        .map_or_else(|| format!("unknown {}", t.mode), |m| format!("{m:?}"));
+    Mode {
         timestamp: at,
         cycle: t.cycle,
         mode,
@@ -264,4 +243,92 @@ pub fn fault(t: &Telemetry, at: Timestamp, reason: String) -> Fault {
 /// STALE_CYCLE flag.
 pub fn mode_key(t: &Telemetry) -> (u32, u32) {
     (t.mode, t.flags & !status_flags::STALE_CYCLE)
+}
+
+/// What one cycle wrote besides the every-cycle channels.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Written {
+    pub messages: u64,
+    pub mode_changed: bool,
+    pub fault_changed: bool,
+}
+
+/// Turns each cycle's telemetry into its channels' encoded messages, remembering the last
+/// mode and fault bits so that those two are written on change only.
+pub struct CycleEncoder {
+    links: arm::Links,
+    last_mode: Option<(u32, u32)>,
+    last_fault_bits: u32,
+    buf: Vec<u8>,
+}
+
+impl Default for CycleEncoder {
+    fn default() -> Self {
+        Self {
+            links: arm::Links::of_the_model(),
+            last_mode: None,
+            last_fault_bits: 0,
+            buf: Vec::with_capacity(1024),
+        }
+    }
+}
+
+impl CycleEncoder {
+    /// Whether this cycle's fault bits differ from the last written: the caller then has
+    /// the daemon's sentence for them ready.
+    pub fn fault_changed(&self, t: &Telemetry) -> bool {
+        t.fault_bits != self.last_fault_bits
+    }
+
+    /// Hands `out` each channel's message for cycle `t`, logged at `log_time_ns` (since
+    /// the Unix epoch). `fault_reason` is asked only when the fault bits changed to
+    /// non-zero.
+    pub fn encode<E>(
+        &mut self,
+        t: &Telemetry,
+        log_time_ns: u64,
+        fault_reason: impl FnOnce() -> String,
+        mut out: impl FnMut(&'static str, &[u8]) -> Result<(), E>,
+    ) -> Result<Written, E> {
+        let at = timestamp(log_time_ns);
+        let mut written = Written::default();
+        macro_rules! put {
+            ($topic:expr, $message:expr) => {{
+                encode_into(&mut self.buf, $message);
+                out($topic, &self.buf)?;
+                written.messages += 1;
+            }};
+        }
+        put!(JOINT_STATES, &joint_states(t, at));
+        put!(POSE, &pose(&t.x_m, at));
+        put!(SET_POINT, &pose(&t.x_d_m, at));
+        put!(TORQUE, &torque(t, at));
+        put!(LEARNING, &learning(t, at));
+        put!(TIMING, &timing(t, at));
+        put!(TF, &arm::transforms(&self.links, t, at));
+        put!(SCENE, &arm::scene(t, at));
+        let key = mode_key(t);
+        if self.last_mode != Some(key) {
+            self.last_mode = Some(key);
+            written.mode_changed = true;
+            put!(MODE, &mode(t, at));
+        }
+        if self.fault_changed(t) {
+            self.last_fault_bits = t.fault_bits;
+            written.fault_changed = true;
+            let reason = if t.fault_bits == 0 {
+                String::new()
+            } else {
+                fault_reason()
+            };
+            put!(FAULT, &fault(t, at, reason));
+        }
+        Ok(written)
+    }
+}
+
+/// Protobuf into a growable buffer cannot run out of room, the only way encoding fails.
+fn encode_into<T: Encode>(buf: &mut Vec<u8>, message: &T) {
+    buf.clear();
+    let _ = message.encode(buf);
 }

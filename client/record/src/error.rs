@@ -20,14 +20,9 @@ pub enum RecordError {
     #[error("{} exists: refused (give --force to overwrite it, or another name)", path.display())]
     Exists { path: PathBuf },
     #[error("cannot add schema {name}: {cause}")]
-    Schema { name: &'static str, cause: String },
+    Schema { name: String, cause: String },
     #[error("cannot add channel {topic}: {cause}")]
     Channel { topic: &'static str, cause: String },
-    #[error("{topic}: {source}")]
-    Encode {
-        topic: String,
-        source: serde_json::Error,
-    },
     #[error("cycle {cycle} after cycle {last}: a new daemon")]
     Restart { cycle: u64, last: u64 },
     /// The iceoryx2 subscription to the daemon's cycles.
@@ -62,11 +57,26 @@ pub enum RecordError {
         index: usize,
         source: mcap::McapError,
     },
-    #[error("{}: topic {topic} is encoded as '{encoding}', not json", path.display())]
-    NotJson {
+    #[error("{}: topic {topic} is encoded as '{encoding}', neither protobuf nor json", path.display())]
+    Encoding {
         path: PathBuf,
         topic: String,
         encoding: String,
+    },
+    /// A protobuf channel whose schema does not describe its messages.
+    #[error("{}: topic {topic}'s schema {schema}: {reason}", path.display())]
+    BadSchema {
+        path: PathBuf,
+        topic: String,
+        schema: String,
+        reason: String,
+    },
+    #[error("{}: message {index} on {topic}: {reason}", path.display())]
+    Protobuf {
+        path: PathBuf,
+        index: usize,
+        topic: String,
+        reason: String,
     },
     #[error("{}: message {index} on {topic}: {source}", path.display())]
     Json {

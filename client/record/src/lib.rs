@@ -2,6 +2,7 @@
 //! back for CSV and plots. All of it runs in steadyctl; the RT thread already hands every
 //! cycle to its service thread, which publishes it, so recording costs the loop nothing.
 
+pub mod arm;
 pub mod channels;
 mod error;
 pub mod export;

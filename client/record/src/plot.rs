@@ -71,7 +71,8 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
         })
         .collect();
     let mut start_ns = None;
-    recording.for_each(|m| {
+    let wanted = |topic: &str| SERIES.iter().any(|(_, t, _, _)| *t == topic);
+    recording.for_each_on(wanted, |m| {
         let start = *start_ns.get_or_insert(m.log_time_ns);
         let t = m.log_time_ns.saturating_sub(start) as f64 * 1e-9;
         for (key, topic, path, scale) in SERIES {

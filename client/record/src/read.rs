@@ -1,7 +1,11 @@
-//! Reading a recording back: its messages in file order, as JSON, and its summary and
-//! metadata. The file is read whole; a 30-minute recording is a few hundred MB.
+//! Reading a recording back: its messages in file order, as JSON values (protobuf decoded
+//! with the schema the file carries; recordings made before protobuf are JSON already),
+//! and its summary and metadata. The file is read whole.
 
 use crate::RecordError;
+use prost_reflect::{
+    DescriptorPool, DynamicMessage, MessageDescriptor, ReflectMessage, SerializeOptions,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use steady_cli::FileError;
@@ -14,7 +18,8 @@ pub struct Recording {
     summary: Option<mcap::read::Summary>,
 }
 
-/// One message: its topic, log time (ns since the Unix epoch) and JSON body.
+/// One message: its topic, log time (ns since the Unix epoch) and body as JSON (protobuf's
+/// JSON mapping with the schema's field names; timestamps as RFC 3339 text).
 pub struct Message {
     pub topic: String,
     pub log_time_ns: u64,
@@ -122,6 +127,15 @@ impl Recording {
     /// Calls `each` for every message, in file order (the order they were recorded).
     pub fn for_each(
         &self,
+        each: impl FnMut(Message) -> Result<(), RecordError>,
+    ) -> Result<(), RecordError> {
+        self.for_each_on(|_| true, each)
+    }
+
+    /// As `for_each`, for the topics `wanted` accepts only; the others are not decoded.
+    pub fn for_each_on(
+        &self,
+        wanted: impl Fn(&str) -> bool,
         mut each: impl FnMut(Message) -> Result<(), RecordError>,
     ) -> Result<(), RecordError> {
         let path = || self.path.clone();
@@ -130,6 +144,7 @@ impl Recording {
                 path: path(),
                 source,
             })?;
+        let mut descriptors: BTreeMap<u16, MessageDescriptor> = BTreeMap::new();
         for (index, message) in stream.enumerate() {
             let m = match message {
                 Ok(m) => m,
@@ -143,19 +158,54 @@ impl Recording {
                     });
                 }
             };
-            if m.channel.message_encoding != "json" {
-                return Err(RecordError::NotJson {
-                    path: path(),
-                    topic: m.channel.topic.clone(),
-                    encoding: m.channel.message_encoding.clone(),
-                });
+            if !wanted(&m.channel.topic) {
+                continue;
             }
-            let value = serde_json::from_slice(&m.data).map_err(|source| RecordError::Json {
-                path: path(),
-                index,
-                topic: m.channel.topic.clone(),
-                source,
-            })?;
+            let topic = || m.channel.topic.clone();
+            let value = match m.channel.message_encoding.as_str() {
+                "json" => serde_json::from_slice(&m.data).map_err(|source| RecordError::Json {
+                    path: path(),
+                    index,
+                    topic: topic(),
+                    source,
+                })?,
+                "protobuf" => {
+                    let descriptor = match descriptors.get(&m.channel.id) {
+                        Some(d) => d.clone(),
+                        None => {
+                            let d = message_descriptor(&m.channel).map_err(|reason| {
+                                RecordError::BadSchema {
+                                    path: path(),
+                                    topic: topic(),
+                                    schema: m
+                                        .channel
+                                        .schema
+                                        .as_ref()
+                                        .map_or_else(String::new, |s| s.name.clone()),
+                                    reason,
+                                }
+                            })?;
+                            descriptors.insert(m.channel.id, d.clone());
+                            d
+                        }
+                    };
+                    protobuf_to_json(descriptor, &m.data).map_err(|reason| {
+                        RecordError::Protobuf {
+                            path: path(),
+                            index,
+                            topic: topic(),
+                            reason,
+                        }
+                    })?
+                }
+                other => {
+                    return Err(RecordError::Encoding {
+                        path: path(),
+                        topic: topic(),
+                        encoding: other.to_string(),
+                    });
+                }
+            };
             each(Message {
                 topic: m.channel.topic.clone(),
                 log_time_ns: m.log_time,
@@ -164,4 +214,42 @@ impl Recording {
         }
         Ok(())
     }
+}
+
+/// The message type a protobuf channel's schema (a FileDescriptorSet, MCAP's convention)
+/// names.
+fn message_descriptor(channel: &mcap::Channel) -> Result<MessageDescriptor, String> {
+    let schema = channel.schema.as_ref().ok_or("no schema")?;
+    if schema.encoding != "protobuf" {
+        return Err(format!("encoded as '{}', not protobuf", schema.encoding));
+    }
+    let pool = DescriptorPool::decode(schema.data.as_ref()).map_err(|e| e.to_string())?;
+    pool.get_message_by_name(&schema.name)
+        .ok_or_else(|| "names no message type of its own descriptors".to_string())
+}
+
+fn protobuf_to_json(
+    descriptor: MessageDescriptor,
+    data: &[u8],
+) -> Result<serde_json::Value, String> {
+    let message = DynamicMessage::decode(descriptor, data).map_err(|e| e.to_string())?;
+    // Field names as in the schema, 64-bit integers as numbers (the CSV's columns stay
+    // those of the JSON recordings), and every field, set or default.
+    let options = SerializeOptions::new()
+        .use_proto_field_name(true)
+        .stringify_64_bit_integers(false)
+        .skip_default_fields(false);
+    let mut value = message
+        .serialize_with_options(serde_json::value::Serializer, &options)
+        .map_err(|e| e.to_string())?;
+    // An optional field left unset is null, as in the JSON recordings, so that every
+    // message of a channel has the same fields (a CSV's columns).
+    if let serde_json::Value::Object(fields) = &mut value {
+        for field in message.descriptor().fields() {
+            fields
+                .entry(field.name().to_string())
+                .or_insert(serde_json::Value::Null);
+        }
+    }
+    Ok(value)
 }

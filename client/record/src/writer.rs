@@ -1,8 +1,9 @@
-//! Turns the daemon's per-cycle telemetry into MCAP messages, one JSON message per channel
-//! per cycle (mode and fault on change only), and counts the cycles that never arrived.
+//! Writes the daemon's per-cycle telemetry to MCAP, one protobuf message per channel per
+//! cycle (mode and fault on change only; channels.rs), and counts the cycles that never
+//! arrived.
 
 use crate::RecordError;
-use crate::channels::{self as ch, Timestamp};
+use crate::channels::{self as ch, CycleEncoder};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -34,6 +35,7 @@ pub struct Recorder {
     mcap: mcap::Writer<BufWriter<File>>,
     file: PathBuf,
     channel_ids: BTreeMap<&'static str, u16>,
+    encoder: CycleEncoder,
     /// Added to the daemon's CLOCK_MONOTONIC stamps to give wall-clock log times.
     realtime_offset_ns: i64,
     first_cycle: Option<u64>,
@@ -41,8 +43,6 @@ pub struct Recorder {
     cycles: u64,
     dropped_cycles: u64,
     messages: u64,
-    last_mode: Option<(u32, u32)>,
-    last_fault_bits: u32,
     mode_changes: u64,
     fault_changes: u64,
     sequence: u32,
@@ -72,15 +72,15 @@ impl Recorder {
             .create(BufWriter::new(out))
             .map_err(|e| RecordError::mcap("start", file, e))?;
         let mut channel_ids = BTreeMap::new();
-        for (topic, schema_name) in ch::TOPICS {
-            let schema = mcap
-                .add_schema(schema_name, "jsonschema", &ch::schema_for_name(schema_name))
+        for (topic, schema) in ch::schemas() {
+            let schema_id = mcap
+                .add_schema(&schema.name, &schema.encoding, &schema.data)
                 .map_err(|e| RecordError::Schema {
-                    name: schema_name,
+                    name: schema.name.clone(),
                     cause: crate::error::cause(&e),
                 })?;
             let id = mcap
-                .add_channel(schema, topic, "json", &BTreeMap::new())
+                .add_channel(schema_id, topic, ch::ENCODING, &BTreeMap::new())
                 .map_err(|e| RecordError::Channel {
                     topic,
                     cause: crate::error::cause(&e),
@@ -91,14 +91,13 @@ impl Recorder {
             mcap,
             file: file.to_path_buf(),
             channel_ids,
+            encoder: CycleEncoder::default(),
             realtime_offset_ns: realtime_offset_ns(),
             first_cycle: None,
             last_cycle: 0,
             cycles: 0,
             dropped_cycles: 0,
             messages: 0,
-            last_mode: None,
-            last_fault_bits: 0,
             mode_changes: 0,
             fault_changes: 0,
             sequence: 0,
@@ -108,7 +107,7 @@ impl Recorder {
     /// Whether this cycle's fault bits differ from the last written: the caller then asks
     /// the daemon for the reason before calling `write`.
     pub fn fault_changed(&self, t: &Telemetry) -> bool {
-        t.fault_bits != self.last_fault_bits
+        self.encoder.fault_changed(t)
     }
 
     /// A cycle number at or below the last one: a new daemon under the same prefix (it
@@ -135,29 +134,29 @@ impl Recorder {
         self.cycles += 1;
 
         let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
-        let at = Timestamp::from_ns(log_time);
-        self.put(ch::JOINT_STATES, log_time, &ch::joint_states(t, at))?;
-        self.put(ch::POSE, log_time, &ch::pose(&t.x_m, at))?;
-        self.put(ch::SET_POINT, log_time, &ch::pose(&t.x_d_m, at))?;
-        self.put(ch::TORQUE, log_time, &ch::torque(t, at))?;
-        self.put(ch::LEARNING, log_time, &ch::learning(t, at))?;
-        self.put(ch::TIMING, log_time, &ch::timing(t, at))?;
-        let key = ch::mode_key(t);
-        if self.last_mode != Some(key) {
-            self.last_mode = Some(key);
-            self.mode_changes += 1;
-            self.put(ch::MODE, log_time, &ch::mode_change(t, at))?;
-        }
-        if self.fault_changed(t) {
-            self.last_fault_bits = t.fault_bits;
-            self.fault_changes += 1;
-            let reason = if t.fault_bits == 0 {
-                String::new()
-            } else {
-                fault_reason.to_string()
-            };
-            self.put(ch::FAULT, log_time, &ch::fault(t, at, reason))?;
-        }
+        let (mcap, channel_ids, sequence) = (&mut self.mcap, &self.channel_ids, &mut self.sequence);
+        let file = &self.file;
+        let written = self.encoder.encode(
+            t,
+            log_time,
+            || fault_reason.to_string(),
+            |topic, data| {
+                *sequence = sequence.wrapping_add(1);
+                mcap.write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id: channel_ids[topic],
+                        sequence: *sequence,
+                        log_time,
+                        publish_time: log_time,
+                    },
+                    data,
+                )
+                .map_err(|e| RecordError::mcap("write", file, e))
+            },
+        )?;
+        self.messages += written.messages;
+        self.mode_changes += u64::from(written.mode_changed);
+        self.fault_changes += u64::from(written.fault_changed);
         // Each second's chunk closed and on disk: a recording cut off by a full disk or a
         // crash is readable up to its last second.
         if self.cycles.is_multiple_of(CHUNK_CYCLES) {
@@ -165,33 +164,6 @@ impl Recorder {
                 .flush()
                 .map_err(|e| RecordError::mcap("write", &self.file, e))?;
         }
-        Ok(())
-    }
-
-    fn put<T: Serialize>(
-        &mut self,
-        topic: &str,
-        log_time: u64,
-        message: &T,
-    ) -> Result<(), RecordError> {
-        let data = serde_json::to_vec(message).map_err(|source| RecordError::Encode {
-            topic: topic.to_string(),
-            source,
-        })?;
-        let channel_id = self.channel_ids[topic];
-        self.sequence = self.sequence.wrapping_add(1);
-        self.mcap
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id,
-                    sequence: self.sequence,
-                    log_time,
-                    publish_time: log_time,
-                },
-                &data,
-            )
-            .map_err(|e| RecordError::mcap("write", &self.file, e))?;
-        self.messages += 1;
         Ok(())
     }
 
@@ -293,7 +265,7 @@ mod tests {
         assert_eq!(s.dropped_cycles, 2);
         // A stale cycle is not a mode change; Fault and Starting are.
         assert_eq!((s.mode_changes, s.fault_changes), (3, 2));
-        assert_eq!(s.messages, 6 * 6 + 3 + 2);
+        assert_eq!(s.messages, 6 * ch::EVERY_CYCLE.len() as u64 + 3 + 2);
 
         let rec = Recording::open(&file).unwrap();
         let counts = rec.counts();
@@ -394,7 +366,7 @@ mod tests {
         assert_eq!(rec.counts()[ch::JOINT_STATES], 2 * CHUNK_CYCLES);
         // Cut in the middle of a chunk: the chunks before it still read, and of the cut
         // one what its compressed prefix holds (the reader decodes a zstd prefix), each
-        // message whole: for_each decodes every one as JSON.
+        // message whole: for_each decodes every one from protobuf.
         let mid_second_chunk = first_chunk_end + (bytes as usize - first_chunk_end) / 2;
         std::fs::write(&cut, &whole[..mid_second_chunk]).unwrap();
         let rec = Recording::open(&cut).unwrap();

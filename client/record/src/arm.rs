@@ -7,13 +7,13 @@
 //! angle q3 (the PHANTOM's parallel drive), straight down at q3 = 0. The model's frame has
 //! y up and its origin at the tool at q = 0, so the shoulder sits at (0, l2, -l1).
 
+use crate::channels::FRAME_ID;
 use foxglove::messages::{
     ArrowPrimitive, Color, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity,
     SceneUpdate, SpherePrimitive, Timestamp, Vector3,
 };
 use nalgebra::{UnitQuaternion, Vector3 as V3};
 use steady_ipc::Telemetry;
-use steady_record::channels::FRAME_ID;
 
 /// Foxglove's frames are z up: this one holds the model's y-up frame.
 pub const WORLD: &str = "world";
@@ -179,11 +179,9 @@ pub fn scene(t: &Telemetry, at: Timestamp) -> SceneUpdate {
         deletions: Vec::new(),
         entities: vec![
             SceneEntity {
-                arrows: if length_m > 0.0 {
-                    vec![arrow]
-                } else {
-                    Vec::new()
-                },
+                // Always one arrow (of zero length for no force): every message has the
+                // same fields, so the CSV export's columns hold.
+                arrows: vec![arrow],
                 ..entity("learned_force")
             },
             SceneEntity {
@@ -253,8 +251,9 @@ mod tests {
         let turn = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(o.w, o.x, o.y, o.z));
         assert!((turn * V3::x() - V3::y()).norm() < 1e-12);
         assert!((arrow.shaft_length + arrow.head_length - 2.5 * ARROW_M_PER_N).abs() < 1e-12);
-        // No force: no arrow.
+        // No force: an arrow of no length.
         let none = scene(&Telemetry::default(), Timestamp::new(1, 0));
-        assert!(none.entities[0].arrows.is_empty());
+        let arrow = &none.entities[0].arrows[0];
+        assert_eq!(arrow.shaft_length + arrow.head_length, 0.0);
     }
 }
