@@ -144,6 +144,9 @@ fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
 
 #[test]
 fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
+    // Every test that starts a daemon runs alone: two daemons on core 1 at SCHED_FIFO
+    // starve each other's cycles (the phase-locked test saw 13 % stale beside this one).
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let cfg = config("profile", "[timing]\nprofile = \"strict\"\n");
     let mut rig = Rig::start(
         "profile",
@@ -252,6 +255,7 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
 
 #[test]
 fn steadyd_without_any_plant_stops_on_sigterm() {
+    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let prefix = steady_tests::unique_prefix("noplant");
     let daemon = steady_tests::Proc::spawn(
         "steadyd",

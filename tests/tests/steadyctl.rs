@@ -54,15 +54,21 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
     let _s = serial();
     let rig = converged_rig("ctl-phri");
     let set_point = rig.status().set_point_m;
+    // Waits count the lockstep loop's cycles (1 ms of the plant's time each), not the
+    // wall clock: a loaded host runs the pair slower than real time.
+    let after_cycles = |n: u64| {
+        let from = rig.status().cycle;
+        rig.wait_until(Duration::from_secs(60), |s| s.cycle >= from + n);
+    };
     ok(&rig, &["push", "0.3,0,0", "--for", "0.5"]);
-    std::thread::sleep(Duration::from_millis(300));
+    after_cycles(300);
     let during = rig.status();
     assert!(
         dist(&during.x_m, &set_point) > 2e-3,
         "the push moved the tool: {:?}",
         during.x_m
     );
-    std::thread::sleep(Duration::from_secs(3));
+    after_cycles(3000);
     let after = rig.status();
     assert!(
         dist(&after.x_m, &set_point) < 0.5e-3,
@@ -72,7 +78,7 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
 
     ok(&rig, &["phri", "on"]);
     ok(&rig, &["push", "0.3,0,0", "--for", "0.5"]);
-    std::thread::sleep(Duration::from_secs(1));
+    after_cycles(1000);
     let moved = rig.status();
     assert!(
         moved.x_m[0] - set_point[0] > 5e-3,
