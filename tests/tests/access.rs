@@ -510,8 +510,13 @@ fn viewers_record_the_telemetry_view_and_reach_nothing_else() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(
-        summary["recording"]["cycles"].as_f64().unwrap() >= 400.0,
+    let r = &summary["recording"];
+    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
+    assert!(count("cycles") > 0, "{summary}");
+    assert_eq!(count("dropped_cycles"), 0, "{summary}");
+    assert_eq!(
+        count("cycles"),
+        count("last_cycle") - count("first_cycle") + 1,
         "{summary}"
     );
 

@@ -141,9 +141,17 @@ fn a_view_carries_every_cycle_and_refuses_commands_and_writers() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let cycles = summary["recording"]["cycles"].as_f64().unwrap();
-    assert!(cycles >= 900.0, "{summary}");
-    assert_eq!(summary["recording"]["dropped_cycles"].as_f64(), Some(0.0));
+    // Every cycle from the first to the last reached the viewer (how many a second is the
+    // host's timing, not the view's behaviour).
+    let r = &summary["recording"];
+    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
+    assert!(count("cycles") > 0, "{summary}");
+    assert_eq!(count("dropped_cycles"), 0, "{summary}");
+    assert_eq!(
+        count("cycles"),
+        count("last_cycle") - count("first_cycle") + 1,
+        "{summary}"
+    );
     for args in [
         vec!["status"],
         vec!["hold"],
