@@ -282,7 +282,12 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
     assert_eq!(saved["daemon"], v["daemon"]);
     // The daemon's whole run, from its first cycle, recorded in the run folder.
     assert_eq!(n(&v, "recording.first_cycle"), 1.0);
-    assert!(n(&v, "recording.cycles") > 3000.0, "{}", v["recording"]);
+    // It holds the measured window and more (the start-up before it).
+    assert!(
+        n(&v, "recording.cycles") > n(&v, "daemon.cycles"),
+        "{}",
+        v["recording"]
+    );
     assert_eq!(
         n(&v, "recording.cycles") + n(&v, "recording.dropped_cycles"),
         n(&v, "recording.last_cycle")

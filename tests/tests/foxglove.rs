@@ -112,9 +112,14 @@ fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String, Vec<
                     c["id"].as_u64().unwrap(),
                     c["encoding"].as_str().unwrap().to_string(),
                     c["schemaName"].as_str().unwrap().to_string(),
-                    BASE64_STANDARD
-                        .decode(c["schema"].as_str().unwrap())
-                        .unwrap(),
+                    // Binary schemas (protobuf) are base64 in the advertisement; text ones
+                    // (jsonschema) as they are.
+                    match c["schemaEncoding"].as_str() {
+                        Some("protobuf") => BASE64_STANDARD
+                            .decode(c["schema"].as_str().unwrap())
+                            .unwrap(),
+                        _ => c["schema"].as_str().unwrap().as_bytes().to_vec(),
+                    },
                 ),
             )
         })
@@ -184,9 +189,13 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
     assert_eq!(channels.len(), steady_record::channels::TOPICS.len());
     for (topic, schema) in steady_record::channels::TOPICS {
         let (_, encoding, schema_name, _) = &channels[topic];
+        let want = match topic {
+            "/robot_description" => "json",
+            _ => "protobuf",
+        };
         assert_eq!(
             (encoding.as_str(), schema_name.as_str()),
-            ("protobuf", schema),
+            (want, schema),
             "{topic}"
         );
     }
@@ -228,11 +237,20 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
             ))
             .unwrap();
     };
-    subscribe(&mut socket, &[(1, "/pose"), (2, "/tf"), (3, "/learning")]);
+    subscribe(
+        &mut socket,
+        &[
+            (1, "/pose"),
+            (2, "/tf"),
+            (3, "/learning"),
+            (4, "/robot_description"),
+        ],
+    );
     let (mut poses, mut frames) = (BTreeMap::new(), BTreeMap::new());
     let mut learning = 0;
+    let mut description = None;
     let since = Instant::now();
-    while poses.len() < 50 || frames.len() < 50 || learning < 50 {
+    while poses.len() < 50 || frames.len() < 50 || learning < 50 || description.is_none() {
         assert!(
             since.elapsed() < Duration::from_secs(20),
             "too few messages"
@@ -273,6 +291,11 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
                         "{payload_kg} kg"
                     );
                     learning += 1;
+                }
+                // The URDF on its topic, as the 3D panel reads it live and on replay.
+                4 => {
+                    let v: Value = serde_json::from_slice(&payload).unwrap();
+                    description = Some(v["data"].as_str().unwrap().to_string());
                 }
                 other => panic!("subscription {other}"),
             }
@@ -326,6 +349,8 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
         "{urdf}"
     );
     assert!(urdf.contains("length=\"0.215\""));
+    assert_eq!(description.as_deref(), Some(urdf.as_str()));
+    assert_eq!(channels["/robot_description"].2, "std_msgs/String");
 }
 
 /// Sends a service call; the daemon's answer, or the failure's message.

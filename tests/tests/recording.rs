@@ -32,6 +32,9 @@ fn steadyctl(args: &[&str]) -> std::process::Output {
 
 /// A protobuf message as JSON, with the message type the channel's schema names.
 fn decode(channel: &mcap::Channel, data: &[u8]) -> Value {
+    if channel.message_encoding == "json" {
+        return serde_json::from_slice(data).unwrap();
+    }
     let schema = channel.schema.as_ref().unwrap();
     let pool = prost_reflect::DescriptorPool::decode(schema.data.as_ref()).unwrap();
     let descriptor = pool.get_message_by_name(&schema.name).unwrap();
@@ -180,6 +183,7 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         ("/fault", "fault.Fault"),
         ("/tf", "foxglove.FrameTransforms"),
         ("/scene", "foxglove.SceneUpdate"),
+        ("/robot_description", "std_msgs/String"),
     ]
     .into();
     assert_eq!(
@@ -188,8 +192,17 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     );
     for (topic, (schema, schema_encoding, encoding)) in &channels {
         assert_eq!(schema, expected[topic.as_str()], "{topic}");
-        assert_eq!(schema_encoding, "protobuf", "{topic}");
-        assert_eq!(encoding, "protobuf", "{topic}");
+        // The URDF is JSON: Foxglove's 3D panel takes it from a std_msgs/String, a schema
+        // name protobuf cannot have.
+        let want = match topic.as_str() {
+            "/robot_description" => ("jsonschema", "json"),
+            _ => ("protobuf", "protobuf"),
+        };
+        assert_eq!(
+            (schema_encoding.as_str(), encoding.as_str()),
+            want,
+            "{topic}"
+        );
     }
 
     let mut by_topic: BTreeMap<String, Vec<Value>> = BTreeMap::new();
@@ -204,6 +217,18 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     }
     for topic in CYCLE_TOPICS {
         assert_eq!(by_topic[topic].len() as u64, last, "{topic} message count");
+    }
+    // The arm's URDF with the first cycle and each thousandth, so that a replay shows the
+    // links wherever it starts.
+    let descriptions = &by_topic["/robot_description"];
+    assert_eq!(descriptions.len() as u64, last / 1000 + 1, "URDFs");
+    for d in descriptions {
+        let urdf = d["data"].as_str().unwrap();
+        assert!(
+            urdf.contains("<robot name=\"phantom_premium_1_5a\">"),
+            "{urdf}"
+        );
+        assert_eq!(urdf.matches("<link ").count(), 5, "{urdf}");
     }
     // The values are the telemetry sent, bit for bit (protobuf's doubles are the f64s).
     let bits = |v: &Value, path: &str| number(v, path).to_bits();

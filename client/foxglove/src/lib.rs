@@ -2,12 +2,11 @@
 //! WebSocket protocol (`foxglove.sdk.v1`) with the official SDK. The channels are the
 //! recording's, encoded by the same code (steady_record::channels: topics, protobuf
 //! schemas, messages), the arm in 3D among them: `/tf` (a frame per link, the set-point)
-//! and `/scene` (the learned force as an arrow, the set-point as a sphere), with a URDF of
-//! the PHANTOM served as an asset.
+//! and `/scene` (the learned force as an arrow, the set-point as a sphere), and the
+//! PHANTOM's URDF on `/robot_description` (also served as an asset).
 //! Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
 
 pub mod commands;
-pub mod urdf;
 
 use foxglove::websocket::Capability;
 use foxglove::{Context, PartialMetadata, RawChannel};
@@ -18,8 +17,8 @@ use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::{PROTOCOL_VERSION, Request, ServiceNames, Telemetry};
-use steady_record::arm;
 use steady_record::channels::{self as ch, CycleEncoder};
+use steady_record::{arm, urdf};
 
 /// Why the server could not start or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -61,15 +60,20 @@ pub struct Served {
     pub rejected: u64,
 }
 
-/// The recording's channels, with their protobuf schemas, on `ctx`.
+/// The recording's channels, with their schemas, on `ctx`.
 fn recording_channels(
     ctx: &Arc<Context>,
 ) -> Result<BTreeMap<&'static str, Arc<RawChannel>>, FoxgloveError> {
     let mut channels = BTreeMap::new();
-    for (topic, schema) in ch::schemas() {
+    for ch::Channel {
+        topic,
+        message_encoding,
+        schema,
+    } in ch::channels()
+    {
         let channel = ctx
             .channel_builder(topic)
-            .message_encoding(ch::ENCODING)
+            .message_encoding(message_encoding)
             .schema(schema)
             .build_raw()
             .map_err(|e| FoxgloveError::Ipc(format!("channel {topic}: {e}")))?;

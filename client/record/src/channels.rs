@@ -29,12 +29,22 @@ pub const FAULT: &str = "/fault";
 pub const TF: &str = "/tf";
 /// The learned force as an arrow at the tool, the set-point as a sphere.
 pub const SCENE: &str = "/scene";
+/// The arm's URDF, where Foxglove's 3D panel finds a robot description: a topic named
+/// `robot_description` of schema `std_msgs/String` (a name protobuf cannot have, so this
+/// one channel is JSON). Written with the first cycle and again each time the daemon's
+/// cycle number passes a multiple of `DESCRIPTION_EVERY_CYCLES` (a second at 1 kHz,
+/// whether every cycle is written or the 100 Hz telemetry), so that a replay started
+/// anywhere, a cut-off file, or an app connecting late has it.
+pub const ROBOT_DESCRIPTION: &str = "/robot_description";
+pub const ROBOT_DESCRIPTION_SCHEMA: &str = "std_msgs/String";
+pub const DESCRIPTION_EVERY_CYCLES: u64 = 1000;
 
-/// Every channel's message encoding.
+/// The message encoding of every channel but `/robot_description` (`JSON`).
 pub const ENCODING: &str = "protobuf";
+pub const JSON: &str = "json";
 
 /// Every channel: topic and schema name, in the order they are created.
-pub const TOPICS: [(&str, &str); 10] = [
+pub const TOPICS: [(&str, &str); 11] = [
     (JOINT_STATES, "foxglove.JointStates"),
     (POSE, "foxglove.PoseInFrame"),
     (SET_POINT, "foxglove.PoseInFrame"),
@@ -45,6 +55,7 @@ pub const TOPICS: [(&str, &str); 10] = [
     (FAULT, "fault.Fault"),
     (TF, "foxglove.FrameTransforms"),
     (SCENE, "foxglove.SceneUpdate"),
+    (ROBOT_DESCRIPTION, ROBOT_DESCRIPTION_SCHEMA),
 ];
 
 /// Written every cycle (the others, mode and fault, on change only).
@@ -124,20 +135,60 @@ fn schema_of<T: Encode>() -> Schema {
     T::get_schema().expect("every channel type has a protobuf schema")
 }
 
-/// Every channel's schema, in `TOPICS` order.
-pub fn schemas() -> [(&'static str, Schema); 10] {
+/// One channel as a writer or server creates it.
+#[derive(Debug, Clone)]
+pub struct Channel {
+    pub topic: &'static str,
+    pub message_encoding: &'static str,
+    pub schema: Schema,
+}
+
+/// `std_msgs/String` as a JSON schema: one string field, `data`.
+fn robot_description_schema() -> Schema {
+    let schema = serde_json::json!({
+        "title": ROBOT_DESCRIPTION_SCHEMA,
+        "type": "object",
+        "properties": { "data": { "type": "string", "description": "the URDF" } },
+        "required": ["data"],
+    });
+    Schema::new(
+        ROBOT_DESCRIPTION_SCHEMA,
+        "jsonschema",
+        schema.to_string().into_bytes(),
+    )
+}
+
+/// Every channel, in `TOPICS` order.
+pub fn channels() -> [Channel; 11] {
+    let protobuf = |topic, schema| Channel {
+        topic,
+        message_encoding: ENCODING,
+        schema,
+    };
     [
-        (JOINT_STATES, schema_of::<JointStates>()),
-        (POSE, schema_of::<PoseInFrame>()),
-        (SET_POINT, schema_of::<PoseInFrame>()),
-        (TORQUE, schema_of::<Torque>()),
-        (LEARNING, schema_of::<Learning>()),
-        (TIMING, schema_of::<Timing>()),
-        (MODE, schema_of::<Mode>()),
-        (FAULT, schema_of::<Fault>()),
-        (TF, schema_of::<FrameTransforms>()),
-        (SCENE, schema_of::<SceneUpdate>()),
+        protobuf(JOINT_STATES, schema_of::<JointStates>()),
+        protobuf(POSE, schema_of::<PoseInFrame>()),
+        protobuf(SET_POINT, schema_of::<PoseInFrame>()),
+        protobuf(TORQUE, schema_of::<Torque>()),
+        protobuf(LEARNING, schema_of::<Learning>()),
+        protobuf(TIMING, schema_of::<Timing>()),
+        protobuf(MODE, schema_of::<Mode>()),
+        protobuf(FAULT, schema_of::<Fault>()),
+        protobuf(TF, schema_of::<FrameTransforms>()),
+        protobuf(SCENE, schema_of::<SceneUpdate>()),
+        Channel {
+            topic: ROBOT_DESCRIPTION,
+            message_encoding: JSON,
+            schema: robot_description_schema(),
+        },
     ]
+}
+
+/// The `/robot_description` message: `{"data": URDF}`.
+pub fn robot_description(links: &arm::Links) -> Vec<u8> {
+    serde_json::json!({ "data": crate::urdf::phantom(links) })
+        .to_string()
+        .into_bytes()
 }
 
 /// Nanoseconds since the Unix epoch as a protobuf timestamp.
@@ -254,9 +305,13 @@ pub struct Written {
 }
 
 /// Turns each cycle's telemetry into its channels' encoded messages, remembering the last
-/// mode and fault bits so that those two are written on change only.
+/// mode and fault bits so that those two are written on change only, and when the robot
+/// description is due.
 pub struct CycleEncoder {
     links: arm::Links,
+    description: Vec<u8>,
+    /// `cycle / DESCRIPTION_EVERY_CYCLES` when the description was last written.
+    described_in: Option<u64>,
     last_mode: Option<(u32, u32)>,
     last_fault_bits: u32,
     buf: Vec<u8>,
@@ -264,8 +319,11 @@ pub struct CycleEncoder {
 
 impl Default for CycleEncoder {
     fn default() -> Self {
+        let links = arm::Links::of_the_model();
         Self {
-            links: arm::Links::of_the_model(),
+            description: robot_description(&links),
+            links,
+            described_in: None,
             last_mode: None,
             last_fault_bits: 0,
             buf: Vec::with_capacity(1024),
@@ -292,6 +350,12 @@ impl CycleEncoder {
     ) -> Result<Written, E> {
         let at = timestamp(log_time_ns);
         let mut written = Written::default();
+        let period = t.cycle / DESCRIPTION_EVERY_CYCLES;
+        if self.described_in != Some(period) {
+            self.described_in = Some(period);
+            out(ROBOT_DESCRIPTION, &self.description)?;
+            written.messages += 1;
+        }
         macro_rules! put {
             ($topic:expr, $message:expr) => {{
                 encode_into(&mut self.buf, $message);
@@ -331,4 +395,52 @@ impl CycleEncoder {
 fn encode_into<T: Encode>(buf: &mut Vec<u8>, message: &T) {
     buf.clear();
     let _ = message.encode(buf);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_robot_description_comes_first_and_once_a_second() {
+        let mut encoder = CycleEncoder::default();
+        let mut at = Vec::new();
+        // Every cycle, as a recording; then every tenth, as the live telemetry.
+        for cycle in (1..=2500u64).chain((2505..=4505).step_by(10)) {
+            let t = Telemetry {
+                cycle,
+                ..Telemetry::default()
+            };
+            encoder
+                .encode(&t, cycle, String::new, |topic, bytes| {
+                    if topic == ROBOT_DESCRIPTION {
+                        let v: serde_json::Value = serde_json::from_slice(bytes).unwrap();
+                        assert!(v["data"].as_str().unwrap().starts_with("<?xml"));
+                        at.push(cycle);
+                    }
+                    Ok::<(), ()>(())
+                })
+                .unwrap();
+        }
+        assert_eq!(at, [1, 1000, 2000, 3005, 4005]);
+    }
+
+    #[test]
+    fn foxglove_finds_the_description_by_its_topic_and_schema_names() {
+        // The 3D panel takes a URDF from a topic named .../robot_description whose schema
+        // is std_msgs/String (or std_msgs/msg/String).
+        let all = channels();
+        let d = all.iter().find(|c| c.topic == ROBOT_DESCRIPTION).unwrap();
+        assert!(d.topic.ends_with("/robot_description"));
+        assert_eq!(
+            (d.schema.name.as_str(), d.schema.encoding.as_str()),
+            ("std_msgs/String", "jsonschema")
+        );
+        assert_eq!(d.message_encoding, "json");
+        let names: Vec<_> = all
+            .iter()
+            .map(|c| (c.topic, c.schema.name.as_str()))
+            .collect();
+        assert_eq!(names, TOPICS);
+    }
 }

@@ -9,6 +9,7 @@ pub mod export;
 mod live;
 pub mod plot;
 pub mod read;
+pub mod urdf;
 mod writer;
 
 pub use error::RecordError;

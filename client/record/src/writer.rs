@@ -72,7 +72,12 @@ impl Recorder {
             .create(BufWriter::new(out))
             .map_err(|e| RecordError::mcap("start", file, e))?;
         let mut channel_ids = BTreeMap::new();
-        for (topic, schema) in ch::schemas() {
+        for ch::Channel {
+            topic,
+            message_encoding,
+            schema,
+        } in ch::channels()
+        {
             let schema_id = mcap
                 .add_schema(&schema.name, &schema.encoding, &schema.data)
                 .map_err(|e| RecordError::Schema {
@@ -80,7 +85,7 @@ impl Recorder {
                     cause: crate::error::cause(&e),
                 })?;
             let id = mcap
-                .add_channel(schema_id, topic, ch::ENCODING, &BTreeMap::new())
+                .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
                 .map_err(|e| RecordError::Channel {
                     topic,
                     cause: crate::error::cause(&e),
@@ -265,7 +270,8 @@ mod tests {
         assert_eq!(s.dropped_cycles, 2);
         // A stale cycle is not a mode change; Fault and Starting are.
         assert_eq!((s.mode_changes, s.fault_changes), (3, 2));
-        assert_eq!(s.messages, 6 * ch::EVERY_CYCLE.len() as u64 + 3 + 2);
+        // The robot description once: six cycles are within one chunk.
+        assert_eq!(s.messages, 6 * ch::EVERY_CYCLE.len() as u64 + 3 + 2 + 1);
 
         let rec = Recording::open(&file).unwrap();
         let counts = rec.counts();
@@ -273,6 +279,7 @@ mod tests {
             let want = match topic {
                 ch::MODE => 3,
                 ch::FAULT => 2,
+                ch::ROBOT_DESCRIPTION => 1,
                 _ => 6,
             };
             assert_eq!(counts[topic], want, "{topic}");
@@ -283,8 +290,10 @@ mod tests {
         );
         let mut faults = Vec::new();
         let mut taus = Vec::new();
+        let mut description = String::new();
         rec.for_each(|m| {
             match m.topic.as_str() {
+                ch::ROBOT_DESCRIPTION => description = m.value["data"].as_str().unwrap().into(),
                 ch::FAULT => faults.push(m.value),
                 ch::TORQUE => taus.push(m.value["tau_nm"][2].as_f64().unwrap()),
                 _ => {}
@@ -297,6 +306,10 @@ mod tests {
         assert_eq!(faults[1]["fault_bits"], 0);
         assert_eq!(faults[1]["reason"], "");
         assert!(taus.iter().all(|t| t.to_bits() == (1.0f64 / 3.0).to_bits()));
+        assert_eq!(
+            description,
+            crate::urdf::phantom(&crate::arm::Links::of_the_model())
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 

@@ -1,12 +1,13 @@
 //! A URDF of the PHANTOM Premium 1.5A from the model's link lengths, in simple shapes: a
 //! base, the upper arm and forearm as rods, and the arthroscope as a thin rod at the tool.
 //! Its links are named as the frames of `/tf` (arm.rs), which place them live and on
-//! replay. Served to the Foxglove app as the asset `package://steady/phantom.urdf`.
+//! replay. Written on `/robot_description` (channels.rs), in recordings and live, and
+//! served by the live server as the asset `package://steady/phantom.urdf` too.
 
-use steady_record::arm::{FOREARM, Links, TOOL, UPPER_ARM, YAW};
-use steady_record::channels::FRAME_ID;
+use crate::arm::{FOREARM, Links, TOOL, UPPER_ARM, YAW};
+use crate::channels::FRAME_ID;
 
-/// The URL the layout's URDF layer loads.
+/// The asset URL the live server answers with the URDF.
 pub const URL: &str = "package://steady/phantom.urdf";
 
 fn rod(name: &str, length_m: f64, radius_m: f64, rgba: &str) -> String {
@@ -45,7 +46,7 @@ fn joint(name: &str, kind: &str, parent: &str, child: &str, xyz: [f64; 3], axis:
 pub fn phantom(links: &Links) -> String {
     let (l1, l2) = (links.l1_m, links.l2_m);
     let mut text = String::from(
-        "<?xml version=\"1.0\"?>\n<!-- steady: the PHANTOM Premium 1.5A, from the model's link lengths (client/foxglove/src/urdf.rs) -->\n<robot name=\"phantom_premium_1_5a\">\n",
+        "<?xml version=\"1.0\"?>\n<!-- steady: the PHANTOM Premium 1.5A, from the model's link lengths (client/record/src/urdf.rs) -->\n<robot name=\"phantom_premium_1_5a\">\n",
     );
     text += &format!(
         r#"  <link name="{FRAME_ID}">
