@@ -5,8 +5,8 @@
 use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
 use nalgebra::{Matrix3, Vector3};
-use steady_model::PhantomModel;
 use steady_model::validate::{InvalidValue, finite_vector};
+use steady_model::{JointTrig, PhantomModel};
 
 /// Which gravity the learned term must carry.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,16 +78,20 @@ pub(crate) fn gravity_gradient_norm(
     arm_too: bool,
     q: &Vector3<f64>,
 ) -> f64 {
+    // One set of trig per perturbed q, shared by both models (it depends on q alone).
     let learned_gravity = |q: &Vector3<f64>| {
-        let g = loaded.gravity(q);
-        if arm_too { g } else { g - bare.gravity(q) }
+        let t = JointTrig::new(q);
+        let g = loaded.gravity_at(&t);
+        if arm_too { g } else { g - bare.gravity_at(&t) }
     };
     let h = 1e-6;
-    let dg = Matrix3::from_fn(|r, c| {
+    // Each column's two evaluations once, not once per entry.
+    let columns: [(Vector3<f64>, Vector3<f64>); 3] = std::array::from_fn(|c| {
         let mut dq = Vector3::zeros();
         dq[c] = h;
-        (learned_gravity(&(q + dq))[r] - learned_gravity(&(q - dq))[r]) / (2.0 * h)
+        (learned_gravity(&(q + dq)), learned_gravity(&(q - dq)))
     });
+    let dg = Matrix3::from_fn(|r, c| (columns[c].0[r] - columns[c].1[r]) / (2.0 * h));
     spectral_norm(&dg)
 }
 

@@ -7,7 +7,7 @@ use crate::gains::ImpedanceGains;
 use crate::git::{GitConfig, GitLearner};
 use crate::impedance::{ImpedanceLaw, SingularityGuard};
 use crate::reference::{RefSample, Reference, SetPoint, StandardReference};
-use crate::startup::StartupInterpolation;
+use crate::startup::{StartupInterpolation, StartupVelocity};
 use crate::velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
 use nalgebra::Vector3;
 use steady_model::PhantomModel;
@@ -21,6 +21,8 @@ pub struct ControllerConfig {
     pub git: GitConfig,
     /// t1 of the start-up interpolation (12); 0 switches it off.
     pub startup_s: f64,
+    /// The desired velocity during (12): the paper's scaled one, or the interpolation's own.
+    pub startup_velocity: StartupVelocity,
     pub velocity_cutoff_hz: f64,
     pub singularity: SingularityGuard,
 }
@@ -34,6 +36,7 @@ impl ControllerConfig {
             gains: ImpedanceGains::table_i_simulation(),
             git: GitConfig::table_i(period_s)?,
             startup_s: 2.0,
+            startup_velocity: StartupVelocity::Scaled,
             velocity_cutoff_hz: DEFAULT_VELOCITY_CUTOFF_HZ,
             singularity: SingularityGuard::default(),
         };
@@ -277,7 +280,8 @@ impl<R: Reference> GitImpedanceController<R> {
         let x = pose.x_m;
         if self.anchor_pending {
             self.startup = Some((
-                StartupInterpolation::new(x, self.config.startup_s),
+                StartupInterpolation::new(x, self.config.startup_s)
+                    .with_velocity(self.config.startup_velocity),
                 self.sample,
             ));
             self.anchor_pending = false;

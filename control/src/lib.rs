@@ -31,5 +31,5 @@ pub use gains::ImpedanceGains;
 pub use git::{GitConfig, GitLearner, GravityCompensation};
 pub use impedance::{ImpedanceLaw, ImpedanceTorque, SingularityGuard};
 pub use reference::{ConcaveSquare, RefSample, Reference, SetPoint, StandardReference, Transition};
-pub use startup::StartupInterpolation;
+pub use startup::{StartupInterpolation, StartupVelocity};
 pub use velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};

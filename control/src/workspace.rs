@@ -15,16 +15,19 @@ pub fn check_set_point(
     x_m: &Vector3<f64>,
 ) -> Result<Vector3<f64>, ControlError> {
     let q = model.inverse_kinematics(x_m)?;
-    let at = format!("set-point [{:.4}, {:.4}, {:.4}] m", x_m.x, x_m.y, x_m.z);
+    // Formatted only for a refusal: a valid set-point allocates nothing.
+    let at = || format!("set-point [{:.4}, {:.4}, {:.4}] m", x_m.x, x_m.y, x_m.z);
     if let Some(v) = JointLimits::default().violation(&q) {
         return Err(ControlError::Workspace(format!(
-            "{at} needs joints outside their range: {v}"
+            "{} needs joints outside their range: {v}",
+            at()
         )));
     }
     let w = model.singularity_measure(&q);
     if w < MIN_SINGULARITY_MEASURE {
         return Err(ControlError::Workspace(format!(
-            "{at} is near a singularity (measure {w:.3} < {MIN_SINGULARITY_MEASURE})"
+            "{} is near a singularity (measure {w:.3} < {MIN_SINGULARITY_MEASURE})",
+            at()
         )));
     }
     Ok(q)

@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use steady_control::cycle::{Combination, CommandLimits};
 use steady_control::safety::SafetyLimits;
-use steady_control::{ControllerConfig, GitConfig, ImpedanceGains};
+use steady_control::{ControllerConfig, GitConfig, ImpedanceGains, StartupVelocity};
 use steady_model::TorqueLimits;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -20,6 +20,10 @@ pub struct Config {
     pub learning: Learning,
     pub set_point_m: [f64; 3],
     pub startup_s: f64,
+    /// The desired velocity during the start-up interpolation: "scaled", (12) as the
+    /// paper prints it, or "interpolated", the derivative of the interpolated set-point
+    /// (docs/control.md).
+    pub startup_velocity: String,
     pub timing: TimingConfig,
     /// Publish telemetry every this many cycles (1 = every cycle).
     pub telemetry_every: u32,
@@ -237,6 +241,7 @@ impl Default for Config {
             learning: Learning::default(),
             set_point_m: [0.01, 0.04, 0.0],
             startup_s: 2.0,
+            startup_velocity: StartupVelocity::Scaled.name().into(),
             timing: TimingConfig::default(),
             telemetry_every: 10,
             calibration: None,
@@ -307,6 +312,8 @@ impl Config {
             gains,
             git,
             startup_s: self.startup_s,
+            startup_velocity: StartupVelocity::parse(&self.startup_velocity)
+                .ok_or_else(|| ConfigError::StartupVelocity(self.startup_velocity.clone()))?,
             ..ControllerConfig::table_i_simulation(period_s)?
         };
         config.validate()?;

@@ -26,6 +26,8 @@ pub enum ConfigError {
     StaleTimeout(#[from] steady_rt::profile::StaleTimeoutError),
     #[error("[timing] sync = '{0}' is not known: event or phase")]
     Sync(String),
+    #[error("startup_velocity = '{0}' is not known: scaled (the paper's (12)) or interpolated")]
+    StartupVelocity(String),
     #[error("[timing] phase_offset_us = {value} is out of range: 0 to one period ({period_us} us)")]
     PhaseOffset { value: f64, period_us: f64 },
     #[error("[timing] cpu_dma_latency_us = {value} is out of range: 0 to {max}")]

@@ -50,6 +50,10 @@ fn bad_configuration_is_one_clear_line() {
         ),
         // Git would learn up to 7 N, and the safety monitor faults at 6 N.
         (
+            "startup_velocity = \"ramp\"\n",
+            "startup_velocity = 'ramp' is not known: scaled (the paper's (12)) or interpolated",
+        ),
+        (
             "[learning]\nbound_n = 7.0\n",
             "[learning] bound_n = 7 N is above [safety] learned_force_max_n = 6 N",
         ),

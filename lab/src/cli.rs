@@ -65,6 +65,15 @@ pub enum ObserverArg {
     Ndob,
 }
 
+/// The desired velocity during the start-up interpolation (12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StartupVelocityArg {
+    /// (12) as printed: xdot_d scaled by t / t1 (0 for a set-point while x_d moves).
+    Scaled,
+    /// The derivative of the interpolated x_d, so the damping follows the ramp.
+    Interpolated,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
     /// Table I, simulations: Km = 38.44, Dm = 12.40.
@@ -116,6 +125,8 @@ pub struct RunArgs {
     pub encoder: bool,
     #[arg(long, value_enum, default_value_t = Preset::Simulation)]
     pub preset: Preset,
+    #[arg(long, value_enum, default_value_t = StartupVelocityArg::Scaled)]
+    pub startup_velocity: StartupVelocityArg,
     /// RK4 sub-steps per 1 ms period.
     #[arg(long, default_value_t = 2)]
     pub substeps: u32,
@@ -209,6 +220,10 @@ impl RunArgs {
             model_error: self.model_error,
             friction: self.friction,
             encoder: self.encoder,
+            startup_velocity: match self.startup_velocity {
+                StartupVelocityArg::Scaled => steady_control::StartupVelocity::Scaled,
+                StartupVelocityArg::Interpolated => steady_control::StartupVelocity::Interpolated,
+            },
             substeps: self.substeps,
             safety: if self.ideal_actuator {
                 SafetyLimits::ideal_actuator()

@@ -4,7 +4,9 @@
 use crate::error::LabError;
 use nalgebra::Vector3;
 use steady_control::safety::SafetyLimits;
-use steady_control::{ConcaveSquare, ControlError, GitConfig, GravityCompensation, ImpedanceGains};
+use steady_control::{
+    ConcaveSquare, ControlError, GitConfig, GravityCompensation, ImpedanceGains, StartupVelocity,
+};
 use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
 use steady_model::{PhantomModel, PhantomParams};
 
@@ -48,6 +50,33 @@ pub enum HandAction {
         stiffness_n_per_m: f64,
         damping_n_s_per_m: f64,
     },
+    /// A hand that moves the tool as people move a held object: its own point follows a
+    /// minimum-jerk path from `from_m` to `to_m` over the first 80 % of the window, then
+    /// stays at `to_m`; the tool is pulled to that point like a spring-damper.
+    Move {
+        from_m: Vector3<f64>,
+        to_m: Vector3<f64>,
+        stiffness_n_per_m: f64,
+        damping_n_s_per_m: f64,
+    },
+}
+
+/// The fraction of a `Move` window its path takes.
+pub const MOVE_PATH_FRACTION: f64 = 0.8;
+
+impl Hand {
+    /// Where a `Move` hand's own point is, and how fast it goes, at `t_s`.
+    pub fn move_point(&self, t_s: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let HandAction::Move { from_m, to_m, .. } = self.action else {
+            return None;
+        };
+        let travel_s = MOVE_PATH_FRACTION * self.duration_s;
+        let r = ((t_s - self.start_s) / travel_s).clamp(0.0, 1.0);
+        // Minimum jerk: s(r) = 10 r^3 - 15 r^4 + 6 r^5 (Flash and Hogan, 1985).
+        let s = r * r * r * (10.0 - 15.0 * r + 6.0 * r * r);
+        let ds = 30.0 * r * r * (1.0 - r) * (1.0 - r) / travel_s;
+        Some((from_m + (to_m - from_m) * s, (to_m - from_m) * ds))
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +92,8 @@ pub struct Scenario {
     pub eta: f64,
     pub t_it_s: f64,
     pub compensation: GravityCompensation,
+    /// The desired velocity during the start-up interpolation (12).
+    pub startup_velocity: StartupVelocity,
     pub duration_s: f64,
     /// (time, total payload from then on), in time order; the plant starts with none.
     pub payload_events: Vec<(f64, f64)>,
@@ -98,6 +129,7 @@ impl Default for Scenario {
             eta: 0.001,
             t_it_s: PERIOD_S,
             compensation: GravityCompensation::ModelPlusLearned,
+            startup_velocity: StartupVelocity::Scaled,
             duration_s: 15.0,
             payload_events: Vec::new(),
             model_error: 0.0,
@@ -196,6 +228,17 @@ impl Scenario {
                     positive("guide_stiffness_n_per_m", stiffness_n_per_m)?;
                     non_negative("guide_damping_n_s_per_m", damping_n_s_per_m)?;
                 }
+                HandAction::Move {
+                    from_m,
+                    to_m,
+                    stiffness_n_per_m,
+                    damping_n_s_per_m,
+                } => {
+                    finite_vector("move_from_m", &from_m)?;
+                    finite_vector("move_to_m", &to_m)?;
+                    positive("move_stiffness_n_per_m", stiffness_n_per_m)?;
+                    non_negative("move_damping_n_s_per_m", damping_n_s_per_m)?;
+                }
             }
         }
         if self.substeps == 0 || self.substeps > 64 {
@@ -228,4 +271,39 @@ pub fn check_reachable(x_m: &Vector3<f64>) -> Result<Vector3<f64>, LabError> {
         &PhantomModel::default(),
         x_m,
     )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_moving_hand_follows_a_minimum_jerk_path_and_stops_at_its_target() {
+        let hand = Hand {
+            start_s: 1.0,
+            duration_s: 2.0,
+            action: HandAction::Move {
+                from_m: Vector3::new(0.01, 0.04, 0.0),
+                to_m: Vector3::new(0.03, 0.04, 0.0),
+                stiffness_n_per_m: 300.0,
+                damping_n_s_per_m: 5.0,
+            },
+        };
+        let (x0, v0) = hand.move_point(1.0).unwrap();
+        assert_eq!((x0, v0), (Vector3::new(0.01, 0.04, 0.0), Vector3::zeros()));
+        // Halfway through its 1.6 s path: halfway there at the peak speed 1.875 d / T.
+        let (xm, vm) = hand.move_point(1.8).unwrap();
+        assert!((xm.x - 0.02).abs() < 1e-12, "{xm}");
+        assert!((vm.x - 1.875 * 0.02 / 1.6).abs() < 1e-12, "{vm}");
+        for t in [2.6, 2.9, 5.0] {
+            let (x, v) = hand.move_point(t).unwrap();
+            assert!((x - Vector3::new(0.03, 0.04, 0.0)).norm() < 1e-15);
+            assert_eq!(v, Vector3::zeros());
+        }
+        let push = Hand {
+            action: HandAction::Push(Vector3::zeros()),
+            ..hand
+        };
+        assert_eq!(push.move_point(1.5), None);
+    }
 }

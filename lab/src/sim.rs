@@ -85,9 +85,12 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     )?;
     let cal = Calibration::default();
     let calibration_id = cal.fingerprint();
+    // The per-period conversions with the resolutions computed once.
+    let conv = cal.conversions();
     let config = ControllerConfig {
         gains: scenario.gains,
         git: scenario.git_config()?,
+        startup_velocity: scenario.startup_velocity,
         ..ControllerConfig::table_i_simulation(PERIOD_S)?
     };
     let mut law = match scenario.learner {
@@ -146,6 +149,9 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     let mut pending = std::collections::VecDeque::new();
     let mut seq = 0u64;
     let (mut mode, mut fault_bits) = (Mode::Holding, 0u32);
+    // Only the De Luca-Panzieri baseline and the NDOB read the measured q here; the cycle
+    // turns the counts into angles itself.
+    let reads_q = matches!(law, Law::DeLuca(_)) || ndob.is_some();
     for k in 0..steps {
         let t = k as f64 * PERIOD_S;
         while let Some(&(at, kg)) = scenario.payload_events.get(next_payload)
@@ -155,13 +161,15 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             next_payload += 1;
         }
         let state = *plant.state();
-        let (q, qd) = if scenario.encoder {
-            (
-                cal.angle_from_counts(&cal.counts_from_angle(&state.q_rad)),
-                None,
-            )
-        } else {
-            (state.q_rad, Some(state.qd_rad_per_s))
+        // What the encoders read this period, converted once for the cycle and for q.
+        let counts = scenario
+            .encoder
+            .then(|| conv.counts_from_angle(&state.q_rad));
+        let (q, qd) = match counts {
+            Some(counts) if reads_q => (conv.angle_from_counts(&counts), None),
+            // Not read (see `reads_q`).
+            Some(_) => (state.q_rad, None),
+            None => (state.q_rad, Some(state.qd_rad_per_s)),
         };
 
         let (tau_cmd, x_d, u_n, qd_used) = match &mut law {
@@ -188,13 +196,12 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                     // The next plant counts from the start again.
                     seq = 0;
                 }
-                let reading = if scenario.encoder {
-                    Reading::Counts(cal.counts_from_angle(&state.q_rad))
-                } else {
-                    Reading::Angles {
+                let reading = match counts {
+                    Some(counts) => Reading::Counts(counts),
+                    None => Reading::Angles {
                         q_rad: state.q_rad,
                         qd_rad_per_s: Some(state.qd_rad_per_s),
-                    }
+                    },
                 };
                 let out = cycle.step(&CycleInput {
                     now_ns: k as i64 * PERIOD_NS,
@@ -229,7 +236,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                         // A dead plant's amplifiers output nothing.
                         Vector3::zeros()
                     } else if scenario.encoder {
-                        cal.torque_from_dac(&a.dac_codes)
+                        conv.torque_from_dac(&a.dac_codes)
                     } else {
                         a.tau_nm
                     },
@@ -271,7 +278,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         tau_applied = match law {
             Law::Git(_) => tau_cmd,
             Law::DeLuca(_) if scenario.encoder => {
-                cal.torque_from_dac(&cal.dac_from_torque(&tau_cmd).codes)
+                conv.torque_from_dac(&conv.dac_from_torque(&tau_cmd).codes)
             }
             Law::DeLuca(_) => tau_cmd,
         };
@@ -315,9 +322,17 @@ fn hand_force(
                 stiffness_n_per_m,
                 damping_n_s_per_m,
             } => {
-                let s = plant.state();
-                let v = plant.model().jacobian(&s.q_rad) * s.qd_rad_per_s;
+                let v = plant.end_effector_velocity_m_per_s();
                 (target_m - x_m) * stiffness_n_per_m - v * damping_n_s_per_m
+            }
+            HandAction::Move {
+                stiffness_n_per_m,
+                damping_n_s_per_m,
+                ..
+            } => {
+                let (point, point_v) = hand.move_point(t).unwrap_or((*x_m, Vector3::zeros()));
+                let v = plant.end_effector_velocity_m_per_s();
+                (point - x_m) * stiffness_n_per_m + (point_v - v) * damping_n_s_per_m
             }
         };
     }

@@ -285,9 +285,9 @@ fn reproduce_writes_every_figure_and_the_report() {
         String::from_utf8_lossy(&out.stderr)
     );
     let progress = String::from_utf8_lossy(&out.stderr);
-    assert!(progress.contains("[68/68]"), "progress lines: {progress}");
+    assert!(progress.contains("[90/90]"), "progress lines: {progress}");
     for fig in [
-        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10",
+        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "fig11",
         "baseline", "session",
     ] {
         let png = std::fs::read(dir.join(format!("{fig}.png")))
@@ -295,11 +295,36 @@ fn reproduce_writes_every_figure_and_the_report() {
         assert!(png.starts_with(b"\x89PNG"), "{fig}.png is not a PNG");
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for fig in ["fig02", "fig08", "fig10", "baseline", "session"] {
+    for fig in ["fig02", "fig08", "fig10", "fig11", "baseline", "session"] {
         assert!(report.contains(&format!("## {fig}")), "report lacks {fig}");
     }
+    // Every check is a row with the paper's words, a criterion, a measurement and a
+    // verdict; a figure shows the paper's behaviour only when all of its checks hold.
+    let checks: Vec<&str> = report
+        .lines()
+        .filter(|l| l.ends_with("| yes |") || l.ends_with("| **no** |"))
+        .collect();
+    assert!(checks.len() >= 40, "{} checks", checks.len());
+    let failed = checks.iter().filter(|l| l.ends_with("| **no** |")).count();
+    let verdicts = report.matches("**Shows the paper's behaviour").count();
+    let not = report.matches("**Does NOT show all").count();
+    assert_eq!(verdicts + not, 12, "{report}");
+    assert!(not <= failed, "{not} figures fail on {failed} checks");
+    // The summary counts the paper's ten figures and reports the other two apart; which
+    // of them hold is the report's finding (docs/lab.md), not fixed here.
+    let summary = report.lines().last().unwrap();
+    assert!(summary.contains(" of 10 paper figures show"), "{summary}");
     assert!(
-        report.contains("11 of 11 figures show the behaviour the paper reports"),
+        summary.contains("Not paper figures, reported apart: baseline"),
+        "{summary}"
+    );
+    // Where the paper states a number, it stands beside ours.
+    assert!(
+        report.contains("| Km, simulations [N/m] | 38.44 I | 38.44 I |"),
+        "{report}"
+    );
+    assert!(
+        report.contains("| offset y, 25 g [mm] | -m g / Km = -6.380 |"),
         "{report}"
     );
     let csvs = std::fs::read_dir(&dir)
@@ -312,7 +337,7 @@ fn reproduce_writes_every_figure_and_the_report() {
                 .is_some_and(|x| x == "csv")
         })
         .count();
-    assert_eq!(csvs, 68, "one CSV per run");
+    assert_eq!(csvs, 90, "one CSV per run");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -188,24 +188,12 @@ impl Calibration {
 
     /// The counts an ideal encoder reads at `q` (truncation toward -inf, as a counter does).
     pub fn counts_from_angle(&self, q_rad: &Vector3<f64>) -> [i64; 3] {
-        let res = self.encoder_resolution_rad();
-        std::array::from_fn(|i| {
-            let j = &self.joints[i];
-            // `as` saturates; so does the sum: no overflow whatever the angle.
-            ((q_rad[i] * j.direction as f64 / res[i]).floor() as i64)
-                .saturating_add(j.zero_offset_counts)
-        })
+        counts_from_angle(&self.joints, &self.encoder_resolution_rad(), q_rad)
     }
 
     /// Joint angle at the centre of the count interval, rad.
     pub fn angle_from_counts(&self, counts: &[i64; 3]) -> Vector3<f64> {
-        let res = self.encoder_resolution_rad();
-        Vector3::from_fn(|i, _| {
-            let j = &self.joints[i];
-            (counts[i].saturating_sub(j.zero_offset_counts) as f64 + 0.5)
-                * res[i]
-                * j.direction as f64
-        })
+        angle_from_counts(&self.joints, &self.encoder_resolution_rad(), counts)
     }
 
     /// The largest DAC code, 2^(bits-1) - 1: full scale. Codes at or beyond it (either
@@ -234,31 +222,159 @@ impl Calibration {
     /// Joint torque -> DAC code, rounded to nearest and clipped to full scale. A non-finite
     /// torque gives code 0 (no output) and counts as saturated so callers can see it.
     pub fn dac_from_torque(&self, tau_nm: &Vector3<f64>) -> DacCodes {
-        let res = self.dac_resolution_nm();
-        let max = self.dac_max_code() as f64;
-        let mut out = DacCodes {
-            codes: [0; 3],
-            saturated: [false; 3],
-        };
-        for i in 0..3 {
-            let code = tau_nm[i] * self.joints[i].direction as f64 / res[i];
-            if !code.is_finite() {
-                out.saturated[i] = true;
-                continue;
-            }
-            let rounded = code.round();
-            out.saturated[i] = rounded.abs() > max;
-            out.codes[i] = rounded.clamp(-max, max) as i32;
-        }
-        out
+        dac_from_torque(
+            &self.joints,
+            &self.dac_resolution_nm(),
+            self.dac_max_code(),
+            tau_nm,
+        )
     }
 
     /// DAC code -> joint torque, with codes beyond full scale clipped as the hardware would.
     pub fn torque_from_dac(&self, codes: &[i32; 3]) -> Vector3<f64> {
-        let res = self.dac_resolution_nm();
-        let max = self.dac_max_code();
-        Vector3::from_fn(|i, _| {
-            codes[i].clamp(-max, max) as f64 * res[i] * self.joints[i].direction as f64
-        })
+        torque_from_dac(
+            &self.joints,
+            &self.dac_resolution_nm(),
+            self.dac_max_code(),
+            codes,
+        )
     }
+
+    /// The four conversions with this calibration's resolutions computed once, for a
+    /// loop that converts every period.
+    pub fn conversions(&self) -> Conversions {
+        Conversions::new(self)
+    }
+}
+
+/// A calibration with its encoder and DAC resolutions computed once: the conversions a
+/// control loop makes every period, giving the same numbers as [`Calibration`]'s methods
+/// (the same operations on the same values) without recomputing the resolutions, their
+/// divisions and products, at each call.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conversions {
+    calibration: Calibration,
+    encoder_resolution_rad: Vector3<f64>,
+    dac_resolution_nm: Vector3<f64>,
+    dac_max_code: i32,
+}
+
+impl Conversions {
+    pub fn new(calibration: &Calibration) -> Self {
+        Self {
+            calibration: *calibration,
+            encoder_resolution_rad: calibration.encoder_resolution_rad(),
+            dac_resolution_nm: calibration.dac_resolution_nm(),
+            dac_max_code: calibration.dac_max_code(),
+        }
+    }
+
+    pub fn calibration(&self) -> &Calibration {
+        &self.calibration
+    }
+
+    /// [`Calibration::counts_from_angle`].
+    #[inline]
+    pub fn counts_from_angle(&self, q_rad: &Vector3<f64>) -> [i64; 3] {
+        counts_from_angle(
+            &self.calibration.joints,
+            &self.encoder_resolution_rad,
+            q_rad,
+        )
+    }
+
+    /// [`Calibration::angle_from_counts`].
+    #[inline]
+    pub fn angle_from_counts(&self, counts: &[i64; 3]) -> Vector3<f64> {
+        angle_from_counts(
+            &self.calibration.joints,
+            &self.encoder_resolution_rad,
+            counts,
+        )
+    }
+
+    /// [`Calibration::dac_from_torque`].
+    #[inline]
+    pub fn dac_from_torque(&self, tau_nm: &Vector3<f64>) -> DacCodes {
+        dac_from_torque(
+            &self.calibration.joints,
+            &self.dac_resolution_nm,
+            self.dac_max_code,
+            tau_nm,
+        )
+    }
+
+    /// [`Calibration::torque_from_dac`].
+    #[inline]
+    pub fn torque_from_dac(&self, codes: &[i32; 3]) -> Vector3<f64> {
+        torque_from_dac(
+            &self.calibration.joints,
+            &self.dac_resolution_nm,
+            self.dac_max_code,
+            codes,
+        )
+    }
+}
+
+#[inline]
+fn counts_from_angle(
+    joints: &[JointCalibration; 3],
+    res: &Vector3<f64>,
+    q_rad: &Vector3<f64>,
+) -> [i64; 3] {
+    std::array::from_fn(|i| {
+        let j = &joints[i];
+        // `as` saturates; so does the sum: no overflow whatever the angle.
+        ((q_rad[i] * j.direction as f64 / res[i]).floor() as i64)
+            .saturating_add(j.zero_offset_counts)
+    })
+}
+
+#[inline]
+fn angle_from_counts(
+    joints: &[JointCalibration; 3],
+    res: &Vector3<f64>,
+    counts: &[i64; 3],
+) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| {
+        let j = &joints[i];
+        (counts[i].saturating_sub(j.zero_offset_counts) as f64 + 0.5) * res[i] * j.direction as f64
+    })
+}
+
+#[inline]
+fn dac_from_torque(
+    joints: &[JointCalibration; 3],
+    res: &Vector3<f64>,
+    max_code: i32,
+    tau_nm: &Vector3<f64>,
+) -> DacCodes {
+    let max = max_code as f64;
+    let mut out = DacCodes {
+        codes: [0; 3],
+        saturated: [false; 3],
+    };
+    for i in 0..3 {
+        let code = tau_nm[i] * joints[i].direction as f64 / res[i];
+        if !code.is_finite() {
+            out.saturated[i] = true;
+            continue;
+        }
+        let rounded = code.round();
+        out.saturated[i] = rounded.abs() > max;
+        out.codes[i] = rounded.clamp(-max, max) as i32;
+    }
+    out
+}
+
+#[inline]
+fn torque_from_dac(
+    joints: &[JointCalibration; 3],
+    res: &Vector3<f64>,
+    max_code: i32,
+    codes: &[i32; 3],
+) -> Vector3<f64> {
+    Vector3::from_fn(|i, _| {
+        codes[i].clamp(-max_code, max_code) as f64 * res[i] * joints[i].direction as f64
+    })
 }

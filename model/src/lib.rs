@@ -15,7 +15,9 @@ pub mod params;
 pub mod plant;
 pub mod validate;
 
-pub use calibration::{Calibration, CalibrationError, DacCodes, DacSpec, JointCalibration};
+pub use calibration::{
+    Calibration, CalibrationError, Conversions, DacCodes, DacSpec, JointCalibration,
+};
 pub use error::ModelError;
 pub use friction::{JointFriction, reflected_rotor_inertia};
 pub use kinematics::{JointTrig, Kinematics};

@@ -177,7 +177,19 @@ impl PhantomModel {
     }
 
     pub fn mass_matrix(&self, q: &Vector3<f64>) -> Matrix3<f64> {
-        self.terms(q, &Vector3::zeros()).mass
+        self.mass_matrix_at(&self.pose_terms(q))
+    }
+
+    /// M at the pose of `pose`: the arm's, plus m J^T J for the payload. The same numbers
+    /// as [`terms`](Self::terms)' `mass`, without C and Jdot.
+    #[inline]
+    pub fn mass_matrix_at(&self, pose: &PoseTerms) -> Matrix3<f64> {
+        let mut mass = self.arm.mass_matrix(&pose.trig);
+        let m = self.payload_kg;
+        if m > 0.0 {
+            mass += m * pose.jacobian.transpose() * pose.jacobian;
+        }
+        mass
     }
 
     /// C(q, qd) with C qd the Coriolis and centrifugal torque.
@@ -186,7 +198,23 @@ impl PhantomModel {
     }
 
     pub fn gravity(&self, q: &Vector3<f64>) -> Vector3<f64> {
-        self.terms(q, &Vector3::zeros()).gravity
+        self.gravity_at(&JointTrig::new(q))
+    }
+
+    /// G from precomputed trig: the arm's, plus the payload's weight through J^T. The same
+    /// numbers as [`pose_terms`](Self::pose_terms)' `gravity`.
+    #[inline]
+    pub fn gravity_at(&self, t: &JointTrig) -> Vector3<f64> {
+        self.gravity_with(t, &self.kinematics.jacobian(t))
+    }
+
+    #[inline]
+    fn gravity_with(&self, t: &JointTrig, jacobian: &Matrix3<f64>) -> Vector3<f64> {
+        let mut gravity = self.arm.gravity(t);
+        if self.payload_kg > 0.0 {
+            gravity += self.payload_kg * self.gravity_mps2() * jacobian.row(1).transpose();
+        }
+        gravity
     }
 
     /// Potential energy of the arm and the payload, up to a constant.
@@ -254,15 +282,11 @@ impl PhantomModel {
     pub fn pose_terms(&self, q: &Vector3<f64>) -> PoseTerms {
         let trig = JointTrig::new(q);
         let jacobian = self.kinematics.jacobian(&trig);
-        let mut gravity = self.arm.gravity(&trig);
-        if self.payload_kg > 0.0 {
-            gravity += self.payload_kg * self.gravity_mps2() * jacobian.row(1).transpose();
-        }
         PoseTerms {
             trig,
             x_m: self.kinematics.position(&trig),
             jacobian,
-            gravity,
+            gravity: self.gravity_with(&trig, &jacobian),
             singularity_measure: self.kinematics.singularity_measure(&trig),
         }
     }
@@ -273,13 +297,11 @@ impl PhantomModel {
     pub fn motion_terms(&self, pose: &PoseTerms, qd: &Vector3<f64>) -> MotionTerms {
         let t = &pose.trig;
         let jacobian_dot = self.kinematics.jacobian_dot(t, qd);
-        let mut mass = self.arm.mass_matrix(t);
+        let mass = self.mass_matrix_at(pose);
         let mut coriolis = self.arm.coriolis_matrix(t, qd);
         let m = self.payload_kg;
         if m > 0.0 {
-            let jt = pose.jacobian.transpose();
-            mass += m * jt * pose.jacobian;
-            coriolis += m * jt * jacobian_dot;
+            coriolis += m * pose.jacobian.transpose() * jacobian_dot;
         }
         MotionTerms {
             mass,

@@ -113,6 +113,11 @@ impl PlantSimulator {
         self.model.kinematics().position(&self.trig)
     }
 
+    /// J(q) qd: the end effector's velocity, from the trig the plant already holds.
+    pub fn end_effector_velocity_m_per_s(&self) -> Vector3<f64> {
+        self.model.kinematics().jacobian(&self.trig) * self.state.qd_rad_per_s
+    }
+
     /// Total mechanical energy (kinetic, rotor included, plus potential), J.
     pub fn energy_j(&self) -> f64 {
         let s = &self.state;

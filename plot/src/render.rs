@@ -1,15 +1,20 @@
 //! Drawing a figure into a PNG with plotters: the title band, a grid of panels, each with
-//! its mesh, frame, lines and legend.
+//! its shading, mesh, frame, lines, markers and legend.
 
 use crate::axis::{axis_range, tick_label, usable};
-use crate::figure::{Figure, Panel, Series};
+use crate::dash::{coarsen, dash_pieces};
+use crate::figure::{Figure, Marker, Panel, Series};
+use crate::layout::{
+    Axes, PixelMap, caption_px, chart_builder, clip_interval, equal_scale, plot_area_px,
+};
+use crate::legend::{self, SAMPLE_PX, choose_corner, legend_size, sample_lines};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::OnceLock;
 
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
-use plotters::element::DashedPathElement;
+use plotters::element::{ComposedElement, DashedPathElement};
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
@@ -34,6 +39,15 @@ const PALETTE: [u32; 10] = [
     0x17becf,
 ];
 
+/// Above this many points a series is drawn 1 px wide.
+const DENSE_POINTS: usize = 2000;
+/// Dash pattern of dashed series, in pixels along the curve.
+const DASH_ON: f64 = 8.0;
+const DASH_OFF: f64 = 5.0;
+/// Shortest segment drawn inside a dash: 8 px of a curve in 3 px chords stays smooth.
+const DASH_STEP: f64 = 3.0;
+const MARKER_RADIUS: i32 = 5;
+
 /// Renders the figure to a PNG at `path` (about 560 x 380 pixels per panel plus a title band).
 pub fn render_png(figure: &Figure, path: &Path) -> Result<(), PlotError> {
     let fail = |reason: String| PlotError::Draw {
@@ -50,9 +64,7 @@ pub fn render_png(figure: &Figure, path: &Path) -> Result<(), PlotError> {
     if !is_png {
         return Err(fail("the file name must end in .png".into()));
     }
-    // With the ab_glyph feature plotters only knows registered fonts.
-    static FONT_OK: OnceLock<bool> = OnceLock::new();
-    if !*FONT_OK.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok()) {
+    if !font_registered() {
         return Err(fail("the embedded font cannot be parsed".into()));
     }
     let cols = figure.cols.clamp(1, figure.panels.len());
@@ -69,6 +81,12 @@ pub fn render_png(figure: &Figure, path: &Path) -> Result<(), PlotError> {
         Ok(result) => result.map_err(|e| fail(e.to_string())),
         Err(_) => Err(fail("plotters panicked".into())),
     }
+}
+
+/// With the ab_glyph feature plotters only knows registered fonts.
+fn font_registered() -> bool {
+    static FONT_OK: OnceLock<bool> = OnceLock::new();
+    *FONT_OK.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok())
 }
 
 type DrawResult =
@@ -91,68 +109,135 @@ fn draw_figure(
     root.present()
 }
 
+/// A panel's series and markers, each with the points its axes can show.
+struct Data<'p> {
+    lines: Vec<(&'p Series, Vec<(f64, f64)>)>,
+    marks: Vec<(&'p Marker, Vec<(f64, f64)>)>,
+}
+
 fn draw_panel(panel: &Panel, area: &DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
     let on_axis = |v: f64, log: bool| usable(v) && (!log || v > 0.0);
-    let lines: Vec<(&Series, Vec<(f64, f64)>)> = panel
-        .series
-        .iter()
-        .map(|s| {
-            (
-                s,
-                s.points
-                    .iter()
-                    .copied()
-                    .filter(|&(x, y)| on_axis(x, panel.log_x) && on_axis(y, panel.log_y))
-                    .collect(),
-            )
-        })
-        .collect();
-    let all = || lines.iter().flat_map(|(_, pts)| pts.iter());
-    let (x0, x1) = axis_range(all().map(|p| p.0), panel.log_x);
-    let (y0, y1) = axis_range(all().map(|p| p.1), panel.log_y);
+    let keep = |pts: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        pts.iter()
+            .copied()
+            .filter(|&(x, y)| on_axis(x, panel.log_x) && on_axis(y, panel.log_y))
+            .collect()
+    };
+    let data = Data {
+        lines: panel.series.iter().map(|s| (s, keep(&s.points))).collect(),
+        marks: panel.markers.iter().map(|m| (m, keep(&m.points))).collect(),
+    };
+    let all = || {
+        let lines = data.lines.iter().map(|(_, p)| p);
+        lines.chain(data.marks.iter().map(|(_, p)| p)).flatten()
+    };
+    let mut axes = Axes {
+        x: axis_range(all().map(|p| p.0), panel.log_x),
+        y: axis_range(all().map(|p| p.1), panel.log_y),
+        log_x: panel.log_x,
+        log_y: panel.log_y,
+    };
+    // Equal scale needs the plotting area's size before the chart exists.
+    if panel.equal_aspect && !panel.log_x && !panel.log_y {
+        let px = plot_area_px(area.dim_in_pixel(), caption_px(area, &panel.title)?);
+        (axes.x, axes.y) = equal_scale(axes.x, axes.y, px);
+    }
 
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .caption(&panel.title, ("sans-serif", 18))
-        .margin(8)
-        .margin_right(18)
-        .x_label_area_size(46)
-        .y_label_area_size(78);
+    let mut builder = chart_builder(area, &panel.title);
+    let ((x0, x1), (y0, y1)) = (axes.x, axes.y);
     let fx = |v: &f64| tick_label(*v, x0, x1, panel.log_x);
     let fy = |v: &f64| tick_label(*v, y0, y1, panel.log_y);
-    let (fx, fy): Labels<'_> = (&fx, &fy);
+    let labels: Labels<'_> = (&fx, &fy);
     match (panel.log_x, panel.log_y) {
         (false, false) => {
             let chart = builder.build_cartesian_2d(x0..x1, y0..y1)?;
-            draw_chart(chart, panel, &lines, (fx, fy))
+            draw_chart(chart, panel, &data, axes, labels)
         }
         (true, false) => {
             let chart = builder.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
-            draw_chart(chart, panel, &lines, (fx, fy))
+            draw_chart(chart, panel, &data, axes, labels)
         }
         (false, true) => {
             let chart = builder.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?;
-            draw_chart(chart, panel, &lines, (fx, fy))
+            draw_chart(chart, panel, &data, axes, labels)
         }
         (true, true) => {
             let chart = builder.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
-            draw_chart(chart, panel, &lines, (fx, fy))
+            draw_chart(chart, panel, &data, axes, labels)
         }
     }
 }
 
 type Labels<'a> = (&'a dyn Fn(&f64) -> String, &'a dyn Fn(&f64) -> String);
+type Chart<'a, X, Y> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>;
 
 fn draw_chart<'a, X, Y>(
-    mut chart: ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
+    mut chart: Chart<'a, X, Y>,
     panel: &Panel,
-    lines: &[(&Series, Vec<(f64, f64)>)],
+    data: &Data<'_>,
+    axes: Axes,
+    labels: Labels<'_>,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    draw_backdrop(&mut chart, panel, axes, labels)?;
+    let map = PixelMap::new(axes, chart.plotting_area().dim_in_pixel());
+    let to_px = |pts: &[(f64, f64)]| pts.iter().map(|&p| map.map(p)).collect::<Vec<_>>();
+    let px_lines: Vec<_> = data.lines.iter().map(|(_, p)| to_px(p)).collect();
+    for ((s, pts), px) in data.lines.iter().zip(&px_lines) {
+        draw_line(&mut chart, s, pts, px)?;
+    }
+    for (m, pts) in &data.marks {
+        let style = palette(m.color).stroke_width(1);
+        let anno = chart.draw_series(pts.iter().map(|&p| ring(p, style)))?;
+        if !m.label.is_empty() {
+            anno.label(m.label.as_str())
+                .legend(move |(x, y)| ring((x + 11, y), style));
+        }
+    }
+
+    let labelled = data.lines.iter().map(|(s, _)| s.label.as_str());
+    let labelled = labelled.chain(data.marks.iter().map(|(m, _)| m.label.as_str()));
+    let Some(size) = legend_size(labelled.filter(|l| !l.is_empty())) else {
+        return Ok(());
+    };
+    let corner = panel.legend.unwrap_or_else(|| {
+        let mut ink = sample_lines(&px_lines);
+        ink.extend(data.marks.iter().flat_map(|(_, p)| to_px(p)));
+        choose_corner(&ink, size, chart.plotting_area().dim_in_pixel())
+    });
+    chart
+        .configure_series_labels()
+        .position(legend::position(corner))
+        .legend_area_size(SAMPLE_PX)
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK.mix(0.6))
+        .draw()
+}
+
+/// Everything under the data: shaded windows, mesh, vertical lines, frame.
+fn draw_backdrop<'a, X, Y>(
+    chart: &mut Chart<'a, X, Y>,
+    panel: &Panel,
+    axes: Axes,
     (fx, fy): Labels<'_>,
 ) -> DrawResult
 where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
+    let ((x0, x1), (y0, y1)) = (axes.x, axes.y);
+    // Clipped: decorations never widen the axes the data chose.
+    let windows = panel
+        .shaded
+        .iter()
+        .filter_map(|&(a, b)| clip_interval(a, b, x0, x1));
+    chart.draw_series(
+        windows.map(|(a, b)| Rectangle::new([(a, y0), (b, y1)], BLACK.mix(0.10).filled())),
+    )?;
     chart
         .configure_mesh()
         .x_desc(&panel.x_label)
@@ -167,184 +252,80 @@ where
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
         .draw()?;
+    let inside = |x: &&f64| (x0..=x1).contains(*x);
+    chart.draw_series(
+        panel
+            .v_lines
+            .iter()
+            .filter(inside)
+            .map(|&x| PathElement::new(vec![(x, y0), (x, y1)], BLUE.stroke_width(1))),
+    )?;
     // mesh draws only the left and bottom axes; close the frame.
-    let (xr, yr) = (chart.x_range(), chart.y_range());
     chart.draw_series(std::iter::once(Rectangle::new(
-        [(xr.start, yr.start), (xr.end, yr.end)],
+        [(x0, y0), (x1, y1)],
         BLACK.stroke_width(1),
     )))?;
+    Ok(())
+}
 
-    for (s, pts) in lines {
-        let rgb = PALETTE[s.color % PALETTE.len()];
-        // A dense series zigzags at acute angles, where the joins of a 2 px polyline grow
-        // into spikes far outside the chart; 1 px lines have no joins.
-        let width = if pts.len() > DENSE_POINTS { 1 } else { 2 };
-        let style = RGBColor((rgb >> 16) as u8, (rgb >> 8) as u8, rgb as u8).stroke_width(width);
-        let anno = if s.dashed {
-            chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 8, 5, style))?
-        } else {
-            chart.draw_series(LineSeries::new(pts.iter().copied(), style))?
-        };
-        if !s.label.is_empty() {
-            let dashed = s.dashed;
-            anno.label(s.label.as_str()).legend(move |(x, y)| {
-                let seg = vec![(x, y), (x + 22, y)];
-                if dashed {
-                    DashedPathElement::new(seg, 6, 4, style).into_dyn()
-                } else {
-                    PathElement::new(seg, style).into_dyn()
-                }
-            });
+/// One series; `px` is its points in the plotting area's pixels.
+fn draw_line<'a, X, Y>(
+    chart: &mut Chart<'a, X, Y>,
+    s: &Series,
+    pts: &[(f64, f64)],
+    px: &[(f64, f64)],
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    // A dense series zigzags at acute angles, where the joins of a 2 px polyline grow
+    // into spikes far outside the chart; 1 px lines have no joins.
+    let width = if pts.len() > DENSE_POINTS { 1 } else { 2 };
+    let style = palette(s.color).stroke_width(width);
+    let anno = if s.dashed {
+        // Dashes laid out along the pixel length of the whole curve (see dash.rs).
+        let area = chart.plotting_area().strip_coord_spec();
+        for piece in dash_pieces(px, DASH_ON, DASH_OFF) {
+            let mut piece: Vec<(i32, i32)> = coarsen(&piece, DASH_STEP)
+                .iter()
+                .map(|&(x, y)| (x.round() as i32, y.round() as i32))
+                .collect();
+            piece.dedup();
+            area.draw(&PathElement::new(piece, style))?;
         }
-    }
-    if panel.series.iter().any(|s| !s.label.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .legend_area_size(30)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK.mix(0.6))
-            .draw()?;
+        // An empty series to hang the legend entry on.
+        chart.draw_series(std::iter::empty::<PathElement<(f64, f64)>>())?
+    } else {
+        chart.draw_series(LineSeries::new(pts.iter().copied(), style))?
+    };
+    if !s.label.is_empty() {
+        let dashed = s.dashed;
+        anno.label(s.label.as_str()).legend(move |(x, y)| {
+            let seg = vec![(x, y), (x + 22, y)];
+            if dashed {
+                DashedPathElement::new(seg, 6, 4, style).into_dyn()
+            } else {
+                PathElement::new(seg, style).into_dyn()
+            }
+        });
     }
     Ok(())
 }
 
-/// Above this many points a series is drawn 1 px wide.
-const DENSE_POINTS: usize = 2000;
+type Ring<'b, C> =
+    ComposedElement<C, BitMapBackend<'b>, Circle<(i32, i32), i32>, Circle<(i32, i32), i32>>;
+
+/// A marker at `at`: a 2 px ring of two 1 px circles (plotters' 2 px circles have gaps).
+fn ring<'b, C>(at: C, style: ShapeStyle) -> Ring<'b, C> {
+    let circle = |r: i32| Circle::new((0, 0), r, style);
+    EmptyElement::at(at) + circle(MARKER_RADIUS) + circle(MARKER_RADIUS - 1)
+}
+
+fn palette(i: usize) -> RGBColor {
+    let rgb = PALETTE[i % PALETTE.len()];
+    RGBColor((rgb >> 16) as u8, (rgb >> 8) as u8, rgb as u8)
+}
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::thin::decimate;
-
-    fn temp_png(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("steady-plot-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(format!("{name}.png"))
-    }
-
-    fn line(label: &str, color: usize, dashed: bool, points: Vec<(f64, f64)>) -> Series {
-        let label = label.to_string();
-        Series {
-            label,
-            points,
-            color,
-            dashed,
-        }
-    }
-
-    fn figure(panels: Vec<(&str, Vec<Series>)>) -> Figure {
-        let panels = panels.into_iter().map(|(title, series)| Panel {
-            title: title.into(),
-            x_label: "t [s]".into(),
-            y_label: "y [m]".into(),
-            series,
-            ..Panel::default()
-        });
-        Figure {
-            title: "Test figure".into(),
-            cols: 2,
-            panels: panels.collect(),
-        }
-    }
-
-    #[test]
-    fn renders_two_panels_as_png() {
-        let wave = |a: f64, p: f64| {
-            (0..500)
-                .map(|i| i as f64 * 0.01)
-                .map(move |t| (t, a * (2.0 * t - p).sin()))
-        };
-        let desired: Vec<_> = wave(1e-4, 0.0).collect();
-        let fig = figure(vec![
-            (
-                "(a) Case #1, 25 g",
-                vec![
-                    line("desired", 0, true, desired.clone()),
-                    line("measured", 1, false, wave(1.2e-4, 0.3).collect()),
-                ],
-            ),
-            (
-                "(b) Case #2, 50 g",
-                vec![line("", 2, false, decimate(&desired, 100))],
-            ),
-        ]);
-        let path = temp_png("two-panels");
-        render_png(&fig, &path).unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
-        assert!(bytes.len() > 5_000, "only {} bytes", bytes.len());
-    }
-
-    #[test]
-    fn degenerate_data_still_renders() {
-        let fig = figure(vec![
-            (
-                "NaN only",
-                vec![line(
-                    "nan",
-                    0,
-                    false,
-                    vec![(f64::NAN, 1.0), (2.0, f64::INFINITY)],
-                )],
-            ),
-            (
-                "constant",
-                vec![line("c", 1, true, vec![(0.0, 3.0), (1.0, 3.0), (2.0, 3.0)])],
-            ),
-            ("single point", vec![line("", 2, false, vec![(1e-5, 1e-5)])]),
-            ("no series", vec![]),
-            (
-                "huge",
-                vec![line(
-                    "h",
-                    3,
-                    false,
-                    vec![(-1e300, 0.0), (0.0, 1e12), (1.0, -1e12)],
-                )],
-            ),
-        ]);
-        render_png(&fig, &temp_png("degenerate")).unwrap();
-    }
-
-    #[test]
-    fn errors_instead_of_panicking() {
-        let err = render_png(&figure(vec![]), &temp_png("empty")).unwrap_err();
-        assert!(matches!(err, PlotError::Empty(ref t) if t == "Test figure"));
-        let fig = figure(vec![("p", vec![])]);
-        let missing = std::env::temp_dir().join("steady-no-such-dir-7f3a/x.png");
-        assert!(matches!(
-            render_png(&fig, &missing),
-            Err(PlotError::Draw { .. })
-        ));
-        assert!(matches!(
-            render_png(&fig, Path::new("fig.svg")),
-            Err(PlotError::Draw { .. })
-        ));
-    }
-
-    #[test]
-    fn log_axes_skip_non_positive_values() {
-        let mut fig = figure(vec![(
-            "latency",
-            vec![line(
-                "counts",
-                0,
-                false,
-                vec![
-                    (0.0, 5.0),
-                    (1.0, 1e5),
-                    (10.0, 30.0),
-                    (100.0, 0.0),
-                    (200.0, 1.0),
-                ],
-            )],
-        )]);
-        fig.panels[0].log_x = true;
-        fig.panels[0].log_y = true;
-        let path = temp_png("log-log");
-        render_png(&fig, &path).unwrap();
-        assert!(std::fs::read(&path).unwrap().len() > 3_000);
-    }
-}
+mod tests;

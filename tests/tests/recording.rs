@@ -366,7 +366,13 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for png in ["positions.png", "learning.png", "torques.png", "timing.png"] {
+    for png in [
+        "positions.png",
+        "learning.png",
+        "torques.png",
+        "timing.png",
+        "application.png",
+    ] {
         let data = std::fs::read(png_dir.join(png)).unwrap();
         assert!(data.len() > 10_000, "{png}: {} bytes", data.len());
         assert_eq!(&data[..8], b"\x89PNG\r\n\x1a\n", "{png}");

@@ -213,6 +213,8 @@ fn the_demo_runs_to_completion() {
         "learning.png",
         "torques.png",
         "timing.png",
+        // The paper's Fig. 11 from the live run: position and torque, holds shaded.
+        "application.png",
         "timing.hlog",
         "steadyd.toml",
     ] {

@@ -1,6 +1,7 @@
 //! `steadyctl plot FILE.mcap --out DIR`: PNGs of a recording, drawn with steady-plot:
 //! position against set-point per axis, the learned force and payload estimate, the
-//! torques, and the loop's timing.
+//! torques, the loop's timing, and the paper's Fig. 11 layout (position and torque with the
+//! periods the daemon held shaded).
 
 use crate::RecordError;
 use crate::channels as ch;
@@ -71,10 +72,17 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
         })
         .collect();
     let mut start_ns = None;
-    let wanted = |topic: &str| SERIES.iter().any(|(_, t, _, _)| *t == topic);
+    let mut holds = Holds::default();
+    let wanted = |topic: &str| topic == ch::MODE || SERIES.iter().any(|(_, t, _, _)| *t == topic);
     recording.for_each_on(wanted, |m| {
         let start = *start_ns.get_or_insert(m.log_time_ns);
         let t = m.log_time_ns.saturating_sub(start) as f64 * 1e-9;
+        if m.topic == ch::MODE {
+            holds.mode_at(
+                t,
+                m.value.get("mode").and_then(Value::as_str) == Some("Holding"),
+            );
+        }
         for (key, topic, path, scale) in SERIES {
             if m.topic == topic
                 && let Some(v) = at(&m.value, path)
@@ -92,6 +100,39 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
     }
     let mut points: BTreeMap<&str, Vec<(f64, f64)>> =
         series.into_iter().map(|(k, e)| (k, e.finish())).collect();
+    let end_s = points
+        .values()
+        .filter_map(|p| p.last().map(|q| q.0))
+        .fold(0.0, f64::max);
+    let held = holds.finish(end_s);
+    // Fig. 11's two panels, drawn before the others take their series.
+    let shaded_panel = |title: &str, y_label: &str, series: Vec<Series>| Panel {
+        shaded: held.clone(),
+        ..Panel::new(title, "t [s]", y_label, series)
+    };
+    let copy = |key: &str, color: usize| {
+        Series::new(key, color, points.get(key).cloned().unwrap_or_default())
+    };
+    let application = Figure {
+        title: format!(
+            "{}: the paper's Fig. 11 layout, the periods steadyd held shaded",
+            file.file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        ),
+        cols: 1,
+        panels: vec![
+            shaded_panel(
+                "tool position",
+                "position [mm]",
+                vec![copy("x", 0), copy("y", 1), copy("z", 2)],
+            ),
+            shaded_panel(
+                "torque sent",
+                "tau [N m]",
+                vec![copy("tau_1", 0), copy("tau_2", 1), copy("tau_3", 2)],
+            ),
+        ],
+    };
     let mut line =
         |key: &str, color: usize| Series::new(key, color, points.remove(key).unwrap_or_default());
     let panel = |title: &str, y_label: &str, series| Panel::new(title, "t [s]", y_label, series);
@@ -159,7 +200,10 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
         ),
     ];
     let mut written = Vec::new();
-    for (file_name, figure) in figures {
+    for (file_name, figure) in figures
+        .into_iter()
+        .chain([("application.png", application)])
+    {
         let path = dir.join(file_name);
         render_png(&figure, &path)?;
         written.push(path);
@@ -167,9 +211,52 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
     Ok(written)
 }
 
+/// The intervals in which the daemon was in Holding, from the /mode messages (written on
+/// change only).
+#[derive(Default)]
+struct Holds {
+    since_s: Option<f64>,
+    done: Vec<(f64, f64)>,
+}
+
+impl Holds {
+    fn mode_at(&mut self, t_s: f64, holding: bool) {
+        match (self.since_s, holding) {
+            (None, true) => self.since_s = Some(t_s),
+            (Some(from), false) => {
+                self.done.push((from, t_s));
+                self.since_s = None;
+            }
+            _ => {}
+        }
+    }
+
+    fn finish(mut self, end_s: f64) -> Vec<(f64, f64)> {
+        if let Some(from) = self.since_s {
+            self.done.push((from, end_s.max(from)));
+        }
+        self.done
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn holding_periods_come_from_the_mode_changes() {
+        let mut h = Holds::default();
+        for (t, holding) in [
+            (0.0, false),
+            (2.0, true),
+            (5.0, true),
+            (9.0, false),
+            (12.0, true),
+        ] {
+            h.mode_at(t, holding);
+        }
+        assert_eq!(h.finish(20.0), vec![(2.0, 9.0), (12.0, 20.0)]);
+    }
 
     #[test]
     fn reads_message_paths() {

@@ -61,7 +61,7 @@ fn a_json_recording_exports_and_plots() {
     );
     assert_eq!(lines.count(), 101);
     let pngs = steady_record::plot::plot(&fixture(), &dir.join("png")).unwrap();
-    assert_eq!(pngs.len(), 4);
+    assert_eq!(pngs.len(), 5);
     for png in pngs {
         assert!(
             std::fs::metadata(&png).unwrap().len() > 10_000,

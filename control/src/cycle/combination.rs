@@ -26,8 +26,8 @@ use crate::git::samples_per_iteration;
 use crate::reference::{ConcaveSquare, Reference};
 use crate::safety::SafetyLimits;
 use crate::{ControlError, ControllerConfig, GitConfig, GravityCompensation, ImpedanceGains};
-use nalgebra::{SymmetricEigen, Vector3};
-use steady_model::{JointLimits, PhantomModel};
+use nalgebra::Vector3;
+use steady_model::{JointLimits, PhantomModel, PoseTerms};
 
 /// Points must stay this far inside the box: a hold's error and a transition's overshoot
 /// of a few millimetres must not trip the workspace fault.
@@ -65,10 +65,12 @@ pub struct Combination {
     jacobian_norm_max_m: f64,
 }
 
-fn effective_mass_range(model: &PhantomModel, q: &Vector3<f64>) -> Option<(f64, f64)> {
-    let j_inv = model.jacobian(q).try_inverse()?;
-    let lambda = j_inv.transpose() * model.mass_matrix(q) * j_inv;
-    let eig = SymmetricEigen::new(lambda).eigenvalues;
+/// At the pose of `pose` (`model`'s at one q: J and M from one set of trig).
+fn effective_mass_range(model: &PhantomModel, pose: &PoseTerms) -> Option<(f64, f64)> {
+    let j_inv = pose.jacobian.try_inverse()?;
+    let lambda = j_inv.transpose() * model.mass_matrix_at(pose) * j_inv;
+    // Eigenvalues only: the same numbers as SymmetricEigen's, without its eigenvectors.
+    let eig = lambda.symmetric_eigenvalues();
     Some((eig.min(), eig.max()))
 }
 
@@ -109,18 +111,21 @@ impl Combination {
                     let Ok(q) = bare.inverse_kinematics(&x) else {
                         continue;
                     };
-                    if !joints.contains(&q)
-                        || bare.singularity_measure(&q) < crate::workspace::MIN_SINGULARITY_MEASURE
-                    {
+                    if !joints.contains(&q) {
                         continue;
                     }
-                    let Some((m_lo, m_hi)) = effective_mass_range(&bare, &q) else {
+                    // The singularity measure, J and M at q from one set of trig calls.
+                    let pose = bare.pose_terms(&q);
+                    if pose.singularity_measure < crate::workspace::MIN_SINGULARITY_MEASURE {
+                        continue;
+                    }
+                    let Some((m_lo, m_hi)) = effective_mass_range(&bare, &pose) else {
                         continue;
                     };
                     mass_min = mass_min.min(m_lo);
                     mass_max = mass_max.max(m_hi);
                     alpha = alpha.max(gravity_gradient_norm(&loaded, &bare, arm_too, &q));
-                    let sigma = bare.jacobian(&q).svd(false, false).singular_values.max();
+                    let sigma = pose.jacobian.svd(false, false).singular_values.max();
                     j_max = j_max.max(sigma);
                 }
             }

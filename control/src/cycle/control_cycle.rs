@@ -17,7 +17,7 @@ use crate::{
 };
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
-use steady_model::{Calibration, PhantomModel};
+use steady_model::{Calibration, Conversions, PhantomModel};
 
 /// A stop (SIGINT, SIGTERM) fades the torque over at most this long: with the signal's
 /// wake-up and the process exit it fits in 100 ms (docs/daemon.md). A fault's ramp
@@ -97,7 +97,8 @@ pub struct ControlCycle {
     pub(super) monitor: SafetyMonitor,
     pub(super) hold: StaleHold,
     pub(super) plant_period: PlantPeriodCheck,
-    pub(super) calibration: Calibration,
+    /// The adopted calibration, with its resolutions computed once.
+    pub(super) conversions: Conversions,
     pub(super) calibration_id: u64,
     pub(super) pinned_calibration_id: Option<u64>,
     pub(super) limits: CommandLimits,
@@ -148,7 +149,7 @@ impl ControlCycle {
             monitor: SafetyMonitor::new(cfg.safety)?,
             hold: StaleHold::new(cfg.stale_timeout_ns, period_ns)?,
             plant_period: PlantPeriodCheck::new(period_ns),
-            calibration: cfg.calibration,
+            conversions: cfg.calibration.conversions(),
             calibration_id: cfg.calibration_id,
             pinned_calibration_id: cfg.pinned_calibration_id,
             limits: cfg.limits,
@@ -198,7 +199,7 @@ impl ControlCycle {
     }
 
     pub fn calibration(&self) -> (&Calibration, u64) {
-        (&self.calibration, self.calibration_id)
+        (self.conversions.calibration(), self.calibration_id)
     }
 
     /// The last control step's output (None before the first).
@@ -216,7 +217,7 @@ impl ControlCycle {
         if !matches!(self.status.mode, Mode::Waiting | Mode::Fault) {
             return Offer::Driving;
         }
-        self.calibration = calibration;
+        self.conversions = calibration.conversions();
         self.calibration_id = id;
         self.status.foreign_calibration_id = None;
         Offer::Adopted
@@ -429,7 +430,7 @@ impl ControlCycle {
         let measurement = match sample.reading {
             Reading::Counts(counts) => Measurement {
                 sample_periods,
-                ..Measurement::angles(self.calibration.angle_from_counts(&counts))
+                ..Measurement::angles(self.conversions.angle_from_counts(&counts))
             },
             Reading::Angles {
                 q_rad,
@@ -468,7 +469,7 @@ impl ControlCycle {
         // The ramp out, or the stop's deadline: the last command is zero.
         let finished = self.stopping && (self.ramp <= 0.0 || self.stop_overdue(now_ns));
         let tau_nm = if finished { Vector3::zeros() } else { tau_nm };
-        let dac_codes = self.calibration.dac_from_torque(&tau_nm).codes;
+        let dac_codes = self.conversions.dac_from_torque(&tau_nm).codes;
         self.last_codes = dac_codes;
         self.last_command_nm = tau_nm;
         if self.driving() {
@@ -480,7 +481,7 @@ impl ControlCycle {
             0
         };
         self.status.cycles += 1;
-        let tau_sent_nm = self.calibration.torque_from_dac(&dac_codes);
+        let tau_sent_nm = self.conversions.torque_from_dac(&dac_codes);
         let record = Record {
             cycle: self.status.cycles,
             time_ns: now_ns,

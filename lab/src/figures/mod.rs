@@ -1,7 +1,10 @@
 //! `steady-lab reproduce`: every simulation of the paper, run in parallel, one PNG per
-//! figure, the CSVs, and report.md with the key numbers and an honest verdict per figure.
+//! figure, the CSVs, and report.md with the key numbers and, per figure, each sentence of
+//! the paper it reproduces checked against a number (judge.rs).
 
+mod application;
 mod experiments;
+pub(crate) mod judge;
 mod session;
 mod simulations;
 
@@ -26,18 +29,30 @@ pub struct Done {
     pub metrics: Metrics,
 }
 
-/// A figure's key numbers and whether they show what the paper reports.
+/// A figure's key numbers, the paper's stated values beside ours, and its checks.
 pub struct Section {
     pub header: Vec<&'static str>,
     pub rows: Vec<Vec<String>>,
-    pub shows_paper_behaviour: bool,
-    pub verdict: String,
+    /// (quantity, the paper's value, ours) where the paper states a number.
+    pub paper_values: Vec<[String; 3]>,
+    pub checks: Vec<judge::Check>,
+    /// What was measured beyond the paper's claims (not judged).
+    pub notes: Vec<String>,
+}
+
+impl Section {
+    pub fn shows_paper_behaviour(&self) -> bool {
+        judge::all_hold(&self.checks)
+    }
 }
 
 /// A figure: its runs, and how to draw and judge them once they are done.
 pub struct Job {
     pub name: &'static str,
     pub title: &'static str,
+    /// One of the paper's figures (2-11); otherwise reported apart (the baseline, the
+    /// live session).
+    pub paper_figure: bool,
     pub runs: Vec<(String, Scenario)>,
     pub finish: fn(&[Done]) -> (Figure, Section),
 }
@@ -45,6 +60,7 @@ pub struct Job {
 pub fn jobs() -> Vec<Job> {
     let mut jobs = simulations::jobs();
     jobs.extend(experiments::jobs());
+    jobs.extend(application::jobs());
     jobs.extend(session::jobs());
     jobs
 }
@@ -97,7 +113,8 @@ pub fn reproduce(out: &Path) -> Result<(), LabError> {
     for (j, done) in results {
         per_job[j].push(done);
     }
-    let mut shown = 0;
+    let (mut shown, mut figures, mut apart) = (0, 0, Vec::new());
+    let _ = writeln!(report, "{}", table_i());
     for (job, done) in jobs.iter().zip(&per_job) {
         let (figure, section) = (job.finish)(done);
         let png = out.join(format!("{}.png", job.name));
@@ -106,13 +123,28 @@ pub fn reproduce(out: &Path) -> Result<(), LabError> {
             let csv = out.join(format!("{}_{}.csv", job.name, file_safe(&d.label)));
             write_csv_strided(&d.result, &csv, CSV_STRIDE)?;
         }
-        shown += section.shows_paper_behaviour as usize;
+        if job.paper_figure {
+            figures += 1;
+            shown += section.shows_paper_behaviour() as usize;
+        } else {
+            apart.push(format!(
+                "{} ({}: {})",
+                job.name,
+                job.title,
+                if section.shows_paper_behaviour() {
+                    "every check holds"
+                } else {
+                    "a check fails"
+                }
+            ));
+        }
         write_section(&mut report, job, &section);
     }
     let _ = writeln!(
         report,
-        "---\n{shown} of {} figures show the behaviour the paper reports. {total} runs in {:.1} s wall time.",
-        jobs.len(),
+        "---\n{shown} of {figures} paper figures show the behaviour the paper reports (every check holds). \
+         Not paper figures, reported apart: {}. {total} runs in {:.1} s wall time.",
+        apart.join("; "),
         wall.elapsed().as_secs_f64()
     );
     let path = out.join("report.md");
@@ -132,17 +164,99 @@ fn write_section(report: &mut String, job: &Job, s: &Section) {
         "## {}: {}\n\n![{}]({}.png)\n",
         job.name, job.title, job.name, job.name
     );
-    let _ = writeln!(report, "| {} |", s.header.join(" | "));
-    let _ = writeln!(report, "|{}", "---|".repeat(s.header.len()));
-    for row in &s.rows {
-        let _ = writeln!(report, "| {} |", row.join(" | "));
+    table(report, &s.header, &s.rows);
+    if !s.paper_values.is_empty() {
+        let _ = writeln!(report, "The paper's numbers beside ours:\n");
+        let rows: Vec<Vec<String>> = s.paper_values.iter().map(|r| r.to_vec()).collect();
+        table(report, &["quantity", "paper", "steady-lab"], &rows);
     }
-    let mark = if s.shows_paper_behaviour {
-        "Shows the paper's behaviour"
+    let rows: Vec<Vec<String>> = s
+        .checks
+        .iter()
+        .map(|c| {
+            vec![
+                if job.paper_figure {
+                    format!("\"{}\"", c.paper)
+                } else {
+                    c.paper.to_string()
+                },
+                c.criterion.clone(),
+                c.measured.clone(),
+                judge::yes(c.holds).into(),
+            ]
+        })
+        .collect();
+    let claim = if job.paper_figure {
+        "the paper says"
     } else {
-        "Does NOT show the paper's behaviour"
+        "claim (not the paper's)"
     };
-    let _ = writeln!(report, "\n**{mark}.** {}\n", s.verdict);
+    table(report, &[claim, "checked as", "measured", "holds"], &rows);
+    for note in &s.notes {
+        let _ = writeln!(report, "- {note}");
+    }
+    if !s.notes.is_empty() {
+        let _ = writeln!(report);
+    }
+    let failed = s.checks.iter().filter(|c| !c.holds).count();
+    let mark = if s.shows_paper_behaviour() {
+        format!(
+            "Shows the paper's behaviour: all {} checks hold.",
+            s.checks.len()
+        )
+    } else {
+        format!(
+            "Does NOT show all of the paper's behaviour: {failed} of {} checks fail.",
+            s.checks.len()
+        )
+    };
+    let _ = writeln!(report, "**{mark}**\n");
+}
+
+fn table(report: &mut String, header: &[&str], rows: &[Vec<String>]) {
+    let _ = writeln!(report, "| {} |", header.join(" | "));
+    let _ = writeln!(report, "|{}", "---|".repeat(header.len()));
+    for row in rows {
+        // A '|' inside a cell would end it.
+        let cells: Vec<String> = row.iter().map(|c| c.replace('|', "\\|")).collect();
+        let _ = writeln!(report, "| {} |", cells.join(" | "));
+    }
+    let _ = writeln!(report);
+}
+
+/// Table I, the paper's values beside the lab's presets (which the figures use).
+fn table_i() -> String {
+    use steady_control::ImpedanceGains;
+    let k = |g: ImpedanceGains| {
+        (
+            format!("{:.2} I", g.stiffness_n_per_m().x),
+            format!("{:.2} I", g.damping_n_s_per_m().x),
+        )
+    };
+    let (sk, sd) = k(ImpedanceGains::table_i_simulation());
+    let (ek, ed) = k(ImpedanceGains::table_i_experiment());
+    let (ik, id) = k(ImpedanceGains::table_i_increased_stiffness());
+    let rows = [
+        ("Km, simulations [N/m]", "38.44 I", sk),
+        ("Dm, simulations [N s/m]", "12.40 I", sd),
+        ("Km, experiments [N/m]", "7.29 I", ek),
+        ("Dm, experiments [N s/m]", "5.40 I", ed),
+        ("Km, increased stiffness [N/m]", "200 I", ik),
+        ("Dm, increased stiffness [N s/m]", "2 I", id),
+        ("gamma", "1", "1".into()),
+        (
+            "eta",
+            "1 / 0.001 / 0.005 / 0.025 (simulations), 0.001 (experiments)",
+            "the same, per figure".into(),
+        ),
+    ];
+    let mut text = String::from(
+        "## Table I: parameters\n\n| parameter | paper | steady-lab |\n|---|---|---|\n",
+    );
+    for (name, paper, ours) in rows {
+        let _ = writeln!(text, "| {name} | {paper} | {ours} |");
+    }
+    text
 }
 
 fn file_safe(label: &str) -> String {

@@ -4,6 +4,7 @@
 //! the plant process, reset, and hold again.
 
 use super::fmt::mm;
+use super::judge::Check;
 use super::{Done, Job, Section};
 use crate::output::{position_series, series_t, torque_series};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
@@ -48,6 +49,7 @@ pub fn jobs() -> Vec<Job> {
     vec![Job {
         name: "session",
         title: "a live session through steadyd's control cycle: learn, pHRI, plant crash, reset",
+        paper_figure: false,
         runs: vec![("session".into(), scenario)],
         finish: finish_session,
     }]
@@ -140,26 +142,52 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
         ],
     ];
     let fault_delay = fault_t - OUTAGE_S.0;
-    let ok = (learned_before / mg - 1.0).abs() < 0.02
-        && phri_taken
-        && moved > 0.01
-        && stale
-        && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay)
-        && (ramp_left - ramp_expected).abs() < 0.05
-        && recovered.is_finite()
-        && end_error < 0.5e-3
-        && (learned_end / mg - 1.0).abs() < 0.02;
-    let verdict = format!(
-        "Git learns the {:.0} g tool within 2 %; with pHRI on the hand moves it {} mm; {:.0} ms after the plant process dies the stale fault latches (the general profile's {:.0} ms) and the torque ramps down over {:.0} ms (at the reset {:.0} % was left); a reset brings the tool back with the start-up interpolation and Git starting again from zero (the tool may have changed while unpowered), holding again at {:.2} s with {} mm of error at the end and the weight relearned.",
-        PAYLOAD_KG * 1e3,
-        mm(moved),
-        fault_delay * 1e3,
-        STALE_TIMEOUT_S * 1e3,
-        RAMP_S * 1e3,
-        ramp_left * 100.0,
-        recovered,
-        mm(end_error)
-    );
+    let checks = vec![
+        Check::new(
+            "Git learns the tool's weight online (steady's design)",
+            "before the crash the learned force's norm within 2 % of m g",
+            format!("{:.1} %", (learned_before / mg - 1.0) * 100.0),
+            (learned_before / mg - 1.0).abs() < 0.02,
+        ),
+        Check::new(
+            "pHRI is taken from a settled hold (steadyd)",
+            "taken within 1 s of the first ask, and the hand moves the tool more than 10 mm",
+            format!("{phri_taken_s:.3} s, {} mm", mm(moved)),
+            phri_taken && moved > 0.01,
+        ),
+        Check::new(
+            "a silent plant is a stale fault after stale_timeout_ms (steadyd's general profile)",
+            format!(
+                "the stale fault latches {:.0} ms +- 2 ms after the plant dies",
+                STALE_TIMEOUT_S * 1e3
+            ),
+            format!("{:.1} ms", fault_delay * 1e3),
+            stale && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay),
+        ),
+        Check::new(
+            "a fault ramps the torque down (steadyd)",
+            format!(
+                "the torque at the reset is the {:.0} ms ramp's fraction of the last good one, within 5 points",
+                RAMP_S * 1e3
+            ),
+            format!(
+                "{:.1} % against {:.1} %",
+                ramp_left * 100.0,
+                ramp_expected * 100.0
+            ),
+            (ramp_left - ramp_expected).abs() < 0.05,
+        ),
+        Check::new(
+            "a reset re-anchors at the measured pose and holds there (steadyctl reset)",
+            "holding again after the reset, the hold error under 0.5 mm at the end, the weight relearned within 2 %",
+            format!(
+                "holding at {recovered:.2} s, {} mm, {:.1} %",
+                mm(end_error),
+                (learned_end / mg - 1.0) * 100.0
+            ),
+            recovered.is_finite() && end_error < 0.5e-3 && (learned_end / mg - 1.0).abs() < 0.02,
+        ),
+    ];
     let panels = vec![
         Panel {
             title: "(a) position".into(),
@@ -199,8 +227,9 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
         Section {
             header: vec!["event", "value"],
             rows,
-            shows_paper_behaviour: ok,
-            verdict,
+            paper_values: Vec::new(),
+            checks,
+            notes: Vec::new(),
         },
     )
 }
