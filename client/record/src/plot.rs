@@ -115,11 +115,12 @@ pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
     };
     let application = Figure {
         title: format!(
-            "{}: the paper's Fig. 11 layout, the periods steadyd held shaded",
+            "{}: Fig. 11's layout, holds shaded",
             file.file_name()
                 .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
         ),
-        cols: 1,
+        // Side by side, as the paper's Fig. 11(b), and wide enough for the title.
+        cols: 2,
         panels: vec![
             shaded_panel(
                 "tool position",
