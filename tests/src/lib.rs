@@ -25,6 +25,20 @@ pub fn binary(name: &str) -> PathBuf {
 }
 
 /// A prefix no other test (or run) uses.
+/// A `steadyctl record --json` summary of a recording with every cycle from its first to
+/// its last: some cycles, none dropped, none missing between.
+pub fn assert_contiguous_recording(summary: &serde_json::Value) {
+    let r = &summary["recording"];
+    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
+    assert!(count("cycles") > 0, "{summary}");
+    assert_eq!(count("dropped_cycles"), 0, "{summary}");
+    assert_eq!(
+        count("cycles"),
+        count("last_cycle") - count("first_cycle") + 1,
+        "{summary}"
+    );
+}
+
 pub fn unique_prefix(test: &str) -> String {
     static N: AtomicU32 = AtomicU32::new(0);
     format!(

@@ -510,15 +510,7 @@ fn viewers_record_the_telemetry_view_and_reach_nothing_else() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let r = &summary["recording"];
-    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
-    assert!(count("cycles") > 0, "{summary}");
-    assert_eq!(count("dropped_cycles"), 0, "{summary}");
-    assert_eq!(
-        count("cycles"),
-        count("last_cycle") - count("first_cycle") + 1,
-        "{summary}"
-    );
+    steady_tests::assert_contiguous_recording(&summary);
 
     let operator_root = root.to_str().unwrap();
     for args in [vec!["status"], vec!["hold"], vec!["phri", "on"]] {

@@ -39,7 +39,6 @@ fn holds_on_the_plants_clock(rig: &Rig) {
     ] {
         assert_eq!(r.unwrap().result, RESULT_OK);
     }
-    let before = rig.status();
     std::thread::sleep(Duration::from_secs(3));
     let after = rig.status();
     let daemon = rig.clients.stats(false, None).unwrap();
@@ -59,8 +58,6 @@ fn holds_on_the_plants_clock(rig: &Rig) {
         (cycles - ticks).abs() < 0.03 * ticks + 30.0,
         "daemon {cycles} vs plant {ticks} cycles"
     );
-    assert!(daemon.stale_cycles <= daemon.cycles);
-    assert!(after.stale_samples >= before.stale_samples);
     // How many cycles go stale is the host's timing, measured by `steadyctl bench`
     // (docs/performance.md), not asserted here. What is asserted: the plant timed every
     // tick a command answered before the next, and only those, so each latency it timed

@@ -143,15 +143,7 @@ fn a_view_carries_every_cycle_and_refuses_commands_and_writers() {
     let summary: Value = serde_json::from_slice(&out.stdout).unwrap();
     // Every cycle from the first to the last reached the viewer (how many a second is the
     // host's timing, not the view's behaviour).
-    let r = &summary["recording"];
-    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
-    assert!(count("cycles") > 0, "{summary}");
-    assert_eq!(count("dropped_cycles"), 0, "{summary}");
-    assert_eq!(
-        count("cycles"),
-        count("last_cycle") - count("first_cycle") + 1,
-        "{summary}"
-    );
+    steady_tests::assert_contiguous_recording(&summary);
     for args in [
         vec!["status"],
         vec!["hold"],
