@@ -4,7 +4,8 @@
 
 use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
-use nalgebra::{Matrix3, Vector3};
+use crate::spectrum::symmetric_eigenvalue_range;
+use nalgebra::Vector3;
 use steady_model::validate::{InvalidValue, finite_vector};
 use steady_model::{JointTrig, PhantomModel};
 
@@ -66,33 +67,20 @@ impl Certificate {
     }
 }
 
-fn spectral_norm(m: &Matrix3<f64>) -> f64 {
-    m.svd(false, false).singular_values.max()
-}
-
-/// ||dG/dq||_2 at `q` of the gravity u must learn: the payload's (`loaded` minus `bare`),
-/// or all of it with `arm_too`. A central difference; also used by the cycle's limits.
+/// ||dG/dq||_2 at the pose of `t` of the gravity u must learn: the payload's (`loaded`
+/// minus `bare`), or all of it with `arm_too`. Also used by the cycle's limits.
 pub(crate) fn gravity_gradient_norm(
     loaded: &PhantomModel,
     bare: &PhantomModel,
     arm_too: bool,
-    q: &Vector3<f64>,
+    t: &JointTrig,
 ) -> f64 {
-    // One set of trig per perturbed q, shared by both models (it depends on q alone).
-    let learned_gravity = |q: &Vector3<f64>| {
-        let t = JointTrig::new(q);
-        let g = loaded.gravity_at(&t);
-        if arm_too { g } else { g - bare.gravity_at(&t) }
-    };
-    let h = 1e-6;
-    // Each column's two evaluations once, not once per entry.
-    let columns: [(Vector3<f64>, Vector3<f64>); 3] = std::array::from_fn(|c| {
-        let mut dq = Vector3::zeros();
-        dq[c] = h;
-        (learned_gravity(&(q + dq)), learned_gravity(&(q - dq)))
-    });
-    let dg = Matrix3::from_fn(|r, c| (columns[c].0[r] - columns[c].1[r]) / (2.0 * h));
-    spectral_norm(&dg)
+    let mut gradient = loaded.gravity_gradient_at(t);
+    if !arm_too {
+        gradient -= bare.gravity_gradient_at(t);
+    }
+    // dG/dq is diagonal: its spectral norm is its largest diagonal entry in size.
+    gradient.amax()
 }
 
 /// Evaluates the condition for `model` (the estimated one) over `region`.
@@ -142,14 +130,17 @@ pub fn certify(
                 };
                 let x = Vector3::new(f(i, 0), f(j, 1), f(k, 2));
                 let q = model.inverse_kinematics(&x)?;
-                let alpha = gravity_gradient_norm(&loaded, &bare, arm_too, &q);
+                let trig = JointTrig::new(&q);
+                let alpha = gravity_gradient_norm(&loaded, &bare, arm_too, &trig);
                 if alpha > cert.alpha {
                     cert.alpha = alpha;
                     cert.alpha_at_m = x;
                 }
-                let sigma_min = model.jacobian(&q).svd(false, false).singular_values.min();
-                let b = if sigma_min > 0.0 {
-                    1.0 / (sigma_min * sigma_min)
+                // 1 / sigma_min(J)^2 straight from J^T J's smallest eigenvalue.
+                let jacobian = model.kinematics().jacobian(&trig);
+                let (eig_min, _) = symmetric_eigenvalue_range(&(jacobian.transpose() * jacobian));
+                let b = if eig_min > 0.0 {
+                    1.0 / eig_min
                 } else {
                     f64::INFINITY
                 };

@@ -18,6 +18,7 @@ pub mod momentum;
 pub mod ndob;
 mod reference;
 pub mod safety;
+mod spectrum;
 pub mod stale;
 mod startup;
 mod velocity;

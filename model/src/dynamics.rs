@@ -147,6 +147,11 @@ impl ArmDynamics {
         Vector3::new(0.0, self.g2 * t.c2, self.g3 * t.s3)
     }
 
+    /// dG/dq: diagonal, since each of G's terms depends on its own joint only.
+    pub fn gravity_gradient(&self, t: &JointTrig) -> Vector3<f64> {
+        Vector3::new(0.0, -self.g2 * t.s2, self.g3 * t.c3)
+    }
+
     /// Potential energy from each body's centre-of-mass height, written independently of
     /// [`ArmDynamics::gravity`] so that tests can check one against the other.
     pub fn potential_energy(&self, t: &JointTrig) -> f64 {

@@ -22,7 +22,7 @@ pub use error::ModelError;
 pub use friction::{JointFriction, reflected_rotor_inertia};
 pub use kinematics::{JointTrig, Kinematics};
 pub use limits::{JointLimitViolation, JointLimits, TorqueLimits};
-pub use model::{ForwardTerms, ModelTerms, MotionTerms, PhantomModel, PoseTerms, SymmetricMatrix3};
+pub use model::{DecoupledInertia, ForwardTerms, ModelTerms, MotionTerms, PhantomModel, PoseTerms};
 pub use params::{Inertia, PhantomParams};
 pub use plant::{IntegrationError, JointState, PlantExtras, PlantSimulator};
 

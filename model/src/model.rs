@@ -19,22 +19,22 @@ pub struct ModelTerms {
     pub singularity_measure: f64,
 }
 
-/// A symmetric 3x3 matrix by its upper triangle.
+/// The PHANTOM's inertia matrix: the base joint's own inertia, and the symmetric 2x2
+/// block of joints 2 and 3. Nothing couples the base with the others (M01 = M02 = 0 for
+/// the arm, the payload's m JᵀJ and the rotors alike: the arm is symmetric about the
+/// base axis), so the zeros are not stored and a solve is two independent ones.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SymmetricMatrix3 {
+pub struct DecoupledInertia {
     pub m00: f64,
-    pub m01: f64,
-    pub m02: f64,
     pub m11: f64,
     pub m12: f64,
     pub m22: f64,
 }
 
-impl SymmetricMatrix3 {
+impl DecoupledInertia {
     pub fn to_matrix(&self) -> Matrix3<f64> {
         Matrix3::new(
-            self.m00, self.m01, self.m02, self.m01, self.m11, self.m12, self.m02, self.m12,
-            self.m22,
+            self.m00, 0.0, 0.0, 0.0, self.m11, self.m12, 0.0, self.m12, self.m22,
         )
     }
 
@@ -44,25 +44,22 @@ impl SymmetricMatrix3 {
         self.m22 += d.z;
     }
 
-    /// Solves M a = rhs for positive definite M by the adjugate: one division instead of
-    /// Cholesky's three square roots and chain of dependent divisions. An inertia matrix
-    /// has a condition number near 10, where the adjugate is as accurate as any
-    /// factorisation. None if M is not positive definite or not finite.
+    /// Solves M a = rhs for positive definite M: the base by one division, the 2x2 block
+    /// by its adjugate. None if M is not positive definite or not finite.
     #[inline]
     pub fn solve(&self, rhs: &Vector3<f64>) -> Option<Vector3<f64>> {
-        let (a, b, c) = (self.m00, self.m01, self.m02);
-        let (d, e, f) = (self.m11, self.m12, self.m22);
-        let (adj_a, adj_b, adj_c) = (d * f - e * e, c * e - b * f, b * e - c * d);
-        let (adj_d, adj_e, adj_f) = (a * f - c * c, b * c - a * e, a * d - b * b);
-        let det = a * adj_a + b * adj_b + c * adj_c;
-        if !det.is_finite() || det <= 0.0 || a <= 0.0 {
+        let (a, d, e, f) = (self.m00, self.m11, self.m12, self.m22);
+        let det = d * f - e * e;
+        // NaN-safe: a comparison with NaN is false, so a NaN entry is refused too.
+        let positive_definite = a > 0.0 && d > 0.0 && det > 0.0;
+        if !(positive_definite && a.is_finite() && det.is_finite()) {
             return None;
         }
         let inv = 1.0 / det;
         Some(Vector3::new(
-            (adj_a * rhs.x + adj_b * rhs.y + adj_c * rhs.z) * inv,
-            (adj_b * rhs.x + adj_d * rhs.y + adj_e * rhs.z) * inv,
-            (adj_c * rhs.x + adj_e * rhs.y + adj_f * rhs.z) * inv,
+            rhs.x / a,
+            (f * rhs.y - e * rhs.z) * inv,
+            (d * rhs.z - e * rhs.y) * inv,
         ))
     }
 }
@@ -70,7 +67,7 @@ impl SymmetricMatrix3 {
 /// What the integrator needs at one state: M and the bias C qd + G.
 #[derive(Debug, Clone, Copy)]
 pub struct ForwardTerms {
-    pub mass: SymmetricMatrix3,
+    pub mass: DecoupledInertia,
     pub bias: Vector3<f64>,
 }
 
@@ -208,6 +205,16 @@ impl PhantomModel {
         self.gravity_with(t, &self.kinematics.jacobian(t))
     }
 
+    /// dG/dq, the diagonal of a diagonal matrix: the payload's weight acts through J's
+    /// vertical row [0, l1 c2, l2 s3], which, like the arm's G, has each joint's term in
+    /// that joint alone.
+    #[inline]
+    pub fn gravity_gradient_at(&self, t: &JointTrig) -> Vector3<f64> {
+        let weight_n = self.payload_kg * self.gravity_mps2();
+        let (l1, l2) = (self.kinematics.l1_m, self.kinematics.l2_m);
+        self.arm.gravity_gradient(t) + weight_n * Vector3::new(0.0, -l1 * t.s2, l2 * t.c3)
+    }
+
     #[inline]
     fn gravity_with(&self, t: &JointTrig, jacobian: &Matrix3<f64>) -> Vector3<f64> {
         let mut gravity = self.arm.gravity(t);
@@ -245,10 +252,8 @@ impl PhantomModel {
     #[inline]
     pub fn forward_dynamics_terms_at(&self, t: &JointTrig, qd: &Vector3<f64>) -> ForwardTerms {
         let arm = self.arm.mass_matrix(t);
-        let mut mass = SymmetricMatrix3 {
+        let mut mass = DecoupledInertia {
             m00: arm[(0, 0)],
-            m01: 0.0,
-            m02: 0.0,
             m11: arm[(1, 1)],
             m12: arm[(1, 2)],
             m22: arm[(2, 2)],

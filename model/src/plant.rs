@@ -54,7 +54,14 @@ pub struct PlantSimulator {
     time_s: f64,
     /// Trig of the current q: the next step's base and the end effector's position.
     trig: JointTrig,
+    /// Steps since `trig` was last computed exactly (see [`EXACT_TRIG_EVERY`]).
+    steps_since_exact_trig: u32,
 }
+
+/// The trig of the new q is the step's base offset by the step's motion (a few ulps from
+/// libm's), and exact every this many steps, so that the offsets' rounding cannot add up:
+/// libm's sin_cos for the three joints was a tenth of a lab run.
+pub const EXACT_TRIG_EVERY: u32 = 64;
 
 impl PlantSimulator {
     pub fn new(
@@ -89,6 +96,7 @@ impl PlantSimulator {
             substeps,
             time_s: 0.0,
             trig: JointTrig::new(&initial.q_rad),
+            steps_since_exact_trig: 0,
         })
     }
 
@@ -176,12 +184,14 @@ impl PlantSimulator {
         };
         let start = self.state.q_rad;
         let (mut q, mut v) = (start, self.state.qd_rad_per_s);
-        // One exact sin_cos per call; every stage's trig is an offset from it.
+        // Every stage's trig is an offset from the step's base.
         let base = self.trig;
         let at = |q: &Vector3<f64>| base.offset_by(&(q - start));
-        for _ in 0..self.substeps {
+        for substep in 0..self.substeps {
+            // The first stage of the first sub-step is at the base itself.
+            let trig1 = if substep == 0 { base } else { at(&q) };
             let a1 = self
-                .acceleration_at(&at(&q), &v, tau_nm, force_ext_n)
+                .acceleration_at(&trig1, &v, tau_nm, force_ext_n)
                 .ok_or(fail(&q))?;
             let (q2, v2) = (q + v * (0.5 * h), v + a1 * (0.5 * h));
             let a2 = self
@@ -205,7 +215,13 @@ impl PlantSimulator {
             q_rad: q,
             qd_rad_per_s: v,
         };
-        self.trig = JointTrig::new(&self.state.q_rad);
+        self.steps_since_exact_trig += 1;
+        self.trig = if self.steps_since_exact_trig >= EXACT_TRIG_EVERY {
+            self.steps_since_exact_trig = 0;
+            JointTrig::new(&q)
+        } else {
+            at(&q)
+        };
         self.time_s += dt_s;
         Ok(())
     }

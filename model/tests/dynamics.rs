@@ -148,6 +148,27 @@ fn gravity_is_the_gradient_of_the_potential_energy() {
 }
 
 #[test]
+fn gravity_gradient_is_the_derivative_of_gravity_and_diagonal() {
+    for payload in payloads() {
+        let model = model_with(payload);
+        for q in workspace_grid() {
+            let h = 1e-6;
+            let numeric = Matrix3::from_fn(|r, c| {
+                let mut dq = Vector3::zeros();
+                dq[c] = h;
+                (model.gravity(&(q + dq))[r] - model.gravity(&(q - dq))[r]) / (2.0 * h)
+            });
+            let diagonal = model.gravity_gradient_at(&steady_model::JointTrig::new(&q));
+            let analytic = Matrix3::from_diagonal(&diagonal);
+            assert!(
+                max_abs(&(analytic - numeric)) < 1e-8,
+                "dG/dq = {diagonal:?}, central difference {numeric:?} at {q:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn arm_gravity_coefficients_match_the_spec() {
     let model = PhantomModel::default();
     let g = model.gravity(&Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2));
@@ -207,19 +228,23 @@ fn closed_form_forward_dynamics_terms_match_the_full_model() {
 }
 
 #[test]
-fn adjugate_solve_matches_cholesky_and_refuses_singular_matrices() {
+fn decoupled_solve_matches_cholesky_and_refuses_singular_matrices() {
     let rhs = Vector3::new(0.3, -1.1, 0.7);
     for q in workspace_grid() {
         let m = model_with(0.25).mass_matrix(&q);
-        let packed = steady_model::SymmetricMatrix3 {
+        // The base is decoupled: what DecoupledInertia leaves out is zero (to the rounding
+        // of the full model's m JᵀJ).
+        assert!(
+            m[(0, 1)].abs() < 1e-15 && m[(0, 2)].abs() < 1e-15,
+            "{m} at {q:?}"
+        );
+        let packed = steady_model::DecoupledInertia {
             m00: m[(0, 0)],
-            m01: m[(0, 1)],
-            m02: m[(0, 2)],
             m11: m[(1, 1)],
             m12: m[(1, 2)],
             m22: m[(2, 2)],
         };
-        assert_eq!(packed.to_matrix(), m);
+        assert!(max_abs(&(packed.to_matrix() - m)) < 1e-15);
         let fast = packed.solve(&rhs).unwrap();
         let chol = m.cholesky().unwrap().solve(&rhs);
         assert!(
@@ -227,20 +252,28 @@ fn adjugate_solve_matches_cholesky_and_refuses_singular_matrices() {
             "{fast:?} vs {chol:?}"
         );
     }
-    let zero = steady_model::SymmetricMatrix3 {
+    let zero = steady_model::DecoupledInertia {
         m00: 0.0,
-        m01: 0.0,
-        m02: 0.0,
         m11: 0.0,
         m12: 0.0,
         m22: 0.0,
     };
     assert!(zero.solve(&rhs).is_none());
-    let nan = steady_model::SymmetricMatrix3 {
-        m00: f64::NAN,
+    let identity = steady_model::DecoupledInertia {
+        m00: 1.0,
+        m11: 1.0,
+        m22: 1.0,
         ..zero
     };
-    assert!(nan.solve(&rhs).is_none());
+    assert_eq!(identity.solve(&rhs), Some(rhs));
+    for bad in [f64::NAN, f64::INFINITY, -1.0] {
+        for which in 0..4 {
+            let mut m = identity;
+            *[&mut m.m00, &mut m.m11, &mut m.m12, &mut m.m22][which] = bad;
+            // An off-diagonal -1 leaves det = 0: singular, refused as well.
+            assert!(m.solve(&rhs).is_none(), "entry {which} = {bad} accepted");
+        }
+    }
 }
 
 #[test]

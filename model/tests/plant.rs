@@ -52,6 +52,29 @@ fn energy_is_conserved_over_ten_seconds_without_torque_or_friction() {
 }
 
 #[test]
+fn the_plants_offset_trig_stays_within_ulps_of_the_exact_one() {
+    // A fast swing with 250 g (joints at 1-3 rad/s: each step offsets the trig by
+    // milliradians), compared each step with the position from libm's trig of the same q.
+    let model = PhantomModel::default().with_payload(0.25).unwrap();
+    let start = JointState {
+        q_rad: Vector3::new(0.3, 0.4, 0.6),
+        qd_rad_per_s: Vector3::new(1.0, -0.8, 1.2),
+    };
+    let mut plant = PlantSimulator::new(model, PlantExtras::default(), start, 2).unwrap();
+    let mut worst_m = 0.0_f64;
+    for _ in 0..5_000 {
+        plant
+            .step(DT_S, &Vector3::zeros(), &Vector3::zeros())
+            .unwrap();
+        let exact = model.forward_kinematics(&plant.state().q_rad);
+        worst_m = worst_m.max((plant.end_effector_m() - exact).norm());
+    }
+    // A link is 0.2 m: 1e-15 m is a few ulps of it. Measured 4.5e-16 m; without the exact
+    // trig every EXACT_TRIG_EVERY steps the offsets' rounding adds up (2.8e-15 m in 5 s).
+    assert!(worst_m < 1e-15, "end effector off by {worst_m:e} m");
+}
+
+#[test]
 fn friction_dissipates_energy() {
     let extras = PlantExtras {
         friction: Some(JointFriction::default()),

@@ -25,6 +25,7 @@ use crate::certificate::gravity_gradient_norm;
 use crate::git::samples_per_iteration;
 use crate::reference::{ConcaveSquare, Reference};
 use crate::safety::SafetyLimits;
+use crate::spectrum::{spectral_norm, symmetric_eigenvalue_range};
 use crate::{ControlError, ControllerConfig, GitConfig, GravityCompensation, ImpedanceGains};
 use nalgebra::Vector3;
 use steady_model::{JointLimits, PhantomModel, PoseTerms};
@@ -69,9 +70,7 @@ pub struct Combination {
 fn effective_mass_range(model: &PhantomModel, pose: &PoseTerms) -> Option<(f64, f64)> {
     let j_inv = pose.jacobian.try_inverse()?;
     let lambda = j_inv.transpose() * model.mass_matrix_at(pose) * j_inv;
-    // Eigenvalues only: the same numbers as SymmetricEigen's, without its eigenvectors.
-    let eig = lambda.symmetric_eigenvalues();
-    Some((eig.min(), eig.max()))
+    Some(symmetric_eigenvalue_range(&lambda))
 }
 
 impl Combination {
@@ -124,8 +123,8 @@ impl Combination {
                     };
                     mass_min = mass_min.min(m_lo);
                     mass_max = mass_max.max(m_hi);
-                    alpha = alpha.max(gravity_gradient_norm(&loaded, &bare, arm_too, &q));
-                    let sigma = pose.jacobian.svd(false, false).singular_values.max();
+                    alpha = alpha.max(gravity_gradient_norm(&loaded, &bare, arm_too, &pose.trig));
+                    let sigma = spectral_norm(&pose.jacobian);
                     j_max = j_max.max(sigma);
                 }
             }
