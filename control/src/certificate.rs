@@ -4,7 +4,7 @@
 
 use crate::error::ControlError;
 use crate::gains::ImpedanceGains;
-use crate::spectrum::symmetric_eigenvalue_range;
+use crate::spectrum::singular_value_range;
 use nalgebra::Vector3;
 use steady_model::validate::{InvalidValue, finite_vector};
 use steady_model::{JointTrig, PhantomModel};
@@ -136,11 +136,9 @@ pub fn certify(
                     cert.alpha = alpha;
                     cert.alpha_at_m = x;
                 }
-                // 1 / sigma_min(J)^2 straight from J^T J's smallest eigenvalue.
-                let jacobian = model.kinematics().jacobian(&trig);
-                let (eig_min, _) = symmetric_eigenvalue_range(&(jacobian.transpose() * jacobian));
-                let b = if eig_min > 0.0 {
-                    1.0 / eig_min
+                let (sigma_min, _) = singular_value_range(&model.kinematics().jacobian(&trig));
+                let b = if sigma_min > 0.0 {
+                    1.0 / (sigma_min * sigma_min)
                 } else {
                     f64::INFINITY
                 };

@@ -14,7 +14,8 @@ pub fn symmetric_eigenvalue_range(m: &Matrix3<f64>) -> (f64, f64) {
     let (a01, a02, a12) = (m[(0, 1)], m[(0, 2)], m[(1, 2)]);
     let off = a01 * a01 + a02 * a02 + a12 * a12;
     if off == 0.0 {
-        // Diagonal: its entries, exactly.
+        // Diagonal: its entries, exactly. This also covers a multiple of I, whose spread
+        // below is 0 and would make the angle 0/0.
         return (a00.min(a11).min(a22), a00.max(a11).max(a22));
     }
     let mean = (a00 + a11 + a22) / 3.0;

@@ -188,7 +188,8 @@ impl PlantSimulator {
         let base = self.trig;
         let at = |q: &Vector3<f64>| base.offset_by(&(q - start));
         for substep in 0..self.substeps {
-            // The first stage of the first sub-step is at the base itself.
+            // The first stage of the first sub-step is at the base: its offset by zero,
+            // skipped.
             let trig1 = if substep == 0 { base } else { at(&q) };
             let a1 = self
                 .acceleration_at(&trig1, &v, tau_nm, force_ext_n)
