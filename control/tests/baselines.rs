@@ -1,8 +1,6 @@
 //! The NDOB and the De Luca-Panzieri baseline, closed loop against the true plant.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Vector3;
 use steady_control::ImpedanceGains;
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};

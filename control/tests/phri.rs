@@ -1,8 +1,6 @@
 //! Physical human-robot interaction (Fig. 1): a hand pushes the tool.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Vector3;
 
 const PUSH_N: f64 = 0.5;

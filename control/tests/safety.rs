@@ -1,9 +1,7 @@
 //! The safety monitor: each limit, with numbers; saturations never exceed their bounds
 //! for any input; faults carry the measured value; the paper's runs never trip it.
 
-mod common;
-
-use common::{ClosedLoop, G, PERIOD_S, paper_set_point};
+use crate::common::{ClosedLoop, G, PERIOD_S, paper_set_point};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use steady_control::safety::{SafetyFault, SafetyLimits, SafetyMonitor};

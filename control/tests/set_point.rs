@@ -1,8 +1,6 @@
 //! Closed loop, set-point [0.01, 0.04, 0] m, the paper's Table I simulation gains.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Vector3;
 use steady_control::{ControllerConfig, GitConfig, GravityCompensation};
 

@@ -1,9 +1,7 @@
 //! The live loop's rule for missed samples (control::stale): hold the last torque, learn
 //! nothing, fault only after the timeout; on the closed loop with a 125 g tool.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Vector3;
 use steady_control::Measurement;
 use steady_control::stale::{Miss, StaleError, StaleHold};

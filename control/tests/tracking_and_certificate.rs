@@ -1,6 +1,4 @@
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Vector3;
 use steady_control::certificate::{GravityScope, WorkspaceRegion, certify};
 use steady_control::{ConcaveSquare, ImpedanceGains, Reference, StandardReference};

@@ -6,7 +6,6 @@
 //! writing the file never hold up the service thread's replies.
 
 use std::collections::VecDeque;
-use std::io::Write as _;
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -156,25 +155,9 @@ fn report(written: Result<Written, String>) {
     }
 }
 
-/// A new file, never over an earlier run's dump of the same cycle number: `-2`, `-3`...
-fn create(dir: &OutputDir, fault_cycle: u64) -> Result<(PathBuf, std::fs::File), String> {
-    let mut last = String::new();
-    for n in 1..=100 {
-        let name = match n {
-            1 => format!("blackbox-cycle{fault_cycle}.csv"),
-            n => format!("blackbox-cycle{fault_cycle}-{n}.csv"),
-        };
-        match dir.create(&name) {
-            Ok(created) => return Ok(created),
-            Err(e @ FilesError::Exists { .. }) => last = e.to_string(),
-            Err(e) => return Err(e.to_string()),
-        }
-    }
-    Err(last)
-}
-
+/// The dump as a new file, whole or not at all, never over an earlier run's dump of the
+/// same cycle number: `-2`, `-3`...
 pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, String> {
-    let (path, mut file) = create(dir, dump.fault_cycle)?;
     let mut out = String::with_capacity(dump.cycles.len() * 200);
     out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
             tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
@@ -198,13 +181,28 @@ pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, String> {
             format_args!("{},{}", t.compute_ns, t.sensor_to_actuator_ns),
         );
     }
-    file.write_all(out.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let path = write_new(dir, dump.fault_cycle, out.as_bytes())?;
     Ok(Written {
         path,
         fault_cycle: dump.fault_cycle,
         reason: dump.reason.clone(),
     })
+}
+
+fn write_new(dir: &OutputDir, fault_cycle: u64, bytes: &[u8]) -> Result<PathBuf, String> {
+    let mut last = String::new();
+    for n in 1..=100 {
+        let name = match n {
+            1 => format!("blackbox-cycle{fault_cycle}.csv"),
+            n => format!("blackbox-cycle{fault_cycle}-{n}.csv"),
+        };
+        match dir.write_new(&name, bytes) {
+            Ok(path) => return Ok(path),
+            Err(e @ FilesError::Exists { .. }) => last = e.to_string(),
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    Err(last)
 }
 
 #[cfg(test)]

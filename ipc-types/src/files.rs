@@ -118,6 +118,38 @@ impl OutputDir {
     }
 }
 
+impl OutputDir {
+    /// Writes `bytes` as the new file `name`, which appears whole or not at all: a reader
+    /// that sees the name (a test, an operator's `tail`) never reads it half written. The
+    /// bytes go to a hidden file first, which is then linked under `name` (refused, as
+    /// `create`, if `name` exists) and removed.
+    pub fn write_new(&self, name: &str, bytes: &[u8]) -> Result<PathBuf, FilesError> {
+        let path = self.file(name)?;
+        let shown = path.display().to_string();
+        let failed = |e: std::io::Error| FilesError::Create {
+            path: shown.clone(),
+            reason: e.to_string(),
+        };
+        let hidden = self
+            .path
+            .join(format!(".{name}.{}.partial", std::process::id()));
+        let _ = std::fs::remove_file(&hidden);
+        let written = create_new(&hidden).and_then(|mut file| {
+            std::io::Write::write_all(&mut file, bytes)?;
+            file.sync_data()
+        });
+        let linked = written.and_then(|()| std::fs::hard_link(&hidden, &path));
+        let _ = std::fs::remove_file(&hidden);
+        match linked {
+            Ok(()) => Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                Err(FilesError::Exists { path: shown })
+            }
+            Err(e) => Err(failed(e)),
+        }
+    }
+}
+
 fn create_new(path: &Path) -> std::io::Result<File> {
     OpenOptions::new()
         .write(true)
@@ -135,6 +167,31 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("steady-files-{tag}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         dir
+    }
+
+    #[test]
+    fn a_file_written_new_appears_whole_once_and_leaves_nothing_hidden() {
+        let dir = scratch("write-new");
+        let out = OutputDir::prepare("blackbox_dir", &dir).unwrap();
+        let path = out.write_new("box.csv", b"a,b\n1,2\n").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
+        assert_eq!(
+            out.write_new("box.csv", b"other"),
+            Err(FilesError::Exists {
+                path: path.display().to_string()
+            })
+        );
+        assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n", "kept");
+        assert!(matches!(
+            out.write_new("../box.csv", b""),
+            Err(FilesError::Name { .. })
+        ));
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, ["box.csv"], "only the file itself is left");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

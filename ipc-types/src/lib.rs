@@ -15,6 +15,7 @@ mod request;
 pub mod services;
 mod text;
 pub mod timing;
+pub mod verdict;
 pub mod wakeup;
 
 pub use iceoryx2;

@@ -1,6 +1,4 @@
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::{Matrix3, Vector3};
 use steady_model::{ModelError, PhantomModel};
 

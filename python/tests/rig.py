@@ -22,16 +22,20 @@ def binary(name: str) -> str:
 
 
 class Rig:
-    """steady-plant (simulated, free clock) and steadyd, stopped at the end."""
+    """steady-plant (simulated) and steadyd in lockstep, stopped at the end: the client's
+    behaviour is tested on a pair whose time steps with its cycles, so a busy host slows it
+    rather than faulting it."""
 
     def __init__(self, daemon_args=()):
         self.prefix = f"py{os.getpid()}-{uuid.uuid4().hex[:8]}"
         self.work = tempfile.mkdtemp(prefix="steady-python-")
         common = dict(cwd=self.work, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         self.plant = subprocess.Popen(
-            [binary("steady-plant"), "sim", "--prefix", self.prefix, "--clock", "free"], **common
+            [binary("steady-plant"), "sim", "--prefix", self.prefix, "--clock", "lockstep"], **common
         )
-        self.daemon = subprocess.Popen([binary("steadyd"), "--prefix", self.prefix, *daemon_args], **common)
+        self.daemon = subprocess.Popen(
+            [binary("steadyd"), "--prefix", self.prefix, "--clock", "lockstep", *daemon_args], **common
+        )
 
     def wait_holding(self, steady, timeout_s=20.0):
         since = time.monotonic()

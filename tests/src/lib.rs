@@ -1,12 +1,80 @@
 //! Helpers for the cross-process tests: start steady-plant and steadyd as real processes
 //! under a prefix of their own, talk to them, and make sure they die with the test.
 
-use std::path::PathBuf;
+use std::os::unix::fs::DirBuilderExt;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
+use steady_ipc::verdict::FaultVerdict;
 use steady_ipc::{DaemonStatus, Request, ServiceNames};
+
+/// This test process's own IPC root, made on first use (a 0700 folder under the temporary
+/// directory) and chosen for every client the process makes and every binary it starts
+/// (`command`), so that two test processes, two test binaries or two checkouts running at
+/// once never share a root; with it and its shared memory removed when the process exits.
+pub fn ipc_root() -> &'static Path {
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    ROOT.get_or_init(|| {
+        let path = std::env::temp_dir().join(format!("steady-t{}", std::process::id()));
+        // A folder left by an earlier process of the same pid is not this one's.
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::DirBuilder::new()
+            .mode(0o700)
+            .create(&path)
+            .unwrap_or_else(|e| panic!("cannot make the test's IPC root {}: {e}", path.display()));
+        steady_ipc::access::set_ipc_root(path.clone()).unwrap_or_else(|e| panic!("{e}"));
+        // SAFETY: atexit with a function that takes nothing and only removes files.
+        unsafe { libc::atexit(remove_ipc_root) };
+        path
+    })
+}
+
+extern "C" fn remove_ipc_root() {
+    let root = steady_ipc::access::ipc_root();
+    let _ = std::fs::remove_dir_all(&root.path);
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry
+                .file_name()
+                .to_string_lossy()
+                .starts_with(&root.file_prefix)
+            {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
+}
+
+/// Held while a test uses what the whole machine shares (the cores 0 and 1 that
+/// `steadyctl up`, its soak and its bench pin their loops to; the system's users): one such
+/// test at a time, across test processes, test binaries and checkouts, whatever runs them.
+pub struct Exclusive(#[allow(dead_code)] std::fs::File);
+
+pub fn exclusive(resource: &str) -> Exclusive {
+    // SAFETY: geteuid has no preconditions.
+    let uid = unsafe { libc::geteuid() };
+    let path = std::env::temp_dir().join(format!("steady-tests-{uid}-{resource}.lock"));
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()));
+    // SAFETY: flock on a descriptor the returned guard owns; closing it releases the lock.
+    let locked = unsafe { libc::flock(std::os::fd::AsRawFd::as_raw_fd(&file), libc::LOCK_EX) };
+    assert_eq!(locked, 0, "flock {}", path.display());
+    Exclusive(file)
+}
+
+/// A steady binary to run under this test process's IPC root.
+pub fn command(binary_name: &str) -> Command {
+    let mut c = Command::new(binary(binary_name));
+    c.env(steady_ipc::access::IPC_ROOT_ENV, ipc_root());
+    c
+}
 
 /// The workspace's binaries sit next to the test executable's folder (target/<profile>).
 pub fn binary(name: &str) -> PathBuf {
@@ -18,13 +86,12 @@ pub fn binary(name: &str) -> PathBuf {
     let path = dir.join(name);
     assert!(
         path.exists(),
-        "{} not built: run the tests with `cargo test --workspace`",
+        "{} not built: run the tests with scripts/test (or `cargo nextest run --workspace`)",
         path.display()
     );
     path
 }
 
-/// A prefix no other test (or run) uses.
 /// A `steadyctl record --json` summary of a recording with every cycle from its first to
 /// its last: some cycles, none dropped, none missing between.
 pub fn assert_contiguous_recording(summary: &serde_json::Value) {
@@ -39,7 +106,9 @@ pub fn assert_contiguous_recording(summary: &serde_json::Value) {
     );
 }
 
+/// A prefix no other test of this process uses, under the process's own root.
 pub fn unique_prefix(test: &str) -> String {
+    ipc_root();
     static N: AtomicU32 = AtomicU32::new(0);
     format!(
         "t{}-{}-{test}",
@@ -56,7 +125,7 @@ pub struct Proc {
 
 impl Proc {
     pub fn spawn(name: &'static str, binary_name: &str, args: &[&str]) -> Self {
-        let child = Command::new(binary(binary_name))
+        let child = command(binary_name)
             .args(args)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -162,5 +231,26 @@ impl Rig {
             );
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+}
+
+/// Panics on a fault of steady's; returns false, saying why, when the host caused one
+/// (a free-running pair held off its cores past the stale timeout, measured by the loops
+/// themselves: `steady_ipc::verdict`).
+pub fn no_fault_of_steady(clients: &Clients, s: &DaemonStatus) -> bool {
+    match clients.fault_verdict(s) {
+        FaultVerdict::None => true,
+        FaultVerdict::Host(note) => {
+            eprintln!("{note}; not judged");
+            false
+        }
+        FaultVerdict::Steady(reason) => panic!("fault: {reason}"),
+    }
+}
+
+impl Rig {
+    /// `no_fault_of_steady` for this pair.
+    pub fn no_fault_of_steady(&self, s: &DaemonStatus) -> bool {
+        no_fault_of_steady(&self.clients, s)
     }
 }

@@ -4,14 +4,11 @@
 //! every figure is there and that the counts add up.
 
 use serde_json::Value;
-use std::process::Command;
-use steady_tests::{binary, unique_prefix};
-
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+use steady_tests::{command, unique_prefix};
 
 fn bench(args: &[&str]) -> Value {
     let prefix = unique_prefix("bench");
-    let out = Command::new(binary("steadyctl"))
+    let out = command("steadyctl")
         .args(["bench", "--json", "--prefix", &prefix])
         .args(args)
         // Under cargo, steadyctl would first build its sibling binaries; the test has.
@@ -79,7 +76,7 @@ fn loop_figures(v: &Value, who: &str) -> f64 {
 
 #[test]
 fn bench_reports_every_figure_with_counts_that_add_up() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let dir = std::env::temp_dir().join(format!("steady-bench-{}", std::process::id()));
     let v = bench(&[
         "--seconds",
@@ -307,7 +304,7 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
 
 #[test]
 fn background_loads_run_and_do_work() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     for load in ["cpu", "ipc"] {
         let v = bench(&["--seconds", "1", "--bare-seconds", "0.5", "--load", load]);
         assert_eq!(at(&v, "settings.load").as_str(), Some(load));

@@ -15,7 +15,11 @@ fn config(name: &str, text: &str) -> std::path::PathBuf {
 
 #[test]
 fn steadyd_reads_counts_with_the_calibration_its_plant_published() {
-    let rig = Rig::start("calibration-adopted", &["--clock", "free"], &[]);
+    let rig = Rig::start(
+        "calibration-adopted",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
     let s = rig.wait_until(Duration::from_secs(10), |s| {
         Mode::from_u32(s.mode) == Some(Mode::Holding)
     });

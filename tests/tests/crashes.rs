@@ -5,12 +5,6 @@ use std::time::{Duration, Instant};
 use steady_ipc::*;
 use steady_tests::{Proc, Rig, unique_prefix};
 
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 fn plant(prefix: &str, extra: &[&str]) -> Proc {
     let mut args = vec!["sim", "--prefix", prefix, "--clock", "lockstep"];
     args.extend_from_slice(extra);
@@ -19,7 +13,6 @@ fn plant(prefix: &str, extra: &[&str]) -> Proc {
 
 #[test]
 fn a_second_daemon_under_the_same_prefix_refuses_to_start() {
-    let _s = serial();
     let rig = Rig::start("second", &["--clock", "lockstep"], &["--clock", "lockstep"]);
     let second = Proc::spawn(
         "steadyd (second)",
@@ -47,7 +40,6 @@ fn a_second_daemon_under_the_same_prefix_refuses_to_start() {
 /// running pair never notices.
 #[test]
 fn a_second_plant_under_the_same_prefix_refuses_to_start() {
-    let _s = serial();
     let rig = Rig::start(
         "second-plant",
         &["--clock", "lockstep"],
@@ -73,7 +65,6 @@ fn a_second_plant_under_the_same_prefix_refuses_to_start() {
 
 #[test]
 fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
-    let _s = serial();
     let mut rig = Rig::start(
         "killdaemon",
         &["--clock", "lockstep", "--watchdog-ms", "20"],
@@ -112,7 +103,6 @@ fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
 
 #[test]
 fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump() {
-    let _s = serial();
     let dir = std::env::temp_dir().join(format!("steady-blackbox-{}", std::process::id()));
     let prefix = unique_prefix("killplant-resume");
     let names = ServiceNames::new(&prefix).unwrap();
@@ -161,7 +151,7 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
         );
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(100));
+    // Written whole before its name appears (a file read half written held 0 rows under load).
     let text = std::fs::read_to_string(&file).unwrap();
     let rows: Vec<Vec<&str>> = text
         .lines()

@@ -7,16 +7,8 @@ use steady_tests::Rig;
 
 const G: f64 = 9.81;
 
-/// One rig at a time: two cores cannot host several paced loops without starving them.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 #[test]
 fn lockstep_run_learns_a_125_g_payload() {
-    let _serial = serial();
     let rig = Rig::start(
         "learn",
         &["--payload", "0.125"],
@@ -46,7 +38,6 @@ fn lockstep_run_learns_a_125_g_payload() {
 /// FIFO thread gives it to FIFO threads only, and this rig faulted within a second.)
 #[test]
 fn lockstep_on_one_core_leaves_the_plant_the_cpu() {
-    let _serial = serial();
     let rig = Rig::start(
         "one-core",
         &["--core", "0"],
@@ -61,7 +52,6 @@ fn lockstep_on_one_core_leaves_the_plant_the_cpu() {
 
 #[test]
 fn sigterm_ramps_to_zero_torque_and_exits_zero() {
-    let _serial = serial();
     let mut rig = Rig::start(
         "sigterm",
         &["--payload", "0.05"],
@@ -93,7 +83,6 @@ fn sigterm_ramps_to_zero_torque_and_exits_zero() {
 
 #[test]
 fn killing_the_plant_is_detected_as_stale_samples() {
-    let _serial = serial();
     // Lockstep, paced at 1 kHz: a cycle only counts as stale after a 50 ms wait, so a busy
     // two-core machine cannot fake a dead plant; the detection logic is the free mode's.
     let mut rig = Rig::start(
@@ -131,7 +120,6 @@ fn killing_the_plant_is_detected_as_stale_samples() {
 
 #[test]
 fn command_service_answers_status_and_rejects_invalid_commands() {
-    let _serial = serial();
     let rig = Rig::start("commands", &[], &["--clock", "lockstep", "--no-pacing"]);
     let s = rig.status();
     assert_eq!(s.result, RESULT_OK);
@@ -229,10 +217,9 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
 
 #[test]
 fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
-    let _serial = serial();
     // The same scenario in-process: Table I, 125 g from the start, encoder path, 2 sub-steps.
     let dir = std::env::temp_dir().join(format!("steady-bitexact-{}", std::process::id()));
-    let out = std::process::Command::new(steady_tests::binary("steady-lab"))
+    let out = steady_tests::command("steady-lab")
         .args([
             "run",
             "--scenario",
@@ -344,7 +331,6 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
 /// one of its own and halve every velocity. It faults instead, and stays faulted.
 #[test]
 fn a_plant_on_another_period_than_the_controller_is_a_fault() {
-    let _serial = serial();
     let rig = Rig::start(
         "period",
         &["--clock", "lockstep"],
@@ -386,7 +372,6 @@ fn a_plant_on_another_period_than_the_controller_is_a_fault() {
 /// with a daemon running or not, carries its fingerprint.
 #[test]
 fn the_simulated_plant_publishes_its_calibration_to_a_late_reader() {
-    let _serial = serial();
     let prefix = steady_tests::unique_prefix("sim-info");
     let names = ServiceNames::new(&prefix).unwrap();
     let _plant = steady_tests::Proc::spawn(

@@ -11,10 +11,10 @@ use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 use steady_ipc::Mode;
-use steady_tests::{Rig, binary};
+use steady_tests::{Rig, command};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
@@ -31,7 +31,7 @@ impl Drop for Server {
 
 /// `steadyctl foxglove` on a free port, once it says it listens: (server, port).
 fn start_server(prefix: &str, extra: &[&str]) -> (Server, u16) {
-    let mut child = Command::new(binary("steadyctl"))
+    let mut child = command("steadyctl")
         .args(["foxglove", "--prefix", prefix, "--port", "0"])
         .args(extra)
         .stdout(Stdio::piped())
@@ -171,7 +171,12 @@ fn tool_position(tf: &FrameTransforms) -> [f64; 3] {
 
 #[test]
 fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
-    let rig = Rig::start("foxglove", &["--clock", "free"], &["--clock", "free"]);
+    // Lockstep: what the bridge serves does not depend on the host keeping time.
+    let rig = Rig::start(
+        "foxglove",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
     rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
     let (_server, port) = start_server(&rig.names.prefix, &[]);
     let mut socket = connect(port);
@@ -392,7 +397,11 @@ fn call(
 
 #[test]
 fn with_allow_commands_services_go_through_the_daemons_validation() {
-    let rig = Rig::start("foxglove-cmd", &["--clock", "free"], &["--clock", "free"]);
+    let rig = Rig::start(
+        "foxglove-cmd",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
     rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
     let (_server, port) = start_server(&rig.names.prefix, &["--allow-commands"]);
     let mut socket = connect(port);

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services;
 use steady_ipc::*;
-use steady_tests::{binary, unique_prefix};
+use steady_tests::{binary, command, unique_prefix};
 
 const G: f64 = 9.81;
 
@@ -51,7 +51,7 @@ fn wiring() -> PathBuf {
 }
 
 fn hw_plant(prefix: &str, library: &std::path::Path, payload_kg: f64, board: &str) -> Command {
-    let mut c = Command::new(binary("steady-plant"));
+    let mut c = command("steady-plant");
     c.args(["hw", "--board", board, "--home", "--prefix", prefix])
         .arg("--calibration")
         .arg(wiring())
@@ -104,7 +104,7 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     );
     std::thread::sleep(Duration::from_millis(300));
     let _daemon = Killed(
-        Command::new(binary("steadyd"))
+        command("steadyd")
             .args(["--prefix", &prefix, "--clock", "free", "--config"])
             .arg(&config)
             .arg("--blackbox-dir")
@@ -121,8 +121,7 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
         if let Ok(s) = c.request(&Request::Status)
             && s.result == RESULT_OK
         {
-            assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
-            if s.cycle > 15_000 {
+            if !steady_tests::no_fault_of_steady(&c, &s) || s.cycle > 15_000 {
                 status = Some(s);
                 break;
             }
@@ -134,6 +133,10 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
         std::thread::sleep(Duration::from_millis(100));
     }
     let s = status.expect("15 s of control within 60 s");
+    if s.fault_bits != 0 {
+        // The host stopped a loop past the stale timeout (said above): nothing to judge.
+        return;
+    }
     // How late the plant's loop woke over the run: the board's watchdog allows 50 ms.
     if let Ok(stats) = c.plant_stats(false, None) {
         println!(

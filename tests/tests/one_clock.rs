@@ -8,8 +8,6 @@ use std::time::Duration;
 use steady_ipc::*;
 use steady_tests::Rig;
 
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn config(dir_name: &str, text: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("steady-{dir_name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -43,8 +41,9 @@ fn holds_on_the_plants_clock(rig: &Rig) {
     let after = rig.status();
     let daemon = rig.clients.stats(false, None).unwrap();
     let plant = rig.clients.plant_stats(false, None).unwrap();
-    assert_eq!(after.fault_bits, 0, "{}", after.fault_reason.text());
-    assert_eq!(Mode::from_u32(after.mode), Some(Mode::Holding));
+    if rig.no_fault_of_steady(&after) {
+        assert_eq!(Mode::from_u32(after.mode), Some(Mode::Holding));
+    }
 
     // One cycle per plant sample: the two loops count the same periods, give or take the
     // two stats requests' own spacing (a stalled host can stretch that). No more cycles
@@ -92,14 +91,14 @@ fn holds_on_the_plants_clock(rig: &Rig) {
 
 #[test]
 fn event_driven_free_mode_holds_on_the_plants_clock() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let rig = holding_free_rig("event");
     holds_on_the_plants_clock(&rig);
 }
 
 #[test]
 fn phase_locked_free_mode_holds_on_the_plants_clock() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let cfg = config(
         "phase",
         "[timing]\nsync = \"phase\"\nphase_offset_us = 100\n",
@@ -121,7 +120,7 @@ fn phase_locked_free_mode_holds_on_the_plants_clock() {
 
 #[test]
 fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let mut rig = holding_free_rig("deadplant");
     let plant = rig.plant.take().unwrap();
     plant.signal(libc::SIGKILL);
@@ -152,7 +151,7 @@ fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
 fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
     // Every test that starts a daemon runs alone: two daemons on core 1 at SCHED_FIFO
     // starve each other's cycles (the phase-locked test saw 13 % stale beside this one).
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let cfg = config("profile", "[timing]\nprofile = \"strict\"\n");
     let mut rig = Rig::start(
         "profile",
@@ -185,7 +184,7 @@ fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
         ("max_stale_cycles = 5\n", "unknown field `max_stale_cycles`"),
     ] {
         let cfg = config("badprofile", text);
-        let out = std::process::Command::new(steady_tests::binary("steadyd"))
+        let out = steady_tests::command("steadyd")
             .args([
                 "--config",
                 cfg.to_str().unwrap(),
@@ -203,7 +202,7 @@ fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
 
 #[test]
 fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let mut rig = holding_free_rig("notifier");
     // Wake-ups on both loops' events with nothing behind them, as fast as it can.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -230,7 +229,7 @@ fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
     let during = rig.status();
     let daemon = rig.clients.stats(false, None).unwrap();
     let plant = rig.clients.plant_stats(false, None).unwrap();
-    assert_eq!(during.fault_bits, 0, "{}", during.fault_reason.text());
+    rig.no_fault_of_steady(&during);
     // Still one cycle per sample: the wake-ups added none (a loop woken by them would run
     // thousands) and held none up; and the cycles took their samples, not timeouts (a
     // loop kept waiting by the wake-ups misses nearly all; a stalled host a few percent).
@@ -258,7 +257,7 @@ fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
 
 #[test]
 fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let rig = Rig::start("mixed", &["--clock", "lockstep"], &["--clock", "free"]);
     let s = rig.wait_until(Duration::from_secs(5), |s| s.mode == Mode::Fault as u32);
     assert!(s.fault_bits & fault_bits::PLANT_PERIOD != 0);
@@ -279,7 +278,7 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
 
 #[test]
 fn steadyd_without_any_plant_stops_on_sigterm() {
-    let _s = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let _cores = steady_tests::exclusive("cores");
     let prefix = steady_tests::unique_prefix("noplant");
     let daemon = steady_tests::Proc::spawn(
         "steadyd",

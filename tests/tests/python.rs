@@ -74,7 +74,7 @@ fn the_python_package_installs_matches_the_layouts_and_drives_a_real_daemon() {
     let layouts = profile_dir().join("examples/layouts");
     assert!(
         layouts.exists(),
-        "{} not built: run `cargo test --workspace` (it builds the examples)",
+        "{} not built: run scripts/test (a workspace test run builds the examples)",
         layouts.display()
     );
     // From another folder: the installed package is the one imported.
@@ -86,6 +86,7 @@ fn the_python_package_installs_matches_the_layouts_and_drives_a_real_daemon() {
         .arg("-t")
         .arg(workspace().join("python/tests"))
         .env("STEADY_BIN_DIR", profile_dir())
+        .env(steady_ipc::access::IPC_ROOT_ENV, steady_tests::ipc_root())
         .env("STEADY_LAYOUTS", &layouts)
         .env("MPLBACKEND", "Agg")
         .current_dir(&work));

@@ -6,10 +6,10 @@
 use foxglove::messages::JointStates;
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 use steady_ipc::*;
-use steady_tests::{Proc, binary, unique_prefix};
+use steady_tests::{Proc, command, unique_prefix};
 
 const CYCLE_TOPICS: [&str; 8] = [
     "/joint_states",
@@ -23,7 +23,7 @@ const CYCLE_TOPICS: [&str; 8] = [
 ];
 
 fn steadyctl(args: &[&str]) -> std::process::Output {
-    Command::new(binary("steadyctl"))
+    command("steadyctl")
         .args(args)
         .env_remove("CARGO")
         .output()
@@ -82,7 +82,7 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         "steady-plant",
         &["sim", "--prefix", &prefix, "--payload", "0.125"],
     );
-    let recorder = Command::new(binary("steadyctl"))
+    let recorder = command("steadyctl")
         .args(["record", "--json", "--wait", "60", "--prefix", &prefix])
         .arg(&file)
         .env_remove("CARGO")

@@ -9,12 +9,6 @@ use std::time::{Duration, Instant};
 use steady_ipc::*;
 use steady_tests::{Proc, Rig, unique_prefix};
 
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// "It ended at all".
 const ENDED: Duration = Duration::from_secs(5);
 
@@ -101,7 +95,6 @@ fn with_plant(clock: &str, signal: i32, silent: bool) -> Duration {
 
 #[test]
 fn sigterm_and_sigint_end_steadyd_with_no_plant() {
-    let _s = serial();
     for clock in ["free", "lockstep"] {
         no_plant(clock, libc::SIGTERM);
         no_plant(clock, libc::SIGINT);
@@ -110,24 +103,21 @@ fn sigterm_and_sigint_end_steadyd_with_no_plant() {
 
 #[test]
 fn sigterm_and_sigint_end_steadyd_with_a_live_plant() {
-    let _s = serial();
     with_plant("free", libc::SIGTERM, false);
     with_plant("lockstep", libc::SIGINT, false);
 }
 
 #[test]
 fn sigterm_and_sigint_end_steadyd_with_a_silent_plant() {
-    let _s = serial();
     with_plant("free", libc::SIGINT, true);
     with_plant("lockstep", libc::SIGTERM, true);
 }
 
 /// Signal to exit, 10 runs of each case: `cargo test --release -p steady-tests --test
-/// signals -- --ignored --nocapture`.
+/// cross_process signals::measure_stop_times -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn measure_stop_times() {
-    let _s = serial();
     let runs = 10;
     let cases: [(&str, &dyn Fn() -> Duration); 6] = [
         ("no plant, free", &|| no_plant("free", libc::SIGTERM)),

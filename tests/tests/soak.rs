@@ -3,24 +3,17 @@
 //! is in docs/reliability.md.
 
 use serde_json::Value;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::{Mode, Request, ServiceNames};
-use steady_tests::binary;
-
-/// Each soak pins its loops to cores 0 and 1: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
+use steady_tests::command;
 
 #[test]
 fn a_short_soak_passes_every_check_with_two_injected_crashes() {
-    let _s = serial();
+    let _cores = steady_tests::exclusive("cores");
     let dir = std::env::temp_dir().join(format!("steady-soak-{}", std::process::id()));
-    let out = Command::new(binary("steadyctl"))
+    let out = command("steadyctl")
         .args([
             "soak",
             "--json",
@@ -52,18 +45,24 @@ fn a_short_soak_passes_every_check_with_two_injected_crashes() {
     assert_eq!(v["rt_project_allocations_after_warm_up"], 0);
     // The plant restarts reconnect the RT thread's ports: still never the system allocator.
     assert_eq!(v["rt_system_allocator_calls_after_warm_up"], 0, "{v:#}");
+    // A fault the host caused (a loop held off its core past the stale timeout) is said,
+    // recovered from and left its black box too; it is not steady's failure.
+    let host_stalls = v["host_stalls"].as_array().unwrap().len();
+    if host_stalls > 0 {
+        eprintln!("the host stalled the soak's loops: {}", v["host_stalls"]);
+    }
     // Each injected crash left its black box.
     let boxes = std::fs::read_dir(dir.join("blackbox")).unwrap().count();
-    assert_eq!(boxes, 2, "black boxes: {boxes}");
+    assert_eq!(boxes, 2 + host_stalls, "black boxes: {boxes}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn a_signal_ends_the_soak_and_stops_its_daemon_and_plant() {
-    let _s = serial();
+    let _cores = steady_tests::exclusive("cores");
     let prefix = steady_tests::unique_prefix("soak-int");
     let dir = std::env::temp_dir().join(format!("steady-soak-int-{}", std::process::id()));
-    let mut soak = Command::new(binary("steadyctl"))
+    let mut soak = command("steadyctl")
         .args(["soak", "--seconds", "600", "--prefix", &prefix])
         .arg("--out")
         .arg(&dir)

@@ -1,18 +1,11 @@
 //! steadyctl against real processes: pHRI, pushes, payload learning, tools, the demo.
 
-use std::process::Command;
 use std::time::Duration;
 use steady_ipc::*;
-use steady_tests::{Rig, binary};
-
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
+use steady_tests::{Rig, command};
 
 fn ctl(rig: &Rig, args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(binary("steadyctl"))
+    let out = command("steadyctl")
         .args(args)
         .args(["--prefix", &rig.names.prefix])
         .env("STEADY_HOME", home())
@@ -51,7 +44,6 @@ fn converged_rig(test: &str) -> Rig {
 
 #[test]
 fn phri_off_rejects_a_push_and_phri_on_follows_it() {
-    let _s = serial();
     let rig = converged_rig("ctl-phri");
     let set_point = rig.status().set_point_m;
     // Waits count the lockstep loop's cycles (1 ms of the plant's time each), not the
@@ -105,7 +97,6 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
 
 #[test]
 fn payload_attach_is_learned_and_tools_round_trip() {
-    let _s = serial();
     let rig = Rig::start("ctl-payload", &[], &["--clock", "lockstep", "--no-pacing"]);
     rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
     let out = ok(&rig, &["payload", "attach", "0.1", "--json"]);
@@ -136,7 +127,6 @@ fn payload_attach_is_learned_and_tools_round_trip() {
 
 #[test]
 fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
-    let _s = serial();
     let rig = Rig::start("ctl-invalid", &[], &["--clock", "lockstep", "--no-pacing"]);
     let before = rig.status();
     for (args, needle) in [
@@ -180,9 +170,9 @@ fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
 
 #[test]
 fn the_demo_runs_to_completion() {
-    let _s = serial();
+    let _cores = steady_tests::exclusive("cores");
     let dir = std::env::temp_dir().join(format!("steady-demo-{}", std::process::id()));
-    let out = Command::new(binary("steadyctl"))
+    let out = command("steadyctl")
         .args([
             "demo",
             "--json",
@@ -253,7 +243,6 @@ mod serde_json_lite {
 
 #[test]
 fn stats_report_histograms_write_hdr_logs_and_reset() {
-    let _s = serial();
     let dir = home().join("hdr");
     let _ = std::fs::remove_dir_all(&dir);
     let folder = dir.to_str().unwrap();

@@ -6,18 +6,11 @@
 //! -p steady-daemon -p steady-plant`).
 
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::*;
-use steady_tests::{binary, unique_prefix};
-
-/// Each `up` pins its loops to cores 0 and 1: one at a time.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
+use steady_tests::{command, unique_prefix};
 
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("steady-up-{}-{name}", std::process::id()));
@@ -52,7 +45,7 @@ impl Up {
         )
         .unwrap();
         let stderr = dir.join("up.stderr");
-        let child = Command::new(binary("steadyctl"))
+        let child = command("steadyctl")
             .args(["up", "--clock", "lockstep", "--prefix", &prefix])
             .arg("--config")
             .arg(&config)
@@ -217,7 +210,7 @@ fn up_and_holding(test: &str, extra: &[&str]) -> (Up, Clients) {
 }
 
 fn steadyctl(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(binary("steadyctl"))
+    let out = command("steadyctl")
         .args(args)
         .env_remove("CARGO")
         .output()
@@ -230,7 +223,6 @@ fn steadyctl(args: &[&str]) -> (Option<i32>, String) {
 
 #[test]
 fn a_second_up_on_a_running_prefix_is_refused_before_it_starts_anything() {
-    let _s = serial();
     let (mut first, c) = up_and_holding("second-up", &[]);
     let before = c.request(&Request::Status).unwrap();
     let mut second = Up::spawn(first.prefix.clone(), "second-up-b", &[]);
@@ -261,7 +253,6 @@ fn a_second_up_on_a_running_prefix_is_refused_before_it_starts_anything() {
 
 #[test]
 fn up_refuses_a_prefix_whose_plant_lock_is_held_and_the_check_holds_no_lock() {
-    let _s = serial();
     let prefix = unique_prefix("plant-held");
     let names = ServiceNames::new(&prefix).unwrap();
     // The check itself takes nothing: a claim after it succeeds, and is then seen.
@@ -285,7 +276,6 @@ fn up_refuses_a_prefix_whose_plant_lock_is_held_and_the_check_holds_no_lock() {
 
 #[test]
 fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
-    let _s = serial();
     let (mut up, c) = up_and_holding("kill-plant", &[]);
     let old = up.child_pid("steady-plant").expect("a plant under up");
     assert!(up.child_pid("steadyd").is_some());
@@ -331,7 +321,6 @@ fn under_up_a_killed_plant_is_replaced_and_reset_brings_holding() {
 
 #[test]
 fn up_ends_non_zero_once_the_plant_restarts_are_used_up() {
-    let _s = serial();
     let (mut up, c) = up_and_holding("restarts", &[]);
     for n in 1..=3u32 {
         let pid = up.child_pid("steady-plant").expect("a plant");
@@ -364,7 +353,6 @@ fn up_ends_non_zero_once_the_plant_restarts_are_used_up() {
 
 #[test]
 fn a_killed_daemon_ends_up_with_a_clear_line_and_the_plant_stopped() {
-    let _s = serial();
     let (mut up, _c) = up_and_holding("kill-daemon", &[]);
     let daemon = up.child_pid("steadyd").expect("a daemon");
     let plant = up.child_pid("steady-plant").expect("a plant");
@@ -382,7 +370,6 @@ fn a_killed_daemon_ends_up_with_a_clear_line_and_the_plant_stopped() {
 
 #[test]
 fn sigterm_to_up_stops_both_and_exits_zero() {
-    let _s = serial();
     let (mut up, _c) = up_and_holding("sigterm", &[]);
     let daemon = up.child_pid("steadyd").expect("a daemon");
     let plant = up.child_pid("steady-plant").expect("a plant");

@@ -7,12 +7,11 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 use steady_ipc::access::IpcRoot;
 use steady_ipc::services::{self, CYCLES_BUFFER, PublisherError};
 use steady_ipc::*;
-use steady_tests::{Rig, binary, unique_prefix};
+use steady_tests::{Rig, command, unique_prefix};
 
 fn folder(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("steady-view-{tag}-{}", std::process::id()));
@@ -22,7 +21,7 @@ fn folder(tag: &str) -> PathBuf {
 }
 
 fn steadyctl_in(root: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(binary("steadyctl"))
+    command("steadyctl")
         .args(args)
         .env("STEADY_IPC_ROOT", root)
         .output()
@@ -184,7 +183,7 @@ fn a_view_root_that_is_the_operator_root_or_open_to_others_is_refused_at_start()
     let dir = folder("refused");
     let prefix = unique_prefix("view-refused");
     let start = |operator: &Path, view: &Path| {
-        Command::new(binary("steadyd"))
+        command("steadyd")
             .args(["--prefix", &prefix, "--view-root"])
             .arg(view)
             .env("STEADY_IPC_ROOT", operator)

@@ -15,6 +15,7 @@ use std::time::{Duration, Instant};
 use steady_cli::FileError;
 use steady_ipc::client::Clients;
 use steady_ipc::services::BoxError;
+use steady_ipc::verdict::FaultVerdict;
 use steady_ipc::*;
 
 pub struct Options {
@@ -48,6 +49,24 @@ struct Tally {
     refused: u64,
     injected_faults: u64,
     unexpected_faults: Vec<String>,
+    /// Timing faults while a loop measurably woke past the host-stall bound: the host's,
+    /// reported and recovered from like any fault, but not steady's failure.
+    host_stalls: Vec<String>,
+}
+
+impl Tally {
+    /// A fault nobody injected, judged by both loops' timing since the last one.
+    fn fault(&mut self, c: &Clients, s: &DaemonStatus, when: String) {
+        let verdict = c.fault_verdict(s);
+        // The next fault is judged by its own window.
+        let _ = c.stats(true, None);
+        match verdict {
+            FaultVerdict::Host(note) => self.host_stalls.push(format!("{when}: {note}")),
+            _ => self
+                .unexpected_faults
+                .push(format!("{when}: {}", s.fault_reason.text())),
+        }
+    }
 }
 
 pub fn run(o: &Options) -> Result<bool, RigError> {
@@ -197,6 +216,7 @@ pub fn run(o: &Options) -> Result<bool, RigError> {
         "refused_actions": tally.refused,
         "injected_faults": tally.injected_faults,
         "unexpected_faults": tally.unexpected_faults,
+        "host_stalls": tally.host_stalls,
         "telemetry_messages": telemetry.messages.load(Ordering::Relaxed),
         "telemetry_nan": telemetry.nan.load(Ordering::Relaxed),
         "daemon_rss_anon_kib": {"first": rss.daemon.first().map(|r| r.1), "last": rss.daemon.last().map(|r| r.1), "growth_between_restarts": daemon_growth, "growth_in_all": daemon_total},
@@ -317,9 +337,7 @@ fn soak(
         }
         let s = status(&c)?;
         if s.mode == Mode::Fault as u32 {
-            tally
-                .unexpected_faults
-                .push(format!("at {t:.1} s: {}", s.fault_reason.text()));
+            tally.fault(&c, &s, format!("at {t:.1} s"));
             // With zero torque the simulated arm falls and swings: put it back at rest
             // where it started (what a person does with a real one), then reset. A run
             // that cannot recover stops here rather than reset in a loop.
@@ -364,9 +382,7 @@ fn soak(
     // A fault in the last moments counts as much as any other.
     let s = status(&c)?;
     if s.mode == Mode::Fault as u32 {
-        tally
-            .unexpected_faults
-            .push(format!("at the end: {}", s.fault_reason.text()));
+        tally.fault(&c, &s, "at the end".into());
     }
     Ok((tally, rss))
 }

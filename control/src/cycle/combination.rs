@@ -42,7 +42,7 @@ pub const LIMIT_FRACTION: f64 = 0.5;
 pub const MIN_DAMPING_RATIO: f64 = 0.05;
 /// Km at least this many times the certificate's alpha.
 pub const STIFFNESS_MARGIN: f64 = 1.5;
-/// The PHANTOM Premium 1.5A's marketed peak force, N (../shared/spec/phantom-model.md).
+/// The PHANTOM Premium 1.5A's marketed peak force, N (docs/references.md).
 pub const RATED_FORCE_N: f64 = 8.5;
 /// Grid points per axis over the box where the model is sampled.
 const SAMPLES_PER_AXIS: usize = 7;

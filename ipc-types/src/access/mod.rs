@@ -72,6 +72,10 @@ pub enum AccessError {
     )]
     ViewOnly { path: String, operator_root: String },
     #[error(
+        "IPC root {path} cannot be chosen: this process already uses {resolved} (choose the root before any client or service is made)"
+    )]
+    AlreadyResolved { path: String, resolved: String },
+    #[error(
         "view_root = {path} is the operator root itself: the telemetry view must be a directory of its own (docs/deployment.md, \"A read-only telemetry view\")"
     )]
     ViewIsOperatorRoot { path: String },
@@ -129,10 +133,26 @@ pub(crate) fn euid() -> u32 {
     unsafe { libc::geteuid() }
 }
 
+static ROOT: OnceLock<IpcRoot> = OnceLock::new();
+
 /// The root every steady process uses, resolved once (see the module's rule).
 pub fn ipc_root() -> &'static IpcRoot {
-    static ROOT: OnceLock<IpcRoot> = OnceLock::new();
     ROOT.get_or_init(|| resolve(std::env::var_os(IPC_ROOT_ENV).map(PathBuf::from)))
+}
+
+/// Chooses this process's root before anything has used one, in place of the module's
+/// rule: a program that embeds a client (a test harness with a root of its own per run).
+/// Refused once the root is resolved, since ports already made live under that one.
+pub fn set_ipc_root(path: PathBuf) -> Result<&'static IpcRoot, AccessError> {
+    let chosen = resolve(Some(path));
+    let root = ROOT.get_or_init(|| chosen.clone());
+    if *root != chosen {
+        return Err(AccessError::AlreadyResolved {
+            path: chosen.path.display().to_string(),
+            resolved: root.path.display().to_string(),
+        });
+    }
+    Ok(root)
 }
 
 fn resolve(explicit: Option<PathBuf>) -> IpcRoot {
@@ -280,6 +300,23 @@ mod tests {
         // docs/ipc.md gives this value for clients in other languages.
         assert_eq!(a, "stdy1b693c56_");
         assert_eq!(a.len(), "stdy".len() + 8 + 1);
+    }
+
+    #[test]
+    fn a_root_is_chosen_only_before_one_is_used() {
+        let used = ipc_root().path.clone();
+        assert_eq!(set_ipc_root(used.clone()).unwrap().path, used);
+        let other = used.join("other");
+        let err = set_ipc_root(other.clone()).unwrap_err();
+        assert_eq!(
+            err,
+            AccessError::AlreadyResolved {
+                path: other.display().to_string(),
+                resolved: used.display().to_string()
+            }
+        );
+        assert!(err.to_string().contains("already uses"), "{err}");
+        assert_eq!(ipc_root().path, used);
     }
 
     #[test]

@@ -1,0 +1,5 @@
+//! daemon's integration tests, one binary (one link; nextest runs each test in its own process).
+
+mod cli;
+mod config_limits;
+mod parse_props;

@@ -1,0 +1,4 @@
+//! ipc-types's integration tests, one binary (one link; nextest runs each test in its own process).
+
+mod layout;
+mod plant_info;

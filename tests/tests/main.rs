@@ -1,0 +1,20 @@
+//! tests's integration tests, one binary (one link; nextest runs each test in its own process).
+
+mod access;
+mod bench;
+mod calibration;
+mod crashes;
+mod daemon_plant;
+mod foreign;
+mod foxglove;
+mod hardware;
+mod ipc_doc;
+mod one_clock;
+mod python;
+mod recording;
+mod service_load;
+mod signals;
+mod soak;
+mod steadyctl;
+mod up;
+mod view;
