@@ -120,11 +120,10 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     while since.elapsed() < Duration::from_secs(60) {
         if let Ok(s) = c.request(&Request::Status)
             && s.result == RESULT_OK
+            && (!steady_tests::no_fault_of_steady(&c, &s) || s.cycle > 15_000)
         {
-            if !steady_tests::no_fault_of_steady(&c, &s) || s.cycle > 15_000 {
-                status = Some(s);
-                break;
-            }
+            status = Some(s);
+            break;
         }
         assert!(
             plant.0.try_wait().unwrap().is_none(),
