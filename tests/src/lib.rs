@@ -48,9 +48,11 @@ extern "C" fn remove_ipc_root() {
     }
 }
 
-/// Held while a test uses what the whole machine shares (the cores 0 and 1 that
-/// `steadyctl up`, its soak and its bench pin their loops to; the system's users): one such
-/// test at a time, across test processes, test binaries and checkouts, whatever runs them.
+/// Held while a test uses what the whole machine shares: one such test at a time, across
+/// test processes, test binaries and checkouts, whatever runs them. "cores": `steadyctl
+/// bench` times the loops it pins to cores 0 and 1, so the soak and the demo, which pin
+/// theirs there too, do not run beside it; "users": the system's users and groups;
+/// "board-watchdog": one hardware plant on an armed board watchdog.
 pub struct Exclusive(#[allow(dead_code)] std::fs::File);
 
 pub fn exclusive(resource: &str) -> Exclusive {

@@ -91,14 +91,12 @@ fn holds_on_the_plants_clock(rig: &Rig) {
 
 #[test]
 fn event_driven_free_mode_holds_on_the_plants_clock() {
-    let _cores = steady_tests::exclusive("cores");
     let rig = holding_free_rig("event");
     holds_on_the_plants_clock(&rig);
 }
 
 #[test]
 fn phase_locked_free_mode_holds_on_the_plants_clock() {
-    let _cores = steady_tests::exclusive("cores");
     let cfg = config(
         "phase",
         "[timing]\nsync = \"phase\"\nphase_offset_us = 100\n",
@@ -120,7 +118,6 @@ fn phase_locked_free_mode_holds_on_the_plants_clock() {
 
 #[test]
 fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
-    let _cores = steady_tests::exclusive("cores");
     let mut rig = holding_free_rig("deadplant");
     let plant = rig.plant.take().unwrap();
     plant.signal(libc::SIGKILL);
@@ -151,7 +148,6 @@ fn a_dead_plant_is_a_stale_fault_after_the_timeout_and_not_before() {
 fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
     // Every test that starts a daemon runs alone: two daemons on core 1 at SCHED_FIFO
     // starve each other's cycles (the phase-locked test saw 13 % stale beside this one).
-    let _cores = steady_tests::exclusive("cores");
     let cfg = config("profile", "[timing]\nprofile = \"strict\"\n");
     let mut rig = Rig::start(
         "profile",
@@ -202,7 +198,6 @@ fn steadyd_states_its_timing_profile_and_refuses_a_bad_one() {
 
 #[test]
 fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
-    let _cores = steady_tests::exclusive("cores");
     let mut rig = holding_free_rig("notifier");
     // Wake-ups on both loops' events with nothing behind them, as fast as it can.
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -257,7 +252,6 @@ fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
 
 #[test]
 fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
-    let _cores = steady_tests::exclusive("cores");
     let rig = Rig::start("mixed", &["--clock", "lockstep"], &["--clock", "free"]);
     let s = rig.wait_until(Duration::from_secs(5), |s| s.mode == Mode::Fault as u32);
     assert!(s.fault_bits & fault_bits::PLANT_PERIOD != 0);
@@ -278,7 +272,6 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
 
 #[test]
 fn steadyd_without_any_plant_stops_on_sigterm() {
-    let _cores = steady_tests::exclusive("cores");
     let prefix = steady_tests::unique_prefix("noplant");
     let daemon = steady_tests::Proc::spawn(
         "steadyd",
