@@ -327,3 +327,92 @@ fn a_lockstep_loop_resends_its_last_command_on_a_missed_sample() {
         "a free loop sends nothing"
     );
 }
+
+/// The arm's own pose as the set-point, held and settled: pHRI may start (issue 28).
+fn settled_at_rest() -> Rig {
+    let mut cfg = config(true);
+    let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
+    cfg.reference = StandardReference::SetPoint(SetPoint(x0));
+    let mut r = Rig::with(cfg);
+    r.run(2600);
+    r
+}
+
+// Issue 28, hazard 5: `hold` during pHRI answered "holding the current pose" and left
+// pHRI on. pHRI off is the hold; a hold under the user's hand is refused with that reason.
+#[test]
+fn hold_during_phri_is_refused_with_its_reason_and_phri_stays_as_it_was() {
+    let mut r = settled_at_rest();
+    assert_eq!(r.command(Command::PhriOn), Some(Ok(())));
+    assert_eq!(r.run(1).mode, Mode::Interaction);
+    let refused = r.command(Command::Hold).unwrap().unwrap_err();
+    assert_eq!(refused.code(), 14);
+    assert_eq!(
+        refused.to_string(),
+        "pHRI is on: switch it off before holding (pHRI off holds the tool where the hand let go)"
+    );
+    assert_eq!(r.run(1).mode, Mode::Interaction, "nothing changed");
+    assert!(r.cycle.controller().phri_enabled());
+    assert_eq!(r.command(Command::PhriOff), Some(Ok(())));
+    assert_eq!(r.command(Command::Hold), Some(Ok(())));
+    assert_eq!(r.run(1).mode, Mode::Holding);
+}
+
+// Issue 28, hazard 4: `learn load` of 5 N during pHRI was accepted and the tool rose out
+// of the box. With pHRI on, the learned force alone carries the tool: it is not changed.
+#[test]
+fn changing_the_learned_force_during_phri_is_refused_and_changes_nothing() {
+    let mut r = settled_at_rest();
+    assert_eq!(r.command(Command::PhriOn), Some(Ok(())));
+    let before = *r.cycle.controller().learned_force_n();
+    for command in [
+        Command::LearnLoad(Vector3::new(0.0, 5.0, 0.0)),
+        Command::LearnLoad(Vector3::new(0.0, 0.1, 0.0)),
+        Command::LearnReset,
+    ] {
+        assert_eq!(
+            r.command(command),
+            Some(Err(Refusal::PhriOn {
+                command: "changing the learned force"
+            })),
+            "{command:?}"
+        );
+    }
+    assert_eq!(*r.cycle.controller().learned_force_n(), before);
+    assert_eq!(r.run(1).mode, Mode::Interaction);
+}
+
+// Issue 28, hazard 4: in a hold a loaded force had no step limit (5 N is a 130 mm step
+// at 38.44 N/m) while a set-point step of that size is refused. Both are now bounded alike.
+#[test]
+fn a_learned_force_change_in_a_hold_is_bounded_as_a_set_point_step_of_that_force_is() {
+    let mut r = settled_at_rest();
+    assert_eq!(r.command(Command::LearnOff), Some(Ok(())));
+    let start = *r.cycle.controller().learned_force_n();
+    let load = |u_y: f64| Command::LearnLoad(Vector3::new(0.0, u_y, 0.0));
+    let refused = r.command(load(start.y + 5.0)).unwrap().unwrap_err();
+    assert_eq!(refused.code(), 21);
+    assert!(
+        refused
+            .to_string()
+            .starts_with("learned force change 5.00 N = a 130.1 mm set-point step"),
+        "{refused}"
+    );
+    assert!(refused.to_string().len() <= 120, "fits a reply: {refused}");
+    assert_eq!(*r.cycle.controller().learned_force_n(), start, "unchanged");
+    // A set-point step of that size is refused by the same rule.
+    let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
+    let step = r.command(Command::SetPoint {
+        target_m: x0 + Vector3::new(5.0 / 38.44, 0.0, 0.0),
+        over_s: 0.0,
+    });
+    assert!(
+        matches!(step, Some(Err(Refusal::Unsafe(Unsafe::Motion { .. })))),
+        "{step:?}"
+    );
+    // A tool's force loaded from zero, as `learn load` is used: 1.2 N (125 g) is taken.
+    assert_eq!(r.command(load(start.y + 1.2)), Some(Ok(())));
+    assert!((r.cycle.controller().learned_force_n().y - start.y - 1.2).abs() < 1e-12);
+    // A reset is a change of the force too: from 1.2 N it is a 31 mm step, taken.
+    assert_eq!(r.command(Command::LearnReset), Some(Ok(())));
+}

@@ -78,6 +78,19 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
         moved.x_m
     );
 
+    // Issue 28, hazard 5: `hold` under the hand is refused, exit 1, pHRI stays on; so is
+    // a change of the learned force (hazard 4).
+    let (held_ok, _, why) = ctl(&rig, &["hold"]);
+    assert!(!held_ok, "hold during pHRI was accepted");
+    assert!(
+        why.contains("pHRI is on: switch it off before holding"),
+        "{why}"
+    );
+    let (loaded_ok, _, why) = ctl(&rig, &["learn", "reset"]);
+    assert!(!loaded_ok, "learn reset during pHRI was accepted");
+    assert!(why.contains("changing the learned force"), "{why}");
+    assert_ne!(rig.status().flags & status_flags::PHRI_ENABLED, 0);
+
     // Off latches the pose at the switch: no jump in the next 100 ms.
     let before = rig.status().x_m;
     ok(&rig, &["phri", "off"]);

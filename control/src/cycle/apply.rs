@@ -41,6 +41,13 @@ impl ControlCycle {
                 Ok(())
             }
             Command::Hold => {
+                // With pHRI on the hold would be under the user's hand; pHRI off is the
+                // hold, where the hand let go.
+                if c.phri_enabled() {
+                    return Err(Refusal::PhriOn {
+                        command: "holding (pHRI off holds the tool where the hand let go)",
+                    });
+                }
                 c.hold();
                 Ok(())
             }
@@ -92,12 +99,33 @@ impl ControlCycle {
                 c.learner_mut().set_enabled(false);
                 Ok(())
             }
+            // With pHRI on the learned force alone carries the tool: changing it lets the
+            // tool rise or fall under the user's hand.
+            Command::LearnReset | Command::LearnLoad(_) if c.phri_enabled() => {
+                Err(Refusal::PhriOn {
+                    command: "changing the learned force",
+                })
+            }
             Command::LearnReset => {
+                let running = c.config();
+                let change = -c.learner().learned_force_n();
+                self.combination.learned_force_step(
+                    &change,
+                    &running.gains,
+                    running.git.gamma(),
+                )?;
                 c.learner_mut().reset();
                 Ok(())
             }
             Command::LearnLoad(u_n) => {
-                self.limits.learned_force(&u_n, c.config().git.bound_n())?;
+                let running = c.config();
+                self.limits.learned_force(&u_n, running.git.bound_n())?;
+                let change = u_n - c.learner().learned_force_n();
+                self.combination.learned_force_step(
+                    &change,
+                    &running.gains,
+                    running.git.gamma(),
+                )?;
                 c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
             }
             Command::SetGains(change) => {

@@ -254,6 +254,39 @@ impl Combination {
         })
     }
 
+    /// A learned force replaced in a hold: `change_n` is new minus running. The spring
+    /// takes the change at once, as it takes a set-point step of |change| / (gamma Km),
+    /// so the change is held to that step's bounds (a 5 N load at Table I's 38.44 N/m is
+    /// a 130 mm step, refused as that step is).
+    pub fn learned_force_step(
+        &self,
+        change_n: &Vector3<f64>,
+        gains: &ImpedanceGains,
+        gamma: f64,
+    ) -> Result<(), Unsafe> {
+        let force = change_n.norm();
+        let k = gamma * gains.stiffness_n_per_m().min();
+        let dm = gains.damping_n_s_per_m().min();
+        let d = force / k;
+        let v = (d * (k / self.mass_min_kg).sqrt()).min(k * d / dm);
+        let f = LIMIT_FRACTION;
+        let (v_max, f_max) = (
+            f * self.safety.speed_max_m_per_s,
+            f * self.safety.force_max_n,
+        );
+        if v <= v_max && force <= f_max {
+            return Ok(());
+        }
+        Err(Unsafe::LearnedForceStep {
+            change_n: force,
+            distance_m: d,
+            peak_speed_m_per_s: v,
+            speed_max_m_per_s: self.safety.speed_max_m_per_s,
+            force_max_n: self.safety.force_max_n,
+            fraction: f,
+        })
+    }
+
     /// The concave square: its extent inside the box, its peaks within the fraction.
     pub fn square(
         &self,

@@ -77,6 +77,17 @@ pub enum Unsafe {
         value: f64,
         rating: f64,
     },
+    /// A change of the learned force in a hold: the spring takes the difference at once,
+    /// as it takes a set-point step of `distance_m` = |change| / (gamma Km), and it is
+    /// bounded as that step is.
+    LearnedForceStep {
+        change_n: f64,
+        distance_m: f64,
+        peak_speed_m_per_s: f64,
+        speed_max_m_per_s: f64,
+        force_max_n: f64,
+        fraction: f64,
+    },
     /// A workspace box edge outside the largest box steadyd allows.
     BoxBeyondRating {
         name: &'static str,
@@ -138,6 +149,20 @@ impl core::fmt::Display for Unsafe {
                  {peak_force_n:.2} N; {:.0} % of {speed_max_m_per_s}, {force_max_n})",
                 distance_m * 1e3,
                 Num(over_s),
+                fraction * 100.0
+            ),
+            Self::LearnedForceStep {
+                change_n,
+                distance_m,
+                peak_speed_m_per_s,
+                speed_max_m_per_s,
+                force_max_n,
+                fraction,
+            } => write!(
+                f,
+                "learned force change {change_n:.2} N = a {:.1} mm set-point step ({peak_speed_m_per_s:.3} m/s; \
+                 {:.0} % of {speed_max_m_per_s} m/s, {force_max_n} N): change it in smaller steps",
+                distance_m * 1e3,
                 fraction * 100.0
             ),
             Self::EffectiveStiffness {
