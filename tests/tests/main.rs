@@ -1,4 +1,4 @@
-//! tests's integration tests, one binary (one link; nextest runs each test in its own process).
+//! The cross-process tests, one binary (one link; nextest runs each test in its own process).
 
 mod access;
 mod bench;
