@@ -4,6 +4,7 @@
 
 pub mod alloc_count;
 pub mod blackbox;
+pub mod client_errors;
 pub mod command;
 pub mod config;
 pub mod error;

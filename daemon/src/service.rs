@@ -7,6 +7,7 @@
 //! is answered: applied, refused, or not taken because the loop ended.
 
 use crate::blackbox::{BlackBox, Writer};
+use crate::client_errors::ClientErrors;
 use crate::command::{Command, Envelope, Reply};
 use crate::rate_limit::RateLimit;
 use crate::request::Refused;
@@ -173,17 +174,22 @@ pub fn run(
     let mut stats_limit = RateLimit::default();
     let mut next_id = 1u64;
     let model = PhantomModel::default();
+    let mut errors = ClientErrors::default();
 
     loop {
         // Read before the queues are drained: all the RT thread sent is in them then.
         let done = rt_done.load(Ordering::Acquire);
-        if let Some(info) = services::latest_plant_info(&plant_info)? {
-            offer.consider(&info);
+        match services::latest_plant_info(&plant_info) {
+            Ok(Some(info)) => offer.consider(&info),
+            Ok(None) => {}
+            Err(e) => errors.note("reading the plant's calibration", &e),
         }
         while let Ok(msg) = outbound.pop() {
             match msg {
                 Outbound::Telemetry(t) => {
-                    telemetry.send_copy(t)?;
+                    if let Err(e) = telemetry.send_copy(t) {
+                        errors.note("publishing telemetry", &e);
+                    }
                     relay(crate::view::Relayed::Live(t));
                 }
                 Outbound::Snapshot(s) => out.snapshot(s),
@@ -196,7 +202,9 @@ pub fn run(
         while let Ok(t) = cycle_records.pop() {
             let reason = || out.last_fault_reason.clone();
             blackbox_writer.send(blackbox.record(t, reason));
-            cycles.send_copy(t)?;
+            if let Err(e) = cycles.send_copy(t) {
+                errors.note("publishing cycles", &e);
+            }
             relay(crate::view::Relayed::Cycle(t));
         }
         blackbox_writer.send(blackbox.tick(|| out.last_fault_reason.clone()));
@@ -205,7 +213,7 @@ pub fn run(
                 p.reply = Some((r, Instant::now()));
             }
         }
-        while let Some(request) = stats_server.receive()? {
+        while let Some(request) = errors.received(stats_server.receive(), "a stats request") {
             let r = *request.payload();
             let answer = match stats_limit.admit(request.origin(), Instant::now()) {
                 Ok(()) => {
@@ -223,7 +231,7 @@ pub fn run(
             };
             let _ = request.send_copy(answer);
         }
-        while let Some(request) = server.receive()? {
+        while let Some(request) = errors.received(server.receive(), "a command") {
             let r = *request.payload();
             let result = if let Err(reason) = command_limit.admit(request.origin(), Instant::now())
             {

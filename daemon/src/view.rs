@@ -86,14 +86,19 @@ fn relay(
     let cycles = services::publisher(&services::view_cycles(&node, names)?)?;
     let _marker = Marker::write(&view.root.path, names)?;
     services::share_now();
+    // A viewer's misuse (its segment gone) costs a record for that viewer, not the view.
+    let mut errors = crate::client_errors::ClientErrors::default();
     loop {
         // Read before the queue is drained: all the service thread sent is in it then.
         let finished = done.load(Ordering::Acquire);
         while let Ok(item) = queue.pop() {
-            match item {
-                Relayed::Live(t) => telemetry.send_copy(t)?,
-                Relayed::Cycle(t) => cycles.send_copy(t)?,
+            let (sent, what) = match item {
+                Relayed::Live(t) => (telemetry.send_copy(t), "relaying telemetry to the view"),
+                Relayed::Cycle(t) => (cycles.send_copy(t), "relaying cycles to the view"),
             };
+            if let Err(e) = sent {
+                errors.note(what, &e);
+            }
         }
         if finished {
             return Ok(());

@@ -59,6 +59,14 @@ pub enum PlantError {
     /// The backend ended the loop (its outputs are at zero).
     #[error(transparent)]
     Backend(#[from] BackendError),
+    #[error(
+        "{board} has no board watchdog ({why}): refused, since only this process would stop the torque; pass --without-board-watchdog to run on the plant's watchdog alone"
+    )]
+    NoBoardWatchdog { board: String, why: String },
+    #[error(
+        "--watchdog-ms {ms} is too long for the hardware: at most {max_ms} ms, past which a dead daemon's last torque drives the arm on"
+    )]
+    HwWatchdog { ms: f64, max_ms: f64 },
     #[error("cannot start the stats thread: {0}")]
     StatsThread(std::io::Error),
     #[error("the stats thread panicked")]

@@ -81,6 +81,11 @@ struct HwArgs {
     /// The arm is at its reset pose: zero the counters here.
     #[arg(long)]
     home: bool,
+    /// Run a board that cannot zero its own outputs (Comedi's, a Quanser card without the
+    /// watchdog): then only this process's watchdog stops the torque, and only while it
+    /// runs. Without this such a board is refused.
+    #[arg(long)]
+    without_board_watchdog: bool,
     #[command(flatten)]
     run: LoopArgs,
 }
@@ -209,19 +214,38 @@ fn start_sim(a: SimArgs) -> Result<(), PlantError> {
     run_until_signal(Box::new(backend), &cfg)
 }
 
-/// The backend behind the trait, after one line if the board cannot zero its own outputs.
+/// The backend behind the trait. A board that cannot zero its own outputs is refused
+/// unless the operator said `--without-board-watchdog`; then one line says what is left.
 fn boxed<B: Board + 'static>(
     backend: HwBackend<B>,
     board: &str,
-    watchdog_ms: f64,
-) -> Box<dyn Backend> {
+    watchdog: PlantWatchdog,
+) -> Result<Box<dyn Backend>, PlantError> {
     if let BoardWatchdog::Absent(why) = backend.board_watchdog() {
+        if !watchdog.without_board_watchdog {
+            return Err(PlantError::NoBoardWatchdog {
+                board: board.into(),
+                why: why.clone(),
+            });
+        }
         eprintln!(
-            "steady-plant: {board} has no board watchdog ({why}): only the plant's own ({watchdog_ms} ms) zeroes the outputs, and only while this process runs"
+            "steady-plant: {board} has no board watchdog ({why}): only the plant's own ({} ms) zeroes the outputs, and only while this process runs",
+            watchdog.ms
         );
     }
-    Box::new(backend)
+    Ok(Box::new(backend))
 }
+
+/// What stops the torque when the daemon goes silent, for a hardware plant.
+#[derive(Clone, Copy)]
+struct PlantWatchdog {
+    ms: f64,
+    without_board_watchdog: bool,
+}
+
+/// The longest silence a hardware plant holds the last torque through: past it a dead
+/// daemon's torque drives the arm on (the simulation's lockstep may wait 1 s).
+const HW_WATCHDOG_MAX_MS: f64 = 100.0;
 
 /// The hardware plant's loop priority when `--priority` names none: steadyd's default.
 /// A board watchdog (50 ms) must be reloaded whatever else the machine runs, which a
@@ -233,7 +257,16 @@ fn start_hw(a: HwArgs) -> Result<(), PlantError> {
     let mut cfg = loop_config(Clock::Free, &a.run)?;
     cfg.priority = Some(a.run.priority.unwrap_or(HW_PRIORITY));
     let _instance = claim_instance(&cfg)?;
-    let watchdog_ms = cfg.watchdog_ns as f64 / 1e6;
+    let watchdog = PlantWatchdog {
+        ms: cfg.watchdog_ns as f64 / 1e6,
+        without_board_watchdog: a.without_board_watchdog,
+    };
+    if watchdog.ms > HW_WATCHDOG_MAX_MS {
+        return Err(PlantError::HwWatchdog {
+            ms: watchdog.ms,
+            max_ms: HW_WATCHDOG_MAX_MS,
+        });
+    }
     let wiring = match &a.calibration {
         Some(path) => HwCalibration::load(path)?,
         None => HwCalibration::reference_phantom(),
@@ -243,7 +276,7 @@ fn start_hw(a: HwArgs) -> Result<(), PlantError> {
         Some(("quanser", rest)) => match rest.split_once(':') {
             Some((card_type, identifier)) if !card_type.is_empty() && !identifier.is_empty() => {
                 let card = QuanserBoard::open(card_type, identifier, wiring.board.watchdog_s)?;
-                boxed(HwBackend::new(card, wiring, a.home)?, board, watchdog_ms)
+                boxed(HwBackend::new(card, wiring, a.home)?, board, watchdog)?
             }
             _ => {
                 return Err(PlantError::BoardName {
@@ -259,7 +292,7 @@ fn start_hw(a: HwArgs) -> Result<(), PlantError> {
                 &wiring.dac_channels(),
                 wiring.board.encoder_bits,
             )?;
-            boxed(HwBackend::new(device, wiring, a.home)?, board, watchdog_ms)
+            boxed(HwBackend::new(device, wiring, a.home)?, board, watchdog)?
         }
         _ => {
             return Err(PlantError::BoardName {

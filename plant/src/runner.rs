@@ -328,8 +328,19 @@ impl<'a> Io<'a> {
         Ok(latency.filter(|_| c.answers_seq == self.seq))
     }
 
-    fn serve_requests(&mut self) -> Result<(), BoxError> {
-        while let Some(request) = self.server.receive()? {
+    /// Answers the clients' requests. An error a client causes (iceoryx2's receive or send
+    /// failing on its connection) drops that request and is counted with the rejected
+    /// messages: it never ends the loop that drives the arm (issue 28, hazard 2).
+    fn serve_requests(&mut self) {
+        loop {
+            let request = match self.server.receive() {
+                Ok(Some(request)) => request,
+                Ok(None) => break,
+                Err(_) => {
+                    self.counts.rejected += 1;
+                    break;
+                }
+            };
             let r = *request.payload();
             let result = if r.protocol_version != PROTOCOL_VERSION {
                 self.counts.rejected += 1;
@@ -343,7 +354,7 @@ impl<'a> Io<'a> {
             };
             let q = self.backend.q_rad();
             let x = self.backend.x_m();
-            request.send_copy(PlantStatus {
+            let sent = request.send_copy(PlantStatus {
                 protocol_version: PROTOCOL_VERSION,
                 result: code,
                 reason,
@@ -360,9 +371,11 @@ impl<'a> Io<'a> {
                 session_id: self.gate.session_id(),
                 session_refusals: self.gate.counts.session_refusals,
                 unsent_seq_refusals: self.gate.counts.unsent_seq_refusals,
-            })?;
+            });
+            if sent.is_err() {
+                self.counts.rejected += 1;
+            }
         }
-        Ok(())
     }
 
     /// Zeroes the output once no command came for `watchdog_ns`.
@@ -404,7 +417,7 @@ fn run_loop(
     match cfg.clock {
         Clock::Lockstep => {
             while !stop.load(Ordering::Relaxed) {
-                io.serve_requests()?;
+                io.serve_requests();
                 io.deliver_info();
                 let start = now_ns();
                 if let Some(latency) = io.take_command()? {
@@ -445,7 +458,7 @@ fn run_loop(
                     }
                 }
                 let tick = pacer.wait();
-                io.serve_requests()?;
+                io.serve_requests();
                 io.deliver_info();
                 io.watchdog(tick.wake_ns, cfg.watchdog_ns);
                 // The command taken during the period holds over it. Until the first

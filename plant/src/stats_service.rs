@@ -38,9 +38,11 @@ pub fn spawn(
                 while let Ok(r) = records.pop() {
                     stats.record(&r);
                 }
-                while let Some(request) = server.receive()? {
+                // A client's error drops its request, never the service (issue 28, hazard 2).
+                while let Ok(Some(request)) = server.receive() {
                     let r = *request.payload();
-                    request.send_copy(answer(&mut stats, &r, "steady-plant loop", &hdr_dir))?;
+                    let _ =
+                        request.send_copy(answer(&mut stats, &r, "steady-plant loop", &hdr_dir));
                 }
                 std::thread::sleep(Duration::from_millis(1));
             }

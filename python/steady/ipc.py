@@ -43,9 +43,17 @@ def file_prefix(root: str) -> str:
 
 
 def view_of(root: str) -> Optional[str]:
-    """The operator root a telemetry view stands for; None if `root` is not a view."""
+    """The operator root a telemetry view stands for; None if `root` is not a view.
+
+    Only a marker the root's owner (steadyd's user) made counts: an operator may write in
+    an operator root, and a marker of theirs would turn every client's commands away.
+    """
+    path = os.path.join(root, VIEW_MARKER)
     try:
-        with open(os.path.join(root, VIEW_MARKER), encoding="utf-8") as marker:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.lstat(root).st_uid:
+            return None
+        with open(path, encoding="utf-8") as marker:
             return marker.readline().strip()
     except OSError:
         return None

@@ -67,6 +67,16 @@ class Root(unittest.TestCase):
             marker.write("/run/steady\ntelemetry of prefix 'steady'\n")
         self.assertEqual(ipc.view_of(root), "/run/steady")
 
+    def test_a_view_marker_another_user_wrote_is_not_a_view(self):
+        if os.geteuid() != 0:
+            self.skipTest("needs root to give the marker another owner (CI runs it as root)")
+        root = tempfile.mkdtemp(prefix="steady-py-view-")
+        path = os.path.join(root, ipc.VIEW_MARKER)
+        with open(path, "w") as marker:
+            marker.write("/run/steady\n")
+        os.lchown(path, 65534, -1)
+        self.assertIsNone(ipc.view_of(root))
+
 
 if __name__ == "__main__":
     unittest.main()

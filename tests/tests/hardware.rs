@@ -266,12 +266,44 @@ fn the_hardware_plant_publishes_the_wirings_calibration_and_stamps_its_samples()
     }
 }
 
+/// Issue 28, hazard 12: a card without watchdog support ran on the plant's own watchdog
+/// after a log line. It is refused in one line unless the operator says
+/// `--without-board-watchdog`; a hardware watchdog past 100 ms is refused too.
 #[test]
-fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_and_says_so() {
+fn a_board_without_a_watchdog_is_refused_unless_the_operator_says_so() {
+    let prefix = unique_prefix("hw-nowd-refused");
+    let refused = |extra: &[&str], env: Option<&str>| {
+        let mut c = hw_plant(&prefix, &emulator(), 0.0, "quanser:q8_usb:0");
+        c.args(extra);
+        if let Some(v) = env {
+            c.env("STEADY_HIL_EMULATOR_WATCHDOG", v);
+        }
+        let mut child = c.spawn().unwrap();
+        let (code, err) = wait_exit(&mut child, Duration::from_secs(10));
+        assert_eq!(code, Some(1), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        err
+    };
+    let err = refused(&[], Some("none"));
+    assert!(
+        err.contains("quanser:q8_usb:0 has no board watchdog")
+            && err.contains("pass --without-board-watchdog"),
+        "{err}"
+    );
+    let err = refused(&["--watchdog-ms", "500"], None);
+    assert!(
+        err.contains("--watchdog-ms 500 is too long for the hardware: at most 100 ms"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_board_without_a_watchdog_runs_on_the_plants_watchdog_when_told_and_says_so() {
     let prefix = unique_prefix("hw-nowd");
     let names = ServiceNames::new(&prefix).unwrap();
     let mut plant = Killed(
         hw_plant(&prefix, &emulator(), 0.0, "quanser:q8_usb:0")
+            .arg("--without-board-watchdog")
             .env("STEADY_HIL_EMULATOR_WATCHDOG", "none")
             .spawn()
             .unwrap(),

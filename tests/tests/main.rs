@@ -3,6 +3,7 @@
 mod access;
 mod bench;
 mod calibration;
+mod client_misuse;
 mod crashes;
 mod daemon_plant;
 mod foreign;

@@ -95,9 +95,18 @@ impl IpcRoot {
         resolve(Some(path))
     }
 
-    /// The operator root this root is a view of, if it is a telemetry view.
+    /// The operator root this root is a view of, if it is a telemetry view. Only a marker
+    /// the root's owner (steadyd's user) made counts: an operator may write in an operator
+    /// root, and a marker of theirs would turn every client's commands away (issue 28,
+    /// hazard 9).
     pub fn view_of(&self) -> Option<String> {
-        let text = std::fs::read_to_string(self.path.join(VIEW_MARKER)).ok()?;
+        let root_owner = std::fs::symlink_metadata(&self.path).ok()?.uid();
+        let marker = self.path.join(VIEW_MARKER);
+        let meta = std::fs::symlink_metadata(&marker).ok()?;
+        if !meta.is_file() || meta.uid() != root_owner {
+            return None;
+        }
+        let text = std::fs::read_to_string(marker).ok()?;
         Some(text.lines().next().unwrap_or_default().to_string())
     }
 
@@ -331,6 +340,29 @@ mod tests {
         ));
         assert_eq!(admission_of("/x", 0o40700, 5), Ok(Admission::OwnerOnly));
         assert_eq!(admission_of("/x", 0o42770, 5), Ok(Admission::Group(5)));
+    }
+
+    /// Issue 28, hazard 9: an operator who writes the view marker into the operator root
+    /// (its group may write there) must not turn every client's commands away.
+    #[test]
+    fn only_a_view_marker_of_the_roots_owner_makes_a_view() {
+        if euid() != 0 {
+            eprintln!(
+                "access: needs root to give the marker another owner; skipped (CI runs it as root)"
+            );
+            return;
+        }
+        let dir = std::env::temp_dir().join(format!("steady-view-marker-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let marker = dir.join(VIEW_MARKER);
+        std::fs::write(&marker, "/run/steady\n").unwrap();
+        let root = IpcRoot::at(dir.clone());
+        assert_eq!(root.view_of().as_deref(), Some("/run/steady"));
+        // An operator's (uid 65534's) marker is not steadyd's.
+        std::os::unix::fs::lchown(&marker, Some(65534), None).unwrap();
+        assert_eq!(root.view_of(), None);
+        assert_eq!(root.refuse_view(), Ok(()));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

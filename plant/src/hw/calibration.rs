@@ -67,6 +67,12 @@ impl JointWiring {
     }
 }
 
+/// The shortest board watchdog: two 1 ms periods.
+pub const BOARD_WATCHDOG_MIN_S: f64 = 0.002;
+/// The longest: what the board holds after the plant stops is the last torque, which at
+/// the limit drives the tool on; 0.1 s is 2.5 times the general profile's 40 ms.
+pub const BOARD_WATCHDOG_MAX_S: f64 = 0.1;
+
 /// The board side: counter width, output range, the watchdog.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -147,17 +153,19 @@ impl HwCalibration {
                 });
             }
         }
-        for (field, value) in [
-            ("output_limit_v", b.output_limit_v),
-            ("watchdog_s", b.watchdog_s),
-        ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(CalibrationError::InvalidBoard {
-                    field,
-                    value,
-                    reason: "must be finite and above 0",
-                });
-            }
+        if !(b.output_limit_v.is_finite() && b.output_limit_v > 0.0) {
+            return Err(CalibrationError::InvalidBoard {
+                field: "output_limit_v",
+                value: b.output_limit_v,
+                reason: "must be finite and above 0",
+            });
+        }
+        if !(BOARD_WATCHDOG_MIN_S..=BOARD_WATCHDOG_MAX_S).contains(&b.watchdog_s) {
+            return Err(CalibrationError::InvalidBoard {
+                field: "watchdog_s",
+                value: b.watchdog_s,
+                reason: "must be 0.002 to 0.1 s: two periods, so that one late reload does not zero the arm, to 0.1 s, past which a torque of a dead plant drives the arm on",
+            });
         }
         for (i, j) in self.joint.iter().enumerate() {
             let bad = |field, value, reason| CalibrationError::Invalid {
@@ -452,6 +460,37 @@ mod tests {
         assert_eq!(parse(&file()).unwrap().board.dac_bits, 16);
         let twelve = file().replacen("watchdog_s = 0.05", "watchdog_s = 0.05\ndac_bits = 12", 1);
         assert_eq!(parse(&twelve).unwrap().calibration().unwrap().dac.bits, 12);
+    }
+
+    /// Issue 28, hazard 12: a board watchdog of any positive length was accepted (an hour
+    /// holds the last torque of a dead plant for an hour).
+    #[test]
+    fn a_board_watchdog_outside_2_to_100_ms_is_refused_with_its_bounds() {
+        for (watchdog_s, ok) in [
+            (0.05, true),
+            (0.002, true),
+            (0.1, true),
+            (0.001, false),
+            (0.2, false),
+            (3600.0, false),
+            (f64::NAN, false),
+        ] {
+            let mut wiring = HwCalibration::reference_phantom();
+            wiring.board.watchdog_s = watchdog_s;
+            match wiring.validate() {
+                Ok(()) => assert!(ok, "{watchdog_s} s accepted"),
+                Err(e) => {
+                    assert!(!ok, "{watchdog_s} s refused: {e}");
+                    let said = e.to_string();
+                    assert!(
+                        said.starts_with(&format!(
+                            "watchdog_s = {watchdog_s} must be 0.002 to 0.1 s"
+                        )),
+                        "{said}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,40 @@
+//! What a client's misuse costs the daemon's non-RT threads: a count and a log line, never
+//! the thread (issue 28, hazard 2).
+
+/// Errors a client can cause on a service thread (a request it dropped while four of its
+/// others are held, a subscriber's segment gone): each one counted, logged at its first
+/// and then every `LOG_EVERY`th, and never the end of the services the others need.
+#[derive(Default)]
+pub struct ClientErrors {
+    count: u64,
+}
+
+impl ClientErrors {
+    const LOG_EVERY: u64 = 1000;
+
+    pub fn note(&mut self, doing: &str, e: &dyn std::fmt::Display) {
+        self.count += 1;
+        if self.count % Self::LOG_EVERY == 1 {
+            eprintln!(
+                "steadyd: {doing} failed ({e}); dropped, the services go on ({} such errors so far)",
+                self.count
+            );
+        }
+    }
+
+    /// The request received, or None when there is none or receiving failed: a failed
+    /// receive ends this pass over the service (the next pass tries again).
+    pub fn received<T, E: std::fmt::Display>(
+        &mut self,
+        r: Result<Option<T>, E>,
+        what: &str,
+    ) -> Option<T> {
+        match r {
+            Ok(request) => request,
+            Err(e) => {
+                self.note(&format!("receiving {what}"), &e);
+                None
+            }
+        }
+    }
+}
