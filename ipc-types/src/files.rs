@@ -27,6 +27,27 @@ pub enum FilesError {
     Exists { path: String },
     #[error("cannot create {path}: {reason}")]
     Create { path: String, reason: String },
+    #[error("{folder} {reason}: refused (remove old files there to write more)")]
+    Full { folder: String, reason: String },
+}
+
+/// What files asked for by clients may take of a folder and of its disk: they must never
+/// fill the disk the black box is written to (issue 28, hazard 11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Quota {
+    /// Entries the folder may hold before a new one is refused.
+    pub max_files: usize,
+    /// Free space the disk keeps: a new file is refused below it.
+    pub reserve_bytes: u64,
+}
+
+impl Quota {
+    /// The histogram logs of `stats --hdr`: a log is a few kB, so 256 of them are about
+    /// a megabyte; 256 MiB stays free for the black boxes and the system.
+    pub const HDR_LOGS: Quota = Quota {
+        max_files: 256,
+        reserve_bytes: 256 << 20,
+    };
 }
 
 /// A folder checked writable, kept as an absolute path.
@@ -119,6 +140,30 @@ impl OutputDir {
 }
 
 impl OutputDir {
+    /// As `create`, refused when the folder or its disk is past `quota`.
+    pub fn create_within(&self, name: &str, quota: Quota) -> Result<(PathBuf, File), FilesError> {
+        let full = |reason: String| FilesError::Full {
+            folder: self.path.display().to_string(),
+            reason,
+        };
+        let entries = std::fs::read_dir(&self.path)
+            .map_err(|e| full(format!("cannot be read ({e})")))?
+            .count();
+        if entries >= quota.max_files {
+            return Err(full(format!("holds {entries} files, the most it may")));
+        }
+        let free =
+            free_bytes(&self.path).map_err(|e| full(format!("has no free-space figure ({e})")))?;
+        if free < quota.reserve_bytes {
+            return Err(full(format!(
+                "is on a disk with {} MiB free, under the {} MiB kept for the black box",
+                free >> 20,
+                quota.reserve_bytes >> 20
+            )));
+        }
+        self.create(name)
+    }
+
     /// Writes `bytes` as the new file `name`, which appears whole or not at all: a reader
     /// that sees the name (a test, an operator's `tail`) never reads it half written. The
     /// bytes go to a hidden file first, which is then linked under `name` (refused, as
@@ -148,6 +193,18 @@ impl OutputDir {
             Err(e) => Err(failed(e)),
         }
     }
+}
+
+/// The bytes an unprivileged user may still write on `path`'s file system.
+fn free_bytes(path: &Path) -> std::io::Result<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes())?;
+    // SAFETY: a NUL-terminated path and a zeroed statvfs for the call to fill.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(st.f_bavail as u64 * st.f_frsize as u64)
 }
 
 fn create_new(path: &Path) -> std::io::Result<File> {

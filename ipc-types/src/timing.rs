@@ -201,7 +201,9 @@ impl LoopStatsCollector {
             .into_iter()
             .zip(self.timing.all())
             .collect::<Vec<_>>();
-        let (path, mut file) = folder.create(name).map_err(|e| e.to_string())?;
+        let (path, mut file) = folder
+            .create_within(name, crate::files::Quota::HDR_LOGS)
+            .map_err(|e| e.to_string())?;
         let shown = path.display().to_string();
         write_interval_log_to(
             &mut file,
@@ -319,4 +321,58 @@ pub fn answer(
         collector.reset();
     }
     reply
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::files::{OutputDir, Quota};
+
+    /// Issue 28, hazard 11: each stats request with a new `--hdr` name made a file, with
+    /// nothing bounding how many; a full disk then stops the black box. The 257th log is
+    /// refused with its reason, and the figures are still answered.
+    #[test]
+    fn histogram_logs_are_refused_past_the_folders_quota() {
+        let dir = std::env::temp_dir().join(format!("steady-hdr-quota-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = OutputDir::prepare("hdr_dir", &dir).unwrap();
+        let mut collector = LoopStatsCollector::default();
+        let ask = |collector: &mut LoopStatsCollector, n: usize| {
+            let name = format!("log-{n}.hlog");
+            answer(
+                collector,
+                &crate::StatsRequest::new(false, Some(&name)),
+                "test",
+                &out,
+            )
+        };
+        for n in 0..Quota::HDR_LOGS.max_files {
+            let reply = ask(&mut collector, n);
+            assert_eq!(
+                reply.result,
+                crate::RESULT_OK,
+                "{n}: {}",
+                reply.reason.text()
+            );
+        }
+        let refused = ask(&mut collector, Quota::HDR_LOGS.max_files);
+        assert_eq!(refused.result, crate::RESULT_REJECTED);
+        assert!(
+            refused
+                .reason
+                .text()
+                .contains("holds 256 files, the most it may"),
+            "{}",
+            refused.reason.text()
+        );
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 256);
+        let plain = answer(
+            &mut collector,
+            &crate::StatsRequest::new(false, None),
+            "test",
+            &out,
+        );
+        assert_eq!(plain.result, crate::RESULT_OK);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
