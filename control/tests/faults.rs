@@ -62,6 +62,8 @@ struct Arm {
     now_ns: i64,
     /// What the amplifiers hold: the last command applied.
     tau_nm: Vector3<f64>,
+    /// The plant says a daemon session drove it (`PlantFlags::driven`).
+    driven: bool,
 }
 
 impl Arm {
@@ -77,6 +79,7 @@ impl Arm {
             seq: 0,
             now_ns: 0,
             tau_nm: Vector3::zeros(),
+            driven: false,
         }
     }
 
@@ -105,6 +108,7 @@ impl Arm {
             },
             flags: PlantFlags {
                 simulated: true,
+                driven: self.driven,
                 ..PlantFlags::default()
             },
             calibration_id: 7,
@@ -572,4 +576,50 @@ fn without_the_gate_a_removed_tool_floats_away() {
         mm(peak)
     );
     assert!(peak > 0.05, "{}", mm(peak));
+}
+
+// --- Issue 28, hazard 6: a restarted daemon ------------------------------------------------
+
+/// A new daemon whose first sample comes from a plant an earlier daemon drove (it
+/// crashed, the arm fell, someone may hold it) sends no torque until an operator resets;
+/// then it starts as at start-up. Before: it drove the arm again at once.
+#[test]
+fn a_daemon_whose_plant_an_earlier_daemon_drove_stays_unpowered_until_reset() {
+    let mut arm = Arm::new(0.0);
+    arm.driven = true;
+    let first = arm.step();
+    assert_eq!(first.mode, Mode::Fault);
+    let st = arm.status();
+    assert_eq!(st.fault_bits, fault_bits::DAEMON_RESTARTED);
+    let text = st.fault.unwrap().to_string();
+    assert!(text.starts_with("steadyd restarted"), "{text}");
+    assert!(text.len() <= 120, "{} bytes", text.len());
+    // Held where it is meanwhile (resting on its stop, or in a hand): the plant is not
+    // stepped, so that the reset finds it inside the box.
+    for _ in 0..500 {
+        let o = arm.cycle_with(None, false);
+        assert_eq!(o.mode, Mode::Fault);
+        let tau = o.actuation.map(|a| a.tau_nm).unwrap_or_default();
+        assert_eq!(tau, Vector3::zeros(), "torque sent before the reset");
+    }
+    arm.command(Command::ResetFault).unwrap();
+    let o = arm.run(3.0);
+    assert_eq!(o.mode, Mode::Holding);
+    assert!(
+        (arm.x() - set_point()).norm() < 1e-3,
+        "{}",
+        mm((arm.x() - set_point()).norm())
+    );
+}
+
+/// The plant says "driven" in every sample once a session bound it, this loop's own
+/// included: only the first sample a loop sees decides.
+#[test]
+fn a_plant_this_daemon_drives_is_not_a_restart() {
+    let mut arm = Arm::new(0.0);
+    arm.run(0.5);
+    arm.driven = true;
+    let o = arm.run(2.5);
+    assert_eq!(o.mode, Mode::Holding);
+    assert_eq!(arm.status().fault_bits, 0);
 }

@@ -17,6 +17,7 @@ pub fn plant_sample(s: &EncoderSample) -> PlantSample {
             simulated: bit(encoder_status::SIMULATED),
             watchdog_tripped: bit(encoder_status::WATCHDOG_TRIPPED),
             dac_saturated: bit(encoder_status::DAC_SATURATED),
+            driven: bit(encoder_status::DRIVEN),
         },
         calibration_id: s.calibration_id,
         applied_command_seq: s.applied_command_seq,

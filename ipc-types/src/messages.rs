@@ -40,6 +40,10 @@ pub mod encoder_status {
     pub const DAC_SATURATED: u32 = 4;
     /// The plant runs lockstep: it advances only on the command answering its sample.
     pub const LOCKSTEP: u32 = 8;
+    /// A daemon session has driven this plant since it started. In a new steadyd's first
+    /// sample: an earlier steadyd drove the arm (it crashed or was restarted), and the new
+    /// one starts faulted until an operator's reset (issue 28, hazard 6).
+    pub const DRIVEN: u32 = 16;
 }
 
 /// Daemon -> plant, once per period: DAC codes for the amplifiers.

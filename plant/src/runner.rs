@@ -257,6 +257,9 @@ impl<'a> Io<'a> {
         if self.saturated {
             bits |= encoder_status::DAC_SATURATED;
         }
+        if self.gate.session_id() != 0 {
+            bits |= encoder_status::DRIVEN;
+        }
         bits
     }
 

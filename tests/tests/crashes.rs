@@ -64,7 +64,7 @@ fn a_second_plant_under_the_same_prefix_refuses_to_start() {
 }
 
 #[test]
-fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
+fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_waits_for_a_reset_to_drive() {
     let mut rig = Rig::start(
         "killdaemon",
         &["--clock", "lockstep", "--watchdog-ms", "20"],
@@ -95,6 +95,47 @@ fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_takes_over() {
         "steadyd",
         &["--prefix", &rig.names.prefix, "--clock", "lockstep"],
     ));
+    // Issue 28, hazard 6: the arm fell and may be in someone's hands; the new daemon does
+    // not power it until an operator's reset (before: it held again on its own).
+    let s = rig.wait_until(Duration::from_secs(20), |s| s.cycle > 0);
+    assert_eq!(s.mode, Mode::Fault as u32, "{}", s.fault_reason.text());
+    assert_eq!(s.fault_bits, fault_bits::DAEMON_RESTARTED);
+    assert!(
+        s.fault_reason.text().starts_with("steadyd restarted"),
+        "{}",
+        s.fault_reason.text()
+    );
+    // It fell while no daemon drove it: a hand brings it back to the start pose, a guide
+    // of at most 0.2 m at a time, and holds it there while the operator resets.
+    for _ in 0..5 {
+        let x = rig
+            .clients
+            .plant(plant_request::STATUS, [0.0; 6])
+            .unwrap()
+            .x_m;
+        let far_m = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let step = (0.19 / far_m).min(1.0);
+        let to = x.map(|v| v * (1.0 - step));
+        let hand = rig
+            .clients
+            .plant(plant_request::GUIDE, [to[0], to[1], to[2], 6.0, 100.0, 0.0])
+            .unwrap();
+        assert_eq!(hand.result, RESULT_OK, "{}", hand.reason.text());
+        // Until the tool is still in the hand: a reset takes over from a hand that holds.
+        std::thread::sleep(Duration::from_millis(2500));
+        if step == 1.0 {
+            break;
+        }
+    }
+    let since = Instant::now();
+    let reset = loop {
+        let reset = rig.clients.request(&Request::ResetFault).unwrap();
+        if reset.result == result_code::OK || since.elapsed() > Duration::from_secs(3) {
+            break reset;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(reset.result, result_code::OK, "{}", reset.reason.text());
     let s = rig.wait_until(Duration::from_secs(20), |s| {
         s.mode == Mode::Holding as u32 && s.cycle > 2500
     });

@@ -398,6 +398,12 @@ impl ControlCycle {
         if self.status.mode == Mode::Waiting {
             self.status.mode = Mode::Starting;
             self.controller.re_anchor();
+            // An earlier loop drove this plant: it stopped, and the arm fell (it may be in
+            // someone's hands now). Only an operator may power it again, as after a plant
+            // restart.
+            if sample.flags.driven {
+                self.latch(Fault::DaemonRestarted);
+            }
         }
         if previous_seq > 0 && sample.seq < previous_seq {
             self.plant_period.restart();

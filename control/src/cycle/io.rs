@@ -26,6 +26,9 @@ pub struct PlantFlags {
     pub watchdog_tripped: bool,
     /// It clipped the last command at the DAC's full scale.
     pub dac_saturated: bool,
+    /// A daemon session has driven it since it started: in the first sample a loop
+    /// sees, another loop drove the arm before this one.
+    pub driven: bool,
 }
 
 /// One encoder sample.

@@ -90,6 +90,9 @@ pub mod fault_bits {
     /// The loop itself did not run for longer than the stale timeout (steadyd stopped or
     /// starved): the arm was not driven meanwhile.
     pub const DAEMON_STALLED: u32 = 1024;
+    /// The first sample came from a plant an earlier daemon drove: this daemon restarted
+    /// (after a crash the arm fell, and may be in someone's hands), so it waits for reset.
+    pub const DAEMON_RESTARTED: u32 = 2048;
 
     pub fn describe(bits: u32) -> Vec<&'static str> {
         [
@@ -104,6 +107,7 @@ pub mod fault_bits {
             (PLANT_RESTARTED, "plant restarted"),
             (PLANT_PERIOD, "plant period is not the controller's"),
             (DAEMON_STALLED, "daemon stalled"),
+            (DAEMON_RESTARTED, "daemon restarted"),
         ]
         .into_iter()
         .filter(|(bit, _)| bits & bit != 0)
@@ -140,6 +144,8 @@ pub enum Fault {
         gap_ns: i64,
         limit_ns: i64,
     },
+    /// The plant's first sample said an earlier daemon drove it.
+    DaemonRestarted,
 }
 
 impl Fault {
@@ -159,6 +165,7 @@ impl Fault {
             Self::PlantPeriod { .. } | Self::PlantClock { .. } => PLANT_PERIOD,
             Self::Calibration { .. } => CALIBRATION,
             Self::DaemonStalled { .. } => DAEMON_STALLED,
+            Self::DaemonRestarted => DAEMON_RESTARTED,
         }
     }
 }
@@ -179,6 +186,10 @@ impl core::fmt::Display for Fault {
             Self::PlantRestarted => {
                 write!(f, "the plant restarted: its sample sequence began again")
             }
+            Self::DaemonRestarted => write!(
+                f,
+                "steadyd restarted: an earlier one drove this arm, which fell; it stays unpowered until an operator's reset"
+            ),
             Self::PlantPeriod {
                 plant_period_ns,
                 period_ns,
