@@ -7,6 +7,8 @@
 #[derive(Default)]
 pub struct ClientErrors {
     count: u64,
+    /// Pages of clients' files found cut short (`steady_rt::sigbus`), as last logged.
+    truncated_pages: u64,
 }
 
 impl ClientErrors {
@@ -19,6 +21,18 @@ impl ClientErrors {
                 "steadyd: {doing} failed ({e}); dropped, the services go on ({} such errors so far)",
                 self.count
             );
+        }
+    }
+
+    /// One line when the SIGBUS handler replaced pages of a client's file cut short.
+    pub fn note_truncations(&mut self) {
+        let now = steady_rt::sigbus::truncated_pages_replaced();
+        if now != self.truncated_pages {
+            eprintln!(
+                "steadyd: a client's shared memory was cut short under its mapping ({} pages so far): they read as zeros, that client's messages are refused, the loop goes on",
+                now
+            );
+            self.truncated_pages = now;
         }
     }
 

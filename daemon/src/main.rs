@@ -62,6 +62,8 @@ fn main() -> ExitCode {
 
 /// The command line over the configuration file.
 fn start(cli: Cli) -> Result<(), DaemonError> {
+    // Before any thread: a client's file cut short under a mapping must not end the loop.
+    steady_rt::sigbus::survive_truncated_mappings().map_err(DaemonError::Signals)?;
     let mut config = match &cli.config {
         Some(path) => Config::load(path)?,
         None => Config::default(),

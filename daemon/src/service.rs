@@ -137,7 +137,8 @@ pub fn run(
         calibrations,
         pinned_calibration_id,
     } = to_rt;
-    let plant_info = services::plant_info_subscriber(&node, &names)?;
+    let rt_node = services::rt_node("steadyd-plant-info")?;
+    let plant_info = services::plant_info_subscriber(&rt_node, &names)?;
     let mut offer = CalibrationOffer {
         to_rt: calibrations,
         pinned: pinned_calibration_id,
@@ -208,6 +209,7 @@ pub fn run(
             relay(crate::view::Relayed::Cycle(t));
         }
         blackbox_writer.send(blackbox.tick(|| out.last_fault_reason.clone()));
+        errors.note_truncations();
         while let Ok(r) = replies.pop() {
             if let Some(p) = pending.iter_mut().find(|p| p.id == r.id) {
                 p.reply = Some((r, Instant::now()));

@@ -21,6 +21,12 @@ pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
     node_at(name, access::ipc_root())
 }
 
+/// A node under the loop's own root (`access::rt_root`): for the services between
+/// steadyd's RT thread and the plant, which no client may open.
+pub fn rt_node(name: &str) -> Result<Node<Ipc>, BoxError> {
+    node_at(name, access::rt_root()?)
+}
+
 /// `node` under another root than the process's: steadyd's telemetry view.
 pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError> {
     // iceoryx2 warns on every start that it found no config file: defaults are intended.

@@ -127,6 +127,8 @@ fn main() -> ExitCode {
 }
 
 fn start(cli: Cli) -> Result<(), PlantError> {
+    // Before any thread: a client's file cut short under a mapping must not end the loop.
+    steady_rt::sigbus::survive_truncated_mappings().map_err(PlantError::Signals)?;
     match cli.command {
         Command::Sim(a) => start_sim(a),
         Command::Hw(a) => start_hw(a),

@@ -163,9 +163,11 @@ struct Io<'a> {
 }
 
 impl<'a> Io<'a> {
-    /// The plant's ports under `cfg.names`, on `node`, for `backend`.
+    /// The plant's ports under `cfg.names`, for `backend`: the loop's on `node` (the
+    /// loop's root), the clients' server on `clients`.
     fn open(
         node: &iceoryx2::prelude::Node<services::Ipc>,
+        clients: &iceoryx2::prelude::Node<services::Ipc>,
         backend: &'a mut dyn Backend,
         cfg: &PlantConfig,
     ) -> Result<Self, BoxError> {
@@ -178,7 +180,7 @@ impl<'a> Io<'a> {
             encoder_wake: Waker::new(node, &cfg.names.encoder)?,
             dac: services::subscriber(&services::dac(node, &cfg.names)?, 4)?,
             dac_wake: WakeListener::new(node, &cfg.names.dac)?,
-            server: services::plant_command(node, &cfg.names)?
+            server: services::plant_command(clients, &cfg.names)?
                 .server_builder()
                 .create()?,
             backend,
@@ -402,8 +404,11 @@ fn run_loop(
     stop: &AtomicBool,
     records: &mut rtrb::Producer<CycleRecord>,
 ) -> Result<(), PlantError> {
-    let node = services::node("steady-plant")?;
-    let mut io = Io::open(&node, backend, cfg)?;
+    // The loop's services with steadyd in the loop's own root; the clients' (payload,
+    // push) in the IPC root.
+    let rt_node = services::rt_node("steady-plant")?;
+    let node = services::node("steady-plant-clients")?;
+    let mut io = Io::open(&rt_node, &node, backend, cfg)?;
     // Before the loop: the operators' services shared with the root's group now.
     services::share_now();
     let period_ns = io.period_ns;
@@ -645,19 +650,20 @@ mod tests {
             let cfg = config(&format!("bits-{clock:?}-{simulated}"), clock);
             let node = services::node("runner-test").unwrap();
             let mut fake = Fake::new(simulated);
-            let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+            let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
             let daemon = Daemon::new(&cfg);
             io.publish(now_ns()).unwrap();
             let s = daemon.sample();
             assert_eq!(s.status, expected, "{clock:?}, simulated {simulated}");
             assert_eq!(s.calibration_id, Calibration::default().fingerprint());
             assert_eq!(s.counts, [1, -2, 3]);
-            // And after commands of either kind.
+            // And after commands of either kind, which make the plant a driven one.
+            let driven = expected | encoder_status::DRIVEN;
             assert_eq!(
                 apply(&mut io, &daemon, dac_flags::ENABLE, [5, 5, 5]),
-                expected
+                driven
             );
-            assert_eq!(apply(&mut io, &daemon, 0, [0; 3]), expected);
+            assert_eq!(apply(&mut io, &daemon, 0, [0; 3]), driven);
         }
     }
 
@@ -671,7 +677,7 @@ mod tests {
             bits: 12,
             ..DacSpec::default()
         };
-        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
         let daemon = Daemon::new(&cfg);
         io.publish(now_ns()).unwrap();
         let on = dac_flags::ENABLE;
@@ -707,7 +713,7 @@ mod tests {
         let cfg = config("watchdog", Clock::Free);
         let node = services::node("runner-test").unwrap();
         let mut fake = Fake::new(false);
-        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
         let daemon = Daemon::new(&cfg);
         io.publish(now_ns()).unwrap();
         let tripped = encoder_status::WATCHDOG_TRIPPED;
@@ -739,7 +745,7 @@ mod tests {
         let cfg = config("sessions", Clock::Free);
         let node = services::node("runner-test").unwrap();
         let mut fake = Fake::new(true);
-        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
         let mut daemon = Daemon::new(&cfg);
         let daemon_session = daemon.session_id;
         let on = dac_flags::ENABLE;
@@ -802,7 +808,7 @@ mod tests {
         let mut fake = Fake::new(false);
         fake.calibration.joints[1].zero_offset_counts = -4321;
         let expected = fake.calibration;
-        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
         let early = services::plant_info_subscriber(&node, &cfg.names).unwrap();
         io.announce().unwrap();
         io.publish(now_ns()).unwrap();
@@ -830,7 +836,7 @@ mod tests {
         let node = services::node("runner-test").unwrap();
         let mut fake = Fake::new(true);
         fake.calibration.joints[0].capstan_ratio = f64::NAN;
-        let mut io = Io::open(&node, &mut fake, &cfg).unwrap();
+        let mut io = Io::open(&node, &node, &mut fake, &cfg).unwrap();
         let err = io.announce().unwrap_err().to_string();
         assert_eq!(
             err,

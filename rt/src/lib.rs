@@ -8,6 +8,7 @@ pub mod pacer;
 pub mod pm_qos;
 pub mod profile;
 pub mod setup;
+pub mod sigbus;
 
 pub use clock::{now_ns, sleep_until_ns};
 pub use pacer::{Pacer, PacerError, Tick};

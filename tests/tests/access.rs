@@ -169,11 +169,40 @@ impl Drop for Killed {
 /// Removes what is left of a test root's shared memory (its processes are stopped).
 fn remove_shared_memory(root: &Path) {
     let prefix = steady_ipc::access::file_prefix_for(root);
+    let rt_prefix = steady_ipc::access::rt_prefix_of(root);
     for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
-        if entry.file_name().to_string_lossy().starts_with(&prefix) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with(&prefix) || rt_prefix.as_ref().is_some_and(|p| name.starts_with(p)) {
             let _ = std::fs::remove_file(entry.path());
         }
     }
+}
+
+/// The loop's own files (`access::rt_root`): its directory's and its shared memory.
+fn rt_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
+    let rt = root.join(steady_ipc::access::RT_DIR);
+    let prefix = steady_ipc::access::rt_prefix_of(root).expect("the loop's prefix");
+    let mut files = Vec::new();
+    let mut stack = vec![rt.clone()];
+    let meta = std::fs::symlink_metadata(&rt).unwrap();
+    files.push((rt, meta.uid(), meta.gid(), meta.mode() & 0o7777));
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let meta = std::fs::symlink_metadata(entry.path()).unwrap();
+            if meta.is_dir() {
+                stack.push(entry.path());
+            }
+            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+        }
+    }
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if entry.file_name().to_string_lossy().starts_with(&prefix)
+            && let Ok(meta) = std::fs::symlink_metadata(entry.path())
+        {
+            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+        }
+    }
+    files
 }
 
 /// Every file under the root and every shared memory object of this root: who owns it,
@@ -182,8 +211,12 @@ fn steady_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
     let prefix = steady_ipc::access::file_prefix_for(root);
     let mut files = Vec::new();
     let mut stack = vec![root.to_path_buf()];
+    let rt = root.join(steady_ipc::access::RT_DIR);
     while let Some(dir) = stack.pop() {
         for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            if entry.path() == rt {
+                continue;
+            }
             let meta = std::fs::symlink_metadata(entry.path()).unwrap();
             if meta.is_dir() {
                 stack.push(entry.path());
@@ -371,6 +404,65 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
     .unwrap();
     assert!(!read.status.success());
     assert!(String::from_utf8_lossy(&read.stderr).contains("Permission denied"));
+
+    // Issue 28, hazard 3: the memory the arm is driven through (encoder samples, DAC
+    // commands) is the service user's alone: an operator can neither read, write nor
+    // truncate it (before: it was the group's, 0660, and a truncated file killed steadyd
+    // with SIGBUS).
+    let service = uid_of(SERVICE);
+    let loop_files = rt_files(&root);
+    assert!(loop_files.len() > 10, "{loop_files:?}");
+    // The directory shuts out everyone else (iceoryx2 makes its folders in it 0750), and
+    // each shared memory object, reachable by name in /dev/shm, is the owner's alone.
+    for (path, uid, _, mode) in &loop_files {
+        let reachable =
+            path.starts_with("/dev/shm") || path == &root.join(steady_ipc::access::RT_DIR);
+        if reachable {
+            assert_eq!(
+                mode & 0o077,
+                0,
+                "{} is open to the group: {mode:04o}",
+                path.display()
+            );
+        }
+        assert_eq!(
+            *uid,
+            service,
+            "{} is not the service user's",
+            path.display()
+        );
+    }
+    let segment = loop_files
+        .iter()
+        .find(|(path, ..)| {
+            path.starts_with("/dev/shm") && path.to_string_lossy().ends_with(".data")
+        })
+        .expect("a data segment of the loop");
+    for (program, args) in [
+        (
+            "/usr/bin/truncate",
+            vec!["-s", "0", segment.0.to_str().unwrap()],
+        ),
+        ("/bin/cat", vec![segment.0.to_str().unwrap()]),
+    ] {
+        let tried = as_user(OPERATOR, &root, Path::new(program), &args)
+            .output()
+            .unwrap();
+        assert!(
+            !tried.status.success(),
+            "the operator ran {program} on the loop's memory"
+        );
+        assert!(
+            String::from_utf8_lossy(&tried.stderr).contains("Permission denied"),
+            "{}",
+            String::from_utf8_lossy(&tried.stderr)
+        );
+    }
+    let status = ctl(OPERATOR, &["status"]);
+    assert!(
+        status.status.success(),
+        "the loop still answers: {status:?}"
+    );
     drop((_daemon, _plant));
     remove_shared_memory(&root);
     let _ = std::fs::remove_dir_all(&dir);

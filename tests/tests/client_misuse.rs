@@ -43,3 +43,102 @@ fn a_client_dropping_held_requests_leaves_the_command_service_answering() {
     let stats = rig.clients.stats(false, None).expect("stats answered");
     assert!(stats.wake_latency.count > 0);
 }
+
+/// Every file under the IPC root and every shared memory object of its prefix.
+fn root_files(rig: &Rig) -> Vec<std::path::PathBuf> {
+    let root = steady_ipc::access::ipc_root();
+    let mut files = Vec::new();
+    let mut stack = vec![root.path.clone()];
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let path = entry.path();
+            match std::fs::symlink_metadata(&path) {
+                Ok(m) if m.is_dir() => stack.push(path),
+                Ok(m) if m.is_file() => files.push(path),
+                _ => {}
+            }
+        }
+    }
+    for entry in std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        if entry
+            .file_name()
+            .to_string_lossy()
+            .starts_with(&root.file_prefix)
+        {
+            files.push(entry.path());
+        }
+    }
+    let _ = rig;
+    files
+}
+
+/// Issue 28, hazard 3: a client's shared-memory files truncated to 0 bytes while
+/// `steadyctl record` reads the cycles. Before: steadyd died of SIGBUS, the plant's
+/// watchdog zeroed the torque and the arm fell. Now steadyd lives and the loop drives the
+/// arm on: the plant keeps applying its commands, its watchdog never trips, and the tool
+/// stays where it was held. (The daemon's services do not yet survive every corruption a
+/// client can make of its own connection: iceoryx2 may panic on the zeroed connection,
+/// which ends the service thread; docs/reliability.md.)
+#[test]
+fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm() {
+    let mut rig = Rig::start(
+        "misuse-truncate",
+        &["--clock", "free"],
+        &["--clock", "free"],
+    );
+    rig.wait_until(Duration::from_secs(20), |s| {
+        s.mode == Mode::Holding as u32 && s.cycle > 4000
+    });
+    let before = root_files(&rig);
+    let out = std::env::temp_dir().join(format!("steady-misuse-{}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&out);
+    let mut record = steady_tests::command("steadyctl")
+        .args(["record", "--prefix", &rig.names.prefix, "--for", "5"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let made: Vec<_> = root_files(&rig)
+        .into_iter()
+        .filter(|f| !before.contains(f))
+        .collect();
+    assert!(!made.is_empty(), "record made no file");
+    let plant = |rig: &Rig| rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
+    let held = plant(&rig);
+    for file in &made {
+        if let Ok(f) = std::fs::OpenOptions::new().write(true).open(file) {
+            f.set_len(0).unwrap();
+        }
+    }
+    std::thread::sleep(Duration::from_millis(2000));
+    let daemon = rig.daemon.as_mut().unwrap();
+    let exited = daemon.child.try_wait().unwrap();
+    assert!(exited.is_none(), "steadyd ended: {exited:?}");
+    let after = plant(&rig);
+    // 2 s at 1 kHz: the daemon's commands went on (a free-running host may miss some).
+    assert!(
+        after.commands > held.commands + 1500,
+        "{} commands in 2 s",
+        after.commands - held.commands
+    );
+    assert_eq!(
+        after.watchdog_trips, held.watchdog_trips,
+        "the torque was cut"
+    );
+    let moved_m = (0..3)
+        .map(|i| (after.x_m[i] - held.x_m[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    // Held, not fallen: an unpowered arm drops hundreds of mm in 2 s; Git's learning of
+    // the arm's own gravity error still moves a fresh hold by a few.
+    assert!(moved_m < 10e-3, "the tool moved {:.2} mm", moved_m * 1e3);
+    let _ = record.kill();
+    let _ = record.wait();
+    let _ = std::fs::remove_file(&out);
+}

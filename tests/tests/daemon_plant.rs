@@ -59,7 +59,7 @@ fn sigterm_ramps_to_zero_torque_and_exits_zero() {
     );
     rig.wait_until(Duration::from_secs(30), |s| s.cycle > 3000);
     // Watch the DAC commands from a node of our own.
-    let node = services::node("test-watch").unwrap();
+    let node = services::rt_node("test-watch").unwrap();
     let dac = services::subscriber(&services::dac(&node, &rig.names).unwrap(), 4).unwrap();
     let daemon = rig.daemon.take().unwrap();
     daemon.signal(libc::SIGTERM);
@@ -380,7 +380,7 @@ fn the_simulated_plant_publishes_its_calibration_to_a_late_reader() {
         &["sim", "--prefix", &prefix, "--clock", "lockstep"],
     );
     std::thread::sleep(Duration::from_millis(500));
-    let node = services::node("sim-info-reader").unwrap();
+    let node = services::rt_node("sim-info-reader").unwrap();
     let info_sub = services::plant_info_subscriber(&node, &names).unwrap();
     let samples = services::subscriber(&services::encoder(&node, &names).unwrap(), 4).unwrap();
     let since = std::time::Instant::now();

@@ -83,7 +83,7 @@ fn a_foreign_dac_publisher_cannot_drive_the_arm() {
     // learning the arm's gravity error).
     let (_, baseline_m, _, _) = watch_hold(&rig, || ());
     let plant_before = rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
-    let node = services::node("foreign-dac").unwrap();
+    let node = services::rt_node("foreign-dac").unwrap();
     let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
     let (outcome, worst_m, faults, seen) = watch_hold(&rig, || {
         let publisher = match services::publisher(&services::dac(&node, &rig.names).unwrap()) {
@@ -153,7 +153,7 @@ fn a_foreign_encoder_publisher_cannot_fake_the_arm() {
         s.mode == Mode::Holding as u32 && s.cycle > 3000
     });
     let (_, baseline_m, _, _) = watch_hold(&rig, || ());
-    let node = services::node("foreign-encoder").unwrap();
+    let node = services::rt_node("foreign-encoder").unwrap();
     let samples = services::subscriber(&services::encoder(&node, &rig.names).unwrap(), 4).unwrap();
     let (outcome, worst_m, faults, seen) = watch_hold(&rig, || {
         let publisher = match services::publisher(&services::encoder(&node, &rig.names).unwrap()) {

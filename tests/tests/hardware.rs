@@ -220,7 +220,7 @@ fn the_hardware_plant_publishes_the_wirings_calibration_and_stamps_its_samples()
     }
     // Past the plant's 40 ms watchdog, with nobody commanding it.
     std::thread::sleep(Duration::from_millis(100));
-    let node = services::node("hw-info-reader").unwrap();
+    let node = services::rt_node("hw-info-reader").unwrap();
     let info_sub = services::plant_info_subscriber(&node, &names).unwrap();
     let samples = services::subscriber(&services::encoder(&node, &names).unwrap(), 4).unwrap();
     let info = loop {

@@ -204,7 +204,7 @@ fn a_foreign_notifier_neither_holds_up_the_cycles_nor_hides_a_dead_plant() {
     let spammer = {
         let (names, stop) = (rig.names.clone(), std::sync::Arc::clone(&stop));
         std::thread::spawn(move || {
-            let node = services::node("foreign-notifier").unwrap();
+            let node = services::rt_node("foreign-notifier").unwrap();
             let encoder = wakeup::Waker::new(&node, &names.encoder).unwrap();
             let dac = wakeup::Waker::new(&node, &names.dac).unwrap();
             while !stop.load(std::sync::atomic::Ordering::Relaxed) {

@@ -73,7 +73,8 @@ pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSum
     // after the set-up counted one).
     crate::alloc_count::use_rt_pool();
     // Ports are created on the thread that uses them (ipc::Service ports are not Send).
-    let node = services::node("steadyd-rt")?;
+    // The plant's services live in the loop's own root, which no client can open.
+    let node = services::rt_node("steadyd-rt")?;
     let mut source = SampleSource::new(
         services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?,
         WakeListener::new(&node, &cfg.names.encoder)?,

@@ -21,10 +21,12 @@ use std::sync::OnceLock;
 
 mod foreign;
 mod keeper;
+mod rt;
 mod share;
 mod users;
 pub use foreign::{ForeignService, refuse_foreign_service, service_creator};
 pub use keeper::Keeper;
+pub use rt::{RT_DIR, rt_prefix_of, rt_root};
 pub(crate) use share::{Place, share_one};
 pub use share::{
     note_port, note_root, remove_noted_connections, share_everywhere, share_with_group,

@@ -14,12 +14,17 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
     let mut changed = 0;
     let me = euid();
     let mut stack = vec![root.path.clone()];
+    // The loop's own directory is never shared (`rt_root`).
+    let rt_dir = root.path.join(super::RT_DIR);
     while let Some(dir) = stack.pop() {
         let Ok(entries) = std::fs::read_dir(&dir) else {
             continue;
         };
         for entry in entries.flatten() {
             let path = entry.path();
+            if path == rt_dir {
+                continue;
+            }
             let Ok(meta) = std::fs::symlink_metadata(&path) else {
                 continue;
             };
@@ -76,9 +81,42 @@ pub fn share_everywhere() -> usize {
         .iter()
         .map(|root| match check_root_for_client(root) {
             Ok(Admission::Group(gid)) => share_with_group(root, gid),
-            _ => 0,
+            Ok(Admission::OwnerOnly) => restrict_to_owner(root),
+            Err(_) => 0,
         })
         .sum()
+}
+
+/// Under a root its owner alone may use (the loop's own, `rt_root`): this user's shared
+/// memory objects of the root set to 0600. iceoryx2 makes its global management segment
+/// 0666, for many users; here it must be nobody else's. Returns how many were changed.
+pub fn restrict_to_owner(root: &IpcRoot) -> usize {
+    let me = euid();
+    let Ok(entries) = std::fs::read_dir(SHM_DIR) else {
+        return 0;
+    };
+    let mut changed = 0;
+    for entry in entries.flatten() {
+        if !entry
+            .file_name()
+            .to_string_lossy()
+            .starts_with(&root.file_prefix)
+        {
+            continue;
+        }
+        let path = entry.path();
+        let Ok(meta) = std::fs::symlink_metadata(&path) else {
+            continue;
+        };
+        if meta.file_type().is_file()
+            && meta.uid() == me
+            && meta.mode() & 0o077 != 0
+            && std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).is_ok()
+        {
+            changed += 1;
+        }
+    }
+    changed
 }
 
 static NOTED_PORTS: std::sync::Mutex<Vec<u128>> = std::sync::Mutex::new(Vec::new());
