@@ -6,7 +6,6 @@ use crate::config::{Config, Timing};
 use crate::error::DaemonError;
 use crate::rt::{self, Queues, RtConfig, RtSummary};
 use crate::sample_source::Sync;
-use crate::service;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use steady_control::cycle::CycleConfig;
@@ -216,8 +215,8 @@ fn run_threads(
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, DaemonError> {
     let rt_done = Arc::new(AtomicBool::new(false));
-    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(service::PENDING);
-    let (reply_tx, reply_rx) = rtrb::RingBuffer::new(service::PENDING);
+    let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(crate::link::PENDING);
+    let (reply_tx, reply_rx) = rtrb::RingBuffer::new(crate::link::PENDING);
     let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
     // Ten seconds of cycle timings: the service thread drains it every millisecond.
     let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
@@ -230,55 +229,43 @@ fn run_threads(
             reason: e.to_string(),
         }
     })?;
-    let view_done = Arc::new(AtomicBool::new(false));
-    let (to_view, view_thread) = match view {
-        Some(view) => {
-            let (tx, rx) = rtrb::RingBuffer::new(crate::view::QUEUE);
-            let thread =
-                crate::view::start(view, names.clone(), rx, Arc::clone(&view_done), config.core)
-                    .map_err(|e| DaemonError::Thread {
-                        thread: "view",
-                        reason: e.to_string(),
-                    })?;
-            (Some(tx), Some(thread))
-        }
-        None => (None, None),
-    };
+    let gate = crate::gate::Gate::new(crate::gate::GateSpec {
+        names: names.clone(),
+        hdr_dir: folders.hdr.path().to_path_buf(),
+        view_root: view.map(|v| v.path().to_path_buf()),
+    });
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
-        let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
+        let (names, rt_done) = (names.clone(), Arc::clone(&rt_done));
         let rt_core = config.core;
-        spawn("service", move || {
-            // The RT core is the RT thread's alone.
+        spawn("link", move || {
+            // The RT core is the RT thread's alone (the client services, started from this
+            // thread, inherit its cores and its nice value).
             if let Some(core) = rt_core
                 && !steady_rt::keep_off_core(core)
             {
-                eprintln!("steadyd: could not keep the service thread off core {core}");
+                eprintln!("steadyd: could not keep the link thread off core {core}");
             }
             // Ahead of the host's ordinary work (a build, a browser): this thread drains
-            // the RT thread's queues (the black box, the timings) and answers commands.
+            // the RT thread's queues (the black box, the timings), and the client
+            // services answer commands.
             if !steady_rt::set_thread_nice(SERVICE_NICE) {
                 eprintln!(
-                    "steadyd: the service thread runs at nice 0, not {SERVICE_NICE} (CAP_SYS_NICE refused): a loaded host may delay its replies"
+                    "steadyd: the link thread and the client services run at nice 0, not {SERVICE_NICE} (CAP_SYS_NICE refused): a loaded host may delay their replies"
                 );
             }
-            let from_rt = service::FromRt {
+            let from_rt = crate::link::FromRt {
                 outbound: out_rx,
                 replies: reply_rx,
                 timings: timing_rx,
                 cycles: blackbox_rx,
             };
-            let to_rt = service::ToRt {
+            let to_rt = crate::link::ToRt {
                 commands: cmd_tx,
                 calibrations: calibration_tx,
                 pinned_calibration_id: cycle.pinned_calibration_id,
             };
-            let outputs = service::Outputs {
-                blackbox,
-                hdr_dir: folders.hdr,
-                view: to_view,
-            };
-            service::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
+            crate::link::run(names, to_rt, from_rt, blackbox, gate, rt_done, ready_tx)
                 .map_err(|e| DaemonError::Ipc(e.to_string()))
         })?
     };
@@ -329,12 +316,7 @@ fn run_threads(
     rt_done.store(true, Ordering::Release);
     let service = service_thread
         .join()
-        .map_err(|_| DaemonError::Panicked("service"));
-    // Release: the relay that sees it sees all the service thread queued.
-    view_done.store(true, Ordering::Release);
-    if let Some(thread) = view_thread {
-        thread.join().map_err(|_| DaemonError::Panicked("view"))?;
-    }
+        .map_err(|_| DaemonError::Panicked("link"));
     let service = service?;
     let summary = summary??;
     service?;

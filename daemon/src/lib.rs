@@ -5,10 +5,13 @@
 pub mod alloc_count;
 pub mod blackbox;
 pub mod client_errors;
+pub mod clients;
 pub mod command;
 pub mod config;
 pub mod error;
+pub mod gate;
 pub mod launch;
+pub mod link;
 pub mod rate_limit;
 pub mod request;
 pub mod rt;

@@ -57,7 +57,15 @@ enum ClockArg {
 }
 
 fn main() -> ExitCode {
+    if std::env::args().nth(1).as_deref() == Some(steady_daemon::gate::SERVE_CLIENTS) {
+        return steady_cli::main("steadyd (client services)", serve_clients);
+    }
     steady_cli::main("steadyd", start)
+}
+
+fn serve_clients(cli: steady_daemon::clients::ClientsCli) -> Result<(), DaemonError> {
+    steady_rt::sigbus::survive_truncated_mappings().map_err(DaemonError::Signals)?;
+    steady_daemon::clients::serve(cli)
 }
 
 /// The command line over the configuration file.

@@ -8,6 +8,7 @@ pub mod access;
 pub mod client;
 pub mod files;
 pub mod layout;
+pub mod link;
 mod messages;
 mod names;
 mod plant_info;

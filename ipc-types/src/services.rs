@@ -77,14 +77,14 @@ pub fn share_now() {
 /// How many processes may publish on a service. The arm's two loops admit one writer
 /// each (docs/ipc.md, "One writer per plant"); the rest admit a second, for tools.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Writers {
+pub(crate) enum Writers {
     One,
     Two,
 }
 
 /// Openers ask only for what they use (buffer and history): a view's services admit one
 /// writer, the operator root's two, and a reader opens either.
-fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
+pub(crate) fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     node: &Node<Ipc>,
     name: &str,
     buffer: usize,
@@ -202,13 +202,23 @@ pub fn telemetry(
 }
 
 /// Every cycle's telemetry, stale cycles flagged: 4096 deep, seconds of slack at 1 kHz
-/// for a recorder that writes to disk.
+/// for a recorder that writes to disk; the last `CYCLES_HISTORY` kept for a recorder that
+/// subscribes as the daemon starts, so that it has the run from its first cycle.
 pub fn cycles(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
-    pubsub(node, &names.cycles, CYCLES_BUFFER, 0, Writers::Two)
+    pubsub(
+        node,
+        &names.cycles,
+        CYCLES_BUFFER,
+        CYCLES_HISTORY,
+        Writers::Two,
+    )
 }
+
+/// The cycles a new subscriber of `cycles` gets from before it came: 0.25 s.
+pub const CYCLES_HISTORY: usize = 256;
 
 /// `telemetry` in a telemetry view: its one writer is steadyd's relay, so that no reader
 /// of the view can publish into it.
@@ -224,7 +234,13 @@ pub fn view_cycles(
     node: &Node<Ipc>,
     names: &ServiceNames,
 ) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
-    pubsub(node, &names.cycles, CYCLES_BUFFER, 0, Writers::One)
+    pubsub(
+        node,
+        &names.cycles,
+        CYCLES_BUFFER,
+        CYCLES_HISTORY,
+        Writers::One,
+    )
 }
 
 /// The deepest subscriber buffer `cycles` allows.

@@ -7,6 +7,7 @@ use crate::messages::{LoopStats, Percentiles};
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+use iceoryx2::prelude::ZeroCopySend;
 use std::time::{Duration, Instant, SystemTime};
 
 /// The largest value a histogram holds, ns (10 s).
@@ -84,7 +85,9 @@ impl LoopTiming {
 
 /// One loop cycle, ns; 0 where a figure was not measured this cycle (a stale cycle has no
 /// compute, an unpaced one no wake latency).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("steady::CycleRecord")]
+#[repr(C)]
 pub struct CycleRecord {
     pub wake_latency_ns: i64,
     pub compute_ns: i64,

@@ -78,11 +78,10 @@ fn root_files(rig: &Rig) -> Vec<std::path::PathBuf> {
 
 /// Issue 28, hazard 3: a client's shared-memory files truncated to 0 bytes while
 /// `steadyctl record` reads the cycles. Before: steadyd died of SIGBUS, the plant's
-/// watchdog zeroed the torque and the arm fell. Now steadyd lives and the loop drives the
-/// arm on: the plant keeps applying its commands, its watchdog never trips, and the tool
-/// stays where it was held. (The daemon's services do not yet survive every corruption a
-/// client can make of its own connection: iceoryx2 may panic on the zeroed connection,
-/// which ends the service thread; docs/reliability.md.)
+/// watchdog zeroed the torque and the arm fell. Now the loop drives the arm on (the plant
+/// keeps applying its commands, its watchdog never trips, the tool stays where it was
+/// held), and the client services, in a process of their own that steadyd restarts if the
+/// corruption ends it, answer again within seconds.
 #[test]
 fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm() {
     let mut rig = Rig::start(
@@ -141,4 +140,21 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     let _ = record.kill();
     let _ = record.wait();
     let _ = std::fs::remove_file(&out);
+    let s = rig.wait_until(Duration::from_secs(10), |s| s.cycle > 0);
+    assert_eq!(s.mode, Mode::Holding as u32, "{}", s.fault_reason.text());
+    let hold = rig.clients.request(&Request::Hold).expect("hold answered");
+    assert_eq!(hold.result, result_code::OK, "{}", hold.reason.text());
+    let stats = rig.clients.stats(false, None).expect("stats answered");
+    assert!(stats.wake_latency.count > 0);
+    // And steadyd ends as ever: the torque ramped to zero, exit 0.
+    let (code, err) = rig
+        .daemon
+        .take()
+        .map(|d| {
+            d.signal(libc::SIGTERM);
+            d.wait(Duration::from_secs(10))
+        })
+        .unwrap();
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("final command zero torque"), "{err}");
 }

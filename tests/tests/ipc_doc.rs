@@ -34,7 +34,7 @@ fn from_the_code() -> BTreeMap<&'static str, f64> {
         ("learning_bound_n", learning_bound_n),
         ("settle_force_n", SETTLE_FORCE_N),
         ("settle_s", SETTLE_S),
-        ("pending_commands", steady_daemon::service::PENDING as f64),
+        ("pending_commands", steady_daemon::link::PENDING as f64),
         ("requests_per_s", REQUESTS_PER_S),
         ("burst", BURST),
         ("max_payload_kg", sim.max_payload_kg),

@@ -1,0 +1,226 @@
+//! The client services' process, as steadyd's link thread keeps it: started with the
+//! loop (its first start must succeed, or steadyd refuses to start with its reason),
+//! restarted when it dies, whatever a client did to it, and ended after the loop's last
+//! word. It runs steadyd's own executable (`--serve-clients`), off the RT core and never
+//! real-time, and dies with the thread that started it.
+
+use std::io::BufRead;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use steady_ipc::ServiceNames;
+use steady_ipc::services::BoxError;
+
+/// The argument that makes steadyd the client services' process.
+pub const SERVE_CLIENTS: &str = "--serve-clients";
+/// The line the client services print once their ports are open.
+pub const READY: &str = "ready";
+/// How long the first start may take.
+const START_WAIT: Duration = Duration::from_secs(20);
+/// The least time between two restarts: a process that dies at once is not restarted in
+/// a tight loop.
+const RESTART_EVERY: Duration = Duration::from_secs(1);
+
+/// What the client services are started with.
+#[derive(Debug, Clone)]
+pub struct GateSpec {
+    pub names: ServiceNames,
+    pub hdr_dir: PathBuf,
+    pub view_root: Option<PathBuf>,
+}
+
+pub struct Gate {
+    spec: GateSpec,
+    child: Option<Child>,
+    started: Instant,
+    pub restarts: u64,
+}
+
+impl Gate {
+    pub fn new(spec: GateSpec) -> Self {
+        Self {
+            spec,
+            child: None,
+            started: Instant::now(),
+            restarts: 0,
+        }
+    }
+
+    fn spawn(&mut self) -> Result<std::sync::mpsc::Receiver<String>, BoxError> {
+        let exe = std::env::current_exe()
+            .map_err(|e| format!("cannot find steadyd's own executable: {e}"))?;
+        let mut c = Command::new(exe);
+        c.arg(SERVE_CLIENTS)
+            .args(["--prefix", &self.spec.names.prefix])
+            .arg("--hdr-dir")
+            .arg(&self.spec.hdr_dir)
+            .env(
+                steady_ipc::access::IPC_ROOT_ENV,
+                &steady_ipc::access::ipc_root().path,
+            )
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped());
+        if let Some(view) = &self.spec.view_root {
+            c.arg("--view-root").arg(view);
+        }
+        // SAFETY: prctl is async-signal-safe; it only sets this child's death signal.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut c, || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+        let mut child = c
+            .spawn()
+            .map_err(|e| format!("cannot start the client services: {e}"))?;
+        let stdout = child
+            .stdout
+            .take()
+            .ok_or("the client services have no stdout")?;
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("steadyd-gate-out".into())
+            .spawn(move || {
+                for line in std::io::BufReader::new(stdout)
+                    .lines()
+                    .map_while(Result::ok)
+                {
+                    let _ = tx.send(line);
+                }
+            })
+            .map_err(|e| format!("cannot start the client services' reader: {e}"))?;
+        self.child = Some(child);
+        self.started = Instant::now();
+        Ok(rx)
+    }
+
+    /// The first start: returns once the client services are serving, or with the one
+    /// line that says why they could not.
+    pub fn start(&mut self) -> Result<(), BoxError> {
+        let lines = self.spawn()?;
+        match lines.recv_timeout(START_WAIT) {
+            Ok(line) if line == READY => Ok(()),
+            Ok(line) => {
+                self.finish(Duration::from_secs(1));
+                Err(line.into())
+            }
+            Err(_) => {
+                let how = self.finish(Duration::from_millis(100));
+                Err(
+                    format!("the client services did not start within {START_WAIT:?} ({how})")
+                        .into(),
+                )
+            }
+        }
+    }
+
+    /// Restarts the client services if they died (one line saying how), at most once a
+    /// second.
+    pub fn keep_running(&mut self) {
+        let Some(child) = self.child.as_mut() else {
+            if self.started.elapsed() >= RESTART_EVERY {
+                self.restart();
+            }
+            return;
+        };
+        match child.try_wait() {
+            Ok(None) => {}
+            Ok(Some(status)) => {
+                eprintln!(
+                    "steadyd: the client services (pid {}) ended ({}): the loop holds the arm on; restarting them",
+                    child.id(),
+                    describe(status)
+                );
+                self.child = None;
+                if self.started.elapsed() >= RESTART_EVERY {
+                    self.restart();
+                }
+            }
+            Err(e) => eprintln!("steadyd: cannot wait for the client services: {e}"),
+        }
+    }
+
+    fn restart(&mut self) {
+        self.restarts += 1;
+        self.started = Instant::now();
+        match self.spawn() {
+            Ok(lines) => {
+                // Said once they serve, or why not; never waited for here.
+                let restarts = self.restarts;
+                let _ = std::thread::Builder::new()
+                    .name("steadyd-gate-wait".into())
+                    .spawn(move || match lines.recv_timeout(START_WAIT) {
+                        Ok(line) if line == READY => {
+                            eprintln!(
+                                "steadyd: the client services serve again (restart {restarts})"
+                            )
+                        }
+                        Ok(line) => {
+                            eprintln!("steadyd: the client services did not start again: {line}")
+                        }
+                        Err(_) => eprintln!(
+                            "steadyd: the client services did not start again within {START_WAIT:?}"
+                        ),
+                    });
+            }
+            Err(e) => eprintln!("steadyd: {e}"),
+        }
+    }
+
+    /// Waits up to `within` for the client services to end (after the loop's last word
+    /// they answer what is pending and end), then kills them. Says how they ended.
+    pub fn finish(&mut self, within: Duration) -> String {
+        let Some(mut child) = self.child.take() else {
+            return "not running".into();
+        };
+        let since = Instant::now();
+        loop {
+            match child.try_wait() {
+                Ok(Some(status)) => return describe(status),
+                Ok(None) if since.elapsed() < within => {
+                    std::thread::sleep(Duration::from_millis(5))
+                }
+                _ => {
+                    let _ = child.kill();
+                    return child
+                        .wait()
+                        .map(describe)
+                        .unwrap_or_else(|e| format!("cannot wait: {e}"));
+                }
+            }
+        }
+    }
+}
+
+impl Drop for Gate {
+    fn drop(&mut self) {
+        self.finish(Duration::ZERO);
+    }
+}
+
+/// "exit code 1", "signal 7 (SIGBUS)".
+pub fn describe(status: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(signal)) => format!("signal {signal} ({})", signal_name(signal)),
+        _ => "ended".into(),
+    }
+}
+
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGINT => "SIGINT",
+        libc::SIGQUIT => "SIGQUIT",
+        libc::SIGILL => "SIGILL",
+        libc::SIGABRT => "SIGABRT",
+        libc::SIGBUS => "SIGBUS",
+        libc::SIGFPE => "SIGFPE",
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGPIPE => "SIGPIPE",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
