@@ -18,6 +18,8 @@ from .errors import AccessError, NotRunning
 IPC_ROOT_ENV = "STEADY_IPC_ROOT"
 DEPLOYED_ROOT = "/run/steady"
 VIEW_MARKER = "steady-view"
+# The loop's own directory in the root: the service user's alone, never shared.
+RT_DIR = "rt"
 SHM_DIR = "/dev/shm"
 
 
@@ -104,29 +106,41 @@ def _finished(path: str, st: os.stat_result, in_shm: bool) -> bool:
     )
 
 
-def _share_one(path: str, gid: int, in_shm: bool) -> bool:
+def _share_at(dir_fd: int, name: str, gid: int, in_shm: bool) -> bool:
+    """Gives one of this user's finished files to the group, checked and changed through
+    a descriptor of exactly that entry (opened O_PATH without following a link): an entry
+    swapped for a link between the look and the change leads nowhere."""
     try:
-        st = os.lstat(path)
+        fd = os.open(name, os.O_PATH | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=dir_fd)
     except OSError:
         return False
-    if stat.S_ISLNK(st.st_mode) or st.st_uid != os.geteuid() or not _finished(path, st, in_shm):
-        return False
-    mode = st.st_mode & 0o7777
-    if stat.S_ISDIR(st.st_mode):
-        wanted = (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
-    else:
-        wanted = (mode & 0o700) | ((mode & 0o600) >> 3)
-    changed = False
     try:
-        if st.st_gid != gid:
-            os.lchown(path, -1, gid)
-            changed = True
-        if mode != wanted:
-            os.chmod(path, wanted)
-            changed = True
-    except OSError:
-        pass
-    return changed
+        st = os.fstat(fd)
+        if stat.S_ISLNK(st.st_mode) or st.st_uid != os.geteuid() or not _finished(name, st, in_shm):
+            return False
+        mode = st.st_mode & 0o7777
+        if stat.S_ISDIR(st.st_mode):
+            wanted = (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
+        else:
+            wanted = (mode & 0o700) | ((mode & 0o600) >> 3)
+        changed = False
+        # /proc/self/fd/N names the opened inode itself.
+        inode = f"/proc/self/fd/{fd}"
+        try:
+            if st.st_gid != gid:
+                os.chown(inode, -1, gid)
+                changed = True
+            if mode != wanted:
+                os.chmod(inode, wanted)
+                changed = True
+        except OSError:
+            pass
+        return changed
+    finally:
+        os.close(fd)
+
+
+_DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
 
 
 class Root:
@@ -159,12 +173,32 @@ class Root:
         if self.group is None:
             return 0
         changed = 0
-        for top, dirs, files in os.walk(self.path):
-            for name in dirs + files:
-                changed += _share_one(os.path.join(top, name), self.group, False)
-        for name in os.listdir(SHM_DIR):
-            if name.startswith(self.prefix):
-                changed += _share_one(os.path.join(SHM_DIR, name), self.group, True)
+        # Walked by descriptors, each directory opened relative to its parent without
+        # following a link: nothing renamed or linked meanwhile leads it out of the root.
+        try:
+            stack = [(os.open(self.path, _DIR_FLAGS), True)]
+        except OSError:
+            stack = []
+        while stack:
+            dir_fd, top = stack.pop()
+            try:
+                for name in os.listdir(dir_fd):
+                    if top and name == RT_DIR:
+                        continue
+                    try:
+                        stack.append((os.open(name, _DIR_FLAGS, dir_fd=dir_fd), False))
+                    except OSError:
+                        pass
+                    changed += _share_at(dir_fd, name, self.group, False)
+            finally:
+                os.close(dir_fd)
+        shm_fd = os.open(SHM_DIR, _DIR_FLAGS)
+        try:
+            for name in os.listdir(shm_fd):
+                if name.startswith(self.prefix):
+                    changed += _share_at(shm_fd, name, self.group, True)
+        finally:
+            os.close(shm_fd)
         return changed
 
     def remove_connections(self, port_ids) -> int:

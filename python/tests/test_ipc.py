@@ -78,5 +78,42 @@ class Root(unittest.TestCase):
         self.assertIsNone(ipc.view_of(root))
 
 
+    def test_entries_swapped_for_links_mid_walk_lead_the_walk_nowhere(self):
+        # Issue 28, hazard 10: a directory of the root swapped for a link to a folder
+        # outside, and a file for a link to a file outside, between the walk's look at
+        # each and its change of it.
+        base = tempfile.mkdtemp(prefix="steady-py-swap-")
+        root, outside = os.path.join(base, "root"), os.path.join(base, "outside")
+        for d in (os.path.join(root, "sub"), os.path.join(root, "services"), outside):
+            os.makedirs(d)
+            os.chmod(d, 0o700)
+        os.chmod(root, 0o2770)
+        for f in (os.path.join(root, "sub", "f"), os.path.join(root, "g"), os.path.join(outside, "secret")):
+            with open(f, "w") as out:
+                out.write("x")
+            os.chmod(f, 0o400)
+        r = ipc.Root(root)
+        real = ipc._finished
+
+        def swap_then_check(path, st, in_shm):
+            name = os.path.basename(path)
+            if name == "sub" and not os.path.exists(os.path.join(root, "sub.old")):
+                os.rename(os.path.join(root, "sub"), os.path.join(root, "sub.old"))
+                os.symlink(outside, os.path.join(root, "sub"))
+            if name == "g" and not os.path.exists(os.path.join(root, "g.old")):
+                os.rename(os.path.join(root, "g"), os.path.join(root, "g.old"))
+                os.symlink(os.path.join(outside, "secret"), os.path.join(root, "g"))
+            return real(path, st, in_shm)
+
+        ipc._finished = swap_then_check
+        try:
+            r.share()
+        finally:
+            ipc._finished = real
+        self.assertEqual(stat.S_IMODE(os.lstat(outside).st_mode), 0o700)
+        self.assertEqual(stat.S_IMODE(os.lstat(os.path.join(outside, "secret")).st_mode), 0o400)
+        self.assertEqual(stat.S_IMODE(os.lstat(os.path.join(root, "g.old")).st_mode), 0o440)
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -158,3 +158,46 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     assert_eq!(code, Some(0), "{err}");
     assert!(err.contains("final command zero torque"), "{err}");
 }
+
+/// Issue 28, hazard 3 (its aftermath): the files a session leaves behind, zero-length ones
+/// among them, must not block the next start. Before: every later start hung.
+#[test]
+fn a_start_after_truncated_files_and_killed_processes_is_not_blocked() {
+    let prefix = steady_tests::unique_prefix("misuse-restart");
+    let mut rig = Rig::start_with_prefix(&prefix, &["--clock", "free"], &["--clock", "free"]);
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let before = root_files(&rig);
+    let out = std::env::temp_dir().join(format!("steady-misuse-r-{}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&out);
+    let mut record = steady_tests::command("steadyctl")
+        .args(["record", "--prefix", &prefix, "--for", "5"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    for file in root_files(&rig).into_iter().filter(|f| !before.contains(f)) {
+        if let Ok(f) = std::fs::OpenOptions::new().write(true).open(&file) {
+            f.set_len(0).unwrap();
+        }
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    // Everything killed where it stands: its files stay.
+    let _ = record.kill();
+    let _ = record.wait();
+    for p in [rig.daemon.take(), rig.plant.take()].into_iter().flatten() {
+        p.signal(libc::SIGKILL);
+        let _ = p.wait(Duration::from_secs(5));
+    }
+    drop(rig);
+    let _ = std::fs::remove_file(&out);
+    let again = Rig::start_with_prefix(&prefix, &["--clock", "free"], &["--clock", "free"]);
+    let s = again.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
+    let status = steady_tests::command("steadyctl")
+        .args(["status", "--prefix", &prefix])
+        .output()
+        .unwrap();
+    assert!(status.status.success(), "{status:?}");
+}

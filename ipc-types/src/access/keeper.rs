@@ -4,7 +4,8 @@
 //! that one file. A full pass once a second catches anything else (a node's files).
 //! Nothing is done while nothing changes: no scan of /dev/shm every few milliseconds.
 
-use super::{IpcRoot, Place, SHM_DIR, euid, share_one, share_with_group};
+use super::fd_walk::Dir;
+use super::{IpcRoot, Place, SHM_DIR, euid, share_entry, share_with_group};
 use std::ffi::CString;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::ffi::OsStrExt;
@@ -122,10 +123,12 @@ fn share_named(buffer: &[u8], prefix: &str, me: u32, gid: u32) {
         let name_end = (name_start + event.len as usize).min(buffer.len());
         let name = &buffer[name_start..name_end];
         let name = &name[..name.iter().position(|b| *b == 0).unwrap_or(name.len())];
-        if name.starts_with(prefix.as_bytes()) {
-            let path = Path::new(SHM_DIR).join(std::ffi::OsStr::from_bytes(name));
-            if let Ok(meta) = std::fs::symlink_metadata(&path) {
-                share_one(&path, &meta, me, gid, Place::SharedMemory);
+        if name.starts_with(prefix.as_bytes())
+            && let Ok(shm) = Dir::open(Path::new(SHM_DIR))
+        {
+            let name = std::ffi::OsStr::from_bytes(name);
+            if let Ok(entry) = shm.entry(name) {
+                share_entry(name, &entry, me, gid, Place::SharedMemory);
             }
         }
         at = name_end;

@@ -19,6 +19,7 @@ use std::os::unix::fs::{DirBuilderExt, MetadataExt};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+mod fd_walk;
 mod foreign;
 mod keeper;
 mod rt;
@@ -27,7 +28,7 @@ mod users;
 pub use foreign::{ForeignService, refuse_foreign_service, service_creator};
 pub use keeper::Keeper;
 pub use rt::{RT_DIR, rt_prefix_of, rt_root};
-pub(crate) use share::{Place, share_one};
+pub(crate) use share::{Place, share_entry};
 pub use share::{
     note_port, note_root, remove_noted_connections, share_everywhere, share_with_group,
 };

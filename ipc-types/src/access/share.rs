@@ -1,9 +1,10 @@
 //! Handing this process's iceoryx2 files to the root's operator group, and removing the
 //! connections a client made that the daemon's user cannot remove.
 
+use super::fd_walk::{Dir, Entry};
 use super::{Admission, check_root_for_client};
 use super::{IpcRoot, SHM_DIR, euid};
-use std::os::unix::fs::{FileTypeExt, MetadataExt, PermissionsExt};
+use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::Path;
 
 /// Hands this process's files under the root and its shared memory objects to the root's
@@ -11,43 +12,38 @@ use std::path::Path;
 /// others. Files of other users are left alone (their own process shares them). Returns
 /// how many were changed. Cheap when nothing is new: one stat per file.
 pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
-    let mut changed = 0;
     let me = euid();
-    let mut stack = vec![root.path.clone()];
-    // The loop's own directory is never shared (`rt_root`).
-    let rt_dir = root.path.join(super::RT_DIR);
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        for entry in entries.flatten() {
-            let path = entry.path();
-            if path == rt_dir {
-                continue;
-            }
-            let Ok(meta) = std::fs::symlink_metadata(&path) else {
-                continue;
-            };
-            if meta.file_type().is_dir() {
-                stack.push(path.clone());
-            }
-            if share_one(&path, &meta, me, gid, Place::Root) {
-                changed += 1;
+    let mut changed = 0;
+    // Walked by descriptors (`fd_walk`): nothing renamed or linked meanwhile leads it out.
+    if let Ok(top) = Dir::open(&root.path) {
+        let mut stack = vec![(top, true)];
+        while let Some((dir, is_top)) = stack.pop() {
+            for name in dir.names() {
+                // The loop's own directory is never shared (`rt_root`).
+                if is_top && name == super::RT_DIR {
+                    continue;
+                }
+                let Ok(entry) = dir.entry(&name) else {
+                    continue;
+                };
+                if entry.is_dir()
+                    && let Ok(sub) = dir.subdir(&name)
+                {
+                    stack.push((sub, false));
+                }
+                if share_entry(&name, &entry, me, gid, Place::Root) {
+                    changed += 1;
+                }
             }
         }
     }
-    if let Ok(entries) = std::fs::read_dir(SHM_DIR) {
-        for entry in entries.flatten() {
-            if !entry
-                .file_name()
-                .to_string_lossy()
-                .starts_with(&root.file_prefix)
-            {
+    if let Ok(shm) = Dir::open(Path::new(SHM_DIR)) {
+        for name in shm.names() {
+            if !name.to_string_lossy().starts_with(&root.file_prefix) {
                 continue;
             }
-            let path = entry.path();
-            if let Ok(meta) = std::fs::symlink_metadata(&path)
-                && share_one(&path, &meta, me, gid, Place::SharedMemory)
+            if let Ok(entry) = shm.entry(&name)
+                && share_entry(&name, &entry, me, gid, Place::SharedMemory)
             {
                 changed += 1;
             }
@@ -184,20 +180,16 @@ pub(crate) enum Place {
 /// mode cannot break its marker: a static config handed over at 0600 would look finished
 /// to a reader before it is written, and shared memory at 0200 would lose the read bit
 /// iceoryx2 then sets (the keeper read the mode before iceoryx2's last chmod).
-fn finished(path: &Path, meta: &std::fs::Metadata, place: Place) -> bool {
-    let owner = meta.mode() & 0o700;
-    let file_type = meta.file_type();
-    if file_type.is_dir() {
+fn finished(name: &std::ffi::OsStr, entry: &Entry, place: Place) -> bool {
+    let owner = entry.stat.st_mode & 0o700;
+    if entry.is_dir() {
         return true;
     }
     match place {
         Place::SharedMemory => owner == 0o600,
-        Place::Root if file_type.is_socket() => owner == 0o600,
+        Place::Root if entry.is_socket() => owner == 0o600,
         Place::Root => {
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy())
-                .unwrap_or_default();
+            let name = name.to_string_lossy();
             owner == 0o400
                 || (owner == 0o600
                     && (name.ends_with(".node_monitor")
@@ -207,32 +199,106 @@ fn finished(path: &Path, meta: &std::fs::Metadata, place: Place) -> bool {
 }
 
 /// Gives one of this user's finished files to the group: the group gets the owner's read
-/// and write (directories also enter, and setgid), others nothing.
-pub(crate) fn share_one(
-    path: &Path,
-    meta: &std::fs::Metadata,
+/// and write (directories also enter, and setgid), others nothing. Checked and changed
+/// through the entry's own descriptor.
+pub(crate) fn share_entry(
+    name: &std::ffi::OsStr,
+    entry: &Entry,
     me: u32,
     gid: u32,
     place: Place,
 ) -> bool {
-    let file_type = meta.file_type();
-    if file_type.is_symlink() || meta.uid() != me || !finished(path, meta, place) {
+    if entry.is_link() || entry.stat.st_uid != me || !finished(name, entry, place) {
         return false;
     }
-    let mode = meta.mode() & 0o7777;
-    let wanted = if file_type.is_dir() {
+    #[cfg(test)]
+    tests::before_change(name);
+    let mode = entry.stat.st_mode & 0o7777;
+    let wanted = if entry.is_dir() {
         (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
     } else {
         (mode & 0o700) | ((mode & 0o600) >> 3)
     };
     let mut changed = false;
-    if meta.gid() != gid && std::os::unix::fs::lchown(path, None, Some(gid)).is_ok() {
+    if entry.stat.st_gid != gid && entry.set_group(gid) {
         changed = true;
     }
-    if mode != wanted
-        && std::fs::set_permissions(path, std::fs::Permissions::from_mode(wanted)).is_ok()
-    {
+    if mode != wanted && entry.set_mode(wanted) {
         changed = true;
     }
     changed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+
+    type Hook = Box<dyn Fn(&std::ffi::OsStr)>;
+
+    thread_local! {
+        /// Runs between the walk's look at an entry and its change of it: the attacker's
+        /// moment.
+        static HOOK: RefCell<Option<Hook>> = const { RefCell::new(None) };
+    }
+
+    pub(super) fn before_change(name: &std::ffi::OsStr) {
+        HOOK.with(|h| {
+            if let Some(f) = h.borrow().as_ref() {
+                f(name)
+            }
+        });
+    }
+
+    fn mode(path: &Path) -> u32 {
+        std::fs::symlink_metadata(path).unwrap().mode() & 0o7777
+    }
+
+    /// Issue 28, hazard 10: an operator swaps a directory of the root for a link to a
+    /// folder outside, and a file for a link to a file outside, between the walk's check
+    /// and its change. Before: the walk changed the outside folder's and file's modes
+    /// (and walked into the folder). Now what was checked is what is changed.
+    #[test]
+    fn entries_swapped_for_links_mid_walk_lead_the_walk_nowhere() {
+        let base = std::env::temp_dir().join(format!("steady-share-swap-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let (root, outside) = (base.join("root"), base.join("outside"));
+        for dir in [root.join("sub"), outside.clone()] {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+        }
+        for file in [root.join("sub/f"), root.join("g"), outside.join("secret")] {
+            std::fs::write(&file, b"x").unwrap();
+            std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o400)).unwrap();
+        }
+        let (r, o) = (root.clone(), outside.clone());
+        HOOK.with(|h| {
+            *h.borrow_mut() = Some(Box::new(move |name| {
+                if name == "sub" && !r.join("sub.old").exists() {
+                    std::fs::rename(r.join("sub"), r.join("sub.old")).unwrap();
+                    std::os::unix::fs::symlink(&o, r.join("sub")).unwrap();
+                }
+                if name == "g" && !r.join("g.old").exists() {
+                    std::fs::rename(r.join("g"), r.join("g.old")).unwrap();
+                    std::os::unix::fs::symlink(o.join("secret"), r.join("g")).unwrap();
+                }
+            }))
+        });
+        // SAFETY: getegid has no preconditions.
+        let gid = unsafe { libc::getegid() };
+        let shared = share_with_group(&IpcRoot::at(root.clone()), gid);
+        HOOK.with(|h| *h.borrow_mut() = None);
+        assert_eq!(mode(&outside), 0o700, "the outside folder was changed");
+        assert_eq!(
+            mode(&outside.join("secret")),
+            0o400,
+            "the outside file was changed"
+        );
+        // What was checked was shared: the swapped-out originals.
+        assert_eq!(mode(&root.join("g.old")), 0o440);
+        assert_eq!(mode(&root.join("sub.old")), 0o2770);
+        assert_eq!(mode(&root.join("sub.old/f")), 0o440);
+        assert!(shared >= 3, "{shared}");
+        let _ = std::fs::remove_dir_all(&base);
+    }
 }
