@@ -11,7 +11,9 @@ use std::process::ExitStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, Mode, Request, ServiceNames, fault_bits, plant_request, services};
+use steady_ipc::{
+    DaemonStatus, Mode, PlantStatus, Request, ServiceNames, fault_bits, plant_request, services,
+};
 
 pub struct Supervision {
     /// Plant restarts allowed within `restart_window`; one more crash ends the session.
@@ -26,8 +28,61 @@ const ROLES: [(&str, &str); 2] = [("steadyd", "steadyd"), ("plant", "steady-plan
 
 /// How often the supervisor asks the daemon and the plant for their status.
 const POLL: Duration = Duration::from_millis(100);
-/// How long one status request may take (a dead peer must not stall the supervisor).
+/// How long one status request may take.
 const ANSWER: Duration = Duration::from_millis(300);
+/// How often the supervisor looks at its children and at Ctrl-C.
+const CHECK: Duration = Duration::from_millis(10);
+
+/// One round of the poller's requests.
+struct Polled {
+    plant: Option<PlantStatus>,
+    daemon: Result<DaemonStatus, String>,
+}
+
+/// Asks the plant and the daemon for their status every `POLL`, on a thread of its own
+/// (ended with the process: a request that hangs holds nothing up).
+struct Poller {
+    rounds: std::sync::mpsc::Receiver<Polled>,
+}
+
+impl Poller {
+    fn start(names: ServiceNames) -> Self {
+        let (tx, rounds) = std::sync::mpsc::channel();
+        let started = std::thread::Builder::new()
+            .name("up-status".into())
+            .spawn(move || {
+                let clients = match Clients::new(&names, ANSWER) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        let _ = tx.send(Polled {
+                            plant: None,
+                            daemon: Err(e.to_string()),
+                        });
+                        return;
+                    }
+                };
+                loop {
+                    let plant = clients.plant(plant_request::STATUS, [0.0; 6]).ok();
+                    let daemon = clients.request(&Request::Status).map_err(|e| e.to_string());
+                    if tx.send(Polled { plant, daemon }).is_err() {
+                        return;
+                    }
+                    std::thread::sleep(POLL);
+                }
+            });
+        if let Err(e) = started {
+            eprintln!(
+                "steadyctl: cannot start the status thread ({e}): the session is not watched"
+            );
+        }
+        Self { rounds }
+    }
+
+    /// The next round that came, if one did; never waits.
+    fn next(&self) -> Option<Polled> {
+        self.rounds.try_recv().ok()
+    }
+}
 
 /// Runs the pair until `stop` (Ok: both stopped) or until the session cannot go on.
 pub fn up(launch: &Launch, s: &Supervision, stop: &AtomicBool) -> Result<(), LaunchError> {
@@ -43,16 +98,18 @@ pub fn up(launch: &Launch, s: &Supervision, stop: &AtomicBool) -> Result<(), Lau
             });
         }
     }
-    let clients = Clients::new(&names, ANSWER).map_err(|e| LaunchError::Ipc(e.to_string()))?;
     let mut children = launch.start()?;
-    let result = match confirm(&clients, &mut children, s.confirm_timeout, stop) {
+    // Every status request on a thread of its own: a daemon or plant that does not answer
+    // (or an iceoryx2 call that hangs) never delays seeing a child's death or Ctrl-C.
+    let poller = Poller::start(names.clone());
+    let result = match confirm(&poller, &mut children, s.confirm_timeout, stop) {
         Ok(true) => {
             eprintln!(
                 "steadyctl: plant and daemon up under prefix '{}' (steadyd controlling); \
                  Ctrl-C stops both",
                 launch.prefix
             );
-            Supervisor::new(launch, s, &clients).run(&mut children, stop)
+            Supervisor::new(launch, s, &poller).run(&mut children, stop)
         }
         Ok(false) => Ok(()),
         Err(e) => Err(e),
@@ -68,7 +125,7 @@ pub fn up(launch: &Launch, s: &Supervision, stop: &AtomicBool) -> Result<(), Lau
 /// Until steadyd answers and has left Waiting (it has the plant's samples): Ok(true), or
 /// Ok(false) if `stop` came first.
 fn confirm(
-    c: &Clients,
+    poller: &Poller,
     children: &mut Children,
     timeout: Duration,
     stop: &AtomicBool,
@@ -82,12 +139,14 @@ fn confirm(
         if let Some((name, status)) = children.exited() {
             return Err(LaunchError::ExitedAtStart { name, status });
         }
-        match c.request(&Request::Status) {
-            Ok(st) if st.mode != Mode::Waiting as u32 => return Ok(true),
-            Ok(_) => last = "steadyd answers, still waiting for the plant".into(),
-            Err(e) => last = e.to_string(),
+        while let Some(polled) = poller.next() {
+            match polled.daemon {
+                Ok(st) if st.mode != Mode::Waiting as u32 => return Ok(true),
+                Ok(_) => last = "steadyd answers, still waiting for the plant".into(),
+                Err(e) => last = e,
+            }
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(CHECK);
     }
     Err(LaunchError::NotConfirmed {
         limit_s: timeout.as_secs(),
@@ -98,7 +157,7 @@ fn confirm(
 struct Supervisor<'a> {
     launch: &'a Launch,
     s: &'a Supervision,
-    c: &'a Clients,
+    poller: &'a Poller,
     /// Where the plant's arm was and what it carried, as it last answered.
     arm: Option<ArmState>,
     restarts: VecDeque<Instant>,
@@ -112,11 +171,11 @@ struct Supervisor<'a> {
 }
 
 impl<'a> Supervisor<'a> {
-    fn new(launch: &'a Launch, s: &'a Supervision, c: &'a Clients) -> Self {
+    fn new(launch: &'a Launch, s: &'a Supervision, poller: &'a Poller) -> Self {
         Self {
             launch,
             s,
-            c,
+            poller,
             arm: None,
             restarts: VecDeque::new(),
             restarts_total: 0,
@@ -128,7 +187,6 @@ impl<'a> Supervisor<'a> {
     }
 
     fn run(&mut self, children: &mut Children, stop: &AtomicBool) -> Result<(), LaunchError> {
-        let mut next_poll = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed) {
                 return Ok(());
@@ -139,11 +197,10 @@ impl<'a> Supervisor<'a> {
             if let Ok(Some(status)) = children.plant.try_wait() {
                 self.replace_plant(children, status)?;
             }
-            if Instant::now() >= next_poll {
-                next_poll += POLL;
-                self.poll(children);
+            while let Some(polled) = self.poller.next() {
+                self.observe(children, polled);
             }
-            std::thread::sleep(Duration::from_millis(10));
+            std::thread::sleep(CHECK);
         }
     }
 
@@ -206,13 +263,13 @@ impl<'a> Supervisor<'a> {
     }
 
     /// The plant's arm remembered; the daemon's faults and their clearing told once each.
-    fn poll(&mut self, children: &mut Children) {
+    fn observe(&mut self, children: &mut Children, polled: Polled) {
         if matches!(children.plant.try_wait(), Ok(None))
-            && let Ok(p) = self.c.plant(plant_request::STATUS, [0.0; 6])
+            && let Some(p) = &polled.plant
         {
-            self.arm = Some(ArmState::from(&p));
+            self.arm = Some(ArmState::from(p));
         }
-        let Ok(st) = self.c.request(&Request::Status) else {
+        let Ok(st) = polled.daemon else {
             return;
         };
         self.last_status = Some(st);
