@@ -21,6 +21,9 @@ pub struct ClientsCli {
     hdr_dir: PathBuf,
     #[arg(long)]
     view_root: Option<PathBuf>,
+    /// steadyd's pid: the services end with it.
+    #[arg(long)]
+    parent_pid: Option<i32>,
 }
 
 pub fn serve(cli: ClientsCli) -> Result<(), DaemonError> {
@@ -37,6 +40,15 @@ pub fn serve(cli: ClientsCli) -> Result<(), DaemonError> {
 }
 
 fn serve_until_done(cli: ClientsCli, said_ready: &mut bool) -> Result<(), DaemonError> {
+    // SAFETY: prctl and getppid have no preconditions.
+    unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
+    if let Some(parent) = cli.parent_pid
+        && unsafe { libc::getppid() } != parent
+    {
+        return Err(DaemonError::Ipc(format!(
+            "steadyd (pid {parent}) ended before its client services started"
+        )));
+    }
     let names = steady_ipc::ServiceNames::new(&cli.prefix)?;
     steady_ipc::access::declare_serving();
     let stop = Arc::new(AtomicBool::new(false));

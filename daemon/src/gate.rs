@@ -2,7 +2,7 @@
 //! loop (its first start must succeed, or steadyd refuses to start with its reason),
 //! restarted when it dies, whatever a client did to it, and ended after the loop's last
 //! word. It runs steadyd's own executable (`--serve-clients`), off the RT core and never
-//! real-time, and dies with the thread that started it.
+//! real-time, and ends when steadyd does (it sets PR_SET_PDEATHSIG itself).
 
 use std::io::BufRead;
 use std::path::PathBuf;
@@ -63,13 +63,10 @@ impl Gate {
         if let Some(view) = &self.spec.view_root {
             c.arg("--view-root").arg(view);
         }
-        // SAFETY: prctl is async-signal-safe; it only sets this child's death signal.
-        unsafe {
-            std::os::unix::process::CommandExt::pre_exec(&mut c, || {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                Ok(())
-            });
-        }
+        // No pre_exec: Rust then spawns with posix_spawn (vfork-like), not a fork of this
+        // memory-locked process, whose copy-on-write would stall the RT thread. The child
+        // sets its own death signal and checks that this process is still its parent.
+        c.args(["--parent-pid", &std::process::id().to_string()]);
         let mut child = c
             .spawn()
             .map_err(|e| format!("cannot start the client services: {e}"))?;
@@ -104,7 +101,11 @@ impl Gate {
                 self.finish(Duration::from_secs(1));
                 Err(line.into())
             }
-            Err(_) => {
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                let how = self.finish(Duration::from_secs(1));
+                Err(format!("the client services ended before they served ({how})").into())
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                 let how = self.finish(Duration::from_millis(100));
                 Err(
                     format!("the client services did not start within {START_WAIT:?} ({how})")

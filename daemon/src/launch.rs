@@ -236,7 +236,7 @@ fn run_threads(
     });
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {
-        let (names, rt_done) = (names.clone(), Arc::clone(&rt_done));
+        let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
         let rt_core = config.core;
         spawn("link", move || {
             // The RT core is the RT thread's alone (the client services, started from this
@@ -265,7 +265,8 @@ fn run_threads(
                 calibrations: calibration_tx,
                 pinned_calibration_id: cycle.pinned_calibration_id,
             };
-            crate::link::run(names, to_rt, from_rt, blackbox, gate, rt_done, ready_tx)
+            let outputs = crate::link::Outputs { blackbox, gate };
+            crate::link::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
                 .map_err(|e| DaemonError::Ipc(e.to_string()))
         })?
     };

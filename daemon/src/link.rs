@@ -41,15 +41,26 @@ pub struct ToRt {
     pub pinned_calibration_id: Option<u64>,
 }
 
+/// Where the link thread's work goes besides the link: the black box, and the client
+/// services' process it keeps.
+pub struct Outputs {
+    pub blackbox: Writer,
+    pub gate: Gate,
+}
+
 pub fn run(
     names: ServiceNames,
     to_rt: ToRt,
     from_rt: FromRt,
-    blackbox_writer: Writer,
-    mut gate: Gate,
+    outputs: Outputs,
+    stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
     ready: std::sync::mpsc::SyncSender<()>,
 ) -> Result<(), BoxError> {
+    let Outputs {
+        blackbox: blackbox_writer,
+        mut gate,
+    } = outputs;
     let node = services::rt_node("steadyd-link")?;
     let l = LinkNames::new(&names);
     let plant_info = services::plant_info_subscriber(&node, &names)?;
@@ -80,6 +91,7 @@ pub fn run(
     let model = PhantomModel::default();
     let mut blackbox = BlackBox::new();
     let mut last_fault = LastFault::default();
+    let mut last_word = None;
     let mut errors = ClientErrors::default();
     loop {
         // Read before the queues are drained: all the RT thread sent is in them then.
@@ -92,6 +104,11 @@ pub fn run(
         while let Ok(msg) = outbound.pop() {
             let sent = match msg {
                 Outbound::Telemetry(t) => telemetry_out.send_copy(t),
+                // The loop's last word goes after everything else it sent (below).
+                Outbound::Snapshot(s) if s.protocol_version == 0 => {
+                    last_word = Some(s);
+                    Ok(0)
+                }
                 Outbound::Snapshot(s) => {
                     last_fault.observe(&s);
                     snapshots_out.send_copy(s)
@@ -158,9 +175,19 @@ pub fn run(
         }
         errors.note_truncations();
         if done {
+            // After every reply and cycle: the client services answer what is pending
+            // once they see it.
+            if let Some(s) = last_word.take()
+                && let Err(e) = snapshots_out.send_copy(s)
+            {
+                errors.note("passing the loop's last word to the client services", &e);
+            }
             break;
         }
-        gate.keep_running();
+        // Not while stopping: a new child would miss the last word.
+        if !stop.load(Ordering::Relaxed) {
+            gate.keep_running();
+        }
         std::thread::sleep(Duration::from_millis(1));
     }
     blackbox_writer.send(blackbox.flush(|| last_fault.reason.clone()));

@@ -23,6 +23,13 @@ use steady_model::PhantomModel;
 
 /// A reply whose cycle's snapshot has not come this long after it is sent as it stands.
 const SNAPSHOT_WAIT: Duration = Duration::from_millis(100);
+/// A command the loop has not answered this long after it was passed on is answered as
+/// not taken: a link that lost it (the loop's root replaced, a loop gone) must not hold
+/// the client's request, or the pending slots, for ever.
+const REPLY_WAIT: Duration = Duration::from_secs(5);
+/// After SIGTERM, how long the services wait for the loop's last word (steadyd's stop
+/// ramp is at most 0.5 s), answering as they go.
+const STOP_WAIT: Duration = Duration::from_secs(3);
 
 type CommandRequest = ActiveRequest<Ipc, DaemonRequest, (), DaemonStatus, ()>;
 
@@ -30,6 +37,7 @@ type CommandRequest = ActiveRequest<Ipc, DaemonRequest, (), DaemonStatus, ()>;
 struct Pending {
     id: u64,
     request: CommandRequest,
+    sent: Instant,
     /// The cycle's answer, and when it came.
     reply: Option<(LinkReply, Instant)>,
 }
@@ -140,6 +148,7 @@ pub fn run(
     let model = PhantomModel::default();
     let mut errors = ClientErrors::default();
     let mut last_word = false;
+    let mut stopping_since: Option<Instant> = None;
 
     loop {
         // The loop's last word came in an earlier pass: all it sent is in by now.
@@ -217,6 +226,7 @@ pub fn run(
                                 pending.push(Pending {
                                     id,
                                     request,
+                                    sent: Instant::now(),
                                     reply: None,
                                 });
                                 continue;
@@ -242,26 +252,45 @@ pub fn run(
                     let p = pending.remove(k);
                     out.answer(&p.request, refusal(&r));
                 }
+                None if pending[k].sent.elapsed() > REPLY_WAIT => {
+                    let p = pending.remove(k);
+                    out.answer(&p.request, Err(unanswered()));
+                }
                 _ => k += 1,
             }
         }
         errors.note_truncations();
-        if done || stop.load(Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) && stopping_since.is_none() {
+            stopping_since = Some(Instant::now());
+        }
+        if done || stopping_since.is_some_and(|t| t.elapsed() > STOP_WAIT) {
             break;
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    // The loop has ended: the commands it did not take never will be.
+    // The loop has ended: a command it answered gets that answer; the others it did not
+    // take never will be.
     for p in pending.drain(..) {
-        out.answer(
-            &p.request,
-            Err(Refused {
+        let result = match p.reply {
+            Some((r, _)) => refusal(&r),
+            None => Err(Refused {
                 code: result_code::NOT_TAKEN,
                 reason: "the control loop ended before taking the command: not applied".into(),
             }),
-        );
+        };
+        out.answer(&p.request, result);
     }
     Ok(())
+}
+
+fn unanswered() -> Refused {
+    Refused {
+        code: result_code::NOT_TAKEN,
+        reason: format!(
+            "the control loop did not answer within {} s: not known to be applied; ask status",
+            REPLY_WAIT.as_secs()
+        ),
+    }
 }
 
 fn busy() -> Refused {

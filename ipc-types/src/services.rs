@@ -256,6 +256,9 @@ pub fn daemon_command(
         node.service_builder(&service_name)
             .request_response::<DaemonRequest, DaemonStatus>()
             .max_clients(16)
+            // One server: the one steady process that serves it. A second would let a
+            // client take requests, or keep the real server from starting again.
+            .max_servers(1)
     };
     settle(
         node,
@@ -276,6 +279,9 @@ pub fn loop_stats(
         node.service_builder(&service_name)
             .request_response::<StatsRequest, LoopStats>()
             .max_clients(16)
+            // One server: the one steady process that serves it. A second would let a
+            // client take requests, or keep the real server from starting again.
+            .max_servers(1)
     };
     settle(
         node,
@@ -295,6 +301,9 @@ pub fn plant_command(
         node.service_builder(&service_name)
             .request_response::<PlantRequest, PlantStatus>()
             .max_clients(16)
+            // One server: the one steady process that serves it. A second would let a
+            // client take requests, or keep the real server from starting again.
+            .max_servers(1)
     };
     settle(
         node,

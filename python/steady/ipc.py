@@ -106,41 +106,55 @@ def _finished(path: str, st: os.stat_result, in_shm: bool) -> bool:
     )
 
 
-def _share_at(dir_fd: int, name: str, gid: int, in_shm: bool) -> bool:
+def _share_at(dir_fd: int, name: str, gid: int, in_shm: bool, descend=None) -> bool:
     """Gives one of this user's finished files to the group, checked and changed through
     a descriptor of exactly that entry (opened O_PATH without following a link): an entry
-    swapped for a link between the look and the change leads nowhere."""
+    swapped for a link between the look and the change leads nowhere. A directory is
+    handed to `descend` reopened through that same descriptor."""
     try:
         fd = os.open(name, os.O_PATH | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=dir_fd)
     except OSError:
         return False
     try:
         st = os.fstat(fd)
-        if stat.S_ISLNK(st.st_mode) or st.st_uid != os.geteuid() or not _finished(name, st, in_shm):
+        if stat.S_ISLNK(st.st_mode) or st.st_uid != os.geteuid():
             return False
-        mode = st.st_mode & 0o7777
-        if stat.S_ISDIR(st.st_mode):
-            wanted = (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
-        else:
-            wanted = (mode & 0o700) | ((mode & 0o600) >> 3)
         changed = False
-        # /proc/self/fd/N names the opened inode itself.
-        inode = f"/proc/self/fd/{fd}"
-        try:
-            if st.st_gid != gid:
-                os.chown(inode, -1, gid)
-                changed = True
-            if mode != wanted:
-                os.chmod(inode, wanted)
-                changed = True
-        except OSError:
-            pass
+        if _finished(name, st, in_shm):
+            mode = st.st_mode & 0o7777
+            if stat.S_ISDIR(st.st_mode):
+                wanted = (mode & 0o700) | ((mode & 0o700) >> 3) | 0o2000
+            else:
+                wanted = (mode & 0o700) | ((mode & 0o600) >> 3)
+            # /proc/self/fd/N names the opened inode itself.
+            inode = f"/proc/self/fd/{fd}"
+            try:
+                if st.st_gid != gid:
+                    os.chown(inode, -1, gid)
+                    changed = True
+                if mode != wanted:
+                    os.chmod(inode, wanted)
+                    changed = True
+            except OSError:
+                pass
+        if descend is not None and stat.S_ISDIR(st.st_mode):
+            try:
+                sub = os.open(".", _DIR_FLAGS, dir_fd=fd)
+            except OSError:
+                sub = None
+            if sub is not None:
+                try:
+                    descend(sub)
+                finally:
+                    os.close(sub)
         return changed
     finally:
         os.close(fd)
 
 
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
+# iceoryx2's tree is a few levels deep.
+_MAX_DEPTH = 8
 
 
 class Root:
@@ -173,26 +187,27 @@ class Root:
         if self.group is None:
             return 0
         changed = 0
-        # Walked by descriptors, each directory opened relative to its parent without
-        # following a link: nothing renamed or linked meanwhile leads it out of the root.
+        # Walked by descriptors, depth first and at most _MAX_DEPTH deep: nothing renamed
+        # or linked meanwhile leads it out of the root, and few descriptors are open.
+
+        def walk(dir_fd: int, depth: int) -> None:
+            nonlocal changed
+            for name in os.listdir(dir_fd):
+                if depth == 0 and name == RT_DIR:
+                    continue
+                descend = (lambda sub: walk(sub, depth + 1)) if depth < _MAX_DEPTH else None
+                changed += _share_at(dir_fd, name, self.group, False, descend)
+
         try:
-            stack = [(os.open(self.path, _DIR_FLAGS), True)]
+            top = os.open(self.path, _DIR_FLAGS)
         except OSError:
-            stack = []
-        while stack:
-            dir_fd, top = stack.pop()
+            top = None
+        if top is not None:
             try:
-                for name in os.listdir(dir_fd):
-                    if top and name == RT_DIR:
-                        continue
-                    try:
-                        stack.append((os.open(name, _DIR_FLAGS, dir_fd=dir_fd), False))
-                    except OSError:
-                        pass
-                    changed += _share_at(dir_fd, name, self.group, False)
+                walk(top, 0)
             finally:
-                os.close(dir_fd)
-        shm_fd = os.open(SHM_DIR, _DIR_FLAGS)
+                os.close(top)
+        shm_fd = os.open(SHM_DIR, _DIR_FLAGS & ~os.O_NOFOLLOW)
         try:
             for name in os.listdir(shm_fd):
                 if name.startswith(self.prefix):

@@ -451,3 +451,24 @@ fn with_allow_commands_services_go_through_the_daemons_validation() {
     let held = call(&mut socket, services["/hold"], 4, &json!({})).unwrap();
     assert_eq!(held["mode"], "holding");
 }
+
+/// Issue 28, hazard 1 (in part): `--allow-commands` on an address other than loopback
+/// handed the arm to the network (docs/foxglove.md's second example did it). Refused in
+/// one line before anything is opened; no daemon is needed to see it.
+#[test]
+fn commands_beyond_loopback_are_refused_in_one_line() {
+    let out = command("steadyctl")
+        .args(["foxglove", "--prefix", "nobody-here", "--port", "0"])
+        .args(["--bind", "0.0.0.0", "--allow-commands"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains(
+            "--allow-commands with --bind 0.0.0.0 would hand the arm to anyone who reaches the port"
+        ),
+        "{err}"
+    );
+}

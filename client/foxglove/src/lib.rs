@@ -29,6 +29,10 @@ pub enum FoxgloveError {
         port: u16,
         reason: String,
     },
+    #[error(
+        "--allow-commands with --bind {bind} would hand the arm to anyone who reaches the port (the Foxglove protocol has no authentication here): refused; commands are served on a loopback address only"
+    )]
+    CommandsBeyondLoopback { bind: String },
     #[error("no telemetry under prefix '{prefix}' within {wait_s} s: is steadyd running?")]
     NoDaemon { prefix: String, wait_s: f64 },
     #[error("{0}")]
@@ -117,12 +121,32 @@ fn realtime_offset_ns() -> i64 {
     realtime - steady_rt::now_ns()
 }
 
+/// Whether `bind` keeps the port to this machine.
+pub fn is_loopback(bind: &str) -> bool {
+    bind == "localhost"
+        || bind
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 /// Serves until `stop` is set. `on_listening` is told the port once clients may connect.
 pub fn serve(
     o: &Options,
     stop: &AtomicBool,
     on_listening: impl FnOnce(u16),
 ) -> Result<Served, FoxgloveError> {
+    // Issue 28, hazard 1: checked before anything is opened.
+    if !is_loopback(&o.bind) {
+        if o.allow_commands {
+            return Err(FoxgloveError::CommandsBeyondLoopback {
+                bind: o.bind.clone(),
+            });
+        }
+        eprintln!(
+            "steadyctl foxglove: serving read-only on {}: anyone who reaches this port sees the arm's telemetry and its faults",
+            o.bind
+        );
+    }
     let ctx = Context::new();
     let links = arm::Links::of_the_model();
     let urdf_text = urdf::phantom(&links);
@@ -214,5 +238,18 @@ fn fault_reason(names: &ServiceNames, client: &mut Option<Clients>) -> String {
             "(no fault sentence from the daemon within {} ms)",
             since.elapsed().as_millis()
         ),
+    }
+}
+
+#[cfg(test)]
+mod loopback_tests {
+    #[test]
+    fn only_loopback_addresses_keep_the_port_to_this_machine() {
+        for bind in ["127.0.0.1", "127.0.0.2", "::1", "localhost"] {
+            assert!(super::is_loopback(bind), "{bind}");
+        }
+        for bind in ["0.0.0.0", "::", "192.168.1.5", "example.org"] {
+            assert!(!super::is_loopback(bind), "{bind}");
+        }
     }
 }

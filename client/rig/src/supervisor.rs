@@ -43,6 +43,7 @@ struct Polled {
 /// (ended with the process: a request that hangs holds nothing up).
 struct Poller {
     rounds: std::sync::mpsc::Receiver<Polled>,
+    ended: AtomicBool,
 }
 
 impl Poller {
@@ -51,14 +52,20 @@ impl Poller {
         let started = std::thread::Builder::new()
             .name("up-status".into())
             .spawn(move || {
-                let clients = match Clients::new(&names, ANSWER) {
-                    Ok(c) => c,
-                    Err(e) => {
-                        let _ = tx.send(Polled {
-                            plant: None,
-                            daemon: Err(e.to_string()),
-                        });
-                        return;
+                // Until the client can be made (the root may not be there yet).
+                let clients = loop {
+                    match Clients::new(&names, ANSWER) {
+                        Ok(c) => break c,
+                        Err(e) => {
+                            let said = Polled {
+                                plant: None,
+                                daemon: Err(e.to_string()),
+                            };
+                            if tx.send(said).is_err() {
+                                return;
+                            }
+                            std::thread::sleep(POLL);
+                        }
                     }
                 };
                 loop {
@@ -75,12 +82,25 @@ impl Poller {
                 "steadyctl: cannot start the status thread ({e}): the session is not watched"
             );
         }
-        Self { rounds }
+        Self {
+            rounds,
+            ended: AtomicBool::new(false),
+        }
     }
 
-    /// The next round that came, if one did; never waits.
+    /// The next round that came, if one did; never waits. A poller that ended is said
+    /// once (the session goes on, unwatched).
     fn next(&self) -> Option<Polled> {
-        self.rounds.try_recv().ok()
+        match self.rounds.try_recv() {
+            Ok(polled) => Some(polled),
+            Err(std::sync::mpsc::TryRecvError::Empty) => None,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                if !self.ended.swap(true, Ordering::Relaxed) {
+                    eprintln!("steadyctl: the status thread ended: faults are no longer told");
+                }
+                None
+            }
+        }
     }
 }
 

@@ -70,11 +70,12 @@ impl Dir {
         Ok(Entry { fd, stat })
     }
 
-    /// The subdirectory `name`, opened relative to this one without following a link.
-    pub fn subdir(&self, name: &std::ffi::OsStr) -> std::io::Result<Dir> {
-        let c = cstr(name.as_bytes())?;
-        // SAFETY: a descriptor of ours and a NUL-terminated name.
-        checked(unsafe { libc::openat(self.0.as_raw_fd(), c.as_ptr(), DIR_FLAGS) }).map(Dir)
+    /// A system directory (`/dev/shm`, which may itself be a link to `/run/shm`): its
+    /// entries are still opened without following links.
+    pub fn open_system(path: &Path) -> std::io::Result<Self> {
+        let c = cstr(path.as_os_str().as_bytes())?;
+        // SAFETY: a NUL-terminated path.
+        checked(unsafe { libc::open(c.as_ptr(), DIR_FLAGS & !libc::O_NOFOLLOW) }).map(Self)
     }
 
     fn proc_path(&self) -> String {
@@ -83,6 +84,13 @@ impl Dir {
 }
 
 impl Entry {
+    /// The directory this entry is, reopened through its own descriptor: exactly the
+    /// inode that was checked, whatever its name now stands for.
+    pub fn as_dir(&self) -> std::io::Result<Dir> {
+        // SAFETY: an O_PATH descriptor of ours, used as the directory to open "." in.
+        checked(unsafe { libc::openat(self.fd.as_raw_fd(), c".".as_ptr(), DIR_FLAGS) }).map(Dir)
+    }
+
     pub fn is_link(&self) -> bool {
         self.stat.st_mode & libc::S_IFMT == libc::S_IFLNK
     }

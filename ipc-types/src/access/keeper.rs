@@ -124,7 +124,7 @@ fn share_named(buffer: &[u8], prefix: &str, me: u32, gid: u32) {
         let name = &buffer[name_start..name_end];
         let name = &name[..name.iter().position(|b| *b == 0).unwrap_or(name.len())];
         if name.starts_with(prefix.as_bytes())
-            && let Ok(shm) = Dir::open(Path::new(SHM_DIR))
+            && let Ok(shm) = Dir::open_system(Path::new(SHM_DIR))
         {
             let name = std::ffi::OsStr::from_bytes(name);
             if let Ok(entry) = shm.entry(name) {

@@ -244,7 +244,18 @@ pub fn prepare_root_for_service(root: &IpcRoot) -> Result<Admission, AccessError
             me: euid(),
         });
     }
-    admission_of(&path, meta.mode(), meta.gid())
+    let admission = admission_of(&path, meta.mode(), meta.gid())?;
+    // The group may write in the root: sticky, so that no operator can rename or remove
+    // the service's own entries there (the loop's directory, `rt`, above all).
+    if matches!(admission, Admission::Group(_)) && meta.mode() & 0o1000 == 0 {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(
+            &root.path,
+            std::fs::Permissions::from_mode((meta.mode() & 0o7777) | 0o1000),
+        )
+        .map_err(io)?;
+    }
+    Ok(admission)
 }
 
 fn admission_of(path: &str, mode: u32, gid: u32) -> Result<Admission, AccessError> {

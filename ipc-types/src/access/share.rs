@@ -16,28 +16,9 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
     let mut changed = 0;
     // Walked by descriptors (`fd_walk`): nothing renamed or linked meanwhile leads it out.
     if let Ok(top) = Dir::open(&root.path) {
-        let mut stack = vec![(top, true)];
-        while let Some((dir, is_top)) = stack.pop() {
-            for name in dir.names() {
-                // The loop's own directory is never shared (`rt_root`).
-                if is_top && name == super::RT_DIR {
-                    continue;
-                }
-                let Ok(entry) = dir.entry(&name) else {
-                    continue;
-                };
-                if entry.is_dir()
-                    && let Ok(sub) = dir.subdir(&name)
-                {
-                    stack.push((sub, false));
-                }
-                if share_entry(&name, &entry, me, gid, Place::Root) {
-                    changed += 1;
-                }
-            }
-        }
+        changed += share_tree(&top, 0, me, gid);
     }
-    if let Ok(shm) = Dir::open(Path::new(SHM_DIR)) {
+    if let Ok(shm) = Dir::open_system(Path::new(SHM_DIR)) {
         for name in shm.names() {
             if !name.to_string_lossy().starts_with(&root.file_prefix) {
                 continue;
@@ -47,6 +28,34 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
             {
                 changed += 1;
             }
+        }
+    }
+    changed
+}
+
+/// iceoryx2's tree is a few levels deep; a deeper one is not steady's, and a bound keeps
+/// the descriptors a walk holds open (one a level) few, however many folders an operator
+/// makes.
+const MAX_DEPTH: usize = 8;
+
+/// Shares `dir`'s entries and, depth first, its subdirectories' (the top's `rt` never).
+fn share_tree(dir: &Dir, depth: usize, me: u32, gid: u32) -> usize {
+    let mut changed = 0;
+    for name in dir.names() {
+        if depth == 0 && name == super::RT_DIR {
+            continue;
+        }
+        let Ok(entry) = dir.entry(&name) else {
+            continue;
+        };
+        if share_entry(&name, &entry, me, gid, Place::Root) {
+            changed += 1;
+        }
+        if entry.is_dir()
+            && depth < MAX_DEPTH
+            && let Ok(sub) = entry.as_dir()
+        {
+            changed += share_tree(&sub, depth + 1, me, gid);
         }
     }
     changed
