@@ -4,11 +4,11 @@
 //! on SIGTERM, or when the thread of steadyd that started it ends.
 
 use crate::error::DaemonError;
-use crate::gate::READY;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use steady_ipc::gate::READY;
 
 #[derive(clap::Parser)]
 #[command(name = "steadyd --serve-clients")]

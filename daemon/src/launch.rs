@@ -229,10 +229,18 @@ fn run_threads(
             reason: e.to_string(),
         }
     })?;
-    let gate = crate::gate::Gate::new(crate::gate::GateSpec {
-        names: names.clone(),
-        hdr_dir: folders.hdr.path().to_path_buf(),
-        view_root: view.map(|v| v.path().to_path_buf()),
+    let mut gate_args: Vec<std::ffi::OsString> = vec![
+        "--prefix".into(),
+        names.prefix.clone().into(),
+        "--hdr-dir".into(),
+        folders.hdr.path().into(),
+    ];
+    if let Some(view) = view {
+        gate_args.extend(["--view-root".into(), view.path().into()]);
+    }
+    let gate = steady_ipc::gate::Gate::new(steady_ipc::gate::GateSpec {
+        who: "steadyd",
+        args: gate_args,
     });
     let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
     let service_thread = {

@@ -9,7 +9,6 @@ pub mod clients;
 pub mod command;
 pub mod config;
 pub mod error;
-pub mod gate;
 pub mod launch;
 pub mod link;
 pub mod rate_limit;

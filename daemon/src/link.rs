@@ -8,11 +8,11 @@
 use crate::blackbox::{BlackBox, Writer};
 use crate::client_errors::ClientErrors;
 use crate::command::{Envelope, Reply};
-use crate::gate::Gate;
 use crate::snapshot::Outbound;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use steady_ipc::gate::Gate;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::*;

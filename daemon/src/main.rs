@@ -57,7 +57,7 @@ enum ClockArg {
 }
 
 fn main() -> ExitCode {
-    if std::env::args().nth(1).as_deref() == Some(steady_daemon::gate::SERVE_CLIENTS) {
+    if std::env::args().nth(1).as_deref() == Some(steady_ipc::gate::SERVE_CLIENTS) {
         return steady_cli::main("steadyd (client services)", serve_clients);
     }
     steady_cli::main("steadyd", start)

@@ -7,6 +7,7 @@
 pub mod access;
 pub mod client;
 pub mod files;
+pub mod gate;
 pub mod layout;
 pub mod link;
 mod messages;

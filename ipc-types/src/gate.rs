@@ -1,17 +1,16 @@
-//! The client services' process, as steadyd's link thread keeps it: started with the
-//! loop (its first start must succeed, or steadyd refuses to start with its reason),
-//! restarted when it dies, whatever a client did to it, and ended after the loop's last
-//! word. It runs steadyd's own executable (`--serve-clients`), off the RT core and never
-//! real-time, and ends when steadyd does (it sets PR_SET_PDEATHSIG itself).
+//! A loop's client services' process, as the loop's link thread keeps it (steadyd's): started with the
+//! loop (its first start must succeed, or the loop's process refuses to start with its
+//! reason), restarted when it dies, whatever a client did to it, and ended after the
+//! loop's last word. It runs the loop's own executable with `--serve-clients`, off the RT
+//! core and never real-time, and ends when its parent does (it sets PR_SET_PDEATHSIG
+//! itself and checks `--parent-pid`).
 
+use crate::services::BoxError;
 use std::io::BufRead;
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use steady_ipc::ServiceNames;
-use steady_ipc::services::BoxError;
 
-/// The argument that makes steadyd the client services' process.
+/// The argument that makes the loop's executable its client services' process.
 pub const SERVE_CLIENTS: &str = "--serve-clients";
 /// The line the client services print once their ports are open.
 pub const READY: &str = "ready";
@@ -24,9 +23,10 @@ const RESTART_EVERY: Duration = Duration::from_secs(1);
 /// What the client services are started with.
 #[derive(Debug, Clone)]
 pub struct GateSpec {
-    pub names: ServiceNames,
-    pub hdr_dir: PathBuf,
-    pub view_root: Option<PathBuf>,
+    /// The loop's process, for its lines: `steadyd`.
+    pub who: &'static str,
+    /// Their arguments after `--serve-clients`.
+    pub args: Vec<std::ffi::OsString>,
 }
 
 pub struct Gate {
@@ -48,21 +48,13 @@ impl Gate {
 
     fn spawn(&mut self) -> Result<std::sync::mpsc::Receiver<String>, BoxError> {
         let exe = std::env::current_exe()
-            .map_err(|e| format!("cannot find steadyd's own executable: {e}"))?;
+            .map_err(|e| format!("cannot find the loop's own executable: {e}"))?;
         let mut c = Command::new(exe);
         c.arg(SERVE_CLIENTS)
-            .args(["--prefix", &self.spec.names.prefix])
-            .arg("--hdr-dir")
-            .arg(&self.spec.hdr_dir)
-            .env(
-                steady_ipc::access::IPC_ROOT_ENV,
-                &steady_ipc::access::ipc_root().path,
-            )
+            .args(&self.spec.args)
+            .env(crate::access::IPC_ROOT_ENV, &crate::access::ipc_root().path)
             .stdin(Stdio::null())
             .stdout(Stdio::piped());
-        if let Some(view) = &self.spec.view_root {
-            c.arg("--view-root").arg(view);
-        }
         // No pre_exec: Rust then spawns with posix_spawn (vfork-like), not a fork of this
         // memory-locked process, whose copy-on-write would stall the RT thread. The child
         // sets its own death signal and checks that this process is still its parent.
@@ -76,7 +68,7 @@ impl Gate {
             .ok_or("the client services have no stdout")?;
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::Builder::new()
-            .name("steadyd-gate-out".into())
+            .name("gate-out".into())
             .spawn(move || {
                 for line in std::io::BufReader::new(stdout)
                     .lines()
@@ -128,7 +120,8 @@ impl Gate {
             Ok(None) => {}
             Ok(Some(status)) => {
                 eprintln!(
-                    "steadyd: the client services (pid {}) ended ({}): the loop holds the arm on; restarting them",
+                    "{}: the client services (pid {}) ended ({}): the loop holds the arm on; restarting them",
+                    self.spec.who,
                     child.id(),
                     describe(status)
                 );
@@ -137,7 +130,10 @@ impl Gate {
                     self.restart();
                 }
             }
-            Err(e) => eprintln!("steadyd: cannot wait for the client services: {e}"),
+            Err(e) => eprintln!(
+                "{}: cannot wait for the client services: {e}",
+                self.spec.who
+            ),
         }
     }
 
@@ -147,24 +143,22 @@ impl Gate {
         match self.spawn() {
             Ok(lines) => {
                 // Said once they serve, or why not; never waited for here.
-                let restarts = self.restarts;
+                let (restarts, who) = (self.restarts, self.spec.who);
                 let _ = std::thread::Builder::new()
-                    .name("steadyd-gate-wait".into())
+                    .name("gate-wait".into())
                     .spawn(move || match lines.recv_timeout(START_WAIT) {
                         Ok(line) if line == READY => {
-                            eprintln!(
-                                "steadyd: the client services serve again (restart {restarts})"
-                            )
+                            eprintln!("{who}: the client services serve again (restart {restarts})")
                         }
                         Ok(line) => {
-                            eprintln!("steadyd: the client services did not start again: {line}")
+                            eprintln!("{who}: the client services did not start again: {line}")
                         }
                         Err(_) => eprintln!(
-                            "steadyd: the client services did not start again within {START_WAIT:?}"
+                            "{who}: the client services did not start again within {START_WAIT:?}"
                         ),
                     });
             }
-            Err(e) => eprintln!("steadyd: {e}"),
+            Err(e) => eprintln!("{}: {e}", self.spec.who),
         }
     }
 
