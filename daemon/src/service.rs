@@ -16,6 +16,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::iceoryx2::active_request::ActiveRequest;
+use steady_ipc::iceoryx2::port::publisher::Publisher;
+use steady_ipc::iceoryx2::port::subscriber::Subscriber;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
 use steady_ipc::services::{self, BoxError, Ipc};
 use steady_ipc::*;
@@ -153,26 +155,18 @@ pub fn run(
     loop {
         // The loop's last word came in an earlier pass: all it sent is in by now.
         let done = last_word;
-        while let Some(t) = errors.received(link_telemetry.receive(), "telemetry from the loop") {
-            let t = *t.payload();
-            if let Err(e) = telemetry.send_copy(t) {
-                errors.note("publishing telemetry", &e);
-            }
-            relay(crate::view::Relayed::Live(t));
-        }
+        pass_on(&link_telemetry, &telemetry, "telemetry", &mut errors, |t| {
+            relay(crate::view::Relayed::Live(t))
+        });
         while let Some(s) = errors.received(link_snapshots.receive(), "the loop's state") {
             last_word |= out.snapshot(*s.payload());
         }
         while let Some(r) = errors.received(link_timings.receive(), "a timing from the loop") {
             out.stats.record(r.payload());
         }
-        while let Some(t) = errors.received(link_cycles.receive(), "a cycle from the loop") {
-            let t = *t.payload();
-            if let Err(e) = cycles.send_copy(t) {
-                errors.note("publishing cycles", &e);
-            }
-            relay(crate::view::Relayed::Cycle(t));
-        }
+        pass_on(&link_cycles, &cycles, "cycles", &mut errors, |t| {
+            relay(crate::view::Relayed::Cycle(t))
+        });
         while let Some(r) = errors.received(link_replies.receive(), "a reply from the loop") {
             let r = *r.payload();
             if let Some(p) = pending.iter_mut().find(|p| p.id == r.id) {
@@ -281,6 +275,24 @@ pub fn run(
         out.answer(&p.request, result);
     }
     Ok(())
+}
+
+/// Every record the link brought, published on its service for clients and handed to the
+/// view.
+fn pass_on(
+    from: &Subscriber<Ipc, Telemetry, ()>,
+    to: &Publisher<Ipc, Telemetry, ()>,
+    what: &str,
+    errors: &mut ClientErrors,
+    mut relay: impl FnMut(Telemetry),
+) {
+    while let Some(t) = errors.received(from.receive(), what) {
+        let t = *t.payload();
+        if let Err(e) = to.send_copy(t) {
+            errors.note(&format!("publishing {what}"), &e);
+        }
+        relay(t);
+    }
 }
 
 fn unanswered() -> Refused {

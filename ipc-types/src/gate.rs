@@ -33,7 +33,7 @@ pub struct Gate {
     spec: GateSpec,
     child: Option<Child>,
     started: Instant,
-    pub restarts: u64,
+    restarts: u64,
 }
 
 impl Gate {

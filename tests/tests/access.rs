@@ -178,60 +178,53 @@ fn remove_shared_memory(root: &Path) {
     }
 }
 
-/// The loop's own files (`access::rt_root`): its directory's and its shared memory.
-fn rt_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
-    let rt = root.join(steady_ipc::access::RT_DIR);
-    let prefix = steady_ipc::access::rt_prefix_of(root).expect("the loop's prefix");
+/// Who owns a file, its group and mode.
+type Owned = (PathBuf, u32, u32, u32);
+
+fn owned(path: PathBuf) -> Option<Owned> {
+    let meta = std::fs::symlink_metadata(&path).ok()?;
+    let (uid, gid, mode) = (meta.uid(), meta.gid(), meta.mode() & 0o7777);
+    Some((path, uid, gid, mode))
+}
+
+/// Every file under `top` (but `skip`) and every shared memory object of `shm_prefix`.
+fn files_of(top: &Path, skip: Option<&Path>, shm_prefix: &str) -> Vec<Owned> {
     let mut files = Vec::new();
-    let mut stack = vec![rt.clone()];
-    let meta = std::fs::symlink_metadata(&rt).unwrap();
-    files.push((rt, meta.uid(), meta.gid(), meta.mode() & 0o7777));
+    let mut stack = vec![top.to_path_buf()];
     while let Some(dir) = stack.pop() {
         for entry in std::fs::read_dir(&dir).unwrap().flatten() {
-            let meta = std::fs::symlink_metadata(entry.path()).unwrap();
-            if meta.is_dir() {
+            if Some(entry.path().as_path()) == skip {
+                continue;
+            }
+            if entry.file_type().is_ok_and(|t| t.is_dir()) {
                 stack.push(entry.path());
             }
-            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+            files.extend(owned(entry.path()));
         }
     }
     for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
-        if entry.file_name().to_string_lossy().starts_with(&prefix)
-            && let Ok(meta) = std::fs::symlink_metadata(entry.path())
-        {
-            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
+        if entry.file_name().to_string_lossy().starts_with(shm_prefix) {
+            files.extend(owned(entry.path()));
         }
     }
     files
 }
 
-/// Every file under the root and every shared memory object of this root: who owns it,
-/// its group and mode.
-fn steady_files(root: &Path) -> Vec<(PathBuf, u32, u32, u32)> {
-    let prefix = steady_ipc::access::file_prefix_for(root);
-    let mut files = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
+/// The loop's own files (`access::rt_root`): its directory, what is in it, and its
+/// shared memory.
+fn rt_files(root: &Path) -> Vec<Owned> {
     let rt = root.join(steady_ipc::access::RT_DIR);
-    while let Some(dir) = stack.pop() {
-        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
-            if entry.path() == rt {
-                continue;
-            }
-            let meta = std::fs::symlink_metadata(entry.path()).unwrap();
-            if meta.is_dir() {
-                stack.push(entry.path());
-            }
-            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
-        }
-    }
-    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
-        if entry.file_name().to_string_lossy().starts_with(&prefix)
-            && let Ok(meta) = std::fs::symlink_metadata(entry.path())
-        {
-            files.push((entry.path(), meta.uid(), meta.gid(), meta.mode() & 0o7777));
-        }
-    }
+    let prefix = steady_ipc::access::rt_prefix_of(root).expect("the loop's prefix");
+    let mut files: Vec<Owned> = owned(rt.clone()).into_iter().collect();
+    files.extend(files_of(&rt, None, &prefix));
     files
+}
+
+/// Every file under the root (but the loop's own) and every shared memory object of this
+/// root.
+fn steady_files(root: &Path) -> Vec<Owned> {
+    let rt = root.join(steady_ipc::access::RT_DIR);
+    files_of(root, Some(&rt), &steady_ipc::access::file_prefix_for(root))
 }
 
 /// steady-plant and steadyd as the service user under `root` (steadyd with `daemon_args`

@@ -44,14 +44,7 @@ fn a_client_dropping_held_requests_leaves_the_command_service_answering() {
     assert!(stats.wake_latency.count > 0);
     // The same client services all along: not a restart that hid a service that died.
     let mut rig = rig;
-    let (code, err) = rig
-        .daemon
-        .take()
-        .map(|d| {
-            d.signal(libc::SIGTERM);
-            d.wait(Duration::from_secs(10))
-        })
-        .unwrap();
+    let (code, err) = stop_daemon(&mut rig);
     assert_eq!(code, Some(0), "{err}");
     assert!(!err.contains("client services (pid"), "{err}");
     assert!(
@@ -61,7 +54,7 @@ fn a_client_dropping_held_requests_leaves_the_command_service_answering() {
 }
 
 /// Every file under the IPC root and every shared memory object of its prefix.
-fn root_files(rig: &Rig) -> Vec<std::path::PathBuf> {
+fn root_files() -> Vec<std::path::PathBuf> {
     let root = steady_ipc::access::ipc_root();
     let mut files = Vec::new();
     let mut stack = vec![root.path.clone()];
@@ -88,8 +81,41 @@ fn root_files(rig: &Rig) -> Vec<std::path::PathBuf> {
             files.push(entry.path());
         }
     }
-    let _ = rig;
     files
+}
+
+/// `steadyctl record` on `prefix`, once it has made its files, with every one of them
+/// then cut to 0 bytes: the recorder, its file, and how many were cut.
+fn record_then_cut_its_files(
+    prefix: &str,
+    tag: &str,
+) -> (std::process::Child, std::path::PathBuf, usize) {
+    let before = root_files();
+    let out = std::env::temp_dir().join(format!("steady-{tag}-{}.mcap", std::process::id()));
+    let _ = std::fs::remove_file(&out);
+    let record = steady_tests::command("steadyctl")
+        .args(["record", "--prefix", prefix, "--for", "5"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut cut = 0;
+    for file in root_files().into_iter().filter(|f| !before.contains(f)) {
+        if let Ok(f) = std::fs::OpenOptions::new().write(true).open(&file) {
+            f.set_len(0).unwrap();
+            cut += 1;
+        }
+    }
+    (record, out, cut)
+}
+
+/// SIGTERM to the rig's steadyd: its exit code and what it said.
+fn stop_daemon(rig: &mut Rig) -> (Option<i32>, String) {
+    let daemon = rig.daemon.take().expect("a daemon");
+    daemon.signal(libc::SIGTERM);
+    daemon.wait(Duration::from_secs(10))
 }
 
 /// Issue 28, hazard 3: a client's shared-memory files truncated to 0 bytes while
@@ -108,29 +134,11 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     rig.wait_until(Duration::from_secs(20), |s| {
         s.mode == Mode::Holding as u32 && s.cycle > 4000
     });
-    let before = root_files(&rig);
-    let out = std::env::temp_dir().join(format!("steady-misuse-{}.mcap", std::process::id()));
-    let _ = std::fs::remove_file(&out);
-    let mut record = steady_tests::command("steadyctl")
-        .args(["record", "--prefix", &rig.names.prefix, "--for", "5"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    let made: Vec<_> = root_files(&rig)
-        .into_iter()
-        .filter(|f| !before.contains(f))
-        .collect();
-    assert!(!made.is_empty(), "record made no file");
     let plant = |rig: &Rig| rig.clients.plant(plant_request::STATUS, [0.0; 6]).unwrap();
     let held = plant(&rig);
-    for file in &made {
-        if let Ok(f) = std::fs::OpenOptions::new().write(true).open(file) {
-            f.set_len(0).unwrap();
-        }
-    }
+    let prefix = rig.names.prefix.clone();
+    let (mut record, out, cut) = record_then_cut_its_files(&prefix, "misuse");
+    assert!(cut > 0, "record made no file");
     std::thread::sleep(Duration::from_millis(2000));
     let daemon = rig.daemon.as_mut().unwrap();
     let exited = daemon.child.try_wait().unwrap();
@@ -167,14 +175,7 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     let stats = rig.clients.stats(false, None).expect("stats answered");
     assert!(stats.wake_latency.count > 0);
     // And steadyd ends as ever: the torque ramped to zero, exit 0.
-    let (code, err) = rig
-        .daemon
-        .take()
-        .map(|d| {
-            d.signal(libc::SIGTERM);
-            d.wait(Duration::from_secs(10))
-        })
-        .unwrap();
+    let (code, err) = stop_daemon(&mut rig);
     assert_eq!(code, Some(0), "{err}");
     assert!(err.contains("final command zero torque"), "{err}");
 }
@@ -186,22 +187,8 @@ fn a_start_after_truncated_files_and_killed_processes_is_not_blocked() {
     let prefix = steady_tests::unique_prefix("misuse-restart");
     let mut rig = Rig::start_with_prefix(&prefix, &["--clock", "free"], &["--clock", "free"]);
     rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
-    let before = root_files(&rig);
-    let out = std::env::temp_dir().join(format!("steady-misuse-r-{}.mcap", std::process::id()));
-    let _ = std::fs::remove_file(&out);
-    let mut record = steady_tests::command("steadyctl")
-        .args(["record", "--prefix", &prefix, "--for", "5"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    for file in root_files(&rig).into_iter().filter(|f| !before.contains(f)) {
-        if let Ok(f) = std::fs::OpenOptions::new().write(true).open(&file) {
-            f.set_len(0).unwrap();
-        }
-    }
+    let (mut record, out, cut) = record_then_cut_its_files(&prefix, "misuse-r");
+    assert!(cut > 0, "record made no file");
     std::thread::sleep(Duration::from_millis(300));
     // Everything killed where it stands: its files stay.
     let _ = record.kill();
