@@ -11,14 +11,14 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 use steady_tests::{binary, unique_prefix};
 
-const SERVICE: &str = "steadyt-svc";
-const OPERATOR: &str = "steadyt-op";
-const STRANGER: &str = "steadyt-other";
-const GROUP: &str = "steadyt-ops";
+pub(crate) const SERVICE: &str = "steadyt-svc";
+pub(crate) const OPERATOR: &str = "steadyt-op";
+pub(crate) const STRANGER: &str = "steadyt-other";
+pub(crate) const GROUP: &str = "steadyt-ops";
 const VIEWER: &str = "steadyt-viewer";
 const VIEW_GROUP: &str = "steadyt-view";
 
-fn is_root() -> bool {
+pub(crate) fn is_root() -> bool {
     // SAFETY: geteuid has no preconditions.
     unsafe { libc::geteuid() == 0 }
 }
@@ -85,7 +85,7 @@ fn install_binaries() -> PathBuf {
 
 /// The users made, a fresh folder for the test and, in it, an IPC root of the service
 /// user's, mode 2770, of the operator group: (folder, binaries, root).
-fn group_root(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
+pub(crate) fn group_root(tag: &str) -> (PathBuf, PathBuf, PathBuf) {
     make_users();
     let dir = std::env::temp_dir().join(format!("steady-access-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -115,7 +115,7 @@ fn service_root(path: &Path, group: &str) {
 
 /// `program` as `user` under `root`, in the folder next to the root that the service
 /// user owns (its black box and histogram logs go there).
-fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
+pub(crate) fn as_user(user: &str, root: &Path, program: &Path, args: &[&str]) -> Command {
     as_user_with(user, &[], root, program, args)
 }
 
@@ -149,7 +149,7 @@ fn as_user_with(
 }
 
 /// Stopped with SIGTERM when dropped (SIGKILL after 5 s), so that it removes its files.
-struct Killed(Child);
+pub(crate) struct Killed(pub(crate) Child);
 impl Drop for Killed {
     fn drop(&mut self) {
         // SAFETY: kill(2) on our own child.
@@ -167,7 +167,7 @@ impl Drop for Killed {
 }
 
 /// Removes what is left of a test root's shared memory (its processes are stopped).
-fn remove_shared_memory(root: &Path) {
+pub(crate) fn remove_shared_memory(root: &Path) {
     let prefix = steady_ipc::access::file_prefix_for(root);
     let rt_prefix = steady_ipc::access::rt_prefix_of(root);
     for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
@@ -230,7 +230,7 @@ fn steady_files(root: &Path) -> Vec<Owned> {
 /// steady-plant and steadyd as the service user under `root` (steadyd with `daemon_args`
 /// too), once an operator's `status` shows them holding. Their stderr goes to files in
 /// `dir`, shown if they never do.
-fn start_service(
+pub(crate) fn start_service(
     dir: &Path,
     bin: &Path,
     root: &Path,

@@ -472,3 +472,57 @@ fn commands_beyond_loopback_are_refused_in_one_line() {
         "{err}"
     );
 }
+
+/// Deliverable 1: clients that offer only the protocol's older name (the official client
+/// library @foxglove/ws-protocol 0.8, and the tools built on it) are served the same
+/// messages; the SDK's server answered them HTTP 400. A client offering no name of the
+/// protocol is told which to offer.
+#[test]
+fn clients_offering_only_the_older_name_foxglove_websocket_v1_are_served() {
+    let rig = Rig::start(
+        "foxglove-v1",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let (_server, port) = start_server(&rig.names.prefix, &[]);
+    let offer = |protocols: Option<&str>| {
+        let mut request = format!("ws://127.0.0.1:{port}")
+            .into_client_request()
+            .unwrap();
+        if let Some(p) = protocols {
+            request
+                .headers_mut()
+                .insert("Sec-WebSocket-Protocol", p.parse().unwrap());
+        }
+        tungstenite::connect(request)
+    };
+    let (mut socket, response) = offer(Some("foxglove.websocket.v1")).unwrap();
+    assert_eq!(
+        response.headers()["Sec-WebSocket-Protocol"],
+        "foxglove.websocket.v1"
+    );
+    if let MaybeTlsStream::Plain(stream) = socket.get_mut() {
+        stream
+            .set_read_timeout(Some(Duration::from_secs(10)))
+            .unwrap();
+    }
+    let seen = read_until(&mut socket, "advertise");
+    assert!(seen.contains_key("serverInfo"), "{seen:?}");
+    assert_eq!(
+        channel_ids(&seen["advertise"]).len(),
+        steady_record::channels::TOPICS.len()
+    );
+    match offer(None) {
+        Err(tungstenite::Error::Http(response)) => {
+            assert_eq!(response.status(), 400);
+            let body = String::from_utf8_lossy(response.body().as_deref().unwrap_or_default())
+                .into_owned();
+            assert!(
+                body.contains("foxglove.sdk.v1, foxglove.websocket.v1"),
+                "{body}"
+            );
+        }
+        other => panic!("a client offering no subprotocol: {other:?}"),
+    }
+}

@@ -8,6 +8,7 @@ mod crashes;
 mod daemon_plant;
 mod foreign;
 mod foxglove;
+mod foxglove_access;
 mod hardware;
 mod ipc_doc;
 mod one_clock;

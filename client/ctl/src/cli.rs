@@ -121,12 +121,14 @@ pub enum Cmd {
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
     },
-    /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1):
-    /// the recording's channels and the arm in 3D. Read-only unless --allow-commands.
+    /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1 or
+    /// foxglove.websocket.v1): the recording's channels and the arm in 3D. On loopback only
+    /// users the IPC root admits may connect. Read-only unless --allow-commands.
     Foxglove {
         #[arg(long, default_value_t = 8765)]
         port: u16,
-        /// The address to listen on: 127.0.0.1 keeps it to this machine.
+        /// The address to listen on: 127.0.0.1 keeps it to this machine and its admitted
+        /// users; another address serves read-only to whoever reaches it.
         #[arg(long, default_value = "127.0.0.1")]
         bind: String,
         /// Expose pHRI, hold, set-point and gains as Foxglove services (each validated by

@@ -4,8 +4,7 @@
 //! daemon's code and sentence. Unknown fields, a missing value or a non-number are refused
 //! here, before anything is sent.
 
-use foxglove::Schema;
-use foxglove::websocket::service::{Service, ServiceSchema};
+use crate::protocol::ServiceInfo;
 use serde::Deserialize;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -120,7 +119,7 @@ pub fn answer(s: &DaemonStatus) -> Vec<u8> {
     .into_bytes()
 }
 
-type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, String>>);
+pub type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, String>>);
 
 /// The thread that owns the daemon's client port (iceoryx2 ports stay on one thread):
 /// services hand it their requests. Ends when every sender is dropped.
@@ -144,54 +143,32 @@ pub fn start_sender(
     Ok((to_sender, thread))
 }
 
-/// The four services, each sending through `sender`.
-pub fn services(sender: &mpsc::Sender<Call>) -> Vec<Service> {
+/// The four services as advertised, ids from 1.
+pub fn service_infos() -> Vec<ServiceInfo> {
     SERVICES
         .iter()
-        .map(|(name, schema)| {
-            let schema = ServiceSchema::new(name.trim_start_matches('/'))
-                .with_request(
-                    "json",
-                    Schema::new(
-                        format!("steady{name}"),
-                        "jsonschema",
-                        schema.as_bytes().to_vec(),
-                    ),
-                )
-                .with_response(
-                    "json",
-                    Schema::new(
-                        "steady.CommandAnswer",
-                        "jsonschema",
-                        RESPONSE_SCHEMA.as_bytes().to_vec(),
-                    ),
-                );
-            let sender = sender.clone();
-            let name = *name;
-            Service::builder(name, schema).blocking_handler_fn(move |call| {
-                let request = request(name, call.payload())?;
-                let (reply, answer) = mpsc::sync_channel(1);
-                sender
-                    .send((request, reply))
-                    .map_err(|_| "the command thread has ended".to_string())?;
-                let status = answer
-                    .recv()
-                    .map_err(|_| "the command thread has ended".to_string())??;
-                if status.result != steady_ipc::RESULT_OK {
-                    return Err(format!(
-                        "refused (result {}): {}",
-                        status.result,
-                        status.reason.text()
-                    ));
-                }
-                Ok::<_, String>(answer_bytes(&status))
-            })
+        .zip(1..)
+        .map(|(&(name, request_schema), id)| ServiceInfo {
+            id,
+            name,
+            request_schema,
+            response_schema: RESPONSE_SCHEMA,
         })
         .collect()
 }
 
-fn answer_bytes(s: &DaemonStatus) -> Vec<u8> {
-    answer(s)
+/// A call's answer from the daemon's: the state it left, or the refusal with the
+/// daemon's code and sentence.
+pub fn outcome(answer: Result<DaemonStatus, String>) -> Result<Vec<u8>, String> {
+    let status = answer?;
+    if status.result != steady_ipc::RESULT_OK {
+        return Err(format!(
+            "refused (result {}): {}",
+            status.result,
+            status.reason.text()
+        ));
+    }
+    Ok(self::answer(&status))
 }
 
 #[cfg(test)]

@@ -1,17 +1,22 @@
 //! `steadyctl foxglove`: the running daemon, live, in the Foxglove app, over the Foxglove
-//! WebSocket protocol (`foxglove.sdk.v1`) with the official SDK. The channels are the
-//! recording's, encoded by the same code (steady_record::channels: topics, protobuf
-//! schemas, messages), the arm in 3D among them: `/tf` (a frame per link, the set-point)
-//! and `/scene` (the learned force as an arrow, the set-point as a sphere), and the
-//! PHANTOM's URDF on `/robot_description` (also served as an asset).
-//! Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
+//! WebSocket protocol (`foxglove.sdk.v1`, and its older name `foxglove.websocket.v1`). The
+//! server is steady's own (server.rs, session.rs, protocol.rs) because the SDK's does not
+//! show who connected: on loopback the port admits only users the IPC root admits
+//! (peer.rs, issue 28). The channels are the recording's, encoded by the same code
+//! (steady_record::channels: topics, protobuf schemas, messages), the arm in 3D among them:
+//! `/tf` (a frame per link, the set-point) and `/scene` (the learned force as an arrow, the
+//! set-point as a sphere), and the PHANTOM's URDF on `/robot_description` (also served as
+//! an asset). Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
 
 pub mod commands;
+pub mod peer;
+pub mod protocol;
+pub mod server;
+mod session;
 
-use foxglove::websocket::Capability;
-use foxglove::{Context, PartialMetadata, RawChannel};
+use protocol::ChannelInfo;
+use server::{Hub, Server, Site};
 use std::collections::BTreeMap;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
@@ -64,50 +69,39 @@ pub struct Served {
     pub rejected: u64,
 }
 
-/// The recording's channels, with their schemas, on `ctx`.
-fn recording_channels(
-    ctx: &Arc<Context>,
-) -> Result<BTreeMap<&'static str, Arc<RawChannel>>, FoxgloveError> {
-    let mut channels = BTreeMap::new();
-    for ch::Channel {
-        topic,
-        message_encoding,
-        schema,
-    } in ch::channels()
-    {
-        let channel = ctx
-            .channel_builder(topic)
-            .message_encoding(message_encoding)
-            .schema(schema)
-            .build_raw()
-            .map_err(|e| FoxgloveError::Ipc(format!("channel {topic}: {e}")))?;
-        channels.insert(topic, channel);
-    }
-    Ok(channels)
+/// The recording's channels, with their schemas, ids from 1.
+fn recording_channels() -> Vec<ChannelInfo> {
+    ch::channels()
+        .into_iter()
+        .zip(1..)
+        .map(|(c, id)| ChannelInfo {
+            id,
+            topic: c.topic,
+            encoding: c.message_encoding.to_string(),
+            schema_name: c.schema.name,
+            schema_encoding: c.schema.encoding,
+            schema: c.schema.data.into_owned(),
+        })
+        .collect()
 }
 
 /// One telemetry record on every channel, at its cycle's time, as a recording writes it.
 struct Live {
-    channels: BTreeMap<&'static str, Arc<RawChannel>>,
+    channel_ids: BTreeMap<&'static str, u32>,
     encoder: CycleEncoder,
     /// CLOCK_REALTIME minus CLOCK_MONOTONIC: telemetry carries the monotonic clock.
     realtime_offset_ns: i64,
 }
 
 impl Live {
-    fn publish(&mut self, t: &Telemetry, fault_reason: impl FnOnce() -> String) {
+    fn publish(&mut self, hub: &Hub, t: &Telemetry, fault_reason: impl FnOnce() -> String) {
         let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
-        let channels = &self.channels;
+        let ids = &self.channel_ids;
         let _ = self
             .encoder
             .encode(t, log_time, fault_reason, |topic, bytes| {
-                if let Some(channel) = channels.get(topic) {
-                    channel.log_with_meta(
-                        bytes,
-                        PartialMetadata {
-                            log_time: Some(log_time),
-                        },
-                    );
+                if let Some(&id) = ids.get(topic) {
+                    hub.publish(id, log_time, bytes);
                 }
                 Ok::<(), ()>(())
             });
@@ -147,11 +141,10 @@ pub fn serve(
             o.bind
         );
     }
-    let ctx = Context::new();
     let links = arm::Links::of_the_model();
-    let urdf_text = urdf::phantom(&links);
+    let channels = recording_channels();
     let mut live = Live {
-        channels: recording_channels(&ctx)?,
+        channel_ids: channels.iter().map(|c| (c.topic, c.id)).collect(),
         encoder: CycleEncoder::default(),
         realtime_offset_ns: realtime_offset_ns(),
     };
@@ -165,35 +158,43 @@ pub fn serve(
         prefix: o.names.prefix.clone(),
         wait_s: o.wait_for_daemon.as_secs_f64(),
     })?;
-
-    let mut server = foxglove::WebSocketServer::new()
-        .context(&ctx)
-        .name(format!("steady (prefix '{}')", o.names.prefix))
-        .bind(o.bind.clone(), o.port)
-        .fetch_asset_handler_blocking_fn(move |_client, uri: String| {
-            if uri == urdf::URL {
-                Ok(urdf_text.clone().into_bytes())
-            } else {
-                Err(format!("no asset {uri}: steady serves {}", urdf::URL))
-            }
-        });
-    let sender = if o.allow_commands {
-        let (sender, thread) = commands::start_sender(o.names.clone(), o.timeout)
-            .map_err(|e| FoxgloveError::Ipc(format!("cannot start the command thread: {e}")))?;
-        server = server
-            .capabilities([Capability::Services])
-            .supported_encodings(["json"])
-            .services(commands::services(&sender));
-        Some((sender, thread))
+    // On loopback, whom the root admits; beyond it, whoever reaches the port (said above).
+    let root = steady_ipc::access::ipc_root();
+    let door = if is_loopback(&o.bind) {
+        Some(
+            peer::Door::of(root)
+                .map_err(|e| FoxgloveError::Ipc(format!("{}: {e}", root.path.display())))?,
+        )
     } else {
         None
     };
-    let handle = server.start_blocking().map_err(|e| FoxgloveError::Bind {
+    let sender = if o.allow_commands {
+        Some(
+            commands::start_sender(o.names.clone(), o.timeout)
+                .map_err(|e| FoxgloveError::Ipc(format!("cannot start the command thread: {e}")))?,
+        )
+    } else {
+        None
+    };
+    let site = Site {
+        name: format!("steady (prefix '{}')", o.names.prefix),
+        channels,
+        services: if o.allow_commands {
+            commands::service_infos()
+        } else {
+            Vec::new()
+        },
+        commands: sender.as_ref().map(|(s, _)| s.clone()),
+        urdf: urdf::phantom(&links),
+        door,
+        session_id: steady_rt::now_ns().to_string(),
+    };
+    let server = Server::start(&o.bind, o.port, site).map_err(|e| FoxgloveError::Bind {
         bind: o.bind.clone(),
         port: o.port,
         reason: e.to_string(),
     })?;
-    on_listening(handle.port());
+    on_listening(server.port);
 
     // The fault's sentence comes from the daemon's status (telemetry has the bits).
     let mut status_client: Option<Clients> = None;
@@ -212,13 +213,17 @@ pub fn serve(
             }
             got = true;
             served.records += 1;
-            live.publish(&t, || fault_reason(&o.names, &mut status_client));
+            if server.hub.any_subscription() {
+                live.publish(&server.hub, &t, || {
+                    fault_reason(&o.names, &mut status_client)
+                });
+            }
         }
         if !got {
             std::thread::sleep(Duration::from_millis(2));
         }
     }
-    handle.stop().wait_blocking();
+    server.stop();
     if let Some((sender, thread)) = sender {
         drop(sender);
         let _ = thread.join();

@@ -32,7 +32,7 @@ pub(crate) use share::{Place, share_entry};
 pub use share::{
     note_port, note_root, remove_noted_connections, share_everywhere, share_with_group,
 };
-pub use users::{group_id, group_name, in_group, user_name};
+pub use users::{group_id, group_name, in_group, user_in_group, user_name};
 
 /// The variable that names the root directory for every steady binary and client.
 pub const IPC_ROOT_ENV: &str = "STEADY_IPC_ROOT";

@@ -86,3 +86,33 @@ pub fn group_id(name: &str) -> Option<u32> {
     };
     (rc == 0 && !result.is_null()).then_some(group.gr_gid)
 }
+
+/// Whether user `uid` has `gid` as its primary or a supplementary group, as the system's
+/// group database says (the groups a login of that user would get).
+pub fn user_in_group(uid: u32, gid: u32) -> bool {
+    let mut buffer = vec![0u8; 16 * 1024];
+    let mut passwd: libc::passwd = unsafe { std::mem::zeroed() };
+    let mut result: *mut libc::passwd = std::ptr::null_mut();
+    // SAFETY: every pointer is valid for the call and the buffer's length is passed.
+    let rc = unsafe {
+        libc::getpwuid_r(
+            uid,
+            &mut passwd,
+            buffer.as_mut_ptr().cast(),
+            buffer.len(),
+            &mut result,
+        )
+    };
+    if rc != 0 || result.is_null() {
+        return false;
+    }
+    if passwd.pw_gid == gid {
+        return true;
+    }
+    let mut groups = vec![0 as libc::gid_t; 1024];
+    let mut n = groups.len() as libc::c_int;
+    // SAFETY: pw_name is NUL-terminated inside buffer; groups holds n entries.
+    let rc =
+        unsafe { libc::getgrouplist(passwd.pw_name, passwd.pw_gid, groups.as_mut_ptr(), &mut n) };
+    rc >= 0 && groups[..n.max(0) as usize].contains(&gid)
+}
