@@ -47,7 +47,7 @@ pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError
     config.global.set_root_path(&iceoryx2::prelude::Path::new(
         root.path.as_os_str().as_encoded_bytes(),
     )?);
-    config.global.prefix = FileName::new(root.file_prefix.as_bytes())?;
+    config.global.prefix = FileName::new(root.file_prefix().as_bytes())?;
     let node = NodeBuilder::new()
         .name(&NodeName::new(name)?)
         .config(&config)
@@ -61,10 +61,10 @@ pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError
 /// The root a node's files are under.
 fn root_of(node: &Node<Ipc>) -> access::IpcRoot {
     let global = &node.config().global;
-    access::IpcRoot {
-        path: std::path::PathBuf::from(global.root_path().to_string()),
-        file_prefix: global.prefix.to_string(),
-    }
+    access::IpcRoot::with_prefix(
+        std::path::PathBuf::from(global.root_path().to_string()),
+        global.prefix.to_string(),
+    )
 }
 
 /// Shares the files this process made so far with each root's group, now: a serving

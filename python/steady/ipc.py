@@ -2,7 +2,8 @@
 
 The same rules as the Rust client library (docs/ipc.md, "Where the files are"): the root
 is STEADY_IPC_ROOT, else /run/steady if it exists, else $XDG_RUNTIME_DIR/steady, else
-/tmp/steady-UID; iceoryx2's prefix is hashed from the root's path. Under a group root
+/tmp/steady-UID; iceoryx2's prefix is the one the root's service drew and keeps in
+`<root>/prefix` (before any service has, a hash of the root's path). Under a group root
 (mode 2770), the files this process makes are handed to the root's group, as steady's
 own clients do, so that the daemon's user can open them.
 """
@@ -35,8 +36,84 @@ def ipc_root() -> str:
     return f"/tmp/steady-{os.geteuid()}"
 
 
+PREFIX_FILE = "prefix"
+
+
+def _valid_prefix(text: str) -> Optional[str]:
+    text = text.strip()
+    digits = text[4:-1]
+    if (
+        text.startswith("stdy")
+        and text.endswith("_")
+        and len(digits) == 16
+        and all(c in "0123456789abcdefABCDEF" for c in digits)
+    ):
+        return text
+    return None
+
+
+def _owners_file(root: str, name: str) -> Optional[str]:
+    """The text of `root`/`name` if it is a plain file of the root's owner: an operator may
+    write in an operator root, and a file of theirs does not count."""
+    path = os.path.join(root, name)
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.lstat(root).st_uid:
+            return None
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _kept_prefix(root: str) -> Optional[str]:
+    text = _owners_file(root, PREFIX_FILE)
+    return None if text is None else _valid_prefix(text)
+
+
+def _draw_prefix(root: str) -> Optional[str]:
+    """As the Rust library does for the root's owner: a prefix drawn and linked into place
+    whole, the first process to link it winning."""
+    path = os.path.join(root, PREFIX_FILE)
+    drawn = "stdy" + os.urandom(8).hex() + "_"
+    partial = os.path.join(root, f".{PREFIX_FILE}.{os.getpid()}")
+    try:
+        fd = os.open(partial, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o640)
+        with os.fdopen(fd, "w", encoding="ascii") as out:
+            out.write(drawn)
+        try:
+            os.link(partial, path)
+        except FileExistsError:
+            pass
+    except OSError:
+        return None
+    finally:
+        try:
+            os.remove(partial)
+        except OSError:
+            pass
+    return _kept_prefix(root)
+
+
 def file_prefix(root: str) -> str:
-    """`stdy`, the 32-bit FNV-1a of the root's path bytes in 8 hex digits, `_`."""
+    """The root's shared-memory prefix: the one kept in `<root>/prefix` (`stdy`, 16 hex
+    digits, `_`) if that file is the root owner's, drawn first when this user owns the root
+    (a client started before its service); else the prefix no service uses
+    (`path_prefix`), under which nothing is found."""
+    kept = _kept_prefix(root)
+    if kept is None:
+        try:
+            st = os.lstat(root)
+            if stat.S_ISDIR(st.st_mode) and st.st_uid == os.geteuid():
+                kept = _draw_prefix(root)
+        except OSError:
+            pass
+    return kept if kept is not None else path_prefix(root)
+
+
+def path_prefix(root: str) -> str:
+    """`stdy`, the 32-bit FNV-1a of the root's path bytes in 8 hex digits, `_`: the prefix
+    of a root no service has drawn one for."""
     h = 0x811C9DC5
     for byte in os.fsencode(root):
         h ^= byte
@@ -50,15 +127,8 @@ def view_of(root: str) -> Optional[str]:
     Only a marker the root's owner (steadyd's user) made counts: an operator may write in
     an operator root, and a marker of theirs would turn every client's commands away.
     """
-    path = os.path.join(root, VIEW_MARKER)
-    try:
-        st = os.lstat(path)
-        if not stat.S_ISREG(st.st_mode) or st.st_uid != os.lstat(root).st_uid:
-            return None
-        with open(path, encoding="utf-8") as marker:
-            return marker.readline().strip()
-    except OSError:
-        return None
+    text = _owners_file(root, VIEW_MARKER)
+    return None if text is None else text.split("\n", 1)[0].strip()
 
 
 def _group_of(root: str) -> Optional[int]:

@@ -10,10 +10,31 @@ from steady.errors import AccessError
 
 
 class Root(unittest.TestCase):
-    def test_the_prefix_is_the_rust_clients(self):
+    def test_the_path_prefix_is_the_rust_clients(self):
         # ipc-types/src/access/mod.rs tests the same value.
-        self.assertEqual(ipc.file_prefix("/run/steady"), "stdy1b693c56_")
-        self.assertNotEqual(ipc.file_prefix("/tmp/steady-1000"), ipc.file_prefix("/run/steady"))
+        self.assertEqual(ipc.path_prefix("/run/steady"), "stdy1b693c56_")
+        self.assertNotEqual(ipc.path_prefix("/tmp/steady-1000"), ipc.path_prefix("/run/steady"))
+
+    def test_the_prefix_is_the_one_the_roots_service_keeps(self):
+        root = tempfile.mkdtemp(prefix="steady-py-prefix-")
+        try:
+            # The root's owner draws one, kept for the next to read.
+            drawn = ipc.file_prefix(root)
+            self.assertRegex(drawn, r"^stdy[0-9a-f]{16}_$")
+            self.assertNotEqual(drawn, ipc.path_prefix(root))
+            self.assertEqual(ipc.file_prefix(root), drawn)
+            kept = os.path.join(root, ipc.PREFIX_FILE)
+            os.remove(kept)
+            with open(kept, "w", encoding="ascii") as f:
+                f.write("stdy0123456789abcdef_")
+            self.assertEqual(ipc.file_prefix(root), "stdy0123456789abcdef_")
+            # Another user's root with no prefix: the path's, under which nothing is served.
+            os.remove(kept)
+            self.assertEqual(ipc._kept_prefix(root), None)
+        finally:
+            for name in os.listdir(root):
+                os.remove(os.path.join(root, name))
+            os.rmdir(root)
 
     def test_the_root_follows_the_variable(self):
         old = os.environ.get(ipc.IPC_ROOT_ENV)

@@ -35,12 +35,13 @@ pub fn ipc_root() -> &'static Path {
 extern "C" fn remove_ipc_root() {
     let root = steady_ipc::access::ipc_root();
     let rt_prefix = steady_ipc::access::rt_prefix_of(&root.path);
+    let prefix = root.file_prefix();
     let _ = std::fs::remove_dir_all(&root.path);
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
             let name = entry.file_name();
             let name = name.to_string_lossy();
-            if name.starts_with(&root.file_prefix)
+            if name.starts_with(&prefix)
                 || rt_prefix
                     .as_ref()
                     .is_some_and(|p| name.starts_with(p.as_str()))

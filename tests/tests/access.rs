@@ -168,7 +168,7 @@ impl Drop for Killed {
 
 /// Removes what is left of a test root's shared memory (its processes are stopped).
 pub(crate) fn remove_shared_memory(root: &Path) {
-    let prefix = steady_ipc::access::file_prefix_for(root);
+    let prefix = steady_ipc::access::IpcRoot::at(root.to_path_buf()).file_prefix();
     let rt_prefix = steady_ipc::access::rt_prefix_of(root);
     for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
@@ -224,7 +224,11 @@ fn rt_files(root: &Path) -> Vec<Owned> {
 /// root.
 fn steady_files(root: &Path) -> Vec<Owned> {
     let rt = root.join(steady_ipc::access::RT_DIR);
-    files_of(root, Some(&rt), &steady_ipc::access::file_prefix_for(root))
+    files_of(
+        root,
+        Some(&rt),
+        &steady_ipc::access::IpcRoot::at(root.to_path_buf()).file_prefix(),
+    )
 }
 
 /// steady-plant and steadyd as the service user under `root` (steadyd with `daemon_args`

@@ -68,16 +68,13 @@ fn root_files() -> Vec<std::path::PathBuf> {
             }
         }
     }
+    let prefix = root.file_prefix();
     for entry in std::fs::read_dir("/dev/shm")
         .into_iter()
         .flatten()
         .flatten()
     {
-        if entry
-            .file_name()
-            .to_string_lossy()
-            .starts_with(&root.file_prefix)
-        {
+        if entry.file_name().to_string_lossy().starts_with(&prefix) {
             files.push(entry.path());
         }
     }

@@ -17,6 +17,7 @@ mod recording;
 mod service_load;
 mod signals;
 mod soak;
+mod squatting;
 mod steadyctl;
 mod up;
 mod view;

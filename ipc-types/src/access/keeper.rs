@@ -98,7 +98,7 @@ fn keep(root: &IpcRoot, gid: u32, stop: &AtomicBool) {
                         libc::read(fd.as_raw_fd(), events.as_mut_ptr().cast(), events.len())
                     };
                     if n > 0 {
-                        share_named(&events[..n as usize], &root.file_prefix, me, gid);
+                        share_named(&events[..n as usize], &root.file_prefix(), me, gid);
                     }
                 }
             }

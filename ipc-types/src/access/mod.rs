@@ -6,8 +6,9 @@
 //! - the root is a directory of its own (`STEADY_IPC_ROOT`, else `/run/steady` when a
 //!   deployed service made it, else `$XDG_RUNTIME_DIR/steady`, else `/tmp/steady-UID`),
 //!   whose owner and mode are checked before any node is made;
-//! - iceoryx2's file prefix names the root, so shared memory in `/dev/shm` is told apart
-//!   per root and per user;
+//! - iceoryx2's file prefix is drawn at random by the root's service and kept in the root
+//!   (`prefix.rs`), so shared memory in `/dev/shm` is told apart per root and per user, and
+//!   nobody outside the root can know its names in advance;
 //! - when the root's group is an operator group (mode 2770), every steady process hands
 //!   the files it made to that group (`share_with_group`), so members of the group, and
 //!   nobody else, can open them;
@@ -22,11 +23,13 @@ use std::sync::OnceLock;
 mod fd_walk;
 mod foreign;
 mod keeper;
+mod prefix;
 mod rt;
 mod share;
 mod users;
 pub use foreign::{ForeignService, refuse_foreign_service, service_creator};
 pub use keeper::Keeper;
+pub use prefix::PREFIX_FILE;
 pub use rt::{RT_DIR, rt_prefix_of, rt_root};
 pub(crate) use share::{Place, share_entry};
 pub use share::{
@@ -84,18 +87,60 @@ pub enum AccessError {
     ViewIsOperatorRoot { path: String },
 }
 
+/// The IPC root's shared-memory prefix starts so (the loop's root's, `stdr`).
+const PREFIX_TAG: &str = "stdy";
+
 /// The resolved root and the iceoryx2 prefix that goes with it.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone)]
 pub struct IpcRoot {
     pub path: PathBuf,
-    /// iceoryx2's `global.prefix`: every file and shared memory object starts with it.
-    pub file_prefix: String,
+    /// The prefix once read from the root (or given): see `file_prefix`.
+    prefix: OnceLock<String>,
 }
 
+impl PartialEq for IpcRoot {
+    fn eq(&self, other: &Self) -> bool {
+        self.path == other.path
+    }
+}
+impl Eq for IpcRoot {}
+
 impl IpcRoot {
-    /// The root at `path`, with its file prefix.
+    /// The root at `path`.
     pub fn at(path: PathBuf) -> Self {
         resolve(Some(path))
+    }
+
+    /// A root whose prefix is known (the loop's root, a node's).
+    pub fn with_prefix(path: PathBuf, prefix: String) -> Self {
+        Self {
+            path,
+            prefix: OnceLock::from(prefix),
+        }
+    }
+
+    /// iceoryx2's `global.prefix`, which every file and shared memory object of the root
+    /// starts with: the one drawn at random and kept in `<root>/prefix` (issue 28, hazard
+    /// 7). The root's owner draws it if it is missing, whether it serves or is a client
+    /// started first (same user, same trust). Anyone else, before the root has one, gets
+    /// the hash of the path (`file_prefix_for`), under which nothing is served, and reads
+    /// the root again the next time it asks; a group root refuses such clients anyway
+    /// until its service has started.
+    pub fn file_prefix(&self) -> String {
+        if let Some(prefix) = self.prefix.get() {
+            return prefix.clone();
+        }
+        let owned =
+            std::fs::symlink_metadata(&self.path).is_ok_and(|m| m.is_dir() && m.uid() == euid());
+        let found = if owned {
+            prefix::kept_or_drawn(&self.path, PREFIX_TAG, 0o640).ok()
+        } else {
+            prefix::kept(&self.path, PREFIX_TAG)
+        };
+        match found {
+            Some(prefix) => self.prefix.get_or_init(|| prefix).clone(),
+            None => file_prefix_for(&self.path),
+        }
     }
 
     /// The operator root this root is a view of, if it is a telemetry view. Only a marker
@@ -178,13 +223,14 @@ fn resolve(explicit: Option<PathBuf>) -> IpcRoot {
         }
     });
     IpcRoot {
-        file_prefix: file_prefix_for(&path),
         path,
+        prefix: OnceLock::new(),
     }
 }
 
-/// `stdy_` and 8 hex digits of a hash of the root: shared memory under two roots (two
-/// users, two deployments) never collides in `/dev/shm`.
+/// `stdy`, 8 hex digits of a hash of the root's path, `_`: the prefix of a root no service
+/// has drawn one for (before issue 28 every root's). Anyone can compute it, so nothing is
+/// served under it.
 pub fn file_prefix_for(path: &Path) -> String {
     // FNV-1a: stable across builds and languages (docs/ipc.md gives it for other clients).
     let mut hash: u32 = 0x811c_9dc5;
@@ -218,22 +264,35 @@ pub enum Admission {
 /// (0700, this user's), then refuses unless this user owns it, it is a real directory and
 /// nobody outside its owner and group may enter it.
 pub fn prepare_root_for_service(root: &IpcRoot) -> Result<Admission, AccessError> {
-    let path = root.path.display().to_string();
+    let admission = prepare_dir(&root.path)?;
+    let drawn =
+        prefix::kept_or_drawn(&root.path, PREFIX_TAG, 0o640).map_err(|e| AccessError::Io {
+            path: root.path.display().to_string(),
+            reason: format!("no shared-memory prefix: {e}"),
+        })?;
+    let _ = root.prefix.set(drawn);
+    Ok(admission)
+}
+
+/// `prepare_root_for_service` without the prefix: the directory made if missing, checked,
+/// made sticky under a group.
+pub(crate) fn prepare_dir(dir: &Path) -> Result<Admission, AccessError> {
+    let path = dir.display().to_string();
     let io = |e: std::io::Error| AccessError::Io {
         path: path.clone(),
         reason: e.to_string(),
     };
-    match std::fs::symlink_metadata(&root.path) {
+    match std::fs::symlink_metadata(dir) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             std::fs::DirBuilder::new()
                 .mode(0o700)
-                .create(&root.path)
+                .create(dir)
                 .map_err(io)?;
         }
         Err(e) => return Err(io(e)),
         Ok(_) => {}
     }
-    let meta = std::fs::symlink_metadata(&root.path).map_err(io)?;
+    let meta = std::fs::symlink_metadata(dir).map_err(io)?;
     if !meta.file_type().is_dir() {
         return Err(AccessError::NotADirectory { path });
     }
@@ -250,7 +309,7 @@ pub fn prepare_root_for_service(root: &IpcRoot) -> Result<Admission, AccessError
     if matches!(admission, Admission::Group(_)) && meta.mode() & 0o1000 == 0 {
         use std::os::unix::fs::PermissionsExt;
         std::fs::set_permissions(
-            &root.path,
+            dir,
             std::fs::Permissions::from_mode((meta.mode() & 0o7777) | 0o1000),
         )
         .map_err(io)?;

@@ -19,8 +19,9 @@ pub fn share_with_group(root: &IpcRoot, gid: u32) -> usize {
         changed += share_tree(&top, 0, me, gid);
     }
     if let Ok(shm) = Dir::open_system(Path::new(SHM_DIR)) {
+        let prefix = root.file_prefix();
         for name in shm.names() {
-            if !name.to_string_lossy().starts_with(&root.file_prefix) {
+            if !name.to_string_lossy().starts_with(&prefix) {
                 continue;
             }
             if let Ok(entry) = shm.entry(&name)
@@ -101,12 +102,9 @@ pub fn restrict_to_owner(root: &IpcRoot) -> usize {
         return 0;
     };
     let mut changed = 0;
+    let prefix = root.file_prefix();
     for entry in entries.flatten() {
-        if !entry
-            .file_name()
-            .to_string_lossy()
-            .starts_with(&root.file_prefix)
-        {
+        if !entry.file_name().to_string_lossy().starts_with(&prefix) {
             continue;
         }
         let path = entry.path();
@@ -150,7 +148,7 @@ pub fn remove_noted_connections() -> usize {
     let prefixes: Vec<String> = noted_roots()
         .into_iter()
         .filter(|root| matches!(check_root_for_client(root), Ok(Admission::Group(_))))
-        .map(|root| root.file_prefix)
+        .map(|root| root.file_prefix())
         .collect();
     if prefixes.is_empty() {
         return 0;
