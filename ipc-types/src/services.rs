@@ -395,6 +395,7 @@ pub fn share_and_nudge<P>(make_port: impl FnOnce() -> Option<P>) {
 pub struct InstanceLock {
     _keeper: Option<access::Keeper>,
     _publisher: Publisher<Ipc, u64, ()>,
+    _lock_node: Node<Ipc>,
     _node: Node<Ipc>,
     /// Dead nodes whose stale resources were removed on the way.
     pub dead_nodes_cleaned: u64,
@@ -438,9 +439,13 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
     access::declare_serving();
     let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
     let keeper = access::Keeper::start(access::ipc_root(), admission);
-    let dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
+    let mut dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
+    // The lock itself in the loop's root: memory no client can reach, in the process that
+    // drives the arm (issue 28).
+    let lock_node = rt_node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
+    dead_nodes_cleaned += lock_node.try_cleanup_dead_nodes().cleanups;
     let name = format!("{}/{role}/instance", names.prefix);
-    let service = node
+    let service = lock_node
         .service_builder(
             &name
                 .as_str()
@@ -465,6 +470,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
     Ok(InstanceLock {
         _keeper: keeper,
         _publisher: publisher,
+        _lock_node: lock_node,
         _node: node,
         dead_nodes_cleaned,
     })
@@ -476,7 +482,11 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
 /// `claim_instance` does, so a crashed instance does not count.
 pub fn instance_running(names: &ServiceNames, role: &str) -> Result<bool, BoxError> {
     use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
-    let node = node(&format!("{role}-instance-check"))?;
+    // No loop's root yet: no instance has ever claimed under this IPC root.
+    if !access::ipc_root().path.join(access::RT_DIR).is_dir() {
+        return Ok(false);
+    }
+    let node = rt_node(&format!("{role}-instance-check"))?;
     node.try_cleanup_dead_nodes();
     match node
         .service_builder(&instance_service_name(names, role)?)

@@ -205,3 +205,38 @@ fn a_start_after_truncated_files_and_killed_processes_is_not_blocked() {
         .unwrap();
     assert!(status.status.success(), "{status:?}");
 }
+
+/// The process that drives the arm maps no shared memory of the IPC root, where clients
+/// make and may write files: only the loop's own root (its instance lock included; before,
+/// the lock was a publisher in the IPC root, in memory the operators' group may write).
+#[test]
+fn the_process_that_drives_the_arm_maps_no_memory_a_client_can_reach() {
+    let rig = Rig::start(
+        "misuse-maps",
+        &["--clock", "lockstep"],
+        &["--clock", "lockstep"],
+    );
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    // A client's own connection, so that there is client memory to map.
+    let status = rig.status();
+    assert_eq!(status.mode, Mode::Holding as u32);
+    let pid = rig.daemon.as_ref().unwrap().child.id();
+    let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).unwrap();
+    let shared: Vec<&str> = maps
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .filter(|path| path.starts_with("/dev/shm/"))
+        .collect();
+    let root = steady_ipc::access::ipc_root();
+    let rt = steady_ipc::access::rt_prefix_of(&root.path).expect("the loop's prefix");
+    assert!(
+        shared.iter().any(|p| p.contains(&rt)),
+        "steadyd maps none of the loop's memory: {shared:?}"
+    );
+    let prefix = root.file_prefix();
+    let reachable: Vec<&&str> = shared.iter().filter(|p| p.contains(&prefix)).collect();
+    assert!(
+        reachable.is_empty(),
+        "steadyd maps memory of the IPC root: {reachable:?}"
+    );
+}

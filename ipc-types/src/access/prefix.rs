@@ -40,6 +40,11 @@ pub(crate) fn kept_or_drawn(dir: &Path, tag: &str, mode: u32) -> std::io::Result
     }
     let file = dir.join(PREFIX_FILE);
     if std::fs::symlink_metadata(&file).is_ok() {
+        // Linked whole by a process that drew it since our look (steadyd and the plant
+        // start together): theirs, not a stranger's.
+        if let Some(prefix) = kept(dir, tag) {
+            return Ok(prefix);
+        }
         eprintln!(
             "steady: {} is not a prefix of this root's owner: removed, a new one drawn",
             file.display()
