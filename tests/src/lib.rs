@@ -204,13 +204,29 @@ impl Rig {
         d.extend_from_slice(daemon_args);
         let daemon = Proc::spawn("steadyd", "steadyd", &d);
         let clients = Clients::new(&names, Duration::from_secs(2)).unwrap();
-        let rig = Self {
+        let mut rig = Self {
             names,
             plant: Some(plant),
             daemon: Some(daemon),
             clients,
         };
-        rig.wait_until(Duration::from_secs(20), |s| s.cycle > 0);
+        let since = Instant::now();
+        while !rig.clients.request(&Request::Status).is_ok_and(|s| s.cycle > 0) {
+            if since.elapsed() > Duration::from_secs(20) {
+                // What the two said is the first thing to know about a start that failed.
+                let said: Vec<String> = [rig.plant.take(), rig.daemon.take()]
+                    .into_iter()
+                    .flatten()
+                    .map(|p| {
+                        p.signal(libc::SIGKILL);
+                        let name = p.name;
+                        format!("{name}: {}", p.wait(Duration::from_secs(5)).1)
+                    })
+                    .collect();
+                panic!("no cycle within 20 s of the start; {}", said.join("; "));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         rig
     }
 

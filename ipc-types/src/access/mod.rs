@@ -284,10 +284,12 @@ pub(crate) fn prepare_dir(dir: &Path) -> Result<Admission, AccessError> {
     };
     match std::fs::symlink_metadata(dir) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            std::fs::DirBuilder::new()
-                .mode(0o700)
-                .create(dir)
-                .map_err(io)?;
+            // steadyd and the plant start together: the other one may make it first, and
+            // what it made is checked below like any other.
+            match std::fs::DirBuilder::new().mode(0o700).create(dir) {
+                Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => return Err(io(e)),
+                _ => {}
+            }
         }
         Err(e) => return Err(io(e)),
         Ok(_) => {}
