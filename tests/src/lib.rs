@@ -211,7 +211,11 @@ impl Rig {
             clients,
         };
         let since = Instant::now();
-        while !rig.clients.request(&Request::Status).is_ok_and(|s| s.cycle > 0) {
+        while !rig
+            .clients
+            .request(&Request::Status)
+            .is_ok_and(|s| s.cycle > 0)
+        {
             if since.elapsed() > Duration::from_secs(20) {
                 // What the two said is the first thing to know about a start that failed.
                 let said: Vec<String> = [rig.plant.take(), rig.daemon.take()]
