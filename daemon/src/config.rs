@@ -20,9 +20,9 @@ pub struct Config {
     pub learning: Learning,
     pub set_point_m: [f64; 3],
     pub startup_s: f64,
-    /// The desired velocity during the start-up interpolation: "scaled", (12) as the
-    /// paper prints it, or "interpolated", the derivative of the interpolated set-point
-    /// (docs/control.md).
+    /// The desired velocity during the start-up interpolation: "interpolated" (the
+    /// default), the derivative of the interpolated set-point, or "scaled", (12) as the
+    /// paper prints it (docs/control.md).
     pub startup_velocity: String,
     pub timing: TimingConfig,
     /// Publish telemetry every this many cycles (1 = every cycle).
@@ -241,7 +241,9 @@ impl Default for Config {
             learning: Learning::default(),
             set_point_m: [0.01, 0.04, 0.0],
             startup_s: 2.0,
-            startup_velocity: StartupVelocity::Scaled.name().into(),
+            // The ramp's own velocity: (12) as printed runs the tool 4 mm past the
+            // set-point at start (issue 29); the lab keeps it for the paper's figures.
+            startup_velocity: StartupVelocity::Interpolated.name().into(),
             timing: TimingConfig::default(),
             telemetry_every: 10,
             calibration: None,

@@ -123,3 +123,20 @@ fn the_limits_table_bounds_the_configured_gains_too() {
         "unknown keys are refused"
     );
 }
+
+/// Issue 29, deliverable 2: steadyd starts with the ramp's own velocity (no run past the
+/// set-point), in its defaults and in the documented example alike; "scaled" remains.
+#[test]
+fn steadyd_starts_with_the_interpolations_own_velocity_and_the_papers_form_stays_selectable() {
+    use steady_control::StartupVelocity;
+    let parse = |text: &str| -> steady_daemon::config::Config { toml::from_str(text).unwrap() };
+    let velocity = |c: steady_daemon::config::Config| c.controller().unwrap().startup_velocity;
+    assert_eq!(velocity(parse("")), StartupVelocity::Interpolated);
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/config/steadyd.toml");
+    let documented = steady_daemon::config::Config::load(std::path::Path::new(example)).unwrap();
+    assert_eq!(velocity(documented), StartupVelocity::Interpolated);
+    assert_eq!(
+        velocity(parse("startup_velocity = \"scaled\"\n")),
+        StartupVelocity::Scaled
+    );
+}

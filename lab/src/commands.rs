@@ -76,6 +76,12 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
                 m.max_error_m * 1e3
             ),
         }
+        if let Some(overshoot) = m.startup_overshoot_m {
+            println!(
+                "start-up overshoot {:.3} mm past the set-point",
+                overshoot * 1e3
+            );
+        }
         if let Some(t) = m.fault_at_s {
             println!(
                 "FAULT at {t:.3} s ({}): steadyd would have stopped here (--ideal-actuator runs without its limits)",

@@ -7,6 +7,36 @@ use serde::Serialize;
 
 /// Error below which a set-point counts as reached.
 pub const SETTLE_BAND_M: f64 = 0.5e-3;
+/// The start-up interpolation's 2 s, and 3 s for what follows it.
+pub const START_WINDOW_S: f64 = 5.0;
+
+/// The largest excursion past the set-point, along the way from where the tool started
+/// to it: a sag under a tool's weight or a lag behind the ramp is not overshoot, a run
+/// past the target is.
+pub fn startup_overshoot_m(run: &RunResult) -> Option<f64> {
+    let s = &run.samples;
+    let late_payload = run
+        .scenario
+        .payload_events
+        .iter()
+        .any(|&(t, _)| t > 0.0 && t < START_WINDOW_S);
+    if run.scenario.task != Task::SetPoint || late_payload {
+        return None;
+    }
+    let start = s.first()?.x_m;
+    let target = run.scenario.set_point_m;
+    let way = target - start;
+    if way.norm() < 1e-6 {
+        return None;
+    }
+    let along = way / way.norm();
+    Some(
+        s.iter()
+            .take_while(|x| x.t_s <= START_WINDOW_S)
+            .map(|x| along.dot(&(x.x_m - target)))
+            .fold(0.0, f64::max),
+    )
+}
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Metrics {
@@ -26,6 +56,10 @@ pub struct Metrics {
     pub max_error_m: f64,
     /// Peak u_y over the attached weight m g, minus 1; None without a payload.
     pub learning_overshoot: Option<f64>,
+    /// How far the tool went past the set-point along its way there over the first
+    /// `START_WINDOW_S` (the start-up interpolation and its settling), m; None for a
+    /// tracking run, or where a payload is attached inside that window after t = 0.
+    pub startup_overshoot_m: Option<f64>,
     /// When the control cycle first latched a fault, and its bits (`fault_bits`); None:
     /// it never did.
     pub fault_at_s: Option<f64>,
@@ -82,6 +116,7 @@ pub fn metrics(run: &RunResult) -> Metrics {
         settle_time_s,
         max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
         learning_overshoot,
+        startup_overshoot_m: startup_overshoot_m(run),
         fault_at_s: fault.map(|x| x.t_s),
         fault_bits: fault.map_or(0, |x| x.fault_bits),
         steps: n,

@@ -463,3 +463,43 @@ fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
     ]);
     assert!(light["fault_at_s"].is_null(), "{light}");
 }
+
+/// Issue 29, deliverable 2: through encoder counts at the daemon's gains (Table I's
+/// simulation row), the interpolation's own velocity brings the tool to the set-point
+/// without running past it, with no tool and with a 50 g tool from t = 0; (12) as printed
+/// runs 4.4 and 3.8 mm past it (the lab's default, kept for the paper's figures).
+#[test]
+fn the_interpolated_start_stays_within_0_2_mm_of_the_set_point_and_the_papers_form_does_not() {
+    for payload in ["0", "0.05"] {
+        let run = |velocity: &str| {
+            num(
+                &json(&[
+                    "run",
+                    "--scenario",
+                    "setpoint",
+                    "--encoder",
+                    "--duration",
+                    "6",
+                    "--startup-velocity",
+                    velocity,
+                    "--payload",
+                    payload,
+                    "--json",
+                ]),
+                "startup_overshoot_m",
+            )
+        };
+        let interpolated = run("interpolated");
+        assert!(
+            interpolated <= 0.2e-3,
+            "{payload} kg: {:.3} mm past the set-point",
+            interpolated * 1e3
+        );
+        let scaled = run("scaled");
+        assert!(
+            scaled > 2e-3,
+            "{payload} kg, (12) as printed: {:.3} mm",
+            scaled * 1e3
+        );
+    }
+}

@@ -271,6 +271,7 @@ class StatusFlags:
     PLANT_WATCHDOG_TRIPPED = 64
     PLANT_DAC_SATURATED = 128
     MEMORY_LOCKED = 256
+    HOLD_SETTLED = 512
 
 
 class FaultBits:

@@ -1,5 +1,6 @@
 //! steadyd and steady-plant as real processes over iceoryx2, each test under its own prefix.
 
+use nalgebra::Vector3;
 use std::time::Duration;
 use steady_ipc::services;
 use steady_ipc::*;
@@ -409,4 +410,63 @@ fn the_simulated_plant_publishes_its_calibration_to_a_late_reader() {
     assert_eq!(sample.calibration_id, info.calibration_id);
     let simulated = encoder_status::SIMULATED | encoder_status::LOCKSTEP;
     assert_eq!(sample.status & simulated, simulated);
+}
+
+/// Issue 29, deliverable 2, live: steadyd's default start-up (the ramp's own velocity)
+/// brings the tool from where the plant starts to the set-point without running past it
+/// by more than 0.2 mm, with no tool and with a 50 g tool from the start. With (12) as
+/// printed, the default before, it ran 4.4 mm past (`steady-lab`, lab/tests/cli.rs).
+#[test]
+fn steadyd_brings_the_tool_to_the_set_point_without_running_past_it() {
+    for tool_kg in [0.0, 0.05] {
+        let rig = Rig::start(
+            "start-overshoot",
+            &["--clock", "lockstep"],
+            &["--clock", "lockstep"],
+        );
+        let node = services::node("test-start-overshoot").unwrap();
+        let telemetry =
+            services::subscriber(&services::telemetry(&node, &rig.names).unwrap(), 4096).unwrap();
+        if tool_kg > 0.0 {
+            let attached = rig
+                .clients
+                .plant(
+                    plant_request::ATTACH_PAYLOAD,
+                    [tool_kg, 0.0, 0.0, 0.0, 0.0, 0.0],
+                )
+                .unwrap();
+            assert_eq!(attached.result, RESULT_OK, "{}", attached.reason.text());
+        }
+        let mut seen: Vec<Telemetry> = Vec::new();
+        let since = std::time::Instant::now();
+        while seen.last().is_none_or(|t| t.cycle < 5000) {
+            assert!(
+                since.elapsed() < Duration::from_secs(30),
+                "{} records",
+                seen.len()
+            );
+            while let Some(t) = telemetry.receive().unwrap() {
+                seen.push(*t.payload());
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let target = Vector3::from(rig.status().set_point_m);
+        let start = Vector3::from(seen[0].x_m);
+        assert!(
+            seen[0].cycle < 500,
+            "first record at cycle {}",
+            seen[0].cycle
+        );
+        let along = (target - start).normalize();
+        let past_m = seen
+            .iter()
+            .map(|t| along.dot(&(Vector3::from(t.x_m) - target)))
+            .fold(0.0, f64::max);
+        assert!(
+            past_m <= 0.2e-3,
+            "{tool_kg} kg: {:.3} mm past the set-point",
+            past_m * 1e3
+        );
+        assert!(seen.iter().all(|t| t.fault_bits == 0), "a fault at start");
+    }
 }

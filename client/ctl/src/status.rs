@@ -19,6 +19,7 @@ pub fn to_json(s: &DaemonStatus) -> Value {
         "lockstep": s.flags & status_flags::LOCKSTEP != 0,
         "sched_fifo": s.flags & status_flags::SCHED_FIFO != 0,
         "memory_locked": s.flags & status_flags::MEMORY_LOCKED != 0,
+        "hold_settled": s.flags & status_flags::HOLD_SETTLED != 0,
         "plant": {
             "simulated": s.flags & status_flags::PLANT_SIMULATED != 0,
             "watchdog_tripped": s.flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0,

@@ -219,8 +219,10 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
         "1/6 holding the set-point [10, 40, 0] mm with no payload",
     );
     wait_for("daemon start", 10.0, &|s| s.cycle > 0)?;
-    pause(3.0);
-    let hold0 = d(Request::Status)?;
+    // The hold error means something once the hold has settled, not during the start.
+    let hold0 = wait_for("the hold to settle", 15.0, &|s| {
+        s.flags & status_flags::HOLD_SETTLED != 0
+    })?;
 
     say(json, "2/6 attaching a 25 g tool; Git learns its weight");
     p(

@@ -551,6 +551,9 @@ impl ControlCycle {
         if self.lockstep {
             f |= status_flags::LOCKSTEP;
         }
+        if self.phri_gate().is_ok() {
+            f |= status_flags::HOLD_SETTLED;
+        }
         f
     }
 }

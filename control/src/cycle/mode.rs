@@ -64,6 +64,9 @@ pub mod status_flags {
     pub const PLANT_DAC_SATURATED: u32 = 128;
     /// Set by the daemon: its memory is locked (mlockall), so the loop never page-faults.
     pub const MEMORY_LOCKED: u32 = 256;
+    /// Holding, and the hold settled for the last `SETTLE_S` (the spring carries at most
+    /// `SETTLE_FORCE_N`): what pHRI waits for, and where a hold error means something.
+    pub const HOLD_SETTLED: u32 = 512;
 }
 
 pub mod fault_bits {
