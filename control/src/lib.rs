@@ -21,6 +21,7 @@ pub mod safety;
 mod spectrum;
 pub mod stale;
 mod startup;
+pub mod thermal;
 mod velocity;
 pub mod workspace;
 

@@ -3,11 +3,13 @@
 //! no allocation. The daemon latches a fault and ramps the last safe torque to zero.
 //!
 //! Limits are of two kinds. Saturations shape the torque and are never faults: the peak
-//! joint torque and the torque rate. Violations are faults: a non-finite value, a joint
-//! above its continuous torque for longer than its budget, the Cartesian force, the
-//! workspace box, the end-effector speed and the learned term.
+//! joint torque and the torque rate. Violations are faults: a non-finite value, the
+//! Cartesian force, the workspace box, the end-effector speed and the learned term. How
+//! long a joint may carry more than its continuous torque is the motor's heat
+//! (`thermal`, stepped by the control cycle with the torque it sends), not a clock.
 
 use crate::ControlOutput;
+use crate::thermal::MotorThermal;
 use nalgebra::Vector3;
 use steady_model::TorqueLimits;
 use steady_model::validate::{InvalidValue, finite, positive};
@@ -15,9 +17,8 @@ use steady_model::validate::{InvalidValue, finite, positive};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyLimits {
     pub torque: TorqueLimits,
-    /// How long a joint may stay above its continuous torque. A leaky budget: time above
-    /// fills it, time below drains it at the same rate.
-    pub peak_budget_s: f64,
+    /// The motors' heat: a winding at its maximum temperature is a fault.
+    pub thermal: MotorThermal,
     /// |D(xd_d - xd) + gamma K e + u|, the Cartesian force the law asks for.
     pub force_max_n: f64,
     pub workspace_min_m: Vector3<f64>,
@@ -36,7 +37,7 @@ impl Default for SafetyLimits {
     fn default() -> Self {
         Self {
             torque: TorqueLimits::default(),
-            peak_budget_s: 2.0,
+            thermal: MotorThermal::default(),
             force_max_n: 8.5,
             workspace_min_m: Vector3::new(-0.15, -0.10, -0.10),
             workspace_max_m: Vector3::new(0.15, 0.15, 0.15),
@@ -58,7 +59,7 @@ impl SafetyLimits {
                 continuous_nm: Vector3::repeat(FAR),
                 peak_nm: Vector3::repeat(FAR),
             },
-            peak_budget_s: FAR,
+            thermal: MotorThermal::default(),
             force_max_n: FAR,
             workspace_min_m: Vector3::repeat(-FAR),
             workspace_max_m: Vector3::repeat(FAR),
@@ -89,7 +90,7 @@ impl SafetyLimits {
                 });
             }
         }
-        positive("peak_budget_s", self.peak_budget_s)?;
+        self.thermal.validate()?;
         positive("force_max_n", self.force_max_n)?;
         positive("speed_max_m_per_s", self.speed_max_m_per_s)?;
         positive("learned_force_max_n", self.learned_force_max_n)?;
@@ -102,10 +103,11 @@ impl SafetyLimits {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SafetyFault {
     NonFinite,
-    /// Joint `joint` above its continuous torque for longer than the budget.
-    TorqueBudget {
+    /// Joint `joint`'s motor winding at its maximum temperature, as the heat model says.
+    MotorHot {
         joint: usize,
-        tau_nm: f64,
+        winding_c: f64,
+        max_c: f64,
     },
     Force {
         force_n: f64,
@@ -129,9 +131,13 @@ impl core::fmt::Display for SafetyFault {
         const AXES: [char; 3] = ['x', 'y', 'z'];
         match *self {
             Self::NonFinite => write!(f, "a measurement or a torque was not finite"),
-            Self::TorqueBudget { joint, tau_nm } => write!(
+            Self::MotorHot {
+                joint,
+                winding_c,
+                max_c,
+            } => write!(
                 f,
-                "joint {} torque {tau_nm:.3} N m stayed above its continuous rating past the peak budget",
+                "joint {} motor winding at {winding_c:.0} degC, its maximum {max_c:.0} degC: the tool is too heavy to hold this long",
                 joint + 1
             ),
             Self::Force { force_n } => write!(f, "Cartesian force {force_n:.2} N above its limit"),
@@ -167,7 +173,6 @@ pub struct SafetyVerdict {
 #[derive(Debug, Clone)]
 pub struct SafetyMonitor {
     limits: SafetyLimits,
-    budget_used_s: Vector3<f64>,
     last_tau_nm: Vector3<f64>,
 }
 
@@ -176,7 +181,6 @@ impl SafetyMonitor {
         limits.validate()?;
         Ok(Self {
             limits,
-            budget_used_s: Vector3::zeros(),
             last_tau_nm: Vector3::zeros(),
         })
     }
@@ -185,9 +189,8 @@ impl SafetyMonitor {
         &self.limits
     }
 
-    /// Starts again from `tau_nm` (what the amplifiers hold now) with a full budget.
+    /// Starts again from `tau_nm` (what the amplifiers hold now).
     pub fn reset(&mut self, tau_nm: Vector3<f64>) {
-        self.budget_used_s = Vector3::zeros();
         self.last_tau_nm = tau_nm;
     }
 
@@ -244,15 +247,6 @@ impl SafetyMonitor {
             let last = self.last_tau_nm[j];
             tau[j] = wanted.clamp(last - max_step, last + max_step);
             saturated |= tau[j] != out.tau_nm[j];
-            let above = tau[j].abs() > l.torque.continuous_nm[j];
-            let used = self.budget_used_s[j] + if above { dt_s } else { -dt_s };
-            self.budget_used_s[j] = used.max(0.0);
-            if self.budget_used_s[j] > l.peak_budget_s {
-                return fault(SafetyFault::TorqueBudget {
-                    joint: j,
-                    tau_nm: tau[j],
-                });
-            }
         }
         self.last_tau_nm = tau;
         SafetyVerdict {

@@ -623,3 +623,51 @@ fn a_plant_this_daemon_drives_is_not_a_restart() {
     assert_eq!(o.mode, Mode::Holding);
     assert_eq!(arm.status().fault_bits, 0);
 }
+
+/// One period of holding until `done` says so or `limit_s` passes: the seconds it took.
+fn hold_until(arm: &mut Arm, limit_s: f64, done: impl Fn(&CycleOutput) -> bool) -> Option<f64> {
+    for k in 1..=(limit_s / PERIOD_S).round() as usize {
+        if done(&arm.step()) {
+            return Some(k as f64 * PERIOD_S);
+        }
+    }
+    None
+}
+
+/// Issue 29, deliverable 3: 300 g at the set-point needs more than joint 2's continuous
+/// torque. Before, steadyd faulted 2 s after the ramp and let the arm fall, with no
+/// warning. Now the motor's heat decides: held for minutes from cold, warned at 80 % of
+/// the winding's allowed rise, faulted at 100 % with the joint and its temperature, and
+/// a reset finds the motor as hot as it was.
+#[test]
+fn a_heavy_tool_is_held_until_its_motor_is_hot_warned_first_and_still_hot_after_a_reset() {
+    let mut arm = Arm::converged(0.30);
+    let warm = |o: &CycleOutput| o.record.flags & status_flags::MOTOR_WARM != 0;
+    let faulted = |o: &CycleOutput| o.mode == Mode::Fault;
+    let warned_s = hold_until(&mut arm, 600.0, warm).expect("no warning in 10 min");
+    assert!(warned_s > 30.0, "warned after {warned_s:.1} s");
+    let more_s = hold_until(&mut arm, 600.0, faulted).expect("no fault in 10 more min");
+    let held_s = 12.0 + warned_s + more_s;
+    assert!(
+        (60.0..300.0).contains(&held_s) && more_s > 10.0,
+        "held {held_s:.0} s, faulted {more_s:.0} s after the warning"
+    );
+    let st = arm.status();
+    assert_eq!(st.fault_bits, fault_bits::MOTOR_HOT);
+    let text = st.fault.unwrap().to_string();
+    assert!(
+        text.starts_with("joint 2 motor winding at 100 degC, its maximum 100 degC"),
+        "{text}"
+    );
+    assert!(text.len() <= 120, "{} bytes", text.len());
+    // The torque fades; the arm is held where it is (in a hand) for half a second.
+    for _ in 0..500 {
+        arm.cycle_with(None, false);
+    }
+    arm.command(Command::ResetFault).unwrap();
+    let o = arm.step();
+    assert!(warm(&o), "the reset found the motor cold");
+    // Hot, it reaches its maximum again in seconds, not the minutes it took from cold.
+    let again_s = hold_until(&mut arm, 120.0, faulted).expect("no second fault");
+    assert!(again_s < 30.0, "faulted again after {again_s:.1} s");
+}

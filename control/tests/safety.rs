@@ -63,34 +63,13 @@ fn the_torque_rate_and_the_peak_are_saturations_not_faults() {
     assert!((v.tau_nm.x - 1.62).abs() < 1e-12);
 }
 
+/// Issue 29: a joint above its continuous torque is not the monitor's fault (it was, after
+/// a fixed 2 s): the motor's heat decides (`thermal`, `faults.rs`).
 #[test]
-fn a_joint_above_its_continuous_torque_faults_when_its_budget_is_spent() {
+fn a_joint_above_its_continuous_torque_is_left_to_the_motors_heat() {
     let mut m = monitor();
-    // 0.5 N m on joint 2 (continuous 0.32): 2 s of budget = 2000 cycles, plus the 5
-    // rate-limited cycles that reach 0.5 (the first three stay below 0.32).
-    let mut faulted_at = None;
-    for k in 1..=2100 {
-        if let Some(f) = m.check(&output([0.0, 0.5, 0.0]), DT).fault {
-            faulted_at = Some((k, f));
-            break;
-        }
-    }
-    let (k, fault) = faulted_at.expect("no fault in 2.1 s");
-    assert!((2002..=2004).contains(&k), "faulted at cycle {k}");
-    assert!(
-        matches!(fault, SafetyFault::TorqueBudget { joint: 1, tau_nm } if (tau_nm - 0.5).abs() < 1e-12)
-    );
-    assert!(
-        fault.to_string().contains("joint 2 torque 0.500 N m"),
-        "{fault}"
-    );
-
-    // A leaky budget: 1.5 s above, 1.5 s below, 1.5 s above never spends 2 s.
-    let mut m = monitor();
-    for (tau, cycles) in [(0.5, 1500), (0.1, 1500), (0.5, 1500)] {
-        for _ in 0..cycles {
-            assert_eq!(m.check(&output([0.0, tau, 0.0]), DT).fault, None);
-        }
+    for _ in 0..10_000 {
+        assert_eq!(m.check(&output([0.0, 0.5, 0.0]), DT).fault, None);
     }
 }
 
@@ -136,10 +115,13 @@ fn bad_limits_are_refused_with_their_name() {
     let bad = [
         (
             SafetyLimits {
-                peak_budget_s: 0.0,
+                thermal: steady_control::thermal::MotorThermal {
+                    housing_time_constant_s: 0.0,
+                    ..Default::default()
+                },
                 ..SafetyLimits::default()
             },
-            "peak_budget_s = 0",
+            "housing_time_constant_s = 0",
         ),
         (
             SafetyLimits {

@@ -135,7 +135,6 @@ impl TimingConfig {
 pub struct SafetyConfig {
     pub continuous_torque_nm: [f64; 3],
     pub peak_torque_nm: [f64; 3],
-    pub peak_budget_s: f64,
     pub force_max_n: f64,
     pub workspace_min_m: [f64; 3],
     pub workspace_max_m: [f64; 3],
@@ -150,7 +149,6 @@ impl Default for SafetyConfig {
         Self {
             continuous_torque_nm: l.torque.continuous_nm.into(),
             peak_torque_nm: l.torque.peak_nm.into(),
-            peak_budget_s: l.peak_budget_s,
             force_max_n: l.force_max_n,
             workspace_min_m: l.workspace_min_m.into(),
             workspace_max_m: l.workspace_max_m.into(),
@@ -179,7 +177,7 @@ impl SafetyConfig {
                 continuous_nm: self.continuous_torque_nm.into(),
                 peak_nm: self.peak_torque_nm.into(),
             },
-            peak_budget_s: self.peak_budget_s,
+            thermal: steady_control::thermal::MotorThermal::default(),
             force_max_n: self.force_max_n,
             workspace_min_m: self.workspace_min_m.into(),
             workspace_max_m: self.workspace_max_m.into(),

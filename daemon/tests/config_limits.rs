@@ -99,7 +99,6 @@ fn no_number_in_the_file_may_be_nan_or_infinite() {
         ("[learning]", "bound_n", "{v}"),
         ("[safety]", "continuous_torque_nm", "[0.38, {v}, 0.32]"),
         ("[safety]", "peak_torque_nm", "[1.72, 1.45, {v}]"),
-        ("[safety]", "peak_budget_s", "{v}"),
         ("[safety]", "force_max_n", "{v}"),
         ("[safety]", "workspace_min_m", "[-0.15, {v}, -0.1]"),
         ("[safety]", "workspace_max_m", "[0.15, 0.15, {v}]"),

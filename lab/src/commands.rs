@@ -76,6 +76,28 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
                 m.max_error_m * 1e3
             ),
         }
+        let pose = result
+            .samples
+            .last()
+            .map_or([f64::NAN; 3], |x| x.x_m.into());
+        let at = format!(
+            "{:.0} g at [{:.0}, {:.0}, {:.0}] mm",
+            m.payload_attached_kg * 1e3,
+            pose[0] * 1e3,
+            pose[1] * 1e3,
+            pose[2] * 1e3
+        );
+        match m.hold_from_cold_s {
+            Some(s) => println!(
+                "{at}: held about {:.1} min from cold before a motor winding reaches its maximum (hottest winding now {:.0} degC)",
+                s / 60.0,
+                m.hottest_winding_c
+            ),
+            None => println!(
+                "{at}: within the motors' continuous ratings, held for ever (hottest winding now {:.0} degC)",
+                m.hottest_winding_c
+            ),
+        }
         if let Some(overshoot) = m.startup_overshoot_m {
             println!(
                 "start-up overshoot {:.3} mm past the set-point",

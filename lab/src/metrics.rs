@@ -64,6 +64,13 @@ pub struct Metrics {
     /// it never did.
     pub fault_at_s: Option<f64>,
     pub fault_bits: u32,
+    /// When a motor's winding first passed 80 % of its allowed rise (the warning).
+    pub motor_warm_at_s: Option<f64>,
+    /// The hottest winding at the end, degC.
+    pub hottest_winding_c: f64,
+    /// How long the last torque (the tool at the pose where the run ended) can be held
+    /// from cold motors before a winding reaches its maximum; None: for ever.
+    pub hold_from_cold_s: Option<f64>,
     pub steps: usize,
     pub wall_s: f64,
     pub realtime_factor: f64,
@@ -106,6 +113,18 @@ pub fn metrics(run: &RunResult) -> Metrics {
     let fault = s
         .iter()
         .find(|x| x.mode == steady_control::cycle::Mode::Fault);
+    // The motors' heat as the daemon's model has it, from the torques applied.
+    let cold = steady_control::thermal::MotorHeat::cold(
+        run.scenario.safety.thermal,
+        run.scenario.safety.torque.continuous_nm,
+    )
+    .ok();
+    let mut heat = cold;
+    if let Some(h) = heat.as_mut() {
+        for x in s {
+            h.step(&x.tau_nm, PERIOD_S);
+        }
+    }
     Metrics {
         final_error_m: last.map_or(f64::NAN, |x| x.error_m()),
         steady_offset_m: offset.into(),
@@ -119,6 +138,14 @@ pub fn metrics(run: &RunResult) -> Metrics {
         startup_overshoot_m: startup_overshoot_m(run),
         fault_at_s: fault.map(|x| x.t_s),
         fault_bits: fault.map_or(0, |x| x.fault_bits),
+        motor_warm_at_s: s
+            .iter()
+            .find(|x| x.flags & steady_control::cycle::status_flags::MOTOR_WARM != 0)
+            .map(|x| x.t_s),
+        hottest_winding_c: heat.map_or(f64::NAN, |h| h.winding_c().max()),
+        hold_from_cold_s: cold
+            .zip(last)
+            .and_then(|(h, x)| h.time_to_limit_s(&x.tau_nm)),
         steps: n,
         wall_s: run.wall_s,
         realtime_factor: simulated_s / run.wall_s.max(1e-9),

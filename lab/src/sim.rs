@@ -40,6 +40,8 @@ pub struct Sample {
     /// law without the cycle reports Holding.
     pub mode: Mode,
     pub fault_bits: u32,
+    /// The cycle's status flags (`status_flags`: the motor-warm warning among them).
+    pub flags: u32,
 }
 
 impl Sample {
@@ -148,7 +150,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     let mut tau_applied = Vector3::zeros();
     let mut pending = std::collections::VecDeque::new();
     let mut seq = 0u64;
-    let (mut mode, mut fault_bits) = (Mode::Holding, 0u32);
+    let (mut mode, mut fault_bits, mut flags) = (Mode::Holding, 0u32, 0u32);
     // Only the De Luca-Panzieri baseline and the NDOB read the measured q here; the cycle
     // turns the counts into angles itself.
     let reads_q = matches!(law, Law::DeLuca(_)) || ndob.is_some();
@@ -223,6 +225,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                 });
                 mode = out.mode;
                 fault_bits = out.record.fault_bits;
+                flags = out.record.flags;
                 let a = out.actuation.unwrap_or(Actuation {
                     answers_seq: 0,
                     dac_codes: [0; 3],
@@ -294,6 +297,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             f_ext_n,
             mode,
             fault_bits,
+            flags,
         });
         plant.step(PERIOD_S, &tau_applied, &f_ext_n)?;
     }

@@ -422,37 +422,45 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
     fails_with(&["certify", "--gamma", "0"], "gamma = 0");
 }
 
-/// `run` has steadyd's safety monitor: 250 g needs more than joint 2's continuous torque
-/// (0.32 N m) to hold, so the daemon faults once the 2 s budget is spent. The paper's
-/// ideal actuator has no such limit.
+/// 250 g at the set-point needs more than joint 2's continuous torque. Before issue 29
+/// the daemon faulted once a fixed 2 s budget was spent; now its motors' heat model
+/// decides: the run says how long the tool can be held from cold, warns at 80 % and
+/// faults at 100 % about then. The paper's ideal actuator never faults.
 #[test]
 fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
-    let daemon = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.25",
-        "--json",
-    ]);
-    let at = num(&daemon, "fault_at_s");
-    assert!((2.0..2.1).contains(&at), "fault at {at} s");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "--scenario",
+            "setpoint",
+            "--payload",
+            "0.25",
+            "--json",
+        ];
+        args.extend(extra);
+        json(&args)
+    };
+    let short = run(&["--duration", "15"]);
+    assert!(short["fault_at_s"].is_null(), "{short}");
+    let from_cold_s = num(&short, "hold_from_cold_s");
+    assert!((120.0..600.0).contains(&from_cold_s), "{from_cold_s} s");
+    let long = run(&["--duration", "600"]);
+    let at = num(&long, "fault_at_s");
     assert_eq!(
-        daemon["fault_bits"].as_u64(),
-        Some(steady_control::cycle::fault_bits::TORQUE_BUDGET as u64)
+        long["fault_bits"].as_u64(),
+        Some(steady_control::cycle::fault_bits::MOTOR_HOT as u64)
     );
-    let ideal = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.25",
-        "--ideal-actuator",
-        "--json",
-    ]);
+    // As predicted from the held torque, within the start's few seconds.
+    assert!(
+        (at - from_cold_s).abs() < 0.05 * from_cold_s,
+        "fault at {at} s, predicted {from_cold_s} s"
+    );
+    let warned = num(&long, "motor_warm_at_s");
+    assert!(warned < at - 10.0, "warned at {warned} s, fault at {at} s");
+    let ideal = run(&["--duration", "600", "--ideal-actuator"]);
     assert!(ideal["fault_at_s"].is_null(), "{ideal}");
     assert!((num(&ideal, "payload_estimate_kg") - 0.25).abs() < 0.0025);
-    // 25 g is well within the ratings: no fault either way.
+    // 25 g is well within the ratings: no fault either way, held for ever.
     let light = json(&[
         "run",
         "--scenario",
@@ -462,6 +470,7 @@ fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
         "--json",
     ]);
     assert!(light["fault_at_s"].is_null(), "{light}");
+    assert!(light["hold_from_cold_s"].is_null(), "{light}");
 }
 
 /// Issue 29, deliverable 2: through encoder counts at the daemon's gains (Table I's

@@ -272,13 +272,14 @@ class StatusFlags:
     PLANT_DAC_SATURATED = 128
     MEMORY_LOCKED = 256
     HOLD_SETTLED = 512
+    MOTOR_WARM = 1024
 
 
 class FaultBits:
     STALE_SAMPLES = 1
     NON_FINITE = 2
     CALIBRATION = 4
-    TORQUE_BUDGET = 8
+    MOTOR_HOT = 8
     FORCE = 16
     WORKSPACE = 32
     SPEED = 64

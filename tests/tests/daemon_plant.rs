@@ -218,7 +218,8 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
 
 #[test]
 fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
-    // The same scenario in-process: Table I, 125 g from the start, encoder path, 2 sub-steps.
+    // The same scenario in-process: Table I, 125 g from the start, encoder path, 2 sub-steps,
+    // and steadyd's start-up (the lab's default is the paper's form, for its figures).
     let dir = std::env::temp_dir().join(format!("steady-bitexact-{}", std::process::id()));
     let out = steady_tests::command("steady-lab")
         .args([
@@ -230,6 +231,8 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
             "--encoder",
             "--duration",
             "5",
+            "--startup-velocity",
+            "interpolated",
             "--out",
         ])
         .arg(&dir)

@@ -20,6 +20,7 @@ pub fn to_json(s: &DaemonStatus) -> Value {
         "sched_fifo": s.flags & status_flags::SCHED_FIFO != 0,
         "memory_locked": s.flags & status_flags::MEMORY_LOCKED != 0,
         "hold_settled": s.flags & status_flags::HOLD_SETTLED != 0,
+        "motor_warm": s.flags & status_flags::MOTOR_WARM != 0,
         "plant": {
             "simulated": s.flags & status_flags::PLANT_SIMULATED != 0,
             "watchdog_tripped": s.flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0,
@@ -46,7 +47,19 @@ pub fn to_json(s: &DaemonStatus) -> Value {
     })
 }
 
+/// The line steadyctl adds while a motor is warm (status flag 1024).
+pub const MOTOR_WARM_LINE: &str = "warning     a motor winding is past 80 % of its allowed temperature rise: lighten the tool or rest the arm before it faults at 100 %";
+
 pub fn to_text(s: &DaemonStatus) -> String {
+    let warm = if s.flags & status_flags::MOTOR_WARM != 0 {
+        format!("{MOTOR_WARM_LINE}\n")
+    } else {
+        String::new()
+    };
+    warm + &to_text_lines(s)
+}
+
+fn to_text_lines(s: &DaemonStatus) -> String {
     let v3 =
         |a: &[f64; 3], k: f64| format!("[{:8.3}, {:8.3}, {:8.3}]", a[0] * k, a[1] * k, a[2] * k);
     let faults = fault_bits::describe(s.fault_bits);
@@ -150,5 +163,19 @@ mod tests {
         assert_eq!(j["plant"]["watchdog_tripped"], true);
         assert_eq!(j["plant"]["simulated"], false);
         assert_eq!(j["plant"]["calibration_id"], "0xcce3d42ae4df1e70");
+    }
+
+    /// Issue 29: a warm motor is said before anything else, in words and in JSON.
+    #[test]
+    fn a_warm_motor_is_the_first_line_and_a_json_flag() {
+        let warm = DaemonStatus {
+            flags: status_flags::MOTOR_WARM,
+            ..DaemonStatus::default()
+        };
+        assert!(to_text(&warm).starts_with(MOTOR_WARM_LINE));
+        assert_eq!(to_json(&warm)["motor_warm"], true);
+        let cool = DaemonStatus::default();
+        assert!(!to_text(&cool).contains("warning"));
+        assert_eq!(to_json(&cool)["motor_warm"], false);
     }
 }

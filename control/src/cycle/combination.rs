@@ -420,7 +420,8 @@ impl Combination {
 
     /// Safety limits no higher than the PHANTOM's ratings (SafetyLimits::default: the
     /// motors' torques through the capstans, the marketed 8.5 N, and the monitor's own
-    /// ceilings for the budget, the box, the speed and the torque rate): a site may
+    /// ceilings for the box, the speed and the torque rate; the motors' thermal data as
+    /// the datasheet gives them): a site may
     /// tighten them, never loosen them.
     pub fn rated(limits: &SafetyLimits) -> Result<(), Unsafe> {
         let r = SafetyLimits::default();
@@ -463,7 +464,13 @@ impl Combination {
                 });
             }
         }
-        above("peak_budget_s", limits.peak_budget_s, r.peak_budget_s)?;
+        if limits.thermal != r.thermal {
+            return Err(Unsafe::AboveRating {
+                name: "motor thermal data",
+                value: limits.thermal.max_winding_c,
+                rating: r.thermal.max_winding_c,
+            });
+        }
         above("force_max_n", limits.force_max_n, RATED_FORCE_N)?;
         above(
             "speed_max_m_per_s",

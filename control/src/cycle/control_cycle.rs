@@ -9,8 +9,9 @@ use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
 use super::plant_period::{PlantPeriodCheck, Verdict};
-use crate::safety::{SafetyLimits, SafetyMonitor};
+use crate::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
 use crate::stale::{Miss, StaleError, StaleHold};
+use crate::thermal::MotorHeat;
 use crate::{
     ControlError, ControlOutput, ControllerConfig, GitImpedanceController, Measurement, SetPoint,
     StandardReference,
@@ -29,6 +30,9 @@ pub const STOP_SILENT_PERIODS: i64 = 5;
 /// A stop ends at the latest this long after its first cycle, whatever the plant does (a
 /// lockstep plant that answers slowly): the last command is zero.
 pub const STOP_DEADLINE_S: f64 = 0.08;
+
+/// The warning comes at 80 % of the winding's allowed rise, the fault at 100 %.
+pub const MOTOR_WARM_FRACTION: f64 = 0.8;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleConfig {
@@ -95,6 +99,9 @@ pub struct CycleStatus {
 pub struct ControlCycle {
     pub(super) controller: GitImpedanceController,
     pub(super) monitor: SafetyMonitor,
+    /// The motors' temperatures from the torque sent; a reset leaves them as they are (a
+    /// hot motor stays hot).
+    pub(super) heat: MotorHeat,
     pub(super) hold: StaleHold,
     pub(super) plant_period: PlantPeriodCheck,
     /// The adopted calibration, with its resolutions computed once.
@@ -147,6 +154,7 @@ impl ControlCycle {
         Ok(Self {
             controller: GitImpedanceController::new(cfg.controller, cfg.model, cfg.reference)?,
             monitor: SafetyMonitor::new(cfg.safety)?,
+            heat: MotorHeat::cold(cfg.safety.thermal, cfg.safety.torque.continuous_nm)?,
             hold: StaleHold::new(cfg.stale_timeout_ns, period_ns)?,
             plant_period: PlantPeriodCheck::new(period_ns),
             conversions: cfg.calibration.conversions(),
@@ -488,6 +496,16 @@ impl ControlCycle {
         };
         self.status.cycles += 1;
         let tau_sent_nm = self.conversions.torque_from_dac(&dac_codes);
+        self.heat.step(&tau_sent_nm, self.period_s);
+        let (joint, fraction) = self.heat.hottest();
+        if fraction >= 1.0 {
+            let thermal = self.heat.thermal();
+            self.latch(Fault::Safety(SafetyFault::MotorHot {
+                joint,
+                winding_c: self.heat.winding_c()[joint],
+                max_c: thermal.max_winding_c,
+            }));
+        }
         let record = Record {
             cycle: self.status.cycles,
             time_ns: now_ns,
@@ -553,6 +571,9 @@ impl ControlCycle {
         }
         if self.phri_gate().is_ok() {
             f |= status_flags::HOLD_SETTLED;
+        }
+        if self.heat.hottest().1 >= MOTOR_WARM_FRACTION {
+            f |= status_flags::MOTOR_WARM;
         }
         f
     }

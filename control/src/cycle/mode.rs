@@ -67,6 +67,9 @@ pub mod status_flags {
     /// Holding, and the hold settled for the last `SETTLE_S` (the spring carries at most
     /// `SETTLE_FORCE_N`): what pHRI waits for, and where a hold error means something.
     pub const HOLD_SETTLED: u32 = 512;
+    /// A motor's winding is past 80 % of its allowed rise: the tool can be held a while
+    /// longer, not for ever (the fault comes at 100 %).
+    pub const MOTOR_WARM: u32 = 1024;
 }
 
 pub mod fault_bits {
@@ -76,8 +79,9 @@ pub mod fault_bits {
     pub const NON_FINITE: u32 = 2;
     /// The plant's calibration is not the one the loop adopted.
     pub const CALIBRATION: u32 = 4;
-    /// A joint stayed above its continuous torque past the peak budget.
-    pub const TORQUE_BUDGET: u32 = 8;
+    /// A motor's winding reached its maximum temperature (the heat model's); before
+    /// issue 29, a joint above its continuous torque for 2 s.
+    pub const MOTOR_HOT: u32 = 8;
     /// The Cartesian force the law asked for exceeded its limit.
     pub const FORCE: u32 = 16;
     /// The end effector left the workspace box.
@@ -102,7 +106,7 @@ pub mod fault_bits {
             (STALE_SAMPLES, "encoder samples stale"),
             (NON_FINITE, "non-finite value"),
             (CALIBRATION, "plant calibration mismatch"),
-            (TORQUE_BUDGET, "joint torque past its budget"),
+            (MOTOR_HOT, "motor winding at its maximum temperature"),
             (FORCE, "Cartesian force limit"),
             (WORKSPACE, "outside the workspace box"),
             (SPEED, "speed limit"),
@@ -158,7 +162,7 @@ impl Fault {
             Self::Stale { .. } => STALE_SAMPLES,
             Self::Safety(s) => match s {
                 SafetyFault::NonFinite => NON_FINITE,
-                SafetyFault::TorqueBudget { .. } => TORQUE_BUDGET,
+                SafetyFault::MotorHot { .. } => MOTOR_HOT,
                 SafetyFault::Force { .. } => FORCE,
                 SafetyFault::Workspace { .. } => WORKSPACE,
                 SafetyFault::Speed { .. } => SPEED,

@@ -151,6 +151,7 @@ mod tests {
                 f_ext_n: Vector3::zeros(),
                 mode: steady_control::cycle::Mode::Holding,
                 fault_bits: 0,
+                flags: 0,
             })
             .collect()
     }
