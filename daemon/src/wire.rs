@@ -45,6 +45,7 @@ pub fn telemetry(r: &Record, extra_flags: u32, wake: &Wake, compute_ns: i64) -> 
         sensor_to_actuator_ns: r.sensor_to_actuator_ns,
         period_ns: wake.period_ns,
         control_step: r.control_step,
+        winding_heat: r.winding_heat.into(),
     }
 }
 
@@ -94,6 +95,7 @@ pub fn snapshot(c: &ControlCycle, flags: u32, overruns: u64, rejected: u64) -> S
         eta: git.eta(),
         gamma: git.gamma(),
         t_it_s: git.t_it_s(),
+        winding_heat: c.heat().winding_fraction().into(),
         ..Snapshot::default()
     }
 }

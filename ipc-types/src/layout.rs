@@ -100,7 +100,8 @@ pub fn layouts() -> Vec<TypeLayout> {
             compute_ns,
             sensor_to_actuator_ns,
             period_ns,
-            control_step
+            control_step,
+            winding_heat
         }),
         layout!(DaemonRequest {
             protocol_version,
@@ -136,7 +137,8 @@ pub fn layouts() -> Vec<TypeLayout> {
             wake_latency_ns,
             compute_ns,
             fault_reason,
-            calibration_id
+            calibration_id,
+            winding_heat
         }),
         layout!(PlantRequest {
             protocol_version,

@@ -28,4 +28,4 @@ pub use request::{DecodeError, Request};
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;

@@ -103,6 +103,8 @@ pub struct Telemetry {
     pub period_ns: i64,
     /// Control steps since start (1 for the first); `cycle` also counts stale cycles.
     pub control_step: u64,
+    /// Each motor winding's temperature rise as a fraction of what its maximum allows.
+    pub winding_heat: [f64; 3],
 }
 
 // The mode, status flags and fault bits are the control cycle's own values.
@@ -187,6 +189,8 @@ pub struct DaemonStatus {
     /// The fingerprint of the calibration the loop reads counts with: the plant's, once
     /// adopted (0: none yet).
     pub calibration_id: u64,
+    /// Each motor winding's temperature rise as a fraction of what its maximum allows.
+    pub winding_heat: [f64; 3],
 }
 
 pub const RESULT_OK: u32 = 0;

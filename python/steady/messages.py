@@ -6,7 +6,7 @@ tests/test_layouts.py checks every size, offset and type name against the Rust b
 
 import ctypes
 
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 
 F3 = ctypes.c_double * 3
 F4I = ctypes.c_int64 * 4
@@ -47,6 +47,7 @@ class Telemetry(_Message):
         ("sensor_to_actuator_ns", ctypes.c_int64),
         ("period_ns", ctypes.c_int64),
         ("control_step", ctypes.c_uint64),
+        ("winding_heat", F3),
     ]
 
 
@@ -89,6 +90,7 @@ class DaemonStatus(_Message):
         ("compute_ns", F4I),
         ("fault_reason", REASON),
         ("calibration_id", ctypes.c_uint64),
+        ("winding_heat", F3),
     ]
 
     @property

@@ -321,7 +321,10 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
             "cycle",
             "tau_nm[0]",
             "tau_nm[1]",
-            "tau_nm[2]"
+            "tau_nm[2]",
+            "winding_heat[0]",
+            "winding_heat[1]",
+            "winding_heat[2]"
         ]
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
@@ -331,6 +334,10 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
     assert_eq!(
         rows[1234][4].parse::<f64>().unwrap().to_bits(),
         t.tau_nm[1].to_bits()
+    );
+    assert_eq!(
+        rows[1234][7].parse::<f64>().unwrap().to_bits(),
+        t.winding_heat[1].to_bits()
     );
     for topic in [
         "joint_states",

@@ -21,6 +21,7 @@ pub fn to_json(s: &DaemonStatus) -> Value {
         "memory_locked": s.flags & status_flags::MEMORY_LOCKED != 0,
         "hold_settled": s.flags & status_flags::HOLD_SETTLED != 0,
         "motor_warm": s.flags & status_flags::MOTOR_WARM != 0,
+        "winding_heat": s.winding_heat,
         "plant": {
             "simulated": s.flags & status_flags::PLANT_SIMULATED != 0,
             "watchdog_tripped": s.flags & status_flags::PLANT_WATCHDOG_TRIPPED != 0,
@@ -73,6 +74,7 @@ fn to_text_lines(s: &DaemonStatus) -> String {
          x_d         {} mm (error {:.3} mm)\n\
          learned u   {} N  payload estimate {:.1} g\n\
          gains       Km {} N/m  Dm {} N s/m  eta {}  gamma {}  T_it {} s\n\
+         motors      winding heat {:.0} / {:.0} / {:.0} % of the allowed rise\n\
          faults      {}\n\
          cycles      {}  overruns {}  stale samples {}  rejected messages {}\n\
          wake        p50 {:.1} us  p99 {:.1} us  p99.9 {:.1} us  max {:.1} us\n\
@@ -106,6 +108,9 @@ fn to_text_lines(s: &DaemonStatus) -> String {
         s.eta,
         s.gamma,
         s.t_it_s,
+        s.winding_heat[0] * 100.0,
+        s.winding_heat[1] * 100.0,
+        s.winding_heat[2] * 100.0,
         if faults.is_empty() {
             "none".to_string()
         } else {
@@ -170,10 +175,17 @@ mod tests {
     fn a_warm_motor_is_the_first_line_and_a_json_flag() {
         let warm = DaemonStatus {
             flags: status_flags::MOTOR_WARM,
+            winding_heat: [0.1, 0.85, 0.2],
             ..DaemonStatus::default()
         };
-        assert!(to_text(&warm).starts_with(MOTOR_WARM_LINE));
+        let text = to_text(&warm);
+        assert!(text.starts_with(MOTOR_WARM_LINE), "{text}");
+        assert!(
+            text.contains("motors      winding heat 10 / 85 / 20 % of the allowed rise"),
+            "{text}"
+        );
         assert_eq!(to_json(&warm)["motor_warm"], true);
+        assert_eq!(to_json(&warm)["winding_heat"][1], 0.85);
         let cool = DaemonStatus::default();
         assert!(!to_text(&cool).contains("warning"));
         assert_eq!(to_json(&cool)["motor_warm"], false);

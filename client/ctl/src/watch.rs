@@ -81,11 +81,17 @@ impl View {
                             "off"
                         }
                     )),
-                    Line::from(if s.flags & status_flags::MOTOR_WARM != 0 {
-                        "MOTOR WARM: a winding is past 80 % of its allowed rise".to_string()
-                    } else {
-                        "motors    within their heat".to_string()
-                    }),
+                    Line::from(format!(
+                        "motors    winding heat {:.0} / {:.0} / {:.0} %{}",
+                        s.winding_heat[0] * 100.0,
+                        s.winding_heat[1] * 100.0,
+                        s.winding_heat[2] * 100.0,
+                        if s.flags & status_flags::MOTOR_WARM != 0 {
+                            "   MOTOR WARM: past 80 % of the allowed rise"
+                        } else {
+                            ""
+                        }
+                    )),
                     Line::from(format!("set-point {}", mm(&s.set_point_m))),
                     Line::from(format!("x         {}", mm(&s.x_m))),
                     Line::from(format!("x_d       {}", mm(&s.x_d_m))),

@@ -70,12 +70,15 @@ pub const EVERY_CYCLE: [&str; 8] = [
     SCENE,
 ];
 
-/// `/torque` (torque.Torque): the joint torques sent, after DAC quantisation.
+/// `/torque` (torque.Torque): the joint torques sent, after DAC quantisation, and the heat
+/// they leave in each motor's winding (a fraction of its allowed rise: 0.8 warns, 1
+/// faults).
 #[derive(Encode, Debug, Clone, PartialEq)]
 pub struct Torque {
     pub timestamp: Timestamp,
     pub cycle: u64,
     pub tau_nm: [f64; 3],
+    pub winding_heat: [f64; 3],
 }
 
 /// `/learning` (learning.Learning): the Git term and what it says the tool weighs.
@@ -238,6 +241,7 @@ pub fn torque(t: &Telemetry, at: Timestamp) -> Torque {
         timestamp: at,
         cycle: t.cycle,
         tau_nm: t.tau_nm,
+        winding_heat: t.winding_heat,
     }
 }
 
@@ -442,5 +446,29 @@ mod tests {
             .map(|c| (c.topic, c.schema.name.as_str()))
             .collect();
         assert_eq!(names, TOPICS);
+    }
+
+    /// Issue 29: `/torque` carries each winding's heat beside the torque, so a recording
+    /// (and Foxglove, which serves the same channels) shows the motors warming.
+    #[test]
+    fn the_torque_channel_carries_the_windings_heat() {
+        let t = Telemetry {
+            cycle: 7,
+            tau_nm: [0.1, 0.5, -0.1],
+            winding_heat: [0.05, 0.82, 0.04],
+            ..Telemetry::default()
+        };
+        let m = torque(&t, Timestamp::new(1, 0));
+        assert_eq!(m.winding_heat, [0.05, 0.82, 0.04]);
+        let mut bytes = Vec::new();
+        m.encode(&mut bytes).unwrap();
+        let pool = prost_reflect::DescriptorPool::decode(&schema_of::<Torque>().data[..]).unwrap();
+        let message = prost_reflect::DynamicMessage::decode(
+            pool.get_message_by_name("torque.Torque").unwrap(),
+            bytes.as_slice(),
+        )
+        .unwrap();
+        let heat = message.get_field_by_name("winding_heat").unwrap();
+        assert_eq!(heat.as_list().unwrap()[1].as_f64(), Some(0.82));
     }
 }

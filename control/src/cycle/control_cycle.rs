@@ -215,6 +215,11 @@ impl ControlCycle {
         self.last_output.as_ref()
     }
 
+    /// The motors' heat model, as the last cycle left it.
+    pub fn heat(&self) -> &MotorHeat {
+        &self.heat
+    }
+
     /// A calibration the plant published, `id` its fingerprint. Taken only while the arm
     /// is not driven (no plant yet, or a fault latched): a running loop never changes how
     /// it reads counts; and only the pinned one, if one is.
@@ -520,6 +525,7 @@ impl ControlCycle {
             payload_estimate_kg: self.controller.payload_estimate_kg(),
             sensor_to_actuator_ns,
             control_step: self.control_steps,
+            winding_heat: self.heat.winding_fraction(),
             stale: false,
         };
         self.last_record = record;

@@ -96,6 +96,9 @@ pub struct Record {
     pub sensor_to_actuator_ns: i64,
     /// Control steps so far; unlike `cycle`, stale cycles do not count.
     pub control_step: u64,
+    /// Each motor winding's rise as a fraction of what its maximum allows (the heat
+    /// model's, `thermal`): 0.8 warns, 1 faults.
+    pub winding_heat: Vector3<f64>,
     pub stale: bool,
 }
 
