@@ -660,14 +660,32 @@ fn a_heavy_tool_is_held_until_its_motor_is_hot_warned_first_and_still_hot_after_
         "{text}"
     );
     assert!(text.len() <= 120, "{} bytes", text.len());
-    // The torque fades; the arm is held where it is (in a hand) for half a second.
+    // The torque fades; the arm is held where it is (in a hand). A reset is refused while
+    // the winding is above the warning level, with its temperature.
     for _ in 0..500 {
         arm.cycle_with(None, false);
     }
-    arm.command(Command::ResetFault).unwrap();
-    let o = arm.step();
-    assert!(warm(&o), "the reset found the motor cold");
-    // Hot, it reaches its maximum again in seconds, not the minutes it took from cold.
-    let again_s = hold_until(&mut arm, 120.0, faulted).expect("no second fault");
-    assert!(again_s < 30.0, "faulted again after {again_s:.1} s");
+    let refused = arm.command(Command::ResetFault).unwrap_err();
+    assert!(
+        refused.to_string().contains("motor winding at")
+            && refused
+                .to_string()
+                .contains("reset once it has cooled below 85 degC"),
+        "{refused}"
+    );
+    let mut cooled_s = 0.0;
+    while arm.command(Command::ResetFault).is_err() {
+        for _ in 0..1000 {
+            arm.cycle_with(None, false);
+        }
+        cooled_s += 1.0;
+        assert!(cooled_s < 300.0, "never cool enough to reset");
+    }
+    assert!(cooled_s > 1.0, "reset after {cooled_s} s");
+    // The reset kept the heat: warm again far sooner than from cold.
+    let warm_again_s = hold_until(&mut arm, 600.0, warm).expect("never warm again");
+    assert!(
+        warm_again_s < warned_s / 2.0,
+        "warm again after {warm_again_s:.1} s, {warned_s:.1} s from cold"
+    );
 }

@@ -80,6 +80,13 @@ pub enum ResetBlocked {
     Calibration { plant_id: u64, adopted_id: u64 },
     /// The last measurement or pose was NaN or infinite.
     NonFinite,
+    /// Joint `joint`'s motor winding is still at `winding_c`, above the warning level:
+    /// powered again now, it would fault again at once.
+    MotorHot {
+        joint: usize,
+        winding_c: f64,
+        warn_c: f64,
+    },
 }
 
 /// Why the hold is not settled enough to let go of it for pHRI.
@@ -193,6 +200,15 @@ impl core::fmt::Display for ResetBlocked {
             Self::NonFinite => write!(
                 f,
                 "the last measurement was not finite: check the encoders, then reset"
+            ),
+            Self::MotorHot {
+                joint,
+                winding_c,
+                warn_c,
+            } => write!(
+                f,
+                "joint {} motor winding at {winding_c:.0} degC: reset once it has cooled below {warn_c:.0} degC",
+                joint + 1
             ),
         }
     }

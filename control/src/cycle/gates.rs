@@ -46,6 +46,16 @@ impl ControlCycle {
         {
             return Some(ResetBlocked::NonFinite);
         }
+        let (joint, fraction) = self.heat.hottest();
+        if fraction >= super::control_cycle::MOTOR_WARM_FRACTION {
+            let t = self.heat.thermal();
+            return Some(ResetBlocked::MotorHot {
+                joint,
+                winding_c: self.heat.winding_c()[joint],
+                warn_c: t.ambient_c
+                    + super::control_cycle::MOTOR_WARM_FRACTION * t.allowed_rise_k(),
+            });
+        }
         let l = self.monitor.limits();
         if let Some(axis) =
             (0..3).find(|&i| out.x_m[i] < l.workspace_min_m[i] || out.x_m[i] > l.workspace_max_m[i])
