@@ -6,7 +6,7 @@
 use crate::commands::Call;
 use crate::peer::Door;
 use crate::protocol::{self, ChannelInfo, ServiceInfo};
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::TcpListener;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
@@ -14,6 +14,9 @@ use std::time::Duration;
 
 /// Connections served at once; more are told so and closed.
 pub const MAX_SESSIONS: usize = 16;
+/// Refusals under way at once (each finishes a handshake to give its sentence, 5 s at
+/// most); connections beyond are closed unanswered.
+pub const MAX_REFUSING: usize = 8;
 /// Messages queued for one client before its newest are dropped (a second of /pose).
 pub const QUEUE_MESSAGES: usize = 4096;
 
@@ -130,66 +133,69 @@ fn accept_until_stopped(
     hub: &Arc<Hub>,
     stop: &Arc<AtomicBool>,
 ) {
-    let live = Arc::new(AtomicUsize::new(0));
-    let mut sessions: Vec<JoinHandle<()>> = Vec::new();
+    let serving = Arc::new(AtomicUsize::new(0));
+    let refusing = Arc::new(AtomicUsize::new(0));
+    let mut dropped: u64 = 0;
+    let mut threads: Vec<JoinHandle<()>> = Vec::new();
     while !stop.load(Ordering::Relaxed) {
-        match listener.accept() {
-            Ok((stream, peer)) => {
-                sessions.retain(|s| !s.is_finished());
-                let (site, hub, stop, live) = (
-                    Arc::clone(site),
-                    Arc::clone(hub),
-                    Arc::clone(stop),
-                    Arc::clone(&live),
-                );
-                let spawned = std::thread::Builder::new()
-                    .name("foxglove-client".into())
-                    .spawn(move || serve_connection(stream, peer, &site, &hub, &stop, &live));
-                match spawned {
-                    Ok(handle) => sessions.push(handle),
-                    Err(e) => eprintln!("steadyctl foxglove: no thread for {peer}: {e}"),
-                }
-            }
+        let (stream, peer) = match listener.accept() {
+            Ok(accepted) => accepted,
             Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
                 std::thread::sleep(Duration::from_millis(10));
+                continue;
             }
             Err(e) => {
                 eprintln!("steadyctl foxglove: accept: {e}");
                 std::thread::sleep(Duration::from_millis(100));
+                continue;
             }
+        };
+        threads.retain(|t| !t.is_finished());
+        // Who it is, before any thread or handshake is spent on it.
+        let uid = stream
+            .local_addr()
+            .ok()
+            .and_then(|local| crate::peer::peer_uid(peer, local));
+        let admitted = match &site.door {
+            Some(door) => door.admit(uid),
+            None => Ok(()),
+        };
+        let (verdict, count) = match admitted {
+            Ok(()) if serving.load(Ordering::SeqCst) < MAX_SESSIONS => (Ok(()), &serving),
+            Ok(()) => (
+                Err(format!(
+                    "{MAX_SESSIONS} clients are served already: refused"
+                )),
+                &refusing,
+            ),
+            Err(sentence) => (Err(sentence), &refusing),
+        };
+        // A flood of refused peers gets no thread and no sentence: the port stays the
+        // admitted users'.
+        if verdict.is_err() && refusing.load(Ordering::SeqCst) >= MAX_REFUSING {
+            dropped += 1;
+            if dropped.is_power_of_two() {
+                eprintln!(
+                    "steadyctl foxglove: {dropped} connections closed unanswered while {MAX_REFUSING} refusals were under way"
+                );
+            }
+            continue;
+        }
+        count.fetch_add(1, Ordering::SeqCst);
+        let count = Arc::clone(count);
+        let (site, hub, stop) = (Arc::clone(site), Arc::clone(hub), Arc::clone(stop));
+        let spawned = std::thread::Builder::new()
+            .name("foxglove-client".into())
+            .spawn(move || {
+                crate::session::run(stream, peer, uid, verdict, &site, &hub, &stop);
+                count.fetch_sub(1, Ordering::SeqCst);
+            });
+        match spawned {
+            Ok(handle) => threads.push(handle),
+            Err(e) => eprintln!("steadyctl foxglove: no thread for {peer}: {e}"),
         }
     }
-    for session in sessions {
-        let _ = session.join();
+    for thread in threads {
+        let _ = thread.join();
     }
-}
-
-fn serve_connection(
-    stream: TcpStream,
-    peer: SocketAddr,
-    site: &Site,
-    hub: &Hub,
-    stop: &AtomicBool,
-    live: &AtomicUsize,
-) {
-    let uid = stream
-        .local_addr()
-        .ok()
-        .and_then(|local| crate::peer::peer_uid(peer, local));
-    let verdict = match &site.door {
-        Some(door) => door.admit(uid),
-        None => Ok(()),
-    };
-    let count = live.fetch_add(1, Ordering::SeqCst) + 1;
-    let verdict = verdict.and_then(|()| {
-        if count > MAX_SESSIONS {
-            Err(format!(
-                "{MAX_SESSIONS} clients are served already: refused"
-            ))
-        } else {
-            Ok(())
-        }
-    });
-    crate::session::run(stream, peer, uid, verdict, site, hub, stop);
-    live.fetch_sub(1, Ordering::SeqCst);
 }

@@ -27,6 +27,8 @@ const POLL: Duration = Duration::from_millis(2);
 const MAX_CLIENT_MESSAGE: usize = 64 * 1024;
 /// Calls of one client waiting for the daemon at once.
 const MAX_PENDING_CALLS: usize = 8;
+/// Subscriptions of one client (there are 11 channels).
+const MAX_SUBSCRIPTIONS: usize = 64;
 
 type Answer = mpsc::Receiver<Result<DaemonStatus, String>>;
 
@@ -262,6 +264,7 @@ impl Session<'_> {
             .map(|&(_, channel)| channel)
             .filter(|c| !self.site.channels.iter().any(|info| info.id == *c))
             .collect();
+        let mut over = 0;
         {
             let mut subscriptions = self
                 .outbox
@@ -270,17 +273,28 @@ impl Session<'_> {
                 .unwrap_or_else(|e| e.into_inner());
             for &(id, channel) in pairs.iter().filter(|(_, c)| !unknown.contains(c)) {
                 subscriptions.retain(|(s, _)| *s != id);
-                subscriptions.push((id, channel));
+                if subscriptions.len() < MAX_SUBSCRIPTIONS {
+                    subscriptions.push((id, channel));
+                } else {
+                    over += 1;
+                }
             }
         }
-        if unknown.is_empty() {
-            Ok(())
-        } else {
+        if !unknown.is_empty() {
             self.text(protocol::status(
                 2,
                 &format!("channels {unknown:?} are not advertised: not subscribed"),
-            ))
+            ))?;
         }
+        if over > 0 {
+            self.text(protocol::status(
+                2,
+                &format!(
+                    "{over} subscriptions past {MAX_SUBSCRIPTIONS} per client: not subscribed"
+                ),
+            ))?;
+        }
+        Ok(())
     }
 
     /// The call sent to the daemon's command thread, or why not.
