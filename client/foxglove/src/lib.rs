@@ -9,6 +9,7 @@
 //! an asset). Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
 
 pub mod commands;
+mod deadline;
 pub mod peer;
 pub mod protocol;
 pub mod server;

@@ -20,15 +20,19 @@ pub fn peer_uid(peer: SocketAddr, local: SocketAddr) -> Option<u32> {
 }
 
 /// The uid of the row whose local end is `peer` and remote end `local`, in the text of a
-/// `/proc/net/tcp{,6}` table.
+/// `/proc/net/tcp{,6}` table. Only an established socket with an inode counts: a closed
+/// connection's entry (FIN_WAIT2, TIME_WAIT) is printed with uid 0 and inode 0, and would
+/// pass for root's.
 pub fn owner_in_table(table: &str, peer: SocketAddr, local: SocketAddr) -> Option<u32> {
+    const ESTABLISHED: &str = "01";
     table.lines().skip(1).find_map(|row| {
         let fields: Vec<&str> = row.split_whitespace().collect();
-        // sl local_address rem_address st tx:rx tr:when retrnsmt uid ...
-        let (row_local, row_remote, uid) = (fields.get(1)?, fields.get(2)?, fields.get(7)?);
+        // sl local_address rem_address st tx:rx tr:when retrnsmt uid timeout inode ...
+        let (row_local, row_remote, state) = (fields.get(1)?, fields.get(2)?, fields.get(3)?);
+        let (uid, inode) = (fields.get(7)?, fields.get(9)?);
         let same =
             |text: &str, want: SocketAddr| parse_end(text).is_some_and(|end| same_end(end, want));
-        (same(row_local, peer) && same(row_remote, local))
+        (same(row_local, peer) && same(row_remote, local) && *state == ESTABLISHED && *inode != "0")
             .then(|| uid.parse().ok())
             .flatten()
     })
@@ -157,6 +161,13 @@ mod tests {
         );
         // The server's own row (local 8765) is not the peer's.
         assert_eq!(owner_in_table(&table, peer, local), Some(1004));
+        // The same connection closed (TIME_WAIT, printed as uid 0, inode 0) is nobody's.
+        let closed = format!(
+            "header\n 0: {} {} 06 00000000:00000000 03:00000000 00000000     0        0 0 3\n",
+            table_end(peer),
+            table_end(local)
+        );
+        assert_eq!(owner_in_table(&closed, peer, local), None);
         let other: SocketAddr = "127.0.0.1:40001".parse().unwrap();
         assert_eq!(owner_in_table(&table, other, local), None);
         // An IPv4 peer seen by an IPv6 socket, as ::ffff:127.0.0.1.

@@ -152,10 +152,12 @@ fn accept_until_stopped(
         };
         threads.retain(|t| !t.is_finished());
         // Who it is, before any thread or handshake is spent on it.
-        let uid = stream
-            .local_addr()
-            .ok()
-            .and_then(|local| crate::peer::peer_uid(peer, local));
+        let uid = site.door.as_ref().and_then(|_| {
+            stream
+                .local_addr()
+                .ok()
+                .and_then(|local| crate::peer::peer_uid(peer, local))
+        });
         let admitted = match &site.door {
             Some(door) => door.admit(uid),
             None => Ok(()),

@@ -3,6 +3,7 @@
 //! client's subscriptions fill its queue, its service calls go to the daemon and back.
 
 use crate::commands;
+use crate::deadline::Deadlined;
 use crate::protocol::{self, ClientMessage};
 use crate::server::{Hub, Outbox, QUEUE_MESSAGES, Site};
 use std::net::{SocketAddr, TcpStream};
@@ -18,9 +19,14 @@ use tungstenite::protocol::frame::CloseFrame;
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::{Error, Message, WebSocket};
 
-/// How long a client may take over its handshake, and over taking a message we send.
+/// How long a client may take over its whole handshake, over a refusal's close, and over
+/// taking what one pass of its session sends.
 const HANDSHAKE_WAIT: Duration = Duration::from_secs(5);
+const REFUSAL_WAIT: Duration = Duration::from_secs(1);
 const WRITE_WAIT: Duration = Duration::from_secs(2);
+/// Queued messages sent in one pass, so that the pass ends (and sees a stop) even when a
+/// client reads just as fast as its channels fill.
+const FRAMES_PER_PASS: usize = 512;
 /// How often an idle session looks at its queue.
 const POLL: Duration = Duration::from_millis(2);
 /// A client's messages are small (subscriptions, calls): anything bigger is refused.
@@ -81,9 +87,9 @@ pub fn run(
     }
 }
 
-fn handshake(stream: TcpStream, who: &str) -> Option<WebSocket<TcpStream>> {
+fn handshake(stream: TcpStream, who: &str) -> Option<WebSocket<Deadlined>> {
     let timeouts = stream
-        .set_read_timeout(Some(HANDSHAKE_WAIT))
+        .set_read_timeout(Some(Duration::from_secs(1)))
         .and_then(|()| stream.set_write_timeout(Some(WRITE_WAIT)))
         .and_then(|()| stream.set_nodelay(true));
     if let Err(e) = timeouts {
@@ -116,36 +122,44 @@ fn handshake(stream: TcpStream, who: &str) -> Option<WebSocket<TcpStream>> {
     let config = WebSocketConfig::default()
         .max_message_size(Some(MAX_CLIENT_MESSAGE))
         .max_frame_size(Some(MAX_CLIENT_MESSAGE));
-    match tungstenite::accept_hdr_with_config(stream, choose, Some(config)) {
-        Ok(socket) => {
-            let _ = socket.get_ref().set_read_timeout(Some(POLL));
-            Some(socket)
-        }
-        Err(e) => {
-            eprintln!("steadyctl foxglove: no WebSocket with {who}: {e}");
-            None
+    let mut stream = Deadlined::new(stream);
+    stream.set(Some(HANDSHAKE_WAIT));
+    // A read that times out (1 s) interrupts the handshake; it goes on until the deadline.
+    let mut attempt = tungstenite::accept_hdr_with_config(stream, choose, Some(config));
+    loop {
+        match attempt {
+            Ok(mut socket) => {
+                socket.get_mut().set(None);
+                let _ = socket.get_ref().stream.set_read_timeout(Some(POLL));
+                return Some(socket);
+            }
+            Err(tungstenite::HandshakeError::Interrupted(mid)) => attempt = mid.handshake(),
+            Err(tungstenite::HandshakeError::Failure(e)) => {
+                eprintln!("steadyctl foxglove: no WebSocket with {who}: {e}");
+                return None;
+            }
         }
     }
 }
 
-/// The sentence in a close frame (at most 123 bytes), then the close handshake.
-fn refuse(socket: &mut WebSocket<TcpStream>, sentence: &str) {
+/// The sentence in a close frame (at most 123 bytes), then the close handshake: a second
+/// at most, whatever the peer sends meanwhile (none of it is acted on).
+fn refuse(socket: &mut WebSocket<Deadlined>, sentence: &str) {
     let mut reason = sentence.to_string();
     while reason.len() > 123 {
         reason.pop();
     }
+    socket.get_mut().set(Some(REFUSAL_WAIT));
     let _ = socket.close(Some(CloseFrame {
         code: CloseCode::Policy,
         reason: reason.into(),
     }));
-    let _ = socket
-        .get_ref()
-        .set_read_timeout(Some(Duration::from_secs(1)));
     while socket.read().is_ok() {}
+    let _ = socket.get_ref().stream.shutdown(std::net::Shutdown::Both);
 }
 
 struct Session<'a> {
-    socket: WebSocket<TcpStream>,
+    socket: WebSocket<Deadlined>,
     site: &'a Site,
     outbox: &'a Outbox,
     pending: Vec<Pending>,
@@ -181,12 +195,15 @@ impl Session<'_> {
         }
         self.socket.flush()?;
         loop {
+            // What this pass sends must be taken within WRITE_WAIT, or the client is
+            // dropped: it no longer reads.
+            self.socket.get_mut().set(Some(WRITE_WAIT));
             if stop.load(Ordering::Relaxed) {
                 let _ = self.socket.close(None);
                 let _ = self.socket.flush();
                 return Ok(());
             }
-            while let Ok(frame) = queue.try_recv() {
+            for frame in queue.try_iter().take(FRAMES_PER_PASS) {
                 self.socket.write(Message::binary(frame))?;
             }
             self.answer_pending()?;
@@ -194,6 +211,7 @@ impl Session<'_> {
                 Err(e) if !would_block(&e) => return Err(e),
                 _ => {}
             }
+            self.socket.get_mut().set(None);
             match self.socket.read() {
                 Ok(Message::Text(text)) => {
                     let asked = protocol::parse_text(&text);

@@ -133,7 +133,14 @@ impl IpcRoot {
         let owned =
             std::fs::symlink_metadata(&self.path).is_ok_and(|m| m.is_dir() && m.uid() == euid());
         let found = if owned {
-            prefix::kept_or_drawn(&self.path, PREFIX_TAG, 0o640).ok()
+            prefix::kept_or_drawn(&self.path, PREFIX_TAG, 0o640)
+                .map_err(|e| {
+                    eprintln!(
+                        "steady: cannot keep a shared-memory prefix in {}: {e}; nothing is served here until one is",
+                        self.path.display()
+                    );
+                })
+                .ok()
         } else {
             prefix::kept(&self.path, PREFIX_TAG)
         };
