@@ -76,6 +76,15 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
                 m.max_error_m * 1e3
             ),
         }
+        if let Some(sd) = m.hold_torque_sd_nm {
+            println!(
+                "torque on the hold (last {:.0} s): sd {:.1} / {:.1} / {:.1} mN m",
+                crate::metrics::HOLD_WINDOW_S,
+                sd[0] * 1e3,
+                sd[1] * 1e3,
+                sd[2] * 1e3
+            );
+        }
         let pose = result
             .samples
             .last()

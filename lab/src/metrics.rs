@@ -9,6 +9,20 @@ use serde::Serialize;
 pub const SETTLE_BAND_M: f64 = 0.5e-3;
 /// The start-up interpolation's 2 s, and 3 s for what follows it.
 pub const START_WINDOW_S: f64 = 5.0;
+/// The still hold whose torque noise is measured: the run's last 4 s.
+pub const HOLD_WINDOW_S: f64 = 4.0;
+
+/// Per joint, the standard deviation of the torque over `samples`.
+pub fn torque_sd_nm(samples: &[crate::sim::Sample]) -> [f64; 3] {
+    let n = samples.len().max(1) as f64;
+    let mean = samples.iter().map(|x| x.tau_nm).sum::<Vector3<f64>>() / n;
+    let var = samples
+        .iter()
+        .map(|x| (x.tau_nm - mean).map(|d| d * d))
+        .sum::<Vector3<f64>>()
+        / n;
+    var.map(f64::sqrt).into()
+}
 
 /// The largest excursion past the set-point, along the way from where the tool started
 /// to it: a sag under a tool's weight or a lag behind the ramp is not overshoot, a run
@@ -51,6 +65,10 @@ pub struct Metrics {
     pub payload_attached_kg: f64,
     /// RMS of |x_d - x| over the last full trajectory period (track) or the last second.
     pub rmse_m: f64,
+    /// The joint torques' standard deviation over the last `HOLD_WINDOW_S` of a set-point
+    /// run, N m: what the motors and a hand feel as buzz on a still hold (issue 29). None
+    /// for tracking or a run shorter than twice the window.
+    pub hold_torque_sd_nm: Option<[f64; 3]>,
     /// First time after which |x_d - x| stays below 0.5 mm; None if it never does.
     pub settle_time_s: Option<f64>,
     pub max_error_m: f64,
@@ -74,6 +92,10 @@ pub struct Metrics {
     pub steps: usize,
     pub wall_s: f64,
     pub realtime_factor: f64,
+}
+
+fn simulated_s_of(steps: usize) -> f64 {
+    steps as f64 * PERIOD_S
 }
 
 pub fn metrics(run: &RunResult) -> Metrics {
@@ -132,6 +154,9 @@ pub fn metrics(run: &RunResult) -> Metrics {
         payload_estimate_kg: u.y / g,
         payload_attached_kg: attached,
         rmse_m: rmse,
+        hold_torque_sd_nm: (run.scenario.task == Task::SetPoint
+            && simulated_s_of(n) >= 2.0 * HOLD_WINDOW_S)
+            .then(|| torque_sd_nm(tail(HOLD_WINDOW_S))),
         settle_time_s,
         max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
         learning_overshoot,

@@ -512,3 +512,33 @@ fn the_interpolated_start_stays_within_0_2_mm_of_the_set_point_and_the_papers_fo
         );
     }
 }
+
+/// Issue 29's first finding, measured by the lab itself: the torque's standard deviation on
+/// a still hold. On the ideal measurement path it is nothing; through encoder counts, with
+/// today's low-pass velocity, it is the buzz the issue found (17.7, 17.9, 12.8 mN m here),
+/// the baseline any estimator must beat (docs/performance.md).
+#[test]
+fn the_still_holds_torque_noise_is_measured_per_joint() {
+    let sd = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "--scenario",
+            "setpoint",
+            "--duration",
+            "12",
+            "--json",
+        ];
+        args.extend(extra);
+        vec3(&json(&args), "hold_torque_sd_nm")
+    };
+    let ideal = sd(&[]);
+    assert!(ideal.iter().all(|s| *s < 1e-4), "{ideal:?} N m");
+    let counts = sd(&["--encoder"]);
+    assert!(
+        counts.iter().all(|s| (1e-3..0.1).contains(s)),
+        "{counts:?} N m"
+    );
+    // A tracking run has no still hold.
+    let track = json(&["run", "--scenario", "track", "--duration", "10", "--json"]);
+    assert!(track["hold_torque_sd_nm"].is_null(), "{track}");
+}
