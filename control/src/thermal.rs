@@ -84,6 +84,11 @@ impl MotorThermal {
 pub struct MotorHeat {
     thermal: MotorThermal,
     continuous_nm: Vector3<f64>,
+    /// The loss per joint torque squared, W / (N m)^2: the rated loss at the continuous
+    /// torque. With the capacities below, worked out once, not each cycle.
+    loss_w_per_nm2: Vector3<f64>,
+    winding_capacity_j_per_k: f64,
+    housing_capacity_j_per_k: f64,
     winding_rise_k: Vector3<f64>,
     housing_rise_k: Vector3<f64>,
 }
@@ -98,6 +103,11 @@ impl MotorHeat {
         Ok(Self {
             thermal,
             continuous_nm,
+            loss_w_per_nm2: continuous_nm.map(|c| thermal.rated_loss_w() / (c * c)),
+            winding_capacity_j_per_k: thermal.winding_time_constant_s
+                / thermal.winding_to_housing_k_per_w,
+            housing_capacity_j_per_k: thermal.housing_time_constant_s
+                / thermal.housing_to_ambient_k_per_w,
             winding_rise_k: Vector3::zeros(),
             housing_rise_k: Vector3::zeros(),
         })
@@ -111,20 +121,16 @@ impl MotorHeat {
     /// four orders below the winding's 12 s).
     pub fn step(&mut self, tau_nm: &Vector3<f64>, dt_s: f64) {
         let t = &self.thermal;
-        let winding_capacity = t.winding_time_constant_s / t.winding_to_housing_k_per_w;
-        let housing_capacity = t.housing_time_constant_s / t.housing_to_ambient_k_per_w;
         for j in 0..3 {
-            let current_ratio = tau_nm[j] / self.continuous_nm[j];
-            let loss_w = if current_ratio.is_finite() {
-                current_ratio * current_ratio * t.rated_loss_w()
-            } else {
-                0.0
-            };
+            let loss_w = tau_nm[j] * tau_nm[j] * self.loss_w_per_nm2[j];
+            let loss_w = if loss_w.is_finite() { loss_w } else { 0.0 };
             let to_housing_w =
                 (self.winding_rise_k[j] - self.housing_rise_k[j]) / t.winding_to_housing_k_per_w;
             let to_air_w = self.housing_rise_k[j] / t.housing_to_ambient_k_per_w;
-            self.winding_rise_k[j] += (loss_w - to_housing_w) / winding_capacity * dt_s;
-            self.housing_rise_k[j] += (to_housing_w - to_air_w) / housing_capacity * dt_s;
+            self.winding_rise_k[j] +=
+                (loss_w - to_housing_w) / self.winding_capacity_j_per_k * dt_s;
+            self.housing_rise_k[j] +=
+                (to_housing_w - to_air_w) / self.housing_capacity_j_per_k * dt_s;
         }
     }
 

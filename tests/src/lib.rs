@@ -280,3 +280,18 @@ impl Rig {
         no_fault_of_steady(&self.clients, s)
     }
 }
+
+/// The port `steadyctl foxglove` says it listens on, from the first line of its stdout
+/// ("serving ws://127.0.0.1:PORT ...").
+pub fn foxglove_port(stdout: std::process::ChildStdout) -> u16 {
+    use std::io::BufRead;
+    let mut line = String::new();
+    std::io::BufReader::new(stdout)
+        .read_line(&mut line)
+        .unwrap();
+    line.split("ws://127.0.0.1:")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {line:?}"))
+}

@@ -9,7 +9,6 @@ use crate::access::{
     GROUP, Killed, OPERATOR, STRANGER, as_user, group_root, is_root, remove_shared_memory,
     start_service,
 };
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::Stdio;
 use steady_tests::unique_prefix;
@@ -74,21 +73,12 @@ fn serve_as_operator(root: &Path, bin: &Path, prefix: &str, extra: &[&str]) -> (
             .spawn()
             .unwrap(),
     );
-    let mut line = String::new();
-    BufReader::new(server.0.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let port = line
-        .split("ws://127.0.0.1:")
-        .nth(1)
-        .and_then(|rest| rest.split_whitespace().next())
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no port in {line:?}"));
+    let port = steady_tests::foxglove_port(server.0.stdout.take().unwrap());
     (server, port)
 }
 
-/// What the Python peer saw, as `user`.
-// The system's Python, which every user may run (scripts/test installs it).
+/// What the Python peer saw, as `user`. The system's Python, which every user may run
+/// (scripts/test installs it).
 fn peer_as(user: &str, root: &Path, port: u16) -> Vec<String> {
     let out = as_user(
         user,

@@ -3,8 +3,8 @@
 
 use std::ffi::CString;
 
-/// A user's name, or its number.
-pub fn user_name(uid: u32) -> String {
+/// A user's name and primary group from the user database; None if it has no entry.
+fn passwd_of(uid: u32) -> Option<(CString, u32)> {
     let mut buffer = vec![0u8; 16 * 1024];
     let mut passwd: libc::passwd = unsafe { std::mem::zeroed() };
     let mut result: *mut libc::passwd = std::ptr::null_mut();
@@ -18,14 +18,20 @@ pub fn user_name(uid: u32) -> String {
             &mut result,
         )
     };
-    if rc == 0 && !result.is_null() {
-        // SAFETY: getpwuid_r filled pw_name with a NUL-terminated string inside buffer.
-        unsafe { std::ffi::CStr::from_ptr(passwd.pw_name) }
-            .to_string_lossy()
-            .into_owned()
-    } else {
-        uid.to_string()
+    if rc != 0 || result.is_null() {
+        return None;
     }
+    // SAFETY: getpwuid_r filled pw_name with a NUL-terminated string inside buffer.
+    let name = unsafe { std::ffi::CStr::from_ptr(passwd.pw_name) }.to_owned();
+    Some((name, passwd.pw_gid))
+}
+
+/// A user's name, or its number.
+pub fn user_name(uid: u32) -> String {
+    passwd_of(uid).map_or_else(
+        || uid.to_string(),
+        |(name, _)| name.to_string_lossy().into_owned(),
+    )
 }
 
 /// Whether this process has `gid` as its effective or a supplementary group.
@@ -90,29 +96,15 @@ pub fn group_id(name: &str) -> Option<u32> {
 /// Whether user `uid` has `gid` as its primary or a supplementary group, as the system's
 /// group database says (the groups a login of that user would get).
 pub fn user_in_group(uid: u32, gid: u32) -> bool {
-    let mut buffer = vec![0u8; 16 * 1024];
-    let mut passwd: libc::passwd = unsafe { std::mem::zeroed() };
-    let mut result: *mut libc::passwd = std::ptr::null_mut();
-    // SAFETY: every pointer is valid for the call and the buffer's length is passed.
-    let rc = unsafe {
-        libc::getpwuid_r(
-            uid,
-            &mut passwd,
-            buffer.as_mut_ptr().cast(),
-            buffer.len(),
-            &mut result,
-        )
-    };
-    if rc != 0 || result.is_null() {
+    let Some((name, primary)) = passwd_of(uid) else {
         return false;
-    }
-    if passwd.pw_gid == gid {
+    };
+    if primary == gid {
         return true;
     }
     let mut groups = vec![0 as libc::gid_t; 1024];
     let mut n = groups.len() as libc::c_int;
-    // SAFETY: pw_name is NUL-terminated inside buffer; groups holds n entries.
-    let rc =
-        unsafe { libc::getgrouplist(passwd.pw_name, passwd.pw_gid, groups.as_mut_ptr(), &mut n) };
+    // SAFETY: name is NUL-terminated; groups holds n entries.
+    let rc = unsafe { libc::getgrouplist(name.as_ptr(), primary, groups.as_mut_ptr(), &mut n) };
     rc >= 0 && groups[..n.max(0) as usize].contains(&gid)
 }
