@@ -1,26 +1,40 @@
-//! One full controller step: impedance law + Git update + velocity filter, on the
-//! tracking reference (the feed-forward path with J^-1) and on a set-point.
+//! One full controller step: impedance law + Git update + velocity estimate, on the
+//! tracking reference (the feed-forward path with J^-1) and on a set-point, with the
+//! default estimator (the model-based observer) and, on the set-point, the others.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use std::hint::black_box;
 use steady_control::{
     ConcaveSquare, ControllerConfig, GitImpedanceController, Measurement, SetPoint,
-    StandardReference,
+    StandardReference, VelocityEstimation,
 };
 use steady_model::PhantomModel;
 
 fn controller_step(c: &mut Criterion) {
-    let config = ControllerConfig::table_i_simulation(0.001).unwrap();
+    let default = ControllerConfig::table_i_simulation(0.001).unwrap();
+    let with = |velocity| ControllerConfig {
+        velocity,
+        ..default
+    };
     let model = PhantomModel::default();
-    for (name, reference) in [
+    let set_point = StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0)));
+    for (name, config, reference) in [
         (
             "controller_step/tracking",
+            default,
             StandardReference::ConcaveSquare(ConcaveSquare::paper()),
         ),
+        ("controller_step/set_point", default, set_point),
         (
-            "controller_step/set_point",
-            StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
+            "controller_step/set_point_low_pass",
+            with(VelocityEstimation::low_pass()),
+            set_point,
+        ),
+        (
+            "controller_step/set_point_foaw",
+            with(VelocityEstimation::adaptive_window()),
+            set_point,
         ),
     ] {
         let mut ctrl = GitImpedanceController::new(config, model, reference).unwrap();

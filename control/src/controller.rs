@@ -8,7 +8,7 @@ use crate::git::{GitConfig, GitLearner};
 use crate::impedance::{ImpedanceLaw, SingularityGuard};
 use crate::reference::{RefSample, Reference, SetPoint, StandardReference};
 use crate::startup::{StartupInterpolation, StartupVelocity};
-use crate::velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
+use crate::velocity::{VelocityEstimation, VelocityEstimator, VelocityInput};
 use nalgebra::Vector3;
 use steady_model::PhantomModel;
 use steady_model::validate::{non_negative, positive};
@@ -23,7 +23,11 @@ pub struct ControllerConfig {
     pub startup_s: f64,
     /// The desired velocity during (12): the paper's scaled one, or the interpolation's own.
     pub startup_velocity: StartupVelocity,
-    pub velocity_cutoff_hz: f64,
+    /// How joint velocity is estimated from the angles when the plant gives none.
+    pub velocity: VelocityEstimation,
+    /// One encoder count per joint, rad: the estimators' bands are counts. The control
+    /// cycle sets it from its calibration.
+    pub encoder_resolution_rad: Vector3<f64>,
     pub singularity: SingularityGuard,
 }
 
@@ -37,7 +41,8 @@ impl ControllerConfig {
             git: GitConfig::table_i(period_s)?,
             startup_s: 2.0,
             startup_velocity: StartupVelocity::Scaled,
-            velocity_cutoff_hz: DEFAULT_VELOCITY_CUTOFF_HZ,
+            velocity: VelocityEstimation::default(),
+            encoder_resolution_rad: steady_model::Calibration::default().encoder_resolution_rad(),
             singularity: SingularityGuard::default(),
         };
         config.validate()?;
@@ -54,7 +59,8 @@ impl ControllerConfig {
             .with_bound_n(self.git.bound_n())?;
         GitLearner::new(self.git, self.period_s)?;
         non_negative("startup_s", self.startup_s)?;
-        VelocityFilter::new(self.velocity_cutoff_hz, self.period_s)?;
+        self.velocity
+            .validate(self.period_s, &self.encoder_resolution_rad)?;
         self.singularity.validate()
     }
 }
@@ -69,6 +75,9 @@ pub struct Measurement {
     /// free-running plant's clock slipping past the loop's). The velocity estimate uses
     /// the real interval; learning and the reference advance one step per measurement.
     pub sample_periods: u32,
+    /// The torque the motors held since the previous measurement (what was sent, after
+    /// the DAC): the model-based velocity observer predicts the motion from it.
+    pub tau_applied_nm: Vector3<f64>,
 }
 
 impl Measurement {
@@ -78,6 +87,7 @@ impl Measurement {
             q_rad,
             qd_rad_per_s: None,
             sample_periods: 1,
+            tau_applied_nm: Vector3::zeros(),
         }
     }
 }
@@ -122,7 +132,7 @@ pub struct GitImpedanceController<R: Reference = StandardReference> {
     config: ControllerConfig,
     estimated_model: PhantomModel,
     learner: GitLearner,
-    velocity: VelocityFilter,
+    velocity: VelocityEstimator,
     reference: R,
     sample: u64,
     reference_start_sample: u64,
@@ -144,7 +154,11 @@ impl<R: Reference> GitImpedanceController<R> {
         config.validate()?;
         Ok(Self {
             learner: GitLearner::new(config.git, config.period_s)?,
-            velocity: VelocityFilter::new(config.velocity_cutoff_hz, config.period_s)?,
+            velocity: VelocityEstimator::new(
+                &config.velocity,
+                config.period_s,
+                &config.encoder_resolution_rad,
+            )?,
             config,
             estimated_model,
             reference,
@@ -236,6 +250,20 @@ impl<R: Reference> GitImpedanceController<R> {
         self.velocity.reset();
     }
 
+    /// Other encoders (a calibration adopted): the velocity estimate starts again.
+    pub fn set_encoder_resolution(
+        &mut self,
+        encoder_resolution_rad: Vector3<f64>,
+    ) -> Result<(), ControlError> {
+        self.velocity = VelocityEstimator::new(
+            &self.config.velocity,
+            self.config.period_s,
+            &encoder_resolution_rad,
+        )?;
+        self.config.encoder_resolution_rad = encoder_resolution_rad;
+        Ok(())
+    }
+
     /// New gains from the next step on. Bumpless: no state depends on the gains.
     pub fn set_gains(&mut self, gains: ImpedanceGains) {
         self.config.gains = gains;
@@ -274,7 +302,7 @@ impl<R: Reference> GitImpedanceController<R> {
         }
         let qd = match measurement.qd_rad_per_s {
             Some(qd) => qd,
-            None => self.velocity.update(&q, measurement.sample_periods),
+            None => self.estimate_velocity(measurement),
         };
         let pose = self.estimated_model.pose_terms(&q);
         let x = pose.x_m;
@@ -344,6 +372,17 @@ impl<R: Reference> GitImpedanceController<R> {
         }
     }
 
+    fn estimate_velocity(&mut self, measurement: &Measurement) -> Vector3<f64> {
+        let carried_kg = self.payload_estimate_kg();
+        self.velocity.update(&VelocityInput {
+            q_rad: &measurement.q_rad,
+            periods: measurement.sample_periods,
+            tau_applied_nm: &measurement.tau_applied_nm,
+            model: &self.estimated_model,
+            carried_kg,
+        })
+    }
+
     fn invalid_output(&mut self) -> ControlOutput {
         self.sample += 1;
         let nan = Vector3::repeat(f64::NAN);
@@ -353,7 +392,7 @@ impl<R: Reference> GitImpedanceController<R> {
             desired: RefSample::at_rest(nan),
             error_m: nan,
             learned_force_n: *self.learner.learned_force_n(),
-            qd_rad_per_s: *self.velocity.velocity(),
+            qd_rad_per_s: self.velocity.velocity(),
             xdot_m_per_s: nan,
             cartesian_force_n: nan,
             singularity_measure: 0.0,

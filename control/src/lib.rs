@@ -34,4 +34,8 @@ pub use git::{GitConfig, GitLearner, GravityCompensation};
 pub use impedance::{ImpedanceLaw, ImpedanceTorque, SingularityGuard};
 pub use reference::{ConcaveSquare, RefSample, Reference, SetPoint, StandardReference, Transition};
 pub use startup::{StartupInterpolation, StartupVelocity};
-pub use velocity::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
+pub use velocity::{
+    AdaptiveWindow, DEFAULT_FOAW_BAND_COUNTS, DEFAULT_FOAW_WINDOW, DEFAULT_OBSERVER_BAND_COUNTS,
+    DEFAULT_OBSERVER_QUIET_HZ, DEFAULT_OBSERVER_TRACKING_HZ, DEFAULT_VELOCITY_CUTOFF_HZ,
+    ModelObserver, VelocityEstimation, VelocityEstimator, VelocityFilter, VelocityInput,
+};

@@ -6,7 +6,7 @@ use steady_control::certificate::{GravityScope, WorkspaceRegion, certify};
 use steady_control::ndob::Ndob;
 use steady_control::{
     ConcaveSquare, ControlError, ControllerConfig, GitConfig, GitImpedanceController,
-    ImpedanceGains, Measurement, SetPoint, Transition, VelocityFilter,
+    ImpedanceGains, Measurement, SetPoint, Transition, VelocityEstimation, VelocityFilter,
 };
 use steady_model::PhantomModel;
 use steady_model::validate::InvalidValue;
@@ -45,7 +45,7 @@ proptest! {
         let mut config = ControllerConfig::table_i_simulation(0.001).unwrap();
         config.period_s = period;
         config.startup_s = startup;
-        config.velocity_cutoff_hz = cutoff;
+        config.velocity = VelocityEstimation::LowPass { cutoff_hz: cutoff };
         if let Ok(git) = GitConfig::new(1.0, 0.001, t_it) {
             config.git = git;
         }
@@ -53,6 +53,22 @@ proptest! {
         if result.is_ok() {
             prop_assert!(period > 0.0 && period.is_finite() && startup >= 0.0 && cutoff * period < 0.5);
         }
+    }
+
+    #[test]
+    fn velocity_observer_parameters_are_validated_without_panic(
+        quiet in any_f64(), tracking in any_f64(), band in any_f64()
+    ) {
+        let mut config = ControllerConfig::table_i_simulation(0.001).unwrap();
+        config.velocity = VelocityEstimation::Observer {
+            quiet_hz: quiet,
+            tracking_hz: tracking,
+            band_counts: band,
+        };
+        let ok = quiet > 0.0 && quiet * 0.001 < 0.5 && tracking >= quiet
+            && tracking * 0.001 < 0.5 && band > 0.0 && band.is_finite();
+        let result = GitImpedanceController::new(config, PhantomModel::default(), SetPoint(Vector3::zeros()));
+        prop_assert_eq!(result.is_ok(), ok);
     }
 
     #[test]

@@ -6,8 +6,8 @@ use std::cell::Cell;
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
 use steady_control::ndob::Ndob;
 use steady_control::{
-    ConcaveSquare, ControllerConfig, GitImpedanceController, ImpedanceGains, Measurement,
-    StandardReference,
+    ConcaveSquare, ControllerConfig, GitImpedanceController, ImpedanceGains, Measurement, SetPoint,
+    StandardReference, VelocityEstimation,
 };
 use steady_model::{JointState, PhantomModel, PlantExtras, PlantSimulator};
 
@@ -72,7 +72,10 @@ fn a_closed_loop_of_controller_observers_and_plant_allocates_nothing() {
         if k == 2500 {
             ctrl.set_phri_enabled(true);
         }
-        let out = ctrl.step(&Measurement::angles(s.q_rad));
+        let out = ctrl.step(&Measurement {
+            tau_applied_nm: tau,
+            ..Measurement::angles(s.q_rad)
+        });
         ndob.update(&model, &s.q_rad, &out.qd_rad_per_s, &tau);
         deluca.step(&model, &s.q_rad, &s.qd_rad_per_s, &q_d);
         tau = out.tau_nm;
@@ -89,4 +92,43 @@ fn a_closed_loop_of_controller_observers_and_plant_allocates_nothing() {
         ctrl.learned_force_n().norm() > 0.1,
         "the loop really ran and learned"
     );
+}
+
+/// Each velocity estimator on the hot path, the 32-sample window included.
+#[test]
+fn every_velocity_estimator_allocates_nothing() {
+    let period = 0.001;
+    let model = PhantomModel::default();
+    for velocity in [
+        VelocityEstimation::low_pass(),
+        VelocityEstimation::adaptive_window(),
+        VelocityEstimation::observer(),
+    ] {
+        let config = ControllerConfig {
+            velocity,
+            ..ControllerConfig::table_i_simulation(period).unwrap()
+        };
+        let reference = StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0)));
+        let mut ctrl = GitImpedanceController::new(config, model, reference).unwrap();
+        let mut plant = PlantSimulator::new(
+            model,
+            PlantExtras::default(),
+            JointState::at_rest(Vector3::zeros()),
+            2,
+        )
+        .unwrap();
+        let before = allocations();
+        let mut tau = Vector3::zeros();
+        for _ in 0..2000 {
+            let q = plant.state().q_rad;
+            let out = ctrl.step(&Measurement {
+                tau_applied_nm: tau,
+                ..Measurement::angles(q)
+            });
+            tau = out.tau_nm;
+            plant.step(period, &tau, &Vector3::zeros()).unwrap();
+        }
+        assert_eq!(allocations() - before, 0, "{}", velocity.name());
+        assert!(ctrl.samples() == 2000);
+    }
 }

@@ -5,8 +5,8 @@ use crate::scenario::{Learner, Observer, Scenario, Task};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use nalgebra::Vector3;
 use std::path::PathBuf;
-use steady_control::ImpedanceGains;
 use steady_control::safety::SafetyLimits;
+use steady_control::{ImpedanceGains, VelocityEstimation};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -63,6 +63,19 @@ pub enum LearnerArg {
 pub enum ObserverArg {
     None,
     Ndob,
+}
+
+/// How joint velocity is estimated from encoder counts (with --encoder).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VelocityArg {
+    /// steadyd's default (docs/control.md, "Velocity from encoder counts").
+    Default,
+    /// Backward difference through a first-order low-pass (--velocity-hz: its cutoff).
+    LowPass,
+    /// First-order adaptive windowing (--foaw-window: the longest window, samples).
+    Foaw,
+    /// The model-based observer (--velocity-hz, --tracking-hz: its bandwidths).
+    Observer,
 }
 
 /// The desired velocity during the start-up interpolation (12).
@@ -123,6 +136,19 @@ pub struct RunArgs {
     /// Through encoder counts, DAC codes and the velocity filter, as the hardware path.
     #[arg(long)]
     pub encoder: bool,
+    /// The velocity estimator the encoder path uses.
+    #[arg(long, value_enum, default_value_t = VelocityArg::Default)]
+    pub velocity: VelocityArg,
+    /// The low-pass cutoff or the observer's quiet bandwidth, Hz (each has its default).
+    #[arg(long, allow_hyphen_values = true)]
+    pub velocity_hz: Option<f64>,
+    /// The observer's tracking bandwidth, Hz: readings further than two counts from its
+    /// prediction correct at this one.
+    #[arg(long, allow_hyphen_values = true)]
+    pub tracking_hz: Option<f64>,
+    /// FOAW's longest window, samples.
+    #[arg(long)]
+    pub foaw_window: Option<usize>,
     #[arg(long, value_enum, default_value_t = Preset::Simulation)]
     pub preset: Preset,
     #[arg(long, value_enum, default_value_t = StartupVelocityArg::Scaled)]
@@ -145,6 +171,10 @@ pub struct RunArgs {
 pub struct ReproduceArgs {
     #[arg(long, default_value = "runs/reproduce")]
     pub out: PathBuf,
+    /// Every run through encoder counts and DAC codes, its velocity estimated by this
+    /// estimator (the paper's figures otherwise have the exact velocity).
+    #[arg(long, value_enum)]
+    pub encoder: Option<VelocityArg>,
 }
 
 #[derive(Debug, Args)]
@@ -178,7 +208,75 @@ pub fn preset_gains(
     Ok(ImpedanceGains::isotropic(km, dm)?)
 }
 
+impl ReproduceArgs {
+    /// The estimator every run goes through encoder counts with, if asked.
+    pub fn encoder_velocity(&self) -> Result<Option<VelocityEstimation>, LabError> {
+        Ok(self.encoder.map(|v| match v {
+            VelocityArg::Default => VelocityEstimation::default(),
+            VelocityArg::LowPass => VelocityEstimation::low_pass(),
+            VelocityArg::Foaw => VelocityEstimation::adaptive_window(),
+            VelocityArg::Observer => VelocityEstimation::observer(),
+        }))
+    }
+}
+
 impl RunArgs {
+    fn velocity_estimation(&self) -> Result<VelocityEstimation, LabError> {
+        let unused = |flag: &'static str| {
+            Err(LabError::FlagDoesNotApply {
+                flag,
+                velocity: match self.velocity {
+                    VelocityArg::Default => "default",
+                    VelocityArg::LowPass => "low-pass",
+                    VelocityArg::Foaw => "foaw",
+                    VelocityArg::Observer => "observer",
+                },
+            })
+        };
+        let velocity = match self.velocity {
+            VelocityArg::Default => {
+                if self.velocity_hz.is_some() {
+                    return unused("--velocity-hz");
+                }
+                VelocityEstimation::default()
+            }
+            VelocityArg::LowPass => VelocityEstimation::LowPass {
+                cutoff_hz: self
+                    .velocity_hz
+                    .unwrap_or(steady_control::DEFAULT_VELOCITY_CUTOFF_HZ),
+            },
+            VelocityArg::Observer => VelocityEstimation::Observer {
+                quiet_hz: self
+                    .velocity_hz
+                    .unwrap_or(steady_control::DEFAULT_OBSERVER_QUIET_HZ),
+                tracking_hz: self
+                    .tracking_hz
+                    .unwrap_or(steady_control::DEFAULT_OBSERVER_TRACKING_HZ),
+                band_counts: steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+            },
+            VelocityArg::Foaw => {
+                if self.velocity_hz.is_some() {
+                    return unused("--velocity-hz");
+                }
+                VelocityEstimation::adaptive_window_of(
+                    self.foaw_window
+                        .unwrap_or(steady_control::DEFAULT_FOAW_WINDOW),
+                )
+            }
+        };
+        if self.foaw_window.is_some() && self.velocity != VelocityArg::Foaw {
+            return unused("--foaw-window");
+        }
+        if self.tracking_hz.is_some() && self.velocity != VelocityArg::Observer {
+            return unused("--tracking-hz");
+        }
+        velocity.validate(
+            crate::scenario::PERIOD_S,
+            &steady_model::Calibration::default().encoder_resolution_rad(),
+        )?;
+        Ok(velocity)
+    }
+
     /// The scenario these arguments describe, validated.
     pub fn scenario(&self) -> Result<Scenario, LabError> {
         let task = match self.scenario {
@@ -220,6 +318,7 @@ impl RunArgs {
             model_error: self.model_error,
             friction: self.friction,
             encoder: self.encoder,
+            velocity: self.velocity_estimation()?,
             startup_velocity: match self.startup_velocity {
                 StartupVelocityArg::Scaled => steady_control::StartupVelocity::Scaled,
                 StartupVelocityArg::Interpolated => steady_control::StartupVelocity::Interpolated,

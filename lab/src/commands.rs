@@ -85,6 +85,15 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
                 sd[2] * 1e3
             );
         }
+        if let Some(e) = m.velocity_error_rms_rad_per_s {
+            println!(
+                "velocity estimate ({}) off the true one by {:.2} / {:.2} / {:.2} mrad/s rms",
+                result.scenario.velocity.name(),
+                e[0] * 1e3,
+                e[1] * 1e3,
+                e[2] * 1e3
+            );
+        }
         let pose = result
             .samples
             .last()

@@ -14,6 +14,11 @@ pub enum LabError {
     Workspace(String),
     #[error("{0}")]
     Unsupported(&'static str),
+    #[error("{flag} does not apply to --velocity {velocity}")]
+    FlagDoesNotApply {
+        flag: &'static str,
+        velocity: &'static str,
+    },
     #[error("the plant diverged: {0}")]
     Diverged(#[from] steady_model::IntegrationError),
     #[error("cannot write {path}: {reason}")]

@@ -24,6 +24,16 @@ pub fn torque_sd_nm(samples: &[crate::sim::Sample]) -> [f64; 3] {
     var.map(f64::sqrt).into()
 }
 
+/// Per joint, the RMS of the velocity the law used less the true one.
+pub fn velocity_error_rms_rad_per_s(samples: &[crate::sim::Sample]) -> [f64; 3] {
+    let n = samples.len().max(1) as f64;
+    let sum = samples
+        .iter()
+        .map(|x| (x.qd_used_rad_per_s - x.qd_rad_per_s).map(|d| d * d))
+        .sum::<Vector3<f64>>();
+    (sum / n).map(f64::sqrt).into()
+}
+
 /// The largest excursion past the set-point, along the way from where the tool started
 /// to it: a sag under a tool's weight or a lag behind the ramp is not overshoot, a run
 /// past the target is.
@@ -69,6 +79,9 @@ pub struct Metrics {
     /// run, N m: what the motors and a hand feel as buzz on a still hold (issue 29). None
     /// for tracking or a run shorter than twice the window.
     pub hold_torque_sd_nm: Option<[f64; 3]>,
+    /// Per joint, the RMS of the estimated velocity less the plant's true one over the
+    /// whole run, rad/s; None where the law was given the true velocity.
+    pub velocity_error_rms_rad_per_s: Option<[f64; 3]>,
     /// First time after which |x_d - x| stays below 0.5 mm; None if it never does.
     pub settle_time_s: Option<f64>,
     pub max_error_m: f64,
@@ -157,6 +170,10 @@ pub fn metrics(run: &RunResult) -> Metrics {
         hold_torque_sd_nm: (run.scenario.task == Task::SetPoint
             && simulated_s_of(n) >= 2.0 * HOLD_WINDOW_S)
             .then(|| torque_sd_nm(tail(HOLD_WINDOW_S))),
+        velocity_error_rms_rad_per_s: run
+            .scenario
+            .encoder
+            .then(|| velocity_error_rms_rad_per_s(s)),
         settle_time_s,
         max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
         learning_overshoot,

@@ -8,7 +8,8 @@ use steady_plot::{Figure, Panel, Series, decimate, render_png};
 
 const PLOT_POINTS: usize = 2500;
 
-/// t, x_d, x, u, tau, f_ext and (where an NDOB ran) d_hat, one row per period. Values
+/// t, x_d, x, u, tau, f_ext, (where an NDOB ran) d_hat and (on the encoder path) the
+/// true and the estimated joint velocity, one row per period. Values
 /// are written in Rust's shortest round-trip form, so they read back bit for bit.
 pub fn write_csv(run: &RunResult, path: &Path) -> Result<(), LabError> {
     write_csv_strided(run, path, 1)
@@ -25,6 +26,11 @@ pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<
     if with_ndob {
         header.push_str(",d_hat_x_n,d_hat_y_n,d_hat_z_n");
     }
+    let with_estimate = run.scenario.encoder;
+    if with_estimate {
+        header.push_str(",qd_1_rad_per_s,qd_2_rad_per_s,qd_3_rad_per_s");
+        header.push_str(",qd_est_1_rad_per_s,qd_est_2_rad_per_s,qd_est_3_rad_per_s");
+    }
     let io = |e| LabError::io(path, e);
     writeln!(w, "{header}").map_err(io)?;
     for s in run.samples.iter().step_by(stride.max(1)) {
@@ -36,6 +42,11 @@ pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<
         }
         if let Some(d) = s.d_hat_n {
             for c in d.iter() {
+                row.push_str(&format!(",{c:e}"));
+            }
+        }
+        if with_estimate {
+            for c in s.qd_rad_per_s.iter().chain(s.qd_used_rad_per_s.iter()) {
                 row.push_str(&format!(",{c:e}"));
             }
         }

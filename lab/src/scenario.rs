@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 use steady_control::safety::SafetyLimits;
 use steady_control::{
     ConcaveSquare, ControlError, GitConfig, GravityCompensation, ImpedanceGains, StartupVelocity,
+    VelocityEstimation,
 };
 use steady_model::validate::{InvalidValue, finite_vector, non_negative, positive};
 use steady_model::{PhantomModel, PhantomParams};
@@ -101,6 +102,8 @@ pub struct Scenario {
     pub model_error: f64,
     pub friction: bool,
     pub encoder: bool,
+    /// How the controller estimates joint velocity from the counts (with `encoder`).
+    pub velocity: VelocityEstimation,
     pub hands: Vec<Hand>,
     /// pHRI switched on over these windows [start, end).
     pub phri_windows: Vec<(f64, f64)>,
@@ -135,6 +138,7 @@ impl Default for Scenario {
             model_error: 0.0,
             friction: false,
             encoder: false,
+            velocity: VelocityEstimation::default(),
             hands: Vec::new(),
             phri_windows: Vec::new(),
             substeps: 2,

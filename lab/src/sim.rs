@@ -36,6 +36,10 @@ pub struct Sample {
     /// The NDOB's estimate as the Cartesian force that cancels it, where an NDOB runs.
     pub d_hat_n: Option<Vector3<f64>>,
     pub f_ext_n: Vector3<f64>,
+    /// The plant's true joint velocity, and the one the law used (estimated from the
+    /// counts on the encoder path).
+    pub qd_rad_per_s: Vector3<f64>,
+    pub qd_used_rad_per_s: Vector3<f64>,
     /// The control cycle's mode and fault bits (`steady_control::cycle`); a baseline
     /// law without the cycle reports Holding.
     pub mode: Mode,
@@ -93,6 +97,7 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         gains: scenario.gains,
         git: scenario.git_config()?,
         startup_velocity: scenario.startup_velocity,
+        velocity: scenario.velocity,
         ..ControllerConfig::table_i_simulation(PERIOD_S)?
     };
     let mut law = match scenario.learner {
@@ -113,7 +118,10 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                 baseline: DeLucaPanzieri::new(dl, PERIOD_S)?,
                 q_target,
                 q_start: None,
-                velocity: VelocityFilter::new(config.velocity_cutoff_hz, PERIOD_S)?,
+                velocity: VelocityFilter::new(
+                    steady_control::DEFAULT_VELOCITY_CUTOFF_HZ,
+                    PERIOD_S,
+                )?,
             }))
         }
         _ => {
@@ -295,6 +303,8 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             tau_nm: tau_applied,
             d_hat_n,
             f_ext_n,
+            qd_rad_per_s: state.qd_rad_per_s,
+            qd_used_rad_per_s: qd_used,
             mode,
             fault_bits,
             flags,

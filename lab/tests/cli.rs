@@ -285,17 +285,19 @@ fn reproduce_writes_every_figure_and_the_report() {
         String::from_utf8_lossy(&out.stderr)
     );
     let progress = String::from_utf8_lossy(&out.stderr);
-    assert!(progress.contains("[90/90]"), "progress lines: {progress}");
+    assert!(progress.contains("[102/102]"), "progress lines: {progress}");
     for fig in [
         "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "fig11",
-        "baseline", "session",
+        "baseline", "session", "velocity",
     ] {
         let png = std::fs::read(dir.join(format!("{fig}.png")))
             .unwrap_or_else(|_| panic!("{fig}.png missing"));
         assert!(png.starts_with(b"\x89PNG"), "{fig}.png is not a PNG");
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    for fig in ["fig02", "fig08", "fig10", "fig11", "baseline", "session"] {
+    for fig in [
+        "fig02", "fig08", "fig10", "fig11", "baseline", "session", "velocity",
+    ] {
         assert!(report.contains(&format!("## {fig}")), "report lacks {fig}");
     }
     // Every check is a row with the paper's words, a criterion, a measurement and a
@@ -308,7 +310,14 @@ fn reproduce_writes_every_figure_and_the_report() {
     let failed = checks.iter().filter(|l| l.ends_with("| **no** |")).count();
     let verdicts = report.matches("**Shows the paper's behaviour").count();
     let not = report.matches("**Does NOT show all").count();
-    assert_eq!(verdicts + not, 12, "{report}");
+    assert_eq!(verdicts + not, 13, "{report}");
+    // The velocity estimators' comparison (issue 29): the default's four claims hold.
+    let velocity = &report[report.find("## velocity").unwrap()..];
+    let velocity = &velocity[..velocity.find("\n---").unwrap_or(velocity.len())];
+    assert!(
+        velocity.contains("**Shows the paper's behaviour: all 4 checks hold.**"),
+        "{velocity}"
+    );
     assert!(not <= failed, "{not} figures fail on {failed} checks");
     // The summary counts the paper's ten figures and reports the other two apart; which
     // of them hold is the report's finding (docs/lab.md), not fixed here.
@@ -337,7 +346,7 @@ fn reproduce_writes_every_figure_and_the_report() {
                 .is_some_and(|x| x == "csv")
         })
         .count();
-    assert_eq!(csvs, 90, "one CSV per run");
+    assert_eq!(csvs, 102, "one CSV per run");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -360,6 +369,58 @@ fn fails_with(args: &[&str], needle: &str) {
 #[test]
 fn bad_arguments_fail_with_one_line_naming_the_problem() {
     fails_with(&["run", "--scenario", "circle"], "circle");
+    fails_with(
+        &[
+            "run",
+            "--scenario",
+            "setpoint",
+            "--encoder",
+            "--velocity-hz",
+            "10",
+        ],
+        "--velocity-hz does not apply to --velocity default",
+    );
+    fails_with(
+        &[
+            "run",
+            "--scenario",
+            "setpoint",
+            "--encoder",
+            "--velocity",
+            "observer",
+            "--tracking-hz",
+            "600",
+        ],
+        "observer_tracking_hz = 600",
+    );
+    fails_with(
+        &[
+            "run",
+            "--scenario",
+            "setpoint",
+            "--encoder",
+            "--velocity",
+            "observer",
+            "--velocity-hz",
+            "80",
+            "--tracking-hz",
+            "20",
+        ],
+        "must be at least observer_quiet_hz",
+    );
+    fails_with(
+        &[
+            "run",
+            "--scenario",
+            "setpoint",
+            "--encoder",
+            "--velocity",
+            "foaw",
+            "--foaw-window",
+            "64",
+        ],
+        "foaw_max_window = 64",
+    );
     fails_with(
         &["run", "--scenario", "setpoint", "--payload", "-0.1"],
         "payload_kg = -0.1",
@@ -513,10 +574,10 @@ fn the_interpolated_start_stays_within_0_2_mm_of_the_set_point_and_the_papers_fo
     }
 }
 
-/// Issue 29's first finding, measured by the lab itself: the torque's standard deviation on
-/// a still hold. On the ideal measurement path it is nothing; through encoder counts, with
-/// today's low-pass velocity, it is the buzz the issue found (17.7, 17.9, 12.8 mN m here),
-/// the baseline any estimator must beat (docs/performance.md).
+/// The torque's standard deviation on a still hold, through encoder counts. On the ideal
+/// measurement path it is nothing; with the low-pass velocity it is the buzz of 17.7,
+/// 17.9, 12.8 mN m; the default observer keeps it within 2 mN m per joint, with and
+/// without a tool (docs/control.md, "Velocity from encoder counts").
 #[test]
 fn the_still_holds_torque_noise_is_measured_per_joint() {
     let sd = |extra: &[&str]| {
@@ -533,12 +594,60 @@ fn the_still_holds_torque_noise_is_measured_per_joint() {
     };
     let ideal = sd(&[]);
     assert!(ideal.iter().all(|s| *s < 1e-4), "{ideal:?} N m");
-    let counts = sd(&["--encoder"]);
+    let low_pass = sd(&["--encoder", "--velocity", "low-pass"]);
     assert!(
-        counts.iter().all(|s| (1e-3..0.1).contains(s)),
-        "{counts:?} N m"
+        low_pass.iter().all(|s| (0.01..0.03).contains(s)),
+        "{low_pass:?} N m"
     );
+    for payload in ["0", "0.05", "0.25"] {
+        let observer = sd(&["--encoder", "--payload", payload]);
+        assert!(
+            observer.iter().all(|s| (1e-5..2e-3).contains(s)),
+            "{payload} kg: {observer:?} N m"
+        );
+    }
     // A tracking run has no still hold.
     let track = json(&["run", "--scenario", "track", "--duration", "10", "--json"]);
     assert!(track["hold_torque_sd_nm"].is_null(), "{track}");
+}
+
+/// The paper's figures through encoder counts and DAC codes with the default velocity
+/// observer (issue 29): the learning results keep their checks. Fig. 9 compares Git with
+/// the NDOB, which is fed the estimated velocity too and drifts from Git by 17.6 % (the
+/// criterion is 10 %; 9.0 % with the exact velocity, 19.7 % with the low-pass); Fig. 10's
+/// push and move checks fail on every path, the exact one included (docs/lab.md).
+#[test]
+fn the_paper_figures_through_encoder_counts_keep_their_learning_checks() {
+    let dir = std::env::temp_dir().join(format!("steady-lab-encoder-{}", std::process::id()));
+    let out = lab(&[
+        "reproduce",
+        "--out",
+        dir.to_str().unwrap(),
+        "--encoder",
+        "default",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("Every run through encoder counts and DAC codes, the velocity estimated by the observer estimator."),
+        "{report}"
+    );
+    let section = |fig: &str| {
+        let at = report
+            .find(&format!("## {fig}:"))
+            .unwrap_or_else(|| panic!("{fig} missing"));
+        let rest = &report[at + 3..];
+        rest[..rest.find("\n## ").unwrap_or(rest.len())].to_string()
+    };
+    for fig in [
+        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig11",
+    ] {
+        let s = section(fig);
+        assert!(s.contains("**Shows the paper's behaviour"), "{fig}: {s}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

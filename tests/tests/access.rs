@@ -78,9 +78,17 @@ fn install_binaries() -> PathBuf {
             }
         }
         std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+        // Links left behind would pin every earlier build's binaries on the disk.
+        // SAFETY: atexit with a function that takes nothing and only removes files.
+        unsafe { libc::atexit(remove_binaries) };
         bin
     })
     .clone()
+}
+
+extern "C" fn remove_binaries() {
+    let bin = std::env::temp_dir().join(format!("steady-access-bin-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(bin);
 }
 
 /// The users made, a fresh folder for the test and, in it, an IPC root of the service

@@ -204,6 +204,12 @@ fn the_demo_runs_to_completion() {
     let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
     let learned = summary.number("learned_g.after_50g");
     assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
+    // The 50 g hold through encoder counts and the velocity observer, live: the low-pass
+    // it replaced gave 10-17 mN m here (issue 29's goal is 2, measured 0.3-1.0).
+    for j in 0..3 {
+        let sd = summary.number(&format!("hold_torque_sd_mnm.{j}"));
+        assert!((0.0..4.0).contains(&sd), "joint {}: sd {sd} mN m", j + 1);
+    }
     // Production's timing: the general profile's 40 ms, no override of the demo's own.
     assert_eq!(summary.number("daemon_stale_timeout_ms"), 40.0);
     // Its duration (about 25 s here) is a figure for docs/client.md, not a test.
@@ -240,7 +246,12 @@ mod serde_json_lite {
     impl Value {
         /// A number by dotted path from the top, e.g. "learned_g.after_50g".
         pub fn number(&self, path: &str) -> f64 {
-            let v = path.split('.').fold(&self.0, |v, key| &v[key]);
+            let v = path
+                .split('.')
+                .fold(&self.0, |v, key| match key.parse::<usize>() {
+                    Ok(i) => &v[i],
+                    Err(_) => &v[key],
+                });
             v.as_f64()
                 .unwrap_or_else(|| panic!("{path} is not a number in {}", self.0))
         }

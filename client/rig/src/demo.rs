@@ -16,6 +16,9 @@ const MAX_FAULT_RESETS: u32 = 3;
 const TIMING_LOG: &str = "timing.hlog";
 /// The daemon's core; the plant runs on core 0.
 const DAEMON_CORE: usize = 1;
+/// The still hold whose torque noise the summary reports: the second before the 50 g
+/// status is read.
+const HOLD_SD_CYCLES: u64 = 1000;
 
 fn say(json: bool, text: &str) {
     if !json {
@@ -101,6 +104,12 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
     let hlog = out.join(TIMING_LOG);
     steady_record::export::export_csv(&recording.file, &out.join("csv"))?;
     steady_record::plot::plot(&recording.file, out)?;
+    // The still second before the 50 g status: what the motors and a hand feel as buzz.
+    let hold_sd_nm = hold_torque_sd_nm(
+        &out.join("csv/torque.csv"),
+        o.s50.cycle.saturating_sub(HOLD_SD_CYCLES),
+        o.s50.cycle,
+    )?;
     let (last, stats) = (&o.last, &o.stats);
     let summary = json!({
         "learned_g": {"after_25g": o.s25.payload_estimate_kg * 1e3, "after_50g": o.s50.payload_estimate_kg * 1e3},
@@ -108,6 +117,7 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         "learn_time_s": {"first_25g": o.learn25_s, "second_25g": o.learn50_s},
         "hold_error_mm": {"no_payload": dist(&o.hold0.x_m, &o.hold0.set_point_m) * 1e3, "after_phri": o.hold_error_m * 1e3},
         "drift_after_release_mm": o.drift_m * 1e3,
+        "hold_torque_sd_mnm": hold_sd_nm.map(|v| v * 1e3),
         "wake_latency_us": {"p50": last.wake_latency_ns[0] as f64 / 1e3, "p99": last.wake_latency_ns[1] as f64 / 1e3, "p999": last.wake_latency_ns[2] as f64 / 1e3, "max": last.wake_latency_ns[3] as f64 / 1e3},
         "compute_us": {"p50": last.compute_ns[0] as f64 / 1e3, "p99": last.compute_ns[1] as f64 / 1e3, "max": last.compute_ns[3] as f64 / 1e3},
         "cycles": last.cycle, "overruns": last.overruns, "stale_samples": last.stale_samples,
@@ -129,10 +139,13 @@ fn session(names: &ServiceNames, out: &Path, json: bool, wall: Instant) -> Resul
         println!("{summary}");
     } else {
         println!(
-            "summary: learned {:.1} g for 50 g attached ({:+.1} %); hold error {:.3} mm; wake latency p50 {:.0} us p99 {:.0} us; compute p50 {:.1} us; {} cycles, {} overruns; {:.0} s; run folder {}",
+            "summary: learned {:.1} g for 50 g attached ({:+.1} %); hold error {:.3} mm; torque on the 50 g hold sd {:.1} / {:.1} / {:.1} mN m; wake latency p50 {:.0} us p99 {:.0} us; compute p50 {:.1} us; {} cycles, {} overruns; {:.0} s; run folder {}",
             o.s50.payload_estimate_kg * 1e3,
             (o.s50.payload_estimate_kg * 1e3 / 50.0 - 1.0) * 100.0,
             o.hold_error_m * 1e3,
+            hold_sd_nm[0] * 1e3,
+            hold_sd_nm[1] * 1e3,
+            hold_sd_nm[2] * 1e3,
             last.wake_latency_ns[0] as f64 / 1e3,
             last.wake_latency_ns[1] as f64 / 1e3,
             last.compute_ns[0] as f64 / 1e3,
@@ -317,6 +330,45 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
         stats,
         resets: resets.get(),
     })
+}
+
+/// Per joint, the standard deviation of the torque sent over cycles (from, to] of the
+/// recording's export (columns cycle, tau_nm[0..3]).
+fn hold_torque_sd_nm(csv: &Path, from: u64, to: u64) -> Result<[f64; 3], RigError> {
+    let text = std::fs::read_to_string(csv).map_err(|e| FileError::new("read", csv, e))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(cycle), Some(tau)) = (column("cycle"), column("tau_nm[0]")) else {
+        return Err(RigError::Recording(format!(
+            "{} has no cycle and tau_nm columns",
+            csv.display()
+        )));
+    };
+    let mut rows = Vec::new();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let parse = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok());
+        if let (Some(c), Some(a), Some(b), Some(d)) =
+            (parse(cycle), parse(tau), parse(tau + 1), parse(tau + 2))
+            && c > from as f64
+            && c <= to as f64
+        {
+            rows.push([a, b, d]);
+        }
+    }
+    if rows.len() < 100 {
+        return Err(RigError::Recording(format!(
+            "{} holds {} torque rows between cycles {from} and {to}, not a hold",
+            csv.display(),
+            rows.len()
+        )));
+    }
+    let n = rows.len() as f64;
+    Ok(std::array::from_fn(|j| {
+        let mean = rows.iter().map(|r| r[j]).sum::<f64>() / n;
+        (rows.iter().map(|r| (r[j] - mean).powi(2)).sum::<f64>() / n).sqrt()
+    }))
 }
 
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {

@@ -141,6 +141,9 @@ pub enum RigError {
     FaultedAtStart(String),
     #[error("the daemon faulted {times} times ({faults})")]
     TooManyFaults { times: u32, faults: String },
+    /// The demo's recording lacks what its summary reads.
+    #[error("{0}")]
+    Recording(String),
     #[error("the daemon reported faults: {0}")]
     Faults(String),
     #[error("{name} exited during the {run} ({status})")]

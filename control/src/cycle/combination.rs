@@ -18,7 +18,7 @@
 //!   monitor's torque rate;
 //! - safety limits no higher than the PHANTOM's ratings.
 
-use super::closed_loop::AxisLoop;
+use super::closed_loop::{AxisEstimator, AxisLoop};
 use super::limits::CommandLimits;
 pub use super::unsafe_combination::Unsafe;
 use crate::certificate::gravity_gradient_norm;
@@ -26,7 +26,11 @@ use crate::git::samples_per_iteration;
 use crate::reference::{ConcaveSquare, Reference};
 use crate::safety::SafetyLimits;
 use crate::spectrum::{spectral_norm, symmetric_eigenvalue_range};
-use crate::{ControlError, ControllerConfig, GitConfig, GravityCompensation, ImpedanceGains};
+use crate::velocity::observer_gains_at;
+use crate::{
+    ControlError, ControllerConfig, GitConfig, GravityCompensation, ImpedanceGains,
+    VelocityEstimation,
+};
 use nalgebra::Vector3;
 use steady_model::{JointLimits, PhantomModel, PoseTerms};
 
@@ -53,8 +57,10 @@ pub struct Combination {
     safety: SafetyLimits,
     max_stiffness_n_per_m: f64,
     period_s: f64,
-    filter_alpha: f64,
-    /// 1 / (2 pi fc): how far the velocity estimate lags.
+    /// The model-based observer's quiet and tracking gains, where it is the estimator.
+    observer_gains: Option<[[f64; 3]; 2]>,
+    /// How far the velocity estimate lags: 1 / (2 pi f) of the low-pass or the observer,
+    /// half the longest window of FOAW.
     velocity_lag_s: f64,
     /// The bare arm's lightest effective Cartesian mass and the heaviest with the payload.
     mass_min_kg: f64,
@@ -71,6 +77,15 @@ fn effective_mass_range(model: &PhantomModel, pose: &PoseTerms) -> Option<(f64, 
     let j_inv = pose.jacobian.try_inverse()?;
     let lambda = j_inv.transpose() * model.mass_matrix_at(pose) * j_inv;
     Some(symmetric_eigenvalue_range(&lambda))
+}
+
+/// How far each estimator's velocity lags a motion, s.
+fn velocity_lag_s(velocity: &VelocityEstimation, period_s: f64) -> f64 {
+    match *velocity {
+        VelocityEstimation::LowPass { cutoff_hz } => 1.0 / (std::f64::consts::TAU * cutoff_hz),
+        VelocityEstimation::Observer { quiet_hz, .. } => 1.0 / (std::f64::consts::TAU * quiet_hz),
+        VelocityEstimation::AdaptiveWindow { max_window, .. } => max_window as f64 * period_s / 2.0,
+    }
 }
 
 impl Combination {
@@ -139,10 +154,18 @@ impl Combination {
             safety: *safety,
             max_stiffness_n_per_m: limits.max_stiffness_n_per_m,
             period_s: controller.period_s,
-            filter_alpha: 1.0
-                - (-std::f64::consts::TAU * controller.velocity_cutoff_hz * controller.period_s)
-                    .exp(),
-            velocity_lag_s: 1.0 / (std::f64::consts::TAU * controller.velocity_cutoff_hz),
+            observer_gains: match controller.velocity {
+                VelocityEstimation::Observer {
+                    quiet_hz,
+                    tracking_hz,
+                    ..
+                } => Some([
+                    observer_gains_at("observer_quiet_hz", quiet_hz, controller.period_s)?,
+                    observer_gains_at("observer_tracking_hz", tracking_hz, controller.period_s)?,
+                ]),
+                _ => None,
+            },
+            velocity_lag_s: velocity_lag_s(&controller.velocity, controller.period_s),
             mass_min_kg: mass_min,
             mass_max_kg: mass_max + payload_kg,
             payload_kg,
@@ -348,7 +371,10 @@ impl Combination {
                 });
             }
             for mass_kg in [self.mass_min_kg, self.mass_max_kg] {
-                self.axis(mass_kg, km, dm, git)?;
+                let (estimators, n) = self.axis_estimators(mass_kg);
+                for estimator in &estimators[..n] {
+                    self.axis(mass_kg, *estimator, km, dm, git)?;
+                }
             }
         }
         let n = samples_per_iteration(git.t_it_s(), self.period_s).unwrap_or(1);
@@ -368,12 +394,53 @@ impl Combination {
         Ok(())
     }
 
-    fn axis(&self, mass_kg: f64, km: f64, dm: f64, git: &GitConfig) -> Result<(), Unsafe> {
+    /// The estimator as the axis model has it: the linear systems that must each pass.
+    /// FOAW's window is not linear: it is taken at its longest, as the low-pass whose time
+    /// constant is half that window (the same lag). The observer's model carries the
+    /// payload Git has learned, so on a hold both its quiet and its tracking gains see the
+    /// right mass; a tool not yet learned is a model wrong by the whole payload, whose
+    /// readings leave the quiet band within a few periods (an unknown 0.6 kg accelerates
+    /// the arm by metres per second squared): that case is checked at the tracking gains.
+    fn axis_estimators(&self, mass_kg: f64) -> ([AxisEstimator; 3], usize) {
+        match self.observer_gains {
+            None => {
+                let low_pass = AxisEstimator::LowPass {
+                    alpha: 1.0 - (-self.period_s / self.velocity_lag_s).exp(),
+                };
+                ([low_pass; 3], 1)
+            }
+            Some([quiet, tracking]) => {
+                let observer = |gains, model_mass_kg| AxisEstimator::Observer {
+                    gains,
+                    model_mass_kg,
+                };
+                let unlearned_kg = (mass_kg - self.payload_kg).max(self.mass_min_kg);
+                let n = if mass_kg >= self.mass_max_kg { 3 } else { 2 };
+                (
+                    [
+                        observer(quiet, mass_kg),
+                        observer(tracking, mass_kg),
+                        observer(tracking, unlearned_kg),
+                    ],
+                    n,
+                )
+            }
+        }
+    }
+
+    fn axis(
+        &self,
+        mass_kg: f64,
+        estimator: AxisEstimator,
+        km: f64,
+        dm: f64,
+        git: &GitConfig,
+    ) -> Result<(), Unsafe> {
         let gamma = git.gamma();
         let axis = AxisLoop {
             mass_kg,
             period_s: self.period_s,
-            filter_alpha: self.filter_alpha,
+            estimator,
             stiffness_n_per_m: gamma * km,
             damping_n_s_per_m: dm,
             learning_gain_n_per_m: gamma * git.eta() * km,

@@ -64,6 +64,8 @@ pub enum Offer {
     Driving,
     /// Another calibration is pinned.
     NotPinned,
+    /// Its encoders' resolution is no positive angle: the velocity estimator cannot use it.
+    Unusable,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -151,8 +153,13 @@ impl ControlCycle {
             StandardReference::SetPoint(SetPoint(x)) => x,
             _ => Vector3::zeros(),
         };
+        // The estimator's bands are counts of these encoders.
+        let controller = ControllerConfig {
+            encoder_resolution_rad: cfg.calibration.encoder_resolution_rad(),
+            ..cfg.controller
+        };
         Ok(Self {
-            controller: GitImpedanceController::new(cfg.controller, cfg.model, cfg.reference)?,
+            controller: GitImpedanceController::new(controller, cfg.model, cfg.reference)?,
             monitor: SafetyMonitor::new(cfg.safety)?,
             heat: MotorHeat::cold(cfg.safety.thermal, cfg.safety.torque.continuous_nm)?,
             hold: StaleHold::new(cfg.stale_timeout_ns, period_ns)?,
@@ -229,6 +236,13 @@ impl ControlCycle {
         }
         if !matches!(self.status.mode, Mode::Waiting | Mode::Fault) {
             return Offer::Driving;
+        }
+        if self
+            .controller
+            .set_encoder_resolution(calibration.encoder_resolution_rad())
+            .is_err()
+        {
+            return Offer::Unusable;
         }
         self.conversions = calibration.conversions();
         self.calibration_id = id;
@@ -458,7 +472,13 @@ impl ControlCycle {
                 q_rad,
                 qd_rad_per_s,
                 sample_periods,
+                tau_applied_nm: Vector3::zeros(),
             },
+        };
+        // What the motors held since the last reading: the last command, as the DAC sent it.
+        let measurement = Measurement {
+            tau_applied_nm: self.conversions.torque_from_dac(&self.last_codes),
+            ..measurement
         };
         // Not driven (a fault ramping out, a shutdown): the error is the arm falling or
         // being let go, not a weight; u stays what it was.

@@ -149,6 +149,8 @@ mod tests {
                 tau_nm: Vector3::zeros(),
                 d_hat_n: None,
                 f_ext_n: Vector3::zeros(),
+                qd_rad_per_s: Vector3::zeros(),
+                qd_used_rad_per_s: Vector3::zeros(),
                 mode: steady_control::cycle::Mode::Holding,
                 fault_bits: 0,
                 flags: 0,

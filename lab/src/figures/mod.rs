@@ -7,6 +7,7 @@ mod experiments;
 pub(crate) mod judge;
 mod session;
 mod simulations;
+mod velocity;
 
 use crate::error::LabError;
 use crate::metrics::{Metrics, metrics};
@@ -17,6 +18,7 @@ use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use steady_control::VelocityEstimation;
 use steady_plot::{Figure, render_png};
 
 /// CSVs of reproduce keep every 10th period (10 ms): the figures' time scales are seconds.
@@ -62,13 +64,24 @@ pub fn jobs() -> Vec<Job> {
     jobs.extend(experiments::jobs());
     jobs.extend(application::jobs());
     jobs.extend(session::jobs());
+    jobs.extend(velocity::jobs());
     jobs
 }
 
-pub fn reproduce(out: &Path) -> Result<(), LabError> {
+/// `encoder`: every run through encoder counts and DAC codes with this estimator (the
+/// velocity comparison's own runs keep theirs).
+pub fn reproduce(out: &Path, encoder: Option<VelocityEstimation>) -> Result<(), LabError> {
     let wall = std::time::Instant::now();
     std::fs::create_dir_all(out).map_err(|e| LabError::io(out, e))?;
-    let jobs = jobs();
+    let mut jobs = jobs();
+    if let Some(velocity) = encoder {
+        for job in jobs.iter_mut().filter(|j| j.name != "velocity") {
+            for (_, scenario) in job.runs.iter_mut() {
+                scenario.encoder = true;
+                scenario.velocity = velocity;
+            }
+        }
+    }
     let all: Vec<(usize, &String, &Scenario)> = jobs
         .iter()
         .enumerate()
@@ -103,6 +116,13 @@ pub fn reproduce(out: &Path) -> Result<(), LabError> {
         .collect::<Result<_, LabError>>()?;
 
     let mut report = String::from("# steady-lab: the paper's simulations, reproduced\n\n");
+    if let Some(velocity) = encoder {
+        let _ = writeln!(
+            report,
+            "Every run through encoder counts and DAC codes, the velocity estimated by the {} estimator.\n",
+            velocity.name()
+        );
+    }
     let _ = writeln!(
         report,
         "Every figure below was produced by `steady-lab reproduce` from the same control code the daemon runs \

@@ -1,0 +1,304 @@
+//! Not a figure of the paper: how joint velocity is estimated from encoder counts, which
+//! the damping Dm acts on. The three estimators of steady-control (the low-pass, FOAW,
+//! the model-based observer) on the same runs through encoder counts and DAC codes: a
+//! still hold with a tool, the concave square, a pHRI move by hand, and a heavy tool
+//! attached to a hold. The default estimator is chosen by this comparison.
+
+use super::fmt::mm;
+use super::judge::Check;
+use super::{Done, Job, Section};
+use crate::output::series_t;
+use crate::scenario::{Hand, HandAction, Scenario, Task};
+use nalgebra::Vector3;
+use steady_control::VelocityEstimation;
+use steady_control::safety::SafetyLimits;
+use steady_plot::{Figure, Panel};
+
+const TOOL_KG: f64 = 0.05;
+const HEAVY_KG: f64 = 0.25;
+const ATTACH_S: f64 = 5.0;
+/// pHRI from a settled hold; the hand pulls the tool towards a point for 1.5 s.
+const PHRI_S: (f64, f64) = (7.0, 9.5);
+const HAND_S: (f64, f64) = (7.5, 9.0);
+const GUIDE_TARGET_M: [f64; 3] = [0.03, 0.03, 0.0];
+/// The goal on a still hold, per joint (issue 29).
+const HOLD_SD_GOAL_NM: f64 = 2e-3;
+
+const CASES: [&str; 4] = ["hold", "track", "phri", "attach"];
+
+fn estimators() -> [VelocityEstimation; 3] {
+    [
+        VelocityEstimation::low_pass(),
+        VelocityEstimation::adaptive_window(),
+        VelocityEstimation::observer(),
+    ]
+}
+
+fn case(name: &str, velocity: VelocityEstimation) -> Scenario {
+    let base = Scenario {
+        encoder: true,
+        velocity,
+        safety: SafetyLimits::default(),
+        ..Scenario::default()
+    };
+    match name {
+        "hold" => Scenario {
+            duration_s: 12.0,
+            payload_events: vec![(0.0, TOOL_KG)],
+            ..base
+        },
+        "track" => Scenario {
+            task: Task::Track,
+            duration_s: 2.0 * base.square.period_s(),
+            ..base
+        },
+        "phri" => Scenario {
+            duration_s: 10.0,
+            payload_events: vec![(0.0, TOOL_KG)],
+            phri_windows: vec![PHRI_S],
+            hands: vec![Hand {
+                start_s: HAND_S.0,
+                duration_s: HAND_S.1 - HAND_S.0,
+                action: HandAction::Guide {
+                    target_m: Vector3::from(GUIDE_TARGET_M),
+                    stiffness_n_per_m: 40.0,
+                    damping_n_s_per_m: 2.0,
+                },
+            }],
+            ..base
+        },
+        _ => Scenario {
+            duration_s: 10.0,
+            payload_events: vec![(ATTACH_S, HEAVY_KG)],
+            ..base
+        },
+    }
+}
+
+pub fn jobs() -> Vec<Job> {
+    let runs = estimators()
+        .iter()
+        .flat_map(|v| {
+            CASES
+                .iter()
+                .map(move |c| (format!("{} {c}", v.name()), case(c, *v)))
+        })
+        .collect();
+    vec![Job {
+        name: "velocity",
+        title: "velocity from encoder counts: low-pass, FOAW and the model-based observer",
+        paper_figure: false,
+        runs,
+        finish: finish_velocity,
+    }]
+}
+
+/// One estimator's numbers over the four runs.
+struct Row {
+    name: &'static str,
+    hold_sd_nm: [f64; 3],
+    hold_velocity_error: [f64; 3],
+    track_rmse_m: f64,
+    track_velocity_error: [f64; 3],
+    hand_force_rms_n: f64,
+    hand_moved_m: f64,
+    attach_sag_m: f64,
+}
+
+fn row(runs: &[&Done]) -> Row {
+    let [hold, track, phri, attach] = [runs[0], runs[1], runs[2], runs[3]];
+    let in_hand = |x: &&crate::sim::Sample| x.t_s >= HAND_S.0 && x.t_s < HAND_S.1;
+    let s = &phri.result.samples;
+    let hand: Vec<_> = s.iter().filter(in_hand).collect();
+    let force_rms = (hand.iter().map(|x| x.f_ext_n.norm_squared()).sum::<f64>()
+        / hand.len().max(1) as f64)
+        .sqrt();
+    let moved = match (hand.first(), s.iter().rfind(|x| x.t_s < PHRI_S.1)) {
+        (Some(a), Some(b)) => (b.x_m - a.x_m).norm(),
+        _ => f64::NAN,
+    };
+    let before = attach
+        .result
+        .samples
+        .iter()
+        .rfind(|x| x.t_s < ATTACH_S)
+        .map_or(Vector3::zeros(), |x| x.x_m);
+    let sag = attach
+        .result
+        .samples
+        .iter()
+        .filter(|x| x.t_s >= ATTACH_S)
+        .map(|x| (x.x_m - before).norm())
+        .fold(0.0, f64::max);
+    let nan3 = [f64::NAN; 3];
+    Row {
+        name: hold.result.scenario.velocity.name(),
+        hold_sd_nm: hold.metrics.hold_torque_sd_nm.unwrap_or(nan3),
+        hold_velocity_error: hold.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
+        track_rmse_m: track.metrics.rmse_m,
+        track_velocity_error: track.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
+        hand_force_rms_n: force_rms,
+        hand_moved_m: moved,
+        attach_sag_m: sag,
+    }
+}
+
+fn per_joint(v: [f64; 3], scale: f64) -> String {
+    format!(
+        "{:.1} / {:.1} / {:.1}",
+        v[0] * scale,
+        v[1] * scale,
+        v[2] * scale
+    )
+}
+
+fn finish_velocity(done: &[Done]) -> (Figure, Section) {
+    let by_estimator: Vec<Vec<&Done>> = done
+        .chunks(CASES.len())
+        .map(|c| c.iter().collect())
+        .collect();
+    let rows: Vec<Row> = by_estimator.iter().map(|runs| row(runs)).collect();
+    let [low_pass, _foaw, observer] = [&rows[0], &rows[1], &rows[2]];
+    let table = rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.name.to_string(),
+                per_joint(r.hold_sd_nm, 1e3),
+                per_joint(r.hold_velocity_error, 1e3),
+                format!(
+                    "{} ({})",
+                    mm(r.track_rmse_m),
+                    per_joint(r.track_velocity_error, 1e3)
+                ),
+                format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
+                mm(r.attach_sag_m),
+            ]
+        })
+        .collect();
+    let quiet = observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM);
+    let checks = vec![
+        Check::new(
+            "the default estimator keeps a still hold quiet (issue 29)",
+            "torque sd on the still hold with 50 g at most 2 mN m per joint",
+            format!("{} mN m", per_joint(observer.hold_sd_nm, 1e3)),
+            quiet,
+        ),
+        Check::new(
+            "it follows a moving reference no worse than the low-pass",
+            "concave-square rmse at most the low-pass's",
+            format!(
+                "{} mm against {} mm",
+                mm(observer.track_rmse_m),
+                mm(low_pass.track_rmse_m)
+            ),
+            observer.track_rmse_m <= low_pass.track_rmse_m,
+        ),
+        Check::new(
+            "a hand moves the tool with no more effort than with the low-pass (pHRI)",
+            "the hand's rms force at most 2 % above the low-pass's, and the tool moved as far within 1 mm",
+            format!(
+                "{:.3} N against {:.3} N, {} mm against {} mm",
+                observer.hand_force_rms_n,
+                low_pass.hand_force_rms_n,
+                mm(observer.hand_moved_m),
+                mm(low_pass.hand_moved_m)
+            ),
+            observer.hand_force_rms_n <= 1.02 * low_pass.hand_force_rms_n
+                && (observer.hand_moved_m - low_pass.hand_moved_m).abs() < 1e-3,
+        ),
+        Check::new(
+            "a heavy tool attached to a hold drops it no further than with the low-pass",
+            "the largest sag after a 250 g attach at most 2 % above the low-pass's",
+            format!(
+                "{} mm against {} mm",
+                mm(observer.attach_sag_m),
+                mm(low_pass.attach_sag_m)
+            ),
+            observer.attach_sag_m <= 1.02 * low_pass.attach_sag_m,
+        ),
+    ];
+    (
+        figure(&by_estimator),
+        Section {
+            header: vec![
+                "estimator",
+                "hold torque sd [mN m]",
+                "hold velocity error rms [mrad/s]",
+                "square rmse [mm] (velocity error [mrad/s])",
+                "pHRI: hand force rms, moved",
+                "250 g attach: sag [mm]",
+            ],
+            rows: table,
+            paper_values: Vec::new(),
+            checks,
+            notes: vec![format!(
+                "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
+             The observer: poles at {} Hz while readings stay within {} counts of its prediction, {} Hz beyond.",
+                steady_control::DEFAULT_OBSERVER_QUIET_HZ,
+                steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+                steady_control::DEFAULT_OBSERVER_TRACKING_HZ
+            )],
+        },
+    )
+}
+
+fn figure(by_estimator: &[Vec<&Done>]) -> Figure {
+    let window =
+        |runs: &Vec<&Done>, case: usize, from_s: f64, to_s: f64| -> Vec<crate::sim::Sample> {
+            runs[case]
+                .result
+                .samples
+                .iter()
+                .filter(|x| x.t_s >= from_s && x.t_s < to_s)
+                .copied()
+                .collect()
+        };
+    let mut hold = Vec::new();
+    let mut velocity = Vec::new();
+    let mut hand = Vec::new();
+    let mut attach = Vec::new();
+    for (color, runs) in by_estimator.iter().enumerate() {
+        let name = runs[0].result.scenario.velocity.name();
+        let h = window(runs, 0, 10.0, 11.0);
+        hold.push(series_t(&h, name, color, false, |x| x.tau_nm.y));
+        let t = window(runs, 1, 1.0, 2.0);
+        if color == 0 {
+            velocity.push(series_t(&t, "true", 3, true, |x| x.qd_rad_per_s.y));
+        }
+        velocity.push(series_t(&t, name, color, false, |x| x.qd_used_rad_per_s.y));
+        let p = window(runs, 2, HAND_S.0 - 0.2, HAND_S.1 + 0.2);
+        hand.push(series_t(&p, name, color, false, |x| x.f_ext_n.norm()));
+        let a = window(runs, 3, ATTACH_S - 0.1, ATTACH_S + 1.5);
+        attach.push(series_t(&a, name, color, false, |x| x.x_m.y));
+    }
+    let panel = |title: &str, y_label: &str, series| Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        series,
+        ..Panel::default()
+    };
+    Figure {
+        title: "Velocity from encoder counts".into(),
+        cols: 2,
+        panels: vec![
+            panel(
+                "(a) joint 2 torque on a still hold, 50 g",
+                "tau_2 [N m]",
+                hold,
+            ),
+            panel(
+                "(b) joint 2 velocity on the concave square",
+                "qd_2 [rad/s]",
+                velocity,
+            ),
+            panel(
+                "(c) the hand's force moving the tool, pHRI on",
+                "|f_ext| [N]",
+                hand,
+            ),
+            panel("(d) height after a 250 g tool is attached", "y [m]", attach),
+        ],
+    }
+}
