@@ -250,6 +250,12 @@ impl<R: Reference> GitImpedanceController<R> {
         self.velocity.reset();
     }
 
+    /// The velocity estimate starts again from the next reading (a new plant process: how
+    /// long ago its predecessor's last reading was, the sequence does not say).
+    pub fn restart_velocity(&mut self) {
+        self.velocity.reset();
+    }
+
     /// Other encoders (a calibration adopted): the velocity estimate starts again.
     pub fn set_encoder_resolution(
         &mut self,

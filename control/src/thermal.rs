@@ -1,4 +1,4 @@
-//! Motor heat (issue 29): what limits how long a motor may carry more than its continuous
+//! Motor heat: what limits how long a motor may carry more than its continuous
 //! torque is its winding's temperature, not a clock. Each motor is two thermal nodes, the
 //! winding and the housing, as the Maxon datasheet gives them: the winding heated by the
 //! current's I^2 R and passing heat to the housing through R_th1, the housing passing it

@@ -1,12 +1,11 @@
 //! Values that are each in range but together would fault the arm, or hold it badly, are
-//! refused by the cycle with code 21 and a reason naming them (issue 16, hazard 4); the
+//! refused by the cycle with code 21 and a reason naming them; the
 //! paper's Table I stays accepted.
 
 use nalgebra::Vector3;
 use steady_control::cycle::*;
 use steady_control::safety::SafetyLimits;
-use steady_control::{ConcaveSquare, ControllerConfig, SetPoint, StandardReference};
-use steady_model::{Calibration, PhantomModel};
+use steady_control::{ConcaveSquare, ControllerConfig};
 
 const PERIOD_NS: i64 = 1_000_000;
 /// Refusal::code of an unsafe combination (ipc-types result_code::UNSAFE_COMBINATION).
@@ -14,17 +13,8 @@ const UNSAFE: u32 = 21;
 
 fn config() -> CycleConfig {
     CycleConfig {
-        controller: ControllerConfig::table_i_simulation(0.001).unwrap(),
-        model: PhantomModel::default(),
-        reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
-        calibration: Calibration::default(),
         calibration_id: 7,
-        pinned_calibration_id: None,
-        stale_timeout_ns: 40_000_000,
-        ramp_cycles: 200,
-        safety: SafetyLimits::default(),
-        limits: CommandLimits::default(),
-        lockstep: true,
+        ..CycleConfig::steadyd(ControllerConfig::table_i_simulation(0.001).unwrap(), true)
     }
 }
 

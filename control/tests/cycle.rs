@@ -3,7 +3,6 @@
 
 use nalgebra::Vector3;
 use steady_control::cycle::*;
-use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, SetPoint, StandardReference};
 use steady_model::{Calibration, PhantomModel};
 
@@ -12,17 +11,12 @@ const TIMEOUT_NS: i64 = 40_000_000;
 
 fn config(lockstep: bool) -> CycleConfig {
     CycleConfig {
-        controller: ControllerConfig::table_i_simulation(0.001).unwrap(),
-        model: PhantomModel::default(),
-        reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
-        calibration: Calibration::default(),
         calibration_id: 7,
-        pinned_calibration_id: None,
         stale_timeout_ns: TIMEOUT_NS,
-        ramp_cycles: 200,
-        safety: SafetyLimits::default(),
-        limits: CommandLimits::default(),
-        lockstep,
+        ..CycleConfig::steadyd(
+            ControllerConfig::table_i_simulation(0.001).unwrap(),
+            lockstep,
+        )
     }
 }
 
@@ -205,7 +199,7 @@ fn a_running_loop_keeps_its_calibration_and_a_pinned_one_refuses_others() {
 #[test]
 fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limits() {
     let mut cfg = config(true);
-    // A configured learning bound other than the old hard-coded 5 N.
+    // A configured learning bound other than the default 5 N.
     cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
     let mut r = Rig::with(cfg);
     r.run(10);
@@ -328,7 +322,7 @@ fn a_lockstep_loop_resends_its_last_command_on_a_missed_sample() {
     );
 }
 
-/// The arm's own pose as the set-point, held and settled: pHRI may start (issue 28).
+/// The arm's own pose as the set-point, held and settled: pHRI may start.
 fn settled_at_rest() -> Rig {
     let mut cfg = config(true);
     let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
@@ -338,7 +332,7 @@ fn settled_at_rest() -> Rig {
     r
 }
 
-// Issue 28, hazard 5: `hold` during pHRI answered "holding the current pose" and left
+// `hold` during pHRI answered "holding the current pose" and left
 // pHRI on. pHRI off is the hold; a hold under the user's hand is refused with that reason.
 #[test]
 fn hold_during_phri_is_refused_with_its_reason_and_phri_stays_as_it_was() {
@@ -358,7 +352,7 @@ fn hold_during_phri_is_refused_with_its_reason_and_phri_stays_as_it_was() {
     assert_eq!(r.run(1).mode, Mode::Holding);
 }
 
-// Issue 28, hazard 4: `learn load` of 5 N during pHRI was accepted and the tool rose out
+// `learn load` of 5 N during pHRI was accepted and the tool rose out
 // of the box. With pHRI on, the learned force alone carries the tool: it is not changed.
 #[test]
 fn changing_the_learned_force_during_phri_is_refused_and_changes_nothing() {
@@ -382,7 +376,7 @@ fn changing_the_learned_force_during_phri_is_refused_and_changes_nothing() {
     assert_eq!(r.run(1).mode, Mode::Interaction);
 }
 
-// Issue 28, hazard 4: in a hold a loaded force had no step limit (5 N is a 130 mm step
+// In a hold a loaded force had no step limit (5 N is a 130 mm step
 // at 38.44 N/m) while a set-point step of that size is refused. Both are now bounded alike.
 #[test]
 fn a_learned_force_change_in_a_hold_is_bounded_as_a_set_point_step_of_that_force_is() {

@@ -1,4 +1,4 @@
-//! Faults that tell the truth (issue 16, hazards 3, 6, 7 and 11), on the closed loop: the
+//! Faults that tell the truth, on the closed loop: the
 //! true PHANTOM (the model with a payload, RK4) driven through the daemon's control cycle
 //! as a free-running plant, with its process dying, a new one starting, a stalled daemon,
 //! payload changes while unpowered and a hand that lets go.
@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use steady_control::cycle::*;
 use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, SetPoint, StandardReference};
-use steady_model::{Calibration, JointState, PhantomModel, PlantExtras, PlantSimulator};
+use steady_model::{JointState, PhantomModel, PlantExtras, PlantSimulator};
 
 const PERIOD_NS: i64 = 1_000_000;
 const PERIOD_S: f64 = 0.001;
@@ -28,17 +28,13 @@ fn set_point_q() -> Vector3<f64> {
 
 fn config() -> CycleConfig {
     CycleConfig {
-        controller: ControllerConfig::table_i_simulation(PERIOD_S).unwrap(),
-        model: PhantomModel::default(),
         reference: StandardReference::SetPoint(SetPoint(set_point())),
-        calibration: Calibration::default(),
         calibration_id: 7,
-        pinned_calibration_id: None,
         stale_timeout_ns: TIMEOUT_NS,
-        ramp_cycles: 200,
-        safety: SafetyLimits::default(),
-        limits: CommandLimits::default(),
-        lockstep: false,
+        ..CycleConfig::steadyd(
+            ControllerConfig::table_i_simulation(PERIOD_S).unwrap(),
+            false,
+        )
     }
 }
 
@@ -64,6 +60,8 @@ struct Arm {
     tau_nm: Vector3<f64>,
     /// The plant says a daemon session drove it (`PlantFlags::driven`).
     driven: bool,
+    /// The plant gives angles only, as encoders do: the cycle estimates the velocity.
+    angles_only: bool,
 }
 
 impl Arm {
@@ -80,6 +78,7 @@ impl Arm {
             now_ns: 0,
             tau_nm: Vector3::zeros(),
             driven: false,
+            angles_only: false,
         }
     }
 
@@ -104,7 +103,7 @@ impl Arm {
             plant_time_ns: self.now_ns as u64,
             reading: Reading::Angles {
                 q_rad: s.q_rad,
-                qd_rad_per_s: Some(s.qd_rad_per_s),
+                qd_rad_per_s: (!self.angles_only).then_some(s.qd_rad_per_s),
             },
             flags: PlantFlags {
                 simulated: true,
@@ -578,7 +577,7 @@ fn without_the_gate_a_removed_tool_floats_away() {
     assert!(peak > 0.05, "{}", mm(peak));
 }
 
-// --- Issue 28, hazard 6: a restarted daemon ------------------------------------------------
+// --- A restarted daemon ------------------------------------------------
 
 /// A new daemon whose first sample comes from a plant an earlier daemon drove (it
 /// crashed, the arm fell, someone may hold it) sends no torque until an operator resets;
@@ -634,7 +633,7 @@ fn hold_until(arm: &mut Arm, limit_s: f64, done: impl Fn(&CycleOutput) -> bool) 
     None
 }
 
-/// Issue 29, deliverable 3: 300 g at the set-point needs more than joint 2's continuous
+/// 300 g at the set-point needs more than joint 2's continuous
 /// torque. Before, steadyd faulted 2 s after the ramp and let the arm fall, with no
 /// warning. Now the motor's heat decides: held for minutes from cold, warned at 80 % of
 /// the winding's allowed rise, faulted at 100 % with the joint and its temperature, and
@@ -688,4 +687,35 @@ fn a_heavy_tool_is_held_until_its_motor_is_hot_warned_first_and_still_hot_after_
         warm_again_s < warned_s / 2.0,
         "warm again after {warm_again_s:.1} s, {warned_s:.1} s from cold"
     );
+}
+
+/// A new plant process whose arm is elsewhere (a driver started with the arm moved while
+/// unpowered) and at rest: its first readings are taken as a new start, not as the old
+/// arm having jumped there in one period. Read as a jump, the velocity observer would
+/// report metres per second, and the reset's still-arm gate would refuse the operator.
+#[test]
+fn a_new_plant_elsewhere_reads_at_rest_not_as_a_jump() {
+    let mut arm = Arm::new(TOOL_KG);
+    arm.angles_only = true;
+    arm.run(12.0);
+    arm.kill_plant();
+    for _ in 0..30 {
+        arm.step();
+    }
+    let elsewhere = PhantomModel::default()
+        .inverse_kinematics(&Vector3::new(0.0, 0.0, 0.0))
+        .unwrap();
+    arm.plant = plant_at(elsewhere, TOOL_KG);
+    arm.alive = true;
+    arm.seq = 0;
+    arm.tau_nm = Vector3::zeros();
+    let o = arm.step();
+    assert_eq!(o.mode, Mode::Fault);
+    for _ in 0..20 {
+        arm.step();
+        // Unpowered (the fault), the arm just starts to fall: centimetres per second at
+        // most, not the 40 mm jump over one period.
+        let qd = arm.cycle.last_output().unwrap().qd_rad_per_s;
+        assert!(qd.norm() < 0.5, "{qd} rad/s");
+    }
 }

@@ -63,8 +63,8 @@ fn the_torque_rate_and_the_peak_are_saturations_not_faults() {
     assert!((v.tau_nm.x - 1.62).abs() < 1e-12);
 }
 
-/// Issue 29: a joint above its continuous torque is not the monitor's fault (it was, after
-/// a fixed 2 s): the motor's heat decides (`thermal`, `faults.rs`).
+/// A joint above its continuous torque is not the monitor's fault: the motor's heat
+/// decides (`thermal`, `faults.rs`).
 #[test]
 fn a_joint_above_its_continuous_torque_is_left_to_the_motors_heat() {
     let mut m = monitor();

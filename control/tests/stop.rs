@@ -1,20 +1,14 @@
 //! A stop (SIGINT, SIGTERM) ends the cycle within a bound whatever the plant does: no
 //! plant, a plant gone silent, a live plant, a slow one, a stop during a fault's ramp
-//! (issue 16 hazard 8). The stale timeout here is the largest the config takes, 1 s: the
+//!. The stale timeout here is the largest the config takes, 1 s: the
 //! stop must not wait for it.
 
-use nalgebra::Vector3;
+use steady_control::ControllerConfig;
 use steady_control::cycle::*;
-use steady_control::safety::SafetyLimits;
-use steady_control::{ControllerConfig, SetPoint, StandardReference};
-use steady_model::{Calibration, PhantomModel};
 
 const PERIOD_NS: i64 = 1_000_000;
 /// The largest stale timeout a config may set.
 const TIMEOUT_NS: i64 = 1_000_000_000;
-/// The fault ramp, as steadyd configures it.
-const RAMP_CYCLES: u32 = 200;
-
 struct Rig {
     cycle: ControlCycle,
     seq: u64,
@@ -24,17 +18,9 @@ struct Rig {
 impl Rig {
     fn new() -> Self {
         let cfg = CycleConfig {
-            controller: ControllerConfig::table_i_simulation(0.001).unwrap(),
-            model: PhantomModel::default(),
-            reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
-            calibration: Calibration::default(),
             calibration_id: 7,
-            pinned_calibration_id: None,
             stale_timeout_ns: TIMEOUT_NS,
-            ramp_cycles: RAMP_CYCLES,
-            safety: SafetyLimits::default(),
-            limits: CommandLimits::default(),
-            lockstep: true,
+            ..CycleConfig::steadyd(ControllerConfig::table_i_simulation(0.001).unwrap(), true)
         };
         Self {
             cycle: ControlCycle::new(cfg).unwrap(),
@@ -153,16 +139,17 @@ fn a_stop_with_a_live_plant_ramps_out_over_stop_ramp_s_without_a_jump() {
     let mut r = Rig::new();
     r.hold(3000);
     let (cycles, torques) = r.stop_until_finished(PERIOD_NS, |_| true);
-    // 50 cycles at 1 kHz (before: the 200-cycle fault ramp).
-    assert_eq!(stop_ramp_cycles(), 50);
-    assert_eq!(cycles, stop_ramp_cycles());
-    let start = torques[0] / (1.0 - 1.0 / 50.0);
+    // STOP_RAMP_S at the period, far shorter than the fault ramp steadyd configures.
+    let n = stop_ramp_cycles();
+    assert_eq!(cycles, n);
+    assert!(n < steady_control::cycle::defaults::RAMP_CYCLES as usize);
+    let start = torques[0] / (1.0 - 1.0 / n as f64);
     assert!(start > 0.1, "a holding torque to ramp: {start} N m");
-    // Each cycle lowers |tau| by about 1/50 of the holding torque, never more than twice that.
+    // Each cycle lowers |tau| by about 1/n of the holding torque, never more than twice that.
     for w in torques.windows(2) {
         assert!(w[1] <= w[0] + 1e-9, "the torque rose during the stop");
         assert!(
-            w[0] - w[1] <= 2.0 * start / 50.0,
+            w[0] - w[1] <= 2.0 * start / n as f64,
             "a jump of {} N m",
             w[0] - w[1]
         );

@@ -1,5 +1,5 @@
 //! What a client's misuse costs the daemon's non-RT threads: a count and a log line, never
-//! the thread (issue 28, hazard 2).
+//! the thread.
 
 /// Errors a client can cause on a service thread (a request it dropped while four of its
 /// others are held, a subscriber's segment gone): each one counted, logged at its first

@@ -237,10 +237,10 @@ impl Default for Config {
             priority: 80,
             gains: Gains::default(),
             learning: Learning::default(),
-            set_point_m: [0.01, 0.04, 0.0],
+            set_point_m: steady_control::cycle::defaults::SET_POINT_M,
             startup_s: 2.0,
             // The ramp's own velocity: (12) as printed runs the tool 4 mm past the
-            // set-point at start (issue 29); the lab keeps it for the paper's figures.
+            // set-point at start; the lab keeps it for the paper's figures.
             startup_velocity: StartupVelocity::Interpolated.name().into(),
             timing: TimingConfig::default(),
             telemetry_every: 10,
@@ -256,10 +256,12 @@ impl Default for Config {
 }
 
 impl Default for Gains {
+    /// Table I's simulation column (isotropic).
     fn default() -> Self {
+        let table_i = ImpedanceGains::table_i_simulation();
         Self {
-            stiffness_n_per_m: 38.44,
-            damping_n_s_per_m: 12.40,
+            stiffness_n_per_m: table_i.stiffness_n_per_m().x,
+            damping_n_s_per_m: table_i.damping_n_s_per_m().x,
         }
     }
 }

@@ -12,11 +12,7 @@ use steady_control::cycle::CycleConfig;
 use steady_control::{SetPoint, StandardReference};
 use steady_ipc::ServiceNames;
 use steady_ipc::files::OutputDir;
-use steady_model::{Calibration, PhantomModel};
 
-/// Cycles over which the torque ramps to zero on a fault: 0.2 s at 1 kHz (a stop takes
-/// at most `steady_control::cycle::STOP_RAMP_S`).
-pub const RAMP_CYCLES: u32 = 200;
 /// The service thread's nice value: CFS gives it about nine times an ordinary thread's
 /// share of a busy core, never more than it asks for.
 const SERVICE_NICE: i32 = -10;
@@ -52,19 +48,14 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         (false, None) => Sync::Event,
         (false, Some(offset_ns)) => Sync::Phase { offset_ns },
     };
+    let controller = config.controller()?;
     let cycle = CycleConfig {
-        controller: config.controller()?,
-        model: PhantomModel::default(),
         reference: StandardReference::SetPoint(SetPoint(config.set_point_m.into())),
-        // None adopted yet: the plant's comes with its PlantInfo.
-        calibration: Calibration::default(),
-        calibration_id: 0,
         pinned_calibration_id: config.plant.pinned_calibration_id()?,
         stale_timeout_ns: (timing.stale_timeout_ms * 1e6).round() as i64,
-        ramp_cycles: RAMP_CYCLES,
         safety: config.safety.limits()?,
         limits: config.limits,
-        lockstep: o.lockstep,
+        ..CycleConfig::steadyd(controller, o.lockstep)
     };
     // Refused here, before any thread starts, rather than on the RT thread.
     steady_control::cycle::ControlCycle::new(cycle)?;

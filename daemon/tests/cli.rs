@@ -34,7 +34,7 @@ fn bad_configuration_is_one_clear_line() {
             "[plant]\ncalibration_id = \"0xzz\"\n",
             "[plant] calibration_id = '0xzz' is not a 64-bit hexadecimal fingerprint",
         ),
-        // Issue 17: the priority rule of every binary, and the folders checked at start
+        // The priority rule of every binary, and the folders checked at start
         // rather than at the first fault.
         (
             "priority = 200\n",
@@ -124,7 +124,7 @@ fn the_limits_table_bounds_the_configured_gains_too() {
     );
 }
 
-/// Issue 29, deliverable 2: steadyd starts with the ramp's own velocity (no run past the
+/// Steadyd starts with the ramp's own velocity (no run past the
 /// set-point), in its defaults and in the documented example alike; "scaled" remains.
 #[test]
 fn steadyd_starts_with_the_interpolations_own_velocity_and_the_papers_form_stays_selectable() {

@@ -1,5 +1,4 @@
-//! The configuration is held to the rules the cycle applies to commands (issue 16,
-//! hazard 4): a set-point outside the workspace box, gains that would fault the arm at
+//! The configuration is held to the rules the cycle applies to commands: a set-point outside the workspace box, gains that would fault the arm at
 //! start and safety limits above the PHANTOM's ratings are refused, each naming the key;
 //! no number in the file may be NaN or infinite.
 

@@ -2,4 +2,5 @@
 
 mod cli;
 mod config_limits;
+mod defaults;
 mod parse_props;

@@ -8,30 +8,16 @@ use proptest::prelude::*;
 use steady_control::cycle::{
     CommandLimits, ControlCycle, CycleConfig, CycleInput, PlantFlags, PlantSample, Reading,
 };
-use steady_control::safety::SafetyLimits;
 use steady_control::{ControllerConfig, Reference, SetPoint, StandardReference};
 use steady_daemon::request::command;
 use steady_ipc::{DaemonRequest, PROTOCOL_VERSION, result_code};
-use steady_model::{Calibration, PhantomModel};
+use steady_model::PhantomModel;
 
 fn running_cycle() -> ControlCycle {
     let mut controller = ControllerConfig::table_i_simulation(0.001).unwrap();
     // steadyd's default bound.
     controller.git = controller.git.with_bound_n(Some(5.0)).unwrap();
-    let mut c = ControlCycle::new(CycleConfig {
-        controller,
-        model: PhantomModel::default(),
-        reference: StandardReference::SetPoint(SetPoint(Vector3::new(0.01, 0.04, 0.0))),
-        calibration: Calibration::default(),
-        calibration_id: 0,
-        pinned_calibration_id: None,
-        stale_timeout_ns: 40_000_000,
-        ramp_cycles: 200,
-        safety: SafetyLimits::default(),
-        limits: CommandLimits::default(),
-        lockstep: true,
-    })
-    .unwrap();
+    let mut c = ControlCycle::new(CycleConfig::steadyd(controller, true)).unwrap();
     c.step(&CycleInput {
         now_ns: 0,
         sample: Some(PlantSample {

@@ -32,7 +32,7 @@ pub enum FilesError {
 }
 
 /// What files asked for by clients may take of a folder and of its disk: they must never
-/// fill the disk the black box is written to (issue 28, hazard 11).
+/// fill the disk the black box is written to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Quota {
     /// Entries the folder may hold before a new one is refused.

@@ -1,4 +1,4 @@
-//! The link between steadyd's loop and its client services (issue 28, deliverable 2).
+//! The link between steadyd's loop and its client services.
 //! The services clients reach (commands, status, stats, telemetry, the view) run in a
 //! process of their own, steadyd's child, so that nothing a client does to its shared
 //! memory can reach the process that drives the arm; the child is restarted when it dies.

@@ -42,7 +42,7 @@ pub mod encoder_status {
     pub const LOCKSTEP: u32 = 8;
     /// A daemon session has driven this plant since it started. In a new steadyd's first
     /// sample: an earlier steadyd drove the arm (it crashed or was restarted), and the new
-    /// one starts faulted until an operator's reset (issue 28, hazard 6).
+    /// one starts faulted until an operator's reset.
     pub const DRIVEN: u32 = 16;
 }
 
@@ -214,24 +214,8 @@ pub mod result_code {
     pub const NOT_TAKEN: u32 = 6;
     /// The client sent more requests than its limit (the reason says it); nothing done.
     pub const RATE_LIMITED: u32 = 7;
-    /// The control cycle's refusals (`steady_control::cycle::Refusal::code`).
-    pub const NO_FAULT: u32 = 10;
-    pub const FAULT_LATCHED: u32 = 11;
-    pub const SHUTTING_DOWN: u32 = 12;
-    pub const PHRI_ALREADY_OFF: u32 = 13;
-    pub const PHRI_ON: u32 = 14;
-    /// A reset while the fault's cause is still there (the plant silent, the arm outside
-    /// the box, ...): it would latch again at once; `reason` says what to do first.
-    pub const RESET_REFUSED: u32 = 15;
-    /// pHRI on refused: not holding, or the hold has not settled (the learned force does
-    /// not carry the load yet).
-    pub const PHRI_UNSETTLED: u32 = 16;
-    /// A value outside its range or its `[limits]`.
-    pub const OUT_OF_RANGE: u32 = 20;
-    /// Values each in range that together would fault the arm or hold it badly: a
-    /// set-point outside the workspace box, a move too fast for the speed or force
-    /// limit, gains the held arm is not stable or damped with, learning that diverges.
-    pub const UNSAFE_COMBINATION: u32 = 21;
+    /// The control cycle's refusals, numbered where the cycle defines them.
+    pub use steady_control::cycle::refusal_code::*;
 }
 
 /// Client -> plant (simulation events).
@@ -417,4 +401,43 @@ pub struct LoopStats {
     /// plant.
     pub rt_system_allocations: u64,
     pub rt_pool_allocations: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::result_code::*;
+
+    /// One number, one meaning: the transport's own codes sit below the cycle's, which
+    /// come from the cycle itself (`Refusal::code`).
+    #[test]
+    fn the_transports_codes_and_the_cycles_do_not_collide() {
+        let transport = [
+            OK,
+            REJECTED,
+            PROTOCOL,
+            MALFORMED,
+            WORKSPACE,
+            BUSY,
+            NOT_TAKEN,
+            RATE_LIMITED,
+        ];
+        let cycle = [
+            NO_FAULT,
+            FAULT_LATCHED,
+            SHUTTING_DOWN,
+            PHRI_ALREADY_OFF,
+            PHRI_ON,
+            RESET_REFUSED,
+            PHRI_UNSETTLED,
+            OUT_OF_RANGE,
+            UNSAFE_COMBINATION,
+        ];
+        let mut all: Vec<u32> = transport.iter().chain(cycle.iter()).copied().collect();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), transport.len() + cycle.len());
+        assert!(transport.iter().all(|c| *c < 10) && cycle.iter().all(|c| *c >= 10));
+        let refusal = steady_control::cycle::Refusal::PhriAlreadyOff;
+        assert_eq!(refusal.code(), PHRI_ALREADY_OFF);
+    }
 }

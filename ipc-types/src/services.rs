@@ -441,7 +441,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
     let keeper = access::Keeper::start(access::ipc_root(), admission);
     let mut dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
     // The lock itself in the loop's root: memory no client can reach, in the process that
-    // drives the arm (issue 28).
+    // drives the arm.
     let lock_node = rt_node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
     dead_nodes_cleaned += lock_node.try_cleanup_dead_nodes().cleanups;
     let name = format!("{}/{role}/instance", names.prefix);

@@ -331,7 +331,7 @@ mod tests {
     use super::*;
     use crate::files::{OutputDir, Quota};
 
-    /// Issue 28, hazard 11: each stats request with a new `--hdr` name made a file, with
+    /// Each stats request with a new `--hdr` name made a file, with
     /// nothing bounding how many; a full disk then stops the black box. The 257th log is
     /// refused with its reason, and the figures are still answered.
     #[test]

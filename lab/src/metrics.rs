@@ -76,7 +76,7 @@ pub struct Metrics {
     /// RMS of |x_d - x| over the last full trajectory period (track) or the last second.
     pub rmse_m: f64,
     /// The joint torques' standard deviation over the last `HOLD_WINDOW_S` of a set-point
-    /// run, N m: what the motors and a hand feel as buzz on a still hold (issue 29). None
+    /// run, N m: what the motors and a hand feel as buzz on a still hold. None
     /// for tracking or a run shorter than twice the window.
     pub hold_torque_sd_nm: Option<[f64; 3]>,
     /// Per joint, the RMS of the estimated velocity less the plant's true one over the

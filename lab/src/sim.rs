@@ -5,8 +5,8 @@ use crate::error::LabError;
 use crate::scenario::{HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
 use nalgebra::Vector3;
 use steady_control::cycle::{
-    Actuation, Command, CommandLimits, ControlCycle, CycleConfig, CycleInput, Mode, PlantFlags,
-    PlantSample, Reading,
+    Actuation, Command, ControlCycle, CycleConfig, CycleInput, Mode, PlantFlags, PlantSample,
+    Reading,
 };
 use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
 use steady_control::ndob::Ndob;
@@ -19,9 +19,6 @@ use steady_model::{
 pub const NDOB_GAIN: f64 = 0.05;
 
 const PERIOD_NS: i64 = (PERIOD_S * 1e9) as i64;
-/// The daemon's defaults: the general timing profile's silence, 0.2 s of ramp.
-const STALE_TIMEOUT_NS: i64 = 40_000_000;
-const RAMP_CYCLES: u32 = 200;
 
 /// One control period as it happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,17 +127,13 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
                 Task::Track => StandardReference::ConcaveSquare(scenario.square),
             };
             Law::Git(Box::new(ControlCycle::new(CycleConfig {
-                controller: config,
                 model: estimated,
                 reference,
                 calibration: cal,
                 calibration_id: cal.fingerprint(),
-                pinned_calibration_id: None,
-                stale_timeout_ns: STALE_TIMEOUT_NS,
-                ramp_cycles: RAMP_CYCLES,
                 safety: scenario.safety,
-                limits: CommandLimits::default(),
-                lockstep: true,
+                // steadyd's cycle, on the lab's lockstep plant.
+                ..CycleConfig::steadyd(config, true)
             })?))
         }
     };

@@ -285,7 +285,7 @@ fn reproduce_writes_every_figure_and_the_report() {
         String::from_utf8_lossy(&out.stderr)
     );
     let progress = String::from_utf8_lossy(&out.stderr);
-    assert!(progress.contains("[102/102]"), "progress lines: {progress}");
+    assert!(progress.contains("[105/105]"), "progress lines: {progress}");
     for fig in [
         "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10", "fig11",
         "baseline", "session", "velocity",
@@ -311,11 +311,11 @@ fn reproduce_writes_every_figure_and_the_report() {
     let verdicts = report.matches("**Shows the paper's behaviour").count();
     let not = report.matches("**Does NOT show all").count();
     assert_eq!(verdicts + not, 13, "{report}");
-    // The velocity estimators' comparison (issue 29): the default's four claims hold.
+    // The velocity estimators' comparison: the default's four claims hold.
     let velocity = &report[report.find("## velocity").unwrap()..];
     let velocity = &velocity[..velocity.find("\n---").unwrap_or(velocity.len())];
     assert!(
-        velocity.contains("**Shows the paper's behaviour: all 4 checks hold.**"),
+        velocity.contains("**Shows the paper's behaviour: all 5 checks hold.**"),
         "{velocity}"
     );
     assert!(not <= failed, "{not} figures fail on {failed} checks");
@@ -346,7 +346,7 @@ fn reproduce_writes_every_figure_and_the_report() {
                 .is_some_and(|x| x == "csv")
         })
         .count();
-    assert_eq!(csvs, 102, "one CSV per run");
+    assert_eq!(csvs, 105, "one CSV per run");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -483,9 +483,8 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
     fails_with(&["certify", "--gamma", "0"], "gamma = 0");
 }
 
-/// 250 g at the set-point needs more than joint 2's continuous torque. Before issue 29
-/// the daemon faulted once a fixed 2 s budget was spent; now its motors' heat model
-/// decides: the run says how long the tool can be held from cold, warns at 80 % and
+/// 250 g at the set-point needs more than joint 2's continuous torque; the motors' heat
+/// model decides how long it is held: the run says how long the tool can be held from cold, warns at 80 % and
 /// faults at 100 % about then. The paper's ideal actuator never faults.
 #[test]
 fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
@@ -534,7 +533,7 @@ fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
     assert!(light["hold_from_cold_s"].is_null(), "{light}");
 }
 
-/// Issue 29, deliverable 2: through encoder counts at the daemon's gains (Table I's
+/// Through encoder counts at the daemon's gains (Table I's
 /// simulation row), the interpolation's own velocity brings the tool to the set-point
 /// without running past it, with no tool and with a 50 g tool from t = 0; (12) as printed
 /// runs 4.4 and 3.8 mm past it (the lab's default, kept for the paper's figures).
@@ -612,7 +611,7 @@ fn the_still_holds_torque_noise_is_measured_per_joint() {
 }
 
 /// The paper's figures through encoder counts and DAC codes with the default velocity
-/// observer (issue 29): the learning results keep their checks. Fig. 9 compares Git with
+/// observer: the learning results keep their checks. Fig. 9 compares Git with
 /// the NDOB, which is fed the estimated velocity too and drifts from Git by 17.6 % (the
 /// criterion is 10 %; 9.0 % with the exact velocity, 19.7 % with the low-pass); Fig. 10's
 /// push and move checks fail on every path, the exact one included (docs/lab.md).

@@ -335,7 +335,7 @@ impl<'a> Io<'a> {
 
     /// Answers the clients' requests. An error a client causes (iceoryx2's receive or send
     /// failing on its connection) drops that request and is counted with the rejected
-    /// messages: it never ends the loop that drives the arm (issue 28, hazard 2).
+    /// messages: it never ends the loop that drives the arm.
     fn serve_requests(&mut self) {
         loop {
             let request = match self.server.receive() {

@@ -38,7 +38,7 @@ pub fn spawn(
                 while let Ok(r) = records.pop() {
                     stats.record(&r);
                 }
-                // A client's error drops its request, never the service (issue 28, hazard 2).
+                // A client's error drops its request, never the service.
                 while let Ok(Some(request)) = server.receive() {
                     let r = *request.payload();
                     let _ =

@@ -4,7 +4,7 @@ use std::process::Command;
 fn bad_arguments_are_one_clear_line() {
     for (args, needle) in [
         (vec!["sim", "--payload", "-1"], "payload_kg = -1"),
-        // The start payload is held to ATTACH_PAYLOAD's limit (issue 16, hazard 4).
+        // The start payload is held to ATTACH_PAYLOAD's limit.
         (
             vec!["sim", "--payload", "1e9"],
             "--payload: payload_kg = 1000000000 is out of range: at most 2 kg",

@@ -1,7 +1,7 @@
 //! Surviving a shared-memory file cut short under a mapping. A client may truncate its own
 //! files (and any file the operator group may write) while steadyd or the plant has them
 //! mapped; a read or write past the new end raises SIGBUS, whose default kills the whole
-//! process, the loop that holds the arm included (issue 28, hazard 3). The handler puts
+//! process, the loop that holds the arm included. The handler puts
 //! an anonymous zero page over the page that faulted and lets the access go on: that
 //! connection then reads zeros (no message of steady's has protocol version 0, so each is
 //! refused and counted), writes go nowhere, and nothing else changes. Any other SIGBUS

@@ -1,4 +1,4 @@
-//! Who may command (issue 17): steadyd and steady-plant run as a service user under an IPC
+//! Who may command: steadyd and steady-plant run as a service user under an IPC
 //! root of mode 2770 whose group is the operator group. A member of the group runs
 //! steadyctl's commands; any other user gets one line naming the group and reaches nothing;
 //! a root made by another user is refused at start; a viewers' group reads the telemetry
@@ -410,7 +410,7 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
     assert!(!read.status.success());
     assert!(String::from_utf8_lossy(&read.stderr).contains("Permission denied"));
 
-    // Issue 28, hazard 3: the memory the arm is driven through (encoder samples, DAC
+    // The memory the arm is driven through (encoder samples, DAC
     // commands) is the service user's alone: an operator can neither read, write nor
     // truncate it (before: it was the group's, 0660, and a truncated file killed steadyd
     // with SIGBUS).

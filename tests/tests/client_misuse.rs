@@ -1,4 +1,4 @@
-//! Issue 28, hazard 2: a client that sends requests and drops them unread must not end
+//! A client that sends requests and drops them unread must not end
 //! the daemon's services. The service thread holds a command until its cycle answers; a
 //! client with `max_active_requests_per_client` of them held and one more sent made
 //! `server.receive()` fail (iceoryx2 `ExceedsMaxBorrows`), and the thread returned on it:
@@ -115,7 +115,7 @@ fn stop_daemon(rig: &mut Rig) -> (Option<i32>, String) {
     daemon.wait(Duration::from_secs(10))
 }
 
-/// Issue 28, hazard 3: a client's shared-memory files truncated to 0 bytes while
+/// A client's shared-memory files truncated to 0 bytes while
 /// `steadyctl record` reads the cycles. Before: steadyd died of SIGBUS, the plant's
 /// watchdog zeroed the torque and the arm fell. Now the loop drives the arm on (the plant
 /// keeps applying its commands, its watchdog never trips, the tool stays where it was
@@ -177,7 +177,7 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     assert!(err.contains("final command zero torque"), "{err}");
 }
 
-/// Issue 28, hazard 3 (its aftermath): the files a session leaves behind, zero-length ones
+/// The files a session leaves behind, zero-length ones
 /// among them, must not block the next start. Before: every later start hung.
 #[test]
 fn a_start_after_truncated_files_and_killed_processes_is_not_blocked() {

@@ -35,7 +35,7 @@ fn a_second_daemon_under_the_same_prefix_refuses_to_start() {
     assert_eq!(s.fault_bits, 0);
 }
 
-/// Issue 16, hazard 2 (the plant's side): a second plant under a running prefix would take
+/// A second plant under a running prefix would take
 /// the daemon's commands too. It exits 1 with one line before it opens anything, and the
 /// running pair never notices.
 #[test]
@@ -95,7 +95,7 @@ fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_waits_for_a_reset_to_drive(
         "steadyd",
         &["--prefix", &rig.names.prefix, "--clock", "lockstep"],
     ));
-    // Issue 28, hazard 6: the arm fell and may be in someone's hands; the new daemon does
+    // The arm fell and may be in someone's hands; the new daemon does
     // not power it until an operator's reset (before: it held again on its own).
     let s = rig.wait_until(Duration::from_secs(20), |s| s.cycle > 0);
     assert_eq!(s.mode, Mode::Fault as u32, "{}", s.fault_reason.text());
@@ -159,8 +159,8 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
             dir.to_str().unwrap(),
         ],
     );
-    // A client opens the daemon's telemetry once the daemon has made it (it never makes
-    // it itself: issue 17).
+    // A client opens the daemon's telemetry once the daemon has made it: a client never
+    // makes it, so no client can shape what the daemon publishes into.
     let node = services::node("test-telemetry").unwrap();
     let telemetry =
         services::subscriber(&services::telemetry(&node, &names).unwrap(), 4096).unwrap();

@@ -257,7 +257,7 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
     assert_eq!(lab.len(), 5000);
 
     // Subscribe to every cycle's telemetry before the daemon starts. A client only opens
-    // the daemon's services (issue 17); the test makes this one first, as the daemon's
+    // the daemon's services; the test makes this one first, as the daemon's
     // user and with its settings, which the daemon accepts.
     steady_ipc::access::declare_serving();
     let prefix = steady_tests::unique_prefix("bitexact");
@@ -415,7 +415,7 @@ fn the_simulated_plant_publishes_its_calibration_to_a_late_reader() {
     assert_eq!(sample.status & simulated, simulated);
 }
 
-/// Issue 29, deliverable 2, live: steadyd's default start-up (the ramp's own velocity)
+/// Steadyd's default start-up (the ramp's own velocity)
 /// brings the tool from where the plant starts to the set-point without running past it
 /// by more than 0.2 mm, with no tool and with a 50 g tool from the start. With (12) as
 /// printed, the default before, it ran 4.4 mm past (`steady-lab`, lab/tests/cli.rs).

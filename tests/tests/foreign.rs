@@ -1,6 +1,6 @@
 //! Foreign processes (same user) on a running rig: a request of another version is
 //! refused and counted; a foreign publisher on the DAC or encoder service is refused, so
-//! it can neither drive the arm nor fake its samples (issue 16, hazard 1).
+//! it can neither drive the arm nor fake its samples.
 
 use std::time::Duration;
 use steady_ipc::services::CYCLES_BUFFER;
@@ -69,7 +69,7 @@ fn watch_hold<T>(rig: &Rig, f: impl FnOnce() -> T) -> (T, f64, u32, u64) {
     (result, worst_m, faults, seen)
 }
 
-/// Issue 16, hazard 1: a foreign process (same user) publishes full-scale DAC codes of the
+/// A foreign process (same user) publishes full-scale DAC codes of the
 /// current protocol version for 0.5 s, answering the plant's newest sample as a daemon
 /// would. It must not drive the arm: its publisher is refused (one writer per service),
 /// or, if it got one, the plant rejects and counts every one of its commands.
@@ -207,7 +207,7 @@ fn assert_hold_kept(worst_m: f64, baseline_m: f64) {
     );
 }
 
-/// Issue 17, hazard 4: a client that makes the telemetry service first, as iceoryx2's own
+/// A client that makes the telemetry service first, as iceoryx2's own
 /// examples do (`open_or_create`, a buffer of 2), no longer leaves steadyd unable to start
 /// with an iceoryx2 error: steadyd names the service, who made it, and what to do. And a
 /// client of steady's library never makes a service: with no daemon running it creates

@@ -442,7 +442,7 @@ fn with_allow_commands_services_go_through_the_daemons_validation() {
     assert_eq!(held["mode"], "holding");
 }
 
-/// Issue 28, hazard 1 (in part): `--allow-commands` on an address other than loopback
+/// `--allow-commands` on an address other than loopback
 /// handed the arm to the network (docs/foxglove.md's second example did it). Refused in
 /// one line before anything is opened; no daemon is needed to see it.
 #[test]

@@ -1,4 +1,4 @@
-//! Issue 28, hazards 1 and 8: `steadyctl foxglove` on loopback admits only users the IPC
+//! `steadyctl foxglove` on loopback admits only users the IPC
 //! root admits. Before, a local user in no group of the project connected to the port and
 //! called `/phri {"on": true}`: accepted. Now the stranger's connection is closed with a
 //! sentence naming the group, its call reaches nothing, and an operator's call goes

@@ -266,7 +266,7 @@ fn the_hardware_plant_publishes_the_wirings_calibration_and_stamps_its_samples()
     }
 }
 
-/// Issue 28, hazard 12: a card without watchdog support ran on the plant's own watchdog
+/// A card without watchdog support ran on the plant's own watchdog
 /// after a log line. It is refused in one line unless the operator says
 /// `--without-board-watchdog`; a hardware watchdog past 100 ms is refused too.
 #[test]

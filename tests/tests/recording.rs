@@ -417,7 +417,7 @@ fn record_export_and_plot_refuse_clearly() {
         dir.to_str().unwrap(),
     ]));
     assert!(err.contains("not a readable MCAP file"), "{err}");
-    // Issue 17, hazard 5: an existing file is never overwritten without --force.
+    // An existing file is never overwritten without --force.
     let err = one_line(&steadyctl(&[
         "record", file_arg, "--wait", "0.5", "--prefix", &prefix,
     ]));

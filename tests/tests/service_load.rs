@@ -1,4 +1,4 @@
-//! The service thread under client load (issue 16 hazard 9): threads hammering `status`
+//! The service thread under client load: threads hammering `status`
 //! while a set-point is sent and a fault is injected. Before: requests timed out, 42 % of
 //! the stats records were dropped, the black box of a fault at cycle 12 800 held cycles
 //! 8 619-10 617, and a set-point that "timed out" was applied. Counts, not timings.

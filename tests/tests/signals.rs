@@ -1,6 +1,5 @@
 //! SIGTERM and SIGINT end steadyd, exit 0, whatever the stale timeout and whether or not a
-//! plant answers (issue 16 hazard 8: with the stale limit at its largest and no plant, the
-//! daemon once ignored both for 10 minutes). The bound here only says "it ended at all";
+//! plant answers, with the stale limit at its largest and no plant too. The bound here only says "it ended at all";
 //! the stop's length is the cycle's to bound (control/tests/stop.rs) and is measured by
 //! `measure_stop_times` (ignored; docs/daemon.md has its figures).
 

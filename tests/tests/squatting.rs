@@ -1,4 +1,4 @@
-//! Issue 28, hazard 7: any local user could block steadyd's start by creating, in the
+//! Any local user could block steadyd's start by creating, in the
 //! world-writable /dev/shm, the files iceoryx2 would create, since their prefix was a hash
 //! of the IPC root's path that anyone can compute. Here a user in no group of the project
 //! creates every name a first run of the service used, under that hash, before the second

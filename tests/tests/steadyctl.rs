@@ -67,6 +67,16 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
         "back within 0.5 mm: {} m",
         dist(&after.x_m, &set_point)
     );
+    // steadyd takes pHRI only from a settled hold: the spring's force under its threshold
+    // for half a second, which the push's return reaches about 2.8 s after it ends.
+    let settled = rig.wait_until(Duration::from_secs(60), |s| {
+        s.flags & status_flags::HOLD_SETTLED != 0
+    });
+    assert!(
+        settled.cycle < after.cycle + 5000,
+        "settled {} cycles after the return",
+        settled.cycle - after.cycle
+    );
 
     ok(&rig, &["phri", "on"]);
     ok(&rig, &["push", "0.3,0,0", "--for", "0.5"]);
@@ -78,8 +88,8 @@ fn phri_off_rejects_a_push_and_phri_on_follows_it() {
         moved.x_m
     );
 
-    // Issue 28, hazard 5: `hold` under the hand is refused, exit 1, pHRI stays on; so is
-    // a change of the learned force (hazard 4).
+    // `hold` under the hand is refused, exit 1, pHRI stays on; so is
+    // a change of the learned force.
     let (held_ok, _, why) = ctl(&rig, &["hold"]);
     assert!(!held_ok, "hold during pHRI was accepted");
     assert!(
@@ -205,7 +215,7 @@ fn the_demo_runs_to_completion() {
     let learned = summary.number("learned_g.after_50g");
     assert!((learned - 50.0).abs() < 1.0, "learned {learned} g");
     // The 50 g hold through encoder counts and the velocity observer, live: the low-pass
-    // it replaced gave 10-17 mN m here (issue 29's goal is 2, measured 0.3-1.0).
+    // it replaced gave 10-17 mN m here.
     for j in 0..3 {
         let sd = summary.number(&format!("hold_torque_sd_mnm.{j}"));
         assert!((0.0..4.0).contains(&sd), "joint {}: sd {sd} mN m", j + 1);
@@ -282,11 +292,15 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     assert_eq!(v.text("hdr_file"), hlog.display().to_string(), "{out}");
     let cycles = v.number("cycles") - v.number("dropped_records");
     let stale = v.number("stale_cycles");
-    let count = |figure: &str| {
-        let n = |field: &str| v.number(&format!("{figure}.{field}"));
-        assert!(n("p50_ns") > 0.0 && n("max_ns") >= n("p99_ns"), "{out}");
-        n("count")
-    };
+    let count = |figure: &str| v.number(&format!("{figure}.count"));
+    // Nanoseconds, and the figures they name: a period's median is the 1 ms period, a
+    // wake's and a compute's are well under it (a unit or a field mixed up is off by
+    // 1 000, not by a stall).
+    let p50 = |figure: &str| v.number(&format!("{figure}.p50_ns"));
+    assert!((5e5..2e6).contains(&p50("period")), "{out}");
+    for figure in ["wake_latency", "compute", "step"] {
+        assert!((1.0..5e5).contains(&p50(figure)), "{figure}: {out}");
+    }
     // One record per cycle (paced lockstep times every wake); compute, step and sensor to
     // actuator only where a new sample came.
     assert_eq!(count("wake_latency"), cycles, "{out}");
@@ -315,7 +329,7 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
         after.number("wake_latency.count") < 200.0,
         "reset did not clear the histograms"
     );
-    // Issue 17, hazard 1: a path is refused before anything is sent; an existing file is
+    // A path is refused before anything is sent; an existing file is
     // never truncated; a link planted in the folder is never followed.
     let (ok_path, _, err) = ctl(&rig, &["stats", "--hdr", "/etc/x.hlog"]);
     assert!(

@@ -1,4 +1,4 @@
-//! `steadyctl up` as a user runs it (issue 16, hazards 2 and 10): a second `up` on a
+//! `steadyctl up` as a user runs it: a second `up` on a
 //! running prefix is refused before it starts anything; under `up`, a killed plant is
 //! replaced, steadyd stays up and faulted until `steadyctl reset`, the restarts are
 //! bounded; a killed daemon or a SIGTERM ends the session with both processes gone.

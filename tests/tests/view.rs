@@ -1,5 +1,4 @@
-//! The read-only telemetry view (issue 17, "telemetry may be opened to a wider read-only
-//! group"): steadyd relays every cycle into a second IPC root; a reader there sees what
+//! The read-only telemetry view: steadyd relays every cycle into a second IPC root; a reader there sees what
 //! operators see, records it with `steadyctl record`, and can neither command nor publish.
 //! Same user here; tests/tests/access.rs has the viewers' group with real users.
 

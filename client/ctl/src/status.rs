@@ -170,7 +170,7 @@ mod tests {
         assert_eq!(j["plant"]["calibration_id"], "0xcce3d42ae4df1e70");
     }
 
-    /// Issue 29: a warm motor is said before anything else, in words and in JSON.
+    /// A warm motor is said before anything else, in words and in JSON.
     #[test]
     fn a_warm_motor_is_the_first_line_and_a_json_flag() {
         let warm = DaemonStatus {

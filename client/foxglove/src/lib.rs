@@ -2,7 +2,7 @@
 //! WebSocket protocol (`foxglove.sdk.v1`, and its older name `foxglove.websocket.v1`). The
 //! server is steady's own (server.rs, session.rs, protocol.rs) because the SDK's does not
 //! show who connected: on loopback the port admits only users the IPC root admits
-//! (peer.rs, issue 28). The channels are the recording's, encoded by the same code
+//! (peer.rs). The channels are the recording's, encoded by the same code
 //! (steady_record::channels: topics, protobuf schemas, messages), the arm in 3D among them:
 //! `/tf` (a frame per link, the set-point) and `/scene` (the learned force as an arrow, the
 //! set-point as a sphere), and the PHANTOM's URDF on `/robot_description` (also served as
@@ -130,7 +130,7 @@ pub fn serve(
     stop: &AtomicBool,
     on_listening: impl FnOnce(u16),
 ) -> Result<Served, FoxgloveError> {
-    // Issue 28, hazard 1: checked before anything is opened.
+    // Checked before anything is opened.
     if !is_loopback(&o.bind) {
         if o.allow_commands {
             return Err(FoxgloveError::CommandsBeyondLoopback {

@@ -1,4 +1,4 @@
-//! Who is on the other end of a connection to the port (issue 28, hazards 1 and 8). TCP
+//! Who is on the other end of a connection to the port. TCP
 //! carries no credentials, but a connection from this machine is a socket of this machine:
 //! its owner is in the kernel's socket table (`/proc/net/tcp`, `/proc/net/tcp6`), the row
 //! whose local end is the peer's address and whose remote end is ours. The port then

@@ -448,7 +448,7 @@ mod tests {
         assert_eq!(names, TOPICS);
     }
 
-    /// Issue 29: `/torque` carries each winding's heat beside the torque, so a recording
+    /// `/torque` carries each winding's heat beside the torque, so a recording
     /// (and Foxglove, which serves the same channels) shows the motors warming.
     #[test]
     fn the_torque_channel_carries_the_windings_heat() {

@@ -313,7 +313,7 @@ mod tests {
         std::fs::remove_dir_all(&dir).ok();
     }
 
-    /// Issue 17, hazard 5: an existing file is refused without --force; a full disk's
+    /// An existing file is refused without --force; a full disk's
     /// cause reaches the user; a file cut off mid-recording reads up to its last chunk.
     #[test]
     fn an_existing_file_is_kept_unless_forced() {

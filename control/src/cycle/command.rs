@@ -103,19 +103,42 @@ pub enum Unsettled {
     },
 }
 
+/// The wire's numbers for the cycle's refusals (`DaemonStatus.result`): defined here
+/// once, re-exported by steady-ipc's `result_code` beside the transport's own (0-9).
+pub mod refusal_code {
+    pub const NO_FAULT: u32 = 10;
+    pub const FAULT_LATCHED: u32 = 11;
+    pub const SHUTTING_DOWN: u32 = 12;
+    pub const PHRI_ALREADY_OFF: u32 = 13;
+    pub const PHRI_ON: u32 = 14;
+    /// A reset while the fault's cause is still there (the plant silent, the arm outside
+    /// the box, ...): it would latch again at once; the reason says what to do first.
+    pub const RESET_REFUSED: u32 = 15;
+    /// pHRI on refused: not holding, or the hold has not settled (the learned force does
+    /// not carry the load yet).
+    pub const PHRI_UNSETTLED: u32 = 16;
+    /// A value outside its range or its `[limits]`.
+    pub const OUT_OF_RANGE: u32 = 20;
+    /// Values each in range that together would fault the arm or hold it badly: a
+    /// set-point outside the workspace box, a move too fast for the speed or force
+    /// limit, gains the held arm is not stable or damped with, learning that diverges.
+    pub const UNSAFE_COMBINATION: u32 = 21;
+}
+
 impl Refusal {
     /// A stable number per kind, for the wire (0 is "done").
     pub fn code(&self) -> u32 {
+        use refusal_code::*;
         match self {
-            Self::NoFault => 10,
-            Self::FaultLatched => 11,
-            Self::ShuttingDown => 12,
-            Self::PhriAlreadyOff => 13,
-            Self::PhriOn { .. } => 14,
-            Self::ResetBlocked(_) => 15,
-            Self::PhriUnsettled(_) => 16,
-            Self::Invalid(_) => 20,
-            Self::Unsafe(_) => 21,
+            Self::NoFault => NO_FAULT,
+            Self::FaultLatched => FAULT_LATCHED,
+            Self::ShuttingDown => SHUTTING_DOWN,
+            Self::PhriAlreadyOff => PHRI_ALREADY_OFF,
+            Self::PhriOn { .. } => PHRI_ON,
+            Self::ResetBlocked(_) => RESET_REFUSED,
+            Self::PhriUnsettled(_) => PHRI_UNSETTLED,
+            Self::Invalid(_) => OUT_OF_RANGE,
+            Self::Unsafe(_) => UNSAFE_COMBINATION,
         }
     }
 }

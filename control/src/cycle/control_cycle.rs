@@ -434,6 +434,9 @@ impl ControlCycle {
         }
         if previous_seq > 0 && sample.seq < previous_seq {
             self.plant_period.restart();
+            // Another process's arm, read after an unknown time: no earlier reading says
+            // anything of its velocity.
+            self.controller.restart_velocity();
             self.status.plant_restarts += 1;
             self.latch(Fault::PlantRestarted);
         }

@@ -7,6 +7,7 @@ mod closed_loop;
 pub mod combination;
 mod command;
 mod control_cycle;
+pub mod defaults;
 mod gates;
 mod io;
 mod limits;
@@ -15,7 +16,7 @@ pub mod plant_period;
 mod unsafe_combination;
 
 pub use combination::{Combination, Unsafe};
-pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled};
+pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled, refusal_code};
 pub use control_cycle::{
     ControlCycle, CycleConfig, CycleError, CycleStatus, Offer, STOP_DEADLINE_S, STOP_RAMP_S,
     STOP_SILENT_PERIODS,

@@ -79,8 +79,7 @@ pub mod fault_bits {
     pub const NON_FINITE: u32 = 2;
     /// The plant's calibration is not the one the loop adopted.
     pub const CALIBRATION: u32 = 4;
-    /// A motor's winding reached its maximum temperature (the heat model's); before
-    /// issue 29, a joint above its continuous torque for 2 s.
+    /// A motor's winding reached its maximum temperature (the heat model's).
     pub const MOTOR_HOT: u32 = 8;
     /// The Cartesian force the law asked for exceeded its limit.
     pub const FORCE: u32 = 16;

@@ -21,7 +21,9 @@ use steady_model::JointTrig;
 use steady_model::PhantomModel;
 use steady_model::validate::{InvalidValue, positive};
 
-/// Past this many periods the prediction stops: the plant is silent and the loop faults.
+/// Past this many periods (the stale fault has latched long before) nothing is
+/// predicted: the estimate starts again from the reading, with the mean velocity since
+/// the last one.
 const MAX_PREDICTED_PERIODS: u32 = 64;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,6 +135,15 @@ impl ModelObserver {
             });
             return Vector3::zeros();
         };
+        if periods > MAX_PREDICTED_PERIODS {
+            let mean = (q_rad - s.q_rad) / (periods as f64 * self.period_s);
+            *s = ObserverState {
+                q_rad: *q_rad,
+                qd_rad_per_s: mean,
+                unmodelled_rad_per_s2: Vector3::zeros(),
+            };
+            return mean;
+        }
         let trig = JointTrig::new(&s.q_rad);
         let mut with_tool = *model;
         if with_tool
@@ -151,7 +162,7 @@ impl ModelObserver {
             .filter(|a| a.iter().all(|v| v.is_finite()))
             .unwrap_or_default();
         let t = self.period_s;
-        for _ in 0..periods.clamp(1, MAX_PREDICTED_PERIODS) {
+        for _ in 0..periods.max(1) {
             let accel = modelled + s.unmodelled_rad_per_s2;
             s.q_rad += s.qd_rad_per_s * t + accel * (t * t / 2.0);
             s.qd_rad_per_s += accel * t;

@@ -1,5 +1,5 @@
 //! Changing a file's group and mode by what was opened, never by a name looked up again
-//! (issue 28, hazard 10). The operator group may rename and replace entries in the root
+//!. The operator group may rename and replace entries in the root
 //! (mode 2770): a walk that checks a path, then changes it by name, can be led out of the
 //! root by a directory swapped for a symbolic link in between, or made to change the
 //! file a link points to. Here every directory is opened relative to its parent's

@@ -120,8 +120,8 @@ impl IpcRoot {
     }
 
     /// iceoryx2's `global.prefix`, which every file and shared memory object of the root
-    /// starts with: the one drawn at random and kept in `<root>/prefix` (issue 28, hazard
-    /// 7). The root's owner draws it if it is missing, whether it serves or is a client
+    /// starts with: the one drawn at random and kept in `<root>/prefix`, so that no
+    /// one can create the names first. The root's owner draws it if it is missing, whether it serves or is a client
     /// started first (same user, same trust). Anyone else, before the root has one, gets
     /// the hash of the path (`file_prefix_for`), under which nothing is served, and reads
     /// the root again the next time it asks; a group root refuses such clients anyway
@@ -152,8 +152,7 @@ impl IpcRoot {
 
     /// The operator root this root is a view of, if it is a telemetry view. Only a marker
     /// the root's owner (steadyd's user) made counts: an operator may write in an operator
-    /// root, and a marker of theirs would turn every client's commands away (issue 28,
-    /// hazard 9).
+    /// root, and a marker of theirs would turn every client's commands away.
     pub fn view_of(&self) -> Option<String> {
         let root_owner = std::fs::symlink_metadata(&self.path).ok()?.uid();
         let marker = self.path.join(VIEW_MARKER);
@@ -236,7 +235,7 @@ fn resolve(explicit: Option<PathBuf>) -> IpcRoot {
 }
 
 /// `stdy`, 8 hex digits of a hash of the root's path, `_`: the prefix of a root no service
-/// has drawn one for (before issue 28 every root's). Anyone can compute it, so nothing is
+/// has drawn one for. Anyone can compute it, so nothing is
 /// served under it.
 pub fn file_prefix_for(path: &Path) -> String {
     // FNV-1a: stable across builds and languages (docs/ipc.md gives it for other clients).
@@ -424,7 +423,7 @@ mod tests {
         assert_eq!(admission_of("/x", 0o42770, 5), Ok(Admission::Group(5)));
     }
 
-    /// Issue 28, hazard 9: an operator who writes the view marker into the operator root
+    /// An operator who writes the view marker into the operator root
     /// (its group may write there) must not turn every client's commands away.
     #[test]
     fn only_a_view_marker_of_the_roots_owner_makes_a_view() {

@@ -1,4 +1,4 @@
-//! Shared-memory prefixes drawn at random and kept in their root (issue 28, hazard 7).
+//! Shared-memory prefixes drawn at random and kept in their root.
 //! iceoryx2 names every file in `/dev/shm`, a folder every local user may write in, from
 //! its prefix and names fixed by iceoryx2 (the global node registry above all). A prefix
 //! hashed from the root's path could be computed by anyone, who could then create those

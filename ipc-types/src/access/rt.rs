@@ -3,7 +3,7 @@
 //! the IPC root that only the service user may enter (mode 0700, never shared with the
 //! operator group), under a shared-memory prefix drawn at random and kept in that
 //! directory. No client, operator or stranger can open, write, truncate or squat the
-//! memory the arm is driven through (issue 28, hazards 3 and 7); clients reach the loop
+//! memory the arm is driven through; clients reach the loop
 //! only through the services of the IPC root, which the daemon's and the plant's other
 //! threads serve.
 

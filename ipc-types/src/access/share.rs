@@ -261,7 +261,7 @@ mod tests {
         std::fs::symlink_metadata(path).unwrap().mode() & 0o7777
     }
 
-    /// Issue 28, hazard 10: an operator swaps a directory of the root for a link to a
+    /// An operator swaps a directory of the root for a link to a
     /// folder outside, and a file for a link to a file outside, between the walk's check
     /// and its change. Before: the walk changed the outside folder's and file's modes
     /// (and walked into the folder). Now what was checked is what is changed.

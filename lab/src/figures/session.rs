@@ -9,7 +9,7 @@ use super::{Done, Job, Section};
 use crate::output::{position_series, series_t, torque_series};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
 use nalgebra::Vector3;
-use steady_control::cycle::{Mode, fault_bits};
+use steady_control::cycle::{Mode, defaults, fault_bits};
 use steady_control::safety::SafetyLimits;
 use steady_plot::{Figure, Panel};
 
@@ -23,8 +23,8 @@ const OUTAGE_S: (f64, f64) = (10.0, 10.06);
 const RESET_S: f64 = 10.1;
 const END_S: f64 = 15.0;
 /// steadyd's general timing profile and ramp.
-const STALE_TIMEOUT_S: f64 = 0.040;
-const RAMP_S: f64 = 0.2;
+const STALE_TIMEOUT_S: f64 = defaults::STALE_TIMEOUT_NS as f64 * 1e-9;
+const RAMP_S: f64 = defaults::RAMP_CYCLES as f64 * PERIOD_S;
 
 pub fn jobs() -> Vec<Job> {
     let scenario = Scenario {

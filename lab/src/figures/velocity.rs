@@ -11,6 +11,7 @@ use crate::output::series_t;
 use crate::scenario::{Hand, HandAction, Scenario, Task};
 use nalgebra::Vector3;
 use steady_control::VelocityEstimation;
+use steady_control::cycle::status_flags;
 use steady_control::safety::SafetyLimits;
 use steady_plot::{Figure, Panel};
 
@@ -21,10 +22,14 @@ const ATTACH_S: f64 = 5.0;
 const PHRI_S: (f64, f64) = (7.0, 9.5);
 const HAND_S: (f64, f64) = (7.5, 9.0);
 const GUIDE_TARGET_M: [f64; 3] = [0.03, 0.03, 0.0];
-/// The goal on a still hold, per joint (issue 29).
+/// The goal on a still hold, per joint.
 const HOLD_SD_GOAL_NM: f64 = 2e-3;
 
-const CASES: [&str; 4] = ["hold", "track", "phri", "attach"];
+/// A push on the hold, pHRI off: 0.3 N along x for 0.5 s.
+const PUSH_S: (f64, f64) = (8.0, 8.5);
+const PUSH_N: [f64; 3] = [0.3, 0.0, 0.0];
+
+const CASES: [&str; 5] = ["hold", "track", "phri", "attach", "push"];
 
 fn estimators() -> [VelocityEstimation; 3] {
     [
@@ -67,9 +72,19 @@ fn case(name: &str, velocity: VelocityEstimation) -> Scenario {
             }],
             ..base
         },
-        _ => Scenario {
+        "attach" => Scenario {
             duration_s: 10.0,
             payload_events: vec![(ATTACH_S, HEAVY_KG)],
+            ..base
+        },
+        _ => Scenario {
+            duration_s: 14.0,
+            payload_events: vec![(0.0, TOOL_KG)],
+            hands: vec![Hand {
+                start_s: PUSH_S.0,
+                duration_s: PUSH_S.1 - PUSH_S.0,
+                action: HandAction::Push(Vector3::from(PUSH_N)),
+            }],
             ..base
         },
     }
@@ -103,10 +118,24 @@ struct Row {
     hand_force_rms_n: f64,
     hand_moved_m: f64,
     attach_sag_m: f64,
+    /// After the push: how long until the hold counts as settled again (steadyd takes
+    /// pHRI only then), and the largest excursion.
+    push_settle_s: f64,
+    push_excursion_m: f64,
 }
 
 fn row(runs: &[&Done]) -> Row {
-    let [hold, track, phri, attach] = [runs[0], runs[1], runs[2], runs[3]];
+    let [hold, track, phri, attach, push] = [runs[0], runs[1], runs[2], runs[3], runs[4]];
+    let pushed = &push.result.samples;
+    let push_settle_s = pushed
+        .iter()
+        .find(|x| x.t_s >= PUSH_S.1 && x.flags & status_flags::HOLD_SETTLED != 0)
+        .map_or(f64::NAN, |x| x.t_s - PUSH_S.1);
+    let push_excursion_m = pushed
+        .iter()
+        .filter(|x| x.t_s >= PUSH_S.0)
+        .map(|x| x.error_m())
+        .fold(0.0, f64::max);
     let in_hand = |x: &&crate::sim::Sample| x.t_s >= HAND_S.0 && x.t_s < HAND_S.1;
     let s = &phri.result.samples;
     let hand: Vec<_> = s.iter().filter(in_hand).collect();
@@ -140,6 +169,8 @@ fn row(runs: &[&Done]) -> Row {
         hand_force_rms_n: force_rms,
         hand_moved_m: moved,
         attach_sag_m: sag,
+        push_settle_s,
+        push_excursion_m,
     }
 }
 
@@ -173,6 +204,7 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
                 ),
                 format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
                 mm(r.attach_sag_m),
+                format!("{:.2} s, {} mm", r.push_settle_s, mm(r.push_excursion_m)),
             ]
         })
         .collect();
@@ -217,6 +249,15 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
             ),
             observer.attach_sag_m <= 1.02 * low_pass.attach_sag_m,
         ),
+        Check::new(
+            "a push on a hold is rejected and the hold settles as soon as with the low-pass",
+            "settled again (pHRI may be taken) at most 10 % later than with the low-pass",
+            format!(
+                "{:.2} s against {:.2} s",
+                observer.push_settle_s, low_pass.push_settle_s
+            ),
+            observer.push_settle_s <= 1.1 * low_pass.push_settle_s,
+        ),
     ];
     (
         figure(&by_estimator),
@@ -228,6 +269,7 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
                 "square rmse [mm] (velocity error [mrad/s])",
                 "pHRI: hand force rms, moved",
                 "250 g attach: sag [mm]",
+                "0.3 N push: settled again after, excursion",
             ],
             rows: table,
             paper_values: Vec::new(),

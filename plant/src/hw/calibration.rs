@@ -462,7 +462,7 @@ mod tests {
         assert_eq!(parse(&twelve).unwrap().calibration().unwrap().dac.bits, 12);
     }
 
-    /// Issue 28, hazard 12: a board watchdog of any positive length was accepted (an hour
+    /// A board watchdog of any positive length was accepted (an hour
     /// holds the last torque of a dead plant for an hour).
     #[test]
     fn a_board_watchdog_outside_2_to_100_ms_is_refused_with_its_bounds() {
