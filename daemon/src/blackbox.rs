@@ -143,7 +143,7 @@ impl Writer {
 }
 
 /// One line per black-box file, or why it failed.
-fn report(written: Result<Written, String>) {
+fn report(written: Result<Written, FilesError>) {
     match written {
         Ok(w) => eprintln!(
             "steadyd: fault at cycle {} ({}): black box written to {}",
@@ -157,7 +157,7 @@ fn report(written: Result<Written, String>) {
 
 /// The dump as a new file, whole or not at all, never over an earlier run's dump of the
 /// same cycle number: `-2`, `-3`...
-pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, String> {
+pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, FilesError> {
     let mut out = String::with_capacity(dump.cycles.len() * 200);
     out += "cycle,time_ns,mode,stale,q1_rad,q2_rad,q3_rad,x_m,y_m,z_m,x_d_m,y_d_m,z_d_m,\
             tau1_nm,tau2_nm,tau3_nm,u_x_n,u_y_n,u_z_n,fault_bits,faults,wake_latency_ns,\
@@ -189,20 +189,20 @@ pub fn write(dir: &OutputDir, dump: &Dump) -> Result<Written, String> {
     })
 }
 
-fn write_new(dir: &OutputDir, fault_cycle: u64, bytes: &[u8]) -> Result<PathBuf, String> {
-    let mut last = String::new();
-    for n in 1..=100 {
+/// The first free name of 100 (`-2`, `-3`, ...); past them, the last one's refusal.
+fn write_new(dir: &OutputDir, fault_cycle: u64, bytes: &[u8]) -> Result<PathBuf, FilesError> {
+    let mut n = 1;
+    loop {
         let name = match n {
             1 => format!("blackbox-cycle{fault_cycle}.csv"),
             n => format!("blackbox-cycle{fault_cycle}-{n}.csv"),
         };
         match dir.write_new(&name, bytes) {
             Ok(path) => return Ok(path),
-            Err(e @ FilesError::Exists { .. }) => last = e.to_string(),
-            Err(e) => return Err(e.to_string()),
+            Err(FilesError::Exists { .. }) if n < 100 => n += 1,
+            Err(e) => return Err(e),
         }
     }
-    Err(last)
 }
 
 #[cfg(test)]

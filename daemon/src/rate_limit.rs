@@ -27,6 +27,16 @@ pub struct RateLimit<K> {
     pub refused: u64,
 }
 
+/// A request past its client's limit.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "rate limited: this client sent more than {per_s} requests/s (bursts of {burst}); nothing done"
+)]
+pub struct RateLimited {
+    pub per_s: f64,
+    pub burst: f64,
+}
+
 impl<K: Hash + Eq + Copy> Default for RateLimit<K> {
     fn default() -> Self {
         Self::new(REQUESTS_PER_S, BURST)
@@ -44,7 +54,7 @@ impl<K: Hash + Eq + Copy> RateLimit<K> {
     }
 
     /// Whether `client`'s request at `now` is within its limit; Err says the limit.
-    pub fn admit(&mut self, client: K, now: Instant) -> Result<(), String> {
+    pub fn admit(&mut self, client: K, now: Instant) -> Result<(), RateLimited> {
         if self.clients.len() >= CLIENTS && !self.clients.contains_key(&client) {
             self.clients
                 .retain(|_, b| now.saturating_duration_since(b.last) < FORGET_AFTER);
@@ -61,10 +71,10 @@ impl<K: Hash + Eq + Copy> RateLimit<K> {
             Ok(())
         } else {
             self.refused += 1;
-            Err(format!(
-                "rate limited: this client sent more than {} requests/s (bursts of {}); nothing done",
-                self.per_s, self.burst
-            ))
+            Err(RateLimited {
+                per_s: self.per_s,
+                burst: self.burst,
+            })
         }
     }
 }
@@ -80,7 +90,7 @@ mod tests {
         let admitted = (0..1000).filter(|_| limit.admit(1, t0).is_ok()).count();
         assert_eq!(admitted, 100, "the burst");
         assert_eq!(limit.refused, 900);
-        let reason = limit.admit(1, t0).unwrap_err();
+        let reason = limit.admit(1, t0).unwrap_err().to_string();
         assert!(
             reason.contains("500 requests/s") && reason.contains("100"),
             "{reason}"

@@ -185,7 +185,7 @@ pub fn run(
                 Err(reason) => LoopStats {
                     protocol_version: PROTOCOL_VERSION,
                     result: result_code::RATE_LIMITED,
-                    reason: Reason::new(&reason),
+                    reason: Reason::from_display(&reason),
                     ..LoopStats::default()
                 },
             };
@@ -197,7 +197,7 @@ pub fn run(
             {
                 Err(Refused {
                     code: result_code::RATE_LIMITED,
-                    reason,
+                    reason: reason.to_string(),
                 })
             } else {
                 match crate::request::command(&r, &model) {

@@ -199,14 +199,12 @@ impl LoopStatsCollector {
         folder: &crate::files::OutputDir,
         name: &str,
         comment: &str,
-    ) -> Result<String, String> {
+    ) -> Result<String, IntervalLogError> {
         let named = FIGURES
             .into_iter()
             .zip(self.timing.all())
             .collect::<Vec<_>>();
-        let (path, mut file) = folder
-            .create_within(name, crate::files::Quota::HDR_LOGS)
-            .map_err(|e| e.to_string())?;
+        let (path, mut file) = folder.create_within(name, crate::files::Quota::HDR_LOGS)?;
         let shown = path.display().to_string();
         write_interval_log_to(
             &mut file,
@@ -220,6 +218,34 @@ impl LoopStatsCollector {
     }
 }
 
+/// Why an interval log could not be written or read; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum IntervalLogError {
+    #[error(transparent)]
+    Files(#[from] crate::files::FilesError),
+    #[error("cannot create {path}: {source}")]
+    Create {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    /// hdrhistogram's errors say what went wrong only through Debug.
+    #[error("cannot write {path}: {reason}")]
+    Write { path: String, reason: String },
+    #[error("{path} is not an interval log: {reason}")]
+    NotALog { path: String, reason: String },
+    #[error("{path}: interval '{tag}' {reason}")]
+    Interval {
+        path: String,
+        tag: String,
+        reason: String,
+    },
+}
+
 /// Writes tagged histograms as one interval of an HdrHistogram interval log (values ns).
 pub fn write_interval_log(
     path: &str,
@@ -227,8 +253,11 @@ pub fn write_interval_log(
     start: SystemTime,
     duration: Duration,
     histograms: &[(&str, &Histogram<u64>)],
-) -> Result<(), String> {
-    let mut file = std::fs::File::create(path).map_err(|e| format!("cannot create {path}: {e}"))?;
+) -> Result<(), IntervalLogError> {
+    let mut file = std::fs::File::create(path).map_err(|source| IntervalLogError::Create {
+        path: path.into(),
+        source,
+    })?;
     write_interval_log_to(&mut file, path, comment, start, duration, histograms)
 }
 
@@ -239,7 +268,11 @@ fn write_interval_log_to(
     start: SystemTime,
     duration: Duration,
     histograms: &[(&str, &Histogram<u64>)],
-) -> Result<(), String> {
+) -> Result<(), IntervalLogError> {
+    let write_error = |reason: String| IntervalLogError::Write {
+        path: path.into(),
+        reason,
+    };
     let mut serializer = V2DeflateSerializer::new();
     let mut log = IntervalLogWriterBuilder::new()
         .add_comment(comment)
@@ -247,25 +280,33 @@ fn write_interval_log_to(
         .with_start_time(start)
         .with_base_time(start)
         .begin_log_with(file, &mut serializer)
-        .map_err(|e| format!("cannot write {path}: {e}"))?;
+        .map_err(|e| write_error(e.to_string()))?;
     for (tag, h) in histograms {
         log.write_histogram(h, Duration::ZERO, duration, Tag::new(tag))
-            .map_err(|e| format!("cannot write {path}: {e:?}"))?;
+            .map_err(|e| write_error(format!("{e:?}")))?;
     }
     Ok(())
 }
 
 /// Reads every tagged histogram of an interval log (the last interval wins for a tag).
-pub fn read_interval_log(path: &std::path::Path) -> Result<Vec<(String, Histogram<u64>)>, String> {
+pub fn read_interval_log(
+    path: &std::path::Path,
+) -> Result<Vec<(String, Histogram<u64>)>, IntervalLogError> {
     use base64::Engine as _;
     use hdrhistogram::serialization::Deserializer;
     use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
-    let shown = path.display();
-    let text = std::fs::read(path).map_err(|e| format!("cannot read {shown}: {e}"))?;
+    let shown = path.display().to_string();
+    let text = std::fs::read(path).map_err(|source| IntervalLogError::Read {
+        path: shown.clone(),
+        source,
+    })?;
     let mut out: Vec<(String, Histogram<u64>)> = Vec::new();
     let mut deserializer = Deserializer::new();
     for entry in IntervalLogIterator::new(&text) {
-        let entry = entry.map_err(|e| format!("{shown} is not an interval log: {e:?}"))?;
+        let entry = entry.map_err(|e| IntervalLogError::NotALog {
+            path: shown.clone(),
+            reason: format!("{e:?}"),
+        })?;
         let LogEntry::Interval(interval) = entry else {
             continue;
         };
@@ -273,12 +314,17 @@ pub fn read_interval_log(path: &std::path::Path) -> Result<Vec<(String, Histogra
             .tag()
             .map(|t| t.as_str().to_string())
             .unwrap_or_default();
+        let interval_error = |reason: String| IntervalLogError::Interval {
+            path: shown.clone(),
+            tag: tag.clone(),
+            reason,
+        };
         let bytes = base64::engine::general_purpose::STANDARD
             .decode(interval.encoded_histogram())
-            .map_err(|e| format!("{shown}: interval '{tag}' is not base64: {e}"))?;
+            .map_err(|e| interval_error(format!("is not base64: {e}")))?;
         let h: Histogram<u64> = deserializer
             .deserialize(&mut bytes.as_slice())
-            .map_err(|e| format!("{shown}: interval '{tag}' does not decode: {e:?}"))?;
+            .map_err(|e| interval_error(format!("does not decode: {e:?}")))?;
         out.retain(|(t, _)| *t != tag);
         out.push((tag, h));
     }
@@ -309,7 +355,10 @@ pub fn answer(
     } else if name.is_empty() {
         Ok(None)
     } else {
-        collector.write_hdr(hdr_dir, &name, comment).map(Some)
+        collector
+            .write_hdr(hdr_dir, &name, comment)
+            .map(Some)
+            .map_err(|e| e.to_string())
     };
     match outcome {
         Err(e) => {

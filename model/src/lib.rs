@@ -12,6 +12,7 @@ pub mod kinematics;
 pub mod limits;
 mod model;
 pub mod params;
+mod period;
 pub mod plant;
 pub mod validate;
 
@@ -24,6 +25,7 @@ pub use kinematics::{JointTrig, Kinematics};
 pub use limits::{JointLimitViolation, JointLimits, TorqueLimits};
 pub use model::{DecoupledInertia, ForwardTerms, ModelTerms, MotionTerms, PhantomModel, PoseTerms};
 pub use params::{Inertia, PhantomParams};
+pub use period::Period;
 pub use plant::{IntegrationError, JointState, PlantExtras, PlantSimulator};
 
 /// Gravity-compensating Cartesian force for a point payload: [0, m g, 0] N.

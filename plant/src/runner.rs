@@ -175,7 +175,7 @@ impl<'a> Io<'a> {
             info: services::publisher(&services::plant_info(node, &cfg.names)?)?,
             info_failed: false,
             calibration_id: backend.calibration().fingerprint(),
-            period_ns: (cfg.period_s * 1e9).round() as i64,
+            period_ns: steady_model::Period::from_s(cfg.period_s)?.ns(),
             encoder: services::publisher(&services::encoder(node, &cfg.names)?)?,
             encoder_wake: Waker::new(node, &cfg.names.encoder)?,
             dac: services::subscriber(&services::dac(node, &cfg.names)?, 4)?,

@@ -9,8 +9,8 @@ pub fn pin_to_core(core: usize) -> bool {
         && core_affinity::set_for_current(core_affinity::CoreId { id: core })
 }
 
-/// Asks for SCHED_FIFO at `priority` for the calling thread. Err carries the OS's reason.
-pub fn set_fifo_priority(priority: i32) -> Result<(), String> {
+/// Asks for SCHED_FIFO at `priority` for the calling thread. Err is the OS's reason.
+pub fn set_fifo_priority(priority: i32) -> Result<(), std::io::Error> {
     let param = libc::sched_param {
         sched_priority: priority,
     };
@@ -19,18 +19,18 @@ pub fn set_fifo_priority(priority: i32) -> Result<(), String> {
     if rc == 0 {
         Ok(())
     } else {
-        Err(std::io::Error::from_raw_os_error(rc).to_string())
+        Err(std::io::Error::from_raw_os_error(rc))
     }
 }
 
 /// Locks current and future pages in memory so the loop never page-faults.
-pub fn lock_memory() -> Result<(), String> {
+pub fn lock_memory() -> Result<(), std::io::Error> {
     // SAFETY: mlockall has no memory-safety preconditions.
     let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     if rc == 0 {
         Ok(())
     } else {
-        Err(std::io::Error::last_os_error().to_string())
+        Err(std::io::Error::last_os_error())
     }
 }
 
@@ -115,13 +115,13 @@ pub fn demand_right(
     binary: &str,
     right: &str,
     fallback: &str,
-    result: Result<(), String>,
+    result: Result<(), std::io::Error>,
 ) -> Result<bool, RightRefused> {
     match (result, profile) {
         (Ok(()), _) => Ok(true),
         (Err(reason), crate::TimingProfile::Strict) => Err(RightRefused {
             right: right.into(),
-            reason,
+            reason: reason.to_string(),
         }),
         (Err(reason), crate::TimingProfile::General) => {
             eprintln!("{binary}: {right} refused ({reason}); {fallback}");
@@ -149,10 +149,10 @@ mod tests {
 
     #[test]
     fn a_refused_right_is_fatal_when_strict_and_a_flag_when_general() {
-        let refused = || Err("Operation not permitted".to_string());
+        let refused = || Err(std::io::Error::from_raw_os_error(libc::EPERM));
         let strict = demand_right(TimingProfile::Strict, "t", "SCHED_FIFO 80", "x", refused());
         assert!(strict.unwrap_err().to_string().starts_with(
-            "SCHED_FIFO 80 refused (Operation not permitted) and the timing profile is strict"
+            "SCHED_FIFO 80 refused (Operation not permitted (os error 1)) and the timing profile is strict"
         ));
         assert_eq!(
             demand_right(TimingProfile::General, "t", "mlockall", "x", refused()),

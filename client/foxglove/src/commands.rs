@@ -65,9 +65,36 @@ const SERVICES: [(&str, &str); 4] = [
 
 const RESPONSE_SCHEMA: &str = r#"{"type":"object","properties":{"mode":{"type":"string"},"phri_enabled":{"type":"boolean"},"set_point_m":{"type":"array","items":{"type":"number"}},"stiffness_n_per_m":{"type":"number"},"damping_n_s_per_m":{"type":"number"},"eta":{"type":"number"},"gamma":{"type":"number"},"t_it_s":{"type":"number"}}}"#;
 
+/// Why a service call gets no state back: the sentence its caller is told.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CallError {
+    #[error("{service}: {reason}")]
+    Payload { service: String, reason: String },
+    #[error("{0}: no such service")]
+    NoService(String),
+    #[error("this server is read-only (steadyctl foxglove without --allow-commands): refused")]
+    ReadOnly,
+    #[error("service {0} is not advertised: refused")]
+    NotAdvertised(u32),
+    #[error("encoding `{0}`: only json is served")]
+    Encoding(String),
+    #[error("{0} of your calls wait for the daemon already: refused")]
+    TooManyWaiting(usize),
+    #[error("the command thread has ended")]
+    ThreadEnded,
+    /// The daemon not reached: its client's error, in words (it crosses threads).
+    #[error("{0}")]
+    Unreached(String),
+    #[error("refused (result {code}): {reason}")]
+    Refused { code: u32, reason: String },
+}
+
 /// The request a call asks for, or why it is refused before sending.
-pub fn request(service: &str, payload: &[u8]) -> Result<Request, String> {
-    let parse_error = |e: serde_json::Error| format!("{service}: {e}");
+pub fn request(service: &str, payload: &[u8]) -> Result<Request, CallError> {
+    let parse_error = |e: serde_json::Error| CallError::Payload {
+        service: service.into(),
+        reason: e.to_string(),
+    };
     Ok(match service {
         "/phri" => {
             let p: Phri = serde_json::from_slice(payload).map_err(parse_error)?;
@@ -98,7 +125,7 @@ pub fn request(service: &str, payload: &[u8]) -> Result<Request, String> {
                 t_it_s: g.t_it_s,
             }
         }
-        other => return Err(format!("{other}: no such service")),
+        other => return Err(CallError::NoService(other.into())),
     })
 }
 
@@ -119,7 +146,7 @@ pub fn answer(s: &DaemonStatus) -> Vec<u8> {
     .into_bytes()
 }
 
-pub type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, String>>);
+pub type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, CallError>>);
 
 /// The thread that owns the daemon's client port (iceoryx2 ports stay on one thread):
 /// services hand it their requests. Ends when every sender is dropped.
@@ -131,10 +158,13 @@ pub fn start_sender(
     let thread = std::thread::Builder::new()
         .name("foxglove-commands".into())
         .spawn(move || {
-            let clients = Clients::new(&names, timeout).map_err(|e| e.to_string());
+            let clients =
+                Clients::new(&names, timeout).map_err(|e| CallError::Unreached(e.to_string()));
             for (request, reply) in calls {
                 let answer = match &clients {
-                    Ok(c) => c.request(&request).map_err(|e| e.to_string()),
+                    Ok(c) => c
+                        .request(&request)
+                        .map_err(|e| CallError::Unreached(e.to_string())),
                     Err(e) => Err(e.clone()),
                 };
                 let _ = reply.send(answer);
@@ -159,14 +189,13 @@ pub fn service_infos() -> Vec<ServiceInfo> {
 
 /// A call's answer from the daemon's: the state it left, or the refusal with the
 /// daemon's code and sentence.
-pub fn outcome(answer: Result<DaemonStatus, String>) -> Result<Vec<u8>, String> {
+pub fn outcome(answer: Result<DaemonStatus, CallError>) -> Result<Vec<u8>, CallError> {
     let status = answer?;
     if status.result != steady_ipc::RESULT_OK {
-        return Err(format!(
-            "refused (result {}): {}",
-            status.result,
-            status.reason.text()
-        ));
+        return Err(CallError::Refused {
+            code: status.result,
+            reason: status.reason.text(),
+        });
     }
     Ok(self::answer(&status))
 }
@@ -197,7 +226,8 @@ mod tests {
                 t_it_s: None,
             })
         );
-        let refused = |service: &str, payload: &[u8]| request(service, payload).unwrap_err();
+        let refused =
+            |service: &str, payload: &[u8]| request(service, payload).unwrap_err().to_string();
         assert!(refused("/phri", br#"{"on":1}"#).contains("invalid type"));
         assert!(
             refused("/set_point", br#"{"x_m":0.01,"y_m":0.04}"#).contains("missing field `z_m`")

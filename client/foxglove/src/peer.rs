@@ -78,6 +78,29 @@ pub struct Door {
     me: u32,
 }
 
+/// Why a peer is not served: the sentence of its close frame.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NotServed {
+    #[error(
+        "this port admits only users of this machine and your connection is not one of its sockets: refused"
+    )]
+    NotLocal,
+    #[error("{user} is not in group {group}, which {root} admits: refused")]
+    NotInGroup {
+        user: String,
+        group: String,
+        root: String,
+    },
+    #[error("{user} is not {owner}, the only user {root} admits: refused")]
+    NotOwner {
+        user: String,
+        owner: String,
+        root: String,
+    },
+    #[error("{0} clients are served already: refused")]
+    Full(usize),
+}
+
 impl Door {
     /// The door of `root`, as the bridge found it at start.
     pub fn of(root: &IpcRoot) -> std::io::Result<Self> {
@@ -91,31 +114,27 @@ impl Door {
         })
     }
 
-    /// Ok when `uid` may use what the root serves; else the sentence the peer is told.
-    pub fn admit(&self, uid: Option<u32>) -> Result<(), String> {
+    /// Ok when `uid` may use what the root serves; else why not, the sentence the peer
+    /// is told.
+    pub fn admit(&self, uid: Option<u32>) -> Result<(), NotServed> {
         let Some(uid) = uid else {
-            return Err(
-                "this port admits only users of this machine and your connection is not one of its sockets: refused"
-                    .into(),
-            );
+            return Err(NotServed::NotLocal);
         };
         if uid == 0 || uid == self.owner || uid == self.me {
             return Ok(());
         }
         match self.group {
             Some(gid) if user_in_group(uid, gid) => Ok(()),
-            Some(gid) => Err(format!(
-                "{} is not in group {}, which {} admits: refused",
-                user_name(uid),
-                group_name(gid),
-                self.root_path
-            )),
-            None => Err(format!(
-                "{} is not {}, the only user {} admits: refused",
-                user_name(uid),
-                user_name(self.owner),
-                self.root_path
-            )),
+            Some(gid) => Err(NotServed::NotInGroup {
+                user: user_name(uid),
+                group: group_name(gid),
+                root: self.root_path.clone(),
+            }),
+            None => Err(NotServed::NotOwner {
+                user: user_name(uid),
+                owner: user_name(self.owner),
+                root: self.root_path.clone(),
+            }),
         }
     }
 }
@@ -210,7 +229,7 @@ mod tests {
         for uid in [0, 4242, 4244] {
             assert!(door.admit(Some(uid)).is_ok(), "{uid}");
         }
-        let refused = door.admit(Some(4245)).unwrap_err();
+        let refused = door.admit(Some(4245)).unwrap_err().to_string();
         assert!(
             refused.contains("is not in group") && refused.contains("/run/steady admits"),
             "{refused}"
@@ -218,6 +237,7 @@ mod tests {
         assert!(
             door.admit(None)
                 .unwrap_err()
+                .to_string()
                 .contains("users of this machine")
         );
         let owner_only = Door {
@@ -228,6 +248,7 @@ mod tests {
             owner_only
                 .admit(Some(4245))
                 .unwrap_err()
+                .to_string()
                 .contains("the only user /run/steady admits")
         );
     }

@@ -168,61 +168,82 @@ pub enum ClientMessage {
     },
 }
 
-fn u32_field(v: &Value, key: &str) -> Result<u32, String> {
-    v[key]
-        .as_u64()
-        .and_then(|n| u32::try_from(n).ok())
-        .ok_or_else(|| format!("`{key}` must be a 32-bit unsigned number, got {}", v[key]))
+/// Why a peer's message is not one this server reads; sent back to it as a status.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Malformed {
+    #[error("not JSON: {0}")]
+    NotJson(String),
+    #[error("`{key}` must be a 32-bit unsigned number, got {got}")]
+    NotU32 { key: String, got: String },
+    #[error("`{0}` must be a list")]
+    NotList(&'static str),
+    #[error("`uri` must be a string")]
+    UriNotText,
+    #[error("op `{0}` is not served here")]
+    Op(String),
+    #[error("no `op`")]
+    NoOp,
+    #[error("binary message of {0} bytes is cut short")]
+    CutShort(usize),
+    #[error("encoding of {0} bytes runs past the message")]
+    EncodingPastEnd(usize),
+    #[error("binary opcode {0} is not served here")]
+    BinaryOp(u8),
+    #[error("empty binary message")]
+    Empty,
 }
 
-pub fn parse_text(text: &str) -> Result<ClientMessage, String> {
-    let v: Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
-    let list = |key: &str| -> Result<Vec<Value>, String> {
-        v[key]
-            .as_array()
-            .cloned()
-            .ok_or_else(|| format!("`{key}` must be a list"))
+fn u32_field(v: &Value, key: &str) -> Result<u32, Malformed> {
+    u32_of(&v[key], key)
+}
+
+fn u32_of(v: &Value, key: &str) -> Result<u32, Malformed> {
+    v.as_u64()
+        .and_then(|n| u32::try_from(n).ok())
+        .ok_or_else(|| Malformed::NotU32 {
+            key: key.into(),
+            got: v.to_string(),
+        })
+}
+
+pub fn parse_text(text: &str) -> Result<ClientMessage, Malformed> {
+    let v: Value = serde_json::from_str(text).map_err(|e| Malformed::NotJson(e.to_string()))?;
+    let list = |key: &'static str| -> Result<Vec<Value>, Malformed> {
+        v[key].as_array().cloned().ok_or(Malformed::NotList(key))
     };
     match v["op"].as_str() {
         Some("subscribe") => list("subscriptions")?
             .iter()
             .map(|s| Ok((u32_field(s, "id")?, u32_field(s, "channelId")?)))
-            .collect::<Result<_, String>>()
+            .collect::<Result<_, Malformed>>()
             .map(ClientMessage::Subscribe),
         Some("unsubscribe") => list("subscriptionIds")?
             .iter()
-            .map(|id| {
-                id.as_u64()
-                    .and_then(|n| u32::try_from(n).ok())
-                    .ok_or_else(|| format!("subscription id {id} is not a 32-bit unsigned number"))
-            })
-            .collect::<Result<_, String>>()
+            .map(|id| u32_of(id, "subscriptionIds"))
+            .collect::<Result<_, Malformed>>()
             .map(ClientMessage::Unsubscribe),
         Some("fetchAsset") => Ok(ClientMessage::FetchAsset {
-            uri: v["uri"]
-                .as_str()
-                .ok_or("`uri` must be a string")?
-                .to_string(),
+            uri: v["uri"].as_str().ok_or(Malformed::UriNotText)?.to_string(),
             request_id: u32_field(&v, "requestId")?,
         }),
-        Some(op) => Err(format!("op `{op}` is not served here")),
-        None => Err("no `op`".into()),
+        Some(op) => Err(Malformed::Op(op.into())),
+        None => Err(Malformed::NoOp),
     }
 }
 
-pub fn parse_binary(bytes: &[u8]) -> Result<ClientMessage, String> {
-    let word = |at: usize| -> Result<u32, String> {
+pub fn parse_binary(bytes: &[u8]) -> Result<ClientMessage, Malformed> {
+    let word = |at: usize| -> Result<u32, Malformed> {
         bytes
             .get(at..at + 4)
             .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-            .ok_or_else(|| format!("binary message of {} bytes is cut short", bytes.len()))
+            .ok_or(Malformed::CutShort(bytes.len()))
     };
     match bytes.first() {
         Some(2) => {
             let (service_id, call_id, len) = (word(1)?, word(5)?, word(9)? as usize);
             let encoding = bytes
                 .get(13..13usize.saturating_add(len))
-                .ok_or_else(|| format!("encoding of {len} bytes runs past the message"))?;
+                .ok_or(Malformed::EncodingPastEnd(len))?;
             Ok(ClientMessage::ServiceCall {
                 service_id,
                 call_id,
@@ -230,8 +251,8 @@ pub fn parse_binary(bytes: &[u8]) -> Result<ClientMessage, String> {
                 payload: bytes[13 + len..].to_vec(),
             })
         }
-        Some(op) => Err(format!("binary opcode {op} is not served here")),
-        None => Err("empty binary message".into()),
+        Some(op) => Err(Malformed::BinaryOp(*op)),
+        None => Err(Malformed::Empty),
     }
 }
 
@@ -266,11 +287,13 @@ mod tests {
         assert!(
             parse_text(r#"{"op":"subscribe","subscriptions":[{"id":-1,"channelId":3}]}"#)
                 .unwrap_err()
+                .to_string()
                 .contains("`id` must be a 32-bit unsigned number")
         );
         assert!(
             parse_text(r#"{"op":"setParameters"}"#)
                 .unwrap_err()
+                .to_string()
                 .contains("not served")
         );
         let mut call = vec![2];
@@ -289,9 +312,24 @@ mod tests {
         );
         // An encoding length past the end, a cut header, an unknown opcode.
         call[9..13].copy_from_slice(&u32::MAX.to_le_bytes());
-        assert!(parse_binary(&call).unwrap_err().contains("runs past"));
-        assert!(parse_binary(&[2, 0, 0]).unwrap_err().contains("cut short"));
-        assert!(parse_binary(&[1]).unwrap_err().contains("opcode 1"));
+        assert!(
+            parse_binary(&call)
+                .unwrap_err()
+                .to_string()
+                .contains("runs past")
+        );
+        assert!(
+            parse_binary(&[2, 0, 0])
+                .unwrap_err()
+                .to_string()
+                .contains("cut short")
+        );
+        assert!(
+            parse_binary(&[1])
+                .unwrap_err()
+                .to_string()
+                .contains("opcode 1")
+        );
     }
 
     #[test]

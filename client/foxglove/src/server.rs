@@ -4,7 +4,7 @@
 //! slow client loses its own messages (counted), never anyone else's.
 
 use crate::commands::Call;
-use crate::peer::Door;
+use crate::peer::{Door, NotServed};
 use crate::protocol::{self, ChannelInfo, ServiceInfo};
 use std::net::TcpListener;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -164,12 +164,7 @@ fn accept_until_stopped(
         };
         let (verdict, count) = match admitted {
             Ok(()) if serving.load(Ordering::SeqCst) < MAX_SESSIONS => (Ok(()), &serving),
-            Ok(()) => (
-                Err(format!(
-                    "{MAX_SESSIONS} clients are served already: refused"
-                )),
-                &refusing,
-            ),
+            Ok(()) => (Err(NotServed::Full(MAX_SESSIONS)), &refusing),
             Err(sentence) => (Err(sentence), &refusing),
         };
         // A flood of refused peers gets no thread and no sentence: the port stays the

@@ -2,9 +2,10 @@
 //! its sentence in the close frame, or the session: what is served is advertised, the
 //! client's subscriptions fill its queue, its service calls go to the daemon and back.
 
-use crate::commands;
+use crate::commands::{self, CallError};
 use crate::deadline::Deadlined;
-use crate::protocol::{self, ClientMessage};
+use crate::peer::NotServed;
+use crate::protocol::{self, ClientMessage, Malformed};
 use crate::server::{Hub, Outbox, QUEUE_MESSAGES, Site};
 use std::net::{SocketAddr, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -36,7 +37,7 @@ const MAX_PENDING_CALLS: usize = 8;
 /// Subscriptions of one client (there are 11 channels).
 const MAX_SUBSCRIPTIONS: usize = 64;
 
-type Answer = mpsc::Receiver<Result<DaemonStatus, String>>;
+type Answer = mpsc::Receiver<Result<DaemonStatus, CallError>>;
 
 struct Pending {
     service_id: u32,
@@ -48,7 +49,7 @@ pub fn run(
     stream: TcpStream,
     peer: SocketAddr,
     uid: Option<u32>,
-    verdict: Result<(), String>,
+    verdict: Result<(), NotServed>,
     site: &Site,
     hub: &Hub,
     stop: &AtomicBool,
@@ -62,7 +63,7 @@ pub fn run(
     };
     if let Err(sentence) = verdict {
         eprintln!("steadyctl foxglove: refused {who}: {sentence}");
-        refuse(&mut socket, &sentence);
+        refuse(&mut socket, &sentence.to_string());
         return;
     }
     let (frames, queue) = mpsc::sync_channel(QUEUE_MESSAGES);
@@ -233,7 +234,7 @@ impl Session<'_> {
         self.socket.write(Message::text(text))
     }
 
-    fn handle(&mut self, asked: Result<ClientMessage, String>) -> Result<(), Error> {
+    fn handle(&mut self, asked: Result<ClientMessage, Malformed>) -> Result<(), Error> {
         match asked {
             Ok(ClientMessage::Subscribe(pairs)) => self.subscribe(&pairs),
             Ok(ClientMessage::Unsubscribe(ids)) => {
@@ -268,9 +269,11 @@ impl Session<'_> {
                     });
                     Ok(())
                 }
-                Err(reason) => {
-                    self.text(protocol::service_call_failure(service_id, call_id, &reason))
-                }
+                Err(reason) => self.text(protocol::service_call_failure(
+                    service_id,
+                    call_id,
+                    &reason.to_string(),
+                )),
             },
             Err(reason) => self.text(protocol::status(2, &format!("{reason}: ignored"))),
         }
@@ -316,25 +319,27 @@ impl Session<'_> {
     }
 
     /// The call sent to the daemon's command thread, or why not.
-    fn call(&mut self, service_id: u32, encoding: &str, payload: &[u8]) -> Result<Answer, String> {
+    fn call(
+        &mut self,
+        service_id: u32,
+        encoding: &str,
+        payload: &[u8],
+    ) -> Result<Answer, CallError> {
         let (Some(sender), Some(service)) = (
             &self.site.commands,
             self.site.services.iter().find(|s| s.id == service_id),
         ) else {
             return Err(if self.site.commands.is_none() {
-                "this server is read-only (steadyctl foxglove without --allow-commands): refused"
-                    .into()
+                CallError::ReadOnly
             } else {
-                format!("service {service_id} is not advertised: refused")
+                CallError::NotAdvertised(service_id)
             });
         };
         if encoding != "json" {
-            return Err(format!("encoding `{encoding}`: only json is served"));
+            return Err(CallError::Encoding(encoding.into()));
         }
         if self.pending.len() >= MAX_PENDING_CALLS {
-            return Err(format!(
-                "{MAX_PENDING_CALLS} of your calls wait for the daemon already: refused"
-            ));
+            return Err(CallError::TooManyWaiting(MAX_PENDING_CALLS));
         }
         let request = commands::request(service.name, payload)?;
         eprintln!(
@@ -344,7 +349,7 @@ impl Session<'_> {
         let (reply, answer) = mpsc::sync_channel(1);
         sender
             .send((request, reply))
-            .map_err(|_| "the command thread has ended".to_string())?;
+            .map_err(|_| CallError::ThreadEnded)?;
         Ok(answer)
     }
 
@@ -356,7 +361,7 @@ impl Session<'_> {
                     i += 1;
                     continue;
                 }
-                Err(mpsc::TryRecvError::Disconnected) => Err("the command thread has ended".into()),
+                Err(mpsc::TryRecvError::Disconnected) => Err(CallError::ThreadEnded),
                 Ok(answer) => commands::outcome(answer),
             };
             let Pending {
@@ -370,9 +375,11 @@ impl Session<'_> {
                     .write(Message::binary(protocol::service_call_response(
                         service_id, call_id, &json,
                     )))?,
-                Err(reason) => {
-                    self.text(protocol::service_call_failure(service_id, call_id, &reason))?
-                }
+                Err(reason) => self.text(protocol::service_call_failure(
+                    service_id,
+                    call_id,
+                    &reason.to_string(),
+                ))?,
             }
         }
         Ok(())

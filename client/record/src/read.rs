@@ -182,7 +182,7 @@ impl Recording {
                                         .schema
                                         .as_ref()
                                         .map_or_else(String::new, |s| s.name.clone()),
-                                    reason,
+                                    reason: reason.to_string(),
                                 }
                             })?;
                             descriptors.insert(m.channel.id, d.clone());
@@ -194,7 +194,7 @@ impl Recording {
                             path: path(),
                             index,
                             topic: topic(),
-                            reason,
+                            reason: reason.to_string(),
                         }
                     })?
                 }
@@ -218,30 +218,50 @@ impl Recording {
 
 /// The message type a protobuf channel's schema (a FileDescriptorSet, MCAP's convention)
 /// names.
-fn message_descriptor(channel: &mcap::Channel) -> Result<MessageDescriptor, String> {
-    let schema = channel.schema.as_ref().ok_or("no schema")?;
+fn message_descriptor(channel: &mcap::Channel) -> Result<MessageDescriptor, SchemaProblem> {
+    let schema = channel.schema.as_ref().ok_or(SchemaProblem::None)?;
     if schema.encoding != "protobuf" {
-        return Err(format!("encoded as '{}', not protobuf", schema.encoding));
+        return Err(SchemaProblem::NotProtobuf(schema.encoding.clone()));
     }
-    let pool = DescriptorPool::decode(schema.data.as_ref()).map_err(|e| e.to_string())?;
+    let pool = DescriptorPool::decode(schema.data.as_ref())?;
     pool.get_message_by_name(&schema.name)
-        .ok_or_else(|| "names no message type of its own descriptors".to_string())
+        .ok_or(SchemaProblem::NoMessageType)
+}
+
+/// What is wrong with a protobuf channel's schema.
+#[derive(Debug, thiserror::Error)]
+enum SchemaProblem {
+    #[error("no schema")]
+    None,
+    #[error("encoded as '{0}', not protobuf")]
+    NotProtobuf(String),
+    #[error(transparent)]
+    Descriptors(#[from] prost_reflect::DescriptorError),
+    #[error("names no message type of its own descriptors")]
+    NoMessageType,
+}
+
+/// Why a protobuf message does not read as JSON.
+#[derive(Debug, thiserror::Error)]
+enum Undecodable {
+    #[error(transparent)]
+    Protobuf(#[from] prost::DecodeError),
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
 }
 
 fn protobuf_to_json(
     descriptor: MessageDescriptor,
     data: &[u8],
-) -> Result<serde_json::Value, String> {
-    let message = DynamicMessage::decode(descriptor, data).map_err(|e| e.to_string())?;
+) -> Result<serde_json::Value, Undecodable> {
+    let message = DynamicMessage::decode(descriptor, data)?;
     // Field names as in the schema, 64-bit integers as numbers (the CSV's columns stay
     // those of the JSON recordings), and every field, set or default.
     let options = SerializeOptions::new()
         .use_proto_field_name(true)
         .stringify_64_bit_integers(false)
         .skip_default_fields(false);
-    let mut value = message
-        .serialize_with_options(serde_json::value::Serializer, &options)
-        .map_err(|e| e.to_string())?;
+    let mut value = message.serialize_with_options(serde_json::value::Serializer, &options)?;
     // An optional field left unset is null, as in the JSON recordings, so that every
     // message of a channel has the same fields (a CSV's columns).
     if let serde_json::Value::Object(fields) = &mut value {

@@ -109,8 +109,8 @@ pub enum RigError {
     #[error(transparent)]
     Plot(#[from] steady_plot::PlotError),
     /// An HdrHistogram interval log steady-ipc could not write or read.
-    #[error("{0}")]
-    IntervalLog(String),
+    #[error(transparent)]
+    IntervalLog(#[from] steady_ipc::timing::IntervalLogError),
     #[error(transparent)]
     Pacer(#[from] steady_rt::PacerError),
     #[error("cannot install the signal handlers: {0}")]

@@ -11,6 +11,7 @@ use std::process::ExitStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
+use steady_ipc::services::BoxError;
 use steady_ipc::{
     DaemonStatus, Mode, PlantStatus, Request, ServiceNames, fault_bits, plant_request, services,
 };
@@ -36,7 +37,7 @@ const CHECK: Duration = Duration::from_millis(10);
 /// One round of the poller's requests.
 struct Polled {
     plant: Option<PlantStatus>,
-    daemon: Result<DaemonStatus, String>,
+    daemon: Result<DaemonStatus, BoxError>,
 }
 
 /// Asks the plant and the daemon for their status every `POLL`, on a thread of its own
@@ -59,7 +60,7 @@ impl Poller {
                         Err(e) => {
                             let said = Polled {
                                 plant: None,
-                                daemon: Err(e.to_string()),
+                                daemon: Err(e),
                             };
                             if tx.send(said).is_err() {
                                 return;
@@ -70,7 +71,7 @@ impl Poller {
                 };
                 loop {
                     let plant = clients.plant(plant_request::STATUS, [0.0; 6]).ok();
-                    let daemon = clients.request(&Request::Status).map_err(|e| e.to_string());
+                    let daemon = clients.request(&Request::Status);
                     if tx.send(Polled { plant, daemon }).is_err() {
                         return;
                     }
@@ -163,7 +164,7 @@ fn confirm(
             match polled.daemon {
                 Ok(st) if st.mode != Mode::Waiting as u32 => return Ok(true),
                 Ok(_) => last = "steadyd answers, still waiting for the plant".into(),
-                Err(e) => last = e,
+                Err(e) => last = e.to_string(),
             }
         }
         std::thread::sleep(CHECK);

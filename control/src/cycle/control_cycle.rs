@@ -18,7 +18,7 @@ use crate::{
 };
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
-use steady_model::{Calibration, Conversions, PhantomModel};
+use steady_model::{Calibration, Conversions, Period, PhantomModel};
 
 /// A stop (SIGINT, SIGTERM) fades the torque over at most this long: with the signal's
 /// wake-up and the process exit it fits in 100 ms (docs/daemon.md). A fault's ramp
@@ -114,7 +114,7 @@ pub struct ControlCycle {
     /// The rules on combinations of values, sampled from the model once.
     pub(super) combination: Combination,
     pub(super) lockstep: bool,
-    pub(super) period_s: f64,
+    pub(super) period: Period,
     pub(super) ramp_step: f64,
     /// The ramp's step per cycle while stopping: STOP_RAMP_S, or the fault's if shorter.
     pub(super) stop_ramp_step: f64,
@@ -148,7 +148,8 @@ impl ControlCycle {
             return Err(CycleError::Ramp);
         }
         cfg.limits.validate()?;
-        let period_ns = (cfg.controller.period_s * 1e9).round() as i64;
+        let period = Period::from_s(cfg.controller.period_s).map_err(ControlError::from)?;
+        let period_ns = period.ns();
         let set_point_m = match cfg.reference {
             StandardReference::SetPoint(SetPoint(x)) => x,
             _ => Vector3::zeros(),
@@ -170,10 +171,10 @@ impl ControlCycle {
             limits: cfg.limits,
             combination: Combination::new(&cfg.model, &cfg.safety, &cfg.controller, &cfg.limits)?,
             lockstep: cfg.lockstep,
-            period_s: cfg.controller.period_s,
+            period,
             ramp_step: 1.0 / cfg.ramp_cycles as f64,
             stop_ramp_step: (1.0 / cfg.ramp_cycles as f64)
-                .max(1.0 / (STOP_RAMP_S / cfg.controller.period_s).round().max(1.0)),
+                .max(1.0 / period.periods_in(STOP_RAMP_S).max(1) as f64),
             status: CycleStatus {
                 mode: Mode::Waiting,
                 fault_bits: 0,
@@ -203,6 +204,11 @@ impl ControlCycle {
             last_plant: None,
             settled_steps: 0,
         })
+    }
+
+    /// The control period the cycle runs at.
+    pub fn period(&self) -> Period {
+        self.period
     }
 
     pub fn status(&self) -> &CycleStatus {
@@ -363,7 +369,7 @@ impl ControlCycle {
         // Stopping with no plant to answer (none ever, or silent for a few periods, not the
         // stale timeout: that may be a second), the ramp run out on time, or the stop's
         // deadline passed: one last zero command.
-        let period_ns = (self.period_s * 1e9).round() as i64;
+        let period_ns = self.period.ns();
         let finished = self.stopping
             && (self.last_seq == 0
                 || silent_ns >= STOP_SILENT_PERIODS * period_ns
@@ -410,7 +416,49 @@ impl ControlCycle {
         }
     }
 
+    /// A cycle with a sample: check it, measure, run the controller, actuate, record.
     fn sampled(&mut self, sample: &PlantSample, now_ns: i64) -> CycleOutput {
+        let checked = self.check_sample(sample);
+        let measurement = self.measurement(sample, checked.sample_periods);
+        let output = self.control(&measurement, now_ns);
+        let sent = self.actuate(&output, now_ns);
+        let record = Record {
+            cycle: self.status.cycles,
+            time_ns: now_ns,
+            mode: self.status.mode as u32,
+            fault_bits: self.status.fault_bits,
+            flags: self.flags(plant_flags(sample)),
+            q_rad: measurement.q_rad,
+            x_m: output.x_m,
+            x_d_m: output.desired.x_m,
+            tau_nm: sent.tau_sent_nm,
+            learned_force_n: output.learned_force_n,
+            payload_estimate_kg: self.controller.payload_estimate_kg(),
+            sensor_to_actuator_ns: checked.sensor_to_actuator_ns,
+            control_step: self.control_steps,
+            winding_heat: self.heat.winding_fraction(),
+            stale: false,
+        };
+        self.last_record = record;
+        self.last_output = Some(output);
+        CycleOutput {
+            actuation: Some(Actuation {
+                answers_seq: sample.seq,
+                dac_codes: sent.dac_codes,
+                tau_nm: sent.tau_nm,
+                last: sent.finished,
+                driving: self.driving(),
+            }),
+            reply: None,
+            record,
+            mode: self.status.mode,
+            finished: sent.finished,
+        }
+    }
+
+    /// The sample's sequence, period and clock against the loop's: a first sample starts
+    /// the loop, a restarted plant, a plant on another period or clock latches its fault.
+    fn check_sample(&mut self, sample: &PlantSample) -> CheckedSample {
         let previous_seq = self.last_seq;
         self.last_seq = sample.seq;
         // Reported by the plant for the last command it applied, once per command.
@@ -452,7 +500,7 @@ impl ControlCycle {
         {
             self.latch(Fault::PlantPeriod {
                 plant_period_ns,
-                period_ns: (self.period_s * 1e9).round() as i64,
+                period_ns: self.period.ns(),
             });
         }
         // A lockstep plant waits for each command and a free one keeps its own clock:
@@ -462,10 +510,20 @@ impl ControlCycle {
                 plant_lockstep: sample.flags.lockstep,
             });
         }
+        CheckedSample {
+            sample_periods,
+            sensor_to_actuator_ns,
+        }
+    }
 
-        let measurement = match sample.reading {
+    /// The reading in the controller's terms, with the torque the motors held since the
+    /// last one: the last command, as the DAC sent it.
+    fn measurement(&self, sample: &PlantSample, sample_periods: u32) -> Measurement {
+        let tau_applied_nm = self.conversions.torque_from_dac(&self.last_codes);
+        match sample.reading {
             Reading::Counts(counts) => Measurement {
                 sample_periods,
+                tau_applied_nm,
                 ..Measurement::angles(self.conversions.angle_from_counts(&counts))
             },
             Reading::Angles {
@@ -475,25 +533,31 @@ impl ControlCycle {
                 q_rad,
                 qd_rad_per_s,
                 sample_periods,
-                tau_applied_nm: Vector3::zeros(),
+                tau_applied_nm,
             },
-        };
-        // What the motors held since the last reading: the last command, as the DAC sent it.
-        let measurement = Measurement {
-            tau_applied_nm: self.conversions.torque_from_dac(&self.last_codes),
-            ..measurement
-        };
+        }
+    }
+
+    /// One controller step (through the stale rule), learning frozen while not driven.
+    fn control(&mut self, measurement: &Measurement, now_ns: i64) -> ControlOutput {
         // Not driven (a fault ramping out, a shutdown): the error is the arm falling or
         // being let go, not a weight; u stays what it was.
         let held = !self.driving();
         self.controller.learner_mut().set_held(held);
-        let output = self.hold.step(&mut self.controller, &measurement, now_ns);
+        let output = self.hold.step(&mut self.controller, measurement, now_ns);
         self.control_steps += 1;
+        output
+    }
+
+    /// The torque to send: the safety monitor's verdict while driving, the ramp out of the
+    /// last good torque otherwise, zero once a stop has finished; then the DAC codes, the
+    /// mode, the hold's settling and the motors' heat.
+    fn actuate(&mut self, output: &ControlOutput, now_ns: i64) -> Sent {
         if self.reset_monitor {
             self.monitor.reset(self.last_tau_nm * self.ramp);
             self.reset_monitor = false;
         }
-        let verdict = self.monitor.check(&output, self.period_s);
+        let verdict = self.monitor.check(output, self.period.s());
         // While shutting down the torque is already ramping out: an arm speeding up as it
         // is let go is not a new fault (latch ignores it).
         if let Some(fault) = verdict.fault {
@@ -515,16 +579,16 @@ impl ControlCycle {
         self.last_codes = dac_codes;
         self.last_command_nm = tau_nm;
         if self.driving() {
-            self.status.mode = self.running_mode(&output);
+            self.status.mode = self.running_mode(output);
         }
-        self.settled_steps = if self.settled(&output) {
+        self.settled_steps = if self.settled(output) {
             self.settled_steps + 1
         } else {
             0
         };
         self.status.cycles += 1;
         let tau_sent_nm = self.conversions.torque_from_dac(&dac_codes);
-        self.heat.step(&tau_sent_nm, self.period_s);
+        self.heat.step(&tau_sent_nm, self.period.s());
         let (joint, fraction) = self.heat.hottest();
         if fraction >= 1.0 {
             let thermal = self.heat.thermal();
@@ -534,36 +598,10 @@ impl ControlCycle {
                 max_c: thermal.max_winding_c,
             }));
         }
-        let record = Record {
-            cycle: self.status.cycles,
-            time_ns: now_ns,
-            mode: self.status.mode as u32,
-            fault_bits: self.status.fault_bits,
-            flags: self.flags(plant_flags(sample)),
-            q_rad: measurement.q_rad,
-            x_m: output.x_m,
-            x_d_m: output.desired.x_m,
-            tau_nm: tau_sent_nm,
-            learned_force_n: output.learned_force_n,
-            payload_estimate_kg: self.controller.payload_estimate_kg(),
-            sensor_to_actuator_ns,
-            control_step: self.control_steps,
-            winding_heat: self.heat.winding_fraction(),
-            stale: false,
-        };
-        self.last_record = record;
-        self.last_output = Some(output);
-        CycleOutput {
-            actuation: Some(Actuation {
-                answers_seq: sample.seq,
-                dac_codes,
-                tau_nm,
-                last: finished,
-                driving: self.driving(),
-            }),
-            reply: None,
-            record,
-            mode: self.status.mode,
+        Sent {
+            tau_nm,
+            dac_codes,
+            tau_sent_nm,
             finished,
         }
     }
@@ -606,6 +644,23 @@ impl ControlCycle {
         }
         f
     }
+}
+
+/// What the checks of a sample found the loop needs.
+struct CheckedSample {
+    /// Periods since the previous sample (1 unless some were missed).
+    sample_periods: u32,
+    /// The plant's report for the last command it applied, once per command (0: none).
+    sensor_to_actuator_ns: i64,
+}
+
+/// One cycle's command: the torque, its DAC codes, the torque those codes are, and
+/// whether it is the last.
+struct Sent {
+    tau_nm: Vector3<f64>,
+    dac_codes: [i32; 3],
+    tau_sent_nm: Vector3<f64>,
+    finished: bool,
 }
 
 fn plant_flags(sample: &PlantSample) -> u32 {

@@ -37,7 +37,7 @@ impl ControlCycle {
         if let Verdict::Mismatch { plant_period_ns } = self.plant_period.verdict() {
             return Some(ResetBlocked::PlantPeriod {
                 plant_period_ns,
-                period_ns: (self.period_s * 1e9).round() as i64,
+                period_ns: self.period.ns(),
             });
         }
         let out = self.last_output.as_ref()?;
@@ -93,7 +93,7 @@ impl ControlCycle {
                 mode: self.status.mode,
             });
         }
-        let needed = (SETTLE_S / self.period_s).round() as u64;
+        let needed = self.period.periods_in(SETTLE_S);
         if self.settled_steps >= needed {
             return Ok(());
         }

@@ -66,7 +66,7 @@ pub struct Queues {
 }
 
 pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSummary, BoxError> {
-    let period_ns = (cfg.cycle.controller.period_s * 1e9).round() as i64;
+    let period_ns = steady_model::Period::from_s(cfg.cycle.controller.period_s)?.ns();
     // From here on this thread's blocks come from the fixed pool, the ports' own included:
     // a port's connection state is freed on this thread when a plant goes, and a block
     // the system allocated would then be a call into it (a 40 s soak with the pool started
