@@ -4,21 +4,14 @@
 use crate::sample_source::Wake;
 use crate::snapshot::Snapshot;
 use steady_control::cycle::{ControlCycle, Fault, PlantFlags, PlantSample, Reading, Record};
-use steady_ipc::{EncoderSample, PROTOCOL_VERSION, Reason, Telemetry, encoder_status};
+use steady_ipc::{EncoderSample, PROTOCOL_VERSION, Reason, Telemetry};
 
 pub fn plant_sample(s: &EncoderSample) -> PlantSample {
-    let bit = |b: u32| s.status & b != 0;
     PlantSample {
         seq: s.seq,
         plant_time_ns: s.plant_time_ns,
         reading: Reading::Counts(s.counts),
-        flags: PlantFlags {
-            lockstep: bit(encoder_status::LOCKSTEP),
-            simulated: bit(encoder_status::SIMULATED),
-            watchdog_tripped: bit(encoder_status::WATCHDOG_TRIPPED),
-            dac_saturated: bit(encoder_status::DAC_SATURATED),
-            driven: bit(encoder_status::DRIVEN),
-        },
+        flags: PlantFlags::from_bits(s.status),
         calibration_id: s.calibration_id,
         applied_command_seq: s.applied_command_seq,
         command_latency_ns: s.command_latency_ns,

@@ -32,19 +32,12 @@ pub struct EncoderSample {
 }
 
 pub mod encoder_status {
-    /// No command arrived within the plant's watchdog time: outputs are at zero.
-    pub const WATCHDOG_TRIPPED: u32 = 1;
-    /// The plant is a simulation (payload and hand commands are accepted).
-    pub const SIMULATED: u32 = 2;
-    /// The last command was clipped at the DAC's full scale.
-    pub const DAC_SATURATED: u32 = 4;
-    /// The plant runs lockstep: it advances only on the command answering its sample.
-    pub const LOCKSTEP: u32 = 8;
-    /// A daemon session has driven this plant since it started. In a new steadyd's first
-    /// sample: an earlier steadyd drove the arm (it crashed or was restarted), and the new
-    /// one starts faulted until an operator's reset.
-    pub const DRIVEN: u32 = 16;
+    //! The plant's status bits, defined where the cycle reads them.
+    pub use steady_control::cycle::plant_status::*;
 }
+
+/// The plant's status as facts, to and from `encoder_status` bits.
+pub use steady_control::cycle::PlantFlags;
 
 /// Daemon -> plant, once per period: DAC codes for the amplifiers.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

@@ -12,16 +12,17 @@ use steady_ipc::timing::{CycleRecord, LoopStatsCollector, answer};
 /// Ten seconds of records at 1 kHz: the thread drains them every millisecond.
 pub const QUEUE_RECORDS: usize = 10_000;
 
-/// `loop_core`: the core the plant loop is pinned to, which this thread keeps off. The
-/// error is the OS's refusal to start the thread.
+/// `loop_core`: the core the plant loop is pinned to, which this thread keeps off;
+/// `hdr_dir`: where a stats request's histogram log is written. The error is the OS's
+/// refusal to start the thread.
 pub fn spawn(
     names: &ServiceNames,
     mut records: rtrb::Consumer<CycleRecord>,
     stop: Arc<AtomicBool>,
-    cfg: &crate::runner::PlantConfig,
+    loop_core: Option<usize>,
+    hdr_dir: steady_ipc::files::OutputDir,
 ) -> std::io::Result<std::thread::JoinHandle<Result<(), BoxError>>> {
     let service_name = names.plant_stats.clone();
-    let (loop_core, hdr_dir) = (cfg.core, cfg.hdr_dir.clone());
     std::thread::Builder::new()
         .name("steady-plant-stats".into())
         .spawn(move || {

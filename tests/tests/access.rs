@@ -325,11 +325,9 @@ fn uid_of(user: &str) -> u32 {
 }
 
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
-    if !is_root() {
-        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     let (dir, bin, root) = group_root("access");
     let prefix = unique_prefix("access");
     let p = ["--prefix", prefix.as_str()];
@@ -474,11 +472,9 @@ fn operators_command_strangers_are_told_the_group_and_reach_nothing() {
 }
 
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn a_root_another_user_made_first_is_refused_at_start_with_its_owner() {
-    if !is_root() {
-        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     make_users();
     let dir = std::env::temp_dir().join(format!("steady-access-foreign-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -517,11 +513,9 @@ fn a_root_another_user_made_first_is_refused_at_start_with_its_owner() {
 /// CAP_IPC_LOCK, as deploy/steadyd.service grants them), never as root; under the strict
 /// profile a refused right is fatal, in one line.
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without() {
-    if !is_root() {
-        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     let (dir, bin, root) = group_root("caps");
     let prefix = unique_prefix("caps");
     let caps = "+sys_nice,+ipc_lock";
@@ -572,11 +566,9 @@ fn the_service_user_runs_real_time_with_capabilities_and_strict_refuses_without(
 /// viewers' group. A viewer records it there; the view serves no command, the operator
 /// root does not admit the viewer, and the view does not admit operators or strangers.
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn viewers_record_the_telemetry_view_and_reach_nothing_else() {
-    if !is_root() {
-        eprintln!("access.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     let (dir, bin, root) = group_root("view");
     let view = dir.join("view");
     service_root(&view, VIEW_GROUP);

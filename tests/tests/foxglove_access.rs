@@ -114,11 +114,9 @@ fn phri_enabled(root: &Path, bin: &Path, prefix: &str) -> bool {
 }
 
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn a_stranger_on_the_loopback_port_is_refused_and_reaches_neither_commands_nor_telemetry() {
-    if !is_root() {
-        eprintln!("foxglove_access.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     let (dir, bin, root) = group_root("foxglove");
     let prefix = unique_prefix("fox-access");
     let (_plant, _daemon) = start_service(&dir, &bin, &root, &prefix, &[]);

@@ -27,11 +27,9 @@ fn suffixes(prefix: &str) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "makes real users: needs root (scripts/test runs it as root)"]
 fn a_stranger_who_creates_the_predictable_names_first_does_not_block_a_start() {
-    if !is_root() {
-        eprintln!("squatting.rs: needs root to make its users; skipped (CI runs it as root)");
-        return;
-    }
+    assert!(is_root(), "needs root: it makes real users");
     let (dir, bin, root) = group_root("squat");
     let prefix = unique_prefix("squat");
     let used = {

@@ -7,7 +7,6 @@
 //! angle q3 (the PHANTOM's parallel drive), straight down at q3 = 0. The model's frame has
 //! y up and its origin at the tool at q = 0, so the shoulder sits at (0, l2, -l1).
 
-use crate::channels::FRAME_ID;
 use foxglove::messages::{
     ArrowPrimitive, Color, FrameTransform, FrameTransforms, Pose, Quaternion, SceneEntity,
     SceneUpdate, SpherePrimitive, Timestamp, Vector3,
@@ -15,6 +14,8 @@ use foxglove::messages::{
 use nalgebra::{UnitQuaternion, Vector3 as V3};
 use steady_ipc::Telemetry;
 
+/// The frame the Cartesian channels are in: the PHANTOM's base frame of the model.
+pub const FRAME_ID: &str = "phantom_base";
 /// Foxglove's frames are z up: this one holds the model's y-up frame.
 pub const WORLD: &str = "world";
 pub const YAW: &str = "yaw";

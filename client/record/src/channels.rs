@@ -13,8 +13,7 @@ use foxglove::messages::{
 };
 use steady_ipc::{Mode as IpcMode, Telemetry, fault_bits, status_flags};
 
-/// The frame the Cartesian channels are in: the PHANTOM's base frame of the model.
-pub const FRAME_ID: &str = "phantom_base";
+pub use crate::arm::FRAME_ID;
 pub const JOINT_NAMES: [&str; 3] = ["joint_1", "joint_2", "joint_3"];
 
 pub const JOINT_STATES: &str = "/joint_states";

@@ -4,8 +4,7 @@
 //! replay. Written on `/robot_description` (channels.rs), in recordings and live, and
 //! served by the live server as the asset `package://steady/phantom.urdf` too.
 
-use crate::arm::{FOREARM, Links, TOOL, UPPER_ARM, YAW};
-use crate::channels::FRAME_ID;
+use crate::arm::{FOREARM, FRAME_ID, Links, TOOL, UPPER_ARM, YAW};
 
 /// The asset URL the live server answers with the URDF.
 pub const URL: &str = "package://steady/phantom.urdf";

@@ -9,7 +9,7 @@
 //!   chose the duration, and a move that silently takes longer is somewhere else when
 //!   the user expects it to have arrived);
 //! - gains for which the held arm, as a discrete-time loop at the control period over
-//!   the arm's effective Cartesian mass (closed_loop.rs), is stable with a damping ratio
+//!   the arm's effective Cartesian mass (axis_stability.rs), is stable with a damping ratio
 //!   of at least `MIN_DAMPING_RATIO`, whose spring gamma Km is within the stiffness limit,
 //!   and whose Km meets the convergence certificate's stiffness condition for the
 //!   heaviest payload the learned term may carry;
@@ -18,9 +18,9 @@
 //!   monitor's torque rate;
 //! - safety limits no higher than the PHANTOM's ratings.
 
-use super::closed_loop::{AxisEstimator, AxisLoop};
+use super::axis_stability::{AxisEstimator, AxisLoop};
 use super::limits::CommandLimits;
-pub use super::unsafe_combination::Unsafe;
+pub use super::refused_combination::Unsafe;
 use crate::certificate::gravity_gradient_norm;
 use crate::git::samples_per_iteration;
 use crate::reference::{ConcaveSquare, Reference};

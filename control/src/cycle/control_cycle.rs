@@ -427,7 +427,7 @@ impl ControlCycle {
             time_ns: now_ns,
             mode: self.status.mode as u32,
             fault_bits: self.status.fault_bits,
-            flags: self.flags(plant_flags(sample)),
+            flags: self.flags(sample.flags.status_flags()),
             q_rad: measurement.q_rad,
             x_m: output.x_m,
             x_d_m: output.desired.x_m,
@@ -661,19 +661,4 @@ struct Sent {
     dac_codes: [i32; 3],
     tau_sent_nm: Vector3<f64>,
     finished: bool,
-}
-
-fn plant_flags(sample: &PlantSample) -> u32 {
-    let f = &sample.flags;
-    let mut bits = 0;
-    if f.simulated {
-        bits |= status_flags::PLANT_SIMULATED;
-    }
-    if f.watchdog_tripped {
-        bits |= status_flags::PLANT_WATCHDOG_TRIPPED;
-    }
-    if f.dac_saturated {
-        bits |= status_flags::PLANT_DAC_SATURATED;
-    }
-    bits
 }

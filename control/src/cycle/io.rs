@@ -16,6 +16,23 @@ pub enum Reading {
     },
 }
 
+/// The plant's bits on the wire (`EncoderSample.status`), defined here once; steady-ipc
+/// re-exports them as `encoder_status`.
+pub mod plant_status {
+    /// No command arrived within the plant's watchdog time: outputs are at zero.
+    pub const WATCHDOG_TRIPPED: u32 = 1;
+    /// The plant is a simulation (payload and hand commands are accepted).
+    pub const SIMULATED: u32 = 2;
+    /// The last command was clipped at the DAC's full scale.
+    pub const DAC_SATURATED: u32 = 4;
+    /// The plant runs lockstep: it advances only on the command answering its sample.
+    pub const LOCKSTEP: u32 = 8;
+    /// A daemon session has driven this plant since it started. In a new steadyd's first
+    /// sample: an earlier steadyd drove the arm (it crashed or was restarted), and the new
+    /// one starts faulted until an operator's reset.
+    pub const DRIVEN: u32 = 16;
+}
+
 /// What the plant says about itself in each sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PlantFlags {
@@ -29,6 +46,47 @@ pub struct PlantFlags {
     /// A daemon session has driven it since it started: in the first sample a loop
     /// sees, another loop drove the arm before this one.
     pub driven: bool,
+}
+
+impl PlantFlags {
+    /// From the wire's `plant_status` bits; bits it does not define are ignored.
+    pub fn from_bits(bits: u32) -> Self {
+        let bit = |b: u32| bits & b != 0;
+        Self {
+            lockstep: bit(plant_status::LOCKSTEP),
+            simulated: bit(plant_status::SIMULATED),
+            watchdog_tripped: bit(plant_status::WATCHDOG_TRIPPED),
+            dac_saturated: bit(plant_status::DAC_SATURATED),
+            driven: bit(plant_status::DRIVEN),
+        }
+    }
+
+    /// The wire's `plant_status` bits.
+    pub fn bits(&self) -> u32 {
+        [
+            (self.lockstep, plant_status::LOCKSTEP),
+            (self.simulated, plant_status::SIMULATED),
+            (self.watchdog_tripped, plant_status::WATCHDOG_TRIPPED),
+            (self.dac_saturated, plant_status::DAC_SATURATED),
+            (self.driven, plant_status::DRIVEN),
+        ]
+        .iter()
+        .filter(|(set, _)| *set)
+        .fold(0, |bits, (_, b)| bits | b)
+    }
+
+    /// What of it the loop's status flags carry (telemetry, status).
+    pub fn status_flags(&self) -> u32 {
+        use super::mode::status_flags;
+        [
+            (self.simulated, status_flags::PLANT_SIMULATED),
+            (self.watchdog_tripped, status_flags::PLANT_WATCHDOG_TRIPPED),
+            (self.dac_saturated, status_flags::PLANT_DAC_SATURATED),
+        ]
+        .iter()
+        .filter(|(set, _)| *set)
+        .fold(0, |bits, (_, b)| bits | b)
+    }
 }
 
 /// One encoder sample.
@@ -112,4 +170,34 @@ pub struct CycleOutput {
     pub mode: Mode,
     /// The loop has ended: nothing more to send.
     pub finished: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::mode::status_flags;
+    use super::*;
+
+    /// Every combination of the wire's five bits reads back as itself, and each plant
+    /// fact the status carries lands on its own status flag.
+    #[test]
+    fn the_wire_bits_and_the_status_flags_agree() {
+        for bits in 0..32 {
+            assert_eq!(PlantFlags::from_bits(bits).bits(), bits);
+        }
+        for (wire, status) in [
+            (plant_status::SIMULATED, status_flags::PLANT_SIMULATED),
+            (
+                plant_status::WATCHDOG_TRIPPED,
+                status_flags::PLANT_WATCHDOG_TRIPPED,
+            ),
+            (
+                plant_status::DAC_SATURATED,
+                status_flags::PLANT_DAC_SATURATED,
+            ),
+            (plant_status::LOCKSTEP, 0),
+            (plant_status::DRIVEN, 0),
+        ] {
+            assert_eq!(PlantFlags::from_bits(wire).status_flags(), status);
+        }
+    }
 }

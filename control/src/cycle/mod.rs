@@ -3,7 +3,7 @@
 //! the time is an input, nothing is read, nothing allocates.
 
 mod apply;
-mod closed_loop;
+mod axis_stability;
 pub mod combination;
 mod command;
 mod control_cycle;
@@ -13,7 +13,7 @@ mod io;
 mod limits;
 mod mode;
 pub mod plant_period;
-mod unsafe_combination;
+mod refused_combination;
 
 pub use combination::{Combination, Unsafe};
 pub use command::{Command, GainsChange, Refusal, ResetBlocked, Unsettled, refusal_code};
@@ -22,6 +22,8 @@ pub use control_cycle::{
     STOP_SILENT_PERIODS,
 };
 pub use gates::{SETTLE_FORCE_N, SETTLE_S};
-pub use io::{Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record};
+pub use io::{
+    Actuation, CycleInput, CycleOutput, PlantFlags, PlantSample, Reading, Record, plant_status,
+};
 pub use limits::CommandLimits;
 pub use mode::{Fault, Mode, fault_bits, status_flags};

@@ -8,6 +8,14 @@ fn temp_png(name: &str) -> std::path::PathBuf {
     dir.join(format!("{name}.png"))
 }
 
+/// Width and height from the PNG's IHDR chunk, which follows the 8-byte signature.
+fn png_size(bytes: &[u8]) -> (u32, u32) {
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && &bytes[12..16] == b"IHDR");
+    let be =
+        |at: usize| u32::from_be_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]]);
+    (be(16), be(20))
+}
+
 fn line(label: &str, color: usize, dashed: bool, points: Vec<(f64, f64)>) -> Series {
     let label = label.to_string();
     Series {
@@ -57,7 +65,8 @@ fn renders_two_panels_as_png() {
     let path = temp_png("two-panels");
     render_png(&fig, &path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
+    // Two panels side by side (cols = 2) under the title.
+    assert_eq!(png_size(&bytes), (2 * PANEL_W, TITLE_H + PANEL_H));
     assert!(bytes.len() > 5_000, "only {} bytes", bytes.len());
 }
 
@@ -343,6 +352,7 @@ fn renders_all_new_features() {
     let path = temp_png("all-features");
     render_png(&fig, &path).unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
+    // Three columns, one row.
+    assert_eq!(png_size(&bytes), (3 * PANEL_W, TITLE_H + PANEL_H));
     assert!(bytes.len() > 15_000, "only {} bytes", bytes.len());
 }
