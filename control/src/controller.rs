@@ -241,6 +241,7 @@ impl<R: Reference> GitImpedanceController<R> {
             self.latch_pending = true;
         }
         self.phri_enabled = enabled;
+        self.velocity.set_interaction(enabled);
     }
 
     /// Restarts the start-up interpolation from the pose measured at the next step and

@@ -36,6 +36,7 @@ pub use reference::{ConcaveSquare, RefSample, Reference, SetPoint, StandardRefer
 pub use startup::{StartupInterpolation, StartupVelocity};
 pub use velocity::{
     AdaptiveWindow, DEFAULT_FOAW_BAND_COUNTS, DEFAULT_FOAW_WINDOW, DEFAULT_OBSERVER_BAND_COUNTS,
-    DEFAULT_OBSERVER_QUIET_HZ, DEFAULT_OBSERVER_TRACKING_HZ, DEFAULT_VELOCITY_CUTOFF_HZ,
-    ModelObserver, VelocityEstimation, VelocityEstimator, VelocityFilter, VelocityInput,
+    DEFAULT_OBSERVER_INTERACTION_HZ, DEFAULT_OBSERVER_QUIET_HZ, DEFAULT_OBSERVER_TRACKING_HZ,
+    DEFAULT_VELOCITY_CUTOFF_HZ, ModelObserver, ObserverBandwidths, VelocityEstimation,
+    VelocityEstimator, VelocityFilter, VelocityInput,
 };

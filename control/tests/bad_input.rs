@@ -6,7 +6,8 @@ use steady_control::certificate::{GravityScope, WorkspaceRegion, certify};
 use steady_control::ndob::Ndob;
 use steady_control::{
     ConcaveSquare, ControlError, ControllerConfig, GitConfig, GitImpedanceController,
-    ImpedanceGains, Measurement, SetPoint, Transition, VelocityEstimation, VelocityFilter,
+    ImpedanceGains, Measurement, ObserverBandwidths, SetPoint, Transition, VelocityEstimation,
+    VelocityFilter,
 };
 use steady_model::PhantomModel;
 use steady_model::validate::InvalidValue;
@@ -57,15 +58,18 @@ proptest! {
 
     #[test]
     fn velocity_observer_parameters_are_validated_without_panic(
-        quiet in any_f64(), tracking in any_f64(), band in any_f64()
+        quiet in any_f64(), hand in any_f64(), tracking in any_f64(), band in any_f64()
     ) {
         let mut config = ControllerConfig::table_i_simulation(0.001).unwrap();
         config.velocity = VelocityEstimation::Observer {
-            quiet_hz: quiet,
-            tracking_hz: tracking,
+            bandwidths: ObserverBandwidths {
+                quiet_hz: quiet,
+                interaction_hz: hand,
+                tracking_hz: tracking,
+            },
             band_counts: band,
         };
-        let ok = quiet > 0.0 && quiet * 0.001 < 0.5 && tracking >= quiet
+        let ok = quiet > 0.0 && hand >= quiet && tracking >= hand
             && tracking * 0.001 < 0.5 && band > 0.0 && band.is_finite();
         let result = GitImpedanceController::new(config, PhantomModel::default(), SetPoint(Vector3::zeros()));
         prop_assert_eq!(result.is_ok(), ok);

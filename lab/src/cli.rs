@@ -74,7 +74,8 @@ pub enum VelocityArg {
     LowPass,
     /// First-order adaptive windowing (--foaw-window: the longest window, samples).
     Foaw,
-    /// The model-based observer (--velocity-hz, --tracking-hz: its bandwidths).
+    /// The model-based observer (--velocity-hz, --interaction-hz, --tracking-hz: its
+    /// bandwidths).
     Observer,
 }
 
@@ -142,10 +143,13 @@ pub struct RunArgs {
     /// The low-pass cutoff or the observer's quiet bandwidth, Hz (each has its default).
     #[arg(long, allow_hyphen_values = true)]
     pub velocity_hz: Option<f64>,
-    /// The observer's tracking bandwidth, Hz: readings further than two counts from its
-    /// prediction correct at this one.
+    /// The observer's tracking bandwidth, Hz: the residual beyond two counts of its
+    /// prediction corrects at this one.
     #[arg(long, allow_hyphen_values = true)]
     pub tracking_hz: Option<f64>,
+    /// The observer's bandwidth within the band while pHRI is on, Hz.
+    #[arg(long, allow_hyphen_values = true)]
+    pub interaction_hz: Option<f64>,
     /// FOAW's longest window, samples.
     #[arg(long)]
     pub foaw_window: Option<usize>,
@@ -245,15 +249,26 @@ impl RunArgs {
                     .velocity_hz
                     .unwrap_or(steady_control::DEFAULT_VELOCITY_CUTOFF_HZ),
             },
-            VelocityArg::Observer => VelocityEstimation::Observer {
-                quiet_hz: self
+            VelocityArg::Observer => {
+                // A bandwidth not given is its default, or the one below it if higher.
+                let quiet_hz = self
                     .velocity_hz
-                    .unwrap_or(steady_control::DEFAULT_OBSERVER_QUIET_HZ),
-                tracking_hz: self
+                    .unwrap_or(steady_control::DEFAULT_OBSERVER_QUIET_HZ);
+                let interaction_hz = self
+                    .interaction_hz
+                    .unwrap_or(steady_control::DEFAULT_OBSERVER_INTERACTION_HZ.max(quiet_hz));
+                let tracking_hz = self
                     .tracking_hz
-                    .unwrap_or(steady_control::DEFAULT_OBSERVER_TRACKING_HZ),
-                band_counts: steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
-            },
+                    .unwrap_or(steady_control::DEFAULT_OBSERVER_TRACKING_HZ.max(interaction_hz));
+                VelocityEstimation::Observer {
+                    bandwidths: steady_control::ObserverBandwidths {
+                        quiet_hz,
+                        interaction_hz,
+                        tracking_hz,
+                    },
+                    band_counts: steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+                }
+            }
             VelocityArg::Foaw => {
                 if self.velocity_hz.is_some() {
                     return unused("--velocity-hz");
@@ -269,6 +284,9 @@ impl RunArgs {
         }
         if self.tracking_hz.is_some() && self.velocity != VelocityArg::Observer {
             return unused("--tracking-hz");
+        }
+        if self.interaction_hz.is_some() && self.velocity != VelocityArg::Observer {
+            return unused("--interaction-hz");
         }
         velocity.validate(
             crate::scenario::PERIOD_S,

@@ -406,7 +406,7 @@ fn bad_arguments_fail_with_one_line_naming_the_problem() {
             "--tracking-hz",
             "20",
         ],
-        "must be at least observer_quiet_hz",
+        "must be at least observer_interaction_hz",
     );
     fails_with(
         &[
@@ -611,10 +611,9 @@ fn the_still_holds_torque_noise_is_measured_per_joint() {
 }
 
 /// The paper's figures through encoder counts and DAC codes with the default velocity
-/// observer: the learning results keep their checks. Fig. 9 compares Git with
-/// the NDOB, which is fed the estimated velocity too and drifts from Git by 17.6 % (the
-/// criterion is 10 %; 9.0 % with the exact velocity, 19.7 % with the low-pass); Fig. 10's
-/// push and move checks fail on every path, the exact one included (docs/lab.md).
+/// observer: the same figures hold as with the exact velocity. Fig. 7(c)'s "almost the
+/// same" gap and Fig. 10's push and move checks fail on every path, the exact one
+/// included (docs/lab.md).
 #[test]
 fn the_paper_figures_through_encoder_counts_keep_their_learning_checks() {
     let dir = std::env::temp_dir().join(format!("steady-lab-encoder-{}", std::process::id()));
@@ -643,7 +642,7 @@ fn the_paper_figures_through_encoder_counts_keep_their_learning_checks() {
         rest[..rest.find("\n## ").unwrap_or(rest.len())].to_string()
     };
     for fig in [
-        "fig02", "fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig11",
+        "fig02", "fig03", "fig04", "fig05", "fig06", "fig08", "fig09", "fig11",
     ] {
         let s = section(fig);
         assert!(s.contains("**Shows the paper's behaviour"), "{fig}: {s}");

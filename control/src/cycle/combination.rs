@@ -26,7 +26,6 @@ use crate::git::samples_per_iteration;
 use crate::reference::{ConcaveSquare, Reference};
 use crate::safety::SafetyLimits;
 use crate::spectrum::{spectral_norm, symmetric_eigenvalue_range};
-use crate::velocity::observer_gains_at;
 use crate::{
     ControlError, ControllerConfig, GitConfig, GravityCompensation, ImpedanceGains,
     VelocityEstimation,
@@ -57,8 +56,9 @@ pub struct Combination {
     safety: SafetyLimits,
     max_stiffness_n_per_m: f64,
     period_s: f64,
-    /// The model-based observer's quiet and tracking gains, where it is the estimator.
-    observer_gains: Option<[[f64; 3]; 2]>,
+    /// The model-based observer's quiet, interaction and tracking gains, where it is the
+    /// estimator.
+    observer_gains: Option<[[f64; 3]; 3]>,
     /// How far the velocity estimate lags: 1 / (2 pi f) of the low-pass or the observer,
     /// half the longest window of FOAW.
     velocity_lag_s: f64,
@@ -83,7 +83,9 @@ fn effective_mass_range(model: &PhantomModel, pose: &PoseTerms) -> Option<(f64, 
 fn velocity_lag_s(velocity: &VelocityEstimation, period_s: f64) -> f64 {
     match *velocity {
         VelocityEstimation::LowPass { cutoff_hz } => 1.0 / (std::f64::consts::TAU * cutoff_hz),
-        VelocityEstimation::Observer { quiet_hz, .. } => 1.0 / (std::f64::consts::TAU * quiet_hz),
+        VelocityEstimation::Observer { bandwidths, .. } => {
+            1.0 / (std::f64::consts::TAU * bandwidths.quiet_hz)
+        }
         VelocityEstimation::AdaptiveWindow { max_window, .. } => max_window as f64 * period_s / 2.0,
     }
 }
@@ -155,14 +157,9 @@ impl Combination {
             max_stiffness_n_per_m: limits.max_stiffness_n_per_m,
             period_s: controller.period_s,
             observer_gains: match controller.velocity {
-                VelocityEstimation::Observer {
-                    quiet_hz,
-                    tracking_hz,
-                    ..
-                } => Some([
-                    observer_gains_at("observer_quiet_hz", quiet_hz, controller.period_s)?,
-                    observer_gains_at("observer_tracking_hz", tracking_hz, controller.period_s)?,
-                ]),
+                VelocityEstimation::Observer { bandwidths, .. } => {
+                    Some(bandwidths.gains(controller.period_s)?)
+                }
                 _ => None,
             },
             velocity_lag_s: velocity_lag_s(&controller.velocity, controller.period_s),
@@ -401,24 +398,25 @@ impl Combination {
     /// right mass; a tool not yet learned is a model wrong by the whole payload, whose
     /// readings leave the quiet band within a few periods (an unknown 0.6 kg accelerates
     /// the arm by metres per second squared): that case is checked at the tracking gains.
-    fn axis_estimators(&self, mass_kg: f64) -> ([AxisEstimator; 3], usize) {
+    fn axis_estimators(&self, mass_kg: f64) -> ([AxisEstimator; 4], usize) {
         match self.observer_gains {
             None => {
                 let low_pass = AxisEstimator::LowPass {
                     alpha: 1.0 - (-self.period_s / self.velocity_lag_s).exp(),
                 };
-                ([low_pass; 3], 1)
+                ([low_pass; 4], 1)
             }
-            Some([quiet, tracking]) => {
+            Some([quiet, interaction, tracking]) => {
                 let observer = |gains, model_mass_kg| AxisEstimator::Observer {
                     gains,
                     model_mass_kg,
                 };
                 let unlearned_kg = (mass_kg - self.payload_kg).max(self.mass_min_kg);
-                let n = if mass_kg >= self.mass_max_kg { 3 } else { 2 };
+                let n = if mass_kg >= self.mass_max_kg { 4 } else { 3 };
                 (
                     [
                         observer(quiet, mass_kg),
+                        observer(interaction, mass_kg),
                         observer(tracking, mass_kg),
                         observer(tracking, unlearned_kg),
                     ],

@@ -9,8 +9,9 @@ mod observer;
 
 pub use foaw::AdaptiveWindow;
 pub use low_pass::{DEFAULT_VELOCITY_CUTOFF_HZ, VelocityFilter};
-pub use observer::ModelObserver;
+#[cfg(test)]
 pub(crate) use observer::gains_at as observer_gains_at;
+pub use observer::{ModelObserver, ObserverBandwidths};
 
 use crate::error::ControlError;
 use nalgebra::Vector3;
@@ -20,7 +21,8 @@ use steady_model::validate::positive;
 /// The observer's bandwidths and band by default: docs/control.md has the comparison
 /// behind them. Within two counts of the prediction a reading is quantisation.
 pub const DEFAULT_OBSERVER_QUIET_HZ: f64 = 8.0;
-pub const DEFAULT_OBSERVER_TRACKING_HZ: f64 = 60.0;
+pub const DEFAULT_OBSERVER_INTERACTION_HZ: f64 = 30.0;
+pub const DEFAULT_OBSERVER_TRACKING_HZ: f64 = 120.0;
 pub const DEFAULT_OBSERVER_BAND_COUNTS: f64 = 2.0;
 /// FOAW's longest window by default, samples, and its band: one count, since the true
 /// angle is anywhere within a count and two readings' errors differ by up to one.
@@ -48,11 +50,11 @@ pub enum VelocityEstimation {
     LowPass { cutoff_hz: f64 },
     /// FOAW over at most `max_window` samples, each within `band_counts` of the line.
     AdaptiveWindow { max_window: usize, band_counts: f64 },
-    /// The model-based observer: poles at `quiet_hz` while readings stay within
-    /// `band_counts` of its prediction, at `tracking_hz` beyond.
+    /// The model-based observer: the residual within `band_counts` of its prediction
+    /// corrects with poles at the quiet bandwidth (the interaction one with pHRI on),
+    /// what lies beyond at the tracking one.
     Observer {
-        quiet_hz: f64,
-        tracking_hz: f64,
+        bandwidths: ObserverBandwidths,
         band_counts: f64,
     },
 }
@@ -84,8 +86,11 @@ impl VelocityEstimation {
 
     pub fn observer() -> Self {
         Self::Observer {
-            quiet_hz: DEFAULT_OBSERVER_QUIET_HZ,
-            tracking_hz: DEFAULT_OBSERVER_TRACKING_HZ,
+            bandwidths: ObserverBandwidths {
+                quiet_hz: DEFAULT_OBSERVER_QUIET_HZ,
+                interaction_hz: DEFAULT_OBSERVER_INTERACTION_HZ,
+                tracking_hz: DEFAULT_OBSERVER_TRACKING_HZ,
+            },
             band_counts: DEFAULT_OBSERVER_BAND_COUNTS,
         }
     }
@@ -142,14 +147,12 @@ impl VelocityEstimator {
                 )?)
             }
             VelocityEstimation::Observer {
-                quiet_hz,
-                tracking_hz,
+                bandwidths,
                 band_counts,
             } => {
                 positive("observer_band_counts", band_counts)?;
                 Self::Observer(ModelObserver::new(
-                    quiet_hz,
-                    tracking_hz,
+                    bandwidths,
                     encoder_resolution_rad * band_counts,
                     period_s,
                 )?)
@@ -163,6 +166,13 @@ impl VelocityEstimator {
             Self::LowPass(f) => f.update(input.q_rad, input.periods),
             Self::AdaptiveWindow(w) => w.update(input.q_rad, input.periods),
             Self::Observer(o) => o.update(input),
+        }
+    }
+
+    /// pHRI on or off (only the observer's gains depend on it).
+    pub fn set_interaction(&mut self, interacting: bool) {
+        if let Self::Observer(o) = self {
+            o.set_interaction(interacting);
         }
     }
 

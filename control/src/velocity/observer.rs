@@ -8,10 +8,10 @@
 //! Per joint the error dynamics are those of an alpha-beta-gamma tracker with a triple
 //! pole at z = exp(-2 pi f Ts); the model only feeds the prediction forward, so an
 //! error in it is carried by the acceleration state and never biases the velocity in a
-//! steady state. Two bandwidths: a reading within `band_rad` of the prediction differs
-//! from it by quantisation alone and corrects at the quiet one; further off, the model
-//! is missing something (a tool just attached, a hand) and the tracking one catches up
-//! within a few periods. The rules (combination.rs) check the loop at both.
+//! steady state. Two bandwidths: the part of a reading's residual within `band_rad` of the
+//! prediction is quantisation and corrects at the quiet one; what lies beyond, the model
+//! is missing (a tool just attached, a hand), and it corrects at the tracking one, which
+//! catches up within a few periods. The rules (combination.rs) check the loop at both.
 
 use super::VelocityInput;
 use crate::error::ControlError;
@@ -29,10 +29,13 @@ const MAX_PREDICTED_PERIODS: u32 = 64;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelObserver {
     period_s: f64,
-    /// Correction gains for angle, velocity and unmodelled acceleration, within the band
-    /// and beyond it.
-    quiet_gains: [f64; 3],
+    /// Correction gains for angle, velocity and unmodelled acceleration: within the band
+    /// on a hold and with pHRI on, and beyond the band.
+    hold_gains: [f64; 3],
+    interaction_gains: [f64; 3],
     tracking_gains: [f64; 3],
+    /// pHRI is on: the hand is the unmodelled force, and the band corrects faster.
+    interacting: bool,
     band_rad: Vector3<f64>,
     /// None until the first reading.
     state: Option<ObserverState>,
@@ -83,35 +86,77 @@ pub(crate) fn gains_at(
     Ok(triple_pole_gains(pole, period_s).ok_or(out_of_range)?)
 }
 
+/// The observer's three bandwidths, Hz: within the band on a hold (`quiet`) and with
+/// pHRI on (`interaction`), and beyond the band (`tracking`), in that order or equal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverBandwidths {
+    pub quiet_hz: f64,
+    pub interaction_hz: f64,
+    pub tracking_hz: f64,
+}
+
+impl ObserverBandwidths {
+    /// The gains of each, checked in order.
+    pub(crate) fn gains(&self, period_s: f64) -> Result<[[f64; 3]; 3], ControlError> {
+        let quiet = gains_at("observer_quiet_hz", self.quiet_hz, period_s)?;
+        let interaction = gains_at("observer_interaction_hz", self.interaction_hz, period_s)?;
+        let tracking = gains_at("observer_tracking_hz", self.tracking_hz, period_s)?;
+        for (name, value, reason, below) in [
+            (
+                "observer_interaction_hz",
+                self.interaction_hz,
+                "must be at least observer_quiet_hz",
+                self.interaction_hz < self.quiet_hz,
+            ),
+            (
+                "observer_tracking_hz",
+                self.tracking_hz,
+                "must be at least observer_interaction_hz",
+                self.tracking_hz < self.interaction_hz,
+            ),
+        ] {
+            if below {
+                return Err(InvalidValue::OutOfRange {
+                    name,
+                    value,
+                    reason,
+                }
+                .into());
+            }
+        }
+        Ok([quiet, interaction, tracking])
+    }
+}
+
 impl ModelObserver {
     /// `band_rad` per joint: how far from the prediction a reading may lie and still be
     /// taken as quantisation (a few counts).
     pub fn new(
-        quiet_hz: f64,
-        tracking_hz: f64,
+        bandwidths: ObserverBandwidths,
         band_rad: Vector3<f64>,
         period_s: f64,
     ) -> Result<Self, ControlError> {
-        let quiet_gains = gains_at("observer_quiet_hz", quiet_hz, period_s)?;
-        let tracking_gains = gains_at("observer_tracking_hz", tracking_hz, period_s)?;
-        if tracking_hz < quiet_hz {
-            return Err(InvalidValue::OutOfRange {
-                name: "observer_tracking_hz",
-                value: tracking_hz,
-                reason: "must be at least observer_quiet_hz",
-            }
-            .into());
-        }
+        let [hold_gains, interaction_gains, tracking_gains] = bandwidths.gains(period_s)?;
         for b in band_rad.iter() {
             positive("observer_band_rad", *b)?;
         }
         Ok(Self {
             period_s,
-            quiet_gains,
+            hold_gains,
+            interaction_gains,
             tracking_gains,
+            interacting: false,
             band_rad,
             state: None,
         })
+    }
+
+    /// pHRI on or off: within the band the hand, not quantisation, is what the readings
+    /// mostly show, and a slow correction would let the estimate run past the arm as the
+    /// hand eases off (more damping, more effort for the surgeon). Bumpless: the state is
+    /// kept, only the gains change.
+    pub fn set_interaction(&mut self, interacting: bool) {
+        self.interacting = interacting;
     }
 
     /// One reading. The learned tool's mass enters the prediction, its weight does not:
@@ -169,15 +214,23 @@ impl ModelObserver {
         }
         let residual = q_rad - s.q_rad;
         for joint in 0..3 {
+            // The residual within the band corrects at the quiet gains, only what lies
+            // beyond it at the tracking gains: the correction grows continuously with the
+            // residual. A switch of all of it at the band's edge made a kick of tens of
+            // mN m each time a reading crossed it, and the arm a relay that buzzed.
             let r = residual[joint];
-            let [l_q, l_v, l_a] = if r.abs() <= self.band_rad[joint] {
-                self.quiet_gains
+            let band = self.band_rad[joint];
+            let within = r.clamp(-band, band);
+            let beyond = r - within;
+            let quiet = if self.interacting {
+                &self.interaction_gains
             } else {
-                self.tracking_gains
+                &self.hold_gains
             };
-            s.q_rad[joint] += r * l_q;
-            s.qd_rad_per_s[joint] += r * l_v;
-            s.unmodelled_rad_per_s2[joint] += r * l_a;
+            let gain = |k: usize| within * quiet[k] + beyond * self.tracking_gains[k];
+            s.q_rad[joint] += gain(0);
+            s.qd_rad_per_s[joint] += gain(1);
+            s.unmodelled_rad_per_s2[joint] += gain(2);
         }
         s.qd_rad_per_s
     }
@@ -200,6 +253,14 @@ impl ModelObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn bands(quiet_hz: f64, tracking_hz: f64) -> ObserverBandwidths {
+        ObserverBandwidths {
+            quiet_hz,
+            interaction_hz: quiet_hz,
+            tracking_hz,
+        }
+    }
 
     fn input<'a>(
         model: &'a PhantomModel,
@@ -242,7 +303,7 @@ mod tests {
     #[test]
     fn an_unmodelled_constant_load_leaves_no_velocity_bias() {
         let model = PhantomModel::default();
-        let mut obs = ModelObserver::new(8.0, 40.0, Vector3::repeat(2.3e-4), 0.001).unwrap();
+        let mut obs = ModelObserver::new(bands(8.0, 40.0), Vector3::repeat(2.3e-4), 0.001).unwrap();
         let q = Vector3::new(0.0, 0.3, 0.4);
         // The arm held still by a torque the observer is told is zero beyond gravity: the
         // hold's own torque is unmodelled force.
@@ -259,7 +320,7 @@ mod tests {
     #[test]
     fn a_ramp_is_tracked_without_lag_once_settled() {
         let model = PhantomModel::default();
-        let mut obs = ModelObserver::new(8.0, 40.0, Vector3::repeat(2.3e-4), 0.001).unwrap();
+        let mut obs = ModelObserver::new(bands(8.0, 40.0), Vector3::repeat(2.3e-4), 0.001).unwrap();
         let rate = Vector3::new(0.2, -0.1, 0.3);
         let q0 = Vector3::new(0.0, 0.3, 0.4);
         let mut v = Vector3::zeros();
@@ -270,16 +331,19 @@ mod tests {
         assert!((v - rate).norm() < 1e-3, "{v}");
     }
 
-    /// A count's step (quantisation) moves the velocity by the quiet gain; a reading ten
-    /// counts off the prediction (a tool just attached) by the tracking one.
+    /// A count's step (quantisation) moves the velocity by the quiet gain; of a reading
+    /// ten counts off the prediction (a tool just attached), the eight beyond the band
+    /// move it by the tracking gain. Across the band's edge the correction is continuous:
+    /// no kick when a reading crosses it.
     #[test]
-    fn readings_beyond_the_band_correct_at_the_tracking_bandwidth() {
+    fn the_residual_beyond_the_band_corrects_at_the_tracking_bandwidth() {
         let (count, period_s) = (1.153e-4, 0.001);
         let model = PhantomModel::default();
         let q = Vector3::new(0.0, 0.3, 0.4);
-        let step_of = |counts: f64| {
+        let correction = |counts: f64| {
             let mut obs =
-                ModelObserver::new(8.0, 40.0, Vector3::repeat(2.0 * count), period_s).unwrap();
+                ModelObserver::new(bands(8.0, 40.0), Vector3::repeat(2.0 * count), period_s)
+                    .unwrap();
             let hold = model.gravity(&q);
             obs.update(&input(&model, &q, &hold));
             obs.update(&input(
@@ -287,27 +351,72 @@ mod tests {
                 &(q + Vector3::repeat(counts * count)),
                 &hold,
             ))
-            .x / (counts * count)
+            .x
         };
         let quiet = gains_at("q", 8.0, period_s).unwrap()[1];
         let tracking = gains_at("t", 40.0, period_s).unwrap()[1];
-        assert!(
-            (step_of(1.0) - quiet).abs() < 1e-6 * quiet,
-            "{}",
-            step_of(1.0)
-        );
-        assert!((step_of(10.0) - tracking).abs() < 1e-6 * tracking);
         assert!(tracking > 10.0 * quiet, "{tracking} against {quiet}");
+        let near = |got: f64, want: f64| (got - want).abs() < 1e-9 * want.abs().max(1.0);
+        assert!(near(correction(1.0), quiet * count), "{}", correction(1.0));
+        let ten = (2.0 * quiet + 8.0 * tracking) * count;
+        assert!(
+            near(correction(10.0), ten),
+            "{} against {ten}",
+            correction(10.0)
+        );
+        let (inside, outside) = (correction(1.999), correction(2.001));
+        assert!(
+            (outside - inside).abs() < 0.01 * tracking * count,
+            "a kick of {} rad/s at the band's edge",
+            outside - inside
+        );
     }
 
     #[test]
     fn bandwidths_past_nyquist_or_out_of_order_are_refused_with_the_value() {
         let band = Vector3::repeat(2.3e-4);
-        let e = ModelObserver::new(8.0, 600.0, band, 0.001).unwrap_err();
+        let e = ModelObserver::new(bands(8.0, 600.0), band, 0.001).unwrap_err();
         assert!(e.to_string().contains("600"), "{e}");
-        assert!(ModelObserver::new(0.0, 40.0, band, 0.001).is_err());
-        let e = ModelObserver::new(20.0, 10.0, band, 0.001).unwrap_err();
+        assert!(ModelObserver::new(bands(0.0, 40.0), band, 0.001).is_err());
+        let e = ModelObserver::new(bands(20.0, 10.0), band, 0.001).unwrap_err();
         assert!(e.to_string().contains("observer_tracking_hz"), "{e}");
-        assert!(ModelObserver::new(8.0, 40.0, Vector3::new(1e-4, 0.0, 1e-4), 0.001).is_err());
+        let slower_hand = ObserverBandwidths {
+            interaction_hz: 4.0,
+            ..bands(8.0, 40.0)
+        };
+        let e = ModelObserver::new(slower_hand, band, 0.001).unwrap_err();
+        assert!(e.to_string().contains("observer_interaction_hz = 4"), "{e}");
+        assert!(
+            ModelObserver::new(bands(8.0, 40.0), Vector3::new(1e-4, 0.0, 1e-4), 0.001).is_err()
+        );
+    }
+
+    /// With pHRI on, the band corrects at the interaction bandwidth; off, at the quiet
+    /// one again.
+    #[test]
+    fn phri_corrects_within_the_band_at_the_interaction_bandwidth() {
+        let (count, period_s) = (1.153e-4, 0.001);
+        let model = PhantomModel::default();
+        let q = Vector3::new(0.0, 0.3, 0.4);
+        let hold = model.gravity(&q);
+        let bandwidths = ObserverBandwidths {
+            quiet_hz: 8.0,
+            interaction_hz: 30.0,
+            tracking_hz: 120.0,
+        };
+        let one_count = |interacting: bool| {
+            let mut obs =
+                ModelObserver::new(bandwidths, Vector3::repeat(2.0 * count), period_s).unwrap();
+            obs.set_interaction(true);
+            obs.set_interaction(interacting);
+            obs.update(&input(&model, &q, &hold));
+            obs.update(&input(&model, &(q + Vector3::repeat(count)), &hold))
+                .x
+                / count
+        };
+        let quiet = gains_at("q", 8.0, period_s).unwrap()[1];
+        let hand = gains_at("h", 30.0, period_s).unwrap()[1];
+        assert!((one_count(false) - quiet).abs() < 1e-6 * quiet);
+        assert!((one_count(true) - hand).abs() < 1e-6 * hand);
     }
 }

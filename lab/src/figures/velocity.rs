@@ -276,9 +276,10 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
             checks,
             notes: vec![format!(
                 "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
-             The observer: poles at {} Hz while readings stay within {} counts of its prediction, {} Hz beyond.",
-                steady_control::DEFAULT_OBSERVER_QUIET_HZ,
+             The observer: the residual within {} counts of its prediction corrects with poles at {} Hz ({} Hz with pHRI on), what lies beyond at {} Hz.",
                 steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+                steady_control::DEFAULT_OBSERVER_QUIET_HZ,
+                steady_control::DEFAULT_OBSERVER_INTERACTION_HZ,
                 steady_control::DEFAULT_OBSERVER_TRACKING_HZ
             )],
         },
