@@ -6,6 +6,7 @@ pub mod cli;
 pub mod commands;
 pub mod error;
 pub mod figures;
+mod laws;
 pub mod metrics;
 pub mod output;
 pub mod scenario;

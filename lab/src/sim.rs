@@ -2,23 +2,18 @@
 //! under test, an optional observer, payload events and hands, one sample per period.
 
 use crate::error::LabError;
-use crate::scenario::{HandAction, Learner, Observer, PERIOD_S, Scenario, Task};
+use crate::laws::{Law, Tick};
+use crate::scenario::{HandAction, Observer, PERIOD_S, Scenario};
 use nalgebra::Vector3;
-use steady_control::cycle::{
-    Actuation, Command, ControlCycle, CycleConfig, CycleInput, Mode, PlantFlags, PlantSample,
-    Reading,
-};
-use steady_control::deluca::{DeLucaConfig, DeLucaPanzieri};
+use steady_control::ControllerConfig;
+use steady_control::cycle::Mode;
 use steady_control::ndob::Ndob;
-use steady_control::{ControllerConfig, SetPoint, StandardReference, VelocityFilter};
 use steady_model::{
-    Calibration, JointFriction, JointState, PhantomModel, PlantExtras, PlantSimulator,
+    Calibration, Conversions, JointFriction, JointState, PhantomModel, PlantExtras, PlantSimulator,
 };
 
 /// The NDOB gain used beside Git (c = X^-1, kg m^2/s): a joint bandwidth of 14-50 rad/s.
 pub const NDOB_GAIN: f64 = 0.05;
-
-const PERIOD_NS: i64 = (PERIOD_S * 1e9) as i64;
 
 /// One control period as it happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,38 +53,15 @@ pub struct RunResult {
     pub wall_s: f64,
 }
 
-enum Law {
-    /// The daemon's own control cycle: modes, faults, ramp and safety monitor included.
-    Git(Box<ControlCycle>),
-    DeLuca(Box<DeLucaState>),
-}
-
-struct DeLucaState {
-    baseline: DeLucaPanzieri,
-    q_target: Vector3<f64>,
-    q_start: Option<Vector3<f64>>,
-    velocity: VelocityFilter,
-}
-
 /// Runs `scenario` to its end. The plant starts at rest at q = 0 (x = 0).
 pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
     scenario.validate()?;
     let wall = std::time::Instant::now();
     let estimated = PhantomModel::new(scenario.estimated_params()?)?;
-    let extras = PlantExtras {
-        friction: scenario.friction.then(JointFriction::default),
-        rotor_inertia_kg_m2: None,
-    };
-    let mut plant = PlantSimulator::new(
-        PhantomModel::default(),
-        extras,
-        JointState::at_rest(Vector3::zeros()),
-        scenario.substeps,
-    )?;
-    let cal = Calibration::default();
-    let calibration_id = cal.fingerprint();
+    let mut plant = plant_for(scenario)?;
+    let calibration = Calibration::default();
     // The per-period conversions with the resolutions computed once.
-    let conv = cal.conversions();
+    let conv = calibration.conversions();
     let config = ControllerConfig {
         gains: scenario.gains,
         git: scenario.git_config()?,
@@ -97,64 +69,17 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         velocity: scenario.velocity,
         ..ControllerConfig::table_i_simulation(PERIOD_S)?
     };
-    let mut law = match scenario.learner {
-        Learner::DeLuca => {
-            let q_target = estimated.inverse_kinematics(&scenario.set_point_m)?;
-            let dl = DeLucaConfig {
-                compensation: scenario.compensation,
-                ..DeLucaConfig::matching(
-                    &estimated,
-                    &q_target,
-                    &scenario.gains,
-                    scenario.gamma,
-                    scenario.eta,
-                    scenario.t_it_s,
-                )
-            };
-            Law::DeLuca(Box::new(DeLucaState {
-                baseline: DeLucaPanzieri::new(dl, PERIOD_S)?,
-                q_target,
-                q_start: None,
-                velocity: VelocityFilter::new(
-                    steady_control::DEFAULT_VELOCITY_CUTOFF_HZ,
-                    PERIOD_S,
-                )?,
-            }))
-        }
-        _ => {
-            let reference = match scenario.task {
-                Task::SetPoint => StandardReference::SetPoint(SetPoint(scenario.set_point_m)),
-                Task::Track => StandardReference::ConcaveSquare(scenario.square),
-            };
-            Law::Git(Box::new(ControlCycle::new(CycleConfig {
-                model: estimated,
-                reference,
-                calibration: cal,
-                calibration_id: cal.fingerprint(),
-                safety: scenario.safety,
-                // steadyd's cycle, on the lab's lockstep plant.
-                ..CycleConfig::steadyd(config, true)
-            })?))
-        }
-    };
+    let mut law = Law::new(scenario, &estimated, config, &calibration)?;
     let mut ndob = match scenario.observer {
         Observer::Ndob => Some(Ndob::new(NDOB_GAIN, PERIOD_S)?),
         Observer::None => None,
     };
+    let reads_q = law.reads_q() || ndob.is_some();
 
     let steps = scenario.steps();
     let mut samples = Vec::with_capacity(steps);
     let mut next_payload = 0;
-    // A refused pHRI request (the hold not settled yet) is asked again 100 ms later, as a
-    // person presses again; the time of the next ask.
-    let mut phri_ask_s = f64::NEG_INFINITY;
     let mut tau_applied = Vector3::zeros();
-    let mut pending = std::collections::VecDeque::new();
-    let mut seq = 0u64;
-    let (mut mode, mut fault_bits, mut flags) = (Mode::Holding, 0u32, 0u32);
-    // Only the De Luca-Panzieri baseline and the NDOB read the measured q here; the cycle
-    // turns the counts into angles itself.
-    let reads_q = matches!(law, Law::DeLuca(_)) || ndob.is_some();
     for k in 0..steps {
         let t = k as f64 * PERIOD_S;
         while let Some(&(at, kg)) = scenario.payload_events.get(next_payload)
@@ -164,143 +89,30 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
             next_payload += 1;
         }
         let state = *plant.state();
-        // What the encoders read this period, converted once for the cycle and for q.
-        let counts = scenario
-            .encoder
-            .then(|| conv.counts_from_angle(&state.q_rad));
-        let (q, qd) = match counts {
-            Some(counts) if reads_q => (conv.angle_from_counts(&counts), None),
-            // Not read (see `reads_q`).
-            Some(_) => (state.q_rad, None),
-            None => (state.q_rad, Some(state.qd_rad_per_s)),
-        };
-
-        let (tau_cmd, x_d, u_n, qd_used) = match &mut law {
-            Law::Git(cycle) => {
-                let want_phri = scenario.phri_windows.iter().any(|&(a, b)| a <= t && t < b);
-                let phri_on = cycle.controller().phri_enabled();
-                if want_phri && !phri_on && t >= phri_ask_s {
-                    pending.push_back(Command::PhriOn);
-                    phri_ask_s = t + 0.1;
-                } else if !want_phri && phri_on && pending.is_empty() {
-                    pending.push_back(Command::PhriOff);
-                }
-                if scenario
-                    .resets_s
-                    .iter()
-                    .any(|&r| (r - t).abs() < PERIOD_S / 2.0)
-                {
-                    pending.push_back(Command::ResetFault);
-                }
-                let plant_alive = !scenario.outages.iter().any(|&(a, b)| a <= t && t < b);
-                if plant_alive {
-                    seq += 1;
-                } else {
-                    // The next plant counts from the start again.
-                    seq = 0;
-                }
-                let reading = match counts {
-                    Some(counts) => Reading::Counts(counts),
-                    None => Reading::Angles {
-                        q_rad: state.q_rad,
-                        qd_rad_per_s: Some(state.qd_rad_per_s),
-                    },
-                };
-                let out = cycle.step(&CycleInput {
-                    now_ns: k as i64 * PERIOD_NS,
-                    sample: plant_alive.then_some(PlantSample {
-                        seq,
-                        plant_time_ns: k as u64 * PERIOD_NS as u64,
-                        reading,
-                        flags: PlantFlags {
-                            lockstep: true,
-                            simulated: true,
-                            ..PlantFlags::default()
-                        },
-                        calibration_id,
-                        applied_command_seq: 0,
-                        command_latency_ns: 0,
-                    }),
-                    command: pending.pop_front(),
-                    stop: false,
-                });
-                mode = out.mode;
-                fault_bits = out.record.fault_bits;
-                flags = out.record.flags;
-                let a = out.actuation.unwrap_or(Actuation {
-                    answers_seq: 0,
-                    dac_codes: [0; 3],
-                    tau_nm: Vector3::zeros(),
-                    last: false,
-                    driving: false,
-                });
-                let step = cycle.last_output().copied();
-                (
-                    if !plant_alive {
-                        // A dead plant's amplifiers output nothing.
-                        Vector3::zeros()
-                    } else if scenario.encoder {
-                        conv.torque_from_dac(&a.dac_codes)
-                    } else {
-                        a.tau_nm
-                    },
-                    out.record.x_d_m,
-                    out.record.learned_force_n,
-                    step.map_or_else(Vector3::zeros, |o| o.qd_rad_per_s),
-                )
-            }
-            Law::DeLuca(dl) => {
-                let DeLucaState {
-                    baseline,
-                    q_target,
-                    q_start,
-                    velocity,
-                } = dl.as_mut();
-                let qd = qd.unwrap_or_else(|| velocity.update(&q, 1));
-                let q0 = *q_start.get_or_insert(q);
-                // The start-up interpolation (12), in joint space for this joint-space law.
-                let ratio = (t / config.startup_s).min(1.0);
-                let q_d = q0 + (*q_target - q0) * ratio;
-                let tau = baseline.step(&estimated, &q, &qd, &q_d);
-                let jt_inv = estimated
-                    .jacobian(&q)
-                    .transpose()
-                    .try_inverse()
-                    .unwrap_or_default();
-                (
-                    tau,
-                    estimated.forward_kinematics(&q_d),
-                    jt_inv * baseline.learned_torque_nm(),
-                    qd,
-                )
-            }
-        };
+        let tick = read(scenario, &conv, k, &state, reads_q);
+        let q = tick.q_rad;
+        let step = law.step(scenario, &tick, &conv);
+        // The observer sees the torque the motors held over the last period.
         let d_hat_n = ndob.as_mut().map(|obs| {
-            obs.update(&estimated, &q, &qd_used, &tau_applied);
+            obs.update(&estimated, &q, &step.qd_used_rad_per_s, &tau_applied);
             obs.compensating_force_n(&estimated.jacobian(&q))
         });
-        tau_applied = match law {
-            Law::Git(_) => tau_cmd,
-            Law::DeLuca(_) if scenario.encoder => {
-                conv.torque_from_dac(&conv.dac_from_torque(&tau_cmd).codes)
-            }
-            Law::DeLuca(_) => tau_cmd,
-        };
+        tau_applied = step.tau_nm;
         let x_true = plant.end_effector_m();
         let f_ext_n = hand_force(scenario, t, &x_true, &plant);
         samples.push(Sample {
             t_s: t,
-            x_d_m: x_d,
+            x_d_m: step.x_d_m,
             x_m: x_true,
-            u_n,
+            u_n: step.u_n,
             tau_nm: tau_applied,
             d_hat_n,
             f_ext_n,
             qd_rad_per_s: state.qd_rad_per_s,
-            qd_used_rad_per_s: qd_used,
-            mode,
-            fault_bits,
-            flags,
+            qd_used_rad_per_s: step.qd_used_rad_per_s,
+            mode: step.mode,
+            fault_bits: step.fault_bits,
+            flags: step.flags,
         });
         plant.step(PERIOD_S, &tau_applied, &f_ext_n)?;
     }
@@ -309,6 +121,47 @@ pub fn run(scenario: &Scenario) -> Result<RunResult, LabError> {
         samples,
         wall_s: wall.elapsed().as_secs_f64(),
     })
+}
+
+/// The true PHANTOM at rest at q = 0, with the scenario's friction.
+fn plant_for(scenario: &Scenario) -> Result<PlantSimulator, LabError> {
+    Ok(PlantSimulator::new(
+        PhantomModel::default(),
+        PlantExtras {
+            friction: scenario.friction.then(JointFriction::default),
+            rotor_inertia_kg_m2: None,
+        },
+        JointState::at_rest(Vector3::zeros()),
+        scenario.substeps,
+    )?)
+}
+
+/// What period `k` gives the law: on the encoder path the counts, converted once for the
+/// cycle and, where a law or the NDOB reads q itself (`reads_q`), for q too.
+fn read<'a>(
+    scenario: &Scenario,
+    conv: &Conversions,
+    k: usize,
+    state: &'a JointState,
+    reads_q: bool,
+) -> Tick<'a> {
+    let counts = scenario
+        .encoder
+        .then(|| conv.counts_from_angle(&state.q_rad));
+    let (q_rad, qd_rad_per_s) = match counts {
+        Some(counts) if reads_q => (conv.angle_from_counts(&counts), None),
+        // Not read (see `reads_q`).
+        Some(_) => (state.q_rad, None),
+        None => (state.q_rad, Some(state.qd_rad_per_s)),
+    };
+    Tick {
+        k,
+        t_s: k as f64 * PERIOD_S,
+        state,
+        counts,
+        q_rad,
+        qd_rad_per_s,
+    }
 }
 
 fn hand_force(
