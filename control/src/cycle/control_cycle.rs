@@ -9,6 +9,7 @@ use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
 use super::plant_period::{PlantPeriodCheck, Verdict};
+use super::ramp::Ramp;
 use crate::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
 use crate::stale::{Miss, StaleError, StaleHold};
 use crate::thermal::MotorHeat;
@@ -115,9 +116,6 @@ pub struct ControlCycle {
     pub(super) combination: Combination,
     pub(super) lockstep: bool,
     pub(super) period: Period,
-    pub(super) ramp_step: f64,
-    /// The ramp's step per cycle while stopping: STOP_RAMP_S, or the fault's if shorter.
-    pub(super) stop_ramp_step: f64,
     pub(super) status: CycleStatus,
     pub(super) stopping: bool,
     /// The time of the stop's first cycle.
@@ -125,7 +123,7 @@ pub struct ControlCycle {
     /// A reset restarts the monitor from the torque being sent.
     pub(super) reset_monitor: bool,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
-    pub(super) ramp: f64,
+    pub(super) ramp: Ramp,
     pub(super) last_seq: u64,
     pub(super) last_applied_seq: u64,
     pub(super) last_tau_nm: Vector3<f64>,
@@ -172,9 +170,6 @@ impl ControlCycle {
             combination: Combination::new(&cfg.model, &cfg.safety, &cfg.controller, &cfg.limits)?,
             lockstep: cfg.lockstep,
             period,
-            ramp_step: 1.0 / cfg.ramp_cycles as f64,
-            stop_ramp_step: (1.0 / cfg.ramp_cycles as f64)
-                .max(1.0 / period.periods_in(STOP_RAMP_S).max(1) as f64),
             status: CycleStatus {
                 mode: Mode::Waiting,
                 fault_bits: 0,
@@ -191,7 +186,7 @@ impl ControlCycle {
             stopping: false,
             stop_since_ns: 0,
             reset_monitor: false,
-            ramp: 1.0,
+            ramp: Ramp::new(cfg.ramp_cycles, period.periods_in(STOP_RAMP_S)),
             last_seq: 0,
             last_applied_seq: 0,
             last_tau_nm: Vector3::zeros(),
@@ -328,19 +323,6 @@ impl ControlCycle {
         self.status.mode = Mode::Fault;
     }
 
-    fn ramp_down(&mut self) {
-        let step = if self.stopping {
-            self.stop_ramp_step
-        } else {
-            self.ramp_step
-        };
-        self.ramp = (self.ramp - step).max(0.0);
-        // n steps of 1/n may leave a rounding residue: that is zero.
-        if self.ramp < 1e-9 {
-            self.ramp = 0.0;
-        }
-    }
-
     /// Stopping for longer than STOP_DEADLINE_S: end now.
     fn stop_overdue(&self, now_ns: i64) -> bool {
         self.stopping && now_ns - self.stop_since_ns >= (STOP_DEADLINE_S * 1e9) as i64
@@ -363,7 +345,7 @@ impl ControlCycle {
         // The ramp runs on time, not on samples: torque that comes back with a new plant
         // must not be the old one.
         if self.status.mode == Mode::Fault || self.stopping {
-            self.ramp_down();
+            self.ramp.fade(self.stopping);
         }
         self.status.cycles += 1;
         // Stopping with no plant to answer (none ever, or silent for a few periods, not the
@@ -373,7 +355,7 @@ impl ControlCycle {
         let finished = self.stopping
             && (self.last_seq == 0
                 || silent_ns >= STOP_SILENT_PERIODS * period_ns
-                || self.ramp <= 0.0
+                || self.ramp.is_out()
                 || self.stop_overdue(now_ns));
         let actuation = if finished {
             Some(Actuation {
@@ -554,7 +536,7 @@ impl ControlCycle {
     /// mode, the hold's settling and the motors' heat.
     fn actuate(&mut self, output: &ControlOutput, now_ns: i64) -> Sent {
         if self.reset_monitor {
-            self.monitor.reset(self.last_tau_nm * self.ramp);
+            self.monitor.reset(self.last_tau_nm * self.ramp.level());
             self.reset_monitor = false;
         }
         let verdict = self.monitor.check(output, self.period.s());
@@ -564,16 +546,16 @@ impl ControlCycle {
             self.latch(Fault::Safety(fault));
         }
         let tau_nm = if self.driving() {
-            self.ramp = 1.0;
+            self.ramp.full();
             self.last_tau_nm = verdict.tau_nm;
             verdict.tau_nm
         } else {
             // A fault or a shutdown never makes the arm jump: the last good torque fades.
-            self.ramp_down();
-            self.last_tau_nm * self.ramp
+            self.ramp.fade(self.stopping);
+            self.last_tau_nm * self.ramp.level()
         };
         // The ramp out, or the stop's deadline: the last command is zero.
-        let finished = self.stopping && (self.ramp <= 0.0 || self.stop_overdue(now_ns));
+        let finished = self.stopping && (self.ramp.is_out() || self.stop_overdue(now_ns));
         let tau_nm = if finished { Vector3::zeros() } else { tau_nm };
         let dac_codes = self.conversions.dac_from_torque(&tau_nm).codes;
         self.last_codes = dac_codes;
