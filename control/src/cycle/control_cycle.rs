@@ -8,7 +8,7 @@ use super::combination::Combination;
 use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record};
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
-use super::plant_period::{PlantPeriodCheck, Verdict};
+use super::plant_watch::{PlantWatch, Seen};
 use super::ramp::Ramp;
 use crate::safety::{SafetyFault, SafetyLimits, SafetyMonitor};
 use crate::stale::{Miss, StaleError, StaleHold};
@@ -106,7 +106,8 @@ pub struct ControlCycle {
     /// hot motor stays hot).
     pub(super) heat: MotorHeat,
     pub(super) hold: StaleHold,
-    pub(super) plant_period: PlantPeriodCheck,
+    /// The plant's sequence, clock, period and identity as its samples gave them.
+    pub(super) watch: PlantWatch,
     /// The adopted calibration, with its resolutions computed once.
     pub(super) conversions: Conversions,
     pub(super) calibration_id: u64,
@@ -124,8 +125,6 @@ pub struct ControlCycle {
     pub(super) reset_monitor: bool,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
     pub(super) ramp: Ramp,
-    pub(super) last_seq: u64,
-    pub(super) last_applied_seq: u64,
     pub(super) last_tau_nm: Vector3<f64>,
     pub(super) last_codes: [i32; 3],
     pub(super) last_command_nm: Vector3<f64>,
@@ -134,8 +133,6 @@ pub struct ControlCycle {
     pub(super) control_steps: u64,
     /// The previous cycle's time (a later cycle more than the stale timeout on is a stall).
     pub(super) last_cycle_ns: Option<i64>,
-    /// The last sample's calibration and clock, for a reset's check that they still fit.
-    pub(super) last_plant: Option<(u64, bool)>,
     /// Control steps in a row the hold has been settled (pHRI may start after enough).
     pub(super) settled_steps: u64,
 }
@@ -162,7 +159,7 @@ impl ControlCycle {
             monitor: SafetyMonitor::new(cfg.safety)?,
             heat: MotorHeat::cold(cfg.safety.thermal, cfg.safety.torque.continuous_nm)?,
             hold: StaleHold::new(cfg.stale_timeout_ns, period_ns)?,
-            plant_period: PlantPeriodCheck::new(period_ns),
+            watch: PlantWatch::new(period_ns),
             conversions: cfg.calibration.conversions(),
             calibration_id: cfg.calibration_id,
             pinned_calibration_id: cfg.pinned_calibration_id,
@@ -187,8 +184,6 @@ impl ControlCycle {
             stop_since_ns: 0,
             reset_monitor: false,
             ramp: Ramp::new(cfg.ramp_cycles, period.periods_in(STOP_RAMP_S)),
-            last_seq: 0,
-            last_applied_seq: 0,
             last_tau_nm: Vector3::zeros(),
             last_codes: [0; 3],
             last_command_nm: Vector3::zeros(),
@@ -196,7 +191,6 @@ impl ControlCycle {
             last_record: Record::default(),
             control_steps: 0,
             last_cycle_ns: None,
-            last_plant: None,
             settled_steps: 0,
         })
     }
@@ -261,7 +255,7 @@ impl ControlCycle {
         self.check_stall(input.now_ns);
         let reply = input.command.map(|c| self.apply(c, input.now_ns));
         if let Some(s) = &input.sample {
-            self.last_plant = Some((s.calibration_id, s.flags.lockstep));
+            self.watch.heard(s);
         }
         let mut out = match input.sample {
             Some(sample) if sample.calibration_id == self.calibration_id => {
@@ -353,7 +347,7 @@ impl ControlCycle {
         // deadline passed: one last zero command.
         let period_ns = self.period.ns();
         let finished = self.stopping
-            && (self.last_seq == 0
+            && (self.watch.last_seq() == 0
                 || silent_ns >= STOP_SILENT_PERIODS * period_ns
                 || self.ramp.is_out()
                 || self.stop_overdue(now_ns));
@@ -365,11 +359,11 @@ impl ControlCycle {
                 last: true,
                 driving: false,
             })
-        } else if self.lockstep && self.last_seq > 0 && self.status.mode != Mode::Fault {
+        } else if self.lockstep && self.watch.last_seq() > 0 && self.status.mode != Mode::Fault {
             // A lockstep plant waits for the command answering its sample; if that one was
             // lost (a port still connecting), it is sent again.
             Some(Actuation {
-                answers_seq: self.last_seq,
+                answers_seq: self.watch.last_seq(),
                 dac_codes: self.last_codes,
                 tau_nm: self.last_command_nm,
                 last: false,
@@ -440,16 +434,8 @@ impl ControlCycle {
 
     /// The sample's sequence, period and clock against the loop's: a first sample starts
     /// the loop, a restarted plant, a plant on another period or clock latches its fault.
-    fn check_sample(&mut self, sample: &PlantSample) -> CheckedSample {
-        let previous_seq = self.last_seq;
-        self.last_seq = sample.seq;
-        // Reported by the plant for the last command it applied, once per command.
-        let sensor_to_actuator_ns = if sample.applied_command_seq != self.last_applied_seq {
-            self.last_applied_seq = sample.applied_command_seq;
-            sample.command_latency_ns.max(0)
-        } else {
-            0
-        };
+    fn check_sample(&mut self, sample: &PlantSample) -> Seen {
+        let seen = self.watch.see(sample);
         self.status.last_sample_cycle = self.status.cycles + 1;
         // The first sample starts the loop; the checks below then apply to it too.
         if self.status.mode == Mode::Waiting {
@@ -462,24 +448,14 @@ impl ControlCycle {
                 self.latch(Fault::DaemonRestarted);
             }
         }
-        if previous_seq > 0 && sample.seq < previous_seq {
-            self.plant_period.restart();
+        if seen.restarted {
             // Another process's arm, read after an unknown time: no earlier reading says
             // anything of its velocity.
             self.controller.restart_velocity();
             self.status.plant_restarts += 1;
             self.latch(Fault::PlantRestarted);
         }
-        // The plant counts one seq per period: a jump of n means n - 1 samples were
-        // missed, and the velocity must be taken over n periods.
-        let sample_periods = if previous_seq > 0 && sample.seq > previous_seq {
-            u32::try_from(sample.seq - previous_seq).unwrap_or(u32::MAX)
-        } else {
-            1
-        };
-        if let Verdict::Mismatch { plant_period_ns } =
-            self.plant_period.observe(sample.seq, sample.plant_time_ns)
-        {
+        if let Some(plant_period_ns) = seen.period_mismatch_ns {
             self.latch(Fault::PlantPeriod {
                 plant_period_ns,
                 period_ns: self.period.ns(),
@@ -492,10 +468,7 @@ impl ControlCycle {
                 plant_lockstep: sample.flags.lockstep,
             });
         }
-        CheckedSample {
-            sample_periods,
-            sensor_to_actuator_ns,
-        }
+        seen
     }
 
     /// The reading in the controller's terms, with the torque the motors held since the
@@ -626,14 +599,6 @@ impl ControlCycle {
         }
         f
     }
-}
-
-/// What the checks of a sample found the loop needs.
-struct CheckedSample {
-    /// Periods since the previous sample (1 unless some were missed).
-    sample_periods: u32,
-    /// The plant's report for the last command it applied, once per command (0: none).
-    sensor_to_actuator_ns: i64,
 }
 
 /// One cycle's command: the torque, its DAC codes, the torque those codes are, and

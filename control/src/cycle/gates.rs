@@ -23,7 +23,7 @@ impl ControlCycle {
         if silent_ns >= self.hold.timeout_ns() {
             return Some(ResetBlocked::PlantSilent { silent_ns });
         }
-        if let Some((plant_id, plant_lockstep)) = self.last_plant {
+        if let Some((plant_id, plant_lockstep)) = self.watch.last_plant() {
             if plant_id != self.calibration_id {
                 return Some(ResetBlocked::Calibration {
                     plant_id,
@@ -34,7 +34,7 @@ impl ControlCycle {
                 return Some(ResetBlocked::PlantClock { plant_lockstep });
             }
         }
-        if let Verdict::Mismatch { plant_period_ns } = self.plant_period.verdict() {
+        if let Verdict::Mismatch { plant_period_ns } = self.watch.period_verdict() {
             return Some(ResetBlocked::PlantPeriod {
                 plant_period_ns,
                 period_ns: self.period.ns(),

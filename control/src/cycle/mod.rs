@@ -13,6 +13,7 @@ mod io;
 mod limits;
 mod mode;
 pub mod plant_period;
+mod plant_watch;
 mod ramp;
 mod refused_combination;
 
