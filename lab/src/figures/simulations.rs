@@ -496,77 +496,142 @@ fn reading(d: &Done, grams: f64) -> Reading {
     }
 }
 
-/// Figs. 4 and 6: per payload, the motion and the learning curves for the three rates.
+/// Figs. 4 and 6: per payload, the motion and the learning curves for the three rates;
+/// measured, judged, drawn.
 fn finish_learning(done: &[Done], title: &str, tracking: bool) -> (Figure, Section) {
     let per_payload = ETAS.len();
     let main = &done[..PAYLOADS_G.len() * per_payload];
-    let mut panels = Vec::new();
-    let mut rows = Vec::new();
-    let mut readings: Vec<Vec<Reading>> = Vec::new();
-    for (p, group) in main.chunks(per_payload).enumerate() {
-        let grams = PAYLOADS_G[p];
-        let mut motion = Vec::new();
-        let mut learning = Vec::new();
-        let mut these = Vec::new();
-        for (k, d) in group.iter().enumerate() {
-            let s = &d.result.samples;
-            let r = reading(d, grams);
-            rows.push(vec![
+    let readings: Vec<Vec<Reading>> = main
+        .chunks(per_payload)
+        .zip(PAYLOADS_G)
+        .map(|(group, grams)| group.iter().map(|d| reading(d, grams)).collect())
+        .collect();
+    let rows = readings
+        .iter()
+        .flatten()
+        .map(|r| {
+            vec![
                 r.label.clone(),
                 format!("{:.4}", r.uy),
                 format!("{:.4}", r.mg),
                 pct(Some(r.overshoot)),
                 opt_s(r.learned_s),
                 mm(r.error_m),
-            ]);
-            these.push(r);
-            let eta = ETAS[k];
-            if tracking {
-                motion.push(series_xy(last_period(d), &format!("eta = {eta}"), k, false));
-            } else {
-                motion.push(series_t(s, &format!("y, eta = {eta}"), k, false, |x| {
-                    x.x_m.y
-                }));
-            }
-            learning.push(series_t(s, &format!("u_y, eta = {eta}"), k, false, |x| {
-                x.u_n.y
-            }));
-            learning.push(series_t(s, "", k, true, |x| x.u_n.x));
-            learning.push(series_t(s, "", k, true, |x| x.u_n.z));
-        }
-        readings.push(these);
-        let first = &group[0];
+            ]
+        })
+        .collect();
+    let panels = main
+        .chunks(per_payload)
+        .enumerate()
+        .flat_map(|(p, group)| learning_panels(group, p, tracking))
+        .collect();
+    let paper_values = readings
+        .iter()
+        .zip(PAYLOADS_G)
+        .map(|(g, grams)| {
+            [
+                format!("learned force u_y, {grams} g [N]"),
+                format!("m g = {:.4}", g[0].mg),
+                g.iter()
+                    .map(|r| format!("{:.4}", r.uy))
+                    .collect::<Vec<_>>()
+                    .join(" / "),
+            ]
+        })
+        .collect();
+    let mut notes = vec![format!(
+        "Payloads attached at {ATTACH_S} s, after the start-up interpolation (t1 = 2 s), as the paper's experiments attach them to a robot already holding; the overshoot is u_y's peak above m g after the attach."
+    )];
+    if !tracking {
+        notes.extend(startup_notes(&done[main.len()..]));
+    }
+    (
+        Figure {
+            title: format!("{title} (payload attached at {ATTACH_S} s)"),
+            cols: 2,
+            panels,
+        },
+        Section {
+            header: vec![
+                "run",
+                "final u_y [N]",
+                "m g [N]",
+                "overshoot [%]",
+                "within 2 % of m g after [s]",
+                if tracking {
+                    "RMSE, last period [mm]"
+                } else {
+                    "error, last second [mm]"
+                },
+            ],
+            rows,
+            paper_values,
+            checks: learning_checks(&readings, tracking),
+            notes,
+        },
+    )
+}
+
+/// Case `p`'s two panels: the motion (y against t, or the last period's path) and the
+/// learned force, one curve per rate, m g dashed.
+fn learning_panels(group: &[Done], p: usize, tracking: bool) -> [Panel; 2] {
+    let grams = PAYLOADS_G[p];
+    let mut motion = Vec::new();
+    let mut learning = Vec::new();
+    for (k, d) in group.iter().enumerate() {
+        let s = &d.result.samples;
+        let eta = ETAS[k];
         if tracking {
-            motion.push(series_xy(last_period(first), "desired", 7, true));
+            motion.push(series_xy(last_period(d), &format!("eta = {eta}"), k, false));
         } else {
-            motion.push(series_t(&first.result.samples, "y_d", 7, true, |x| {
-                x.x_d_m.y
+            motion.push(series_t(s, &format!("y, eta = {eta}"), k, false, |x| {
+                x.x_m.y
             }));
         }
-        learning.push(mg_line(&first.result.samples, grams));
-        let (mx, my, motion_title) = if tracking {
-            (
-                "x [m]",
-                "y [m]",
-                format!("Case #{}, {grams} g, last period", p + 1),
-            )
-        } else {
-            ("t [s]", "y [m]", format!("Case #{}, {grams} g", p + 1))
-        };
-        panels.push(Panel {
+        learning.push(series_t(s, &format!("u_y, eta = {eta}"), k, false, |x| {
+            x.u_n.y
+        }));
+        learning.push(series_t(s, "", k, true, |x| x.u_n.x));
+        learning.push(series_t(s, "", k, true, |x| x.u_n.z));
+    }
+    let first = &group[0];
+    if tracking {
+        motion.push(series_xy(last_period(first), "desired", 7, true));
+    } else {
+        motion.push(series_t(&first.result.samples, "y_d", 7, true, |x| {
+            x.x_d_m.y
+        }));
+    }
+    learning.push(mg_line(&first.result.samples, grams));
+    let (mx, my, motion_title) = if tracking {
+        (
+            "x [m]",
+            "y [m]",
+            format!("Case #{}, {grams} g, last period", p + 1),
+        )
+    } else {
+        ("t [s]", "y [m]", format!("Case #{}, {grams} g", p + 1))
+    };
+    [
+        Panel {
             title: format!("({}) {motion_title}", letter(2 * p)),
             x_label: mx.into(),
             y_label: my.into(),
             series: motion,
             equal_aspect: tracking,
             ..Panel::default()
-        });
-        panels.push(panel(
+        },
+        panel(
             format!("({}) learned force, {grams} g", letter(2 * p + 1)),
             "u [N]",
             learning,
-        ));
-    }
+        ),
+    ]
+}
+
+/// The paper's sentences on Figs. 4 and 6, each against the readings (per payload, per
+/// rate).
+fn learning_checks(readings: &[Vec<Reading>], tracking: bool) -> Vec<Check> {
     let all: Vec<&Reading> = readings.iter().flatten().collect();
     let list =
         |f: &dyn Fn(&Reading) -> String| all.iter().map(|r| f(r)).collect::<Vec<_>>().join(", ");
@@ -676,51 +741,7 @@ fn finish_learning(done: &[Done], title: &str, tracking: bool) -> (Figure, Secti
             grows,
         ));
     }
-    let paper_values = readings
-        .iter()
-        .zip(PAYLOADS_G)
-        .map(|(g, grams)| {
-            [
-                format!("learned force u_y, {grams} g [N]"),
-                format!("m g = {:.4}", g[0].mg),
-                g.iter()
-                    .map(|r| format!("{:.4}", r.uy))
-                    .collect::<Vec<_>>()
-                    .join(" / "),
-            ]
-        })
-        .collect();
-    let mut notes = vec![format!(
-        "Payloads attached at {ATTACH_S} s, after the start-up interpolation (t1 = 2 s), as the paper's experiments attach them to a robot already holding; the overshoot is u_y's peak above m g after the attach."
-    )];
-    if !tracking {
-        notes.extend(startup_notes(&done[main.len()..]));
-    }
-    (
-        Figure {
-            title: format!("{title} (payload attached at {ATTACH_S} s)"),
-            cols: 2,
-            panels,
-        },
-        Section {
-            header: vec![
-                "run",
-                "final u_y [N]",
-                "m g [N]",
-                "overshoot [%]",
-                "within 2 % of m g after [s]",
-                if tracking {
-                    "RMSE, last period [mm]"
-                } else {
-                    "error, last second [mm]"
-                },
-            ],
-            rows,
-            paper_values,
-            checks,
-            notes,
-        },
-    )
+    checks
 }
 
 /// The start-up artefact, read from `startup_runs`: what Git learns during (12) with no
