@@ -8,6 +8,7 @@ use super::judge::Check;
 use super::{Done, Job, Section};
 use crate::output::{position_series, series_t, torque_series};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
+use crate::sim::Sample;
 use nalgebra::Vector3;
 use steady_control::cycle::{Mode, defaults, fault_bits};
 use steady_control::safety::SafetyLimits;
@@ -57,6 +58,42 @@ pub fn jobs() -> Vec<Job> {
 
 fn finish_session(done: &[Done]) -> (Figure, Section) {
     let s = &done[0].result.samples;
+    let reading = measure(s);
+    (
+        Figure {
+            title: "A live session through steadyd's control cycle".into(),
+            cols: 2,
+            panels: panels(s),
+        },
+        Section {
+            header: vec!["event", "value"],
+            rows: rows(&reading),
+            paper_values: Vec::new(),
+            checks: checks(&reading),
+            notes: Vec::new(),
+        },
+    )
+}
+
+/// What the session's run shows, read once from its samples.
+#[derive(Debug, Clone, Copy)]
+struct Reading {
+    mg: f64,
+    fault_t: f64,
+    stale: bool,
+    ramp_left: f64,
+    ramp_expected: f64,
+    learned_before: f64,
+    learned_end: f64,
+    moved: f64,
+    phri_taken_s: f64,
+    phri_taken: bool,
+    recovered: f64,
+    end_error: f64,
+    sag: f64,
+}
+
+fn measure(s: &[Sample]) -> Reading {
     let at = |t: f64| &s[((t / PERIOD_S).round() as usize).min(s.len() - 1)];
     let mg = PAYLOAD_KG * 9.81;
     let fault = s.iter().find(|x| x.mode == Mode::Fault);
@@ -86,7 +123,39 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
         .filter(|x| x.t_s >= OUTAGE_S.0 && x.t_s < RESET_S)
         .map(|x| (x.x_m - at(OUTAGE_S.0 - 0.01).x_m).norm())
         .fold(0.0, f64::max);
-    let rows = vec![
+    Reading {
+        mg,
+        fault_t,
+        stale,
+        ramp_left,
+        ramp_expected,
+        learned_before,
+        learned_end,
+        moved,
+        phri_taken_s,
+        phri_taken,
+        recovered,
+        end_error,
+        sag,
+    }
+}
+
+fn rows(r: &Reading) -> Vec<Vec<String>> {
+    let Reading {
+        mg,
+        fault_t,
+        ramp_left,
+        ramp_expected,
+        learned_before,
+        learned_end,
+        moved,
+        phri_taken_s,
+        recovered,
+        end_error,
+        sag,
+        ..
+    } = *r;
+    vec![
         vec![
             "learned weight before the crash".into(),
             format!(
@@ -140,9 +209,27 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
                 learned_end / mg * 100.0
             ),
         ],
-    ];
+    ]
+}
+
+fn checks(r: &Reading) -> Vec<Check> {
+    let Reading {
+        mg,
+        fault_t,
+        stale,
+        ramp_left,
+        ramp_expected,
+        learned_before,
+        learned_end,
+        moved,
+        phri_taken_s,
+        phri_taken,
+        recovered,
+        end_error,
+        ..
+    } = *r;
     let fault_delay = fault_t - OUTAGE_S.0;
-    let checks = vec![
+    vec![
         Check::new(
             "Git learns the tool's weight online (steady's design)",
             "before the crash the learned force's norm within 2 % of m g",
@@ -187,8 +274,11 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
             ),
             recovered.is_finite() && end_error < 0.5e-3 && (learned_end / mg - 1.0).abs() < 0.02,
         ),
-    ];
-    let panels = vec![
+    ]
+}
+
+fn panels(s: &[Sample]) -> Vec<Panel> {
+    vec![
         Panel {
             title: "(a) position".into(),
             x_label: "t [s]".into(),
@@ -217,19 +307,5 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
             series: vec![series_t(s, "mode", 3, false, |x| x.mode as u32 as f64)],
             ..Panel::default()
         },
-    ];
-    (
-        Figure {
-            title: "A live session through steadyd's control cycle".into(),
-            cols: 2,
-            panels,
-        },
-        Section {
-            header: vec!["event", "value"],
-            rows,
-            paper_values: Vec::new(),
-            checks,
-            notes: Vec::new(),
-        },
-    )
+    ]
 }
