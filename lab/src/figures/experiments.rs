@@ -120,9 +120,46 @@ fn finish_fig8(done: &[Done]) -> (Figure, Section) {
             format!("{mg:.4}"),
         ]);
     }
-    let (soft, stiff, p25, p50, git25, git50, git0) = (
-        &done[0], &done[1], &done[2], &done[3], &done[4], &done[5], &done[6],
-    );
+    let (git25, git50) = (&done[4], &done[5]);
+    (
+        Figure {
+            title: "Fig. 8 (simulated): tracking with model error and friction (last period)"
+                .into(),
+            cols: 4,
+            panels: fig8_panels(done),
+        },
+        Section {
+            header: vec![
+                "run",
+                "RMSE [mm]",
+                "mean y shift [mm]",
+                "u_y, last-period mean [N]",
+                "m g [N]",
+            ],
+            rows,
+            paper_values: vec![
+                [
+                    "learned force, 25 g [N]".into(),
+                    "m g = 0.2453 plus a bounded error".into(),
+                    format!("{:.4}", last_period_u_y(git25)),
+                ],
+                [
+                    "learned force, 25 g + 25 g [N]".into(),
+                    "m g = 0.4905 plus a bounded error".into(),
+                    format!("{:.4}", last_period_u_y(git50)),
+                ],
+            ],
+            checks: fig8_checks(done),
+            notes: vec![
+                "The \"physical robot\" is simulated: the controller's masses and inertias 20 % off, joint friction in the plant (Coulomb 5 mN m, viscous 0.5 mN m s/rad per joint).".into(),
+            ],
+        },
+    )
+}
+
+/// Fig. 8's paths, and for Git the learned force against the weight attached.
+fn fig8_panels(done: &[Done]) -> Vec<Panel> {
+    let (git25, git50) = (&done[4], &done[5]);
     let mut panels: Vec<Panel> = done[..4]
         .iter()
         .enumerate()
@@ -151,12 +188,20 @@ fn finish_fig8(done: &[Done]) -> (Figure, Section) {
             ..Panel::default()
         });
     }
+    panels
+}
+
+/// The paper's sentences on Fig. 8, each against a number.
+fn fig8_checks(done: &[Done]) -> Vec<Check> {
+    let (soft, stiff, p25, p50, git25, git50, git0) = (
+        &done[0], &done[1], &done[2], &done[3], &done[4], &done[5], &done[6],
+    );
     let rmse = |d: &Done| d.metrics.rmse_m;
     let shift = mean_y_shift;
     let (s25, s50) = (shift(p25), shift(p50));
     let learned_error = |d: &Done| last_period_u_y(d) - d.result.scenario.final_payload_kg() * G;
     let lumped = last_period_u_y(git0);
-    let checks = vec![
+    vec![
         Check::new(
             "the tracking performance is significantly affected due to the inherent uncertainties",
             "soft gains (Km = 7.29): the RMS error is at least 5 times the increased stiffness's",
@@ -245,41 +290,7 @@ fn finish_fig8(done: &[Done]) -> (Figure, Section) {
             (learned_error(git25) - lumped).abs() <= ACCURATE * 0.025 * G
                 && (learned_error(git50) - lumped).abs() <= ACCURATE * 0.05 * G,
         ),
-    ];
-    (
-        Figure {
-            title: "Fig. 8 (simulated): tracking with model error and friction (last period)"
-                .into(),
-            cols: 4,
-            panels,
-        },
-        Section {
-            header: vec![
-                "run",
-                "RMSE [mm]",
-                "mean y shift [mm]",
-                "u_y, last-period mean [N]",
-                "m g [N]",
-            ],
-            rows,
-            paper_values: vec![
-                [
-                    "learned force, 25 g [N]".into(),
-                    "m g = 0.2453 plus a bounded error".into(),
-                    format!("{:.4}", last_period_u_y(git25)),
-                ],
-                [
-                    "learned force, 25 g + 25 g [N]".into(),
-                    "m g = 0.4905 plus a bounded error".into(),
-                    format!("{:.4}", last_period_u_y(git50)),
-                ],
-            ],
-            checks,
-            notes: vec![
-                "The \"physical robot\" is simulated: the controller's masses and inertias 20 % off, joint friction in the plant (Coulomb 5 mN m, viscous 0.5 mN m s/rad per joint).".into(),
-            ],
-        },
-    )
+    ]
 }
 
 fn last_period_u_y(d: &Done) -> f64 {
