@@ -565,17 +565,44 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
             mm(creep),
         ]);
     }
+    (
+        Figure {
+            title: "Fig. 10 (simulated): set-point regulation with pHRI".into(),
+            cols: 2,
+            panels: fig10_panels(off, on, &released),
+        },
+        Section {
+            header: vec![
+                "interaction",
+                "max deflection by the push, off [mm]",
+                "6.9 s after, from before, off [mm]",
+                "from the target at let-go, on [mm]",
+                "creep in the 2 s after, on [mm]",
+            ],
+            rows,
+            paper_values: Vec::new(),
+            checks: fig10_checks(&returns, &reaches, &creeps),
+            notes: vec![format!(
+                "The hand that guides is a spring-damper ({HAND_STIFFNESS_N_PER_M} N/m, {HAND_DAMPING_N_S_PER_M} N s/m, a human arm's endpoint values) pulled along a minimum-jerk path to the target; the pushes are constant forces. The plant has the 20 % model error and joint friction of Figs. 8-9."
+            )],
+        },
+    )
+}
+
+/// The paper's sentences on Fig. 10: each push rejected, each move reaching its target
+/// and staying there.
+fn fig10_checks(returns: &[f64], reaches: &[f64], creeps: &[f64]) -> Vec<Check> {
     let worst = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
     let list = |v: &[f64]| v.iter().map(|x| mm(*x)).collect::<Vec<_>>().join(" / ");
-    let checks = vec![
+    vec![
         Check::new(
             "when the pHRI is disabled the robot will reject human-applied force and keep the robot EE remain at a fixed position",
             format!(
                 "each push (0.1 N for 1 s): 6.9 s after it the tool is within {} mm of where it was before",
                 mm(HELD_M)
             ),
-            format!("{} mm", list(&returns)),
-            worst(&returns) <= HELD_M,
+            format!("{} mm", list(returns)),
+            worst(returns) <= HELD_M,
         ),
         Check::new(
             "When pHRI is enabled [see Fig. 10(c) and (d)], the robot EE can be freely moved by the human user to wherever the user wanted",
@@ -583,8 +610,8 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
                 "each guided move: where the hand lets go, the tool is within {} mm of the target",
                 mm(HELD_M)
             ),
-            format!("{} mm", list(&reaches)),
-            worst(&reaches) <= HELD_M,
+            format!("{} mm", list(reaches)),
+            worst(reaches) <= HELD_M,
         ),
         Check::new(
             "the robot allows the surgeon to freely move it to a new position for adjusting the arthroscope view when necessary",
@@ -592,10 +619,15 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
                 "each move: in the 2 s after the hand lets go the tool stays within {} mm",
                 mm(HELD_M)
             ),
-            format!("{} mm", list(&creeps)),
-            worst(&creeps) <= HELD_M,
+            format!("{} mm", list(creeps)),
+            worst(creeps) <= HELD_M,
         ),
-    ];
+    ]
+}
+
+/// Fig. 10's positions with pHRI off and on, pushes and moves shaded, and the paths in
+/// the two planes with the targets and where the hand let go.
+fn fig10_panels(off: &Done, on: &Done, released: &[Vector3<f64>]) -> Vec<Panel> {
     let s_off = &off.result.samples;
     let s_on = &on.result.samples;
     let pushes: Vec<(f64, f64)> = PUSH_TIMES_S.iter().map(|&t| (t, t + PUSH_S)).collect();
@@ -617,7 +649,7 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
         ]
     };
     let releases: Vec<f64> = PUSH_TIMES_S.iter().map(|&t| t + MOVE_S).collect();
-    let panels = vec![
+    vec![
         Panel {
             title: "(a) position, pHRI disabled (pushes shaded)".into(),
             x_label: "t [s]".into(),
@@ -661,29 +693,7 @@ fn finish_fig10(done: &[Done]) -> (Figure, Section) {
             equal_aspect: true,
             ..Panel::default()
         },
-    ];
-    (
-        Figure {
-            title: "Fig. 10 (simulated): set-point regulation with pHRI".into(),
-            cols: 2,
-            panels,
-        },
-        Section {
-            header: vec![
-                "interaction",
-                "max deflection by the push, off [mm]",
-                "6.9 s after, from before, off [mm]",
-                "from the target at let-go, on [mm]",
-                "creep in the 2 s after, on [mm]",
-            ],
-            rows,
-            paper_values: Vec::new(),
-            checks,
-            notes: vec![format!(
-                "The hand that guides is a spring-damper ({HAND_STIFFNESS_N_PER_M} N/m, {HAND_DAMPING_N_S_PER_M} N s/m, a human arm's endpoint values) pulled along a minimum-jerk path to the target; the pushes are constant forces. The plant has the 20 % model error and joint friction of Figs. 8-9."
-            )],
-        },
-    )
+    ]
 }
 
 fn deluca() -> Job {
