@@ -74,62 +74,6 @@ fn finish_fig11(done: &[Done]) -> (Figure, Section) {
     let from_let_go = (c2 - let_go).norm();
     let mg = SCOPE_KG * 9.81;
     let u1 = mean(h1, |x| x.u_n.y);
-    let checks = vec![
-        Check::new(
-            "during these two periods, we can see that the robot EE position is accurately kept constant",
-            format!(
-                "in each shaded hold the tool stays within {} mm of its mean position",
-                mm(HELD_M)
-            ),
-            format!("{} mm and {} mm", mm(spread1), mm(spread2)),
-            spread1 <= HELD_M && spread2 <= HELD_M,
-        ),
-        Check::new(
-            "the arthroscope can be freely moved to a new position for adjusting the scope view",
-            format!(
-                "the second hold is at least 10 mm from the first, and within {} mm of where the hand let go",
-                mm(HELD_M)
-            ),
-            format!(
-                "{} mm apart; {} mm from the let-go",
-                mm(moved),
-                mm(from_let_go)
-            ),
-            moved >= 0.010 && from_let_go <= HELD_M,
-        ),
-    ];
-    let shaded = vec![HOLD_1_S, HOLD_2_S];
-    let panels = vec![
-        Panel {
-            title: "(a) position (holds shaded)".into(),
-            x_label: "t [s]".into(),
-            y_label: "position [m]".into(),
-            series: position_series(s),
-            shaded: shaded.clone(),
-            ..Panel::default()
-        },
-        Panel {
-            title: "(b) torque sent".into(),
-            x_label: "t [s]".into(),
-            y_label: "tau [N m]".into(),
-            series: torque_series(s),
-            shaded: shaded.clone(),
-            ..Panel::default()
-        },
-        Panel {
-            title: "(c) learned force".into(),
-            x_label: "t [s]".into(),
-            y_label: "u_y [N]".into(),
-            series: vec![
-                series_t(s, "u_y", 0, false, |x| x.u_n.y),
-                series_t(s, "m g of the scope", 7, true, move |x| {
-                    if x.t_s >= MOUNT_S { mg } else { 0.0 }
-                }),
-            ],
-            shaded,
-            ..Panel::default()
-        },
-    ];
     let rows = vec![
         vec![
             "scope mounted".into(),
@@ -166,17 +110,84 @@ fn finish_fig11(done: &[Done]) -> (Figure, Section) {
             title: "Fig. 11 (simulated): holding the arthroscope, a view change by hand, holding again"
                 .into(),
             cols: 3,
-            panels,
+            panels: fig11_panels(s),
         },
         Section {
             header: vec!["phase", "value"],
             rows,
             paper_values: Vec::new(),
-            checks,
+            checks: fig11_checks([spread1, spread2], moved, from_let_go),
             notes: vec![
                 "The paper shows this on a FAST arthroscopy trainer; here the plant is the experiments' simulated robot (model 20 % off, joint friction), Km = 200 I, Dm = 2 I (Table I, increased stiffness), eta = 0.001. No disturbance is applied during the holds; the hand is the one of Fig. 10.".into(),
                 "The same figure from a live run: `steadyctl demo` draws it from its recording (docs/lab.md).".into(),
             ],
         },
     )
+}
+
+/// The paper's sentences on Fig. 11: both holds still, the second where the hand left
+/// the scope.
+fn fig11_checks(spreads_m: [f64; 2], moved: f64, from_let_go: f64) -> Vec<Check> {
+    let [spread1, spread2] = spreads_m;
+    vec![
+        Check::new(
+            "during these two periods, we can see that the robot EE position is accurately kept constant",
+            format!(
+                "in each shaded hold the tool stays within {} mm of its mean position",
+                mm(HELD_M)
+            ),
+            format!("{} mm and {} mm", mm(spread1), mm(spread2)),
+            spread1 <= HELD_M && spread2 <= HELD_M,
+        ),
+        Check::new(
+            "the arthroscope can be freely moved to a new position for adjusting the scope view",
+            format!(
+                "the second hold is at least 10 mm from the first, and within {} mm of where the hand let go",
+                mm(HELD_M)
+            ),
+            format!(
+                "{} mm apart; {} mm from the let-go",
+                mm(moved),
+                mm(from_let_go)
+            ),
+            moved >= 0.010 && from_let_go <= HELD_M,
+        ),
+    ]
+}
+
+/// Fig. 11's position, torque and learned force over the session, holds shaded.
+fn fig11_panels(s: &[crate::sim::Sample]) -> Vec<Panel> {
+    let mg = SCOPE_KG * 9.81;
+    let shaded = vec![HOLD_1_S, HOLD_2_S];
+    vec![
+        Panel {
+            title: "(a) position (holds shaded)".into(),
+            x_label: "t [s]".into(),
+            y_label: "position [m]".into(),
+            series: position_series(s),
+            shaded: shaded.clone(),
+            ..Panel::default()
+        },
+        Panel {
+            title: "(b) torque sent".into(),
+            x_label: "t [s]".into(),
+            y_label: "tau [N m]".into(),
+            series: torque_series(s),
+            shaded: shaded.clone(),
+            ..Panel::default()
+        },
+        Panel {
+            title: "(c) learned force".into(),
+            x_label: "t [s]".into(),
+            y_label: "u_y [N]".into(),
+            series: vec![
+                series_t(s, "u_y", 0, false, |x| x.u_n.y),
+                series_t(s, "m g of the scope", 7, true, move |x| {
+                    if x.t_s >= MOUNT_S { mg } else { 0.0 }
+                }),
+            ],
+            shaded,
+            ..Panel::default()
+        },
+    ]
 }
