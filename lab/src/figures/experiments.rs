@@ -320,10 +320,6 @@ fn fig9() -> Job {
 }
 
 fn finish_fig9(done: &[Done]) -> (Figure, Section) {
-    let ndob_y = |x: &crate::sim::Sample| x.d_hat_n.map_or(0.0, |v| v.y);
-    // Each run against its own NDOB: the observer sees that run's motion.
-    let gap = |d: &Done| rms(last_period(d), |x| x.u_n.y - ndob_y(x));
-    let size = |d: &Done| rms(last_period(d), ndob_y);
     let mut rows = Vec::new();
     let mut panels = Vec::new();
     for (i, pair) in done.chunks(2).enumerate() {
@@ -368,10 +364,52 @@ fn finish_fig9(done: &[Done]) -> (Figure, Section) {
             ..Panel::default()
         });
     }
+    (
+        Figure {
+            title: "Fig. 9 (simulated): Git and NDOB estimates along y".into(),
+            cols: 2,
+            panels,
+        },
+        Section {
+            header: vec![
+                "run",
+                "RMS |u_y - NDOB_y| [N]",
+                "RMS NDOB_y [N]",
+                "mean u_y [N]",
+                "mean NDOB_y [N]",
+            ],
+            rows,
+            paper_values: Vec::new(),
+            checks: fig9_checks(done),
+            notes: vec![format!(
+                "The NDOB (gain {}) runs beside Git in each run and is drawn for each; gaps are over the last period of the square.",
+                crate::sim::NDOB_GAIN
+            )],
+        },
+    )
+}
+
+/// The NDOB's estimate as the Cartesian force that cancels it, y (0 where none ran).
+fn ndob_y(x: &crate::sim::Sample) -> f64 {
+    x.d_hat_n.map_or(0.0, |v| v.y)
+}
+
+/// Each run against its own NDOB (the observer sees that run's motion): the RMS of
+/// u_y - NDOB_y over the last period, and of NDOB_y.
+fn gap(d: &Done) -> f64 {
+    rms(last_period(d), |x| x.u_n.y - ndob_y(x))
+}
+
+fn size(d: &Done) -> f64 {
+    rms(last_period(d), ndob_y)
+}
+
+/// The paper's sentences on Fig. 9, Git against the NDOB.
+fn fig9_checks(done: &[Done]) -> Vec<Check> {
     let (slow0, fast0, slow25, fast25) = (&done[0], &done[1], &done[2], &done[3]);
     let accurate = |d: &Done| gap(d) <= ACCURATE * size(d);
     let gravity_part = |d: &Done| mean(last_period(d), |x| x.u_n.y - ndob_y(x));
-    let checks = vec![
+    vec![
         Check::new(
             "with an appropriately high learning rate (η = 0.001 × 10), the Git algorithm can accurately estimate the lumped uncertainties as the same as the NDOB does",
             format!(
@@ -407,30 +445,7 @@ fn finish_fig9(done: &[Done]) -> (Figure, Section) {
             format!("{:.1} %", gap(slow0) / size(slow0) * 100.0),
             !accurate(slow0),
         ),
-    ];
-    (
-        Figure {
-            title: "Fig. 9 (simulated): Git and NDOB estimates along y".into(),
-            cols: 2,
-            panels,
-        },
-        Section {
-            header: vec![
-                "run",
-                "RMS |u_y - NDOB_y| [N]",
-                "RMS NDOB_y [N]",
-                "mean u_y [N]",
-                "mean NDOB_y [N]",
-            ],
-            rows,
-            paper_values: Vec::new(),
-            checks,
-            notes: vec![format!(
-                "The NDOB (gain {}) runs beside Git in each run and is drawn for each; gaps are over the last period of the square.",
-                crate::sim::NDOB_GAIN
-            )],
-        },
-    )
+    ]
 }
 
 /// Learning settles over the first 15 s; then an interaction every 8 s, so that what one
