@@ -773,36 +773,6 @@ fn finish_deluca(done: &[Done]) -> (Figure, Section) {
         true,
         move |_| mg,
     ));
-    let final_u_y = |d: &Done| {
-        mean(crate::figures::judge::tail(&d.result.samples, 1.0), |x| {
-            x.u_n.y
-        })
-    };
-    let learns = done
-        .iter()
-        .all(|d| (final_u_y(d) - mg).abs() <= CONVERGED * mg);
-    let holds = done.iter().all(|d| d.metrics.final_error_m <= HELD_M);
-    let list = |f: &dyn Fn(&Done) -> String| done.iter().map(f).collect::<Vec<_>>().join(" / ");
-    let checks = vec![
-        Check::new(
-            "The learning scheme completes the required gravity compensation at the final steady state in set-point regulation tasks",
-            format!(
-                "Git, De Luca-Panzieri every 1 s, and scaled per sample: u_y's last-second mean (the baseline's joint torque mapped to Cartesian) within {:.0} % of m g = {mg:.4} N",
-                CONVERGED * 100.0
-            ),
-            list(&|d| format!("{:.4} N", final_u_y(d))),
-            learns,
-        ),
-        Check::new(
-            "It can iteratively learn the constant gravity without the need of introducing an integral error term or using high-gain feedback",
-            format!(
-                "all three hold the set-point within {} mm at the end",
-                mm(HELD_M)
-            ),
-            list(&|d| format!("{} mm", mm(d.metrics.final_error_m))),
-            holds,
-        ),
-    ];
     let notes = vec![format!(
         "Settling (error below 0.5 mm from then on): Git {} s, De Luca-Panzieri every 1 s {} s, per sample {} s. The baseline needs the set-point's inverse kinematics and joint gains; Git works in Cartesian space and also tracks (Fig. 6).",
         opt_s(done[0].metrics.settle_time_s),
@@ -840,8 +810,42 @@ fn finish_deluca(done: &[Done]) -> (Figure, Section) {
             ],
             rows,
             paper_values: Vec::new(),
-            checks,
+            checks: deluca_checks(done, mg),
             notes,
         },
     )
+}
+
+/// The paper's sentences on the baseline: each law learns the weight and holds.
+fn deluca_checks(done: &[Done], mg: f64) -> Vec<Check> {
+    let final_u_y = |d: &Done| {
+        mean(crate::figures::judge::tail(&d.result.samples, 1.0), |x| {
+            x.u_n.y
+        })
+    };
+    let learns = done
+        .iter()
+        .all(|d| (final_u_y(d) - mg).abs() <= CONVERGED * mg);
+    let holds = done.iter().all(|d| d.metrics.final_error_m <= HELD_M);
+    let list = |f: &dyn Fn(&Done) -> String| done.iter().map(f).collect::<Vec<_>>().join(" / ");
+    vec![
+        Check::new(
+            "The learning scheme completes the required gravity compensation at the final steady state in set-point regulation tasks",
+            format!(
+                "Git, De Luca-Panzieri every 1 s, and scaled per sample: u_y's last-second mean (the baseline's joint torque mapped to Cartesian) within {:.0} % of m g = {mg:.4} N",
+                CONVERGED * 100.0
+            ),
+            list(&|d| format!("{:.4} N", final_u_y(d))),
+            learns,
+        ),
+        Check::new(
+            "It can iteratively learn the constant gravity without the need of introducing an integral error term or using high-gain feedback",
+            format!(
+                "all three hold the set-point within {} mm at the end",
+                mm(HELD_M)
+            ),
+            list(&|d| format!("{} mm", mm(d.metrics.final_error_m))),
+            holds,
+        ),
+    ]
 }
