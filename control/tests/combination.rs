@@ -195,7 +195,7 @@ fn a_set_point_outside_the_workspace_box_is_refused() {
     let mut rig = Rig::new(config());
     let step = |target_m| Command::SetPoint {
         target_m,
-        over_s: 2.0,
+        over_s: Some(2.0),
     };
     let (code, reason) = refused(
         rig.command(step(Vector3::new(0.2, 0.04, 0.0))),
@@ -226,7 +226,7 @@ fn a_move_too_fast_for_the_limits_is_refused_with_the_shortest_accepted_duration
     let to = Vector3::new(-0.11, 0.04, 0.0);
     let mv = |over_s| Command::SetPoint {
         target_m: to,
-        over_s,
+        over_s: Some(over_s),
     };
     let (code, reason) = refused(rig.command(mv(0.05)), "120 mm over 0.05 s");
     assert_eq!(code, UNSAFE, "{reason}");
@@ -242,7 +242,7 @@ fn a_move_too_fast_for_the_limits_is_refused_with_the_shortest_accepted_duration
     // half the 8.5 N limit.
     let back = Command::SetPoint {
         target_m: Vector3::new(0.01, 0.04, 0.0),
-        over_s: 0.0,
+        over_s: None,
     };
     let (code, reason) = refused(rig.command(back), "a 120 mm step");
     assert_eq!(code, UNSAFE);
@@ -255,12 +255,19 @@ fn a_square_beyond_the_box_is_refused() {
     cfg.limits.max_track_radius_m = 0.1;
     let mut rig = Rig::new(cfg);
     // R = 0.08: y reaches 2 R = 160 mm, above the box's 150.
-    let square = ConcaveSquare::new(0.08, 20.0, Vector3::zeros()).unwrap();
-    let (code, reason) = refused(rig.command(Command::Track(square)), "R = 0.08");
+    let square = Command::Track {
+        radius_m: 0.08,
+        period_s: 20.0,
+    };
+    let (code, reason) = refused(rig.command(square), "R = 0.08");
     assert_eq!(code, UNSAFE);
     assert!(reason.contains("the square y"), "{reason}");
     let paper = ConcaveSquare::paper();
-    rig.command(Command::Track(paper)).unwrap();
+    rig.command(Command::Track {
+        radius_m: paper.radius_m(),
+        period_s: paper.period_s(),
+    })
+    .unwrap();
 }
 
 #[test]

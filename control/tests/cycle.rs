@@ -262,7 +262,7 @@ fn moving_the_set_point_is_refused_while_phri_is_on() {
     assert_eq!(r.run(1).mode, Mode::Interaction);
     let e = r.command(Command::SetPoint {
         target_m: Vector3::new(0.02, 0.02, 0.0),
-        over_s: 0.0,
+        over_s: None,
     });
     assert_eq!(
         e,
@@ -398,7 +398,7 @@ fn a_learned_force_change_in_a_hold_is_bounded_as_a_set_point_step_of_that_force
     let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
     let step = r.command(Command::SetPoint {
         target_m: x0 + Vector3::new(5.0 / 38.44, 0.0, 0.0),
-        over_s: 0.0,
+        over_s: None,
     });
     assert!(
         matches!(step, Some(Err(Refusal::Unsafe(Unsafe::Motion { .. })))),

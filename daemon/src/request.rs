@@ -1,12 +1,12 @@
-//! A client's request turned into a command for the cycle, on the service thread (which
-//! may allocate for its messages): decoded by the one protocol definition, set-points and
+//! A client's request read as the cycle's command, on the service thread (which may
+//! allocate for its messages): decoded by the one protocol definition, set-points and
 //! squares checked against the arm's reach. Ranges against `[limits]` and everything that
 //! depends on the mode are the cycle's to check.
 
 use nalgebra::Vector3;
-use steady_control::cycle::{Command, GainsChange};
+use steady_control::cycle::Command;
 use steady_control::{ConcaveSquare, Reference};
-use steady_ipc::{DaemonRequest, DecodeError, Request, result_code};
+use steady_ipc::{DaemonRequest, DecodeError, result_code};
 use steady_model::PhantomModel;
 
 /// Why a request was refused before reaching the cycle.
@@ -41,26 +41,17 @@ fn workspace(reason: impl std::fmt::Display) -> Refused {
 /// Points of the square checked for reach: its corners and edges' midpoints.
 const SQUARE_CHECKS: usize = 16;
 
+/// The command a request carries, once its set-point or square is in the arm's reach.
 pub fn command(r: &DaemonRequest, model: &PhantomModel) -> Result<Command, Refused> {
+    let command = r.decode()?;
     let reach = |x: &Vector3<f64>| {
         steady_control::workspace::check_set_point(model, x)
             .map(|_| ())
             .map_err(workspace)
     };
-    Ok(match Request::decode(r)? {
-        Request::Status => Command::Status,
-        Request::PhriOn => Command::PhriOn,
-        Request::PhriOff => Command::PhriOff,
-        Request::Hold => Command::Hold,
-        Request::SetPoint { target_m, over_s } => {
-            let target_m = Vector3::from(target_m);
-            reach(&target_m)?;
-            Command::SetPoint {
-                target_m,
-                over_s: over_s.unwrap_or(0.0),
-            }
-        }
-        Request::Track { radius_m, period_s } => {
+    match command {
+        Command::SetPoint { target_m, .. } => reach(&target_m)?,
+        Command::Track { radius_m, period_s } => {
             let square =
                 ConcaveSquare::new(radius_m, period_s, Vector3::zeros()).map_err(|e| Refused {
                     code: result_code::OUT_OF_RANGE,
@@ -73,27 +64,8 @@ pub fn command(r: &DaemonRequest, model: &PhantomModel) -> Result<Command, Refus
                         .x_m,
                 )?;
             }
-            Command::Track(square)
         }
-        Request::LearnOn => Command::LearnOn,
-        Request::LearnOff => Command::LearnOff,
-        Request::LearnReset => Command::LearnReset,
-        Request::LearnLoad { learned_force_n } => {
-            Command::LearnLoad(Vector3::from(learned_force_n))
-        }
-        Request::SetGains {
-            stiffness_n_per_m,
-            damping_n_s_per_m,
-            eta,
-            gamma,
-            t_it_s,
-        } => Command::SetGains(GainsChange {
-            stiffness_n_per_m,
-            damping_n_s_per_m,
-            eta,
-            gamma,
-            t_it_s,
-        }),
-        Request::ResetFault => Command::ResetFault,
-    })
+        _ => {}
+    }
+    Ok(command)
 }

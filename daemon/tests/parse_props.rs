@@ -10,6 +10,8 @@ use steady_control::cycle::{
 };
 use steady_control::{ControllerConfig, Reference, SetPoint, StandardReference};
 use steady_daemon::request::command;
+use steady_ipc::Command;
+use steady_ipc::GainsChange;
 use steady_ipc::{DaemonRequest, PROTOCOL_VERSION, result_code};
 use steady_model::PhantomModel;
 
@@ -175,7 +177,7 @@ proptest! {
         radius_m in 0.0f64..0.07,
         period_s in 1.0f64..10.0,
     ) {
-        take(&steady_ipc::Request::Track { radius_m, period_s }.encode())?;
+        take(&DaemonRequest::encode(&Command::Track { radius_m, period_s }))?;
     }
 
     /// Set-points anywhere near the workspace, with transitions up to and past the limit.
@@ -183,7 +185,7 @@ proptest! {
     fn an_accepted_set_point_is_reachable(
         x in -0.2f64..0.2, y in -0.2f64..0.2, z in -0.2f64..0.2, over_s in -1.0f64..70.0,
     ) {
-        take(&steady_ipc::Request::SetPoint { target_m: [x, y, z], over_s: Some(over_s) }.encode())?;
+        take(&DaemonRequest::encode(&Command::SetPoint { target_m: Vector3::new(x, y, z), over_s: Some(over_s) }))?;
     }
 
     /// A foreign sender's bytes, whatever they are, read as a request.
@@ -202,7 +204,7 @@ proptest! {
 #[test]
 fn a_wrong_version_is_refused_whatever_it_carries() {
     for version in [0, PROTOCOL_VERSION + 1, u32::MAX] {
-        let mut r = steady_ipc::Request::Status.encode();
+        let mut r = DaemonRequest::encode(&Command::Status);
         r.protocol_version = version;
         let e = command(&r, &PhantomModel::default()).unwrap_err();
         assert_eq!(e.code, result_code::PROTOCOL);
@@ -218,29 +220,23 @@ fn a_wrong_version_is_refused_whatever_it_carries() {
 #[test]
 fn the_path_accepts_what_a_client_may_send() {
     // Not only refusals: each kind with good values is taken and applied.
-    use steady_ipc::Request::*;
     for r in [
-        SetPoint {
-            target_m: [0.02, 0.02, 0.0],
+        Command::SetPoint {
+            target_m: Vector3::new(0.02, 0.02, 0.0),
             over_s: Some(1.5),
         },
-        Track {
+        Command::Track {
             radius_m: 0.02,
             period_s: 4.0,
         },
-        LearnLoad {
-            learned_force_n: [0.0, -0.5, 0.0],
-        },
-        SetGains {
+        Command::LearnLoad(Vector3::new(0.0, -0.5, 0.0)),
+        Command::SetGains(GainsChange {
             stiffness_n_per_m: Some(100.0),
-            damping_n_s_per_m: None,
-            eta: None,
-            gamma: None,
-            t_it_s: None,
-        },
+            ..GainsChange::default()
+        }),
     ] {
         let mut c = running_cycle();
-        let cmd = command(&r.encode(), &PhantomModel::default()).unwrap();
+        let cmd = command(&DaemonRequest::encode(&r), &PhantomModel::default()).unwrap();
         let out = c.step(&CycleInput {
             now_ns: 1_000_000,
             sample: None,

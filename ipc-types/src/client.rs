@@ -3,12 +3,12 @@
 
 use crate::messages::*;
 use crate::names::ServiceNames;
-use crate::request::Request;
 use crate::services::{self, BoxError, Ipc};
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::prelude::*;
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
+use steady_control::cycle::Command;
 
 type Factory<Req, Resp> =
     iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
@@ -152,8 +152,8 @@ impl Clients {
 
     /// Sends a request to the daemon and waits for its answer: the one to this request
     /// (iceoryx2 pairs each answer with its request), never another's.
-    pub fn request(&self, request: &Request) -> Result<DaemonStatus, BoxError> {
-        self.daemon_raw(request.encode())
+    pub fn request(&self, command: &Command) -> Result<DaemonStatus, BoxError> {
+        self.daemon_raw(DaemonRequest::encode(command))
     }
 
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).

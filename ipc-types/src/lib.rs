@@ -24,7 +24,8 @@ pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};
 pub use plant_info::PlantInfoError;
-pub use request::{DecodeError, Request};
+pub use request::DecodeError;
+pub use steady_control::cycle::{Command, GainsChange};
 pub use text::Reason;
 
 /// Bumped whenever a layout or a meaning changes; a receiver rejects other versions.

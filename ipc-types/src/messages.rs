@@ -103,8 +103,9 @@ pub struct Telemetry {
 // The mode, status flags and fault bits are the control cycle's own values.
 pub use steady_control::cycle::{Mode, fault_bits, status_flags};
 
-/// Client -> daemon. Build and read it with `Request::encode` and `Request::decode`
-/// (request.rs): the one definition of what each kind carries.
+/// Client -> daemon. Build and read it with `DaemonRequest::encode` and `decode`
+/// (request.rs), from and into the cycle's `Command`: the one definition of what each
+/// kind carries.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("steady::DaemonRequest")]
 #[repr(C)]

@@ -1,40 +1,10 @@
-//! The daemon's requests as a type: what each kind carries, encoded and decoded in one
-//! place. A value a client leaves out is marked not given; none is ever a NaN.
+//! The wire form of the cycle's `Command`: what each kind carries, encoded and decoded
+//! in one place. A value a client leaves out is marked not given; none is ever a NaN.
 
 use crate::PROTOCOL_VERSION;
 use crate::messages::{DaemonRequest, daemon_request as kind};
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Request {
-    Status,
-    PhriOn,
-    PhriOff,
-    Hold,
-    /// `over_s` None: a step to the target.
-    SetPoint {
-        target_m: [f64; 3],
-        over_s: Option<f64>,
-    },
-    Track {
-        radius_m: f64,
-        period_s: f64,
-    },
-    LearnOn,
-    LearnOff,
-    LearnReset,
-    LearnLoad {
-        learned_force_n: [f64; 3],
-    },
-    /// None: unchanged.
-    SetGains {
-        stiffness_n_per_m: Option<f64>,
-        damping_n_s_per_m: Option<f64>,
-        eta: Option<f64>,
-        gamma: Option<f64>,
-        t_it_s: Option<f64>,
-    },
-    ResetFault,
-}
+use nalgebra::Vector3;
+use steady_control::cycle::{Command, GainsChange};
 
 /// Why a request could not be read; each names the value.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -65,26 +35,9 @@ const GAIN_FIELDS: [&str; 5] = [
     "t_it_s",
 ];
 
-impl Request {
-    /// The name a refusal uses for it.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Status => "status",
-            Self::PhriOn => "phri_on",
-            Self::PhriOff => "phri_off",
-            Self::Hold => "hold",
-            Self::SetPoint { .. } => "set_point",
-            Self::Track { .. } => "track",
-            Self::LearnOn => "learn_on",
-            Self::LearnOff => "learn_off",
-            Self::LearnReset => "learn_reset",
-            Self::LearnLoad { .. } => "learn_load",
-            Self::SetGains { .. } => "set_gains",
-            Self::ResetFault => "reset_fault",
-        }
-    }
-
-    pub fn encode(&self) -> DaemonRequest {
+impl DaemonRequest {
+    /// The wire form of a command.
+    pub fn encode(command: &Command) -> Self {
         let mut values = [0.0; 6];
         let mut given = 0u32;
         let mut put = |i: usize, v: Option<f64>| {
@@ -93,35 +46,35 @@ impl Request {
                 given |= 1 << i;
             }
         };
-        let k = match *self {
-            Self::Status => kind::STATUS,
-            Self::PhriOn => kind::PHRI_ON,
-            Self::PhriOff => kind::PHRI_OFF,
-            Self::Hold => kind::HOLD,
-            Self::SetPoint { target_m, over_s } => {
+        let k = match *command {
+            Command::Status => kind::STATUS,
+            Command::PhriOn => kind::PHRI_ON,
+            Command::PhriOff => kind::PHRI_OFF,
+            Command::Hold => kind::HOLD,
+            Command::SetPoint { target_m, over_s } => {
                 (0..3).for_each(|i| put(i, Some(target_m[i])));
                 put(3, over_s);
                 kind::SET_POINT
             }
-            Self::Track { radius_m, period_s } => {
+            Command::Track { radius_m, period_s } => {
                 put(0, Some(radius_m));
                 put(1, Some(period_s));
                 kind::TRACK_CONCAVE_SQUARE
             }
-            Self::LearnOn => kind::LEARN_ON,
-            Self::LearnOff => kind::LEARN_OFF,
-            Self::LearnReset => kind::LEARN_RESET,
-            Self::LearnLoad { learned_force_n } => {
+            Command::LearnOn => kind::LEARN_ON,
+            Command::LearnOff => kind::LEARN_OFF,
+            Command::LearnReset => kind::LEARN_RESET,
+            Command::LearnLoad(learned_force_n) => {
                 (0..3).for_each(|i| put(i, Some(learned_force_n[i])));
                 kind::LEARN_LOAD
             }
-            Self::SetGains {
+            Command::SetGains(GainsChange {
                 stiffness_n_per_m,
                 damping_n_s_per_m,
                 eta,
                 gamma,
                 t_it_s,
-            } => {
+            }) => {
                 for (i, v) in [stiffness_n_per_m, damping_n_s_per_m, eta, gamma, t_it_s]
                     .into_iter()
                     .enumerate()
@@ -130,9 +83,9 @@ impl Request {
                 }
                 kind::SET_GAINS
             }
-            Self::ResetFault => kind::RESET_FAULT,
+            Command::ResetFault => kind::RESET_FAULT,
         };
-        DaemonRequest {
+        Self {
             protocol_version: PROTOCOL_VERSION,
             kind: k,
             given,
@@ -141,33 +94,34 @@ impl Request {
         }
     }
 
-    /// Reads any bit pattern a foreign process may send: a request, or why not.
-    pub fn decode(r: &DaemonRequest) -> Result<Self, DecodeError> {
+    /// Reads any bit pattern a foreign process may send: a command, or why not.
+    pub fn decode(&self) -> Result<Command, DecodeError> {
+        let r = self;
         if r.protocol_version != PROTOCOL_VERSION {
             return Err(DecodeError::Protocol {
                 got: r.protocol_version,
             });
         }
-        let plain = |request: Self| Values::new(r, request.name(), &[], &[]).map(|_| request);
+        let plain = |command: Command| Values::new(r, command.name(), &[], &[]).map(|_| command);
         match r.kind {
-            kind::STATUS => plain(Self::Status),
-            kind::PHRI_ON => plain(Self::PhriOn),
-            kind::PHRI_OFF => plain(Self::PhriOff),
-            kind::HOLD => plain(Self::Hold),
-            kind::LEARN_ON => plain(Self::LearnOn),
-            kind::LEARN_OFF => plain(Self::LearnOff),
-            kind::LEARN_RESET => plain(Self::LearnReset),
-            kind::RESET_FAULT => plain(Self::ResetFault),
+            kind::STATUS => plain(Command::Status),
+            kind::PHRI_ON => plain(Command::PhriOn),
+            kind::PHRI_OFF => plain(Command::PhriOff),
+            kind::HOLD => plain(Command::Hold),
+            kind::LEARN_ON => plain(Command::LearnOn),
+            kind::LEARN_OFF => plain(Command::LearnOff),
+            kind::LEARN_RESET => plain(Command::LearnReset),
+            kind::RESET_FAULT => plain(Command::ResetFault),
             kind::SET_POINT => {
                 let v = Values::new(r, "set_point", &["x_m", "y_m", "z_m"], &["over_s"])?;
-                Ok(Self::SetPoint {
-                    target_m: [v.get(0), v.get(1), v.get(2)],
+                Ok(Command::SetPoint {
+                    target_m: Vector3::new(v.get(0), v.get(1), v.get(2)),
                     over_s: v.optional(3),
                 })
             }
             kind::TRACK_CONCAVE_SQUARE => {
                 let v = Values::new(r, "track", &["radius_m", "period_s"], &[])?;
-                Ok(Self::Track {
+                Ok(Command::Track {
                     radius_m: v.get(0),
                     period_s: v.get(1),
                 })
@@ -183,22 +137,24 @@ impl Request {
                     ],
                     &[],
                 )?;
-                Ok(Self::LearnLoad {
-                    learned_force_n: [v.get(0), v.get(1), v.get(2)],
-                })
+                Ok(Command::LearnLoad(Vector3::new(
+                    v.get(0),
+                    v.get(1),
+                    v.get(2),
+                )))
             }
             kind::SET_GAINS => {
                 let v = Values::new(r, "set_gains", &[], &GAIN_FIELDS)?;
                 if r.given & 0b1_1111 == 0 {
                     return Err(DecodeError::NothingToChange);
                 }
-                Ok(Self::SetGains {
+                Ok(Command::SetGains(GainsChange {
                     stiffness_n_per_m: v.optional(0),
                     damping_n_s_per_m: v.optional(1),
                     eta: v.optional(2),
                     gamma: v.optional(3),
                     t_it_s: v.optional(4),
-                })
+                }))
             }
             other => Err(DecodeError::UnknownKind { kind: other }),
         }
@@ -273,61 +229,58 @@ impl DaemonRequest {
 mod tests {
     use super::*;
 
-    fn every_kind() -> Vec<Request> {
+    fn every_kind() -> Vec<Command> {
         vec![
-            Request::Status,
-            Request::PhriOn,
-            Request::PhriOff,
-            Request::Hold,
-            Request::SetPoint {
-                target_m: [0.01, -0.02, 0.03],
+            Command::Status,
+            Command::PhriOn,
+            Command::PhriOff,
+            Command::Hold,
+            Command::SetPoint {
+                target_m: Vector3::new(0.01, -0.02, 0.03),
                 over_s: None,
             },
-            Request::SetPoint {
-                target_m: [0.0, 0.0, 0.0],
+            Command::SetPoint {
+                target_m: Vector3::new(0.0, 0.0, 0.0),
                 over_s: Some(1.5),
             },
-            Request::Track {
+            Command::Track {
                 radius_m: 0.02,
                 period_s: 4.0,
             },
-            Request::LearnOn,
-            Request::LearnOff,
-            Request::LearnReset,
-            Request::LearnLoad {
-                learned_force_n: [0.0, 0.0, -0.49],
-            },
-            Request::SetGains {
+            Command::LearnOn,
+            Command::LearnOff,
+            Command::LearnReset,
+            Command::LearnLoad(Vector3::from([0.0, 0.0, -0.49])),
+            Command::SetGains(GainsChange {
                 stiffness_n_per_m: Some(40.0),
                 damping_n_s_per_m: None,
                 eta: None,
                 gamma: Some(1.0),
                 t_it_s: None,
-            },
-            Request::ResetFault,
+            }),
+            Command::ResetFault,
         ]
     }
 
     #[test]
     fn every_request_decodes_to_itself() {
         for r in every_kind() {
-            assert_eq!(Request::decode(&r.encode()), Ok(r), "{r:?}");
+            assert_eq!(DaemonRequest::encode(&r).decode(), Ok(r), "{r:?}");
         }
     }
 
     #[test]
     fn a_nan_is_refused_never_read_as_unchanged() {
-        let mut wire = Request::SetGains {
+        let mut wire = DaemonRequest::encode(&Command::SetGains(GainsChange {
             stiffness_n_per_m: Some(40.0),
             damping_n_s_per_m: None,
             eta: None,
             gamma: None,
             t_it_s: None,
-        }
-        .encode();
+        }));
         wire.values[0] = f64::NAN;
         assert!(matches!(
-            Request::decode(&wire),
+            wire.decode(),
             Err(DecodeError::NotFinite {
                 field: "stiffness_n_per_m",
                 ..
@@ -336,64 +289,56 @@ mod tests {
         // A NaN in a slot not given is ignored: it means nothing.
         wire.values[0] = 40.0;
         wire.values[1] = f64::NAN;
-        assert!(Request::decode(&wire).is_ok());
+        assert!(wire.decode().is_ok());
     }
 
     #[test]
     fn missing_and_extra_values_are_refused_by_name() {
-        let mut wire = Request::Track {
+        let mut wire = DaemonRequest::encode(&Command::Track {
             radius_m: 0.02,
             period_s: 4.0,
-        }
-        .encode();
+        });
         wire.given = 0b01;
         assert_eq!(
-            Request::decode(&wire),
+            wire.decode(),
             Err(DecodeError::Missing {
                 request: "track",
                 field: "period_s",
                 index: 1
             })
         );
-        let mut wire = Request::Hold.encode();
+        let mut wire = DaemonRequest::encode(&Command::Hold);
         wire.given = 1 << 5;
         assert_eq!(
-            Request::decode(&wire),
+            wire.decode(),
             Err(DecodeError::Unexpected {
                 request: "hold",
                 index: 5
             })
         );
-        let mut wire = Request::Hold.encode();
+        let mut wire = DaemonRequest::encode(&Command::Hold);
         wire.kind = 99;
-        assert_eq!(
-            Request::decode(&wire),
-            Err(DecodeError::UnknownKind { kind: 99 })
-        );
+        assert_eq!(wire.decode(), Err(DecodeError::UnknownKind { kind: 99 }));
         wire.protocol_version = 1;
-        assert_eq!(
-            Request::decode(&wire),
-            Err(DecodeError::Protocol { got: 1 })
-        );
+        assert_eq!(wire.decode(), Err(DecodeError::Protocol { got: 1 }));
     }
 
     #[test]
     fn a_gain_change_must_change_something() {
-        let mut wire = Request::SetGains {
+        let mut wire = DaemonRequest::encode(&Command::SetGains(GainsChange {
             stiffness_n_per_m: Some(1.0),
             damping_n_s_per_m: None,
             eta: None,
             gamma: None,
             t_it_s: None,
-        }
-        .encode();
+        }));
         wire.given = 0;
-        assert_eq!(Request::decode(&wire), Err(DecodeError::NothingToChange));
+        assert_eq!(wire.decode(), Err(DecodeError::NothingToChange));
     }
 
     #[test]
     fn raw_bytes_round_trip_through_the_layout() {
-        let wire = every_kind()[4].encode();
+        let wire = DaemonRequest::encode(&every_kind()[4]);
         let mut raw = [0u8; 64];
         raw[0..4].copy_from_slice(&wire.protocol_version.to_ne_bytes());
         raw[4..8].copy_from_slice(&wire.kind.to_ne_bytes());

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::verdict::FaultVerdict;
-use steady_ipc::{DaemonStatus, Request, ServiceNames};
+use steady_ipc::{DaemonStatus, ServiceNames};
 
 /// This test process's own IPC root, made on first use (a 0700 folder under the temporary
 /// directory) and chosen for every client the process makes and every binary it starts
@@ -213,7 +213,7 @@ impl Rig {
         let since = Instant::now();
         while !rig
             .clients
-            .request(&Request::Status)
+            .request(&steady_ipc::Command::Status)
             .is_ok_and(|s| s.cycle > 0)
         {
             if since.elapsed() > Duration::from_secs(20) {
@@ -235,7 +235,9 @@ impl Rig {
     }
 
     pub fn status(&self) -> DaemonStatus {
-        self.clients.request(&Request::Status).expect("status")
+        self.clients
+            .request(&steady_ipc::Command::Status)
+            .expect("status")
     }
 
     /// Polls status until `done` holds; panics after `timeout`.
@@ -246,7 +248,7 @@ impl Rig {
     ) -> DaemonStatus {
         let since = Instant::now();
         loop {
-            if let Ok(s) = self.clients.request(&Request::Status)
+            if let Ok(s) = self.clients.request(&steady_ipc::Command::Status)
                 && done(&s)
             {
                 return s;

@@ -115,7 +115,7 @@ fn a_lockstep_plant_started_after_the_daemon_is_answered_once_its_calibration_co
     let clients = steady_ipc::client::Clients::new(&names, Duration::from_secs(2)).unwrap();
     let since = std::time::Instant::now();
     loop {
-        let s = clients.request(&Request::Status).unwrap();
+        let s = clients.request(&Command::Status).unwrap();
         if s.last_sample_cycle > 100 {
             assert_eq!(s.calibration_id, Calibration::default().fingerprint());
             assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());

@@ -27,7 +27,7 @@ fn a_client_dropping_held_requests_leaves_the_command_service_answering() {
     let limit = factory.static_config().max_active_requests_per_client();
     for round in 0..3 {
         let sent: Vec<_> = (0..=limit)
-            .filter_map(|_| client.send_copy(Request::Hold.encode()).ok())
+            .filter_map(|_| client.send_copy(DaemonRequest::encode(&Command::Hold)).ok())
             .collect();
         assert!(!sent.is_empty(), "round {round}: no request could be sent");
         std::thread::sleep(Duration::from_millis(20));
@@ -38,7 +38,7 @@ fn a_client_dropping_held_requests_leaves_the_command_service_answering() {
     // Another client is answered: the service thread lives.
     let s = rig.wait_until(Duration::from_secs(10), |s| s.cycle > 0);
     assert_eq!(s.result, result_code::OK, "{}", s.reason.text());
-    let hold = rig.clients.request(&Request::Hold).expect("hold answered");
+    let hold = rig.clients.request(&Command::Hold).expect("hold answered");
     assert_eq!(hold.result, result_code::OK, "{}", hold.reason.text());
     let stats = rig.clients.stats(false, None).expect("stats answered");
     assert!(stats.wake_latency.count > 0);
@@ -167,7 +167,7 @@ fn a_clients_truncated_shared_memory_does_not_stop_the_loop_that_holds_the_arm()
     let _ = std::fs::remove_file(&out);
     let s = rig.wait_until(Duration::from_secs(10), |s| s.cycle > 0);
     assert_eq!(s.mode, Mode::Holding as u32, "{}", s.fault_reason.text());
-    let hold = rig.clients.request(&Request::Hold).expect("hold answered");
+    let hold = rig.clients.request(&Command::Hold).expect("hold answered");
     assert_eq!(hold.result, result_code::OK, "{}", hold.reason.text());
     let stats = rig.clients.stats(false, None).expect("stats answered");
     assert!(stats.wake_latency.count > 0);

@@ -129,7 +129,7 @@ fn a_killed_daemon_zeroes_the_plant_and_a_new_daemon_waits_for_a_reset_to_drive(
     }
     let since = Instant::now();
     let reset = loop {
-        let reset = rig.clients.request(&Request::ResetFault).unwrap();
+        let reset = rig.clients.request(&Command::ResetFault).unwrap();
         if reset.result == result_code::OK || since.elapsed() > Duration::from_secs(3) {
             break reset;
         }
@@ -226,7 +226,7 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
     let seen = rig.wait_until(Duration::from_secs(10), |s| s.plant_restarts >= 1);
     assert_eq!(seen.mode, Mode::Fault as u32, "a fault latches until reset");
     while telemetry.receive().unwrap().is_some() {}
-    let reset = rig.clients.request(&Request::ResetFault).unwrap();
+    let reset = rig.clients.request(&Command::ResetFault).unwrap();
     assert_eq!(reset.result, RESULT_OK, "{}", reset.reason.text());
 
     // Two seconds after the reset: torque steps within the rate limit (0.1 N m per cycle

@@ -110,7 +110,7 @@ fn killing_the_plant_is_detected_as_stale_samples() {
         cycles_to_detect
     );
     // Commands other than reset are refused while the fault is latched.
-    let r = rig.clients.request(&Request::PhriOn).unwrap();
+    let r = rig.clients.request(&Command::PhriOn).unwrap();
     assert_eq!(r.result, result_code::FAULT_LATCHED);
     assert!(
         r.reason.text().contains("fault is latched"),
@@ -126,20 +126,21 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
     assert_eq!(s.result, RESULT_OK);
     assert!((s.stiffness_n_per_m - 38.44).abs() < 1e-12 && (s.eta - 0.001).abs() < 1e-15);
     // A NaN from a foreign sender, where the protocol expects a number.
-    let mut nan_set_point = Request::SetPoint {
-        target_m: [0.0, 0.04, 0.0],
+    let mut nan_set_point = DaemonRequest::encode(&Command::SetPoint {
+        target_m: Vector3::new(0.0, 0.04, 0.0),
         over_s: None,
-    }
-    .encode();
+    });
     nan_set_point.values[0] = f64::NAN;
-    let mut unknown = Request::Hold.encode();
+    let mut unknown = DaemonRequest::encode(&Command::Hold);
     unknown.kind = 99;
-    let gains = |km: Option<f64>, t_it_s: Option<f64>| Request::SetGains {
-        stiffness_n_per_m: km,
-        damping_n_s_per_m: None,
-        eta: None,
-        gamma: None,
-        t_it_s,
+    let gains = |km: Option<f64>, t_it_s: Option<f64>| {
+        Command::SetGains(GainsChange {
+            stiffness_n_per_m: km,
+            damping_n_s_per_m: None,
+            eta: None,
+            gamma: None,
+            t_it_s,
+        })
     };
     for (wire, code, needle) in [
         (
@@ -148,34 +149,30 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
             "x_m = NaN is not a finite number",
         ),
         (
-            Request::SetPoint {
-                target_m: [0.0, 0.0, 0.5],
+            DaemonRequest::encode(&Command::SetPoint {
+                target_m: Vector3::new(0.0, 0.0, 0.5),
                 over_s: None,
-            }
-            .encode(),
+            }),
             result_code::WORKSPACE,
             "out of reach",
         ),
         (
-            gains(Some(-5.0), None).encode(),
+            DaemonRequest::encode(&gains(Some(-5.0), None)),
             result_code::OUT_OF_RANGE,
             "stiffness_n_per_m = -5",
         ),
         (
-            gains(Some(600.0), None).encode(),
+            DaemonRequest::encode(&gains(Some(600.0), None)),
             result_code::OUT_OF_RANGE,
             "stiffness_n_per_m = 600 is above its limit limits.max_stiffness_n_per_m = 500",
         ),
         (
-            gains(None, Some(0.0015)).encode(),
+            DaemonRequest::encode(&gains(None, Some(0.0015))),
             result_code::OUT_OF_RANGE,
             "t_it",
         ),
         (
-            Request::LearnLoad {
-                learned_force_n: [0.0, 9.0, 0.0],
-            }
-            .encode(),
+            DaemonRequest::encode(&Command::LearnLoad(Vector3::new(0.0, 9.0, 0.0))),
             result_code::OUT_OF_RANGE,
             "|learned_force_n| = 9 is above its limit learning.bound_n = 5",
         ),
@@ -205,7 +202,7 @@ fn command_service_answers_status_and_rejects_invalid_commands() {
         (r.damping_n_s_per_m - 12.40).abs() < 1e-12,
         "damping unchanged"
     );
-    let r = rig.clients.request(&Request::PhriOff).unwrap();
+    let r = rig.clients.request(&Command::PhriOff).unwrap();
     assert_eq!(
         r.result,
         result_code::PHRI_ALREADY_OFF,
@@ -357,7 +354,7 @@ fn a_plant_on_another_period_than_the_controller_is_a_fault() {
     // A reset does not make the same plant acceptable: it is refused with the reason, and
     // the fault stays as it was.
     let first_fault = s.fault_cycle;
-    let r = rig.clients.request(&Request::ResetFault).unwrap();
+    let r = rig.clients.request(&Command::ResetFault).unwrap();
     assert_eq!(r.result, result_code::RESET_REFUSED, "{}", r.reason.text());
     assert!(
         r.reason

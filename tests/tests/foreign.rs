@@ -19,7 +19,7 @@ fn wrong_version_requests_are_rejected_and_counted() {
         &["--clock", "lockstep"],
     );
     let before = rig.wait_until(Duration::from_secs(10), |s| s.mode == Mode::Holding as u32);
-    let mut request = Request::PhriOn.encode();
+    let mut request = DaemonRequest::encode(&Command::PhriOn);
     request.protocol_version = 7;
     let stale_request = rig.clients.daemon_raw(request).unwrap();
     assert_eq!(stale_request.result, result_code::PROTOCOL);
@@ -218,7 +218,7 @@ fn a_service_a_client_made_first_is_named_and_a_library_client_makes_none() {
     let names = ServiceNames::new(&prefix).unwrap();
     // steady's own client, nothing running: no answer, and nothing made.
     let clients = steady_ipc::client::Clients::new(&names, Duration::from_millis(300)).unwrap();
-    let err = clients.request(&Request::Status).unwrap_err().to_string();
+    let err = clients.request(&Command::Status).unwrap_err().to_string();
     assert!(err.contains("is it running"), "{err}");
     // The test's own root: no folder of services yet is nothing made.
     let services_dir = steady_ipc::access::ipc_root().path.join("services");

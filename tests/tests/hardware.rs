@@ -118,7 +118,7 @@ fn steadyd_learns_a_payload_through_the_emulated_board() {
     let since = Instant::now();
     let mut status = None;
     while since.elapsed() < Duration::from_secs(60) {
-        if let Ok(s) = c.request(&Request::Status)
+        if let Ok(s) = c.request(&steady_ipc::Command::Status)
             && s.result == RESULT_OK
             && (!steady_tests::no_fault_of_steady(&c, &s) || s.cycle > 15_000)
         {

@@ -260,7 +260,7 @@ fn a_lockstep_plant_under_a_free_daemon_is_refused_with_its_reason() {
         "the plant runs lockstep and steadyd free: start both with the same --clock"
     );
     // The cause stays: a reset is refused with it, the fault left as it was.
-    let r = rig.clients.request(&Request::ResetFault).unwrap();
+    let r = rig.clients.request(&Command::ResetFault).unwrap();
     assert_eq!(r.result, steady_ipc::result_code::RESET_REFUSED);
     assert_eq!(
         r.reason.text(),

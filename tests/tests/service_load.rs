@@ -25,7 +25,7 @@ struct Counts {
 fn hammer(names: ServiceNames, running: Arc<AtomicBool>, counts: Arc<Counts>) {
     let clients = Clients::new(&names, Duration::from_secs(2)).unwrap();
     while running.load(Ordering::Relaxed) {
-        match clients.request(&Request::Status) {
+        match clients.request(&Command::Status) {
             Ok(s) if s.result == result_code::OK => &counts.ok,
             Ok(s)
                 if s.result == result_code::RATE_LIMITED
@@ -74,8 +74,8 @@ fn status_load_leaves_replies_truthful_stats_whole_and_the_black_box_on_its_faul
     ];
     let reply = rig
         .clients
-        .request(&Request::SetPoint {
-            target_m,
+        .request(&Command::SetPoint {
+            target_m: target_m.into(),
             over_s: Some(0.5),
         })
         .expect("the set-point is answered");

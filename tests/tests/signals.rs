@@ -58,7 +58,7 @@ fn no_plant(clock: &str, signal: i32) -> Duration {
     let clients =
         client::Clients::new(&ServiceNames::new(&prefix).unwrap(), Duration::from_secs(2)).unwrap();
     let since = Instant::now();
-    while !clients.request(&Request::Status).is_ok_and(|s| s.cycle > 0) {
+    while !clients.request(&Command::Status).is_ok_and(|s| s.cycle > 0) {
         assert!(
             since.elapsed() < Duration::from_secs(20),
             "steadyd did not start"

@@ -6,7 +6,7 @@ use serde_json::Value;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
-use steady_ipc::{Mode, Request, ServiceNames};
+use steady_ipc::{Command, Mode, ServiceNames};
 use steady_tests::command;
 
 #[test]
@@ -76,7 +76,7 @@ fn a_signal_ends_the_soak_and_stops_its_daemon_and_plant() {
     let clients = Clients::new(&names, Duration::from_millis(500)).unwrap();
     let since = Instant::now();
     while !clients
-        .request(&Request::Status)
+        .request(&Command::Status)
         .is_ok_and(|s| s.mode == Mode::Holding as u32)
     {
         assert!(
@@ -103,7 +103,7 @@ fn a_signal_ends_the_soak_and_stops_its_daemon_and_plant() {
     assert_eq!(status.code(), Some(1), "{err}");
     assert!(err.contains("stopped by a signal"), "{err}");
     assert!(
-        clients.request(&Request::Status).is_err(),
+        clients.request(&Command::Status).is_err(),
         "the soak's daemon still answers"
     );
     std::fs::remove_dir_all(&dir).ok();

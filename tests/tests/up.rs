@@ -176,7 +176,7 @@ fn wait_status(
     let since = Instant::now();
     let mut last = None;
     loop {
-        if let Ok(s) = c.request(&Request::Status) {
+        if let Ok(s) = c.request(&Command::Status) {
             if done(&s) {
                 return s;
             }
@@ -224,7 +224,7 @@ fn steadyctl(args: &[&str]) -> (Option<i32>, String) {
 #[test]
 fn a_second_up_on_a_running_prefix_is_refused_before_it_starts_anything() {
     let (mut first, c) = up_and_holding("second-up", &[]);
-    let before = c.request(&Request::Status).unwrap();
+    let before = c.request(&Command::Status).unwrap();
     let mut second = Up::spawn(first.prefix.clone(), "second-up-b", &[]);
     let (code, err) = second.wait_exit(Duration::from_secs(20));
     assert_eq!(code, Some(1), "{err}");
@@ -240,13 +240,13 @@ fn a_second_up_on_a_running_prefix_is_refused_before_it_starts_anything() {
     let c0 = before.cycle;
     let since = Instant::now();
     while since.elapsed() < Duration::from_secs(2) {
-        let s = c.request(&Request::Status).unwrap();
+        let s = c.request(&Command::Status).unwrap();
         assert_eq!(s.plant_restarts, 0, "a second plant ran under the prefix");
         assert_eq!(s.fault_bits, 0, "{}", s.fault_reason.text());
         assert!(holding(&s), "mode {}", s.mode);
         std::thread::sleep(Duration::from_millis(50));
     }
-    let s = c.request(&Request::Status).unwrap();
+    let s = c.request(&Command::Status).unwrap();
     assert!(s.cycle > c0 + 1000, "cycles {c0} -> {}", s.cycle);
     assert!(first.running(), "{}", first.stderr());
 }

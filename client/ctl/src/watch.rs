@@ -14,7 +14,7 @@ use ratatui::{DefaultTerminal, Terminal};
 use std::collections::VecDeque;
 use std::time::Duration;
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, Request, fault_bits, status_flags};
+use steady_ipc::{Command, DaemonStatus, fault_bits, status_flags};
 
 const HISTORY: usize = 200;
 
@@ -150,7 +150,7 @@ impl View {
 pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlError> {
     let mut view = View::new();
     loop {
-        match clients.request(&Request::Status) {
+        match clients.request(&Command::Status) {
             Ok(s) => view.update(s),
             Err(e) => view.message = format!("{e}  (q: quit)"),
         }
@@ -167,12 +167,12 @@ pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlE
                         .status
                         .is_some_and(|s| s.flags & status_flags::PHRI_ENABLED != 0);
                     Some(if on {
-                        Request::PhriOff
+                        Command::PhriOff
                     } else {
-                        Request::PhriOn
+                        Command::PhriOn
                     })
                 }
-                KeyCode::Char('h') => Some(Request::Hold),
+                KeyCode::Char('h') => Some(Command::Hold),
                 _ => None,
             };
             if let Some(request) = request {
@@ -191,7 +191,7 @@ pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlE
 /// One frame rendered to text (for `watch --once` and the tests).
 pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, CtlError> {
     let mut view = View::new();
-    view.update(clients.request(&Request::Status)?);
+    view.update(clients.request(&Command::Status)?);
     // The test backend cannot fail (its error type has no values).
     let Ok(mut terminal) = Terminal::new(TestBackend::new(width, height));
     let Ok(_) = terminal.draw(|f| view.draw(f));

@@ -1,15 +1,17 @@
 //! `--allow-commands`: pHRI, hold, set-point and gains as Foxglove services. A call's JSON
-//! becomes the same `steady_ipc::Request` steadyctl sends, and the daemon validates it as
+//! becomes the same `steady_ipc::Command` steadyctl sends, and the daemon validates it as
 //! it validates steadyctl's: the answer is the daemon's status, or its refusal with the
 //! daemon's code and sentence. Unknown fields, a missing value or a non-number are refused
 //! here, before anything is sent.
 
 use crate::protocol::ServiceInfo;
+use nalgebra::Vector3;
 use serde::Deserialize;
 use std::sync::mpsc;
 use std::time::Duration;
+use steady_ipc::GainsChange;
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, Mode, Request, ServiceNames, status_flags};
+use steady_ipc::{Command, DaemonStatus, Mode, ServiceNames, status_flags};
 
 /// steadyctl's default transition time for `setpoint`.
 const SET_POINT_OVER_S: f64 = 1.0;
@@ -90,7 +92,7 @@ pub enum CallError {
 }
 
 /// The request a call asks for, or why it is refused before sending.
-pub fn request(service: &str, payload: &[u8]) -> Result<Request, CallError> {
+pub fn request(service: &str, payload: &[u8]) -> Result<Command, CallError> {
     let parse_error = |e: serde_json::Error| CallError::Payload {
         service: service.into(),
         reason: e.to_string(),
@@ -99,31 +101,31 @@ pub fn request(service: &str, payload: &[u8]) -> Result<Request, CallError> {
         "/phri" => {
             let p: Phri = serde_json::from_slice(payload).map_err(parse_error)?;
             if p.on {
-                Request::PhriOn
+                Command::PhriOn
             } else {
-                Request::PhriOff
+                Command::PhriOff
             }
         }
         "/hold" => {
             let _: Hold = serde_json::from_slice(payload).map_err(parse_error)?;
-            Request::Hold
+            Command::Hold
         }
         "/set_point" => {
             let s: SetPoint = serde_json::from_slice(payload).map_err(parse_error)?;
-            Request::SetPoint {
-                target_m: [s.x_m, s.y_m, s.z_m],
+            Command::SetPoint {
+                target_m: Vector3::new(s.x_m, s.y_m, s.z_m),
                 over_s: Some(s.over_s.unwrap_or(SET_POINT_OVER_S)),
             }
         }
         "/gains" => {
             let g: Gains = serde_json::from_slice(payload).map_err(parse_error)?;
-            Request::SetGains {
+            Command::SetGains(GainsChange {
                 stiffness_n_per_m: g.stiffness_n_per_m,
                 damping_n_s_per_m: g.damping_n_s_per_m,
                 eta: g.eta,
                 gamma: g.gamma,
                 t_it_s: g.t_it_s,
-            }
+            })
         }
         other => return Err(CallError::NoService(other.into())),
     })
@@ -146,7 +148,7 @@ pub fn answer(s: &DaemonStatus) -> Vec<u8> {
     .into_bytes()
 }
 
-pub type Call = (Request, mpsc::SyncSender<Result<DaemonStatus, CallError>>);
+pub type Call = (Command, mpsc::SyncSender<Result<DaemonStatus, CallError>>);
 
 /// The thread that owns the daemon's client port (iceoryx2 ports stay on one thread):
 /// services hand it their requests. Ends when every sender is dropped.
@@ -206,25 +208,25 @@ mod tests {
 
     #[test]
     fn calls_become_steadyctls_requests_and_anything_else_is_refused() {
-        assert_eq!(request("/phri", br#"{"on":true}"#), Ok(Request::PhriOn));
-        assert_eq!(request("/phri", br#"{"on":false}"#), Ok(Request::PhriOff));
-        assert_eq!(request("/hold", b"{}"), Ok(Request::Hold));
+        assert_eq!(request("/phri", br#"{"on":true}"#), Ok(Command::PhriOn));
+        assert_eq!(request("/phri", br#"{"on":false}"#), Ok(Command::PhriOff));
+        assert_eq!(request("/hold", b"{}"), Ok(Command::Hold));
         assert_eq!(
             request("/set_point", br#"{"x_m":0.01,"y_m":0.04,"z_m":0}"#),
-            Ok(Request::SetPoint {
-                target_m: [0.01, 0.04, 0.0],
+            Ok(Command::SetPoint {
+                target_m: Vector3::new(0.01, 0.04, 0.0),
                 over_s: Some(1.0)
             })
         );
         assert_eq!(
             request("/gains", br#"{"damping_n_s_per_m":12}"#),
-            Ok(Request::SetGains {
+            Ok(Command::SetGains(GainsChange {
                 stiffness_n_per_m: None,
                 damping_n_s_per_m: Some(12.0),
                 eta: None,
                 gamma: None,
                 t_it_s: None,
-            })
+            }))
         );
         let refused =
             |service: &str, payload: &[u8]| request(service, payload).unwrap_err().to_string();

@@ -22,7 +22,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services::{self, BoxError};
-use steady_ipc::{PROTOCOL_VERSION, Request, ServiceNames, Telemetry};
+use steady_ipc::{Command, PROTOCOL_VERSION, ServiceNames, Telemetry};
 use steady_record::channels::{self as ch, CycleEncoder};
 use steady_record::{arm, urdf};
 
@@ -238,7 +238,7 @@ fn fault_reason(names: &ServiceNames, client: &mut Option<Clients>) -> String {
         *client = Clients::new(names, Duration::from_millis(500)).ok();
     }
     let since = Instant::now();
-    match client.as_ref().map(|c| c.request(&Request::Status)) {
+    match client.as_ref().map(|c| c.request(&Command::Status)) {
         Some(Ok(s)) if s.fault_bits != 0 => s.fault_reason.text(),
         _ => format!(
             "(no fault sentence from the daemon within {} ms)",

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services;
-use steady_ipc::{Mode, PROTOCOL_VERSION, RESULT_OK, Request, ServiceNames};
+use steady_ipc::{Command, Mode, PROTOCOL_VERSION, RESULT_OK, ServiceNames};
 
 /// With no cycle for this long the daemon has stopped (it publishes one every period,
 /// stale or not).
@@ -197,7 +197,7 @@ fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) 
     }
     let since = Instant::now();
     while since.elapsed() < PATIENCE {
-        if let Some(Ok(s)) = clients.as_ref().map(|c| c.request(&Request::Status))
+        if let Some(Ok(s)) = clients.as_ref().map(|c| c.request(&Command::Status))
             && s.result == RESULT_OK
             && s.fault_bits & bits == bits
         {

@@ -4,6 +4,7 @@
 
 use crate::RigError;
 use crate::launcher::Launch;
+use nalgebra::Vector3;
 use serde_json::json;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -181,9 +182,9 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
             json,
             &format!("    the daemon faulted ({why}); resetting and continuing"),
         );
-        ok(c.request(&Request::ResetFault)?).map(drop)
+        ok(c.request(&Command::ResetFault)?).map(drop)
     };
-    let d = |request: Request| -> Result<DaemonStatus, RigError> {
+    let d = |request: Command| -> Result<DaemonStatus, RigError> {
         let s = c.request(&request)?;
         if s.result != RESULT_OK && s.fault_bits != 0 {
             reset_fault(&s)?;
@@ -205,7 +206,7 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
      -> Result<DaemonStatus, RigError> {
         let since = Instant::now();
         loop {
-            if let Ok(s) = c.request(&Request::Status)
+            if let Ok(s) = c.request(&Command::Status)
                 && s.result == RESULT_OK
             {
                 if s.fault_bits != 0 {
@@ -261,7 +262,7 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
     let t = Instant::now();
     wait_for("learning 50 g", 25.0, &estimate_within(50.0))?;
     pause(1.0);
-    let s50 = d(Request::Status)?;
+    let s50 = d(Command::Status)?;
     let learn50_s = t.elapsed().as_secs_f64();
     say(
         json,
@@ -275,14 +276,14 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
         json,
         "4/6 pHRI on: a hand moves the tool to [20, 30, 10] mm",
     );
-    d(Request::PhriOn)?;
+    d(Command::PhriOn)?;
     p(plant_request::GUIDE, [0.02, 0.03, 0.01, 2.0, 40.0, 0.0])?;
     pause(2.5);
 
     say(json, "5/6 pHRI off: holding the new pose");
-    let released = d(Request::PhriOff)?;
+    let released = d(Command::PhriOff)?;
     pause(2.0);
-    let held = d(Request::Status)?;
+    let held = d(Command::Status)?;
     let hold_error_m = dist(&held.x_m, &held.set_point_m);
     let drift_m = dist(&held.x_m, &released.x_m);
     say(
@@ -298,17 +299,17 @@ fn script(c: &Clients, json: bool) -> Result<Observed, RigError> {
         json,
         "6/6 tracking the concave square (R = 20 mm, one period of 6.3 s)",
     );
-    d(Request::SetPoint {
-        target_m: [0.02, 0.02, 0.0],
+    d(Command::SetPoint {
+        target_m: Vector3::new(0.02, 0.02, 0.0),
         over_s: Some(1.5),
     })?;
     pause(2.0);
-    d(Request::Track {
+    d(Command::Track {
         radius_m: 0.02,
         period_s: std::f64::consts::TAU,
     })?;
     pause(std::f64::consts::TAU);
-    let last = d(Request::Hold)?;
+    let last = d(Command::Hold)?;
     // The daemon writes it in its hdr_dir, the run folder.
     let stats = c.stats(false, Some(TIMING_LOG))?;
     if stats.result != RESULT_OK {

@@ -6,6 +6,7 @@
 
 use crate::RigError;
 use crate::launcher::{ArmState, Launch, resume_args, stop_child};
+use nalgebra::Vector3;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::Child;
@@ -305,7 +306,7 @@ fn soak(
     let mut tally = Tally::default();
     let mut rss = Rss::default();
     let start = Instant::now();
-    let status = |c: &Clients| c.request(&Request::Status);
+    let status = |c: &Clients| c.request(&Command::Status);
     // Up and holding before anything random happens.
     while status(&c)
         .map(|s| s.mode != Mode::Holding as u32)
@@ -405,7 +406,7 @@ fn replace_plant(
         "the daemon did not see the new plant within 5 s",
         |s| s.plant_restarts >= n,
     )?;
-    let r = c.request(&Request::ResetFault)?;
+    let r = c.request(&Command::ResetFault)?;
     if r.result != RESULT_OK {
         return Err(RigError::ResetRefused(r.reason.text()));
     }
@@ -427,7 +428,7 @@ fn wait_for(
     let since = Instant::now();
     let mut last = String::from("no answer");
     while since.elapsed() < timeout {
-        if let Ok(s) = c.request(&Request::Status) {
+        if let Ok(s) = c.request(&Command::Status) {
             if done(&s) {
                 return Ok(());
             }
@@ -458,7 +459,7 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         answered(r.result, tally);
         // A changed tool is learned before it is used (the paper's order): with pHRI on
         // too soon, a learned force larger than the new payload floats the tool away.
-        answered(c.request(&Request::Hold)?.result, tally);
+        answered(c.request(&Command::Hold)?.result, tally);
         std::thread::sleep(Duration::from_secs(5));
     } else if pick < 0.4 {
         let f = [
@@ -478,8 +479,8 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
             rng.uniform(-0.02, 0.02),
         ];
         let over = rng.uniform(0.5, 2.0);
-        let r = c.request(&Request::SetPoint {
-            target_m: x,
+        let r = c.request(&Command::SetPoint {
+            target_m: Vector3::from(x),
             over_s: Some(over),
         })?;
         answered(r.result, tally);
@@ -487,13 +488,13 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         // As a user would: to the square's start first, then track (a jump in the
         // reference is what the force limit is there to stop).
         let r = rng.uniform(0.01, 0.02);
-        let moved = c.request(&Request::SetPoint {
-            target_m: [r, r, 0.0],
+        let moved = c.request(&Command::SetPoint {
+            target_m: Vector3::new(r, r, 0.0),
             over_s: Some(1.0),
         })?;
         answered(moved.result, tally);
         std::thread::sleep(Duration::from_millis(1300));
-        let tracked = c.request(&Request::Track {
+        let tracked = c.request(&Command::Track {
             radius_m: r,
             period_s: std::f64::consts::TAU,
         })?;
@@ -502,7 +503,7 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         // pHRI with a light touch: the hand moves the tool against damping alone, and
         // leans back toward the working region, so many sessions do not random-walk the
         // held pose to the workspace box (which the 30-minute record showed they do).
-        let r = c.request(&Request::PhriOn)?;
+        let r = c.request(&Command::PhriOn)?;
         answered(r.result, tally);
         let x = r.x_m;
         let centre = [0.01, 0.04, 0.0];
@@ -511,24 +512,24 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         });
         let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
         std::thread::sleep(Duration::from_millis(600));
-        let r = c.request(&Request::PhriOff)?;
+        let r = c.request(&Command::PhriOff)?;
         answered(r.result, tally);
     } else if pick < 0.86 {
         // Learning frozen for a while, then on again.
-        answered(c.request(&Request::LearnOff)?.result, tally);
+        answered(c.request(&Command::LearnOff)?.result, tally);
         std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
-        answered(c.request(&Request::LearnOn)?.result, tally);
+        answered(c.request(&Command::LearnOn)?.result, tally);
     } else if pick < 0.92 {
-        let gains = Request::SetGains {
+        let gains = Command::SetGains(GainsChange {
             stiffness_n_per_m: Some(rng.uniform(25.0, 60.0)),
             damping_n_s_per_m: Some(rng.uniform(8.0, 16.0)),
             eta: None,
             gamma: None,
             t_it_s: None,
-        };
+        });
         answered(c.request(&gains)?.result, tally);
     } else {
-        answered(c.request(&Request::Hold)?.result, tally);
+        answered(c.request(&Command::Hold)?.result, tally);
     }
     Ok(true)
 }

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
 use steady_ipc::services::BoxError;
 use steady_ipc::{
-    DaemonStatus, Mode, PlantStatus, Request, ServiceNames, fault_bits, plant_request, services,
+    Command, DaemonStatus, Mode, PlantStatus, ServiceNames, fault_bits, plant_request, services,
 };
 
 pub struct Supervision {
@@ -71,7 +71,7 @@ impl Poller {
                 };
                 loop {
                     let plant = clients.plant(plant_request::STATUS, [0.0; 6]).ok();
-                    let daemon = clients.request(&Request::Status);
+                    let daemon = clients.request(&Command::Status);
                     if tx.send(Polled { plant, daemon }).is_err() {
                         return;
                     }

@@ -6,9 +6,10 @@ use super::control_cycle::ControlCycle;
 use super::limits::CommandLimits;
 use super::mode::Mode;
 use crate::{
-    ControlError, ControllerConfig, GitConfig, ImpedanceGains, SetPoint, StandardReference,
-    Transition,
+    ConcaveSquare, ControlError, ControllerConfig, GitConfig, ImpedanceGains, SetPoint,
+    StandardReference, Transition,
 };
+use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
 
 impl ControlCycle {
@@ -57,7 +58,7 @@ impl ControlCycle {
                         command: "moving the set-point",
                     });
                 }
-                let over_s = self.limits.transition_s(over_s)?;
+                let over_s = self.limits.transition_s(over_s.unwrap_or(0.0))?;
                 let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
                 let running = c.config();
                 self.combination.transition(
@@ -78,13 +79,15 @@ impl ControlCycle {
                 self.status.set_point_m = target_m;
                 Ok(())
             }
-            Command::Track(square) => {
+            Command::Track { radius_m, period_s } => {
                 if c.phri_enabled() {
                     return Err(Refusal::PhriOn {
                         command: "tracking",
                     });
                 }
-                self.limits.track(square.radius_m(), square.period_s())?;
+                self.limits.track(radius_m, period_s)?;
+                let square =
+                    ConcaveSquare::new(radius_m, period_s, Vector3::zeros()).map_err(invalid)?;
                 let running = c.config();
                 self.combination
                     .square(&square, &running.gains, running.git.gamma())?;

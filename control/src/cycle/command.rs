@@ -2,25 +2,53 @@
 //! the limits, and why the loop may still refuse it (the mode decides the rest).
 
 use super::combination::Unsafe;
-use crate::reference::ConcaveSquare;
 use nalgebra::Vector3;
 use steady_model::validate::InvalidValue;
 
-/// A command as the cycle takes it: Copy, no allocation.
+/// A command as a client sends it and the cycle takes it: Copy, no allocation. The wire
+/// (`steady_ipc::DaemonRequest`) encodes and decodes exactly this type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Command {
     Status,
     PhriOn,
     PhriOff,
     Hold,
-    SetPoint { target_m: Vector3<f64>, over_s: f64 },
-    Track(ConcaveSquare),
+    /// `over_s` None (or 0): a step to the target.
+    SetPoint {
+        target_m: Vector3<f64>,
+        over_s: Option<f64>,
+    },
+    /// The concave square of (33) about the origin.
+    Track {
+        radius_m: f64,
+        period_s: f64,
+    },
     LearnOn,
     LearnOff,
     LearnReset,
     LearnLoad(Vector3<f64>),
     SetGains(GainsChange),
     ResetFault,
+}
+
+impl Command {
+    /// The name a refusal and the wire use for it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Status => "status",
+            Self::PhriOn => "phri_on",
+            Self::PhriOff => "phri_off",
+            Self::Hold => "hold",
+            Self::SetPoint { .. } => "set_point",
+            Self::Track { .. } => "track",
+            Self::LearnOn => "learn_on",
+            Self::LearnOff => "learn_off",
+            Self::LearnReset => "learn_reset",
+            Self::LearnLoad(_) => "learn_load",
+            Self::SetGains(_) => "set_gains",
+            Self::ResetFault => "reset_fault",
+        }
+    }
 }
 
 /// New gains and learning parameters; `None` keeps the running value. The change is

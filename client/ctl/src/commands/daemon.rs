@@ -4,31 +4,33 @@
 use super::{ask, connect, report, request};
 use crate::cli::{Cli, OnOff, Trajectory};
 use crate::error::CtlError;
-use steady_ipc::Request;
+use nalgebra::Vector3;
+use steady_ipc::Command;
+use steady_ipc::GainsChange;
 
 pub fn status(cli: &Cli) -> Result<(), CtlError> {
-    request(cli, &Request::Status, "")
+    request(cli, &Command::Status, "")
 }
 
 pub fn phri(cli: &Cli, state: OnOff) -> Result<(), CtlError> {
     match state {
-        OnOff::On => request(cli, &Request::PhriOn, "pHRI on: move the tool by hand"),
+        OnOff::On => request(cli, &Command::PhriOn, "pHRI on: move the tool by hand"),
         OnOff::Off => request(
             cli,
-            &Request::PhriOff,
+            &Command::PhriOff,
             "pHRI off: holding the pose at the switch",
         ),
     }
 }
 
 pub fn hold(cli: &Cli) -> Result<(), CtlError> {
-    request(cli, &Request::Hold, "holding the current pose")
+    request(cli, &Command::Hold, "holding the current pose")
 }
 
 pub fn reset(cli: &Cli) -> Result<(), CtlError> {
     request(
         cli,
-        &Request::ResetFault,
+        &Command::ResetFault,
         "fault cleared: re-anchored at the measured pose, holding",
     )
 }
@@ -36,8 +38,8 @@ pub fn reset(cli: &Cli) -> Result<(), CtlError> {
 pub fn setpoint(cli: &Cli, x: &[f64; 3], over_s: f64) -> Result<(), CtlError> {
     request(
         cli,
-        &Request::SetPoint {
-            target_m: *x,
+        &Command::SetPoint {
+            target_m: Vector3::from(*x),
             over_s: Some(over_s),
         },
         "set-point moving",
@@ -53,7 +55,7 @@ pub fn track(
     match trajectory {
         Trajectory::ConcaveSquare => request(
             cli,
-            &Request::Track { radius_m, period_s },
+            &Command::Track { radius_m, period_s },
             "tracking the concave square",
         ),
     }
@@ -67,7 +69,7 @@ pub fn set_gains(cli: &Cli, assignments: &[String]) -> Result<(), CtlError> {
 }
 
 /// The gains given, each once; the ones not given are left out of the request (unchanged).
-fn parse_gains(assignments: &[String]) -> Result<Request, CtlError> {
+fn parse_gains(assignments: &[String]) -> Result<Command, CtlError> {
     if assignments.is_empty() {
         return Err(CtlError::NoGains);
     }
@@ -90,13 +92,13 @@ fn parse_gains(assignments: &[String]) -> Result<Request, CtlError> {
         }
     }
     let [stiffness_n_per_m, damping_n_s_per_m, eta, gamma, t_it_s] = v;
-    Ok(Request::SetGains {
+    Ok(Command::SetGains(GainsChange {
         stiffness_n_per_m,
         damping_n_s_per_m,
         eta,
         gamma,
         t_it_s,
-    })
+    }))
 }
 
 #[cfg(test)]
@@ -108,16 +110,16 @@ mod tests {
         let r = parse_gains(&["dm=12".into(), "t_it=0.5".into()]).unwrap();
         assert_eq!(
             r,
-            Request::SetGains {
+            Command::SetGains(GainsChange {
                 stiffness_n_per_m: None,
                 damping_n_s_per_m: Some(12.0),
                 eta: None,
                 gamma: None,
                 t_it_s: Some(0.5),
-            }
+            })
         );
         // On the wire: given bits for dm and t_it only, no NaN anywhere.
-        let wire = r.encode();
+        let wire = steady_ipc::DaemonRequest::encode(&r);
         assert_eq!(wire.given, 0b1_0010);
         assert!(wire.values.iter().all(|v| v.is_finite()));
         let refused = |a: &[&str]| {

@@ -5,22 +5,23 @@ use super::{ask, connect, report};
 use crate::cli::Cli;
 use crate::error::CtlError;
 use crate::tools;
+use nalgebra::Vector3;
 use serde_json::json;
-use steady_ipc::Request;
+use steady_ipc::Command;
 
 pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), CtlError> {
     let c = connect(cli)?;
     match (action, name) {
-        ("on", None) => report(cli, ask(&c, &Request::LearnOn)?, "learning on"),
-        ("off", None) => report(cli, ask(&c, &Request::LearnOff)?, "learning off: u frozen"),
+        ("on", None) => report(cli, ask(&c, &Command::LearnOn)?, "learning on"),
+        ("off", None) => report(cli, ask(&c, &Command::LearnOff)?, "learning off: u frozen"),
         ("reset", None) => report(
             cli,
-            ask(&c, &Request::LearnReset)?,
+            ask(&c, &Command::LearnReset)?,
             "learned force reset to zero",
         ),
         ("save", Some(n)) => {
             tools::check_name(n)?;
-            let s = ask(&c, &Request::Status)?;
+            let s = ask(&c, &Command::Status)?;
             let path = tools::save(n, s.learned_force_n)?;
             if cli.json {
                 println!(
@@ -40,7 +41,7 @@ pub fn learn(cli: &Cli, action: &str, name: Option<&str>) -> Result<(), CtlError
             let u = tools::load(n)?;
             report(
                 cli,
-                ask(&c, &Request::LearnLoad { learned_force_n: u })?,
+                ask(&c, &Command::LearnLoad(Vector3::from(u)))?,
                 &format!("loaded tool '{n}' (u_y {:.4} N)", u[1]),
             )
         }

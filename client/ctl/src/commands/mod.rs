@@ -15,7 +15,7 @@ use crate::error::CtlError;
 use crate::status;
 use std::time::Duration;
 use steady_ipc::client::Clients;
-use steady_ipc::{DaemonStatus, RESULT_OK, Request, ServiceNames, result_code};
+use steady_ipc::{Command, DaemonStatus, RESULT_OK, ServiceNames, result_code};
 
 pub fn connect(cli: &Cli) -> Result<Clients, CtlError> {
     let names = ServiceNames::new(&cli.prefix)?;
@@ -23,7 +23,7 @@ pub fn connect(cli: &Cli) -> Result<Clients, CtlError> {
 }
 
 /// One request to the daemon; its status comes back, refused or not.
-pub fn ask(c: &Clients, request: &Request) -> Result<DaemonStatus, CtlError> {
+pub fn ask(c: &Clients, request: &Command) -> Result<DaemonStatus, CtlError> {
     Ok(c.request(request)?)
 }
 
@@ -54,7 +54,7 @@ fn refusal_line(s: &DaemonStatus) -> String {
 }
 
 /// Connects, sends one request and reports the answer.
-pub fn request(cli: &Cli, request: &Request, done: &str) -> Result<(), CtlError> {
+pub fn request(cli: &Cli, request: &Command, done: &str) -> Result<(), CtlError> {
     let c = connect(cli)?;
     report(cli, ask(&c, request)?, done)
 }

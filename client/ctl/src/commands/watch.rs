@@ -4,12 +4,12 @@ use super::{ask, connect, report};
 use crate::cli::Cli;
 use crate::error::CtlError;
 use crate::watch;
-use steady_ipc::Request;
+use steady_ipc::Command;
 
 pub fn watch(cli: &Cli, once: bool) -> Result<(), CtlError> {
     let c = connect(cli)?;
     if once && cli.json {
-        return report(cli, ask(&c, &Request::Status)?, "");
+        return report(cli, ask(&c, &Command::Status)?, "");
     }
     if once {
         print!("{}", watch::snapshot(&c, 110, 16)?);

@@ -20,7 +20,7 @@ use std::process::Child;
 use std::time::{Duration, Instant};
 use steady_cli::FileError;
 use steady_ipc::client::Clients;
-use steady_ipc::{LoopStats, Mode, RESULT_OK, Request, ServiceNames, status_flags};
+use steady_ipc::{Command, LoopStats, Mode, RESULT_OK, ServiceNames, status_flags};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SyncArg {
@@ -355,7 +355,7 @@ fn wait_for_holding(
     let since = Instant::now();
     loop {
         alive(daemon, "steadyd")?;
-        if let Ok(s) = clients.request(&Request::Status) {
+        if let Ok(s) = clients.request(&Command::Status) {
             if s.mode == Mode::Holding as u32 {
                 return Ok(s);
             }
