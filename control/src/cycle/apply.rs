@@ -17,129 +17,124 @@ impl ControlCycle {
     /// known; ranges are checked against the limits after merging with running values.
     pub(super) fn apply(&mut self, command: Command, now_ns: i64) -> Result<(), Refusal> {
         let in_fault = self.status.mode == Mode::Fault;
-        // Checked before the controller is borrowed; used only by PhriOn.
-        let phri_gate = self.phri_gate();
-        let c = &mut self.controller;
+        let phri_enabled = self.controller.phri_enabled();
         match command {
             Command::Status => Ok(()),
             Command::ResetFault => self.reset(in_fault, now_ns),
             _ if in_fault => Err(Refusal::FaultLatched),
             _ if self.stopping => Err(Refusal::ShuttingDown),
-            Command::PhriOn => {
-                // Only from a settled hold: with x_d := x nothing but u holds the tool, so
-                // u must be the weight on the arm now (a removed tool would float away).
-                if !c.phri_enabled() {
-                    phri_gate.map_err(Refusal::PhriUnsettled)?;
-                }
-                c.set_phri_enabled(true);
-                Ok(())
-            }
+            Command::PhriOn => self.phri_on(),
+            Command::PhriOff if !phri_enabled => Err(Refusal::PhriAlreadyOff),
             Command::PhriOff => {
-                if !c.phri_enabled() {
-                    return Err(Refusal::PhriAlreadyOff);
-                }
-                c.set_phri_enabled(false);
+                self.controller.set_phri_enabled(false);
                 Ok(())
             }
+            Command::LearnOn | Command::LearnOff => {
+                let on = command == Command::LearnOn;
+                self.controller.learner_mut().set_enabled(on);
+                Ok(())
+            }
+            Command::SetGains(change) => self.set_gains(&change),
+            // Each of these moves the reference or the learned force under the user's hand.
+            _ if phri_enabled => Err(Refusal::PhriOn {
+                command: moves_under_the_hand(&command),
+            }),
             Command::Hold => {
-                // With pHRI on the hold would be under the user's hand; pHRI off is the
-                // hold, where the hand let go.
-                if c.phri_enabled() {
-                    return Err(Refusal::PhriOn {
-                        command: "holding (pHRI off holds the tool where the hand let go)",
-                    });
-                }
-                c.hold();
+                self.controller.hold();
                 Ok(())
             }
             Command::SetPoint { target_m, over_s } => {
-                if c.phri_enabled() {
-                    return Err(Refusal::PhriOn {
-                        command: "moving the set-point",
-                    });
-                }
-                let over_s = self.limits.transition_s(over_s.unwrap_or(0.0))?;
-                let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
-                let running = c.config();
-                self.combination.transition(
-                    &from,
-                    &target_m,
-                    over_s,
-                    &running.gains,
-                    running.git.gamma(),
-                )?;
-                let reference = if over_s > 0.0 {
-                    StandardReference::Transition(
-                        Transition::new(from, target_m, over_s).map_err(invalid)?,
-                    )
-                } else {
-                    StandardReference::SetPoint(SetPoint(target_m))
-                };
-                c.set_reference(reference);
-                self.status.set_point_m = target_m;
-                Ok(())
+                self.set_point(target_m, over_s.unwrap_or(0.0))
             }
-            Command::Track { radius_m, period_s } => {
-                if c.phri_enabled() {
-                    return Err(Refusal::PhriOn {
-                        command: "tracking",
-                    });
-                }
-                self.limits.track(radius_m, period_s)?;
-                let square =
-                    ConcaveSquare::new(radius_m, period_s, Vector3::zeros()).map_err(invalid)?;
-                let running = c.config();
-                self.combination
-                    .square(&square, &running.gains, running.git.gamma())?;
-                c.set_reference(StandardReference::ConcaveSquare(square));
-                Ok(())
-            }
-            Command::LearnOn => {
-                c.learner_mut().set_enabled(true);
-                Ok(())
-            }
-            Command::LearnOff => {
-                c.learner_mut().set_enabled(false);
-                Ok(())
-            }
-            // With pHRI on the learned force alone carries the tool: changing it lets the
-            // tool rise or fall under the user's hand.
-            Command::LearnReset | Command::LearnLoad(_) if c.phri_enabled() => {
-                Err(Refusal::PhriOn {
-                    command: "changing the learned force",
-                })
-            }
-            Command::LearnReset => {
-                let running = c.config();
-                let change = -c.learner().learned_force_n();
-                self.combination.learned_force_step(
-                    &change,
-                    &running.gains,
-                    running.git.gamma(),
-                )?;
-                c.learner_mut().reset();
-                Ok(())
-            }
-            Command::LearnLoad(u_n) => {
-                let running = c.config();
-                self.limits.learned_force(&u_n, running.git.bound_n())?;
-                let change = u_n - c.learner().learned_force_n();
-                self.combination.learned_force_step(
-                    &change,
-                    &running.gains,
-                    running.git.gamma(),
-                )?;
-                c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
-            }
-            Command::SetGains(change) => {
-                let (gains, git) = merged(c.config(), &change, &self.limits)?;
-                self.combination.gains(&gains, &git)?;
-                // The learning parameters can still be refused (T_it); the gains cannot.
-                c.set_git_config(git).map_err(invalid)?;
-                c.set_gains(gains);
-                Ok(())
-            }
+            Command::Track { radius_m, period_s } => self.track(radius_m, period_s),
+            Command::LearnReset => self.learn_reset(),
+            Command::LearnLoad(u_n) => self.learn_load(u_n),
         }
+    }
+
+    fn phri_on(&mut self) -> Result<(), Refusal> {
+        // Only from a settled hold: with x_d := x nothing but u holds the tool, so u must
+        // be the weight on the arm now (a removed tool would float away).
+        if !self.controller.phri_enabled() {
+            self.phri_gate().map_err(Refusal::PhriUnsettled)?;
+        }
+        self.controller.set_phri_enabled(true);
+        Ok(())
+    }
+
+    fn set_point(&mut self, target_m: Vector3<f64>, over_s: f64) -> Result<(), Refusal> {
+        let over_s = self.limits.transition_s(over_s)?;
+        let c = &mut self.controller;
+        let from = c.hold_point_m().copied().unwrap_or(self.status.set_point_m);
+        let running = c.config();
+        self.combination.transition(
+            &from,
+            &target_m,
+            over_s,
+            &running.gains,
+            running.git.gamma(),
+        )?;
+        let reference = if over_s > 0.0 {
+            StandardReference::Transition(Transition::new(from, target_m, over_s).map_err(invalid)?)
+        } else {
+            StandardReference::SetPoint(SetPoint(target_m))
+        };
+        c.set_reference(reference);
+        self.status.set_point_m = target_m;
+        Ok(())
+    }
+
+    fn track(&mut self, radius_m: f64, period_s: f64) -> Result<(), Refusal> {
+        self.limits.track(radius_m, period_s)?;
+        let square = ConcaveSquare::new(radius_m, period_s, Vector3::zeros()).map_err(invalid)?;
+        let running = self.controller.config();
+        self.combination
+            .square(&square, &running.gains, running.git.gamma())?;
+        self.controller
+            .set_reference(StandardReference::ConcaveSquare(square));
+        Ok(())
+    }
+
+    fn learn_reset(&mut self) -> Result<(), Refusal> {
+        let c = &mut self.controller;
+        let running = c.config();
+        let change = -c.learner().learned_force_n();
+        self.combination
+            .learned_force_step(&change, &running.gains, running.git.gamma())?;
+        c.learner_mut().reset();
+        Ok(())
+    }
+
+    fn learn_load(&mut self, u_n: Vector3<f64>) -> Result<(), Refusal> {
+        let c = &mut self.controller;
+        let running = c.config();
+        self.limits.learned_force(&u_n, running.git.bound_n())?;
+        let change = u_n - c.learner().learned_force_n();
+        self.combination
+            .learned_force_step(&change, &running.gains, running.git.gamma())?;
+        c.learner_mut().set_learned_force_n(u_n).map_err(invalid)
+    }
+
+    fn set_gains(&mut self, change: &GainsChange) -> Result<(), Refusal> {
+        let c = &mut self.controller;
+        let (gains, git) = merged(c.config(), change, &self.limits)?;
+        self.combination.gains(&gains, &git)?;
+        // The learning parameters can still be refused (T_it); the gains cannot.
+        c.set_git_config(git).map_err(invalid)?;
+        c.set_gains(gains);
+        Ok(())
+    }
+}
+
+/// What a command refused while pHRI is on would have done under the user's hand.
+fn moves_under_the_hand(command: &Command) -> &'static str {
+    match command {
+        // pHRI off is the hold, where the hand let go.
+        Command::Hold => "holding (pHRI off holds the tool where the hand let go)",
+        Command::SetPoint { .. } => "moving the set-point",
+        Command::Track { .. } => "tracking",
+        // The learned force alone carries the tool: changing it lets the tool rise or fall.
+        _ => "changing the learned force",
     }
 }
 

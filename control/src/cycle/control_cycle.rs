@@ -6,6 +6,7 @@
 
 use super::combination::Combination;
 use super::io::{Actuation, CycleInput, CycleOutput, PlantSample, Reading, Record};
+use super::last_command::LastCommand;
 use super::limits::CommandLimits;
 use super::mode::{Fault, Mode, status_flags};
 use super::plant_watch::{PlantWatch, Seen};
@@ -125,9 +126,7 @@ pub struct ControlCycle {
     pub(super) reset_monitor: bool,
     /// Scale on the torque: 1 in normal running, falling to 0 on a fault or at the end.
     pub(super) ramp: Ramp,
-    pub(super) last_tau_nm: Vector3<f64>,
-    pub(super) last_codes: [i32; 3],
-    pub(super) last_command_nm: Vector3<f64>,
+    pub(super) last_command: LastCommand,
     pub(super) last_output: Option<ControlOutput>,
     pub(super) last_record: Record,
     pub(super) control_steps: u64,
@@ -184,9 +183,7 @@ impl ControlCycle {
             stop_since_ns: 0,
             reset_monitor: false,
             ramp: Ramp::new(cfg.ramp_cycles, period.periods_in(STOP_RAMP_S)),
-            last_tau_nm: Vector3::zeros(),
-            last_codes: [0; 3],
-            last_command_nm: Vector3::zeros(),
+            last_command: LastCommand::default(),
             last_output: None,
             last_record: Record::default(),
             control_steps: 0,
@@ -342,16 +339,32 @@ impl ControlCycle {
             self.ramp.fade(self.stopping);
         }
         self.status.cycles += 1;
-        // Stopping with no plant to answer (none ever, or silent for a few periods, not the
-        // stale timeout: that may be a second), the ramp run out on time, or the stop's
-        // deadline passed: one last zero command.
-        let period_ns = self.period.ns();
-        let finished = self.stopping
+        let finished = self.stop_finished_unanswered(silent_ns, now_ns);
+        CycleOutput {
+            actuation: self.unanswered_actuation(finished),
+            reply: None,
+            record: self.stale_record(now_ns),
+            mode: self.status.mode,
+            finished,
+        }
+    }
+
+    /// Stopping with no plant to answer (none ever, or silent for a few periods, not the
+    /// stale timeout: that may be a second), the ramp run out on time, or the stop's
+    /// deadline passed: one last zero command.
+    fn stop_finished_unanswered(&self, silent_ns: i64, now_ns: i64) -> bool {
+        self.stopping
             && (self.watch.last_seq() == 0
-                || silent_ns >= STOP_SILENT_PERIODS * period_ns
+                || silent_ns >= STOP_SILENT_PERIODS * self.period.ns()
                 || self.ramp.is_out()
-                || self.stop_overdue(now_ns));
-        let actuation = if finished {
+                || self.stop_overdue(now_ns))
+    }
+
+    /// The command of a cycle without a sample: the last zero one at a stop's end, or the
+    /// last one again for a lockstep plant, which waits for the command answering its
+    /// sample (if that one was lost, a port still connecting); otherwise none.
+    fn unanswered_actuation(&self, finished: bool) -> Option<Actuation> {
+        if finished {
             Some(Actuation {
                 answers_seq: 0,
                 dac_codes: [0; 3],
@@ -360,19 +373,21 @@ impl ControlCycle {
                 driving: false,
             })
         } else if self.lockstep && self.watch.last_seq() > 0 && self.status.mode != Mode::Fault {
-            // A lockstep plant waits for the command answering its sample; if that one was
-            // lost (a port still connecting), it is sent again.
             Some(Actuation {
                 answers_seq: self.watch.last_seq(),
-                dac_codes: self.last_codes,
-                tau_nm: self.last_command_nm,
+                dac_codes: self.last_command.dac_codes(),
+                tau_nm: self.last_command.tau_nm(),
                 last: false,
                 driving: self.driving(),
             })
         } else {
             None
-        };
-        let record = Record {
+        }
+    }
+
+    /// The last sampled cycle's record, marked stale, with this cycle's time and state.
+    fn stale_record(&self, now_ns: i64) -> Record {
+        Record {
             cycle: self.status.cycles,
             time_ns: now_ns,
             mode: self.status.mode as u32,
@@ -382,13 +397,6 @@ impl ControlCycle {
             control_step: self.control_steps,
             stale: true,
             ..self.last_record
-        };
-        CycleOutput {
-            actuation,
-            reply: None,
-            record,
-            mode: self.status.mode,
-            finished,
         }
     }
 
@@ -474,7 +482,9 @@ impl ControlCycle {
     /// The reading in the controller's terms, with the torque the motors held since the
     /// last one: the last command, as the DAC sent it.
     fn measurement(&self, sample: &PlantSample, sample_periods: u32) -> Measurement {
-        let tau_applied_nm = self.conversions.torque_from_dac(&self.last_codes);
+        let tau_applied_nm = self
+            .conversions
+            .torque_from_dac(&self.last_command.dac_codes());
         match sample.reading {
             Reading::Counts(counts) => Measurement {
                 sample_periods,
@@ -509,7 +519,8 @@ impl ControlCycle {
     /// mode, the hold's settling and the motors' heat.
     fn actuate(&mut self, output: &ControlOutput, now_ns: i64) -> Sent {
         if self.reset_monitor {
-            self.monitor.reset(self.last_tau_nm * self.ramp.level());
+            self.monitor
+                .reset(self.last_command.faded_nm(self.ramp.level()));
             self.reset_monitor = false;
         }
         let verdict = self.monitor.check(output, self.period.s());
@@ -520,19 +531,18 @@ impl ControlCycle {
         }
         let tau_nm = if self.driving() {
             self.ramp.full();
-            self.last_tau_nm = verdict.tau_nm;
+            self.last_command.passed(verdict.tau_nm);
             verdict.tau_nm
         } else {
             // A fault or a shutdown never makes the arm jump: the last good torque fades.
             self.ramp.fade(self.stopping);
-            self.last_tau_nm * self.ramp.level()
+            self.last_command.faded_nm(self.ramp.level())
         };
         // The ramp out, or the stop's deadline: the last command is zero.
         let finished = self.stopping && (self.ramp.is_out() || self.stop_overdue(now_ns));
         let tau_nm = if finished { Vector3::zeros() } else { tau_nm };
         let dac_codes = self.conversions.dac_from_torque(&tau_nm).codes;
-        self.last_codes = dac_codes;
-        self.last_command_nm = tau_nm;
+        self.last_command.sent(dac_codes, tau_nm);
         if self.driving() {
             self.status.mode = self.running_mode(output);
         }

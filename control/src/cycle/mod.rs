@@ -10,6 +10,7 @@ mod control_cycle;
 pub mod defaults;
 mod gates;
 mod io;
+mod last_command;
 mod limits;
 mod mode;
 pub mod plant_period;
