@@ -428,78 +428,116 @@ fn run_loop(
     let mut io = Io::open(&rt_node, &node, backend, cfg)?;
     // Before the loop: the operators' services shared with the root's group now.
     services::share_now();
-    let period_ns = io.period_ns;
-    let mut dropped_records = 0u64;
-    let mut push = |mut r: CycleRecord| {
-        r.dropped_total = dropped_records;
-        if records.push(r).is_err() {
-            dropped_records += 1;
-        }
+    let mut records = RecordSink {
+        records,
+        dropped: 0,
     };
     // The calibration first: every sample after it is in it.
     io.announce()?;
     io.publish(now_ns())?;
     match cfg.clock {
-        Clock::Lockstep => {
-            while !stop.load(Ordering::Relaxed) {
-                io.serve_requests();
-                io.deliver_info();
-                let start = now_ns();
-                if let Some(latency) = io.take_command()? {
-                    let step_ns = io.tick(cfg.period_s, true)?;
-                    push(CycleRecord {
-                        compute_ns: io.last_publish_ns - start,
-                        step_ns,
-                        sensor_to_actuator_ns: latency,
-                        ..CycleRecord::default()
-                    });
-                    continue;
-                }
-                io.watchdog(start, cfg.watchdog_ns);
-                // A daemon that starts later still finds the current sample.
-                if start - io.last_publish_ns > REPUBLISH_NS {
-                    io.publish(now_ns())?;
-                }
-                io.dac_wake.wait_until(start + REPUBLISH_NS)?;
-            }
-        }
-        Clock::Free => {
-            let mut pacer = Pacer::starting_now(period_ns)?;
-            while !stop.load(Ordering::Relaxed) {
-                // Until the tick: the command answering this sample, applied as it comes.
-                let mut answered = None;
-                loop {
-                    let woken = io.dac_wake.wait_until(pacer.deadline_ns())?;
-                    if let Some(latency) = io.take_command()? {
-                        answered = Some(latency);
-                    }
-                    // Wake-ups with nothing new (another notifier) never hold up the tick.
-                    if !woken || answered.is_some() || now_ns() >= pacer.deadline_ns() {
-                        break;
-                    }
-                }
-                let tick = pacer.wait();
-                io.serve_requests();
-                io.deliver_info();
-                io.watchdog(tick.wake_ns, cfg.watchdog_ns);
-                // The command taken during the period holds over it. Until the first
-                // command ever, the arm rests where it started (as a real one rests on its
-                // stop before the controller is up).
-                let moves = io.counts.commands > 0;
-                let step_ns = io.tick(cfg.period_s, moves)?;
-                push(CycleRecord {
-                    wake_latency_ns: tick.latency_ns,
-                    compute_ns: io.last_publish_ns - tick.wake_ns,
-                    step_ns,
-                    sensor_to_actuator_ns: answered.unwrap_or(0),
-                    period_ns: tick.period_ns,
-                    missed_cycles: tick.skipped,
-                    stale: answered.is_none(),
-                    ..CycleRecord::default()
-                });
-            }
+        Clock::Lockstep => run_lockstep(&mut io, cfg, stop, &mut records)?,
+        Clock::Free => run_free(&mut io, cfg, stop, &mut records)?,
+    }
+    log_stopped(&io);
+    Ok(())
+}
+
+/// The cycle records for the stats thread; a full queue drops a record, counted.
+struct RecordSink<'a> {
+    records: &'a mut rtrb::Producer<CycleRecord>,
+    dropped: u64,
+}
+
+impl RecordSink<'_> {
+    fn push(&mut self, mut r: CycleRecord) {
+        r.dropped_total = self.dropped;
+        if self.records.push(r).is_err() {
+            self.dropped += 1;
         }
     }
+}
+
+/// A step for each command: the plant waits for the daemon.
+fn run_lockstep(
+    io: &mut Io,
+    cfg: &PlantConfig,
+    stop: &AtomicBool,
+    records: &mut RecordSink,
+) -> Result<(), PlantError> {
+    while !stop.load(Ordering::Relaxed) {
+        io.serve_requests();
+        io.deliver_info();
+        let start = now_ns();
+        if let Some(latency) = io.take_command()? {
+            let step_ns = io.tick(cfg.period_s, true)?;
+            records.push(CycleRecord {
+                compute_ns: io.last_publish_ns - start,
+                step_ns,
+                sensor_to_actuator_ns: latency,
+                ..CycleRecord::default()
+            });
+            continue;
+        }
+        io.watchdog(start, cfg.watchdog_ns);
+        // A daemon that starts later still finds the current sample.
+        if start - io.last_publish_ns > REPUBLISH_NS {
+            io.publish(now_ns())?;
+        }
+        io.dac_wake.wait_until(start + REPUBLISH_NS)?;
+    }
+    Ok(())
+}
+
+/// A step on each tick of the plant's own clock, with whatever command came during it.
+fn run_free(
+    io: &mut Io,
+    cfg: &PlantConfig,
+    stop: &AtomicBool,
+    records: &mut RecordSink,
+) -> Result<(), PlantError> {
+    let mut pacer = Pacer::starting_now(io.period_ns)?;
+    while !stop.load(Ordering::Relaxed) {
+        let answered = commands_until(io, pacer.deadline_ns())?;
+        let tick = pacer.wait();
+        io.serve_requests();
+        io.deliver_info();
+        io.watchdog(tick.wake_ns, cfg.watchdog_ns);
+        // The command taken during the period holds over it. Until the first command
+        // ever, the arm rests where it started (as a real one rests on its stop before the
+        // controller is up).
+        let moves = io.counts.commands > 0;
+        let step_ns = io.tick(cfg.period_s, moves)?;
+        records.push(CycleRecord {
+            wake_latency_ns: tick.latency_ns,
+            compute_ns: io.last_publish_ns - tick.wake_ns,
+            step_ns,
+            sensor_to_actuator_ns: answered.unwrap_or(0),
+            period_ns: tick.period_ns,
+            missed_cycles: tick.skipped,
+            stale: answered.is_none(),
+            ..CycleRecord::default()
+        });
+    }
+    Ok(())
+}
+
+/// Until the tick: the command answering this sample, applied as it comes; its latency.
+fn commands_until(io: &mut Io, deadline_ns: i64) -> Result<Option<i64>, PlantError> {
+    let mut answered = None;
+    loop {
+        let woken = io.dac_wake.wait_until(deadline_ns)?;
+        if let Some(latency) = io.take_command()? {
+            answered = Some(latency);
+        }
+        // Wake-ups with nothing new (another notifier) never hold up the tick.
+        if !woken || answered.is_some() || now_ns() >= deadline_ns {
+            return Ok(answered);
+        }
+    }
+}
+
+fn log_stopped(io: &Io) {
     let (c, g) = (&io.counts, &io.gate.counts);
     eprintln!(
         "steady-plant: stopped; {} samples, {} commands, {} watchdog trips, {} rejected messages ({} for their session, {} answering a sample never sent)",
@@ -510,7 +548,6 @@ fn run_loop(
         g.session_refusals,
         g.unsent_seq_refusals
     );
-    Ok(())
 }
 
 #[cfg(test)]

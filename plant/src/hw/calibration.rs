@@ -89,6 +89,38 @@ pub struct BoardLimits {
     pub dac_bits: u32,
 }
 
+impl BoardLimits {
+    fn validate(&self) -> Result<(), CalibrationError> {
+        for (field, bits) in [
+            ("encoder_bits", self.encoder_bits),
+            ("dac_bits", self.dac_bits),
+        ] {
+            if !(2..=32).contains(&bits) {
+                return Err(CalibrationError::InvalidBoard {
+                    field,
+                    value: bits as f64,
+                    reason: "must be 2 to 32",
+                });
+            }
+        }
+        if !(self.output_limit_v.is_finite() && self.output_limit_v > 0.0) {
+            return Err(CalibrationError::InvalidBoard {
+                field: "output_limit_v",
+                value: self.output_limit_v,
+                reason: "must be finite and above 0",
+            });
+        }
+        if !(BOARD_WATCHDOG_MIN_S..=BOARD_WATCHDOG_MAX_S).contains(&self.watchdog_s) {
+            return Err(CalibrationError::InvalidBoard {
+                field: "watchdog_s",
+                value: self.watchdog_s,
+                reason: "must be 0.002 to 0.1 s: two periods, so that one late reload does not zero the arm, to 0.1 s, past which a torque of a dead plant drives the arm on",
+            });
+        }
+        Ok(())
+    }
+}
+
 fn default_dac_bits() -> u32 {
     DacSpec::default().bits
 }
@@ -143,87 +175,70 @@ impl HwCalibration {
     }
 
     pub fn validate(&self) -> Result<(), CalibrationError> {
-        let b = &self.board;
-        for (field, bits) in [("encoder_bits", b.encoder_bits), ("dac_bits", b.dac_bits)] {
-            if !(2..=32).contains(&bits) {
-                return Err(CalibrationError::InvalidBoard {
-                    field,
-                    value: bits as f64,
-                    reason: "must be 2 to 32",
-                });
-            }
-        }
-        if !(b.output_limit_v.is_finite() && b.output_limit_v > 0.0) {
-            return Err(CalibrationError::InvalidBoard {
-                field: "output_limit_v",
-                value: b.output_limit_v,
-                reason: "must be finite and above 0",
-            });
-        }
-        if !(BOARD_WATCHDOG_MIN_S..=BOARD_WATCHDOG_MAX_S).contains(&b.watchdog_s) {
-            return Err(CalibrationError::InvalidBoard {
-                field: "watchdog_s",
-                value: b.watchdog_s,
-                reason: "must be 0.002 to 0.1 s: two periods, so that one late reload does not zero the arm, to 0.1 s, past which a torque of a dead plant drives the arm on",
-            });
-        }
-        for (i, j) in self.joint.iter().enumerate() {
-            let bad = |field, value, reason| CalibrationError::Invalid {
-                joint: i + 1,
-                field,
-                value,
-                reason,
-            };
-            for (field, d) in [
-                ("encoder_direction", j.encoder_direction),
-                ("dac_direction", j.dac_direction),
-            ] {
-                if d != 1 && d != -1 {
-                    return Err(bad(field, d as f64, "must be 1 or -1"));
-                }
-            }
-            for (field, value) in [
-                ("counts_per_motor_rev", j.counts_per_motor_rev),
-                ("capstan_ratio", j.capstan_ratio),
-                ("amplifier_v_per_a", j.amplifier_v_per_a),
-                ("torque_constant_nm_per_a", j.torque_constant_nm_per_a),
-            ] {
-                if !(value.is_finite() && value > 0.0) {
-                    return Err(bad(field, value, "must be finite and above 0"));
-                }
-            }
-            if !(j.home_rad.is_finite() && j.home_rad.abs() <= TAU) {
-                return Err(bad(
-                    "home_rad",
-                    j.home_rad,
-                    "must be finite and within one turn (+-2 pi)",
-                ));
-            }
-            if j.amplifier_v_per_a != self.joint[0].amplifier_v_per_a {
-                return Err(bad(
-                    "amplifier_v_per_a",
-                    j.amplifier_v_per_a,
-                    "must be joint 1's: the arm's calibration has one amplifier gain",
-                ));
-            }
-            let channels =
-                |f: fn(&JointWiring) -> u32| self.joint.iter().filter(|o| f(o) == f(j)).count();
-            if channels(|w| w.encoder_channel) > 1 {
-                return Err(bad(
-                    "encoder_channel",
-                    j.encoder_channel as f64,
-                    "is used by two joints",
-                ));
-            }
-            if channels(|w| w.dac_channel) > 1 {
-                return Err(bad(
-                    "dac_channel",
-                    j.dac_channel as f64,
-                    "is used by two joints",
-                ));
-            }
+        self.board.validate()?;
+        for i in 0..self.joint.len() {
+            self.validate_joint(i)?;
         }
         self.calibration()?;
+        Ok(())
+    }
+
+    /// Joint `i`'s wiring on its own, and against the others: one amplifier gain, no
+    /// channel used twice.
+    fn validate_joint(&self, i: usize) -> Result<(), CalibrationError> {
+        let j = &self.joint[i];
+        let bad = |field, value, reason| CalibrationError::Invalid {
+            joint: i + 1,
+            field,
+            value,
+            reason,
+        };
+        for (field, d) in [
+            ("encoder_direction", j.encoder_direction),
+            ("dac_direction", j.dac_direction),
+        ] {
+            if d != 1 && d != -1 {
+                return Err(bad(field, d as f64, "must be 1 or -1"));
+            }
+        }
+        for (field, value) in [
+            ("counts_per_motor_rev", j.counts_per_motor_rev),
+            ("capstan_ratio", j.capstan_ratio),
+            ("amplifier_v_per_a", j.amplifier_v_per_a),
+            ("torque_constant_nm_per_a", j.torque_constant_nm_per_a),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(bad(field, value, "must be finite and above 0"));
+            }
+        }
+        if !(j.home_rad.is_finite() && j.home_rad.abs() <= TAU) {
+            return Err(bad(
+                "home_rad",
+                j.home_rad,
+                "must be finite and within one turn (+-2 pi)",
+            ));
+        }
+        if j.amplifier_v_per_a != self.joint[0].amplifier_v_per_a {
+            return Err(bad(
+                "amplifier_v_per_a",
+                j.amplifier_v_per_a,
+                "must be joint 1's: the arm's calibration has one amplifier gain",
+            ));
+        }
+        let channels =
+            |f: fn(&JointWiring) -> u32| self.joint.iter().filter(|o| f(o) == f(j)).count();
+        for (field, users, channel) in [
+            (
+                "encoder_channel",
+                channels(|w| w.encoder_channel),
+                j.encoder_channel,
+            ),
+            ("dac_channel", channels(|w| w.dac_channel), j.dac_channel),
+        ] {
+            if users > 1 {
+                return Err(bad(field, channel as f64, "is used by two joints"));
+            }
+        }
         Ok(())
     }
 
