@@ -2,65 +2,35 @@
 //! refused by the cycle with code 21 and a reason naming them; the
 //! paper's Table I stays accepted.
 
+use crate::common::cycle_rig::*;
 use nalgebra::Vector3;
+use steady_control::ConcaveSquare;
 use steady_control::cycle::*;
 use steady_control::safety::SafetyLimits;
-use steady_control::{ConcaveSquare, ControllerConfig};
 
-const PERIOD_NS: i64 = 1_000_000;
 /// Refusal::code of an unsafe combination (ipc-types result_code::UNSAFE_COMBINATION).
 const UNSAFE: u32 = 21;
 
 fn config() -> CycleConfig {
-    CycleConfig {
-        calibration_id: 7,
-        ..CycleConfig::steadyd(ControllerConfig::table_i_simulation(0.001).unwrap(), true)
-    }
+    cycle_config(true)
 }
 
-struct Rig {
-    cycle: ControlCycle,
-    seq: u64,
-}
+/// The cycle running at q = 0, a command at a time.
+struct Rig(CycleRig);
 
 impl Rig {
     fn new(cfg: CycleConfig) -> Self {
-        let mut rig = Self {
-            cycle: ControlCycle::new(cfg).unwrap(),
-            seq: 0,
-        };
+        let mut rig = Self(CycleRig::new(cfg));
         let _ = rig.command(Command::Status);
         rig
     }
 
-    /// One cycle with a sample at q = 0 and the command; its reply.
     fn command(&mut self, command: Command) -> Result<(), Refusal> {
-        self.seq += 1;
-        let sample = PlantSample {
-            seq: self.seq,
-            plant_time_ns: self.seq * PERIOD_NS as u64,
-            reading: Reading::Counts([0; 3]),
-            flags: PlantFlags {
-                lockstep: true,
-                ..PlantFlags::default()
-            },
-            calibration_id: 7,
-            applied_command_seq: 0,
-            command_latency_ns: 0,
-        };
-        self.cycle
-            .step(&CycleInput {
-                now_ns: self.seq as i64 * PERIOD_NS,
-                sample: Some(sample),
-                command: Some(command),
-                stop: false,
-            })
-            .reply
-            .unwrap()
+        self.0.command(command).unwrap()
     }
 
     fn gains(&self) -> (f64, f64, f64, f64, f64) {
-        let c = self.cycle.controller().config();
+        let c = self.0.cycle.controller().config();
         (
             c.gains.stiffness_n_per_m().x,
             c.gains.damping_n_s_per_m().x,
@@ -207,7 +177,7 @@ fn a_set_point_outside_the_workspace_box_is_refused() {
         "{reason}"
     );
     assert_eq!(
-        rig.cycle.status().set_point_m,
+        rig.0.cycle.status().set_point_m,
         Vector3::new(0.01, 0.04, 0.0)
     );
     // Inside the box but within its 5 mm margin: refused too; just inside it: accepted.
@@ -237,7 +207,7 @@ fn a_move_too_fast_for_the_limits_is_refused_with_the_shortest_accepted_duration
     let (code, _) = refused(rig.command(mv(0.449)), "over 0.449 s");
     assert_eq!(code, UNSAFE);
     rig.command(mv(0.45)).unwrap();
-    assert_eq!(rig.cycle.status().set_point_m, to);
+    assert_eq!(rig.0.cycle.status().set_point_m, to);
     // A step of the same distance: the spring pulls 38.44 * 0.12 = 4.6 N at once, above
     // half the 8.5 N limit.
     let back = Command::SetPoint {

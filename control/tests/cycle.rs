@@ -1,88 +1,24 @@
 //! The control cycle's transitions, with numbers: what each input does to the mode, the
 //! torque and the replies.
 
+use crate::common::cycle_rig::*;
 use nalgebra::Vector3;
 use steady_control::cycle::*;
-use steady_control::{ControllerConfig, SetPoint, StandardReference};
+use steady_control::{SetPoint, StandardReference};
 use steady_model::{Calibration, PhantomModel};
 
-const PERIOD_NS: i64 = 1_000_000;
 const TIMEOUT_NS: i64 = 40_000_000;
 
 fn config(lockstep: bool) -> CycleConfig {
     CycleConfig {
-        calibration_id: 7,
         stale_timeout_ns: TIMEOUT_NS,
-        ..CycleConfig::steadyd(
-            ControllerConfig::table_i_simulation(0.001).unwrap(),
-            lockstep,
-        )
-    }
-}
-
-struct Rig {
-    cycle: ControlCycle,
-    seq: u64,
-    k: i64,
-}
-
-impl Rig {
-    fn new(lockstep: bool) -> Self {
-        Self::with(config(lockstep))
-    }
-
-    fn with(cfg: CycleConfig) -> Self {
-        Self {
-            cycle: ControlCycle::new(cfg).unwrap(),
-            seq: 0,
-            k: 0,
-        }
-    }
-
-    fn sample(&mut self) -> PlantSample {
-        self.seq += 1;
-        PlantSample {
-            seq: self.seq,
-            plant_time_ns: self.seq * PERIOD_NS as u64,
-            reading: Reading::Counts([0; 3]),
-            flags: PlantFlags {
-                lockstep: true,
-                ..PlantFlags::default()
-            },
-            calibration_id: 7,
-            applied_command_seq: 0,
-            command_latency_ns: 0,
-        }
-    }
-
-    fn step(&mut self, sample: Option<PlantSample>, command: Option<Command>) -> CycleOutput {
-        self.k += 1;
-        self.cycle.step(&CycleInput {
-            now_ns: self.k * PERIOD_NS,
-            sample,
-            command,
-            stop: false,
-        })
-    }
-
-    fn run(&mut self, cycles: usize) -> CycleOutput {
-        let mut last = None;
-        for _ in 0..cycles {
-            let s = self.sample();
-            last = Some(self.step(Some(s), None));
-        }
-        last.unwrap()
-    }
-
-    fn command(&mut self, c: Command) -> Option<Result<(), Refusal>> {
-        let s = self.sample();
-        self.step(Some(s), Some(c)).reply
+        ..cycle_config(lockstep)
     }
 }
 
 #[test]
 fn the_first_sample_starts_the_loop_and_it_holds_after_the_start_up() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     assert_eq!(r.step(None, None).mode, Mode::Waiting);
     assert_eq!(r.run(1).mode, Mode::Starting);
     // t1 = 2 s of start-up interpolation.
@@ -92,7 +28,7 @@ fn the_first_sample_starts_the_loop_and_it_holds_after_the_start_up() {
 
 #[test]
 fn silence_holds_the_torque_then_latches_the_stale_fault_at_the_timeout() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     let running = r.run(3000);
     let tau = running.record.tau_nm;
     // 39 silent cycles: 39 ms since the last sample, under the 40 ms timeout.
@@ -113,7 +49,7 @@ fn silence_holds_the_torque_then_latches_the_stale_fault_at_the_timeout() {
 
 #[test]
 fn a_fault_ramps_the_torque_out_linearly_and_refuses_everything_but_a_reset() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     r.run(3000);
     let good = r.run(1).actuation.unwrap().tau_nm;
     // A new plant process: its seq starts again.
@@ -136,7 +72,7 @@ fn a_fault_ramps_the_torque_out_linearly_and_refuses_everything_but_a_reset() {
 
 #[test]
 fn a_plant_on_the_other_clock_faults_on_its_first_sample() {
-    let mut r = Rig::new(false);
+    let mut r = CycleRig::new(config(false));
     let o = r.run(1);
     assert_eq!(o.mode, Mode::Fault);
     assert_eq!(o.record.fault_bits, fault_bits::PLANT_PERIOD);
@@ -150,7 +86,7 @@ fn a_plant_on_the_other_clock_faults_on_its_first_sample() {
 
 #[test]
 fn samples_in_another_calibration_are_not_read() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     let mut s = r.sample();
     s.calibration_id = 8;
     // Before a plant is adopted: ignored, the loop keeps waiting.
@@ -176,7 +112,7 @@ fn samples_in_another_calibration_are_not_read() {
 
 #[test]
 fn a_running_loop_keeps_its_calibration_and_a_pinned_one_refuses_others() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     r.run(10);
     assert_eq!(
         r.cycle.offer_calibration(9, Calibration::default()),
@@ -201,7 +137,7 @@ fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limit
     let mut cfg = config(true);
     // A configured learning bound other than the default 5 N.
     cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
-    let mut r = Rig::with(cfg);
+    let mut r = CycleRig::new(cfg);
     r.run(10);
     let change = |km: Option<f64>, eta: Option<f64>| {
         Command::SetGains(GainsChange {
@@ -235,7 +171,7 @@ fn a_gain_change_is_merged_with_the_running_values_and_checked_against_the_limit
 fn a_learned_force_larger_than_the_learning_bound_is_refused() {
     let mut cfg = config(true);
     cfg.controller.git = cfg.controller.git.with_bound_n(Some(2.0)).unwrap();
-    let mut r = Rig::with(cfg);
+    let mut r = CycleRig::new(cfg);
     r.run(10);
     // Learning off, so u stays what was loaded.
     assert_eq!(r.command(Command::LearnOff), Some(Ok(())));
@@ -256,7 +192,7 @@ fn moving_the_set_point_is_refused_while_phri_is_on() {
     let mut cfg = config(true);
     let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
     cfg.reference = StandardReference::SetPoint(SetPoint(x0));
-    let mut r = Rig::with(cfg);
+    let mut r = CycleRig::new(cfg);
     r.run(2600);
     assert_eq!(r.command(Command::PhriOn), Some(Ok(())));
     assert_eq!(r.run(1).mode, Mode::Interaction);
@@ -279,14 +215,14 @@ fn moving_the_set_point_is_refused_while_phri_is_on() {
 
 #[test]
 fn a_stop_ramps_out_and_ends_on_a_last_zero_command() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     r.run(3000);
     let mut finished_at = None;
     for i in 0..300 {
         let s = r.sample();
-        r.k += 1;
+        r.now_ns += PERIOD_NS;
         let o = r.cycle.step(&CycleInput {
-            now_ns: r.k * PERIOD_NS,
+            now_ns: r.now_ns,
             sample: Some(s),
             command: None,
             stop: true,
@@ -307,12 +243,12 @@ fn a_stop_ramps_out_and_ends_on_a_last_zero_command() {
 
 #[test]
 fn a_lockstep_loop_resends_its_last_command_on_a_missed_sample() {
-    let mut r = Rig::new(true);
+    let mut r = CycleRig::new(config(true));
     let sent = r.run(5).actuation.unwrap();
     let o = r.step(None, None);
     assert_eq!(o.actuation.unwrap().answers_seq, sent.answers_seq);
     assert_eq!(o.actuation.unwrap().dac_codes, sent.dac_codes);
-    let mut free = Rig::new(false);
+    let mut free = CycleRig::new(config(false));
     let mut s = free.sample();
     s.flags.lockstep = false;
     free.step(Some(s), None);
@@ -323,11 +259,11 @@ fn a_lockstep_loop_resends_its_last_command_on_a_missed_sample() {
 }
 
 /// The arm's own pose as the set-point, held and settled: pHRI may start.
-fn settled_at_rest() -> Rig {
+fn settled_at_rest() -> CycleRig {
     let mut cfg = config(true);
     let x0 = PhantomModel::default().forward_kinematics(&Vector3::zeros());
     cfg.reference = StandardReference::SetPoint(SetPoint(x0));
-    let mut r = Rig::with(cfg);
+    let mut r = CycleRig::new(cfg);
     r.run(2600);
     r
 }

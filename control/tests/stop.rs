@@ -3,46 +3,20 @@
 //!. The stale timeout here is the largest the config takes, 1 s: the
 //! stop must not wait for it.
 
-use steady_control::ControllerConfig;
+use crate::common::cycle_rig::*;
 use steady_control::cycle::*;
 
-const PERIOD_NS: i64 = 1_000_000;
 /// The largest stale timeout a config may set.
 const TIMEOUT_NS: i64 = 1_000_000_000;
-struct Rig {
-    cycle: ControlCycle,
-    seq: u64,
-    now_ns: i64,
-}
+
+struct Rig(CycleRig);
 
 impl Rig {
     fn new() -> Self {
-        let cfg = CycleConfig {
-            calibration_id: 7,
+        Self(CycleRig::new(CycleConfig {
             stale_timeout_ns: TIMEOUT_NS,
-            ..CycleConfig::steadyd(ControllerConfig::table_i_simulation(0.001).unwrap(), true)
-        };
-        Self {
-            cycle: ControlCycle::new(cfg).unwrap(),
-            seq: 0,
-            now_ns: 0,
-        }
-    }
-
-    fn sample(&mut self) -> PlantSample {
-        self.seq += 1;
-        PlantSample {
-            seq: self.seq,
-            plant_time_ns: self.seq * PERIOD_NS as u64,
-            reading: Reading::Counts([0; 3]),
-            flags: PlantFlags {
-                lockstep: true,
-                ..PlantFlags::default()
-            },
-            calibration_id: 7,
-            applied_command_seq: 0,
-            command_latency_ns: 0,
-        }
+            ..cycle_config(true)
+        }))
     }
 
     /// One cycle `dt_ns` after the last, with a sample or not.
@@ -53,14 +27,7 @@ impl Rig {
         dt_ns: i64,
         command: Option<Command>,
     ) -> CycleOutput {
-        self.now_ns += dt_ns;
-        let sample = answered.then(|| self.sample());
-        self.cycle.step(&CycleInput {
-            now_ns: self.now_ns,
-            sample,
-            command,
-            stop,
-        })
+        self.0.step_after(dt_ns, answered, command, stop)
     }
 
     /// A live plant for `cycles` cycles: the arm is holding.
@@ -68,7 +35,7 @@ impl Rig {
         for _ in 0..cycles {
             self.step(true, false, PERIOD_NS, None);
         }
-        assert_eq!(self.cycle.status().mode, Mode::Holding);
+        assert_eq!(self.0.cycle.status().mode, Mode::Holding);
     }
 
     /// Stop cycles until the cycle finishes, `answered(i)` saying whether the plant answers
@@ -119,7 +86,7 @@ fn a_stop_with_a_silent_plant_ends_after_a_few_silent_periods_not_the_stale_time
     // so no stale fault yet).
     r.step(false, false, PERIOD_NS, None);
     r.step(false, false, PERIOD_NS, None);
-    assert_eq!(r.cycle.status().mode, Mode::Holding);
+    assert_eq!(r.0.cycle.status().mode, Mode::Holding);
     let (cycles, _) = r.stop_until_finished(PERIOD_NS, |_| false);
     // Silent for STOP_SILENT_PERIODS periods (2 before the stop): 3 stop cycles. Before the
     // fix it waited for the whole stale timeout: 998 cycles.
@@ -161,9 +128,9 @@ fn a_stop_during_a_fault_ramp_finishes_at_the_stop_rate() {
     let mut r = Rig::new();
     r.hold(3000);
     // A fault: the plant restarts (its seq goes back).
-    r.seq = 0;
+    r.0.seq = 0;
     r.step(true, false, PERIOD_NS, None);
-    assert_eq!(r.cycle.status().mode, Mode::Fault);
+    assert_eq!(r.0.cycle.status().mode, Mode::Fault);
     for _ in 0..20 {
         r.step(true, false, PERIOD_NS, None);
     }

@@ -1,6 +1,8 @@
 // A closed loop in-process: the true PHANTOM (plant) driven by the controller.
 #![allow(dead_code)]
 
+pub mod cycle_rig;
+
 use nalgebra::Vector3;
 use steady_control::{
     ControlOutput, ControllerConfig, GitImpedanceController, Measurement, Reference,
