@@ -297,3 +297,39 @@ pub fn foxglove_port(stdout: std::process::ChildStdout) -> u16 {
         .and_then(|p| p.parse().ok())
         .unwrap_or_else(|| panic!("no port in {line:?}"))
 }
+
+/// A CSV a binary wrote: its header and rows, read whole.
+pub struct Csv {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Csv {
+    pub fn read(path: &Path) -> Self {
+        let text =
+            std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let mut lines = text
+            .lines()
+            .map(|l| l.split(',').map(str::to_string).collect());
+        Self {
+            header: lines.next().unwrap_or_default(),
+            rows: lines.collect(),
+        }
+    }
+
+    /// The column named `name`, as numbers.
+    pub fn column<T: std::str::FromStr>(&self, name: &str) -> Vec<T> {
+        let i = self
+            .header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header));
+        self.rows
+            .iter()
+            .map(|r| {
+                r[i].parse()
+                    .unwrap_or_else(|_| panic!("{name} = {:?} is not a number", r[i]))
+            })
+            .collect()
+    }
+}

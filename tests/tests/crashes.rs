@@ -193,33 +193,22 @@ fn a_killed_plant_faults_the_daemon_which_resumes_on_a_new_plant_without_a_jump(
         std::thread::sleep(Duration::from_millis(20));
     }
     // Written whole before its name appears (a file read half written held 0 rows under load).
-    let text = std::fs::read_to_string(&file).unwrap();
-    let rows: Vec<Vec<&str>> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let blackbox = steady_tests::Csv::read(&file);
+    let cycles: Vec<u64> = blackbox.column("cycle");
     assert!(
-        rows.len() > 1500,
+        cycles.len() > 1500,
         "only {} cycles in the black box",
-        rows.len()
+        cycles.len()
     );
-    let cycle = |r: &Vec<&str>| r[0].parse::<u64>().unwrap();
     assert!(
-        rows.windows(2).all(|w| cycle(&w[1]) == cycle(&w[0]) + 1),
+        cycles.windows(2).all(|w| w[1] == w[0] + 1),
         "cycles not consecutive"
     );
-    assert!(
-        cycle(&rows[0]) < faulted.fault_cycle,
-        "nothing before the fault"
-    );
+    assert!(cycles[0] < faulted.fault_cycle, "nothing before the fault");
     // It ends in the fault, with the stale cycles that led to it marked.
-    let last_mode: u32 = rows.last().unwrap()[2].parse().unwrap();
-    assert_eq!(last_mode, Mode::Fault as u32);
-    assert!(
-        rows.iter().any(|r| r[0] == faulted.fault_cycle.to_string()),
-        "no fault cycle"
-    );
+    let modes: Vec<u32> = blackbox.column("mode");
+    assert_eq!(modes.last(), Some(&(Mode::Fault as u32)));
+    assert!(cycles.contains(&faulted.fault_cycle), "no fault cycle");
 
     // A new plant: its sequence starts again, the daemon sees it, stays faulted until reset.
     rig.plant = Some(plant(&prefix, &[]));

@@ -240,17 +240,9 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let csv = std::fs::read_to_string(dir.join("run.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (t1, t2, t3) = (col("tau_1_nm"), col("tau_2_nm"), col("tau_3_nm"));
-    let lab: Vec<[f64; 3]> = lines
-        .map(|l| {
-            let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            [f[t1], f[t2], f[t3]]
-        })
-        .collect();
+    let csv = steady_tests::Csv::read(&dir.join("run.csv"));
+    let [t1, t2, t3]: [Vec<f64>; 3] = ["tau_1_nm", "tau_2_nm", "tau_3_nm"].map(|c| csv.column(c));
+    let lab: Vec<[f64; 3]> = (0..t1.len()).map(|k| [t1[k], t2[k], t3[k]]).collect();
     assert_eq!(lab.len(), 5000);
 
     // Subscribe to every cycle's telemetry before the daemon starts. A client only opens

@@ -310,11 +310,9 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let torque_csv = std::fs::read_to_string(csv_dir.join("torque.csv")).unwrap();
-    let mut lines = torque_csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let torque = steady_tests::Csv::read(&csv_dir.join("torque.csv"));
     assert_eq!(
-        header,
+        torque.header,
         [
             "log_time_ns",
             "timestamp",
@@ -327,16 +325,16 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
             "winding_heat[2]"
         ]
     );
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len() as u64, last);
+    let cycles: Vec<u64> = torque.column("cycle");
+    assert_eq!(cycles.len() as u64, last);
     let t = sent.values().nth(1234).unwrap();
-    assert_eq!(rows[1234][2].parse::<u64>().unwrap(), t.cycle);
+    assert_eq!(cycles[1234], t.cycle);
     assert_eq!(
-        rows[1234][4].parse::<f64>().unwrap().to_bits(),
+        torque.column::<f64>("tau_nm[1]")[1234].to_bits(),
         t.tau_nm[1].to_bits()
     );
     assert_eq!(
-        rows[1234][7].parse::<f64>().unwrap().to_bits(),
+        torque.column::<f64>("winding_heat[1]")[1234].to_bits(),
         t.winding_heat[1].to_bits()
     );
     for topic in [

@@ -139,12 +139,7 @@ fn status_load_leaves_replies_truthful_stats_whole_and_the_black_box_on_its_faul
     );
 
     // The black box holds the fault's cycle, 1 000 before it and the ramp after it.
-    let text = std::fs::read_to_string(&file).unwrap();
-    let cycles: Vec<u64> = text
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
+    let cycles: Vec<u64> = steady_tests::Csv::read(&file).column("cycle");
     assert!(
         cycles.windows(2).all(|w| w[1] == w[0] + 1),
         "cycles not consecutive"
