@@ -204,7 +204,7 @@ fn mm(v: f64) -> String {
     format!("{:.2} mm", v * 1e3)
 }
 
-// --- Hazard 3: learning runs while faulted -------------------------------------------
+// --- Learning runs while faulted -------------------------------------------
 
 #[test]
 fn learning_is_frozen_while_faulted_stale_or_shutting_down() {
@@ -324,7 +324,7 @@ fn a_reset_starts_the_learned_force_from_zero_so_a_removed_tool_does_not_pull_th
     assert!((arm.x() - at_reset).norm() < 0.5e-3);
 }
 
-// --- Hazard 6: a reset with the cause still there --------------------------------------
+// --- A reset with the cause still there --------------------------------------
 
 #[test]
 fn a_reset_while_the_plant_is_silent_is_refused_with_its_reason_and_changes_nothing() {
@@ -440,7 +440,7 @@ fn a_reset_while_the_arm_is_falling_faster_than_the_speed_limit_is_refused() {
     }
 }
 
-// --- Hazard 7: a stalled daemon ----------------------------------------------------------
+// --- A stalled daemon ----------------------------------------------------------
 
 #[test]
 fn a_daemon_stalled_for_2_s_latches_daemon_stalled_with_its_duration() {
@@ -484,7 +484,7 @@ fn a_late_cycle_within_the_stale_timeout_is_not_a_stall() {
     assert!(off < 1e-3, "{} from the set-point", mm(off));
 }
 
-// --- Hazard 11: pHRI with a learned force that is not the tool's -------------------------
+// --- pHRI with a learned force that is not the tool's -------------------------
 
 /// pHRI on with the hand off the tool for `seconds`: how far it drifts.
 fn drift_with_phri_on(arm: &mut Arm, seconds: f64) -> f64 {

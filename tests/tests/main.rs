@@ -6,6 +6,7 @@ mod calibration;
 mod client_misuse;
 mod crashes;
 mod daemon_plant;
+mod docs_numbers;
 mod foreign;
 mod foxglove;
 mod foxglove_access;
