@@ -333,3 +333,16 @@ impl Csv {
             .collect()
     }
 }
+
+/// Runs a command to its end; it must succeed (its stderr shown if not).
+pub fn run_ok(command: &mut Command) -> std::process::Output {
+    let out = command
+        .output()
+        .unwrap_or_else(|e| panic!("{command:?}: {e}"));
+    assert!(
+        out.status.success(),
+        "{command:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}

@@ -218,27 +218,22 @@ fn lockstep_matches_steady_lab_bit_for_bit_over_five_seconds() {
     // The same scenario in-process: Table I, 125 g from the start, encoder path, 2 sub-steps,
     // and steadyd's start-up (the lab's default is the paper's form, for its figures).
     let dir = std::env::temp_dir().join(format!("steady-bitexact-{}", std::process::id()));
-    let out = steady_tests::command("steady-lab")
-        .args([
-            "run",
-            "--scenario",
-            "setpoint",
-            "--payload",
-            "0.125",
-            "--encoder",
-            "--duration",
-            "5",
-            "--startup-velocity",
-            "interpolated",
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    steady_tests::run_ok(
+        steady_tests::command("steady-lab")
+            .args([
+                "run",
+                "--scenario",
+                "setpoint",
+                "--payload",
+                "0.125",
+                "--encoder",
+                "--duration",
+                "5",
+                "--startup-velocity",
+                "interpolated",
+                "--out",
+            ])
+            .arg(&dir),
     );
     let csv = steady_tests::Csv::read(&dir.join("run.csv"));
     let [t1, t2, t3]: [Vec<f64>; 3] = ["tau_1_nm", "tau_2_nm", "tau_3_nm"].map(|c| csv.column(c));

@@ -299,16 +299,15 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
 
     // CSV: a row per message, the values as recorded.
     let csv_dir = dir.join("csv");
-    let out = steadyctl(&[
-        "export",
-        file.to_str().unwrap(),
-        "--csv",
-        csv_dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    steady_tests::run_ok(
+        command("steadyctl")
+            .args([
+                "export",
+                file.to_str().unwrap(),
+                "--csv",
+                csv_dir.to_str().unwrap(),
+            ])
+            .env_remove("CARGO"),
     );
     let torque = steady_tests::Csv::read(&csv_dir.join("torque.csv"));
     assert_eq!(
@@ -360,16 +359,15 @@ fn a_recorded_lockstep_run_reads_back_cycle_for_cycle() {
 
     // PNGs, with steady-lab's plotting.
     let png_dir = dir.join("png");
-    let out = steadyctl(&[
-        "plot",
-        file.to_str().unwrap(),
-        "--out",
-        png_dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    steady_tests::run_ok(
+        command("steadyctl")
+            .args([
+                "plot",
+                file.to_str().unwrap(),
+                "--out",
+                png_dir.to_str().unwrap(),
+            ])
+            .env_remove("CARGO"),
     );
     for png in [
         "positions.png",

@@ -195,21 +195,16 @@ fn invalid_commands_are_refused_and_the_daemon_keeps_running() {
 fn the_demo_runs_to_completion() {
     let _cores = steady_tests::exclusive("cores");
     let dir = std::env::temp_dir().join(format!("steady-demo-{}", std::process::id()));
-    let out = command("steadyctl")
-        .args([
-            "demo",
-            "--json",
-            "--prefix",
-            &format!("d{}", std::process::id()),
-            "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = steady_tests::run_ok(
+        command("steadyctl")
+            .args([
+                "demo",
+                "--json",
+                "--prefix",
+                &format!("d{}", std::process::id()),
+                "--out",
+            ])
+            .arg(&dir),
     );
     let summary = serde_json_lite::parse(&String::from_utf8_lossy(&out.stdout));
     let learned = summary.number("learned_g.after_50g");
