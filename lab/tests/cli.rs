@@ -12,6 +12,15 @@ fn lab(args: &[&str]) -> Output {
         .expect("steady-lab runs")
 }
 
+/// `lab` with the arguments written as one line (none has a space).
+fn lab_of(args: &str) -> Output {
+    lab(&args.split_whitespace().collect::<Vec<_>>())
+}
+
+fn json_of(args: &str) -> Value {
+    json(&args.split_whitespace().collect::<Vec<_>>())
+}
+
 fn json(args: &[&str]) -> Value {
     let out = lab(args);
     assert!(
@@ -41,14 +50,7 @@ fn vec3(v: &Value, key: &str) -> [f64; 3] {
 
 #[test]
 fn set_point_with_125_g_learns_m_g() {
-    let v = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.125",
-        "--json",
-    ]);
+    let v = json_of("run --scenario setpoint --payload 0.125 --json");
     let uy = vec3(&v, "learned_force_n")[1];
     assert!((uy - 0.125 * G).abs() < 0.01 * 0.125 * G, "u_y = {uy}");
     assert!((num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125);
@@ -68,16 +70,7 @@ fn set_point_with_125_g_learns_m_g() {
 
 #[test]
 fn pure_impedance_offset_is_m_g_over_km() {
-    let v = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.125",
-        "--learner",
-        "none",
-        "--json",
-    ]);
+    let v = json_of("run --scenario setpoint --payload 0.125 --learner none --json");
     let offset = vec3(&v, "steady_offset_m")[1];
     let want = -0.125 * G / 38.44;
     assert!(
@@ -89,18 +82,9 @@ fn pure_impedance_offset_is_m_g_over_km() {
         "a sagging arm never settles: {v}"
     );
     // The experiment column of Table I is softer: the same payload sags 5x more.
-    let v = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.025",
-        "--learner",
-        "none",
-        "--preset",
-        "experiment",
-        "--json",
-    ]);
+    let v = json_of(
+        "run --scenario setpoint --payload 0.025 --learner none --preset experiment --json",
+    );
     let want = -0.025 * G / 7.29;
     let offset = vec3(&v, "steady_offset_m")[1];
     assert!(
@@ -111,22 +95,13 @@ fn pure_impedance_offset_is_m_g_over_km() {
 
 #[test]
 fn concave_square_tracking_with_and_without_learning() {
-    let git = json(&["run", "--scenario", "track", "--payload", "0.125", "--json"]);
+    let git = json_of("run --scenario track --payload 0.125 --json");
     assert!(
         num(&git, "rmse_m") < 5e-4,
         "Git RMSE {}",
         num(&git, "rmse_m")
     );
-    let none = json(&[
-        "run",
-        "--scenario",
-        "track",
-        "--payload",
-        "0.125",
-        "--learner",
-        "none",
-        "--json",
-    ]);
+    let none = json_of("run --scenario track --payload 0.125 --learner none --json");
     let want = -0.125 * G / 38.44;
     let shift = vec3(&none, "steady_offset_m")[1];
     assert!(
@@ -138,51 +113,20 @@ fn concave_square_tracking_with_and_without_learning() {
 
 #[test]
 fn encoder_path_and_baseline_also_learn() {
-    let v = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.125",
-        "--encoder",
-        "--json",
-    ]);
+    let v = json_of("run --scenario setpoint --payload 0.125 --encoder --json");
     assert!(
         (num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125,
         "{v}"
     );
-    let v = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.125",
-        "--learner",
-        "deluca",
-        "--eta",
-        "1",
-        "--t-it",
-        "1",
-        "--json",
-    ]);
+    let v =
+        json_of("run --scenario setpoint --payload 0.125 --learner deluca --eta 1 --t-it 1 --json");
     assert!(
         (num(&v, "payload_estimate_kg") - 0.125).abs() < 0.00125,
         "De Luca-Panzieri: {v}"
     );
-    let v = json(&[
-        "run",
-        "--scenario",
-        "track",
-        "--payload",
-        "0.025",
-        "--observer",
-        "ndob",
-        "--attach-at",
-        "3",
-        "--duration",
-        "12",
-        "--json",
-    ]);
+    let v = json_of(
+        "run --scenario track --payload 0.025 --observer ndob --attach-at 3 --duration 12 --json",
+    );
     assert!(
         (num(&v, "payload_estimate_kg") - 0.025).abs() < 0.0005,
         "{v}"
@@ -191,16 +135,7 @@ fn encoder_path_and_baseline_also_learn() {
 
 #[test]
 fn model_output_agrees_with_the_model_crate() {
-    let v = json(&[
-        "model",
-        "--q",
-        "0.1,-0.2,0.3",
-        "--qd",
-        "0.5,-1,2",
-        "--payload",
-        "0.05",
-        "--json",
-    ]);
+    let v = json_of("model --q 0.1,-0.2,0.3 --qd 0.5,-1,2 --payload 0.05 --json");
     let model = steady_model::PhantomModel::default()
         .with_payload(0.05)
         .unwrap();
@@ -227,11 +162,11 @@ fn model_output_agrees_with_the_model_crate() {
 
 #[test]
 fn certify_reports_the_condition() {
-    let v = json(&["certify", "--payload", "0.125", "--json"]);
+    let v = json_of("certify --payload 0.125 --json");
     assert_eq!(v["stiffness_condition_holds"], Value::Bool(true));
     assert_eq!(v["gamma_condition_holds"], Value::Bool(false));
     assert!(num(&v, "b") > 30.0 && num(&v, "alpha") < 1.0, "{v}");
-    let text = String::from_utf8(lab(&["certify", "--payload", "0.125"]).stdout).unwrap();
+    let text = String::from_utf8(lab_of("certify --payload 0.125").stdout).unwrap();
     assert!(
         text.contains("does not hold") && text.contains("only sufficient"),
         "{text}"
@@ -521,14 +456,7 @@ fn a_run_stops_where_steadyd_would_and_the_ideal_actuator_does_not() {
     assert!(ideal["fault_at_s"].is_null(), "{ideal}");
     assert!((num(&ideal, "payload_estimate_kg") - 0.25).abs() < 0.0025);
     // 25 g is well within the ratings: no fault either way, held for ever.
-    let light = json(&[
-        "run",
-        "--scenario",
-        "setpoint",
-        "--payload",
-        "0.025",
-        "--json",
-    ]);
+    let light = json_of("run --scenario setpoint --payload 0.025 --json");
     assert!(light["fault_at_s"].is_null(), "{light}");
     assert!(light["hold_from_cold_s"].is_null(), "{light}");
 }
@@ -606,7 +534,7 @@ fn the_still_holds_torque_noise_is_measured_per_joint() {
         );
     }
     // A tracking run has no still hold.
-    let track = json(&["run", "--scenario", "track", "--duration", "10", "--json"]);
+    let track = json_of("run --scenario track --duration 10 --json");
     assert!(track["hold_torque_sd_nm"].is_null(), "{track}");
 }
 
