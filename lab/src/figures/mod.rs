@@ -1,12 +1,28 @@
 //! `steady-lab reproduce`: every simulation of the paper, run in parallel, one PNG per
 //! figure, the CSVs, and report.md with the key numbers and, per figure, each sentence of
 //! the paper it reproduces checked against a number (judge.rs).
+//!
+//! One file per figure, each read in the same order: its runs (`job`), what is measured
+//! from them, the checks, the panels. common.rs holds what several figures read and draw,
+//! runs.rs the runs they share, learning.rs what Figs. 4 and 6 share.
 
-mod application;
-mod experiments;
+mod baseline;
+mod common;
+mod fig02;
+mod fig03;
+mod fig04;
+mod fig05;
+mod fig06;
+mod fig07;
+mod fig08;
+mod fig09;
+mod fig10;
+mod fig11;
 pub(crate) mod judge;
+mod learning;
+mod report;
+mod runs;
 mod session;
-mod simulations;
 mod velocity;
 
 use crate::error::LabError;
@@ -15,7 +31,6 @@ use crate::output::write_csv_strided;
 use crate::scenario::Scenario;
 use crate::sim::{RunResult, run};
 use rayon::prelude::*;
-use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use steady_control::VelocityEstimation;
@@ -32,6 +47,7 @@ pub struct Done {
 }
 
 /// A figure's key numbers, the paper's stated values beside ours, and its checks.
+#[derive(Default)]
 pub struct Section {
     pub header: Vec<&'static str>,
     pub rows: Vec<Vec<String>>,
@@ -59,13 +75,23 @@ pub struct Job {
     pub finish: fn(&[Done]) -> (Figure, Section),
 }
 
+/// The paper's figures in order, then those reported apart.
 pub fn jobs() -> Vec<Job> {
-    let mut jobs = simulations::jobs();
-    jobs.extend(experiments::jobs());
-    jobs.extend(application::jobs());
-    jobs.extend(session::jobs());
-    jobs.extend(velocity::jobs());
-    jobs
+    vec![
+        fig02::job(),
+        fig03::job(),
+        fig04::job(),
+        fig05::job(),
+        fig06::job(),
+        fig07::job(),
+        fig08::job(),
+        fig09::job(),
+        fig10::job(),
+        baseline::job(),
+        fig11::job(),
+        session::job(),
+        velocity::job(),
+    ]
 }
 
 /// `encoder`: every run through encoder counts and DAC codes with this estimator (the
@@ -82,6 +108,29 @@ pub fn reproduce(out: &Path, encoder: Option<VelocityEstimation>) -> Result<(), 
             }
         }
     }
+    let per_job = run_all(&jobs)?;
+    let runs: usize = per_job.iter().map(Vec::len).sum();
+    let mut report = report::header(encoder);
+    let mut tally = report::Tally::default();
+    for (job, done) in jobs.iter().zip(&per_job) {
+        let section = write_figure(out, job, done)?;
+        tally.add(job, &section);
+        report::write_section(&mut report, job, &section);
+    }
+    tally.write(&mut report, runs, wall.elapsed().as_secs_f64());
+    let path = out.join("report.md");
+    std::fs::write(&path, report).map_err(|e| LabError::io(&path, e))?;
+    eprintln!(
+        "wrote {} figures, {runs} CSVs and {} in {:.1} s",
+        jobs.len(),
+        path.display(),
+        wall.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Every job's runs, in parallel; per job, its runs in order.
+fn run_all(jobs: &[Job]) -> Result<Vec<Vec<Done>>, LabError> {
     let all: Vec<(usize, &String, &Scenario)> = jobs
         .iter()
         .enumerate()
@@ -98,185 +147,39 @@ pub fn reproduce(out: &Path, encoder: Option<VelocityEstimation>) -> Result<(), 
         .par_iter()
         .map(|&(j, label, scenario)| {
             let result = run(scenario)?;
-            let m = metrics(&result);
+            let metrics = metrics(&result);
             let n = finished.fetch_add(1, Ordering::Relaxed) + 1;
             eprintln!(
                 "  [{n:2}/{total}] {} {label}: {:.0}x real time",
-                jobs[j].name, m.realtime_factor
+                jobs[j].name, metrics.realtime_factor
             );
+            let label = label.clone();
             Ok((
                 j,
                 Done {
-                    label: label.clone(),
+                    label,
                     result,
-                    metrics: m,
+                    metrics,
                 },
             ))
         })
         .collect::<Result<_, LabError>>()?;
-
-    let mut report = String::from("# steady-lab: the paper's simulations, reproduced\n\n");
-    if let Some(velocity) = encoder {
-        let _ = writeln!(
-            report,
-            "Every run through encoder counts and DAC codes, the velocity estimated by the {} estimator.\n",
-            velocity.name()
-        );
-    }
-    let _ = writeln!(
-        report,
-        "Every figure below was produced by `steady-lab reproduce` from the same control code the daemon runs \
-         (crate `steady-control`) against the PHANTOM model (crate `steady-model`), 1 kHz, RK4 with 2 sub-steps. \
-         Errors are |x_d - x| with the true plant position; u is the learned force.\n"
-    );
     let mut per_job: Vec<Vec<Done>> = jobs.iter().map(|_| Vec::new()).collect();
     for (j, done) in results {
         per_job[j].push(done);
     }
-    let (mut shown, mut figures, mut apart) = (0, 0, Vec::new());
-    let _ = writeln!(report, "{}", table_i());
-    for (job, done) in jobs.iter().zip(&per_job) {
-        let (figure, section) = (job.finish)(done);
-        let png = out.join(format!("{}.png", job.name));
-        render_png(&figure, &png)?;
-        for d in done {
-            let csv = out.join(format!("{}_{}.csv", job.name, file_safe(&d.label)));
-            write_csv_strided(&d.result, &csv, CSV_STRIDE)?;
-        }
-        if job.paper_figure {
-            figures += 1;
-            shown += section.shows_paper_behaviour() as usize;
-        } else {
-            apart.push(format!(
-                "{} ({}: {})",
-                job.name,
-                job.title,
-                if section.shows_paper_behaviour() {
-                    "every check holds"
-                } else {
-                    "a check fails"
-                }
-            ));
-        }
-        write_section(&mut report, job, &section);
-    }
-    let _ = writeln!(
-        report,
-        "---\n{shown} of {figures} paper figures show the behaviour the paper reports (every check holds). \
-         Not paper figures, reported apart: {}. {total} runs in {:.1} s wall time.",
-        apart.join("; "),
-        wall.elapsed().as_secs_f64()
-    );
-    let path = out.join("report.md");
-    std::fs::write(&path, report).map_err(|e| LabError::io(&path, e))?;
-    eprintln!(
-        "wrote {} figures, {total} CSVs and {} in {:.1} s",
-        jobs.len(),
-        path.display(),
-        wall.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok(per_job)
 }
 
-fn write_section(report: &mut String, job: &Job, s: &Section) {
-    let _ = writeln!(
-        report,
-        "## {}: {}\n\n![{}]({}.png)\n",
-        job.name, job.title, job.name, job.name
-    );
-    table(report, &s.header, &s.rows);
-    if !s.paper_values.is_empty() {
-        let _ = writeln!(report, "The paper's numbers beside ours:\n");
-        let rows: Vec<Vec<String>> = s.paper_values.iter().map(|r| r.to_vec()).collect();
-        table(report, &["quantity", "paper", "steady-lab"], &rows);
+/// The job's PNG and its runs' CSVs; its section of the report.
+fn write_figure(out: &Path, job: &Job, done: &[Done]) -> Result<Section, LabError> {
+    let (figure, section) = (job.finish)(done);
+    render_png(&figure, &out.join(format!("{}.png", job.name)))?;
+    for d in done {
+        let csv = out.join(format!("{}_{}.csv", job.name, file_safe(&d.label)));
+        write_csv_strided(&d.result, &csv, CSV_STRIDE)?;
     }
-    let rows: Vec<Vec<String>> = s
-        .checks
-        .iter()
-        .map(|c| {
-            vec![
-                if job.paper_figure {
-                    format!("\"{}\"", c.paper)
-                } else {
-                    c.paper.to_string()
-                },
-                c.criterion.clone(),
-                c.measured.clone(),
-                judge::yes(c.holds).into(),
-            ]
-        })
-        .collect();
-    let claim = if job.paper_figure {
-        "the paper says"
-    } else {
-        "claim (not the paper's)"
-    };
-    table(report, &[claim, "checked as", "measured", "holds"], &rows);
-    for note in &s.notes {
-        let _ = writeln!(report, "- {note}");
-    }
-    if !s.notes.is_empty() {
-        let _ = writeln!(report);
-    }
-    let failed = s.checks.iter().filter(|c| !c.holds).count();
-    let mark = if s.shows_paper_behaviour() {
-        format!(
-            "Shows the paper's behaviour: all {} checks hold.",
-            s.checks.len()
-        )
-    } else {
-        format!(
-            "Does NOT show all of the paper's behaviour: {failed} of {} checks fail.",
-            s.checks.len()
-        )
-    };
-    let _ = writeln!(report, "**{mark}**\n");
-}
-
-fn table(report: &mut String, header: &[&str], rows: &[Vec<String>]) {
-    let _ = writeln!(report, "| {} |", header.join(" | "));
-    let _ = writeln!(report, "|{}", "---|".repeat(header.len()));
-    for row in rows {
-        // A '|' inside a cell would end it.
-        let cells: Vec<String> = row.iter().map(|c| c.replace('|', "\\|")).collect();
-        let _ = writeln!(report, "| {} |", cells.join(" | "));
-    }
-    let _ = writeln!(report);
-}
-
-/// Table I, the paper's values beside the lab's presets (which the figures use).
-fn table_i() -> String {
-    use steady_control::ImpedanceGains;
-    let k = |g: ImpedanceGains| {
-        (
-            format!("{:.2} I", g.stiffness_n_per_m().x),
-            format!("{:.2} I", g.damping_n_s_per_m().x),
-        )
-    };
-    let (sk, sd) = k(ImpedanceGains::table_i_simulation());
-    let (ek, ed) = k(ImpedanceGains::table_i_experiment());
-    let (ik, id) = k(ImpedanceGains::table_i_increased_stiffness());
-    let rows = [
-        ("Km, simulations [N/m]", "38.44 I", sk),
-        ("Dm, simulations [N s/m]", "12.40 I", sd),
-        ("Km, experiments [N/m]", "7.29 I", ek),
-        ("Dm, experiments [N s/m]", "5.40 I", ed),
-        ("Km, increased stiffness [N/m]", "200 I", ik),
-        ("Dm, increased stiffness [N s/m]", "2 I", id),
-        ("gamma", "1", "1".into()),
-        (
-            "eta",
-            "1 / 0.001 / 0.005 / 0.025 (simulations), 0.001 (experiments)",
-            "the same, per figure".into(),
-        ),
-    ];
-    let mut text = String::from(
-        "## Table I: parameters\n\n| parameter | paper | steady-lab |\n|---|---|---|\n",
-    );
-    for (name, paper, ours) in rows {
-        let _ = writeln!(text, "| {name} | {paper} | {ours} |");
-    }
-    text
+    Ok(section)
 }
 
 fn file_safe(label: &str) -> String {

@@ -3,6 +3,7 @@
 //! and DAC codes), faster than real time. Learn a tool, guide it by hand with pHRI on, lose
 //! the plant process, reset, and hold again.
 
+use super::common::{G, sample_at, time_panel, two_columns};
 use super::fmt::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
@@ -27,7 +28,7 @@ const END_S: f64 = 15.0;
 const STALE_TIMEOUT_S: f64 = defaults::STALE_TIMEOUT_NS as f64 * 1e-9;
 const RAMP_S: f64 = defaults::RAMP_CYCLES as f64 * PERIOD_S;
 
-pub fn jobs() -> Vec<Job> {
+pub fn job() -> Job {
     let scenario = Scenario {
         duration_s: END_S,
         payload_events: vec![(ATTACH_S, PAYLOAD_KG)],
@@ -47,16 +48,16 @@ pub fn jobs() -> Vec<Job> {
         resets_s: vec![RESET_S],
         ..Scenario::default()
     };
-    vec![Job {
+    Job {
         name: "session",
         title: "a live session through steadyd's control cycle: learn, pHRI, plant crash, reset",
         paper_figure: false,
         runs: vec![("session".into(), scenario)],
-        finish: finish_session,
-    }]
+        finish,
+    }
 }
 
-fn finish_session(done: &[Done]) -> (Figure, Section) {
+fn finish(done: &[Done]) -> (Figure, Section) {
     let s = &done[0].result.samples;
     let reading = measure(s);
     (
@@ -68,9 +69,8 @@ fn finish_session(done: &[Done]) -> (Figure, Section) {
         Section {
             header: vec!["event", "value"],
             rows: rows(&reading),
-            paper_values: Vec::new(),
             checks: checks(&reading),
-            notes: Vec::new(),
+            ..Section::default()
         },
     )
 }
@@ -94,8 +94,8 @@ struct Reading {
 }
 
 fn measure(s: &[Sample]) -> Reading {
-    let at = |t: f64| &s[((t / PERIOD_S).round() as usize).min(s.len() - 1)];
-    let mg = PAYLOAD_KG * 9.81;
+    let at = |t: f64| sample_at(s, t);
+    let mg = PAYLOAD_KG * G;
     let fault = s.iter().find(|x| x.mode == Mode::Fault);
     let fault_t = fault.map_or(f64::NAN, |x| x.t_s);
     let stale = fault.is_some_and(|x| x.fault_bits & fault_bits::STALE_SAMPLES != 0);
@@ -141,106 +141,57 @@ fn measure(s: &[Sample]) -> Reading {
 }
 
 fn rows(r: &Reading) -> Vec<Vec<String>> {
-    let Reading {
-        mg,
-        fault_t,
-        ramp_left,
-        ramp_expected,
-        learned_before,
-        learned_end,
-        moved,
-        phri_taken_s,
-        recovered,
-        end_error,
-        sag,
-        ..
-    } = *r;
-    vec![
-        vec![
-            "learned weight before the crash".into(),
-            format!(
-                "{:.3} N ({:.1} % of m g)",
-                learned_before,
-                learned_before / mg * 100.0
-            ),
-        ],
-        vec![
-            "pHRI taken (asked for at 7 s, again every 100 ms)".into(),
-            format!("{phri_taken_s:.3} s"),
-        ],
-        vec![
-            "tool moved by hand, pHRI on".into(),
-            format!("{} mm", mm(moved)),
-        ],
-        vec![
-            "stale fault latched".into(),
+    let weight = |n: f64| format!("{n:.3} N ({:.1} % of m g)", n / r.mg * 100.0);
+    two_columns([
+        ("learned weight before the crash", weight(r.learned_before)),
+        (
+            "pHRI taken (asked for at 7 s, again every 100 ms)",
+            format!("{:.3} s", r.phri_taken_s),
+        ),
+        ("tool moved by hand, pHRI on", format!("{} mm", mm(r.moved))),
+        (
+            "stale fault latched",
             format!(
                 "{:.3} s ({:.0} ms after the plant died)",
-                fault_t,
-                (fault_t - OUTAGE_S.0) * 1e3
+                r.fault_t,
+                (r.fault_t - OUTAGE_S.0) * 1e3
             ),
-        ],
-        vec![
-            "torque at the reset, of the last good".into(),
+        ),
+        (
+            "torque at the reset, of the last good",
             format!(
                 "{:.1} % (the {:.0} ms ramp: {:.1} %)",
-                ramp_left * 100.0,
+                r.ramp_left * 100.0,
                 RAMP_S * 1e3,
-                ramp_expected * 100.0
+                r.ramp_expected * 100.0
             ),
-        ],
-        vec![
-            "largest sag while unpowered".into(),
-            format!("{} mm", mm(sag)),
-        ],
-        vec![
-            "holding again after the reset".into(),
-            format!("{recovered:.3} s"),
-        ],
-        vec![
-            "hold error at the end".into(),
-            format!("{} mm", mm(end_error)),
-        ],
-        vec![
-            "learned weight at the end".into(),
-            format!(
-                "{:.3} N ({:.1} % of m g)",
-                learned_end,
-                learned_end / mg * 100.0
-            ),
-        ],
-    ]
+        ),
+        ("largest sag while unpowered", format!("{} mm", mm(r.sag))),
+        (
+            "holding again after the reset",
+            format!("{:.3} s", r.recovered),
+        ),
+        ("hold error at the end", format!("{} mm", mm(r.end_error))),
+        ("learned weight at the end", weight(r.learned_end)),
+    ])
 }
 
 fn checks(r: &Reading) -> Vec<Check> {
-    let Reading {
-        mg,
-        fault_t,
-        stale,
-        ramp_left,
-        ramp_expected,
-        learned_before,
-        learned_end,
-        moved,
-        phri_taken_s,
-        phri_taken,
-        recovered,
-        end_error,
-        ..
-    } = *r;
-    let fault_delay = fault_t - OUTAGE_S.0;
+    let fault_delay = r.fault_t - OUTAGE_S.0;
+    // The learned force's norm against m g, before the crash and at the end.
+    let (before, end) = (r.learned_before / r.mg - 1.0, r.learned_end / r.mg - 1.0);
     vec![
         Check::new(
             "Git learns the tool's weight online (steady's design)",
             "before the crash the learned force's norm within 2 % of m g",
-            format!("{:.1} %", (learned_before / mg - 1.0) * 100.0),
-            (learned_before / mg - 1.0).abs() < 0.02,
+            format!("{:.1} %", before * 100.0),
+            before.abs() < 0.02,
         ),
         Check::new(
             "pHRI is taken from a settled hold (steadyd)",
             "taken within 1 s of the first ask, and the hand moves the tool more than 10 mm",
-            format!("{phri_taken_s:.3} s, {} mm", mm(moved)),
-            phri_taken && moved > 0.01,
+            format!("{:.3} s, {} mm", r.phri_taken_s, mm(r.moved)),
+            r.phri_taken && r.moved > 0.01,
         ),
         Check::new(
             "a silent plant is a stale fault after stale_timeout_ms (steadyd's general profile)",
@@ -249,7 +200,7 @@ fn checks(r: &Reading) -> Vec<Check> {
                 STALE_TIMEOUT_S * 1e3
             ),
             format!("{:.1} ms", fault_delay * 1e3),
-            stale && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay),
+            r.stale && (STALE_TIMEOUT_S - 0.002..STALE_TIMEOUT_S + 0.002).contains(&fault_delay),
         ),
         Check::new(
             "a fault ramps the torque down (steadyd)",
@@ -259,53 +210,42 @@ fn checks(r: &Reading) -> Vec<Check> {
             ),
             format!(
                 "{:.1} % against {:.1} %",
-                ramp_left * 100.0,
-                ramp_expected * 100.0
+                r.ramp_left * 100.0,
+                r.ramp_expected * 100.0
             ),
-            (ramp_left - ramp_expected).abs() < 0.05,
+            (r.ramp_left - r.ramp_expected).abs() < 0.05,
         ),
         Check::new(
             "a reset re-anchors at the measured pose and holds there (steadyctl reset)",
             "holding again after the reset, the hold error under 0.5 mm at the end, the weight relearned within 2 %",
             format!(
-                "holding at {recovered:.2} s, {} mm, {:.1} %",
-                mm(end_error),
-                (learned_end / mg - 1.0) * 100.0
+                "holding at {:.2} s, {} mm, {:.1} %",
+                r.recovered,
+                mm(r.end_error),
+                end * 100.0
             ),
-            recovered.is_finite() && end_error < 0.5e-3 && (learned_end / mg - 1.0).abs() < 0.02,
+            r.recovered.is_finite() && r.end_error < 0.5e-3 && end.abs() < 0.02,
         ),
     ]
 }
 
 fn panels(s: &[Sample]) -> Vec<Panel> {
     vec![
-        Panel {
-            title: "(a) position".into(),
-            x_label: "t [s]".into(),
-            y_label: "position [m]".into(),
-            series: position_series(s),
-            ..Panel::default()
-        },
-        Panel {
-            title: "(b) torque sent (after DAC quantisation)".into(),
-            x_label: "t [s]".into(),
-            y_label: "tau [N m]".into(),
-            series: torque_series(s),
-            ..Panel::default()
-        },
-        Panel {
-            title: "(c) learned force |u|".into(),
-            x_label: "t [s]".into(),
-            y_label: "|u| [N]".into(),
-            series: vec![series_t(s, "|u|", 0, false, |x| x.u_n.norm())],
-            ..Panel::default()
-        },
-        Panel {
-            title: "(d) mode (0 waiting, 1 starting, 2 holding, 4 interaction, 5 fault)".into(),
-            x_label: "t [s]".into(),
-            y_label: "mode".into(),
-            series: vec![series_t(s, "mode", 3, false, |x| x.mode as u32 as f64)],
-            ..Panel::default()
-        },
+        time_panel("(a) position", "position [m]", position_series(s)),
+        time_panel(
+            "(b) torque sent (after DAC quantisation)",
+            "tau [N m]",
+            torque_series(s),
+        ),
+        time_panel(
+            "(c) learned force |u|",
+            "|u| [N]",
+            vec![series_t(s, "|u|", 0, false, |x| x.u_n.norm())],
+        ),
+        time_panel(
+            "(d) mode (0 waiting, 1 starting, 2 holding, 4 interaction, 5 fault)",
+            "mode",
+            vec![series_t(s, "mode", 3, false, |x| x.mode as u32 as f64)],
+        ),
     ]
 }

@@ -4,6 +4,7 @@
 //! still hold with a tool, the concave square, a pHRI move by hand, and a heavy tool
 //! attached to a hold. The default estimator is chosen by this comparison.
 
+use super::common::time_panel;
 use super::fmt::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
@@ -13,7 +14,7 @@ use nalgebra::Vector3;
 use steady_control::VelocityEstimation;
 use steady_control::cycle::status_flags;
 use steady_control::safety::SafetyLimits;
-use steady_plot::{Figure, Panel};
+use steady_plot::Figure;
 
 const TOOL_KG: f64 = 0.05;
 const HEAVY_KG: f64 = 0.25;
@@ -90,7 +91,7 @@ fn case(name: &str, velocity: VelocityEstimation) -> Scenario {
     }
 }
 
-pub fn jobs() -> Vec<Job> {
+pub fn job() -> Job {
     let runs = estimators()
         .iter()
         .flat_map(|v| {
@@ -99,13 +100,13 @@ pub fn jobs() -> Vec<Job> {
                 .map(move |c| (format!("{} {c}", v.name()), case(c, *v)))
         })
         .collect();
-    vec![Job {
+    Job {
         name: "velocity",
         title: "velocity from encoder counts: low-pass, FOAW and the model-based observer",
         paper_figure: false,
         runs,
-        finish: finish_velocity,
-    }]
+        finish,
+    }
 }
 
 /// One estimator's numbers over the four runs.
@@ -183,38 +184,61 @@ fn per_joint(v: [f64; 3], scale: f64) -> String {
     )
 }
 
-fn finish_velocity(done: &[Done]) -> (Figure, Section) {
+fn finish(done: &[Done]) -> (Figure, Section) {
     let by_estimator: Vec<Vec<&Done>> = done
         .chunks(CASES.len())
         .map(|c| c.iter().collect())
         .collect();
     let rows: Vec<Row> = by_estimator.iter().map(|runs| row(runs)).collect();
-    let [low_pass, _foaw, observer] = [&rows[0], &rows[1], &rows[2]];
-    let table = rows
-        .iter()
-        .map(|r| {
-            vec![
-                r.name.to_string(),
-                per_joint(r.hold_sd_nm, 1e3),
-                per_joint(r.hold_velocity_error, 1e3),
-                format!(
-                    "{} ({})",
-                    mm(r.track_rmse_m),
-                    per_joint(r.track_velocity_error, 1e3)
-                ),
-                format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
-                mm(r.attach_sag_m),
-                format!("{:.2} s, {} mm", r.push_settle_s, mm(r.push_excursion_m)),
-            ]
-        })
-        .collect();
-    let quiet = observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM);
-    let checks = vec![
+    let section = Section {
+        header: vec![
+            "estimator",
+            "hold torque sd [mN m]",
+            "hold velocity error rms [mrad/s]",
+            "square rmse [mm] (velocity error [mrad/s])",
+            "pHRI: hand force rms, moved",
+            "250 g attach: sag [mm]",
+            "0.3 N push: settled again after, excursion",
+        ],
+        rows: rows.iter().map(cells).collect(),
+        checks: checks(&rows[0], &rows[2]),
+        notes: vec![format!(
+            "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
+             The observer: the residual within {} counts of its prediction corrects with poles at {} Hz ({} Hz with pHRI on), what lies beyond at {} Hz.",
+            steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+            steady_control::DEFAULT_OBSERVER_QUIET_HZ,
+            steady_control::DEFAULT_OBSERVER_INTERACTION_HZ,
+            steady_control::DEFAULT_OBSERVER_TRACKING_HZ
+        )],
+        ..Section::default()
+    };
+    (figure(&by_estimator), section)
+}
+
+fn cells(r: &Row) -> Vec<String> {
+    vec![
+        r.name.to_string(),
+        per_joint(r.hold_sd_nm, 1e3),
+        per_joint(r.hold_velocity_error, 1e3),
+        format!(
+            "{} ({})",
+            mm(r.track_rmse_m),
+            per_joint(r.track_velocity_error, 1e3)
+        ),
+        format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
+        mm(r.attach_sag_m),
+        format!("{:.2} s, {} mm", r.push_settle_s, mm(r.push_excursion_m)),
+    ]
+}
+
+/// The default estimator, the observer, against the low-pass.
+fn checks(low_pass: &Row, observer: &Row) -> Vec<Check> {
+    vec![
         Check::new(
             "the default estimator keeps a still hold quiet (issue 29)",
             "torque sd on the still hold with 50 g at most 2 mN m per joint",
             format!("{} mN m", per_joint(observer.hold_sd_nm, 1e3)),
-            quiet,
+            observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM),
         ),
         Check::new(
             "it follows a moving reference no worse than the low-pass",
@@ -258,32 +282,7 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
             ),
             observer.push_settle_s <= 1.1 * low_pass.push_settle_s,
         ),
-    ];
-    (
-        figure(&by_estimator),
-        Section {
-            header: vec![
-                "estimator",
-                "hold torque sd [mN m]",
-                "hold velocity error rms [mrad/s]",
-                "square rmse [mm] (velocity error [mrad/s])",
-                "pHRI: hand force rms, moved",
-                "250 g attach: sag [mm]",
-                "0.3 N push: settled again after, excursion",
-            ],
-            rows: table,
-            paper_values: Vec::new(),
-            checks,
-            notes: vec![format!(
-                "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
-             The observer: the residual within {} counts of its prediction corrects with poles at {} Hz ({} Hz with pHRI on), what lies beyond at {} Hz.",
-                steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
-                steady_control::DEFAULT_OBSERVER_QUIET_HZ,
-                steady_control::DEFAULT_OBSERVER_INTERACTION_HZ,
-                steady_control::DEFAULT_OBSERVER_TRACKING_HZ
-            )],
-        },
-    )
+    ]
 }
 
 fn figure(by_estimator: &[Vec<&Done>]) -> Figure {
@@ -315,33 +314,26 @@ fn figure(by_estimator: &[Vec<&Done>]) -> Figure {
         let a = window(runs, 3, ATTACH_S - 0.1, ATTACH_S + 1.5);
         attach.push(series_t(&a, name, color, false, |x| x.x_m.y));
     }
-    let panel = |title: &str, y_label: &str, series| Panel {
-        title: title.into(),
-        x_label: "t [s]".into(),
-        y_label: y_label.into(),
-        series,
-        ..Panel::default()
-    };
     Figure {
         title: "Velocity from encoder counts".into(),
         cols: 2,
         panels: vec![
-            panel(
+            time_panel(
                 "(a) joint 2 torque on a still hold, 50 g",
                 "tau_2 [N m]",
                 hold,
             ),
-            panel(
+            time_panel(
                 "(b) joint 2 velocity on the concave square",
                 "qd_2 [rad/s]",
                 velocity,
             ),
-            panel(
+            time_panel(
                 "(c) the hand's force moving the tool, pHRI on",
                 "|f_ext| [N]",
                 hand,
             ),
-            panel("(d) height after a 250 g tool is attached", "y [m]", attach),
+            time_panel("(d) height after a 250 g tool is attached", "y [m]", attach),
         ],
     }
 }
