@@ -2,8 +2,9 @@
 
 use crate::cli::{CertifyArgs, ModelArgs, RunArgs, preset_gains};
 use crate::error::LabError;
-use crate::metrics::metrics;
+use crate::metrics::{Metrics, metrics};
 use crate::output::{plot_run, write_csv};
+use crate::sim::RunResult;
 use nalgebra::{Matrix3, Vector3};
 use serde_json::json;
 use steady_control::certificate::{GravityScope, WorkspaceRegion, certify as evaluate};
@@ -50,90 +51,85 @@ pub fn run(args: &RunArgs) -> Result<(), LabError> {
     if args.json {
         println!("{}", serde_json::to_string(&m).unwrap_or_default());
     } else {
-        println!(
-            "final error {:.4} mm, steady offset [{:.4}, {:.4}, {:.4}] mm, rmse {:.4} mm",
-            m.final_error_m * 1e3,
-            m.steady_offset_m[0] * 1e3,
-            m.steady_offset_m[1] * 1e3,
-            m.steady_offset_m[2] * 1e3,
-            m.rmse_m * 1e3
-        );
-        println!(
-            "learned force [{:.4}, {:.4}, {:.4}] N: payload estimate {:.1} g (attached {:.1} g)",
-            m.learned_force_n[0],
-            m.learned_force_n[1],
-            m.learned_force_n[2],
-            m.payload_estimate_kg * 1e3,
-            m.payload_attached_kg * 1e3
-        );
-        match m.settle_time_s {
-            Some(t) => println!(
-                "settled within 0.5 mm at {t:.3} s; max error {:.3} mm",
-                m.max_error_m * 1e3
-            ),
-            None => println!(
-                "never settled within 0.5 mm; max error {:.3} mm",
-                m.max_error_m * 1e3
-            ),
-        }
-        if let Some(sd) = m.hold_torque_sd_nm {
-            println!(
-                "torque on the hold (last {:.0} s): sd {:.1} / {:.1} / {:.1} mN m",
-                crate::metrics::HOLD_WINDOW_S,
-                sd[0] * 1e3,
-                sd[1] * 1e3,
-                sd[2] * 1e3
-            );
-        }
-        if let Some(e) = m.velocity_error_rms_rad_per_s {
-            println!(
-                "velocity estimate ({}) off the true one by {:.2} / {:.2} / {:.2} mrad/s rms",
-                result.scenario.velocity.name(),
-                e[0] * 1e3,
-                e[1] * 1e3,
-                e[2] * 1e3
-            );
-        }
-        let pose = result
-            .samples
-            .last()
-            .map_or([f64::NAN; 3], |x| x.x_m.into());
-        let at = format!(
-            "{:.0} g at [{:.0}, {:.0}, {:.0}] mm",
-            m.payload_attached_kg * 1e3,
-            pose[0] * 1e3,
-            pose[1] * 1e3,
-            pose[2] * 1e3
-        );
-        match m.hold_from_cold_s {
-            Some(s) => println!(
-                "{at}: held about {:.1} min from cold before a motor winding reaches its maximum (hottest winding now {:.0} degC)",
-                s / 60.0,
-                m.hottest_winding_c
-            ),
-            None => println!(
-                "{at}: within the motors' continuous ratings, held for ever (hottest winding now {:.0} degC)",
-                m.hottest_winding_c
-            ),
-        }
-        if let Some(overshoot) = m.startup_overshoot_m {
-            println!(
-                "start-up overshoot {:.3} mm past the set-point",
-                overshoot * 1e3
-            );
-        }
-        if let Some(t) = m.fault_at_s {
-            println!(
-                "FAULT at {t:.3} s ({}): steadyd would have stopped here (--ideal-actuator runs without its limits)",
-                steady_control::cycle::fault_bits::describe(m.fault_bits).join(", ")
-            );
-        }
-        println!(
-            "{} steps in {:.3} s: {:.0}x real time",
-            m.steps, m.wall_s, m.realtime_factor
-        );
+        print_accuracy(&m, &result);
+        print_motors(&m, &result);
     }
     Ok(())
+}
+
+/// How close the tool came, what was learned, and how quiet the hold and the velocity were.
+fn print_accuracy(m: &Metrics, result: &RunResult) {
+    let [ox, oy, oz] = m.steady_offset_m.map(|x| x * 1e3);
+    println!(
+        "final error {:.4} mm, steady offset [{ox:.4}, {oy:.4}, {oz:.4}] mm, rmse {:.4} mm",
+        m.final_error_m * 1e3,
+        m.rmse_m * 1e3
+    );
+    let [ux, uy, uz] = m.learned_force_n;
+    println!(
+        "learned force [{ux:.4}, {uy:.4}, {uz:.4}] N: payload estimate {:.1} g (attached {:.1} g)",
+        m.payload_estimate_kg * 1e3,
+        m.payload_attached_kg * 1e3
+    );
+    let settled = match m.settle_time_s {
+        Some(t) => format!("settled within 0.5 mm at {t:.3} s"),
+        None => "never settled within 0.5 mm".into(),
+    };
+    println!("{settled}; max error {:.3} mm", m.max_error_m * 1e3);
+    if let Some(sd) = m.hold_torque_sd_nm {
+        let [a, b, c] = sd.map(|x| x * 1e3);
+        println!(
+            "torque on the hold (last {:.0} s): sd {a:.1} / {b:.1} / {c:.1} mN m",
+            crate::metrics::HOLD_WINDOW_S
+        );
+    }
+    if let Some(e) = m.velocity_error_rms_rad_per_s {
+        let [a, b, c] = e.map(|x| x * 1e3);
+        println!(
+            "velocity estimate ({}) off the true one by {a:.2} / {b:.2} / {c:.2} mrad/s rms",
+            result.scenario.velocity.name()
+        );
+    }
+}
+
+/// The motors' heat, the start-up, a fault steadyd would have stopped at, and the speed.
+fn print_motors(m: &Metrics, result: &RunResult) {
+    let pose = result
+        .samples
+        .last()
+        .map_or([f64::NAN; 3], |x| x.x_m.into());
+    let [px, py, pz] = pose.map(|x| x * 1e3);
+    let at = format!(
+        "{:.0} g at [{px:.0}, {py:.0}, {pz:.0}] mm",
+        m.payload_attached_kg * 1e3
+    );
+    let held = match m.hold_from_cold_s {
+        Some(s) => format!(
+            "held about {:.1} min from cold before a motor winding reaches its maximum",
+            s / 60.0
+        ),
+        None => "within the motors' continuous ratings, held for ever".into(),
+    };
+    println!(
+        "{at}: {held} (hottest winding now {:.0} degC)",
+        m.hottest_winding_c
+    );
+    if let Some(overshoot) = m.startup_overshoot_m {
+        println!(
+            "start-up overshoot {:.3} mm past the set-point",
+            overshoot * 1e3
+        );
+    }
+    if let Some(t) = m.fault_at_s {
+        println!(
+            "FAULT at {t:.3} s ({}): steadyd would have stopped here (--ideal-actuator runs without its limits)",
+            steady_control::cycle::fault_bits::describe(m.fault_bits).join(", ")
+        );
+    }
+    println!(
+        "{} steps in {:.3} s: {:.0}x real time",
+        m.steps, m.wall_s, m.realtime_factor
+    );
 }
 
 pub fn certify(args: &CertifyArgs) -> Result<(), LabError> {
