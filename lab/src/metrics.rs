@@ -1,9 +1,11 @@
 //! The numbers a run is judged by (names and JSON keys are a public interface).
 
 use crate::scenario::{PERIOD_S, Task};
-use crate::sim::RunResult;
+use crate::sim::{RunResult, Sample};
 use nalgebra::Vector3;
 use serde::Serialize;
+use steady_control::cycle::{Mode, status_flags};
+use steady_control::thermal::MotorHeat;
 
 /// Error below which a set-point counts as reached.
 pub const SETTLE_BAND_M: f64 = 0.5e-3;
@@ -13,7 +15,7 @@ pub const START_WINDOW_S: f64 = 5.0;
 pub const HOLD_WINDOW_S: f64 = 4.0;
 
 /// Per joint, the standard deviation of the torque over `samples`.
-pub fn torque_sd_nm(samples: &[crate::sim::Sample]) -> [f64; 3] {
+pub fn torque_sd_nm(samples: &[Sample]) -> [f64; 3] {
     let n = samples.len().max(1) as f64;
     let mean = samples.iter().map(|x| x.tau_nm).sum::<Vector3<f64>>() / n;
     let var = samples
@@ -25,7 +27,7 @@ pub fn torque_sd_nm(samples: &[crate::sim::Sample]) -> [f64; 3] {
 }
 
 /// Per joint, the RMS of the velocity the law used less the true one.
-pub fn velocity_error_rms_rad_per_s(samples: &[crate::sim::Sample]) -> [f64; 3] {
+pub fn velocity_error_rms_rad_per_s(samples: &[Sample]) -> [f64; 3] {
     let n = samples.len().max(1) as f64;
     let sum = samples
         .iter()
@@ -107,8 +109,47 @@ pub struct Metrics {
     pub realtime_factor: f64,
 }
 
-fn simulated_s_of(steps: usize) -> f64 {
-    steps as f64 * PERIOD_S
+/// The last `seconds` of `samples`.
+fn tail(samples: &[Sample], seconds: f64) -> &[Sample] {
+    &samples[samples
+        .len()
+        .saturating_sub((seconds / PERIOD_S).round() as usize)..]
+}
+
+/// First time after which |x_d - x| stays below `SETTLE_BAND_M`; None if it never does.
+fn settle_time_s(s: &[Sample]) -> Option<f64> {
+    match s.iter().rposition(|x| x.error_m() >= SETTLE_BAND_M) {
+        None => Some(0.0),
+        Some(i) if i + 1 < s.len() => Some(s[i + 1].t_s),
+        Some(_) => None,
+    }
+}
+
+/// The RMS of |x_d - x| over the last period (track) or the last second.
+fn rmse_m(run: &RunResult) -> f64 {
+    let window = match run.scenario.task {
+        Task::Track => tail(&run.samples, run.scenario.square.period_s()),
+        Task::SetPoint => tail(&run.samples, 1.0),
+    };
+    (window
+        .iter()
+        .map(|x| (x.x_d_m - x.x_m).norm_squared())
+        .sum::<f64>()
+        / window.len().max(1) as f64)
+        .sqrt()
+}
+
+/// The motors' heat as the daemon's model has it: cold, and after the run's torques.
+fn motor_heat(run: &RunResult) -> (Option<MotorHeat>, Option<MotorHeat>) {
+    let safety = &run.scenario.safety;
+    let cold = MotorHeat::cold(safety.thermal, safety.torque.continuous_nm).ok();
+    let mut heat = cold;
+    if let Some(h) = heat.as_mut() {
+        for x in &run.samples {
+            h.step(&x.tau_nm, PERIOD_S);
+        }
+    }
+    (cold, heat)
 }
 
 pub fn metrics(run: &RunResult) -> Metrics {
@@ -116,28 +157,12 @@ pub fn metrics(run: &RunResult) -> Metrics {
     let g = steady_model::PhantomModel::default().gravity_mps2();
     let n = s.len();
     let last = s.last().copied();
-    let tail = |seconds: f64| &s[n.saturating_sub((seconds / PERIOD_S).round() as usize)..];
-    let last_second = tail(1.0);
+    let last_second = tail(s, 1.0);
     let offset = last_second
         .iter()
         .map(|x| x.x_m - x.x_d_m)
         .sum::<Vector3<f64>>()
         / last_second.len().max(1) as f64;
-    let rms_window = match run.scenario.task {
-        Task::Track => tail(run.scenario.square.period_s()),
-        Task::SetPoint => last_second,
-    };
-    let rmse = (rms_window
-        .iter()
-        .map(|x| (x.x_d_m - x.x_m).norm_squared())
-        .sum::<f64>()
-        / rms_window.len().max(1) as f64)
-        .sqrt();
-    let settle_time_s = match s.iter().rposition(|x| x.error_m() >= SETTLE_BAND_M) {
-        None => Some(0.0),
-        Some(i) if i + 1 < n => Some(s[i + 1].t_s),
-        Some(_) => None,
-    };
     let u = last.map_or(Vector3::zeros(), |x| x.u_n);
     let attached = run.scenario.final_payload_kg();
     let learning_overshoot = (attached > 0.0).then(|| {
@@ -145,36 +170,22 @@ pub fn metrics(run: &RunResult) -> Metrics {
         peak / (attached * g) - 1.0
     });
     let simulated_s = n as f64 * PERIOD_S;
-    let fault = s
-        .iter()
-        .find(|x| x.mode == steady_control::cycle::Mode::Fault);
-    // The motors' heat as the daemon's model has it, from the torques applied.
-    let cold = steady_control::thermal::MotorHeat::cold(
-        run.scenario.safety.thermal,
-        run.scenario.safety.torque.continuous_nm,
-    )
-    .ok();
-    let mut heat = cold;
-    if let Some(h) = heat.as_mut() {
-        for x in s {
-            h.step(&x.tau_nm, PERIOD_S);
-        }
-    }
+    let fault = s.iter().find(|x| x.mode == Mode::Fault);
+    let (cold, heat) = motor_heat(run);
+    let holds = run.scenario.task == Task::SetPoint && simulated_s >= 2.0 * HOLD_WINDOW_S;
     Metrics {
         final_error_m: last.map_or(f64::NAN, |x| x.error_m()),
         steady_offset_m: offset.into(),
         learned_force_n: u.into(),
         payload_estimate_kg: u.y / g,
         payload_attached_kg: attached,
-        rmse_m: rmse,
-        hold_torque_sd_nm: (run.scenario.task == Task::SetPoint
-            && simulated_s_of(n) >= 2.0 * HOLD_WINDOW_S)
-            .then(|| torque_sd_nm(tail(HOLD_WINDOW_S))),
+        rmse_m: rmse_m(run),
+        hold_torque_sd_nm: holds.then(|| torque_sd_nm(tail(s, HOLD_WINDOW_S))),
         velocity_error_rms_rad_per_s: run
             .scenario
             .encoder
             .then(|| velocity_error_rms_rad_per_s(s)),
-        settle_time_s,
+        settle_time_s: settle_time_s(s),
         max_error_m: s.iter().map(|x| x.error_m()).fold(0.0, f64::max),
         learning_overshoot,
         startup_overshoot_m: startup_overshoot_m(run),
@@ -182,7 +193,7 @@ pub fn metrics(run: &RunResult) -> Metrics {
         fault_bits: fault.map_or(0, |x| x.fault_bits),
         motor_warm_at_s: s
             .iter()
-            .find(|x| x.flags & steady_control::cycle::status_flags::MOTOR_WARM != 0)
+            .find(|x| x.flags & status_flags::MOTOR_WARM != 0)
             .map(|x| x.t_s),
         hottest_winding_c: heat.map_or(f64::NAN, |h| h.winding_c().max()),
         hold_from_cold_s: cold
