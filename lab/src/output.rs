@@ -110,18 +110,26 @@ pub fn series_xy(samples: &[Sample], label: &str, color: usize, desired: bool) -
     }
 }
 
+/// A panel against time.
+pub fn time_panel(title: impl Into<String>, y_label: &str, series: Vec<Series>) -> Panel {
+    Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        series,
+        ..Panel::default()
+    }
+}
+
 /// Position against set-point per axis, learned force, torques: the plots of one run.
 pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabError> {
     let s = &run.samples;
-    let axis = |i: usize, name: &str| Panel {
-        title: format!("{name} position"),
-        x_label: "t [s]".into(),
-        y_label: format!("{name} [m]"),
-        series: vec![
+    let axis = |i: usize, name: &str| {
+        let series = vec![
             series_t(s, &format!("{name}_d"), 1, true, |x| x.x_d_m[i]),
             series_t(s, name, 0, false, |x| x.x_m[i]),
-        ],
-        ..Panel::default()
+        ];
+        time_panel(format!("{name} position"), &format!("{name} [m]"), series)
     };
     let mut force = vec![
         series_t(s, "u_x", 0, false, |x| x.u_n.x),
@@ -140,20 +148,8 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
             axis(0, "x"),
             axis(1, "y"),
             axis(2, "z"),
-            Panel {
-                title: "learned force".into(),
-                x_label: "t [s]".into(),
-                y_label: "u [N]".into(),
-                series: force,
-                ..Panel::default()
-            },
-            Panel {
-                title: "joint torque".into(),
-                x_label: "t [s]".into(),
-                y_label: "tau [N m]".into(),
-                series: torque_series(s),
-                ..Panel::default()
-            },
+            time_panel("learned force", "u [N]", force),
+            time_panel("joint torque", "tau [N m]", torque_series(s)),
             Panel {
                 title: "path in the x-y plane".into(),
                 x_label: "x [m]".into(),

@@ -53,17 +53,6 @@ pub fn two_columns<const N: usize>(rows: [(&str, String); N]) -> Vec<Vec<String>
         .collect()
 }
 
-/// A panel against time.
-pub fn time_panel(title: impl Into<String>, y_label: &str, series: Vec<Series>) -> Panel {
-    Panel {
-        title: title.into(),
-        x_label: "t [s]".into(),
-        y_label: y_label.into(),
-        series,
-        ..Panel::default()
-    }
-}
-
 /// Panel `i`: the last period's path in the x-y plane against the desired one.
 pub fn path_panel(i: usize, what: &str, d: &Done) -> Panel {
     let tail = last_period(d);

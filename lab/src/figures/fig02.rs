@@ -1,12 +1,12 @@
 //! Fig. 2: the steady-state scaling strategy, one update every T_it against eta = PERIOD_S /
 //! T_it per sample, 25 g attached at `ATTACH_S`.
 
-use super::common::{G, final_u_y, joined, letter, mg_line, time_panel};
+use super::common::{G, final_u_y, joined, letter, mg_line};
 use super::fmt::opt_s;
 use super::judge::{ALIKE, ATTACH_S, Check, learned_by, since};
 use super::runs::with_payload;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{PERIOD_S, Scenario};
 use crate::sim::Sample;
 use steady_plot::{Figure, Panel};

@@ -1,12 +1,12 @@
 //! Fig. 3: the pure impedance controller on the set-point, Cases #0-#3 (no payload, then
 //! 25, 125 and 250 g attached at `ATTACH_S`).
 
-use super::common::{Shifts, expected_shift, letter, time_panel};
+use super::common::{Shifts, expected_shift, letter};
 use super::fmt::mm;
 use super::judge::{Check, VERY_GOOD};
 use super::runs::{PAYLOADS_G, set_point};
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{Learner, Scenario};
 use crate::sim::Sample;
 use steady_plot::{Figure, Panel};

@@ -1,11 +1,11 @@
 //! Fig. 7: the learning curves of the set-point beside those of the concave square, per
 //! payload and rate, the payload attached at `ATTACH_S`.
 
-use super::common::{G, joined, letter, mg_line, time_panel};
+use super::common::{G, joined, letter, mg_line};
 use super::judge::{ALIKE, ATTACH_S, Check, since};
 use super::runs::{ETAS, LEARN_S, PAYLOADS_G, set_point, track};
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{Learner, Scenario};
 use steady_plot::{Figure, Panel};
 

@@ -1,12 +1,12 @@
 //! Fig. 8: the paper's first experiment, simulated: the concave square on a robot whose
 //! model is 20 % off with joint friction, soft and increased stiffness, payloads, Git.
 
-use super::common::{G, final_u_y, letter, mean_y_shift, path_panel, time_panel};
+use super::common::{G, final_u_y, letter, mean_y_shift, path_panel};
 use super::fmt::mm;
 use super::judge::{ACCURATE, CONVERGED, Check, HELD_M};
 use super::runs::experiment_track;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::Learner;
 use steady_control::ImpedanceGains;
 use steady_plot::{Figure, Panel};

@@ -1,11 +1,11 @@
 //! Fig. 9: the paper's second experiment, simulated: Git at two rates beside the NDOB's
 //! lumped estimate, without and with 25 g, on the experiments' robot.
 
-use super::common::{G, final_u_y, last_period, letter, time_panel};
+use super::common::{G, final_u_y, last_period, letter};
 use super::judge::{ACCURATE, CONVERGED, Check, mean, rms};
 use super::runs::experiment_track;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{Learner, Observer, Scenario};
 use crate::sim::Sample;
 use steady_control::ImpedanceGains;

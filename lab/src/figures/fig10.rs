@@ -1,12 +1,12 @@
 //! Fig. 10: the paper's third experiment, simulated: a set-point held with 25 g, five
 //! pushes with pHRI disabled, five moves by hand with it enabled.
 
-use super::common::{sample_at, time_panel};
+use super::common::sample_at;
 use super::fmt::mm;
 use super::judge::{Check, HELD_M, since, window};
 use super::runs::{HAND_DAMPING_N_S_PER_M, HAND_STIFFNESS_N_PER_M, MODEL_ERROR};
 use super::{Done, Job, Section};
-use crate::output::{position_series, torque_series};
+use crate::output::{position_series, time_panel, torque_series};
 use crate::scenario::{Hand, HandAction, Scenario};
 use crate::sim::Sample;
 use nalgebra::Vector3;

@@ -3,12 +3,12 @@
 //! robot holds it still again. Simulated with the experiments' plant (model 20 % off,
 //! joint friction) and the increased-stiffness gains of Table I.
 
-use super::common::{G, sample_at, time_panel, two_columns};
+use super::common::{G, sample_at, two_columns};
 use super::fmt::mm;
 use super::judge::{Check, HELD_M, mean, spread_m, window};
 use super::runs::{HAND_DAMPING_N_S_PER_M, HAND_STIFFNESS_N_PER_M, MODEL_ERROR};
 use super::{Done, Job, Section};
-use crate::output::{position_series, series_t, torque_series};
+use crate::output::{position_series, series_t, time_panel, torque_series};
 use crate::scenario::{Hand, HandAction, Scenario};
 use crate::sim::Sample;
 use nalgebra::Vector3;

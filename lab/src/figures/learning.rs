@@ -1,9 +1,7 @@
 //! Git's learning curves, Figs. 4 (set-point) and 6 (concave square): per payload and rate,
 //! the motion and the learned force, read, judged against the paper and drawn.
 
-use super::common::{
-    G, expected_shift, final_u_y, joined, last_period, letter, mg_line, time_panel,
-};
+use super::common::{G, expected_shift, final_u_y, joined, last_period, letter, mg_line};
 use super::fmt::{mm, opt_s, pct};
 use super::judge::{
     ACCURATE, ATTACH_S, CONVERGED, Check, SMOOTH, VERY_GOOD, learned_by, mean, overshoot, rises_by,
@@ -11,7 +9,7 @@ use super::judge::{
 };
 use super::runs::{ETAS, PAYLOADS_G};
 use super::{Done, Section};
-use crate::output::{series_t, series_xy};
+use crate::output::{series_t, series_xy, time_panel};
 use crate::scenario::Task;
 use steady_plot::{Figure, Panel};
 

@@ -3,11 +3,11 @@
 //! and DAC codes), faster than real time. Learn a tool, guide it by hand with pHRI on, lose
 //! the plant process, reset, and hold again.
 
-use super::common::{G, sample_at, time_panel, two_columns};
+use super::common::{G, sample_at, two_columns};
 use super::fmt::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
-use crate::output::{position_series, series_t, torque_series};
+use crate::output::{position_series, series_t, time_panel, torque_series};
 use crate::scenario::{Hand, HandAction, PERIOD_S, Scenario};
 use crate::sim::Sample;
 use nalgebra::Vector3;
@@ -95,48 +95,37 @@ struct Reading {
 
 fn measure(s: &[Sample]) -> Reading {
     let at = |t: f64| sample_at(s, t);
-    let mg = PAYLOAD_KG * G;
     let fault = s.iter().find(|x| x.mode == Mode::Fault);
     let fault_t = fault.map_or(f64::NAN, |x| x.t_s);
-    let stale = fault.is_some_and(|x| x.fault_bits & fault_bits::STALE_SAMPLES != 0);
-    // The ramp runs from the fault to the reset: the torque sent then is that fraction of
-    // the last good one.
-    let ramp_left = at(RESET_S - PERIOD_S).tau_nm.norm() / at(OUTAGE_S.0 - PERIOD_S).tau_nm.norm();
-    let ramp_expected = 1.0 - (RESET_S - PERIOD_S - fault_t) / RAMP_S;
-    let learned_before = at(OUTAGE_S.0 - 0.01).u_n.norm();
-    let learned_end = at(END_S).u_n.norm();
-    let moved = (at(PHRI_S.1 - 0.1).x_m - at(PHRI_S.0).x_m).norm();
     // Asked for at PHRI_S.0 and again every 100 ms until the hold has settled.
     let phri_taken_s = s
         .iter()
         .find(|x| x.t_s >= PHRI_S.0 && x.mode == Mode::Interaction)
         .map_or(f64::NAN, |x| x.t_s);
-    let phri_taken = phri_taken_s < PHRI_S.0 + 1.0;
-    let recovered = s
-        .iter()
-        .skip_while(|x| x.t_s < RESET_S)
-        .find(|x| x.mode == Mode::Holding)
-        .map_or(f64::NAN, |x| x.t_s);
-    let end_error = at(END_S).error_m();
-    let sag = s
-        .iter()
-        .filter(|x| x.t_s >= OUTAGE_S.0 && x.t_s < RESET_S)
-        .map(|x| (x.x_m - at(OUTAGE_S.0 - 0.01).x_m).norm())
-        .fold(0.0, f64::max);
     Reading {
-        mg,
+        mg: PAYLOAD_KG * G,
         fault_t,
-        stale,
-        ramp_left,
-        ramp_expected,
-        learned_before,
-        learned_end,
-        moved,
+        stale: fault.is_some_and(|x| x.fault_bits & fault_bits::STALE_SAMPLES != 0),
+        // The ramp runs from the fault to the reset: the torque sent then is that fraction
+        // of the last good one.
+        ramp_left: at(RESET_S - PERIOD_S).tau_nm.norm() / at(OUTAGE_S.0 - PERIOD_S).tau_nm.norm(),
+        ramp_expected: 1.0 - (RESET_S - PERIOD_S - fault_t) / RAMP_S,
+        learned_before: at(OUTAGE_S.0 - 0.01).u_n.norm(),
+        learned_end: at(END_S).u_n.norm(),
+        moved: (at(PHRI_S.1 - 0.1).x_m - at(PHRI_S.0).x_m).norm(),
         phri_taken_s,
-        phri_taken,
-        recovered,
-        end_error,
-        sag,
+        phri_taken: phri_taken_s < PHRI_S.0 + 1.0,
+        recovered: s
+            .iter()
+            .skip_while(|x| x.t_s < RESET_S)
+            .find(|x| x.mode == Mode::Holding)
+            .map_or(f64::NAN, |x| x.t_s),
+        end_error: at(END_S).error_m(),
+        sag: s
+            .iter()
+            .filter(|x| x.t_s >= OUTAGE_S.0 && x.t_s < RESET_S)
+            .map(|x| (x.x_m - at(OUTAGE_S.0 - 0.01).x_m).norm())
+            .fold(0.0, f64::max),
     }
 }
 

@@ -4,12 +4,12 @@
 //! still hold with a tool, the concave square, a pHRI move by hand, and a heavy tool
 //! attached to a hold. The default estimator is chosen by this comparison.
 
-use super::common::time_panel;
 use super::fmt::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{Hand, HandAction, Scenario, Task};
+use crate::sim::Sample;
 use nalgebra::Vector3;
 use steady_control::VelocityEstimation;
 use steady_control::cycle::status_flags;
@@ -125,41 +125,25 @@ struct Row {
     push_excursion_m: f64,
 }
 
+/// The samples of `d` from `from_s` on.
+fn from(d: &Done, from_s: f64) -> impl Iterator<Item = &Sample> {
+    d.result.samples.iter().filter(move |x| x.t_s >= from_s)
+}
+
 fn row(runs: &[&Done]) -> Row {
     let [hold, track, phri, attach, push] = [runs[0], runs[1], runs[2], runs[3], runs[4]];
-    let pushed = &push.result.samples;
-    let push_settle_s = pushed
-        .iter()
-        .find(|x| x.t_s >= PUSH_S.1 && x.flags & status_flags::HOLD_SETTLED != 0)
-        .map_or(f64::NAN, |x| x.t_s - PUSH_S.1);
-    let push_excursion_m = pushed
-        .iter()
-        .filter(|x| x.t_s >= PUSH_S.0)
-        .map(|x| x.error_m())
-        .fold(0.0, f64::max);
-    let in_hand = |x: &&crate::sim::Sample| x.t_s >= HAND_S.0 && x.t_s < HAND_S.1;
     let s = &phri.result.samples;
-    let hand: Vec<_> = s.iter().filter(in_hand).collect();
-    let force_rms = (hand.iter().map(|x| x.f_ext_n.norm_squared()).sum::<f64>()
-        / hand.len().max(1) as f64)
-        .sqrt();
+    let hand: Vec<_> = from(phri, HAND_S.0).filter(|x| x.t_s < HAND_S.1).collect();
+    let force_squared = hand.iter().map(|x| x.f_ext_n.norm_squared()).sum::<f64>();
     let moved = match (hand.first(), s.iter().rfind(|x| x.t_s < PHRI_S.1)) {
         (Some(a), Some(b)) => (b.x_m - a.x_m).norm(),
         _ => f64::NAN,
     };
-    let before = attach
-        .result
-        .samples
+    let samples = &attach.result.samples;
+    let before = samples
         .iter()
         .rfind(|x| x.t_s < ATTACH_S)
         .map_or(Vector3::zeros(), |x| x.x_m);
-    let sag = attach
-        .result
-        .samples
-        .iter()
-        .filter(|x| x.t_s >= ATTACH_S)
-        .map(|x| (x.x_m - before).norm())
-        .fold(0.0, f64::max);
     let nan3 = [f64::NAN; 3];
     Row {
         name: hold.result.scenario.velocity.name(),
@@ -167,21 +151,23 @@ fn row(runs: &[&Done]) -> Row {
         hold_velocity_error: hold.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
         track_rmse_m: track.metrics.rmse_m,
         track_velocity_error: track.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
-        hand_force_rms_n: force_rms,
+        hand_force_rms_n: (force_squared / hand.len().max(1) as f64).sqrt(),
         hand_moved_m: moved,
-        attach_sag_m: sag,
-        push_settle_s,
-        push_excursion_m,
+        attach_sag_m: from(attach, ATTACH_S)
+            .map(|x| (x.x_m - before).norm())
+            .fold(0.0, f64::max),
+        push_settle_s: from(push, PUSH_S.1)
+            .find(|x| x.flags & status_flags::HOLD_SETTLED != 0)
+            .map_or(f64::NAN, |x| x.t_s - PUSH_S.1),
+        push_excursion_m: from(push, PUSH_S.0)
+            .map(|x| x.error_m())
+            .fold(0.0, f64::max),
     }
 }
 
 fn per_joint(v: [f64; 3], scale: f64) -> String {
-    format!(
-        "{:.1} / {:.1} / {:.1}",
-        v[0] * scale,
-        v[1] * scale,
-        v[2] * scale
-    )
+    let [a, b, c] = v.map(|x| x * scale);
+    format!("{a:.1} / {b:.1} / {c:.1}")
 }
 
 fn finish(done: &[Done]) -> (Figure, Section) {
@@ -285,33 +271,28 @@ fn checks(low_pass: &Row, observer: &Row) -> Vec<Check> {
     ]
 }
 
+/// The samples of `d` in [from_s, to_s).
+fn between(d: &Done, from_s: f64, to_s: f64) -> Vec<Sample> {
+    from(d, from_s).filter(|x| x.t_s < to_s).copied().collect()
+}
+
 fn figure(by_estimator: &[Vec<&Done>]) -> Figure {
-    let window =
-        |runs: &Vec<&Done>, case: usize, from_s: f64, to_s: f64| -> Vec<crate::sim::Sample> {
-            runs[case]
-                .result
-                .samples
-                .iter()
-                .filter(|x| x.t_s >= from_s && x.t_s < to_s)
-                .copied()
-                .collect()
-        };
     let mut hold = Vec::new();
     let mut velocity = Vec::new();
     let mut hand = Vec::new();
     let mut attach = Vec::new();
     for (color, runs) in by_estimator.iter().enumerate() {
         let name = runs[0].result.scenario.velocity.name();
-        let h = window(runs, 0, 10.0, 11.0);
+        let h = between(runs[0], 10.0, 11.0);
         hold.push(series_t(&h, name, color, false, |x| x.tau_nm.y));
-        let t = window(runs, 1, 1.0, 2.0);
+        let t = between(runs[1], 1.0, 2.0);
         if color == 0 {
             velocity.push(series_t(&t, "true", 3, true, |x| x.qd_rad_per_s.y));
         }
         velocity.push(series_t(&t, name, color, false, |x| x.qd_used_rad_per_s.y));
-        let p = window(runs, 2, HAND_S.0 - 0.2, HAND_S.1 + 0.2);
+        let p = between(runs[2], HAND_S.0 - 0.2, HAND_S.1 + 0.2);
         hand.push(series_t(&p, name, color, false, |x| x.f_ext_n.norm()));
-        let a = window(runs, 3, ATTACH_S - 0.1, ATTACH_S + 1.5);
+        let a = between(runs[3], ATTACH_S - 0.1, ATTACH_S + 1.5);
         attach.push(series_t(&a, name, color, false, |x| x.x_m.y));
     }
     Figure {
