@@ -66,6 +66,36 @@ pub enum HandAction {
 pub const MOVE_PATH_FRACTION: f64 = 0.8;
 
 impl Hand {
+    /// Every value finite, the window and a spring's stiffness positive.
+    fn validate(&self) -> Result<(), LabError> {
+        non_negative("hand_start_s", self.start_s)?;
+        positive("hand_duration_s", self.duration_s)?;
+        match self.action {
+            HandAction::Push(f) => finite_vector("push_force_n", &f)?,
+            HandAction::Guide {
+                target_m,
+                stiffness_n_per_m,
+                damping_n_s_per_m,
+            } => {
+                finite_vector("guide_target_m", &target_m)?;
+                positive("guide_stiffness_n_per_m", stiffness_n_per_m)?;
+                non_negative("guide_damping_n_s_per_m", damping_n_s_per_m)?;
+            }
+            HandAction::Move {
+                from_m,
+                to_m,
+                stiffness_n_per_m,
+                damping_n_s_per_m,
+            } => {
+                finite_vector("move_from_m", &from_m)?;
+                finite_vector("move_to_m", &to_m)?;
+                positive("move_stiffness_n_per_m", stiffness_n_per_m)?;
+                non_negative("move_damping_n_s_per_m", damping_n_s_per_m)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Where a `Move` hand's own point is, and how fast it goes, at `t_s`.
     pub fn move_point(&self, t_s: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let HandAction::Move { from_m, to_m, .. } = self.action else {
@@ -188,7 +218,6 @@ impl Scenario {
                 "at most one hour",
             ));
         }
-        self.git_config()?;
         steady_control::ControllerConfig {
             git: self.git_config()?,
             gains: self.gains,
@@ -198,52 +227,9 @@ impl Scenario {
         self.estimated_params()?;
         finite_vector("set_point_m", &self.set_point_m)?;
         check_reachable(&self.set_point_m)?;
-        let mut last_t = 0.0;
-        for &(t, kg) in &self.payload_events {
-            non_negative("attach_at_s", t)?;
-            non_negative("payload_kg", kg)?;
-            if kg > 2.0 {
-                return Err(out_of_range(
-                    "payload_kg",
-                    kg,
-                    "above 2 kg, far past the arm's 1.4 N continuous force",
-                ));
-            }
-            if t < last_t {
-                return Err(out_of_range(
-                    "attach_at_s",
-                    t,
-                    "payload events must be in time order",
-                ));
-            }
-            last_t = t;
-        }
+        validate_payload_events(&self.payload_events)?;
         for hand in &self.hands {
-            non_negative("hand_start_s", hand.start_s)?;
-            positive("hand_duration_s", hand.duration_s)?;
-            match hand.action {
-                HandAction::Push(f) => finite_vector("push_force_n", &f)?,
-                HandAction::Guide {
-                    target_m,
-                    stiffness_n_per_m,
-                    damping_n_s_per_m,
-                } => {
-                    finite_vector("guide_target_m", &target_m)?;
-                    positive("guide_stiffness_n_per_m", stiffness_n_per_m)?;
-                    non_negative("guide_damping_n_s_per_m", damping_n_s_per_m)?;
-                }
-                HandAction::Move {
-                    from_m,
-                    to_m,
-                    stiffness_n_per_m,
-                    damping_n_s_per_m,
-                } => {
-                    finite_vector("move_from_m", &from_m)?;
-                    finite_vector("move_to_m", &to_m)?;
-                    positive("move_stiffness_n_per_m", stiffness_n_per_m)?;
-                    non_negative("move_damping_n_s_per_m", damping_n_s_per_m)?;
-                }
-            }
+            hand.validate()?;
         }
         if self.substeps == 0 || self.substeps > 64 {
             return Err(out_of_range(
@@ -259,6 +245,31 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// Each attach at or after the one before, none above 2 kg.
+fn validate_payload_events(events: &[(f64, f64)]) -> Result<(), LabError> {
+    let mut last_t = 0.0;
+    for &(t, kg) in events {
+        non_negative("attach_at_s", t)?;
+        non_negative("payload_kg", kg)?;
+        if kg > 2.0 {
+            return Err(out_of_range(
+                "payload_kg",
+                kg,
+                "above 2 kg, far past the arm's 1.4 N continuous force",
+            ));
+        }
+        if t < last_t {
+            return Err(out_of_range(
+                "attach_at_s",
+                t,
+                "payload events must be in time order",
+            ));
+        }
+        last_t = t;
+    }
+    Ok(())
 }
 
 fn out_of_range(name: &'static str, value: f64, reason: &'static str) -> LabError {
