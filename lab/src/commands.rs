@@ -174,22 +174,14 @@ pub fn certify(args: &CertifyArgs) -> Result<(), LabError> {
             "lambda_min(Km) = {:.3} > alpha = {:.4} N m/rad: {} (margin {:.3})",
             c.lambda_min_stiffness,
             c.alpha,
-            if c.stiffness_condition_holds() {
-                "holds"
-            } else {
-                "fails"
-            },
+            holds(c.stiffness_condition_holds()),
             c.stiffness_margin
         );
         println!(
             "gamma = {:.3} >= 2 b = {:.3}: {} (margin {:.3})",
             c.gamma,
             2.0 * c.b,
-            if c.gamma_condition_holds() {
-                "holds"
-            } else {
-                "fails"
-            },
+            holds(c.gamma_condition_holds()),
             c.gamma_margin
         );
         println!(
@@ -198,4 +190,8 @@ pub fn certify(args: &CertifyArgs) -> Result<(), LabError> {
         );
     }
     Ok(())
+}
+
+fn holds(condition: bool) -> &'static str {
+    if condition { "holds" } else { "fails" }
 }

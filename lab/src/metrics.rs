@@ -110,7 +110,7 @@ pub struct Metrics {
 }
 
 /// The last `seconds` of `samples`.
-fn tail(samples: &[Sample], seconds: f64) -> &[Sample] {
+pub fn tail(samples: &[Sample], seconds: f64) -> &[Sample] {
     &samples[samples
         .len()
         .saturating_sub((seconds / PERIOD_S).round() as usize)..]

@@ -14,6 +14,7 @@
 //! - `ALIKE`: two learning curves are "very similar" when their RMS gap is at most 10 % of
 //!   m g.
 
+pub use crate::metrics::tail;
 use crate::scenario::PERIOD_S;
 use crate::sim::Sample;
 
@@ -63,12 +64,6 @@ pub fn since(samples: &[Sample], from_s: f64) -> &[Sample] {
 pub fn window(samples: &[Sample], from_s: f64, to_s: f64) -> &[Sample] {
     let at = |t: f64| ((t / PERIOD_S).round() as usize).min(samples.len());
     &samples[at(from_s)..at(to_s).max(at(from_s))]
-}
-
-/// The last `seconds` of a run.
-pub fn tail(samples: &[Sample], seconds: f64) -> &[Sample] {
-    let n = (seconds / PERIOD_S).round() as usize;
-    &samples[samples.len().saturating_sub(n)..]
 }
 
 pub fn mean(samples: &[Sample], value: impl Fn(&Sample) -> f64) -> f64 {
