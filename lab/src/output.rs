@@ -2,6 +2,7 @@
 
 use crate::error::LabError;
 use crate::sim::{RunResult, Sample};
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 use steady_plot::{Figure, Panel, Series, decimate, render_png};
@@ -35,20 +36,13 @@ pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<
     writeln!(w, "{header}").map_err(io)?;
     for s in run.samples.iter().step_by(stride.max(1)) {
         let mut row = format!("{:.3}", s.t_s);
-        for v in [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n] {
-            for c in v.iter() {
-                row.push_str(&format!(",{c:e}"));
-            }
-        }
-        if let Some(d) = s.d_hat_n {
-            for c in d.iter() {
-                row.push_str(&format!(",{c:e}"));
-            }
-        }
-        if with_estimate {
-            for c in s.qd_rad_per_s.iter().chain(s.qd_used_rad_per_s.iter()) {
-                row.push_str(&format!(",{c:e}"));
-            }
+        let estimate = with_estimate.then_some([&s.qd_rad_per_s, &s.qd_used_rad_per_s]);
+        let columns = [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n]
+            .into_iter()
+            .chain(s.d_hat_n.as_ref())
+            .chain(estimate.into_iter().flatten());
+        for c in columns.flat_map(|v| v.iter()) {
+            let _ = write!(row, ",{c:e}");
         }
         writeln!(w, "{row}").map_err(io)?;
     }

@@ -16,29 +16,29 @@ const MG: f64 = 0.025 * G;
 
 /// Per T_it, the staircase (eta = 1 every T_it) and then the per-sample form.
 pub fn job() -> Job {
-    let runs = T_ITS.into_iter().flat_map(|t_it| {
-        let run = |eta, t_it_s| {
-            let s = Scenario {
-                eta,
-                t_it_s,
-                duration_s: ATTACH_S + 20.0,
-                ..Scenario::default()
-            };
-            with_payload(s, 25.0, ATTACH_S)
+    let run = |eta, t_it_s| {
+        let s = Scenario {
+            eta,
+            t_it_s,
+            duration_s: ATTACH_S + 20.0,
+            ..Scenario::default()
         };
-        [
-            (format!("T_it={t_it}s eta=1"), run(1.0, t_it)),
-            (
-                format!("T_it=0.001s eta={:.6}", PERIOD_S / t_it),
-                run(PERIOD_S / t_it, PERIOD_S),
-            ),
-        ]
-    });
+        with_payload(s, 25.0, ATTACH_S)
+    };
+    let mut runs = Vec::new();
+    for t_it in T_ITS {
+        let scaled = PERIOD_S / t_it;
+        runs.push((format!("T_it={t_it}s eta=1"), run(1.0, t_it)));
+        runs.push((
+            format!("T_it=0.001s eta={scaled:.6}"),
+            run(scaled, PERIOD_S),
+        ));
+    }
     Job {
         name: "fig02",
         title: "steady-state scaling strategy (25 g, set-point)",
         paper_figure: true,
-        runs: runs.collect(),
+        runs,
         finish,
     }
 }

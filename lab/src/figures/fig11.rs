@@ -5,7 +5,7 @@
 
 use super::common::{G, sample_at, two_columns};
 use super::fmt::mm;
-use super::judge::{Check, HELD_M, mean, spread_m, window};
+use super::judge::{Check, HELD_M, centre_m, mean, spread_m, window};
 use super::runs::{HAND_DAMPING_N_S_PER_M, HAND_STIFFNESS_N_PER_M, MODEL_ERROR};
 use super::{Done, Job, Section};
 use crate::output::{position_series, series_t, time_panel, torque_series};
@@ -71,13 +71,7 @@ struct Reading {
 
 fn measure(s: &[Sample]) -> Reading {
     let holds = [HOLD_1_S, HOLD_2_S].map(|(from, to)| window(s, from, to));
-    let [c1, c2] = holds.map(|w| {
-        Vector3::new(
-            mean(w, |x| x.x_m.x),
-            mean(w, |x| x.x_m.y),
-            mean(w, |x| x.x_m.z),
-        )
-    });
+    let [c1, c2] = holds.map(centre_m);
     Reading {
         spreads_m: holds.map(spread_m),
         moved_m: (c2 - c1).norm(),

@@ -17,6 +17,7 @@
 pub use crate::metrics::tail;
 use crate::scenario::PERIOD_S;
 use crate::sim::Sample;
+use nalgebra::Vector3;
 
 pub const CONVERGED: f64 = 0.01;
 pub const SMOOTH: f64 = 0.02;
@@ -105,13 +106,14 @@ pub fn rises_by(samples: &[Sample], mg: f64, fraction: f64) -> Option<f64> {
         .map(|s| s.t_s)
 }
 
+/// The tool's mean position over `samples`.
+pub fn centre_m(samples: &[Sample]) -> Vector3<f64> {
+    samples.iter().map(|s| s.x_m).sum::<Vector3<f64>>() / samples.len().max(1) as f64
+}
+
 /// The largest distance of the tool from its mean position over `samples`.
 pub fn spread_m(samples: &[Sample]) -> f64 {
-    let centre = samples
-        .iter()
-        .map(|s| s.x_m)
-        .sum::<nalgebra::Vector3<f64>>()
-        / samples.len().max(1) as f64;
+    let centre = centre_m(samples);
     samples
         .iter()
         .map(|s| (s.x_m - centre).norm())

@@ -76,7 +76,6 @@ fn finish(done: &[Done]) -> (Figure, Section) {
 }
 
 /// What the session's run shows, read once from its samples.
-#[derive(Debug, Clone, Copy)]
 struct Reading {
     mg: f64,
     fault_t: f64,
