@@ -1,8 +1,7 @@
 //! Not a figure of the paper: Git beside the De Luca-Panzieri joint-space baseline, on the
 //! set-point with 125 g from t = 0.
 
-use super::common::{G, final_u_y, joined, mg_line};
-use super::fmt::{mm, opt_s};
+use super::common::{G, final_u_y, joined, mg_line, mm, opt_s};
 use super::judge::{CONVERGED, Check, HELD_M};
 use super::{Done, Job, Section};
 use crate::output::{series_t, time_panel};

@@ -1,7 +1,6 @@
 //! What several figures read from their runs and how they draw it.
 
 use super::Done;
-use super::fmt::mm;
 use super::judge::{mean, tail};
 use crate::output::{series_t, series_xy};
 use crate::scenario::{PERIOD_S, Task};
@@ -40,6 +39,21 @@ pub fn final_u_y(d: &Done) -> f64 {
 /// The mean of y - y_d over the last period: how far the path sags.
 pub fn mean_y_shift(d: &Done) -> f64 {
     mean(last_period(d), |x| x.x_m.y - x.x_d_m.y)
+}
+
+/// Metres as millimetres, three decimals.
+pub fn mm(v: f64) -> String {
+    format!("{:.3}", v * 1e3)
+}
+
+/// Seconds, or "never".
+pub fn opt_s(v: Option<f64>) -> String {
+    v.map_or("never".into(), |t| format!("{t:.2}"))
+}
+
+/// A fraction as a percentage, one decimal, or "-".
+pub fn pct(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{:.1}", x * 100.0))
 }
 
 pub fn joined(items: impl Iterator<Item = String>, separator: &str) -> String {

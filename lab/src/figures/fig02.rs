@@ -1,8 +1,7 @@
 //! Fig. 2: the steady-state scaling strategy, one update every T_it against eta = PERIOD_S /
 //! T_it per sample, 25 g attached at `ATTACH_S`.
 
-use super::common::{G, final_u_y, joined, letter, mg_line};
-use super::fmt::opt_s;
+use super::common::{G, final_u_y, joined, letter, mg_line, opt_s};
 use super::judge::{ALIKE, ATTACH_S, Check, learned_by, since};
 use super::runs::with_payload;
 use super::{Done, Job, Section};

@@ -1,8 +1,7 @@
 //! Fig. 3: the pure impedance controller on the set-point, Cases #0-#3 (no payload, then
 //! 25, 125 and 250 g attached at `ATTACH_S`).
 
-use super::common::{Shifts, expected_shift, letter};
-use super::fmt::mm;
+use super::common::{Shifts, expected_shift, letter, mm};
 use super::judge::{Check, VERY_GOOD};
 use super::runs::{PAYLOADS_G, set_point};
 use super::{Done, Job, Section};

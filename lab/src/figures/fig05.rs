@@ -1,8 +1,7 @@
 //! Fig. 5: the pure impedance controller on the concave square (33), Cases #0-#3 (no
 //! payload, then 25, 125 and 250 g attached at `ATTACH_S`).
 
-use super::common::{Shifts, expected_shift, last_period, mean_y_shift, path_panel};
-use super::fmt::mm;
+use super::common::{Shifts, expected_shift, last_period, mean_y_shift, mm, path_panel};
 use super::judge::{Check, VERY_GOOD, rms};
 use super::runs::{PAYLOADS_G, track};
 use super::{Done, Job, Section};

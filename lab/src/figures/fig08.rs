@@ -1,8 +1,7 @@
 //! Fig. 8: the paper's first experiment, simulated: the concave square on a robot whose
 //! model is 20 % off with joint friction, soft and increased stiffness, payloads, Git.
 
-use super::common::{G, final_u_y, letter, mean_y_shift, path_panel};
-use super::fmt::mm;
+use super::common::{G, final_u_y, letter, mean_y_shift, mm, path_panel};
 use super::judge::{ACCURATE, CONVERGED, Check, HELD_M};
 use super::runs::experiment_track;
 use super::{Done, Job, Section};

@@ -1,8 +1,7 @@
 //! Fig. 10: the paper's third experiment, simulated: a set-point held with 25 g, five
 //! pushes with pHRI disabled, five moves by hand with it enabled.
 
-use super::common::sample_at;
-use super::fmt::mm;
+use super::common::{mm, sample_at};
 use super::judge::{Check, HELD_M, since, window};
 use super::runs::{HAND_DAMPING_N_S_PER_M, HAND_STIFFNESS_N_PER_M, MODEL_ERROR};
 use super::{Done, Job, Section};

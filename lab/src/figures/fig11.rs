@@ -3,8 +3,7 @@
 //! robot holds it still again. Simulated with the experiments' plant (model 20 % off,
 //! joint friction) and the increased-stiffness gains of Table I.
 
-use super::common::{G, sample_at, two_columns};
-use super::fmt::mm;
+use super::common::{G, mm, sample_at, two_columns};
 use super::judge::{Check, HELD_M, centre_m, mean, spread_m, window};
 use super::runs::{HAND_DAMPING_N_S_PER_M, HAND_STIFFNESS_N_PER_M, MODEL_ERROR};
 use super::{Done, Job, Section};

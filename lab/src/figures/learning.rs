@@ -1,8 +1,9 @@
 //! Git's learning curves, Figs. 4 (set-point) and 6 (concave square): per payload and rate,
 //! the motion and the learned force, read, judged against the paper and drawn.
 
-use super::common::{G, expected_shift, final_u_y, joined, last_period, letter, mg_line};
-use super::fmt::{mm, opt_s, pct};
+use super::common::{
+    G, expected_shift, final_u_y, joined, last_period, letter, mg_line, mm, opt_s, pct,
+};
 use super::judge::{
     ACCURATE, ATTACH_S, CONVERGED, Check, SMOOTH, VERY_GOOD, learned_by, mean, overshoot, rises_by,
     rms, since, tail,

@@ -194,16 +194,3 @@ fn file_safe(label: &str) -> String {
         })
         .collect()
 }
-
-/// Helpers shared by the figure definitions.
-pub(crate) mod fmt {
-    pub fn mm(v: f64) -> String {
-        format!("{:.3}", v * 1e3)
-    }
-    pub fn opt_s(v: Option<f64>) -> String {
-        v.map_or("never".into(), |t| format!("{t:.2}"))
-    }
-    pub fn pct(v: Option<f64>) -> String {
-        v.map_or("-".into(), |x| format!("{:.1}", x * 100.0))
-    }
-}

@@ -3,8 +3,7 @@
 //! and DAC codes), faster than real time. Learn a tool, guide it by hand with pHRI on, lose
 //! the plant process, reset, and hold again.
 
-use super::common::{G, sample_at, two_columns};
-use super::fmt::mm;
+use super::common::{G, mm, sample_at, two_columns};
 use super::judge::Check;
 use super::{Done, Job, Section};
 use crate::output::{position_series, series_t, time_panel, torque_series};

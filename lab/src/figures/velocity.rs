@@ -4,7 +4,7 @@
 //! still hold with a tool, the concave square, a pHRI move by hand, and a heavy tool
 //! attached to a hold. The default estimator is chosen by this comparison.
 
-use super::fmt::mm;
+use super::common::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
 use crate::output::{series_t, time_panel};
