@@ -16,7 +16,7 @@ use steady_plot::{Figure, Panel};
 
 /// The paper does not give the arthroscope's mass; 60 g is a small-joint scope with its
 /// light cable partly carried (an assumption), 0.59 N, within the arm's 1.4 N continuous.
-pub const SCOPE_KG: f64 = 0.060;
+const SCOPE_KG: f64 = 0.060;
 const MG: f64 = SCOPE_KG * G;
 /// Mounted once the robot holds, after the start-up interpolation.
 const MOUNT_S: f64 = 3.0;
