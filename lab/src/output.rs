@@ -2,6 +2,7 @@
 
 use crate::error::LabError;
 use crate::sim::{RunResult, Sample};
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 use steady_plot::{Figure, Panel, Series, decimate, render_png};
@@ -35,20 +36,13 @@ pub fn write_csv_strided(run: &RunResult, path: &Path, stride: usize) -> Result<
     writeln!(w, "{header}").map_err(io)?;
     for s in run.samples.iter().step_by(stride.max(1)) {
         let mut row = format!("{:.3}", s.t_s);
-        for v in [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n] {
-            for c in v.iter() {
-                row.push_str(&format!(",{c:e}"));
-            }
-        }
-        if let Some(d) = s.d_hat_n {
-            for c in d.iter() {
-                row.push_str(&format!(",{c:e}"));
-            }
-        }
-        if with_estimate {
-            for c in s.qd_rad_per_s.iter().chain(s.qd_used_rad_per_s.iter()) {
-                row.push_str(&format!(",{c:e}"));
-            }
+        let estimate = with_estimate.then_some([&s.qd_rad_per_s, &s.qd_used_rad_per_s]);
+        let columns = [&s.x_d_m, &s.x_m, &s.u_n, &s.tau_nm, &s.f_ext_n]
+            .into_iter()
+            .chain(s.d_hat_n.as_ref())
+            .chain(estimate.into_iter().flatten());
+        for c in columns.flat_map(|v| v.iter()) {
+            let _ = write!(row, ",{c:e}");
         }
         writeln!(w, "{row}").map_err(io)?;
     }
@@ -110,18 +104,26 @@ pub fn series_xy(samples: &[Sample], label: &str, color: usize, desired: bool) -
     }
 }
 
+/// A panel against time.
+pub fn time_panel(title: impl Into<String>, y_label: &str, series: Vec<Series>) -> Panel {
+    Panel {
+        title: title.into(),
+        x_label: "t [s]".into(),
+        y_label: y_label.into(),
+        series,
+        ..Panel::default()
+    }
+}
+
 /// Position against set-point per axis, learned force, torques: the plots of one run.
 pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabError> {
     let s = &run.samples;
-    let axis = |i: usize, name: &str| Panel {
-        title: format!("{name} position"),
-        x_label: "t [s]".into(),
-        y_label: format!("{name} [m]"),
-        series: vec![
+    let axis = |i: usize, name: &str| {
+        let series = vec![
             series_t(s, &format!("{name}_d"), 1, true, |x| x.x_d_m[i]),
             series_t(s, name, 0, false, |x| x.x_m[i]),
-        ],
-        ..Panel::default()
+        ];
+        time_panel(format!("{name} position"), &format!("{name} [m]"), series)
     };
     let mut force = vec![
         series_t(s, "u_x", 0, false, |x| x.u_n.x),
@@ -140,20 +142,8 @@ pub fn plot_run(run: &RunResult, title: &str, path: &Path) -> Result<(), LabErro
             axis(0, "x"),
             axis(1, "y"),
             axis(2, "z"),
-            Panel {
-                title: "learned force".into(),
-                x_label: "t [s]".into(),
-                y_label: "u [N]".into(),
-                series: force,
-                ..Panel::default()
-            },
-            Panel {
-                title: "joint torque".into(),
-                x_label: "t [s]".into(),
-                y_label: "tau [N m]".into(),
-                series: torque_series(s),
-                ..Panel::default()
-            },
+            time_panel("learned force", "u [N]", force),
+            time_panel("joint torque", "tau [N m]", torque_series(s)),
             Panel {
                 title: "path in the x-y plane".into(),
                 x_label: "x [m]".into(),

@@ -14,8 +14,10 @@
 //! - `ALIKE`: two learning curves are "very similar" when their RMS gap is at most 10 % of
 //!   m g.
 
+pub use crate::metrics::tail;
 use crate::scenario::PERIOD_S;
 use crate::sim::Sample;
+use nalgebra::Vector3;
 
 pub const CONVERGED: f64 = 0.01;
 pub const SMOOTH: f64 = 0.02;
@@ -65,12 +67,6 @@ pub fn window(samples: &[Sample], from_s: f64, to_s: f64) -> &[Sample] {
     &samples[at(from_s)..at(to_s).max(at(from_s))]
 }
 
-/// The last `seconds` of a run.
-pub fn tail(samples: &[Sample], seconds: f64) -> &[Sample] {
-    let n = (seconds / PERIOD_S).round() as usize;
-    &samples[samples.len().saturating_sub(n)..]
-}
-
 pub fn mean(samples: &[Sample], value: impl Fn(&Sample) -> f64) -> f64 {
     samples.iter().map(value).sum::<f64>() / samples.len().max(1) as f64
 }
@@ -110,13 +106,14 @@ pub fn rises_by(samples: &[Sample], mg: f64, fraction: f64) -> Option<f64> {
         .map(|s| s.t_s)
 }
 
+/// The tool's mean position over `samples`.
+pub fn centre_m(samples: &[Sample]) -> Vector3<f64> {
+    samples.iter().map(|s| s.x_m).sum::<Vector3<f64>>() / samples.len().max(1) as f64
+}
+
 /// The largest distance of the tool from its mean position over `samples`.
 pub fn spread_m(samples: &[Sample]) -> f64 {
-    let centre = samples
-        .iter()
-        .map(|s| s.x_m)
-        .sum::<nalgebra::Vector3<f64>>()
-        / samples.len().max(1) as f64;
+    let centre = centre_m(samples);
     samples
         .iter()
         .map(|s| (s.x_m - centre).norm())

@@ -4,16 +4,17 @@
 //! still hold with a tool, the concave square, a pHRI move by hand, and a heavy tool
 //! attached to a hold. The default estimator is chosen by this comparison.
 
-use super::fmt::mm;
+use super::common::mm;
 use super::judge::Check;
 use super::{Done, Job, Section};
-use crate::output::series_t;
+use crate::output::{series_t, time_panel};
 use crate::scenario::{Hand, HandAction, Scenario, Task};
+use crate::sim::Sample;
 use nalgebra::Vector3;
 use steady_control::VelocityEstimation;
 use steady_control::cycle::status_flags;
 use steady_control::safety::SafetyLimits;
-use steady_plot::{Figure, Panel};
+use steady_plot::Figure;
 
 const TOOL_KG: f64 = 0.05;
 const HEAVY_KG: f64 = 0.25;
@@ -90,7 +91,7 @@ fn case(name: &str, velocity: VelocityEstimation) -> Scenario {
     }
 }
 
-pub fn jobs() -> Vec<Job> {
+pub fn job() -> Job {
     let runs = estimators()
         .iter()
         .flat_map(|v| {
@@ -99,13 +100,13 @@ pub fn jobs() -> Vec<Job> {
                 .map(move |c| (format!("{} {c}", v.name()), case(c, *v)))
         })
         .collect();
-    vec![Job {
+    Job {
         name: "velocity",
         title: "velocity from encoder counts: low-pass, FOAW and the model-based observer",
         paper_figure: false,
         runs,
-        finish: finish_velocity,
-    }]
+        finish,
+    }
 }
 
 /// One estimator's numbers over the four runs.
@@ -124,41 +125,25 @@ struct Row {
     push_excursion_m: f64,
 }
 
+/// The samples of `d` from `from_s` on.
+fn from(d: &Done, from_s: f64) -> impl Iterator<Item = &Sample> {
+    d.result.samples.iter().filter(move |x| x.t_s >= from_s)
+}
+
 fn row(runs: &[&Done]) -> Row {
     let [hold, track, phri, attach, push] = [runs[0], runs[1], runs[2], runs[3], runs[4]];
-    let pushed = &push.result.samples;
-    let push_settle_s = pushed
-        .iter()
-        .find(|x| x.t_s >= PUSH_S.1 && x.flags & status_flags::HOLD_SETTLED != 0)
-        .map_or(f64::NAN, |x| x.t_s - PUSH_S.1);
-    let push_excursion_m = pushed
-        .iter()
-        .filter(|x| x.t_s >= PUSH_S.0)
-        .map(|x| x.error_m())
-        .fold(0.0, f64::max);
-    let in_hand = |x: &&crate::sim::Sample| x.t_s >= HAND_S.0 && x.t_s < HAND_S.1;
     let s = &phri.result.samples;
-    let hand: Vec<_> = s.iter().filter(in_hand).collect();
-    let force_rms = (hand.iter().map(|x| x.f_ext_n.norm_squared()).sum::<f64>()
-        / hand.len().max(1) as f64)
-        .sqrt();
+    let hand: Vec<_> = from(phri, HAND_S.0).filter(|x| x.t_s < HAND_S.1).collect();
+    let force_squared = hand.iter().map(|x| x.f_ext_n.norm_squared()).sum::<f64>();
     let moved = match (hand.first(), s.iter().rfind(|x| x.t_s < PHRI_S.1)) {
         (Some(a), Some(b)) => (b.x_m - a.x_m).norm(),
         _ => f64::NAN,
     };
-    let before = attach
-        .result
-        .samples
+    let samples = &attach.result.samples;
+    let before = samples
         .iter()
         .rfind(|x| x.t_s < ATTACH_S)
         .map_or(Vector3::zeros(), |x| x.x_m);
-    let sag = attach
-        .result
-        .samples
-        .iter()
-        .filter(|x| x.t_s >= ATTACH_S)
-        .map(|x| (x.x_m - before).norm())
-        .fold(0.0, f64::max);
     let nan3 = [f64::NAN; 3];
     Row {
         name: hold.result.scenario.velocity.name(),
@@ -166,55 +151,80 @@ fn row(runs: &[&Done]) -> Row {
         hold_velocity_error: hold.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
         track_rmse_m: track.metrics.rmse_m,
         track_velocity_error: track.metrics.velocity_error_rms_rad_per_s.unwrap_or(nan3),
-        hand_force_rms_n: force_rms,
+        hand_force_rms_n: (force_squared / hand.len().max(1) as f64).sqrt(),
         hand_moved_m: moved,
-        attach_sag_m: sag,
-        push_settle_s,
-        push_excursion_m,
+        attach_sag_m: from(attach, ATTACH_S)
+            .map(|x| (x.x_m - before).norm())
+            .fold(0.0, f64::max),
+        push_settle_s: from(push, PUSH_S.1)
+            .find(|x| x.flags & status_flags::HOLD_SETTLED != 0)
+            .map_or(f64::NAN, |x| x.t_s - PUSH_S.1),
+        push_excursion_m: from(push, PUSH_S.0)
+            .map(|x| x.error_m())
+            .fold(0.0, f64::max),
     }
 }
 
 fn per_joint(v: [f64; 3], scale: f64) -> String {
-    format!(
-        "{:.1} / {:.1} / {:.1}",
-        v[0] * scale,
-        v[1] * scale,
-        v[2] * scale
-    )
+    let [a, b, c] = v.map(|x| x * scale);
+    format!("{a:.1} / {b:.1} / {c:.1}")
 }
 
-fn finish_velocity(done: &[Done]) -> (Figure, Section) {
+fn finish(done: &[Done]) -> (Figure, Section) {
     let by_estimator: Vec<Vec<&Done>> = done
         .chunks(CASES.len())
         .map(|c| c.iter().collect())
         .collect();
     let rows: Vec<Row> = by_estimator.iter().map(|runs| row(runs)).collect();
-    let [low_pass, _foaw, observer] = [&rows[0], &rows[1], &rows[2]];
-    let table = rows
-        .iter()
-        .map(|r| {
-            vec![
-                r.name.to_string(),
-                per_joint(r.hold_sd_nm, 1e3),
-                per_joint(r.hold_velocity_error, 1e3),
-                format!(
-                    "{} ({})",
-                    mm(r.track_rmse_m),
-                    per_joint(r.track_velocity_error, 1e3)
-                ),
-                format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
-                mm(r.attach_sag_m),
-                format!("{:.2} s, {} mm", r.push_settle_s, mm(r.push_excursion_m)),
-            ]
-        })
-        .collect();
-    let quiet = observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM);
-    let checks = vec![
+    let section = Section {
+        header: vec![
+            "estimator",
+            "hold torque sd [mN m]",
+            "hold velocity error rms [mrad/s]",
+            "square rmse [mm] (velocity error [mrad/s])",
+            "pHRI: hand force rms, moved",
+            "250 g attach: sag [mm]",
+            "0.3 N push: settled again after, excursion",
+        ],
+        rows: rows.iter().map(cells).collect(),
+        checks: checks(&rows[0], &rows[2]),
+        notes: vec![format!(
+            "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
+             The observer: the residual within {} counts of its prediction corrects with poles at {} Hz ({} Hz with pHRI on), what lies beyond at {} Hz.",
+            steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
+            steady_control::DEFAULT_OBSERVER_QUIET_HZ,
+            steady_control::DEFAULT_OBSERVER_INTERACTION_HZ,
+            steady_control::DEFAULT_OBSERVER_TRACKING_HZ
+        )],
+        ..Section::default()
+    };
+    (figure(&by_estimator), section)
+}
+
+fn cells(r: &Row) -> Vec<String> {
+    vec![
+        r.name.to_string(),
+        per_joint(r.hold_sd_nm, 1e3),
+        per_joint(r.hold_velocity_error, 1e3),
+        format!(
+            "{} ({})",
+            mm(r.track_rmse_m),
+            per_joint(r.track_velocity_error, 1e3)
+        ),
+        format!("{:.3} N, {} mm", r.hand_force_rms_n, mm(r.hand_moved_m)),
+        mm(r.attach_sag_m),
+        format!("{:.2} s, {} mm", r.push_settle_s, mm(r.push_excursion_m)),
+    ]
+}
+
+/// The default estimator, the observer, against the low-pass.
+fn checks(low_pass: &Row, observer: &Row) -> Vec<Check> {
+    vec![
         Check::new(
             "the default estimator keeps a still hold quiet (issue 29)",
             "torque sd on the still hold with 50 g at most 2 mN m per joint",
             format!("{} mN m", per_joint(observer.hold_sd_nm, 1e3)),
-            quiet,
+            observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM),
         ),
         Check::new(
             "it follows a moving reference no worse than the low-pass",
@@ -258,90 +268,53 @@ fn finish_velocity(done: &[Done]) -> (Figure, Section) {
             ),
             observer.push_settle_s <= 1.1 * low_pass.push_settle_s,
         ),
-    ];
-    (
-        figure(&by_estimator),
-        Section {
-            header: vec![
-                "estimator",
-                "hold torque sd [mN m]",
-                "hold velocity error rms [mrad/s]",
-                "square rmse [mm] (velocity error [mrad/s])",
-                "pHRI: hand force rms, moved",
-                "250 g attach: sag [mm]",
-                "0.3 N push: settled again after, excursion",
-            ],
-            rows: table,
-            paper_values: Vec::new(),
-            checks,
-            notes: vec![format!(
-                "All through encoder counts and DAC codes, Table I's simulation gains, steadyd's safety limits. \
-             The observer: the residual within {} counts of its prediction corrects with poles at {} Hz ({} Hz with pHRI on), what lies beyond at {} Hz.",
-                steady_control::DEFAULT_OBSERVER_BAND_COUNTS,
-                steady_control::DEFAULT_OBSERVER_QUIET_HZ,
-                steady_control::DEFAULT_OBSERVER_INTERACTION_HZ,
-                steady_control::DEFAULT_OBSERVER_TRACKING_HZ
-            )],
-        },
-    )
+    ]
+}
+
+/// The samples of `d` in [from_s, to_s).
+fn between(d: &Done, from_s: f64, to_s: f64) -> Vec<Sample> {
+    from(d, from_s).filter(|x| x.t_s < to_s).copied().collect()
 }
 
 fn figure(by_estimator: &[Vec<&Done>]) -> Figure {
-    let window =
-        |runs: &Vec<&Done>, case: usize, from_s: f64, to_s: f64| -> Vec<crate::sim::Sample> {
-            runs[case]
-                .result
-                .samples
-                .iter()
-                .filter(|x| x.t_s >= from_s && x.t_s < to_s)
-                .copied()
-                .collect()
-        };
     let mut hold = Vec::new();
     let mut velocity = Vec::new();
     let mut hand = Vec::new();
     let mut attach = Vec::new();
     for (color, runs) in by_estimator.iter().enumerate() {
         let name = runs[0].result.scenario.velocity.name();
-        let h = window(runs, 0, 10.0, 11.0);
+        let h = between(runs[0], 10.0, 11.0);
         hold.push(series_t(&h, name, color, false, |x| x.tau_nm.y));
-        let t = window(runs, 1, 1.0, 2.0);
+        let t = between(runs[1], 1.0, 2.0);
         if color == 0 {
             velocity.push(series_t(&t, "true", 3, true, |x| x.qd_rad_per_s.y));
         }
         velocity.push(series_t(&t, name, color, false, |x| x.qd_used_rad_per_s.y));
-        let p = window(runs, 2, HAND_S.0 - 0.2, HAND_S.1 + 0.2);
+        let p = between(runs[2], HAND_S.0 - 0.2, HAND_S.1 + 0.2);
         hand.push(series_t(&p, name, color, false, |x| x.f_ext_n.norm()));
-        let a = window(runs, 3, ATTACH_S - 0.1, ATTACH_S + 1.5);
+        let a = between(runs[3], ATTACH_S - 0.1, ATTACH_S + 1.5);
         attach.push(series_t(&a, name, color, false, |x| x.x_m.y));
     }
-    let panel = |title: &str, y_label: &str, series| Panel {
-        title: title.into(),
-        x_label: "t [s]".into(),
-        y_label: y_label.into(),
-        series,
-        ..Panel::default()
-    };
     Figure {
         title: "Velocity from encoder counts".into(),
         cols: 2,
         panels: vec![
-            panel(
+            time_panel(
                 "(a) joint 2 torque on a still hold, 50 g",
                 "tau_2 [N m]",
                 hold,
             ),
-            panel(
+            time_panel(
                 "(b) joint 2 velocity on the concave square",
                 "qd_2 [rad/s]",
                 velocity,
             ),
-            panel(
+            time_panel(
                 "(c) the hand's force moving the tool, pHRI on",
                 "|f_ext| [N]",
                 hand,
             ),
-            panel("(d) height after a 250 g tool is attached", "y [m]", attach),
+            time_panel("(d) height after a 250 g tool is attached", "y [m]", attach),
         ],
     }
 }
