@@ -221,7 +221,7 @@ fn cells(r: &Row) -> Vec<String> {
 fn checks(low_pass: &Row, observer: &Row) -> Vec<Check> {
     vec![
         Check::new(
-            "the default estimator keeps a still hold quiet (issue 29)",
+            "the default estimator keeps a still hold quiet",
             "torque sd on the still hold with 50 g at most 2 mN m per joint",
             format!("{} mN m", per_joint(observer.hold_sd_nm, 1e3)),
             observer.hold_sd_nm.iter().all(|s| *s <= HOLD_SD_GOAL_NM),
