@@ -4,7 +4,7 @@
 //! language can use them through iceoryx2's own bindings. Byte layouts: docs/ipc.md (a
 //! test checks it against these definitions).
 
-pub mod access;
+pub use steady_access as access;
 pub mod client;
 pub mod files;
 pub mod gate;

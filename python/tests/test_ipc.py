@@ -11,7 +11,7 @@ from steady.errors import AccessError
 
 class Root(unittest.TestCase):
     def test_the_path_prefix_is_the_rust_clients(self):
-        # ipc-types/src/access/mod.rs tests the same value.
+        # access/src/lib.rs tests the same value.
         self.assertEqual(ipc.path_prefix("/run/steady"), "stdy1b693c56_")
         self.assertNotEqual(ipc.path_prefix("/tmp/steady-1000"), ipc.path_prefix("/run/steady"))
 
