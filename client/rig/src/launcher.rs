@@ -53,6 +53,13 @@ fn binary(name: &str) -> Result<PathBuf, LaunchError> {
 /// The simulated plant's SCHED_FIFO priority when the launch names none: steadyd's default.
 pub const PLANT_PRIORITY: i32 = 80;
 
+/// `dir`, created if need be, as an absolute path: the children are handed paths in it.
+pub fn run_folder(dir: &Path) -> Result<PathBuf, FileError> {
+    std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
+    dir.canonicalize()
+        .map_err(|e| FileError::new("resolve", dir, e))
+}
+
 /// Writes `dir/steadyd.toml` for the tools that run steadyd (demo, soak, bench): production
 /// defaults in every respect, the black box in `dir/blackbox`.
 pub fn write_tool_config(dir: &Path) -> Result<PathBuf, LaunchError> {
@@ -95,6 +102,41 @@ pub struct Children {
 }
 
 impl Launch {
+    /// The pair a tool (the demo, the soak, the bench) runs under a prefix of its own:
+    /// pinned, on the free clock, quiet, with production's config written into `dir`.
+    pub fn for_tool(
+        prefix: String,
+        dir: &Path,
+        daemon_core: usize,
+        plant_core: usize,
+    ) -> Result<Self, LaunchError> {
+        Ok(Self {
+            prefix,
+            clock: "free".into(),
+            daemon_core: Some(daemon_core),
+            plant_core: Some(plant_core),
+            config: Some(write_tool_config(dir)?),
+            priority: None,
+            quiet: true,
+            log_dir: None,
+            plant_args: Vec::new(),
+            own_process_groups: false,
+            hdr_dir: None,
+        })
+    }
+
+    /// Each child's stderr in `dir/<name>.log`, this run's alone (a restarted child
+    /// appends to its predecessor's).
+    pub fn logging_to(self, dir: &Path) -> Self {
+        for name in ["steadyd.log", "steady-plant.log"] {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        Self {
+            log_dir: Some(dir.to_path_buf()),
+            ..self
+        }
+    }
+
     fn spawn(&self, name: &'static str, args: &[String]) -> Result<Child, LaunchError> {
         let path = binary(name)?;
         let mut cmd = Command::new(&path);

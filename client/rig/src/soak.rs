@@ -5,10 +5,10 @@
 //! that no NaN appears in the telemetry; it writes soak.json and exits 1 if a check fails.
 
 use crate::RigError;
-use crate::launcher::{ArmState, Launch, resume_args, stop_child};
+use crate::launcher::{ArmState, Children, Launch, resume_args, stop_child};
 use nalgebra::Vector3;
 use serde_json::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -56,6 +56,12 @@ struct Tally {
 }
 
 impl Tally {
+    fn answered(&mut self, result: u32) {
+        if result != RESULT_OK {
+            self.refused += 1;
+        }
+    }
+
     /// A fault nobody injected, judged by both loops' timing since the last one.
     fn fault(&mut self, c: &Clients, s: &DaemonStatus, when: String) {
         let verdict = c.fault_verdict(s);
@@ -71,165 +77,30 @@ impl Tally {
 }
 
 pub fn run(o: &Options) -> Result<bool, RigError> {
-    if !(o.seconds.is_finite() && o.seconds > 0.0) {
-        return Err(RigError::SoakSeconds(o.seconds));
-    }
-    if !(o.kill_plant_every_s.is_finite() && o.kill_plant_every_s >= 0.0) {
-        return Err(RigError::KillPlantEvery(o.kill_plant_every_s));
-    }
-    std::fs::create_dir_all(&o.out).map_err(|e| FileError::new("create", &o.out, e))?;
-    let out = o
-        .out
-        .canonicalize()
-        .map_err(|e| FileError::new("resolve", &o.out, e))?;
+    check(o)?;
+    let out = crate::launcher::run_folder(&o.out)?;
     let prefix = format!("{}-soak-{}", o.prefix, std::process::id());
     let names = ServiceNames::new(&prefix)?;
     crate::launcher::check_binaries()?;
-    for name in ["steadyd.log", "steady-plant.log"] {
-        let _ = std::fs::remove_file(out.join(name));
-    }
-    let config = crate::launcher::write_tool_config(&out)?;
     let launch = Launch {
-        prefix: prefix.clone(),
-        clock: "free".into(),
-        daemon_core: Some(1),
-        plant_core: Some(0),
-        config: Some(config),
         // Both loops real-time (as deployed), so other work on the machine cannot fake a fault.
         priority: Some(80),
-        quiet: true,
-        log_dir: Some(out.clone()),
-        plant_args: Vec::new(),
-        own_process_groups: false,
-        hdr_dir: None,
+        ..Launch::for_tool(prefix, &out, 1, 0)?.logging_to(&out)
     };
-    // Ctrl-C or SIGTERM ends the run early, children stopped, with no verdict.
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RigError::Signals)?;
-    }
-    let mut plant = launch.start_plant()?;
-    let mut daemon = match launch.start_daemon() {
-        Ok(d) => d,
-        Err(e) => {
-            stop_child(&mut plant);
-            return Err(e.into());
-        }
-    };
-    let watching = Arc::new(AtomicBool::new(true));
-    let telemetry = Arc::new(TelemetryCounts::default());
-    let watcher = {
-        let (names, watching, counts) =
-            (names.clone(), Arc::clone(&watching), Arc::clone(&telemetry));
-        std::thread::spawn(move || watch(&names, &watching, &counts))
-    };
-    let started = Instant::now();
-    let result = soak(o, &launch, &names, &mut plant, &mut daemon, &stop);
-    watching.store(false, Ordering::Relaxed);
-    let watched = watcher
-        .join()
-        .map_err(|_| RigError::Panicked("the telemetry watcher"))?;
-    stop_child(&mut daemon);
-    stop_child(&mut plant);
-    if stop.load(Ordering::Relaxed) {
-        return Err(RigError::Signalled(started.elapsed().as_secs_f64()));
-    }
-    let (tally, rss) = result?;
-    watched?;
-
+    let stop = stop_on_signals()?;
+    let (tally, rss, telemetry) = soak_watched(o, &launch, &names, &stop)?;
     let log = std::fs::read_to_string(out.join("steadyd.log")).unwrap_or_default();
-    let project_allocations = log
-        .lines()
-        .find_map(|l| l.split("warm-up: ").nth(1))
-        .and_then(|rest| rest.split(' ').next())
-        .and_then(|n| n.parse::<u64>().ok());
-    let system_allocator_calls = log
-        .lines()
-        .find_map(|l| l.split("from the RT pool, ").nth(1))
-        .and_then(|rest| rest.split(' ').next())
-        .and_then(|n| n.parse::<u64>().ok());
-    // Growth while nothing is restarted: the largest over the windows between plant
-    // restarts, each starting once a process has warmed up (a tenth of the run, or half
-    // the restart interval, at most 30 s). A new plant process means new connections in
-    // the daemon, which is reported apart (growth_in_all).
-    let settle = (o.seconds / 10.0).min(30.0);
-    let settle_after_restart = (o.kill_plant_every_s / 2.0).min(30.0);
-    let rss_growth_kib = |series: &[(f64, u64)]| -> Option<i64> {
-        let mut edges = vec![settle];
-        edges.extend(rss.restarts_s.iter().map(|r| r + settle_after_restart));
-        let mut ends: Vec<f64> = rss.restarts_s.clone();
-        ends.push(f64::INFINITY);
-        let mut growth = 0;
-        let mut windows = 0;
-        for (a, b) in edges.iter().zip(&ends) {
-            let inside: Vec<u64> = series
-                .iter()
-                .filter(|(t, _)| t >= a && t < b)
-                .map(|s| s.1)
-                .collect();
-            if let (Some(first), Some(last)) = (inside.first(), inside.last()) {
-                growth = growth.max(*last as i64 - *first as i64);
-                windows += 1;
-            }
-        }
-        (windows > 0).then_some(growth)
+    let findings = Findings {
+        daemon_growth: rss.growth_between_restarts(&rss.daemon, o),
+        plant_growth: rss.growth_between_restarts(&rss.plant, o),
+        tally,
+        rss,
+        telemetry_messages: telemetry.messages.into_inner(),
+        telemetry_nan: telemetry.nan.into_inner(),
+        project_allocations: logged_count(&log, "warm-up: "),
+        system_allocator_calls: logged_count(&log, "from the RT pool, "),
     };
-    let daemon_growth = rss_growth_kib(&rss.daemon);
-    let plant_growth = rss_growth_kib(&rss.plant);
-    let daemon_total = match (rss.daemon.first(), rss.daemon.last()) {
-        (Some(a), Some(b)) => b.1 as i64 - a.1 as i64,
-        _ => 0,
-    };
-    const RSS_SLACK_KIB: i64 = 1024;
-    let checks = [
-        ("no_unexpected_fault", tally.unexpected_faults.is_empty()),
-        (
-            "no_nan_in_telemetry",
-            telemetry.nan.load(Ordering::Relaxed) == 0,
-        ),
-        (
-            "telemetry_received",
-            telemetry.messages.load(Ordering::Relaxed) > 0,
-        ),
-        (
-            "daemon_rss_flat",
-            daemon_growth.is_some_and(|g| g <= RSS_SLACK_KIB),
-        ),
-        (
-            "plant_rss_flat",
-            plant_growth.is_some_and(|g| g <= RSS_SLACK_KIB),
-        ),
-        (
-            "no_project_allocations_on_rt_thread",
-            project_allocations == Some(0),
-        ),
-        (
-            "no_system_allocator_calls_on_rt_thread",
-            system_allocator_calls == Some(0),
-        ),
-    ];
-    let passed = checks.iter().all(|(_, ok)| *ok);
-    let summary = json!({
-        "seconds": o.seconds,
-        "seed": o.seed,
-        "kill_plant_every_s": o.kill_plant_every_s,
-        "actions": tally.actions,
-        "refused_actions": tally.refused,
-        "injected_faults": tally.injected_faults,
-        "unexpected_faults": tally.unexpected_faults,
-        "host_stalls": tally.host_stalls,
-        "telemetry_messages": telemetry.messages.load(Ordering::Relaxed),
-        "telemetry_nan": telemetry.nan.load(Ordering::Relaxed),
-        "daemon_rss_anon_kib": {"first": rss.daemon.first().map(|r| r.1), "last": rss.daemon.last().map(|r| r.1), "growth_between_restarts": daemon_growth, "growth_in_all": daemon_total},
-        "plant_rss_anon_kib": {"first": rss.plant.first().map(|r| r.1), "last": rss.plant.last().map(|r| r.1), "growth_between_restarts": plant_growth},
-        "plant_restarts_at_s": rss.restarts_s,
-        "rt_project_allocations_after_warm_up": project_allocations,
-        "rt_system_allocator_calls_after_warm_up": system_allocator_calls,
-        "rss_anon_series_kib": {"t_s": rss.daemon.iter().map(|r| r.0).collect::<Vec<_>>(), "daemon": rss.daemon.iter().map(|r| r.1).collect::<Vec<_>>(), "plant": rss.plant.iter().map(|r| r.1).collect::<Vec<_>>()},
-        "checks": checks.iter().map(|(n, ok)| (n.to_string(), json!(ok))).collect::<serde_json::Map<_, _>>(),
-        "passed": passed,
-        "folder": out,
-    });
+    let (passed, summary) = findings.verdict(o, &out);
     let path = out.join("soak.json");
     std::fs::write(&path, summary.to_string()).map_err(|e| FileError::new("write", &path, e))?;
     if o.json {
@@ -238,6 +109,132 @@ pub fn run(o: &Options) -> Result<bool, RigError> {
         println!("{summary:#}");
     }
     Ok(passed)
+}
+
+fn check(o: &Options) -> Result<(), RigError> {
+    if !(o.seconds.is_finite() && o.seconds > 0.0) {
+        return Err(RigError::SoakSeconds(o.seconds));
+    }
+    if !(o.kill_plant_every_s.is_finite() && o.kill_plant_every_s >= 0.0) {
+        return Err(RigError::KillPlantEvery(o.kill_plant_every_s));
+    }
+    Ok(())
+}
+
+/// Ctrl-C or SIGTERM ends the run early, children stopped, with no verdict.
+fn stop_on_signals() -> Result<Arc<AtomicBool>, RigError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).map_err(RigError::Signals)?;
+    }
+    Ok(stop)
+}
+
+/// The pair started, soaked while a thread watches the telemetry, and stopped.
+fn soak_watched(
+    o: &Options,
+    launch: &Launch,
+    names: &ServiceNames,
+    stop: &AtomicBool,
+) -> Result<(Tally, Rss, TelemetryCounts), RigError> {
+    let mut children = launch.start()?;
+    let watching = AtomicBool::new(true);
+    let telemetry = TelemetryCounts::default();
+    let started = Instant::now();
+    let (result, watched) = std::thread::scope(|scope| {
+        let watcher = scope.spawn(|| watch(names, &watching, &telemetry));
+        let result = soak(o, launch, names, &mut children, stop);
+        watching.store(false, Ordering::Relaxed);
+        (result, watcher.join())
+    });
+    children.stop();
+    let watched = watched.map_err(|_| RigError::Panicked("the telemetry watcher"))?;
+    if stop.load(Ordering::Relaxed) {
+        return Err(RigError::Signalled(started.elapsed().as_secs_f64()));
+    }
+    let (tally, rss) = result?;
+    watched?;
+    Ok((tally, rss, telemetry))
+}
+
+/// The number after `marker` in the daemon's log (its RT thread's allocations after the
+/// warm-up), if it said.
+fn logged_count(log: &str, marker: &str) -> Option<u64> {
+    log.lines()
+        .find_map(|l| l.split(marker).nth(1))
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+}
+
+/// What the soak saw, for its checks and its summary.
+struct Findings {
+    tally: Tally,
+    rss: Rss,
+    telemetry_messages: u64,
+    telemetry_nan: u64,
+    daemon_growth: Option<i64>,
+    plant_growth: Option<i64>,
+    project_allocations: Option<u64>,
+    system_allocator_calls: Option<u64>,
+}
+
+impl Findings {
+    fn checks(&self) -> [(&'static str, bool); 7] {
+        const RSS_SLACK_KIB: i64 = 1024;
+        let flat = |growth: Option<i64>| growth.is_some_and(|g| g <= RSS_SLACK_KIB);
+        [
+            (
+                "no_unexpected_fault",
+                self.tally.unexpected_faults.is_empty(),
+            ),
+            ("no_nan_in_telemetry", self.telemetry_nan == 0),
+            ("telemetry_received", self.telemetry_messages > 0),
+            ("daemon_rss_flat", flat(self.daemon_growth)),
+            ("plant_rss_flat", flat(self.plant_growth)),
+            (
+                "no_project_allocations_on_rt_thread",
+                self.project_allocations == Some(0),
+            ),
+            (
+                "no_system_allocator_calls_on_rt_thread",
+                self.system_allocator_calls == Some(0),
+            ),
+        ]
+    }
+
+    /// Whether every check passed, and soak.json's content.
+    fn verdict(&self, o: &Options, out: &Path) -> (bool, serde_json::Value) {
+        let (tally, rss) = (&self.tally, &self.rss);
+        let checks = self.checks();
+        let passed = checks.iter().all(|(_, ok)| *ok);
+        let kib = |series: &[(f64, u64)]| series.iter().map(|r| r.1).collect::<Vec<_>>();
+        let daemon_total = match (rss.daemon.first(), rss.daemon.last()) {
+            (Some(a), Some(b)) => b.1 as i64 - a.1 as i64,
+            _ => 0,
+        };
+        let summary = json!({
+            "seconds": o.seconds,
+            "seed": o.seed,
+            "kill_plant_every_s": o.kill_plant_every_s,
+            "actions": tally.actions,
+            "refused_actions": tally.refused,
+            "injected_faults": tally.injected_faults,
+            "unexpected_faults": tally.unexpected_faults,
+            "host_stalls": tally.host_stalls,
+            "telemetry_messages": self.telemetry_messages,
+            "telemetry_nan": self.telemetry_nan,
+            "daemon_rss_anon_kib": {"first": rss.daemon.first().map(|r| r.1), "last": rss.daemon.last().map(|r| r.1), "growth_between_restarts": self.daemon_growth, "growth_in_all": daemon_total},
+            "plant_rss_anon_kib": {"first": rss.plant.first().map(|r| r.1), "last": rss.plant.last().map(|r| r.1), "growth_between_restarts": self.plant_growth},
+            "plant_restarts_at_s": rss.restarts_s,
+            "rt_project_allocations_after_warm_up": self.project_allocations,
+            "rt_system_allocator_calls_after_warm_up": self.system_allocator_calls,
+            "rss_anon_series_kib": {"t_s": rss.daemon.iter().map(|r| r.0).collect::<Vec<_>>(), "daemon": kib(&rss.daemon), "plant": kib(&rss.plant)},
+            "checks": checks.iter().map(|(n, ok)| (n.to_string(), json!(ok))).collect::<serde_json::Map<_, _>>(),
+            "passed": passed,
+            "folder": out,
+        });
+        (passed, summary)
+    }
 }
 
 #[derive(Default)]
@@ -279,6 +276,38 @@ struct Rss {
     restarts_s: Vec<f64>,
 }
 
+impl Rss {
+    /// Both processes' RssAnon at `t`, when both can be read.
+    fn sample(&mut self, t: f64, daemon: &Child, plant: &Child) {
+        if let (Some(d), Some(p)) = (rss_kib(daemon.id()), rss_kib(plant.id())) {
+            self.daemon.push((t, d));
+            self.plant.push((t, p));
+        }
+    }
+
+    /// Growth while nothing is restarted: the largest over the windows between plant
+    /// restarts, each starting once a process has warmed up (a tenth of the run, or half
+    /// the restart interval, at most 30 s). A new plant process means new connections in
+    /// the daemon, which is reported apart (growth_in_all).
+    fn growth_between_restarts(&self, series: &[(f64, u64)], o: &Options) -> Option<i64> {
+        let settle = (o.seconds / 10.0).min(30.0);
+        let settle_after_restart = (o.kill_plant_every_s / 2.0).min(30.0);
+        let starts =
+            std::iter::once(settle).chain(self.restarts_s.iter().map(|r| r + settle_after_restart));
+        let ends = self.restarts_s.iter().copied().chain([f64::INFINITY]);
+        starts
+            .zip(ends)
+            .filter_map(|(from, to)| {
+                let mut inside = series.iter().filter(|(t, _)| *t >= from && *t < to);
+                let first = inside.next()?.1;
+                let last = inside.last().map_or(first, |s| s.1);
+                Some(last as i64 - first as i64)
+            })
+            .max()
+            .map(|g| g.max(0))
+    }
+}
+
 /// RssAnon: the process's own memory (heap, stacks). Shared memory is left out: each
 /// new plant maps new iceoryx2 segments into the daemon, which is not a leak.
 fn rss_kib(pid: u32) -> Option<u64> {
@@ -293,129 +322,150 @@ fn rss_kib(pid: u32) -> Option<u64> {
         .ok()
 }
 
+/// The soak's state while it runs.
+struct Soak<'a> {
+    launch: &'a Launch,
+    children: &'a mut Children,
+    c: Clients,
+    rng: Rng,
+    tally: Tally,
+    rss: Rss,
+    start: Instant,
+    plant_restarts: u32,
+}
+
 fn soak(
     o: &Options,
     launch: &Launch,
     names: &ServiceNames,
-    plant: &mut Child,
-    daemon: &mut Child,
+    children: &mut Children,
     stop: &AtomicBool,
 ) -> Result<(Tally, Rss), RigError> {
-    let c = Clients::new(names, Duration::from_secs(2))?;
-    let mut rng = Rng(o.seed.max(1));
-    let mut tally = Tally::default();
-    let mut rss = Rss::default();
-    let start = Instant::now();
-    let status = |c: &Clients| c.request(&Command::Status);
-    // Up and holding before anything random happens.
-    while status(&c)
-        .map(|s| s.mode != Mode::Holding as u32)
-        .unwrap_or(true)
-    {
-        if start.elapsed() > Duration::from_secs(20) {
-            return Err(RigError::NotHolding(20));
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut s = Soak {
+        launch,
+        children,
+        c: Clients::new(names, Duration::from_secs(2))?,
+        rng: Rng(o.seed.max(1)),
+        tally: Tally::default(),
+        rss: Rss::default(),
+        start: Instant::now(),
+        plant_restarts: 0,
+    };
+    s.until_holding()?;
     let mut next_kill = o.kill_plant_every_s;
     let mut next_rss = 0.0;
-    let mut plant_restarts = 0u32;
-    while start.elapsed().as_secs_f64() < o.seconds && !stop.load(Ordering::Relaxed) {
-        let t = start.elapsed().as_secs_f64();
+    while s.start.elapsed().as_secs_f64() < o.seconds && !stop.load(Ordering::Relaxed) {
+        let t = s.start.elapsed().as_secs_f64();
         if t >= next_rss {
-            if let (Some(d), Some(p)) = (rss_kib(daemon.id()), rss_kib(plant.id())) {
-                rss.daemon.push((t, d));
-                rss.plant.push((t, p));
-            }
+            s.sample_rss(t);
             next_rss += (o.seconds / 100.0).clamp(1.0, 10.0);
         }
-        if let Ok(Some(status)) = daemon.try_wait() {
+        if let Ok(Some(status)) = s.children.daemon.try_wait() {
             return Err(RigError::ExitedDuring {
                 name: "steadyd",
                 run: "soak",
                 status,
             });
         }
-        let s = status(&c)?;
-        if s.mode == Mode::Fault as u32 {
-            tally.fault(&c, &s, format!("at {t:.1} s"));
-            // With zero torque the simulated arm falls and swings: put it back at rest
-            // where it started (what a person does with a real one), then reset. A run
-            // that cannot recover stops here rather than reset in a loop.
-            let payload = c.plant(plant_request::STATUS, [0.0; 6])?.payload_kg;
-            stop_child(plant);
-            let args = vec!["--payload".into(), payload.to_string()];
-            replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
-            rss.restarts_s.push(start.elapsed().as_secs_f64());
-            continue;
-        }
-        if o.kill_plant_every_s > 0.0 && t >= next_kill {
+        let status = s.c.request(&Command::Status)?;
+        if status.mode == Mode::Fault as u32 {
+            s.recover(&status, t)?;
+        } else if o.kill_plant_every_s > 0.0 && t >= next_kill {
             next_kill += o.kill_plant_every_s;
-            // The injected fault: SIGKILL, the daemon must fault, a new plant, a reset. The
-            // new simulation starts where the old arm was, as a restarted driver would
-            // find the real one.
-            let before = ArmState::from(&c.plant(plant_request::STATUS, [0.0; 6])?);
-            // SAFETY: kill(2) on our own child.
-            unsafe { libc::kill(plant.id() as i32, libc::SIGKILL) };
-            let _ = plant.wait();
-            wait_for(
-                &c,
-                Duration::from_secs(2),
-                "killing the plant did not fault the daemon within 2 s",
-                |s| s.mode == Mode::Fault as u32,
-            )?;
-            let args = resume_args(&before);
-            replace_plant(&c, launch, plant, args, &mut plant_restarts)?;
-            rss.restarts_s.push(start.elapsed().as_secs_f64());
-            tally.injected_faults += 1;
-            continue;
+            s.kill_plant()?;
+        } else {
+            if random_action(&s.c, &mut s.rng, &mut s.tally)? {
+                s.tally.actions += 1;
+            }
+            std::thread::sleep(Duration::from_secs_f64(s.rng.uniform(0.3, 1.5)));
         }
-        if random_action(&c, &mut rng, &mut tally)? {
-            tally.actions += 1;
-        }
-        std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.3, 1.5)));
     }
-    if let (Some(d), Some(p)) = (rss_kib(daemon.id()), rss_kib(plant.id())) {
-        let t = start.elapsed().as_secs_f64();
-        rss.daemon.push((t, d));
-        rss.plant.push((t, p));
-    }
+    s.sample_rss(s.start.elapsed().as_secs_f64());
     // A fault in the last moments counts as much as any other.
-    let s = status(&c)?;
-    if s.mode == Mode::Fault as u32 {
-        tally.fault(&c, &s, "at the end".into());
+    let last = s.c.request(&Command::Status)?;
+    if last.mode == Mode::Fault as u32 {
+        s.tally.fault(&s.c, &last, "at the end".into());
     }
-    Ok((tally, rss))
+    Ok((s.tally, s.rss))
 }
 
-/// A new plant (the old one is gone), then as soon as the daemon sees it (with zero
-/// torque the arm falls), a reset and Holding again.
-fn replace_plant(
-    c: &Clients,
-    launch: &Launch,
-    plant: &mut Child,
-    plant_args: Vec<String>,
-    plant_restarts: &mut u32,
-) -> Result<(), RigError> {
-    *plant = launch.spawn_plant_with(plant_args)?;
-    *plant_restarts += 1;
-    let n = *plant_restarts;
-    wait_for(
-        c,
-        Duration::from_secs(5),
-        "the daemon did not see the new plant within 5 s",
-        |s| s.plant_restarts >= n,
-    )?;
-    let r = c.request(&Command::ResetFault)?;
-    if r.result != RESULT_OK {
-        return Err(RigError::ResetRefused(r.reason.text()));
+impl Soak<'_> {
+    /// Up and holding before anything random happens.
+    fn until_holding(&self) -> Result<(), RigError> {
+        while !self
+            .c
+            .request(&Command::Status)
+            .is_ok_and(|s| s.mode == Mode::Holding as u32)
+        {
+            if self.start.elapsed() > Duration::from_secs(20) {
+                return Err(RigError::NotHolding(20));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Ok(())
     }
-    wait_for(
-        c,
-        Duration::from_secs(10),
-        "not holding 10 s after the reset",
-        |s| s.mode == Mode::Holding as u32,
-    )
+
+    fn sample_rss(&mut self, t: f64) {
+        let Children { plant, daemon } = &*self.children;
+        self.rss.sample(t, daemon, plant);
+    }
+
+    /// A fault nobody injected: tallied, then the arm put back at rest where it started
+    /// (with zero torque the simulated arm falls and swings; a person does the same with
+    /// a real one) and a reset. A run that cannot recover stops here rather than reset in
+    /// a loop.
+    fn recover(&mut self, s: &DaemonStatus, t: f64) -> Result<(), RigError> {
+        self.tally.fault(&self.c, s, format!("at {t:.1} s"));
+        let payload = self.c.plant(plant_request::STATUS, [0.0; 6])?.payload_kg;
+        stop_child(&mut self.children.plant);
+        self.replace_plant(vec!["--payload".into(), payload.to_string()])
+    }
+
+    /// The injected fault: SIGKILL, the daemon must fault, a new plant, a reset. The new
+    /// simulation starts where the old arm was, as a restarted driver would find the real
+    /// one.
+    fn kill_plant(&mut self) -> Result<(), RigError> {
+        let before = ArmState::from(&self.c.plant(plant_request::STATUS, [0.0; 6])?);
+        let plant = &mut self.children.plant;
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(plant.id() as i32, libc::SIGKILL) };
+        let _ = plant.wait();
+        wait_for(
+            &self.c,
+            Duration::from_secs(2),
+            "killing the plant did not fault the daemon within 2 s",
+            |s| s.mode == Mode::Fault as u32,
+        )?;
+        self.replace_plant(resume_args(&before))?;
+        self.tally.injected_faults += 1;
+        Ok(())
+    }
+
+    /// A new plant (the old one is gone), then as soon as the daemon sees it (with zero
+    /// torque the arm falls), a reset and Holding again.
+    fn replace_plant(&mut self, plant_args: Vec<String>) -> Result<(), RigError> {
+        self.children.plant = self.launch.spawn_plant_with(plant_args)?;
+        self.plant_restarts += 1;
+        let n = self.plant_restarts;
+        wait_for(
+            &self.c,
+            Duration::from_secs(5),
+            "the daemon did not see the new plant within 5 s",
+            |s| s.plant_restarts >= n,
+        )?;
+        let r = self.c.request(&Command::ResetFault)?;
+        if r.result != RESULT_OK {
+            return Err(RigError::ResetRefused(r.reason.text()));
+        }
+        wait_for(
+            &self.c,
+            Duration::from_secs(10),
+            "not holding 10 s after the reset",
+            |s| s.mode == Mode::Holding as u32,
+        )?;
+        self.rss.restarts_s.push(self.start.elapsed().as_secs_f64());
+        Ok(())
+    }
 }
 
 /// Until `done` or `timeout`; then `what`, with the last status seen.
@@ -441,95 +491,112 @@ fn wait_for(
 
 /// One random client action; a refusal is counted, not an error (the daemon validates).
 fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, BoxError> {
-    let answered = |r: u32, tally: &mut Tally| {
-        if r != RESULT_OK {
-            tally.refused += 1;
-        }
+    let action: Action = match rng.uniform(0.0, 1.0) {
+        p if p < 0.2 => change_payload,
+        p if p < 0.4 => push,
+        p if p < 0.6 => move_to_random_point,
+        p if p < 0.7 => track_the_square,
+        p if p < 0.8 => guide_by_hand,
+        p if p < 0.86 => pause_learning,
+        p if p < 0.92 => set_random_gains,
+        _ => hold,
     };
-    let pick = rng.uniform(0.0, 1.0);
-    if pick < 0.2 {
-        let r = if rng.uniform(0.0, 1.0) < 0.7 {
-            c.plant(
-                plant_request::ATTACH_PAYLOAD,
-                [rng.uniform(0.0, 0.15), 0.0, 0.0, 0.0, 0.0, 0.0],
-            )
-        } else {
-            c.plant(plant_request::DETACH_PAYLOAD, [0.0; 6])
-        }?;
-        answered(r.result, tally);
-        // A changed tool is learned before it is used (the paper's order): with pHRI on
-        // too soon, a learned force larger than the new payload floats the tool away.
-        answered(c.request(&Command::Hold)?.result, tally);
-        std::thread::sleep(Duration::from_secs(5));
-    } else if pick < 0.4 {
-        let f = [
-            rng.uniform(-2.0, 2.0),
-            rng.uniform(-2.0, 2.0),
-            rng.uniform(-2.0, 2.0),
-        ];
-        let r = c.plant(
-            plant_request::PUSH,
-            [f[0], f[1], f[2], rng.uniform(0.2, 0.8), 0.0, 0.0],
-        )?;
-        answered(r.result, tally);
-    } else if pick < 0.6 {
-        let x = [
-            0.01 + rng.uniform(-0.02, 0.02),
-            0.04 + rng.uniform(-0.02, 0.02),
-            rng.uniform(-0.02, 0.02),
-        ];
-        let over = rng.uniform(0.5, 2.0);
-        let r = c.request(&Command::SetPoint {
-            target_m: Vector3::from(x),
-            over_s: Some(over),
-        })?;
-        answered(r.result, tally);
-    } else if pick < 0.7 {
-        // As a user would: to the square's start first, then track (a jump in the
-        // reference is what the force limit is there to stop).
-        let r = rng.uniform(0.01, 0.02);
-        let moved = c.request(&Command::SetPoint {
-            target_m: Vector3::new(r, r, 0.0),
-            over_s: Some(1.0),
-        })?;
-        answered(moved.result, tally);
-        std::thread::sleep(Duration::from_millis(1300));
-        let tracked = c.request(&Command::Track {
-            radius_m: r,
-            period_s: std::f64::consts::TAU,
-        })?;
-        answered(tracked.result, tally);
-    } else if pick < 0.8 {
-        // pHRI with a light touch: the hand moves the tool against damping alone, and
-        // leans back toward the working region, so many sessions do not random-walk the
-        // held pose to the workspace box (which the 30-minute record showed they do).
-        let r = c.request(&Command::PhriOn)?;
-        answered(r.result, tally);
-        let x = r.x_m;
-        let centre = [0.01, 0.04, 0.0];
-        let f: [f64; 3] = std::array::from_fn(|i| {
-            rng.uniform(-0.4, 0.4) + (20.0 * (centre[i] - x[i])).clamp(-0.4, 0.4)
-        });
-        let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
-        std::thread::sleep(Duration::from_millis(600));
-        let r = c.request(&Command::PhriOff)?;
-        answered(r.result, tally);
-    } else if pick < 0.86 {
-        // Learning frozen for a while, then on again.
-        answered(c.request(&Command::LearnOff)?.result, tally);
-        std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
-        answered(c.request(&Command::LearnOn)?.result, tally);
-    } else if pick < 0.92 {
-        let gains = Command::SetGains(GainsChange {
-            stiffness_n_per_m: Some(rng.uniform(25.0, 60.0)),
-            damping_n_s_per_m: Some(rng.uniform(8.0, 16.0)),
-            eta: None,
-            gamma: None,
-            t_it_s: None,
-        });
-        answered(c.request(&gains)?.result, tally);
-    } else {
-        answered(c.request(&Command::Hold)?.result, tally);
-    }
+    action(c, rng, tally)?;
     Ok(true)
+}
+
+type Action = fn(&Clients, &mut Rng, &mut Tally) -> Result<(), RigError>;
+
+fn change_payload(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let r = if rng.uniform(0.0, 1.0) < 0.7 {
+        let kg = rng.uniform(0.0, 0.15);
+        c.plant(plant_request::ATTACH_PAYLOAD, [kg, 0.0, 0.0, 0.0, 0.0, 0.0])
+    } else {
+        c.plant(plant_request::DETACH_PAYLOAD, [0.0; 6])
+    }?;
+    tally.answered(r.result);
+    // A changed tool is learned before it is used (the paper's order): with pHRI on
+    // too soon, a learned force larger than the new payload floats the tool away.
+    hold(c, rng, tally)?;
+    std::thread::sleep(Duration::from_secs(5));
+    Ok(())
+}
+
+fn push(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let f: [f64; 3] = std::array::from_fn(|_| rng.uniform(-2.0, 2.0));
+    let over_s = rng.uniform(0.2, 0.8);
+    let r = c.plant(plant_request::PUSH, [f[0], f[1], f[2], over_s, 0.0, 0.0])?;
+    tally.answered(r.result);
+    Ok(())
+}
+
+fn move_to_random_point(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let centre = Vector3::new(0.01, 0.04, 0.0);
+    let off = Vector3::from_fn(|_, _| rng.uniform(-0.02, 0.02));
+    let over = rng.uniform(0.5, 2.0);
+    let r = c.request(&Command::SetPoint {
+        target_m: centre + off,
+        over_s: Some(over),
+    })?;
+    tally.answered(r.result);
+    Ok(())
+}
+
+/// As a user would: to the square's start first, then track (a jump in the reference is
+/// what the force limit is there to stop).
+fn track_the_square(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let r = rng.uniform(0.01, 0.02);
+    let moved = c.request(&Command::SetPoint {
+        target_m: Vector3::new(r, r, 0.0),
+        over_s: Some(1.0),
+    })?;
+    tally.answered(moved.result);
+    std::thread::sleep(Duration::from_millis(1300));
+    let tracked = c.request(&Command::Track {
+        radius_m: r,
+        period_s: std::f64::consts::TAU,
+    })?;
+    tally.answered(tracked.result);
+    Ok(())
+}
+
+/// pHRI with a light touch: the hand moves the tool against damping alone, and leans back
+/// toward the working region, so many sessions do not random-walk the held pose to the
+/// workspace box (which the 30-minute record showed they do).
+fn guide_by_hand(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let r = c.request(&Command::PhriOn)?;
+    tally.answered(r.result);
+    let centre = [0.01, 0.04, 0.0];
+    let f: [f64; 3] = std::array::from_fn(|i| {
+        rng.uniform(-0.4, 0.4) + (20.0 * (centre[i] - r.x_m[i])).clamp(-0.4, 0.4)
+    });
+    let _ = c.plant(plant_request::PUSH, [f[0], f[1], f[2], 0.4, 0.0, 0.0]);
+    std::thread::sleep(Duration::from_millis(600));
+    tally.answered(c.request(&Command::PhriOff)?.result);
+    Ok(())
+}
+
+/// Learning frozen for a while, then on again.
+fn pause_learning(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    tally.answered(c.request(&Command::LearnOff)?.result);
+    std::thread::sleep(Duration::from_secs_f64(rng.uniform(0.5, 2.0)));
+    tally.answered(c.request(&Command::LearnOn)?.result);
+    Ok(())
+}
+
+fn set_random_gains(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    let gains = Command::SetGains(GainsChange {
+        stiffness_n_per_m: Some(rng.uniform(25.0, 60.0)),
+        damping_n_s_per_m: Some(rng.uniform(8.0, 16.0)),
+        eta: None,
+        gamma: None,
+        t_it_s: None,
+    });
+    tally.answered(c.request(&gains)?.result);
+    Ok(())
+}
+
+fn hold(c: &Clients, _: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
+    tally.answered(c.request(&Command::Hold)?.result);
+    Ok(())
 }
