@@ -62,7 +62,7 @@ pub fn run_folder(dir: &Path) -> Result<PathBuf, FileError> {
 
 /// Writes `dir/steadyd.toml` for the tools that run steadyd (demo, soak, bench): production
 /// defaults in every respect, the black box in `dir/blackbox`.
-pub fn write_tool_config(dir: &Path) -> Result<PathBuf, LaunchError> {
+fn write_tool_config(dir: &Path) -> Result<PathBuf, LaunchError> {
     let path = dir.join("steadyd.toml");
     // A JSON string is a valid TOML basic string (the same escapes).
     let blackbox = serde_json::Value::from(dir.join("blackbox").display().to_string());

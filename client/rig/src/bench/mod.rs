@@ -61,10 +61,7 @@ pub fn run(o: &Options) -> Result<(), RigError> {
     // Each baseline runs three times this (bare loop without and with PM QoS, cyclictest),
     // before and after: as long as the live window in all.
     let bare_seconds = o.bare_seconds.unwrap_or(o.seconds / 6.0);
-    let out = match &o.out {
-        Some(dir) => Some(prepare_out(dir)?),
-        None => None,
-    };
+    let out = o.out.as_deref().map(prepare_out).transpose()?;
     crate::launcher::check_binaries()?;
     let mut notes = Vec::new();
     if let Err(e) = steady_rt::lock_memory() {
@@ -80,30 +77,7 @@ pub fn run(o: &Options) -> Result<(), RigError> {
             dir
         }
     };
-    for name in ["steadyd.log", "steady-plant.log"] {
-        let _ = std::fs::remove_file(log_dir.join(name));
-    }
-    let config = crate::launcher::write_tool_config(&log_dir)?;
-    if o.sync == SyncArg::Phase {
-        // Only the clocking differs from production's steadyd.toml.
-        let mut text =
-            std::fs::read_to_string(&config).map_err(|e| FileError::new("read", &config, e))?;
-        text += "[timing]\nsync = \"phase\"\n";
-        std::fs::write(&config, text).map_err(|e| FileError::new("write", &config, e))?;
-    }
-    let launch = Launch {
-        prefix: o.prefix.clone(),
-        clock: "free".into(),
-        daemon_core: Some(o.daemon_core),
-        plant_core: Some(o.plant_core),
-        config: Some(config),
-        priority: Some(o.priority),
-        quiet: true,
-        log_dir: Some(log_dir.clone()),
-        plant_args: Vec::new(),
-        own_process_groups: false,
-        hdr_dir: out.clone(),
-    };
+    let launch = launch(o, &log_dir, out.clone())?;
     let started = Instant::now();
     let load = Load::start(o.load, &o.prefix)?;
     let measured = measure(o, &launch, &names, bare_seconds, out.as_deref());
@@ -114,18 +88,7 @@ pub fn run(o: &Options) -> Result<(), RigError> {
     }
     let m = measured?;
     let load_rate_per_s = load_work? as f64 / started.elapsed().as_secs_f64();
-    for refused in m.before.refusals().into_iter().chain(m.after.refusals()) {
-        if !notes.contains(&refused) {
-            notes.push(refused);
-        }
-    }
-    if m.before.cyclictest.is_none() {
-        notes.push("cyclictest (rt-tests) is not installed: no cyclictest baseline".into());
-    }
-    if !m.daemon_sched_fifo {
-        notes.push("steadyd ran SCHED_OTHER: SCHED_FIFO was refused (see steadyd.log)".into());
-    }
-
+    m.add_notes(&mut notes);
     let mut result = BenchResult {
         settings: Settings {
             seconds: o.seconds,
@@ -156,6 +119,27 @@ pub fn run(o: &Options) -> Result<(), RigError> {
         print!("{}", result.to_text());
     }
     Ok(())
+}
+
+/// The pair on the bench's cores and priority, logging into `log_dir`, with the daemon
+/// clocked as `--sync` says.
+fn launch(o: &Options, log_dir: &Path, hdr_dir: Option<PathBuf>) -> Result<Launch, RigError> {
+    let launch = Launch {
+        priority: Some(o.priority),
+        hdr_dir,
+        ..Launch::for_tool(o.prefix.clone(), log_dir, o.daemon_core, o.plant_core)?
+            .logging_to(log_dir)
+    };
+    if o.sync == SyncArg::Phase
+        && let Some(config) = &launch.config
+    {
+        // Only the clocking differs from production's steadyd.toml.
+        let mut text =
+            std::fs::read_to_string(config).map_err(|e| FileError::new("read", config, e))?;
+        text += "[timing]\nsync = \"phase\"\n";
+        std::fs::write(config, text).map_err(|e| FileError::new("write", config, e))?;
+    }
+    Ok(launch)
 }
 
 /// The lines where steadyd or the plant said the OS refused something.
@@ -190,10 +174,7 @@ fn check(o: &Options) -> Result<(), RigError> {
 }
 
 fn prepare_out(dir: &Path) -> Result<PathBuf, RigError> {
-    std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
-    let abs = dir
-        .canonicalize()
-        .map_err(|e| FileError::new("resolve", dir, e))?;
+    let abs = crate::launcher::run_folder(dir)?;
     // The daemon and the plant create their logs new (never over a file): this run's
     // logs replace an earlier run's in the same folder.
     for name in ["steadyd.hlog", "steady-plant.hlog"] {
@@ -235,6 +216,28 @@ struct Measured {
     plant: LoopStats,
     daemon_sched_fifo: bool,
     recording: Option<steady_record::RecordSummary>,
+}
+
+impl Measured {
+    /// What the reader must know about how the figures were taken, each said once.
+    fn add_notes(&self, notes: &mut Vec<String>) {
+        for refused in self
+            .before
+            .refusals()
+            .into_iter()
+            .chain(self.after.refusals())
+        {
+            if !notes.contains(&refused) {
+                notes.push(refused);
+            }
+        }
+        if self.before.cyclictest.is_none() {
+            notes.push("cyclictest (rt-tests) is not installed: no cyclictest baseline".into());
+        }
+        if !self.daemon_sched_fifo {
+            notes.push("steadyd ran SCHED_OTHER: SCHED_FIFO was refused (see steadyd.log)".into());
+        }
+    }
 }
 
 fn measure(

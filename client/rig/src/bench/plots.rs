@@ -57,99 +57,152 @@ fn spectrum(h: &Histogram<u64>) -> Vec<(f64, f64)> {
 
 /// Writes the three PNGs into `dir`; returns their paths.
 pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, PlotError> {
-    let empty = Histogram::new(3).expect("static bounds");
-    let daemon = |t| tagged(h.daemon, t).unwrap_or(&empty);
-    let plant = |t| tagged(h.plant, t).unwrap_or(&empty);
-    let mut written = Vec::new();
-    let mut render = |name: &str, figure: Figure| -> Result<(), PlotError> {
+    let f = Figures {
+        h,
+        empty: Histogram::new(3).expect("static bounds"),
+    };
+    [
+        ("latency_histogram.png", f.distributions()),
+        ("percentile_spectrum.png", f.spectra()),
+        ("daemon_vs_bare.png", f.daemon_vs_limit()),
+    ]
+    .into_iter()
+    .map(|(name, figure)| {
         let path = dir.join(name);
         render_png(&figure, &path)?;
-        written.push(path.display().to_string());
-        Ok(())
-    };
+        Ok(path.display().to_string())
+    })
+    .collect()
+}
 
-    // The wake latency of the bare loop, steadyd and the plant, as a distribution or a
-    // spectrum.
-    let wake = |view: fn(&Histogram<u64>) -> Vec<(f64, f64)>| {
+type View = fn(&Histogram<u64>) -> Vec<(f64, f64)>;
+
+const PER_BIN: &str = "cycles per bin (20 bins per decade)";
+const SPECTRUM_X: &str = "1/(1-q)  (10 = p90, 100 = p99, ...)";
+
+/// The figures drawn from the histograms; a figure a loop did not log is drawn empty.
+struct Figures<'a> {
+    h: &'a Histograms<'a>,
+    empty: Histogram<u64>,
+}
+
+fn two_panels(title: &str, a: Panel, b: Panel) -> Figure {
+    Figure {
+        title: title.into(),
+        cols: 2,
+        panels: vec![a, b],
+    }
+}
+
+impl Figures<'_> {
+    fn daemon(&self, tag: &str) -> &Histogram<u64> {
+        tagged(self.h.daemon, tag).unwrap_or(&self.empty)
+    }
+
+    fn plant(&self, tag: &str) -> &Histogram<u64> {
+        tagged(self.h.plant, tag).unwrap_or(&self.empty)
+    }
+
+    /// The wake latency of the bare loop, steadyd and the plant.
+    fn wake(&self, view: View) -> Vec<Series> {
         vec![
-            Series::new("bare loop", 7, view(h.bare_pm_qos)).dashed(),
-            Series::new("steadyd", 0, view(daemon("wake_latency"))),
-            Series::new("steady-plant", 1, view(plant("wake_latency"))),
+            Series::new("bare loop", 7, view(self.h.bare_pm_qos)).dashed(),
+            Series::new("steadyd", 0, view(self.daemon("wake_latency"))),
+            Series::new("steady-plant", 1, view(self.plant("wake_latency"))),
         ]
-    };
+    }
 
-    let per_bin = "cycles per bin (20 bins per decade)";
-    render(
-        "latency_histogram.png",
-        Figure {
-            title: "Wake latency and compute: distribution".into(),
-            cols: 2,
-            panels: vec![
-                Panel::new(
-                    "(a) wake latency",
-                    "wake latency [us]",
-                    per_bin,
-                    wake(distribution),
-                )
-                .log_log(),
-                Panel::new(
-                    "(b) compute and step",
-                    "time [us]",
-                    per_bin,
-                    vec![
-                        Series::new("steadyd compute", 0, distribution(daemon("compute"))),
-                        Series::new("steadyd step", 0, distribution(daemon("step"))).dashed(),
-                        Series::new("plant compute", 1, distribution(plant("compute"))),
-                        Series::new("plant step", 1, distribution(plant("step"))).dashed(),
-                    ],
-                )
-                .log_log(),
-            ],
-        },
-    )?;
+    /// steadyd's compute and step, and the plant's compute.
+    fn compute(&self, view: View) -> Vec<Series> {
+        vec![
+            Series::new("steadyd compute", 0, view(self.daemon("compute"))),
+            Series::new("steadyd step", 0, view(self.daemon("step"))).dashed(),
+            Series::new("plant compute", 1, view(self.plant("compute"))),
+        ]
+    }
 
-    let spectrum_x = "1/(1-q)  (10 = p90, 100 = p99, ...)";
-    render(
-        "percentile_spectrum.png",
-        Figure {
-            title: "Percentile spectrum".into(),
-            cols: 2,
-            panels: vec![
-                Panel::new(
-                    "(a) wake latency",
-                    spectrum_x,
-                    "wake latency [us]",
-                    wake(spectrum),
-                )
-                .log_log(),
-                Panel::new(
-                    "(b) compute and sensor to actuator",
-                    spectrum_x,
-                    "time [us]",
-                    vec![
-                        Series::new("steadyd compute", 0, spectrum(daemon("compute"))),
-                        Series::new("steadyd step", 0, spectrum(daemon("step"))).dashed(),
-                        Series::new("plant compute", 1, spectrum(plant("compute"))),
-                        Series::new(
-                            "sensor to actuator",
-                            3,
-                            spectrum(plant("sensor_to_actuator")),
-                        ),
-                    ],
-                )
-                .log_log(),
-            ],
-        },
-    )?;
+    fn distributions(&self) -> Figure {
+        let mut compute = self.compute(distribution);
+        compute.push(Series::new("plant step", 1, distribution(self.plant("step"))).dashed());
+        two_panels(
+            "Wake latency and compute: distribution",
+            Panel::new(
+                "(a) wake latency",
+                "wake latency [us]",
+                PER_BIN,
+                self.wake(distribution),
+            )
+            .log_log(),
+            Panel::new("(b) compute and step", "time [us]", PER_BIN, compute).log_log(),
+        )
+    }
 
-    let d = percentiles(daemon("wake_latency"));
-    let (limit, limit_name) = match h.cyclictest {
-        Some(c) => (c, "cyclictest"),
-        None => (h.bare_pm_qos, "bare loop"),
-    };
+    fn spectra(&self) -> Figure {
+        let mut compute = self.compute(spectrum);
+        let s2a = spectrum(self.plant("sensor_to_actuator"));
+        compute.push(Series::new("sensor to actuator", 3, s2a));
+        two_panels(
+            "Percentile spectrum",
+            Panel::new(
+                "(a) wake latency",
+                SPECTRUM_X,
+                "wake latency [us]",
+                self.wake(spectrum),
+            )
+            .log_log(),
+            Panel::new(
+                "(b) compute and sensor to actuator",
+                SPECTRUM_X,
+                "time [us]",
+                compute,
+            )
+            .log_log(),
+        )
+    }
+
+    /// steadyd's wake latency against the OS limit (cyclictest, else the bare loop with
+    /// PM QoS), and their ratio with the goal.
+    fn daemon_vs_limit(&self) -> Figure {
+        let (limit, limit_name) = match self.h.cyclictest {
+            Some(c) => (c, "cyclictest"),
+            None => (self.h.bare_pm_qos, "bare loop"),
+        };
+        let mut wake = vec![
+            Series::new("bare loop, no PM QoS", 8, spectrum(self.h.bare_no_pm_qos)).dashed(),
+            Series::new("bare loop, PM QoS", 7, spectrum(self.h.bare_pm_qos)).dashed(),
+        ];
+        wake.extend(
+            self.h
+                .cyclictest
+                .map(|c| Series::new("cyclictest", 2, spectrum(c)).dashed()),
+        );
+        wake.push(Series::new(
+            "steadyd",
+            0,
+            spectrum(self.daemon("wake_latency")),
+        ));
+        two_panels(
+            "steadyd against the OS limit on its core (same run, same priority)",
+            Panel::new("(a) wake latency", SPECTRUM_X, "wake latency [us]", wake).log_log(),
+            Panel {
+                log_x: true,
+                ..Panel::new(
+                    format!("(b) steadyd / {limit_name} at p50, p90, p99, p99.9, p99.99, max"),
+                    SPECTRUM_X,
+                    "wake-latency ratio",
+                    ratio_series(self.daemon("wake_latency"), limit),
+                )
+            },
+        )
+    }
+}
+
+/// The daemon's wake latency over `limit`'s at each level, and the goal's line. A level is
+/// shown only if the run holds enough cycles to resolve it; the maximum sits at
+/// 1/(1-q) = cycles.
+fn ratio_series(daemon: &Histogram<u64>, limit: &Histogram<u64>) -> Vec<Series> {
+    let d = percentiles(daemon);
     let ratio = wake_latency_ratio(&d, &percentiles(limit));
-    // A level is shown only if the run holds enough cycles to resolve it; the maximum
-    // sits at 1/(1-q) = cycles.
     let count = d.count as f64;
     let at = [2.0, 10.0, 100.0, 1e3, 1e4, count];
     let ratio_points: Vec<(f64, f64)> = at
@@ -159,42 +212,14 @@ pub fn write(dir: &Path, h: &Histograms) -> Result<Vec<String>, PlotError> {
         .filter(|&(i, (&x, _))| i == 5 || x < count)
         .filter_map(|(_, (&x, r))| r.map(|r| (x, r)))
         .collect();
-    let goal: Vec<(f64, f64)> = vec![
+    let goal = vec![
         (1.0, WAKE_P99_RATIO_GOAL),
         (count.max(10.0), WAKE_P99_RATIO_GOAL),
     ];
-    let mut wake = vec![
-        Series::new("bare loop, no PM QoS", 8, spectrum(h.bare_no_pm_qos)).dashed(),
-        Series::new("bare loop, PM QoS", 7, spectrum(h.bare_pm_qos)).dashed(),
-    ];
-    wake.extend(
-        h.cyclictest
-            .map(|c| Series::new("cyclictest", 2, spectrum(c)).dashed()),
-    );
-    wake.push(Series::new("steadyd", 0, spectrum(daemon("wake_latency"))));
-    render(
-        "daemon_vs_bare.png",
-        Figure {
-            title: "steadyd against the OS limit on its core (same run, same priority)".into(),
-            cols: 2,
-            panels: vec![
-                Panel::new("(a) wake latency", spectrum_x, "wake latency [us]", wake).log_log(),
-                Panel {
-                    log_x: true,
-                    ..Panel::new(
-                        format!("(b) steadyd / {limit_name} at p50, p90, p99, p99.9, p99.99, max"),
-                        spectrum_x,
-                        "wake-latency ratio",
-                        vec![
-                            Series::new("ratio", 0, ratio_points),
-                            Series::new("goal (p99)", 3, goal).dashed(),
-                        ],
-                    )
-                },
-            ],
-        },
-    )?;
-    Ok(written)
+    vec![
+        Series::new("ratio", 0, ratio_points),
+        Series::new("goal (p99)", 3, goal).dashed(),
+    ]
 }
 
 #[cfg(test)]

@@ -273,95 +273,11 @@ impl BenchResult {
     }
 
     pub fn to_text(&self) -> String {
-        let s = &self.settings;
-        let mut out = format!(
-            "steadyctl bench: {} s daemon and plant, bare loop {} s before and after; load {}; \
-             period {} us; SCHED_FIFO {}; daemon core {}, plant core {}\n{}\n\n",
-            s.seconds,
-            s.bare_seconds,
-            s.load.name(),
-            s.period_ns / 1000,
-            s.priority,
-            s.daemon_core,
-            s.plant_core,
-            self.machine.one_line(),
-        );
-        out += &format!(
-            "{:<26}{:>8}{:>9}{:>9}{:>9}{:>9}{:>9}{:>9}\n",
-            "figure [us]", "count", "p50", "p90", "p99", "p99.9", "p99.99", "max"
-        );
-        let us = |v: i64| format!("{:.1}", v as f64 / 1e3);
-        for (source, figure, p) in self.rows() {
-            let [a, b, c, d, e, f] = levels(&p);
-            out += &format!(
-                "{:<26}{:>8}{:>9}{:>9}{:>9}{:>9}{:>9}{:>9}\n",
-                format!("{source} {figure}"),
-                p.count,
-                us(a),
-                us(b),
-                us(c),
-                us(d),
-                us(e),
-                us(f)
-            );
-        }
-        let shown = |ratio: [Option<f64>; 6]| {
-            LEVEL_NAMES
-                .iter()
-                .zip(ratio)
-                .map(|(n, r)| match r {
-                    Some(r) => format!("{n} {r:.2}x"),
-                    None => format!("{n} -"),
-                })
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let vs_cyclictest = self.ratio_vs_cyclictest();
-        out += &format!(
-            "\nwake latency, daemon / cyclictest: {}\n",
-            vs_cyclictest.map_or("cyclictest not installed".into(), shown)
-        );
-        out += &format!(
-            "wake latency, daemon / bare loop with PM QoS: {}\n",
-            shown(self.ratio_vs_bare())
-        );
-        out += &format!(
-            "overruns: bare {}, daemon {}, plant {}; stale: daemon {} cycles without a new \
-             sample ({:.3} %), plant {} ticks without the answering command; dropped records: \
-             daemon {}, plant {}; RT thread: {} calls into the system allocator\n",
-            self.baseline.bare_pm_qos.overruns,
-            self.daemon.overruns,
-            self.plant.overruns,
-            self.daemon.stale_cycles,
-            100.0 * self.stale_fraction(),
-            self.plant.stale_cycles,
-            self.daemon.dropped_records,
-            self.plant.dropped_records,
-            self.daemon.rt_system_allocations,
-        );
-        let met = |b: bool| if b { "met" } else { "NOT met" };
-        let p = &self.plant.sensor_to_actuator;
-        out += &format!(
-            "goals: sensor to actuator p50 <= 60 us and p99 <= 250 us: {} ({} / {} us); \
-             stale <= 0.1 %: {}; daemon wake-latency p99 <= 1.25x cyclictest's: {}; \
-             controller step p99 under 5 us: {} ({} us; the whole cycle's compute, IPC \
-             included: {} us)\n",
-            met(self.sensor_to_actuator_met()),
-            us(p.p50),
-            us(p.p99),
-            met(self.stale_fraction() <= STALE_FRACTION_GOAL),
-            match (self.wake_goal_met(), vs_cyclictest) {
-                (Some(m), Some(r)) => format!(
-                    "{} ({})",
-                    met(m),
-                    r[2].map_or("-".into(), |r| format!("{r:.2}x"))
-                ),
-                _ => "not measured (no cyclictest)".into(),
-            },
-            met(self.step_goal_met()),
-            us(self.daemon.step.p99),
-            us(self.daemon.compute.p99),
-        );
+        let mut out = self.heading();
+        out += &self.table();
+        out += &self.ratio_lines();
+        out += &self.counts_line();
+        out += &self.goals_line();
         for note in &self.notes {
             out += &format!("note: {note}\n");
         }
@@ -378,6 +294,117 @@ impl BenchResult {
         }
         out
     }
+
+    fn heading(&self) -> String {
+        let s = &self.settings;
+        format!(
+            "steadyctl bench: {} s daemon and plant, bare loop {} s before and after; load {}; \
+             period {} us; SCHED_FIFO {}; daemon core {}, plant core {}\n{}\n\n",
+            s.seconds,
+            s.bare_seconds,
+            s.load.name(),
+            s.period_ns / 1000,
+            s.priority,
+            s.daemon_core,
+            s.plant_core,
+            self.machine.one_line(),
+        )
+    }
+
+    /// Every row of [`Self::rows`] in microseconds.
+    fn table(&self) -> String {
+        let row = |cells: [&str; 8]| {
+            let [name, count, levels @ ..] = cells;
+            let levels: String = levels.iter().map(|l| format!("{l:>9}")).collect();
+            format!("{name:<26}{count:>8}{levels}\n")
+        };
+        let mut out = row([
+            "figure [us]",
+            "count",
+            "p50",
+            "p90",
+            "p99",
+            "p99.9",
+            "p99.99",
+            "max",
+        ]);
+        for (source, figure, p) in self.rows() {
+            let name = format!("{source} {figure}");
+            let count = p.count.to_string();
+            let [a, b, c, d, e, f] = levels(&p).map(us);
+            out += &row([&name, &count, &a, &b, &c, &d, &e, &f]);
+        }
+        out
+    }
+
+    fn ratio_lines(&self) -> String {
+        let shown = |ratio: [Option<f64>; 6]| {
+            LEVEL_NAMES
+                .iter()
+                .zip(ratio)
+                .map(|(n, r)| match r {
+                    Some(r) => format!("{n} {r:.2}x"),
+                    None => format!("{n} -"),
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!(
+            "\nwake latency, daemon / cyclictest: {}\n\
+             wake latency, daemon / bare loop with PM QoS: {}\n",
+            self.ratio_vs_cyclictest()
+                .map_or("cyclictest not installed".into(), shown),
+            shown(self.ratio_vs_bare())
+        )
+    }
+
+    fn counts_line(&self) -> String {
+        format!(
+            "overruns: bare {}, daemon {}, plant {}; stale: daemon {} cycles without a new \
+             sample ({:.3} %), plant {} ticks without the answering command; dropped records: \
+             daemon {}, plant {}; RT thread: {} calls into the system allocator\n",
+            self.baseline.bare_pm_qos.overruns,
+            self.daemon.overruns,
+            self.plant.overruns,
+            self.daemon.stale_cycles,
+            100.0 * self.stale_fraction(),
+            self.plant.stale_cycles,
+            self.daemon.dropped_records,
+            self.plant.dropped_records,
+            self.daemon.rt_system_allocations,
+        )
+    }
+
+    fn goals_line(&self) -> String {
+        let met = |b: bool| if b { "met" } else { "NOT met" };
+        let p = &self.plant.sensor_to_actuator;
+        let wake = match (self.wake_goal_met(), self.ratio_vs_cyclictest()) {
+            (Some(m), Some(r)) => format!(
+                "{} ({})",
+                met(m),
+                r[2].map_or("-".into(), |r| format!("{r:.2}x"))
+            ),
+            _ => "not measured (no cyclictest)".into(),
+        };
+        format!(
+            "goals: sensor to actuator p50 <= 60 us and p99 <= 250 us: {} ({} / {} us); \
+             stale <= 0.1 %: {}; daemon wake-latency p99 <= 1.25x cyclictest's: {wake}; \
+             controller step p99 under 5 us: {} ({} us; the whole cycle's compute, IPC \
+             included: {} us)\n",
+            met(self.sensor_to_actuator_met()),
+            us(p.p50),
+            us(p.p99),
+            met(self.stale_fraction() <= STALE_FRACTION_GOAL),
+            met(self.step_goal_met()),
+            us(self.daemon.step.p99),
+            us(self.daemon.compute.p99),
+        )
+    }
+}
+
+/// Nanoseconds shown in microseconds.
+fn us(ns: i64) -> String {
+    format!("{:.1}", ns as f64 / 1e3)
 }
 
 #[cfg(test)]
