@@ -1,9 +1,12 @@
 //! `steadyctl bench` as a user runs it: the real daemon and plant, the OS limit before and
 //! after (the bare loop without and with PM QoS, cyclictest when installed). Timing goals
 //! are not asserted here (they live in docs/performance.md); what is asserted is that
-//! every figure is there and that the counts add up.
+//! every figure is there, that the counts add up and that each figure and ratio is read
+//! off the histograms the run logged.
 
+use hdrhistogram::Histogram;
 use serde_json::Value;
+use std::time::Instant;
 use steady_tests::{command, unique_prefix};
 
 fn bench(args: &[&str]) -> Value {
@@ -52,6 +55,42 @@ fn figure(v: &Value, path: &str, count: f64) {
     );
 }
 
+/// The figure at `path` is `h`'s: its count and each level as steady-ipc reads them off
+/// the histogram.
+fn is_logged(v: &Value, path: &str, h: &Histogram<u64>) {
+    let p = steady_ipc::timing::percentiles(h);
+    assert_eq!(n(v, &format!("{path}.count")), h.len() as f64, "{path}");
+    let logged = [p.p50, p.p90, p.p99, p.p999, p.p9999, p.max];
+    for (level, value) in LEVELS.iter().zip(logged) {
+        assert_eq!(
+            n(v, &format!("{path}.{level}")),
+            value as f64,
+            "{path}.{level}"
+        );
+    }
+}
+
+fn tagged<'h>(logged: &'h [(String, Histogram<u64>)], tag: &str) -> &'h Histogram<u64> {
+    &logged
+        .iter()
+        .find(|(t, _)| t == tag)
+        .unwrap_or_else(|| panic!("{tag} not logged"))
+        .1
+}
+
+/// A wake-latency distribution that can be one: values, in nanoseconds, between what a
+/// timer interrupt and a context switch take (a figure in microseconds read as
+/// nanoseconds falls below) and the whole bench's wall time (no wake is later than that).
+fn plausible_wake(name: &str, h: &Histogram<u64>, wall_ns: f64) {
+    assert!(!h.is_empty(), "{name}: empty");
+    let (p50, max) = (h.value_at_quantile(0.5) as f64, h.max() as f64);
+    assert!(p50 >= 100.0, "{name}: p50 {p50} ns");
+    assert!(
+        max < wall_ns,
+        "{name}: max {max} ns in a {wall_ns} ns bench"
+    );
+}
+
 /// Counts that must add up for a loop's figures.
 fn loop_figures(v: &Value, who: &str) -> f64 {
     let cycles = n(v, &format!("{who}.cycles"));
@@ -78,6 +117,7 @@ fn loop_figures(v: &Value, who: &str) -> f64 {
 fn bench_reports_every_figure_with_counts_that_add_up() {
     let _cores = steady_tests::exclusive("cores");
     let dir = std::env::temp_dir().join(format!("steady-bench-{}", std::process::id()));
+    let started = Instant::now();
     let v = bench(&[
         "--seconds",
         "3",
@@ -86,6 +126,7 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         "--out",
         dir.to_str().unwrap(),
     ]);
+    let wall_ns = started.elapsed().as_nanos() as f64;
 
     for key in [
         "machine.cpu_model",
@@ -147,12 +188,9 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
             assert!((1.0..=1100.0).contains(&count(phase)), "{cyclictest}");
         }
         assert_eq!(count("all"), count("before") + count("after"));
-        let ratio = n(&v, "wake_latency_ratio.vs_cyclictest.p99");
-        let expected =
-            n(&v, "daemon.wake_latency.p99_ns") / n(&v, "cyclictest.all.wake_latency.p99_ns");
-        assert!((ratio - expected).abs() < 1e-9, "{ratio} vs {expected}");
     } else {
         assert!(at(&v, "notes").to_string().contains("cyclictest"));
+        assert!(at(&v, "wake_latency_ratio.vs_cyclictest").is_null());
     }
 
     // Both loops ran, never faster than 1 kHz, and counted the same periods give or take
@@ -178,21 +216,6 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
         "bare_loop.with_pm_qos.all.period.p50_ns",
     ] {
         assert!((5e5..2e6).contains(&n(&v, p)), "{p} = {}", n(&v, p));
-    }
-    for (level, key) in ["p50", "p99", "max"]
-        .iter()
-        .zip(["p50_ns", "p99_ns", "max_ns"])
-    {
-        let ratio = n(
-            &v,
-            &format!("wake_latency_ratio.vs_bare_loop_with_pm_qos.{level}"),
-        );
-        let expected = n(&v, &format!("daemon.wake_latency.{key}"))
-            / n(&v, &format!("bare_loop.with_pm_qos.all.wake_latency.{key}"));
-        assert!(
-            (ratio - expected).abs() < 1e-9,
-            "{level}: {ratio} vs {expected}"
-        );
     }
     // Sensor to actuator: the plant times every tick whose sample was answered before the
     // next, and the daemon sees each of those reports once, carried back in a sample.
@@ -246,29 +269,61 @@ fn bench_reports_every_figure_with_counts_that_add_up() {
                 .starts_with(b"\x89PNG")
         );
     }
-    for (file, who) in [("steadyd.hlog", "daemon"), ("steady-plant.hlog", "plant")] {
-        let logged = steady_ipc::timing::read_interval_log(&dir.join(file)).unwrap();
+    let read_log = |file: &str| steady_ipc::timing::read_interval_log(&dir.join(file)).unwrap();
+    let daemon_log = read_log("steadyd.hlog");
+    for (logged, file, who) in [
+        (&daemon_log, "steadyd.hlog", "daemon"),
+        (&read_log("steady-plant.hlog"), "steady-plant.hlog", "plant"),
+    ] {
         let tags: Vec<&str> = logged.iter().map(|(t, _)| t.as_str()).collect();
         assert_eq!(tags, steady_ipc::timing::FIGURES, "{file}");
-        for (tag, h) in &logged {
-            assert_eq!(
-                h.len() as f64,
-                n(&v, &format!("{who}.{tag}.count")),
-                "{file}: {tag}"
-            );
+        for (tag, h) in logged {
+            is_logged(&v, &format!("{who}.{tag}"), h);
         }
     }
-    let bare = steady_ipc::timing::read_interval_log(&dir.join("bare-loop.hlog")).unwrap();
-    for (tag, pm) in [
-        ("wake_latency", "with_pm_qos"),
-        ("wake_latency_no_pm_qos", "without_pm_qos"),
+    let bare_log = read_log("bare-loop.hlog");
+    for (tag, figure) in [
+        ("wake_latency", "with_pm_qos.all.wake_latency"),
+        ("period", "with_pm_qos.all.period"),
+        ("wake_latency_no_pm_qos", "without_pm_qos.all.wake_latency"),
+        ("period_no_pm_qos", "without_pm_qos.all.period"),
     ] {
-        let wake = &bare.iter().find(|(t, _)| t == tag).unwrap().1;
-        assert_eq!(wake.len(), 2000);
-        assert_eq!(
-            wake.max() as f64,
-            n(&v, &format!("bare_loop.{pm}.all.wake_latency.max_ns"))
+        is_logged(&v, &format!("bare_loop.{figure}"), tagged(&bare_log, tag));
+    }
+    // The ratios are the daemon's measured wake latency over a baseline's, level by level:
+    // both distributions as logged, each of the samples the run took and plausible.
+    let daemon_wake = tagged(&daemon_log, "wake_latency");
+    plausible_wake("daemon", daemon_wake, wall_ns);
+    let mut baselines = vec![("vs_bare_loop_with_pm_qos", "wake_latency")];
+    if !cyclictest.is_null() {
+        is_logged(
+            &v,
+            "cyclictest.all.wake_latency",
+            tagged(&bare_log, "cyclictest_wake_latency"),
         );
+        baselines.push(("vs_cyclictest", "cyclictest_wake_latency"));
+    }
+    let level = |h: &Histogram<u64>, q: f64| {
+        if q < 1.0 {
+            h.value_at_quantile(q) as f64
+        } else {
+            h.max() as f64
+        }
+    };
+    for (ratio, tag) in baselines {
+        let baseline = tagged(&bare_log, tag);
+        plausible_wake(tag, baseline, wall_ns);
+        for (name, q) in ["p50", "p90", "p99", "p999", "p9999", "max"]
+            .into_iter()
+            .zip([0.5, 0.9, 0.99, 0.999, 0.9999, 1.0])
+        {
+            let expected = level(daemon_wake, q) / level(baseline, q);
+            let reported = n(&v, &format!("wake_latency_ratio.{ratio}.{name}"));
+            assert!(
+                (reported - expected).abs() <= 1e-12 * expected,
+                "{ratio}.{name}: {reported}, the logs give {expected}"
+            );
+        }
     }
     let csv = std::fs::read_to_string(dir.join("percentiles.csv")).unwrap();
     let cyclictest_rows = usize::from(!cyclictest.is_null());
