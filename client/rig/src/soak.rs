@@ -300,7 +300,7 @@ impl Rss {
             .filter_map(|(from, to)| {
                 let mut inside = series.iter().filter(|(t, _)| *t >= from && *t < to);
                 let first = inside.next()?.1;
-                let last = inside.last().map_or(first, |s| s.1);
+                let last = inside.next_back().map_or(first, |s| s.1);
                 Some(last as i64 - first as i64)
             })
             .max()
