@@ -57,159 +57,181 @@ const SERIES: [(&str, &str, &str, f64); 16] = [
     ),
 ];
 
-/// Writes positions.png, learning.png, torques.png and timing.png into `dir`.
+/// Writes positions.png, learning.png, torques.png, timing.png and application.png into
+/// `dir`.
 pub fn plot(file: &Path, dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
     let recording = Recording::open(file)?;
     std::fs::create_dir_all(dir).map_err(|e| FileError::new("create", dir, e))?;
-    let counts = recording.counts();
-    let mut series: BTreeMap<&str, Envelope> = SERIES
-        .iter()
-        .map(|(key, topic, _, _)| {
-            (
-                *key,
-                Envelope::new(counts.get(*topic).copied().unwrap_or(0), BUCKETS),
-            )
-        })
-        .collect();
-    let mut start_ns = None;
-    let mut holds = Holds::default();
-    let wanted = |topic: &str| topic == ch::MODE || SERIES.iter().any(|(_, t, _, _)| *t == topic);
-    recording.for_each_on(wanted, |m| {
-        let start = *start_ns.get_or_insert(m.log_time_ns);
-        let t = m.log_time_ns.saturating_sub(start) as f64 * 1e-9;
-        if m.topic == ch::MODE {
-            holds.mode_at(
-                t,
-                m.value.get("mode").and_then(Value::as_str) == Some("Holding"),
-            );
-        }
-        for (key, topic, path, scale) in SERIES {
-            if m.topic == topic
-                && let Some(v) = at(&m.value, path)
-                && let Some(envelope) = series.get_mut(key)
-            {
-                envelope.push(t, v * scale);
-            }
-        }
-        Ok(())
-    })?;
-    if start_ns.is_none() {
-        return Err(RecordError::NothingToPlot {
-            path: file.to_path_buf(),
-        });
-    }
-    let mut points: BTreeMap<&str, Vec<(f64, f64)>> =
-        series.into_iter().map(|(k, e)| (k, e.finish())).collect();
-    let end_s = points
-        .values()
-        .filter_map(|p| p.last().map(|q| q.0))
-        .fold(0.0, f64::max);
-    let held = holds.finish(end_s);
-    // Fig. 11's two panels, drawn before the others take their series.
-    let shaded_panel = |title: &str, y_label: &str, series: Vec<Series>| Panel {
-        shaded: held.clone(),
-        ..Panel::new(title, "t [s]", y_label, series)
-    };
-    let copy = |key: &str, color: usize| {
-        Series::new(key, color, points.get(key).cloned().unwrap_or_default())
-    };
-    let application = Figure {
-        title: format!(
-            "{}: Fig. 11's layout, holds shaded",
-            file.file_name()
-                .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
-        ),
-        // Side by side, as the paper's Fig. 11(b), and wide enough for the title.
-        cols: 2,
-        panels: vec![
-            shaded_panel(
-                "tool position",
-                "position [mm]",
-                vec![copy("x", 0), copy("y", 1), copy("z", 2)],
-            ),
-            shaded_panel(
-                "torque sent",
-                "tau [N m]",
-                vec![copy("tau_1", 0), copy("tau_2", 1), copy("tau_3", 2)],
-            ),
-        ],
-    };
-    let mut line =
-        |key: &str, color: usize| Series::new(key, color, points.remove(key).unwrap_or_default());
-    let panel = |title: &str, y_label: &str, series| Panel::new(title, "t [s]", y_label, series);
+    let traces = Traces::read(&recording, file)?;
     let name = file
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let figures = [
-        (
-            "positions.png",
-            Figure {
-                title: format!("{name}: tool position against set-point"),
-                cols: 1,
-                panels: vec![
-                    panel("x", "x [mm]", vec![line("x_d", 7).dashed(), line("x", 0)]),
-                    panel("y", "y [mm]", vec![line("y_d", 7).dashed(), line("y", 1)]),
-                    panel("z", "z [mm]", vec![line("z_d", 7).dashed(), line("z", 2)]),
-                ],
-            },
-        ),
-        (
-            "learning.png",
-            Figure {
-                title: format!("{name}: learned force and payload estimate"),
-                cols: 1,
-                panels: vec![
-                    panel(
-                        "learned force u",
-                        "u [N]",
-                        vec![line("u_x", 0), line("u_y", 1), line("u_z", 2)],
-                    ),
-                    panel(
-                        "payload estimate u_y / g",
-                        "payload [g]",
-                        vec![line("payload", 3)],
-                    ),
-                ],
-            },
-        ),
-        (
-            "torques.png",
-            Figure {
-                title: format!("{name}: joint torques sent (after DAC quantisation)"),
-                cols: 1,
-                panels: vec![panel(
-                    "torques",
-                    "tau [N m]",
-                    vec![line("tau_1", 0), line("tau_2", 1), line("tau_3", 2)],
-                )],
-            },
-        ),
-        (
-            "timing.png",
-            Figure {
-                title: format!("{name}: loop timing per cycle"),
-                cols: 1,
-                panels: vec![
-                    panel("wake latency", "latency [us]", vec![line("wake", 0)]),
-                    panel(
-                        "compute and sensor to actuator",
-                        "time [us]",
-                        vec![line("compute", 1), line("sensor_to_actuator", 2)],
-                    ),
-                ],
-            },
-        ),
-    ];
     let mut written = Vec::new();
-    for (file_name, figure) in figures
-        .into_iter()
-        .chain([("application.png", application)])
-    {
+    for (file_name, figure) in traces.figures(&name) {
         let path = dir.join(file_name);
         render_png(&figure, &path)?;
         written.push(path);
     }
     Ok(written)
+}
+
+/// Every series' points by key (time from the first message, in s), and the periods the
+/// daemon held.
+struct Traces {
+    points: BTreeMap<&'static str, Vec<(f64, f64)>>,
+    held: Vec<(f64, f64)>,
+}
+
+impl Traces {
+    fn read(recording: &Recording, file: &Path) -> Result<Self, RecordError> {
+        let counts = recording.counts();
+        let mut envelopes: Vec<Envelope> = SERIES
+            .iter()
+            .map(|(_, topic, _, _)| {
+                Envelope::new(counts.get(*topic).copied().unwrap_or(0), BUCKETS)
+            })
+            .collect();
+        let mut start_ns = None;
+        let mut holds = Holds::default();
+        let wanted =
+            |topic: &str| topic == ch::MODE || SERIES.iter().any(|(_, t, _, _)| *t == topic);
+        recording.for_each_on(wanted, |m| {
+            let start = *start_ns.get_or_insert(m.log_time_ns);
+            let t = m.log_time_ns.saturating_sub(start) as f64 * 1e-9;
+            if m.topic == ch::MODE {
+                holds.mode_at(
+                    t,
+                    m.value.get("mode").and_then(Value::as_str) == Some("Holding"),
+                );
+            }
+            for ((_, topic, path, scale), envelope) in SERIES.iter().zip(&mut envelopes) {
+                if m.topic == *topic
+                    && let Some(v) = at(&m.value, path)
+                {
+                    envelope.push(t, v * scale);
+                }
+            }
+            Ok(())
+        })?;
+        if start_ns.is_none() {
+            return Err(RecordError::NothingToPlot {
+                path: file.to_path_buf(),
+            });
+        }
+        let points: BTreeMap<_, _> = SERIES
+            .iter()
+            .zip(envelopes)
+            .map(|((key, _, _, _), e)| (*key, e.finish()))
+            .collect();
+        let end_s = points
+            .values()
+            .filter_map(|p| p.last().map(|q| q.0))
+            .fold(0.0, f64::max);
+        Ok(Self {
+            points,
+            held: holds.finish(end_s),
+        })
+    }
+
+    /// The five figures, by file name, titled after the recording's `name`.
+    fn figures(&self, name: &str) -> [(&'static str, Figure); 5] {
+        let figure = |file, title: &str, cols, panels| {
+            let title = format!("{name}: {title}");
+            (
+                file,
+                Figure {
+                    title,
+                    cols,
+                    panels,
+                },
+            )
+        };
+        let line = |key, color| self.line(key, color);
+        let positions = (0..3).map(|axis| self.against_set_point(axis)).collect();
+        let (u, payload) = (self.xyz(["u_x", "u_y", "u_z"]), vec![line("payload", 3)]);
+        let timing = vec![line("compute", 1), line("sensor_to_actuator", 2)];
+        [
+            figure(
+                "positions.png",
+                "tool position against set-point",
+                1,
+                positions,
+            ),
+            figure(
+                "learning.png",
+                "learned force and payload estimate",
+                1,
+                vec![
+                    panel("learned force u", "u [N]", u),
+                    panel("payload estimate u_y / g", "payload [g]", payload),
+                ],
+            ),
+            figure(
+                "torques.png",
+                "joint torques sent (after DAC quantisation)",
+                1,
+                vec![panel("torques", "tau [N m]", self.xyz(TORQUES))],
+            ),
+            figure(
+                "timing.png",
+                "loop timing per cycle",
+                1,
+                vec![
+                    panel("wake latency", "latency [us]", vec![line("wake", 0)]),
+                    panel("compute and sensor to actuator", "time [us]", timing),
+                ],
+            ),
+            // Side by side, as the paper's Fig. 11(b), and wide enough for the title.
+            figure(
+                "application.png",
+                "Fig. 11's layout, holds shaded",
+                2,
+                vec![
+                    self.shaded(panel("tool position", "position [mm]", self.xyz(AXES))),
+                    self.shaded(panel("torque sent", "tau [N m]", self.xyz(TORQUES))),
+                ],
+            ),
+        ]
+    }
+
+    fn line(&self, key: &str, color: usize) -> Series {
+        let points = self.points.get(key).cloned().unwrap_or_default();
+        Series::new(key, color, points)
+    }
+
+    /// Three series in the palette's first three colours.
+    fn xyz(&self, keys: [&str; 3]) -> Vec<Series> {
+        keys.into_iter()
+            .zip(0..)
+            .map(|(key, color)| self.line(key, color))
+            .collect()
+    }
+
+    /// One axis of the tool's position, its set-point dashed behind it.
+    fn against_set_point(&self, axis: usize) -> Panel {
+        let key = AXES[axis];
+        let set_point = self.line(&format!("{key}_d"), 7).dashed();
+        panel(
+            key,
+            &format!("{key} [mm]"),
+            vec![set_point, self.line(key, axis)],
+        )
+    }
+
+    /// `panel` with the periods the daemon held shaded.
+    fn shaded(&self, panel: Panel) -> Panel {
+        Panel {
+            shaded: self.held.clone(),
+            ..panel
+        }
+    }
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+const TORQUES: [&str; 3] = ["tau_1", "tau_2", "tau_3"];
+
+fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
+    Panel::new(title, "t [s]", y_label, series)
 }
 
 /// The intervals in which the daemon was in Holding, from the /mode messages (written on
