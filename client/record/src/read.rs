@@ -138,13 +138,12 @@ impl Recording {
         wanted: impl Fn(&str) -> bool,
         mut each: impl FnMut(Message) -> Result<(), RecordError>,
     ) -> Result<(), RecordError> {
-        let path = || self.path.clone();
         let stream =
             mcap::MessageStream::new(&self.bytes).map_err(|source| RecordError::Stream {
-                path: path(),
+                path: self.path.clone(),
                 source,
             })?;
-        let mut descriptors: BTreeMap<u16, MessageDescriptor> = BTreeMap::new();
+        let mut descriptors = BTreeMap::new();
         for (index, message) in stream.enumerate() {
             let m = match message {
                 Ok(m) => m,
@@ -152,67 +151,72 @@ impl Recording {
                 Err(_) if self.cut_off() => break,
                 Err(source) => {
                     return Err(RecordError::Message {
-                        path: path(),
+                        path: self.path.clone(),
                         index,
                         source,
                     });
                 }
             };
-            if !wanted(&m.channel.topic) {
-                continue;
+            if wanted(&m.channel.topic) {
+                each(Message {
+                    value: self.decode(&m, index, &mut descriptors)?,
+                    topic: m.channel.topic.clone(),
+                    log_time_ns: m.log_time,
+                })?;
             }
-            let topic = || m.channel.topic.clone();
-            let value = match m.channel.message_encoding.as_str() {
-                "json" => serde_json::from_slice(&m.data).map_err(|source| RecordError::Json {
+        }
+        Ok(())
+    }
+
+    /// Message `index`'s body as JSON, in its channel's encoding; `descriptors` keeps each
+    /// protobuf channel's message type, read from its schema once.
+    fn decode(
+        &self,
+        m: &mcap::Message,
+        index: usize,
+        descriptors: &mut BTreeMap<u16, MessageDescriptor>,
+    ) -> Result<serde_json::Value, RecordError> {
+        let (path, topic) = (|| self.path.clone(), || m.channel.topic.clone());
+        match m.channel.message_encoding.as_str() {
+            "json" => serde_json::from_slice(&m.data).map_err(|source| RecordError::Json {
+                path: path(),
+                index,
+                topic: topic(),
+                source,
+            }),
+            "protobuf" => {
+                let descriptor = match descriptors.get(&m.channel.id) {
+                    Some(d) => d.clone(),
+                    None => {
+                        let d = message_descriptor(&m.channel).map_err(|reason| {
+                            RecordError::BadSchema {
+                                path: path(),
+                                topic: topic(),
+                                schema: m
+                                    .channel
+                                    .schema
+                                    .as_ref()
+                                    .map_or_else(String::new, |s| s.name.clone()),
+                                reason: reason.to_string(),
+                            }
+                        })?;
+                        descriptors.insert(m.channel.id, d.clone());
+                        d
+                    }
+                };
+                protobuf_to_json(descriptor, &m.data).map_err(|reason| RecordError::Protobuf {
                     path: path(),
                     index,
                     topic: topic(),
-                    source,
-                })?,
-                "protobuf" => {
-                    let descriptor = match descriptors.get(&m.channel.id) {
-                        Some(d) => d.clone(),
-                        None => {
-                            let d = message_descriptor(&m.channel).map_err(|reason| {
-                                RecordError::BadSchema {
-                                    path: path(),
-                                    topic: topic(),
-                                    schema: m
-                                        .channel
-                                        .schema
-                                        .as_ref()
-                                        .map_or_else(String::new, |s| s.name.clone()),
-                                    reason: reason.to_string(),
-                                }
-                            })?;
-                            descriptors.insert(m.channel.id, d.clone());
-                            d
-                        }
-                    };
-                    protobuf_to_json(descriptor, &m.data).map_err(|reason| {
-                        RecordError::Protobuf {
-                            path: path(),
-                            index,
-                            topic: topic(),
-                            reason: reason.to_string(),
-                        }
-                    })?
-                }
-                other => {
-                    return Err(RecordError::Encoding {
-                        path: path(),
-                        topic: topic(),
-                        encoding: other.to_string(),
-                    });
-                }
-            };
-            each(Message {
-                topic: m.channel.topic.clone(),
-                log_time_ns: m.log_time,
-                value,
-            })?;
+                    reason: reason.to_string(),
+                })
+            }
+            other => Err(RecordError::Encoding {
+                path: path(),
+                topic: topic(),
+                encoding: other.to_string(),
+            }),
         }
-        Ok(())
     }
 }
 
