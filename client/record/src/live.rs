@@ -9,8 +9,9 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
+use steady_ipc::iceoryx2::port::subscriber::Subscriber;
 use steady_ipc::services;
-use steady_ipc::{Command, Mode, PROTOCOL_VERSION, RESULT_OK, ServiceNames};
+use steady_ipc::{Command, Mode, PROTOCOL_VERSION, RESULT_OK, ServiceNames, Telemetry};
 
 /// With no cycle for this long the daemon has stopped (it publishes one every period,
 /// stale or not).
@@ -107,80 +108,112 @@ pub fn record(
     let cycles = services::open_within(o.wait_for_daemon, || {
         services::subscriber(&services::cycles(&node, o.names)?, services::CYCLES_BUFFER)
     })
-    .map_err(|_| RecordError::NoCycles {
-        prefix: o.names.prefix.clone(),
-        wait_s: o.wait_for_daemon.as_secs_f64(),
-    })?;
-    let mut recorder = Recorder::create(o.file, o.force)?;
-    let mut clients: Option<Clients> = None;
+    .map_err(|_| no_cycles(o))?;
+    let mut session = Session {
+        o,
+        recorder: Recorder::create(o.file, o.force)?,
+        clients: None,
+        first_at: None,
+        last_at: Instant::now(),
+        shutting_down: false,
+        rejected: 0,
+    };
     let since = Instant::now();
-    let mut first_at: Option<Instant> = None;
-    let mut last_at = Instant::now();
-    let mut shutting_down = false;
-    let mut rejected = 0u64;
-    let ended = 'recording: loop {
+    let ended = loop {
         // What arrived before the stop is still written.
         let stopping = stop.load(Ordering::Relaxed);
-        let mut got = false;
-        while let Some(sample) = cycles.receive().map_err(services::BoxError::from)? {
-            let t = *sample.payload();
-            drop(sample);
-            if t.protocol_version != PROTOCOL_VERSION {
-                rejected += 1;
-                continue;
-            }
-            if recorder.is_restart(&t) {
-                break 'recording Ended::DaemonRestarted;
-            }
-            got = true;
-            shutting_down |= t.mode == Mode::ShuttingDown as u32;
-            let reason = if recorder.fault_changed(&t) && t.fault_bits != 0 {
-                fault_reason(o.names, &mut clients, t.fault_bits)
-            } else {
-                String::new()
-            };
-            recorder.write(&t, &reason)?;
-        }
+        let Some(got) = session.write_arrived(&cycles)? else {
+            break Ended::DaemonRestarted;
+        };
         if stopping {
             break Ended::Stopped;
         }
         let now = Instant::now();
         if got {
-            last_at = now;
-            first_at.get_or_insert(now);
+            session.last_at = now;
+            session.first_at.get_or_insert(now);
         }
-        match first_at {
-            None if now - since > o.wait_for_daemon => {
-                drop(recorder);
-                let _ = std::fs::remove_file(o.file);
-                return Err(RecordError::NoCycles {
-                    prefix: o.names.prefix.clone(),
-                    wait_s: o.wait_for_daemon.as_secs_f64(),
-                });
-            }
-            None => {}
-            Some(first) => {
-                if o.duration.is_some_and(|d| now - first >= d) {
-                    break Ended::DurationReached;
-                }
-                // After its last cycles a stopping daemon goes quiet at once.
-                if shutting_down && now - last_at > Duration::from_millis(200) {
-                    break Ended::DaemonShutDown;
-                }
-                if now - last_at > SILENCE {
-                    break Ended::DaemonSilent;
-                }
-            }
+        if session.first_at.is_none() && now - since > o.wait_for_daemon {
+            drop(session);
+            let _ = std::fs::remove_file(o.file);
+            return Err(no_cycles(o));
+        }
+        if let Some(ended) = session.ended(now) {
+            break ended;
         }
         if !got {
             std::thread::sleep(Duration::from_millis(2));
         }
     };
-    let mut session = o.session.clone();
-    session.insert("prefix".into(), o.names.prefix.clone());
-    session.insert("ended".into(), format!("{ended:?}"));
-    session.insert("rejected_messages".into(), rejected.to_string());
-    Ok((recorder.finish(session)?, ended, rejected))
+    let mut summary = o.session.clone();
+    summary.insert("prefix".into(), o.names.prefix.clone());
+    summary.insert("ended".into(), format!("{ended:?}"));
+    summary.insert("rejected_messages".into(), session.rejected.to_string());
+    Ok((session.recorder.finish(summary)?, ended, session.rejected))
+}
+
+fn no_cycles(o: &RecordOptions) -> RecordError {
+    RecordError::NoCycles {
+        prefix: o.names.prefix.clone(),
+        wait_s: o.wait_for_daemon.as_secs_f64(),
+    }
+}
+
+/// A recording under way: its file, and what the daemon's cycles have shown so far.
+struct Session<'a> {
+    o: &'a RecordOptions<'a>,
+    recorder: Recorder,
+    /// Opened at the first fault, to ask the daemon for its sentence.
+    clients: Option<Clients>,
+    first_at: Option<Instant>,
+    last_at: Instant,
+    shutting_down: bool,
+    rejected: u64,
+}
+
+impl Session<'_> {
+    /// Writes every cycle that has arrived: whether any did, None if a new daemon started.
+    fn write_arrived(
+        &mut self,
+        cycles: &Subscriber<services::Ipc, Telemetry, ()>,
+    ) -> Result<Option<bool>, RecordError> {
+        let mut got = false;
+        while let Some(sample) = cycles.receive().map_err(services::BoxError::from)? {
+            let t = *sample.payload();
+            drop(sample);
+            if t.protocol_version != PROTOCOL_VERSION {
+                self.rejected += 1;
+                continue;
+            }
+            if self.recorder.is_restart(&t) {
+                return Ok(None);
+            }
+            got = true;
+            self.shutting_down |= t.mode == Mode::ShuttingDown as u32;
+            let reason = if self.recorder.fault_changed(&t) && t.fault_bits != 0 {
+                fault_reason(self.o.names, &mut self.clients, t.fault_bits)
+            } else {
+                String::new()
+            };
+            self.recorder.write(&t, &reason)?;
+        }
+        Ok(Some(got))
+    }
+
+    /// Why the recording ends at `now`, once it has begun.
+    fn ended(&self, now: Instant) -> Option<Ended> {
+        let first = self.first_at?;
+        if self.o.duration.is_some_and(|d| now - first >= d) {
+            Some(Ended::DurationReached)
+        // After its last cycles a stopping daemon goes quiet at once.
+        } else if self.shutting_down && now - self.last_at > Duration::from_millis(200) {
+            Some(Ended::DaemonShutDown)
+        } else if now - self.last_at > SILENCE {
+            Some(Ended::DaemonSilent)
+        } else {
+            None
+        }
+    }
 }
 
 /// The daemon's sentence for a fault just seen. Its status comes from a snapshot the RT
