@@ -21,6 +21,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::client::Clients;
+use steady_ipc::iceoryx2::port::subscriber::Subscriber;
 use steady_ipc::services::{self, BoxError};
 use steady_ipc::{Command, PROTOCOL_VERSION, ServiceNames, Telemetry};
 use steady_record::channels::{self as ch, CycleEncoder};
@@ -142,14 +143,12 @@ pub fn serve(
             o.bind
         );
     }
-    let links = arm::Links::of_the_model();
     let channels = recording_channels();
-    let mut live = Live {
+    let live = Live {
         channel_ids: channels.iter().map(|c| (c.topic, c.id)).collect(),
         encoder: CycleEncoder::default(),
         realtime_offset_ns: realtime_offset_ns(),
     };
-
     // The daemon's telemetry first: without it there is nothing to serve.
     let node = services::node("steadyctl-foxglove")?;
     let telemetry = services::open_within(o.wait_for_daemon, || {
@@ -159,16 +158,7 @@ pub fn serve(
         prefix: o.names.prefix.clone(),
         wait_s: o.wait_for_daemon.as_secs_f64(),
     })?;
-    // On loopback, whom the root admits; beyond it, whoever reaches the port (said above).
-    let root = steady_ipc::access::ipc_root();
-    let door = if is_loopback(&o.bind) {
-        Some(
-            peer::Door::of(root)
-                .map_err(|e| FoxgloveError::Ipc(format!("{}: {e}", root.path.display())))?,
-        )
-    } else {
-        None
-    };
+    let door = door(&o.bind)?;
     let sender = if o.allow_commands {
         Some(
             commands::start_sender(o.names.clone(), o.timeout)
@@ -186,7 +176,7 @@ pub fn serve(
             Vec::new()
         },
         commands: sender.as_ref().map(|(s, _)| s.clone()),
-        urdf: urdf::phantom(&links),
+        urdf: urdf::phantom(&arm::Links::of_the_model()),
         door,
         session_id: steady_rt::now_ns().to_string(),
     };
@@ -196,7 +186,36 @@ pub fn serve(
         reason: e.to_string(),
     })?;
     on_listening(server.port);
+    let served = relay(o, stop, &telemetry, &server.hub, live)?;
+    server.stop();
+    if let Some((sender, thread)) = sender {
+        drop(sender);
+        let _ = thread.join();
+    }
+    Ok(served)
+}
 
+/// On loopback, whom the IPC root admits; beyond it, whoever reaches the port (said at
+/// start).
+fn door(bind: &str) -> Result<Option<peer::Door>, FoxgloveError> {
+    if !is_loopback(bind) {
+        return Ok(None);
+    }
+    let root = steady_ipc::access::ipc_root();
+    peer::Door::of(root)
+        .map(Some)
+        .map_err(|e| FoxgloveError::Ipc(format!("{}: {e}", root.path.display())))
+}
+
+/// Passes the daemon's telemetry on to the clients until `stop` is set; encoded only
+/// while some client subscribes.
+fn relay(
+    o: &Options,
+    stop: &AtomicBool,
+    telemetry: &Subscriber<services::Ipc, Telemetry, ()>,
+    hub: &Hub,
+    mut live: Live,
+) -> Result<Served, FoxgloveError> {
     // The fault's sentence comes from the daemon's status (telemetry has the bits).
     let mut status_client: Option<Clients> = None;
     let mut served = Served::default();
@@ -214,20 +233,13 @@ pub fn serve(
             }
             got = true;
             served.records += 1;
-            if server.hub.any_subscription() {
-                live.publish(&server.hub, &t, || {
-                    fault_reason(&o.names, &mut status_client)
-                });
+            if hub.any_subscription() {
+                live.publish(hub, &t, || fault_reason(&o.names, &mut status_client));
             }
         }
         if !got {
             std::thread::sleep(Duration::from_millis(2));
         }
-    }
-    server.stop();
-    if let Some((sender, thread)) = sender {
-        drop(sender);
-        let _ = thread.join();
     }
     Ok(served)
 }
