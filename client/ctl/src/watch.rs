@@ -47,102 +47,100 @@ impl View {
     }
 
     pub fn draw(&self, frame: &mut ratatui::Frame) {
-        let area = frame.area();
         let rows = Layout::vertical([
             Constraint::Length(9),
             Constraint::Min(4),
             Constraint::Length(1),
         ])
-        .split(area);
+        .split(frame.area());
         let text = match &self.status {
             None => vec![Line::from("waiting for steadyd...")],
-            Some(s) => {
-                let mm = |a: &[f64; 3]| {
-                    format!(
-                        "[{:8.3} {:8.3} {:8.3}] mm",
-                        a[0] * 1e3,
-                        a[1] * 1e3,
-                        a[2] * 1e3
-                    )
-                };
-                let faults = fault_bits::describe(s.fault_bits);
-                vec![
-                    Line::from(format!(
-                        "mode {}   pHRI {}   learning {}",
-                        mode_name(s),
-                        if s.flags & status_flags::PHRI_ENABLED != 0 {
-                            "ON"
-                        } else {
-                            "off"
-                        },
-                        if s.flags & status_flags::LEARNING_ENABLED != 0 {
-                            "on"
-                        } else {
-                            "off"
-                        }
-                    )),
-                    Line::from(format!(
-                        "motors    winding heat {:.0} / {:.0} / {:.0} %{}",
-                        s.winding_heat[0] * 100.0,
-                        s.winding_heat[1] * 100.0,
-                        s.winding_heat[2] * 100.0,
-                        if s.flags & status_flags::MOTOR_WARM != 0 {
-                            "   MOTOR WARM: past 80 % of the allowed rise"
-                        } else {
-                            ""
-                        }
-                    )),
-                    Line::from(format!("set-point {}", mm(&s.set_point_m))),
-                    Line::from(format!("x         {}", mm(&s.x_m))),
-                    Line::from(format!("x_d       {}", mm(&s.x_d_m))),
-                    Line::from(format!(
-                        "learned u [{:.4} {:.4} {:.4}] N   payload estimate {:.1} g",
-                        s.learned_force_n[0],
-                        s.learned_force_n[1],
-                        s.learned_force_n[2],
-                        s.payload_estimate_kg * 1e3
-                    )),
-                    Line::from(format!(
-                        "faults    {}",
-                        if faults.is_empty() {
-                            "none".into()
-                        } else {
-                            faults.join(", ")
-                        }
-                    ))
-                    .style(if faults.is_empty() {
-                        Style::default()
-                    } else {
-                        Style::default().fg(Color::Red)
-                    }),
-                    Line::from(format!(
-                        "timing    wake p50 {:.1} us p99 {:.1} us max {:.1} us   compute p50 {:.1} us   cycles {}   overruns {}",
-                        s.wake_latency_ns[0] as f64 / 1e3,
-                        s.wake_latency_ns[1] as f64 / 1e3,
-                        s.wake_latency_ns[3] as f64 / 1e3,
-                        s.compute_ns[0] as f64 / 1e3,
-                        s.cycle,
-                        s.overruns
-                    )),
-                ]
-            }
+            Some(s) => status_lines(s),
         };
-        frame.render_widget(
-            Paragraph::new(text).block(Block::default().borders(Borders::ALL).title(" steady ")),
-            rows[0],
-        );
-        let data: Vec<u64> = self.error_um.iter().copied().collect();
+        frame.render_widget(Paragraph::new(text).block(boxed(" steady ")), rows[0]);
+        let error_um: Vec<u64> = self.error_um.iter().copied().collect();
         frame.render_widget(
             Sparkline::default()
-                .block(
-                    Block::default()
-                        .borders(Borders::ALL)
-                        .title(" |x_d - x| [um] "),
-                )
-                .data(&data),
+                .block(boxed(" |x_d - x| [um] "))
+                .data(&error_um),
             rows[1],
         );
         frame.render_widget(Paragraph::new(self.message.as_str()), rows[2]);
+    }
+}
+
+fn boxed(title: &str) -> Block<'_> {
+    Block::default().borders(Borders::ALL).title(title)
+}
+
+/// The status panel: mode, motors, positions, learning, faults, timing.
+fn status_lines(s: &DaemonStatus) -> Vec<Line<'static>> {
+    let on = |flag: u32| s.flags & flag != 0;
+    let mm = |a: &[f64; 3]| {
+        format!(
+            "[{:8.3} {:8.3} {:8.3}] mm",
+            a[0] * 1e3,
+            a[1] * 1e3,
+            a[2] * 1e3
+        )
+    };
+    vec![
+        Line::from(format!(
+            "mode {}   pHRI {}   learning {}",
+            mode_name(s),
+            if on(status_flags::PHRI_ENABLED) {
+                "ON"
+            } else {
+                "off"
+            },
+            if on(status_flags::LEARNING_ENABLED) {
+                "on"
+            } else {
+                "off"
+            }
+        )),
+        Line::from(format!(
+            "motors    winding heat {:.0} / {:.0} / {:.0} %{}",
+            s.winding_heat[0] * 100.0,
+            s.winding_heat[1] * 100.0,
+            s.winding_heat[2] * 100.0,
+            if on(status_flags::MOTOR_WARM) {
+                "   MOTOR WARM: past 80 % of the allowed rise"
+            } else {
+                ""
+            }
+        )),
+        Line::from(format!("set-point {}", mm(&s.set_point_m))),
+        Line::from(format!("x         {}", mm(&s.x_m))),
+        Line::from(format!("x_d       {}", mm(&s.x_d_m))),
+        Line::from(format!(
+            "learned u [{:.4} {:.4} {:.4}] N   payload estimate {:.1} g",
+            s.learned_force_n[0],
+            s.learned_force_n[1],
+            s.learned_force_n[2],
+            s.payload_estimate_kg * 1e3
+        )),
+        faults_line(s.fault_bits),
+        Line::from(format!(
+            "timing    wake p50 {:.1} us p99 {:.1} us max {:.1} us   compute p50 {:.1} us   cycles {}   overruns {}",
+            s.wake_latency_ns[0] as f64 / 1e3,
+            s.wake_latency_ns[1] as f64 / 1e3,
+            s.wake_latency_ns[3] as f64 / 1e3,
+            s.compute_ns[0] as f64 / 1e3,
+            s.cycle,
+            s.overruns
+        )),
+    ]
+}
+
+/// The latched faults in words, in red; "none" plain.
+fn faults_line(bits: u32) -> Line<'static> {
+    let faults = fault_bits::describe(bits);
+    if faults.is_empty() {
+        Line::from("faults    none")
+    } else {
+        Line::from(format!("faults    {}", faults.join(", ")))
+            .style(Style::default().fg(Color::Red))
     }
 }
 
