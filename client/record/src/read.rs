@@ -7,6 +7,7 @@ use prost_reflect::{
     DescriptorPool, DynamicMessage, MessageDescriptor, ReflectMessage, SerializeOptions,
 };
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 use std::path::{Path, PathBuf};
 use steady_cli::FileError;
 
@@ -185,23 +186,19 @@ impl Recording {
                 source,
             }),
             "protobuf" => {
-                let descriptor = match descriptors.get(&m.channel.id) {
-                    Some(d) => d.clone(),
-                    None => {
+                let descriptor = match descriptors.entry(m.channel.id) {
+                    Entry::Occupied(known) => known.get().clone(),
+                    Entry::Vacant(new) => {
+                        let schema = m.channel.schema.as_ref();
                         let d = message_descriptor(&m.channel).map_err(|reason| {
                             RecordError::BadSchema {
                                 path: path(),
                                 topic: topic(),
-                                schema: m
-                                    .channel
-                                    .schema
-                                    .as_ref()
-                                    .map_or_else(String::new, |s| s.name.clone()),
+                                schema: schema.map_or_else(String::new, |s| s.name.clone()),
                                 reason: reason.to_string(),
                             }
                         })?;
-                        descriptors.insert(m.channel.id, d.clone());
-                        d
+                        new.insert(d).clone()
                     }
                 };
                 protobuf_to_json(descriptor, &m.data).map_err(|reason| RecordError::Protobuf {
