@@ -203,12 +203,14 @@ impl Session<'_> {
     /// Why the recording ends at `now`, once it has begun.
     fn ended(&self, now: Instant) -> Option<Ended> {
         let first = self.first_at?;
+        let quiet = now - self.last_at;
+        // After its last cycles a stopping daemon goes quiet at once.
+        let shut_down = self.shutting_down && quiet > Duration::from_millis(200);
         if self.o.duration.is_some_and(|d| now - first >= d) {
             Some(Ended::DurationReached)
-        // After its last cycles a stopping daemon goes quiet at once.
-        } else if self.shutting_down && now - self.last_at > Duration::from_millis(200) {
+        } else if shut_down {
             Some(Ended::DaemonShutDown)
-        } else if now - self.last_at > SILENCE {
+        } else if quiet > SILENCE {
             Some(Ended::DaemonSilent)
         } else {
             None
