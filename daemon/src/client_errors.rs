@@ -24,6 +24,13 @@ impl ClientErrors {
         }
     }
 
+    /// Notes a send (or any step) that failed; a success costs nothing.
+    pub fn check<T, E: std::fmt::Display>(&mut self, r: Result<T, E>, doing: &str) {
+        if let Err(e) = r {
+            self.note(doing, &e);
+        }
+    }
+
     /// One line when the SIGBUS handler replaced pages of a client's file cut short.
     pub fn note_truncations(&mut self) {
         let now = steady_rt::sigbus::truncated_pages_replaced();

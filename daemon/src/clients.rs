@@ -45,9 +45,7 @@ fn serve_until_done(cli: ClientsCli, said_ready: &mut bool) -> Result<(), Daemon
     if let Some(parent) = cli.parent_pid
         && unsafe { libc::getppid() } != parent
     {
-        return Err(DaemonError::Ipc(format!(
-            "steadyd (pid {parent}) ended before its client services started"
-        )));
+        return Err(DaemonError::ParentGone(parent));
     }
     let names = steady_ipc::ServiceNames::new(&cli.prefix)?;
     steady_ipc::access::declare_serving();
@@ -81,8 +79,7 @@ fn serve_until_done(cli: ClientsCli, said_ready: &mut bool) -> Result<(), Daemon
         println!("{READY}");
         let _ = std::io::stdout().flush();
         *said_ready = true;
-    })
-    .map_err(|e| DaemonError::Ipc(e.to_string()));
+    });
     // Release: the relay that sees it sees all the services queued.
     view_done.store(true, Ordering::Release);
     if let Some(thread) = view_thread {

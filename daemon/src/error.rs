@@ -79,9 +79,24 @@ pub enum DaemonError {
     NoPacingWhileFree,
     #[error("{0}")]
     Prefix(#[from] steady_ipc::NameError),
-    /// Another steadyd on the prefix, or iceoryx2 refused its resources.
-    #[error("{0}")]
-    Ipc(String),
+    /// Another steadyd on the prefix.
+    #[error(transparent)]
+    Instance(#[from] steady_ipc::services::InstanceError),
+    /// iceoryx2 refused a node, a service or a port, or a send, a receive or a wake-up
+    /// failed.
+    #[error(transparent)]
+    Ipc(#[from] steady_ipc::IpcError),
+    #[error(transparent)]
+    Publisher(#[from] steady_ipc::services::PublisherError),
+    /// The client services' process could not start.
+    #[error(transparent)]
+    Gate(#[from] steady_ipc::gate::GateError),
+    #[error("steadyd (pid {0}) ended before its client services started")]
+    ParentGone(i32),
+    #[error(transparent)]
+    Pacer(#[from] steady_rt::PacerError),
+    #[error(transparent)]
+    File(#[from] steady_cli::FileError),
     #[error(transparent)]
     Files(#[from] steady_ipc::files::FilesError),
     #[error(transparent)]

@@ -4,6 +4,7 @@
 
 use crate::config::{Config, Timing};
 use crate::error::DaemonError;
+use crate::link::{FromRt, ToRt};
 use crate::rt::{self, Queues, RtConfig, RtSummary};
 use crate::sample_source::Sync;
 use std::sync::Arc;
@@ -12,6 +13,7 @@ use steady_control::cycle::CycleConfig;
 use steady_control::{SetPoint, StandardReference};
 use steady_ipc::ServiceNames;
 use steady_ipc::files::OutputDir;
+use steady_ipc::services::InstanceLock;
 
 /// The service thread's nice value: CFS gives it about nine times an ordinary thread's
 /// share of a busy core, never more than it asks for.
@@ -28,6 +30,46 @@ pub struct Options {
 }
 
 pub fn run(o: Options) -> Result<(), DaemonError> {
+    let plan = plan(o)?;
+    // Before any thread starts: two daemons must never drive one plant. Held to the end.
+    let _instance = claim_instance(&plan.names)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(DaemonError::Signals)?;
+    }
+    // Process-wide, before any thread maps its ports, so that no page faults come later.
+    let memory_locked = steady_rt::demand_right(
+        plan.timing.profile,
+        "steadyd",
+        "mlockall",
+        "memory is not locked",
+        steady_rt::lock_memory(),
+    )?;
+    // Held until the process ends: the kernel drops the request when the file closes.
+    let pm_qos = plan.timing.cpu_dma_latency_us.and_then(hold_pm_qos);
+    say_how(&plan, pm_qos.as_ref());
+    let rights = Rights {
+        profile: plan.timing.profile,
+        memory_locked,
+    };
+    let summary = run_threads(plan, rights, stop)?;
+    drop(pm_qos);
+    report(&summary);
+    Ok(())
+}
+
+/// Everything the options ask for, resolved and checked before anything is claimed.
+struct Plan {
+    config: Config,
+    names: ServiceNames,
+    timing: Timing,
+    sync: Sync,
+    cycle: CycleConfig,
+    folders: Folders,
+    view: Option<crate::view::View>,
+}
+
+fn plan(o: Options) -> Result<Plan, DaemonError> {
     let config = o.config;
     if let Some(core) = config.core
         && !steady_rt::core_exists(core)
@@ -69,63 +111,56 @@ pub fn run(o: Options) -> Result<(), DaemonError> {
         .as_deref()
         .map(crate::view::View::prepare)
         .transpose()?;
+    Ok(Plan {
+        config,
+        names,
+        timing,
+        sync,
+        cycle,
+        folders,
+        view,
+    })
+}
 
-    // Before any thread starts: two daemons must never drive one plant.
-    let instance = steady_ipc::services::claim_instance(&names, "steadyd")
-        .map_err(|e| DaemonError::Ipc(e.to_string()))?;
+fn claim_instance(names: &ServiceNames) -> Result<InstanceLock, DaemonError> {
+    let instance = steady_ipc::services::claim_instance(names, "steadyd")?;
     if instance.dead_nodes_cleaned > 0 {
         eprintln!(
             "steadyd: removed the stale iceoryx2 resources of {} dead process node(s)",
             instance.dead_nodes_cleaned
         );
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).map_err(DaemonError::Signals)?;
+    Ok(instance)
+}
+
+fn hold_pm_qos(us: u32) -> Option<steady_rt::PmQosGuard> {
+    match steady_rt::hold_cpu_dma_latency(us) {
+        Ok(guard) => Some(guard),
+        Err(e) => {
+            eprintln!("steadyd: PM QoS refused: {e}");
+            None
+        }
     }
-    // Process-wide, before any thread maps its ports, so that no page faults come later.
-    let memory_locked = steady_rt::demand_right(
-        timing.profile,
-        "steadyd",
-        "mlockall",
-        "memory is not locked",
-        steady_rt::lock_memory(),
-    )?;
-    // Held until the process ends: the kernel drops the request when the file closes.
-    let pm_qos =
-        timing
-            .cpu_dma_latency_us
-            .and_then(|us| match steady_rt::hold_cpu_dma_latency(us) {
-                Ok(guard) => Some(guard),
-                Err(e) => {
-                    eprintln!("steadyd: PM QoS refused: {e}");
-                    None
-                }
-            });
+}
+
+/// The run's timing and the view, one line each.
+fn say_how(plan: &Plan, pm_qos: Option<&steady_rt::PmQosGuard>) {
     eprintln!(
         "steadyd: timing profile {} (stale fault after {} ms without a sample); {}; cpu_dma_latency {}",
-        timing.profile,
-        timing.stale_timeout_ms,
-        describe(sync),
-        pm_qos.as_ref().map_or("not held".to_string(), |g| format!(
+        plan.timing.profile,
+        plan.timing.stale_timeout_ms,
+        describe(plan.sync),
+        pm_qos.map_or("not held".to_string(), |g| format!(
             "held at {} us",
             g.latency_us
         ))
     );
-    let rights = Rights {
-        profile: timing.profile,
-        memory_locked,
-    };
-    if let Some(view) = &view {
+    if let Some(view) = &plan.view {
         eprintln!(
             "steadyd: telemetry relayed read-only into {}",
             view.path().display()
         );
     }
-    let summary = run_threads(&config, folders, view, rights, names, cycle, sync, stop)?;
-    drop(pm_qos);
-    report(&summary);
-    Ok(())
 }
 
 fn timing(config: &Config, lockstep: bool) -> Result<Timing, DaemonError> {
@@ -193,93 +228,147 @@ struct Rights {
     memory_locked: bool,
 }
 
-/// The service thread first, its ports open, then the RT thread; both joined.
-#[allow(clippy::too_many_arguments)]
+/// The link thread first, its ports open and the client services serving, then the RT
+/// thread; both joined.
 fn run_threads(
-    config: &Config,
-    folders: Folders,
-    view: Option<crate::view::View>,
+    plan: Plan,
     rights: Rights,
-    names: ServiceNames,
-    cycle: CycleConfig,
-    sync: Sync,
     stop: Arc<AtomicBool>,
 ) -> Result<RtSummary, DaemonError> {
     let rt_done = Arc::new(AtomicBool::new(false));
+    let (queues, to_rt, from_rt) = queues(plan.cycle.pinned_calibration_id);
+    let link = start_link(&plan, to_rt, from_rt, &stop, &rt_done)?;
+    let rt = start_rt(plan, rights, queues, stop)?;
+    let summary = rt.join().map_err(|_| DaemonError::Panicked("RT"));
+    // Release: the link thread that sees it sees all the RT thread queued.
+    rt_done.store(true, Ordering::Release);
+    let link = link.join().map_err(|_| DaemonError::Panicked("link"));
+    let link = link?;
+    let summary = summary??;
+    link?;
+    Ok(summary)
+}
+
+/// The wait-free queues between the RT thread and the link thread: the RT thread's ends,
+/// and the link thread's.
+fn queues(pinned_calibration_id: Option<u64>) -> (Queues, ToRt, FromRt) {
     let (cmd_tx, cmd_rx) = rtrb::RingBuffer::new(crate::link::PENDING);
     let (reply_tx, reply_rx) = rtrb::RingBuffer::new(crate::link::PENDING);
     let (out_tx, out_rx) = rtrb::RingBuffer::new(8192);
-    // Ten seconds of cycle timings: the service thread drains it every millisecond.
+    // Ten seconds of cycle timings: the link thread drains it every millisecond.
     let (timing_tx, timing_rx) = rtrb::RingBuffer::new(10_000);
     let (blackbox_tx, blackbox_rx) = rtrb::RingBuffer::new(4 * crate::blackbox::CYCLES);
     let (calibration_tx, calibration_rx) = rtrb::RingBuffer::new(8);
+    let rt = Queues {
+        commands: cmd_rx,
+        calibrations: calibration_rx,
+        out: out_tx,
+        replies: reply_tx,
+        timings: timing_tx,
+        blackbox: blackbox_tx,
+    };
+    let to_rt = ToRt {
+        commands: cmd_tx,
+        calibrations: calibration_tx,
+        pinned_calibration_id,
+    };
+    let from_rt = FromRt {
+        outbound: out_rx,
+        replies: reply_rx,
+        timings: timing_rx,
+        cycles: blackbox_rx,
+    };
+    (rt, to_rt, from_rt)
+}
+
+type Thread<T> = std::thread::JoinHandle<Result<T, DaemonError>>;
+
+/// Returns once the link thread is set up; if that failed, its error is the one to report.
+fn start_link(
+    plan: &Plan,
+    to_rt: ToRt,
+    from_rt: FromRt,
+    stop: &Arc<AtomicBool>,
+    rt_done: &Arc<AtomicBool>,
+) -> Result<Thread<()>, DaemonError> {
     // Its own low-priority thread: formatting and writing a file never delays a reply.
-    let blackbox = crate::blackbox::Writer::start(folders.blackbox, config.core).map_err(|e| {
-        DaemonError::Thread {
+    let blackbox = crate::blackbox::Writer::start(plan.folders.blackbox.clone(), plan.config.core)
+        .map_err(|e| DaemonError::Thread {
             thread: "blackbox",
             reason: e.to_string(),
-        }
-    })?;
-    let mut gate_args: Vec<std::ffi::OsString> = vec![
-        "--prefix".into(),
-        names.prefix.clone().into(),
-        "--hdr-dir".into(),
-        folders.hdr.path().into(),
-    ];
-    if let Some(view) = view {
-        gate_args.extend(["--view-root".into(), view.path().into()]);
-    }
-    let gate = steady_ipc::gate::Gate::new(steady_ipc::gate::GateSpec {
-        who: "steadyd",
-        args: gate_args,
-    });
-    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
-    let service_thread = {
-        let (names, stop, rt_done) = (names.clone(), Arc::clone(&stop), Arc::clone(&rt_done));
-        let rt_core = config.core;
-        spawn("link", move || {
-            // The RT core is the RT thread's alone (the client services, started from this
-            // thread, inherit its cores and its nice value).
-            if let Some(core) = rt_core
-                && !steady_rt::keep_off_core(core)
-            {
-                eprintln!("steadyd: could not keep the link thread off core {core}");
-            }
-            // Ahead of the host's ordinary work (a build, a browser): this thread drains
-            // the RT thread's queues (the black box, the timings), and the client
-            // services answer commands.
-            if !steady_rt::set_thread_nice(SERVICE_NICE) {
-                eprintln!(
-                    "steadyd: the link thread and the client services run at nice 0, not {SERVICE_NICE} (CAP_SYS_NICE refused): a loaded host may delay their replies"
-                );
-            }
-            let from_rt = crate::link::FromRt {
-                outbound: out_rx,
-                replies: reply_rx,
-                timings: timing_rx,
-                cycles: blackbox_rx,
-            };
-            let to_rt = crate::link::ToRt {
-                commands: cmd_tx,
-                calibrations: calibration_tx,
-                pinned_calibration_id: cycle.pinned_calibration_id,
-            };
-            let outputs = crate::link::Outputs { blackbox, gate };
-            crate::link::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
-                .map_err(|e| DaemonError::Ipc(e.to_string()))
-        })?
+        })?;
+    let outputs = crate::link::Outputs {
+        blackbox,
+        gate: gate(plan),
     };
-    // The RT loop starts once the service side is set up; if that failed, its error is the
-    // one to report.
+    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel(1);
+    let (names, stop, rt_done) = (plan.names.clone(), Arc::clone(stop), Arc::clone(rt_done));
+    let rt_core = plan.config.core;
+    let link = spawn("link", move || {
+        keep_link_off_the_loop(rt_core);
+        crate::link::run(names, to_rt, from_rt, outputs, stop, rt_done, ready_tx)
+    })?;
     if ready_rx.recv().is_err() {
-        return Err(match service_thread.join() {
+        return Err(match link.join() {
             Ok(Err(e)) => e,
             _ => DaemonError::ServiceNotReady,
         });
     }
+    Ok(link)
+}
+
+/// The client services' process, with the prefix, the histogram folder and the view.
+fn gate(plan: &Plan) -> steady_ipc::gate::Gate {
+    let mut args: Vec<std::ffi::OsString> = vec![
+        "--prefix".into(),
+        plan.names.prefix.clone().into(),
+        "--hdr-dir".into(),
+        plan.folders.hdr.path().into(),
+    ];
+    if let Some(view) = &plan.view {
+        args.extend(["--view-root".into(), view.path().into()]);
+    }
+    steady_ipc::gate::Gate::new(steady_ipc::gate::GateSpec {
+        who: "steadyd",
+        args,
+    })
+}
+
+fn keep_link_off_the_loop(rt_core: Option<usize>) {
+    // The RT core is the RT thread's alone (the client services, started from this
+    // thread, inherit its cores and its nice value).
+    if let Some(core) = rt_core
+        && !steady_rt::keep_off_core(core)
+    {
+        eprintln!("steadyd: could not keep the link thread off core {core}");
+    }
+    // Ahead of the host's ordinary work (a build, a browser): this thread drains the RT
+    // thread's queues (the black box, the timings), and the client services answer
+    // commands.
+    if !steady_rt::set_thread_nice(SERVICE_NICE) {
+        eprintln!(
+            "steadyd: the link thread and the client services run at nice 0, not {SERVICE_NICE} (CAP_SYS_NICE refused): a loaded host may delay their replies"
+        );
+    }
+}
+
+/// The RT thread, pinned and SCHED_FIFO where the OS grants it.
+fn start_rt(
+    plan: Plan,
+    rights: Rights,
+    queues: Queues,
+    stop: Arc<AtomicBool>,
+) -> Result<Thread<RtSummary>, DaemonError> {
+    let Plan {
+        config,
+        names,
+        sync,
+        cycle,
+        ..
+    } = plan;
     let (core, priority, telemetry_every) = (config.core, config.priority, config.telemetry_every);
     let session_id = session_id();
-    let rt_thread = spawn("rt", move || {
+    spawn("rt", move || {
         if let Some(core) = core
             && !steady_rt::pin_to_core(core)
         {
@@ -301,26 +390,8 @@ fn run_threads(
             memory_locked: rights.memory_locked,
             session_id,
         };
-        let queues = Queues {
-            commands: cmd_rx,
-            calibrations: calibration_rx,
-            out: out_tx,
-            replies: reply_tx,
-            timings: timing_tx,
-            blackbox: blackbox_tx,
-        };
-        rt::run(cfg, queues, stop).map_err(|e| DaemonError::Ipc(e.to_string()))
-    })?;
-    let summary = rt_thread.join().map_err(|_| DaemonError::Panicked("RT"));
-    // Release: the service thread that sees it sees all the RT thread queued.
-    rt_done.store(true, Ordering::Release);
-    let service = service_thread
-        .join()
-        .map_err(|_| DaemonError::Panicked("link"));
-    let service = service?;
-    let summary = summary??;
-    service?;
-    Ok(summary)
+        rt::run(cfg, queues, stop)
+    })
 }
 
 fn report(summary: &RtSummary) {

@@ -8,13 +8,19 @@
 use crate::blackbox::{BlackBox, Writer};
 use crate::client_errors::ClientErrors;
 use crate::command::{Envelope, Reply};
-use crate::snapshot::Outbound;
+use crate::error::DaemonError;
+use crate::request::Refused;
+use crate::snapshot::{Outbound, Snapshot};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use steady_ipc::gate::Gate;
+use steady_ipc::iceoryx2::port::publisher::Publisher;
+use steady_ipc::iceoryx2::port::subscriber::Subscriber;
+use steady_ipc::iceoryx2::prelude::Node;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::services::{self, Ipc};
+use steady_ipc::timing::CycleRecord;
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
 
@@ -56,132 +62,18 @@ pub fn run(
     stop: Arc<AtomicBool>,
     rt_done: Arc<AtomicBool>,
     ready: std::sync::mpsc::SyncSender<()>,
-) -> Result<(), BoxError> {
-    let Outputs {
-        blackbox: blackbox_writer,
-        mut gate,
-    } = outputs;
-    let node = services::rt_node("steadyd-link")?;
-    let l = LinkNames::new(&names);
-    let plant_info = services::plant_info_subscriber(&node, &names)?;
-    let commands_in = services::subscriber(&link::commands(&node, &l)?, link::COMMANDS_BUFFER)?;
-    let replies_out = services::publisher(&link::replies(&node, &l)?)?;
-    let telemetry_out = services::publisher(&link::telemetry(&node, &l)?)?;
-    let snapshots_out = services::publisher(&link::snapshots(&node, &l)?)?;
-    let timings_out = services::publisher(&link::timings(&node, &l)?)?;
-    let cycles_out = services::publisher(&link::cycles(&node, &l)?)?;
-    let ToRt {
-        mut commands,
-        calibrations,
-        pinned_calibration_id,
-    } = to_rt;
-    let mut offer = CalibrationOffer {
-        to_rt: calibrations,
-        pinned: pinned_calibration_id,
-    };
-    let FromRt {
-        mut outbound,
-        mut replies,
-        mut timings,
-        cycles: mut cycle_records,
-    } = from_rt;
+) -> Result<(), DaemonError> {
+    let Outputs { blackbox, mut gate } = outputs;
+    let mut link = Link::new(Ports::open(&names)?, to_rt, from_rt, blackbox);
     // The client services start once the link is there for them to open.
     gate.start()?;
     let _ = ready.send(());
-    let model = PhantomModel::default();
-    let mut blackbox = BlackBox::new();
-    let mut last_fault = LastFault::default();
-    let mut last_word = None;
-    let mut errors = ClientErrors::default();
     loop {
         // Read before the queues are drained: all the RT thread sent is in them then.
         let done = rt_done.load(Ordering::Acquire);
-        match services::latest_plant_info(&plant_info) {
-            Ok(Some(info)) => offer.consider(&info),
-            Ok(None) => {}
-            Err(e) => errors.note("reading the plant's calibration", &e),
-        }
-        while let Ok(msg) = outbound.pop() {
-            let sent = match msg {
-                Outbound::Telemetry(t) => telemetry_out.send_copy(t),
-                // The loop's last word goes after everything else it sent (below).
-                Outbound::Snapshot(s) if s.protocol_version == 0 => {
-                    last_word = Some(s);
-                    Ok(0)
-                }
-                Outbound::Snapshot(s) => {
-                    last_fault.observe(&s);
-                    snapshots_out.send_copy(s)
-                }
-            };
-            if let Err(e) = sent {
-                errors.note("passing the loop's state to the client services", &e);
-            }
-        }
-        while let Ok(record) = timings.pop() {
-            if let Err(e) = timings_out.send_copy(record) {
-                errors.note("passing a timing to the client services", &e);
-            }
-        }
-        while let Ok(t) = cycle_records.pop() {
-            blackbox_writer.send(blackbox.record(t, || last_fault.reason.clone()));
-            if let Err(e) = cycles_out.send_copy(t) {
-                errors.note("passing a cycle to the client services", &e);
-            }
-        }
-        blackbox_writer.send(blackbox.tick(|| last_fault.reason.clone()));
-        while let Ok(r) = replies.pop() {
-            let (code, reason) = match r.result {
-                Ok(()) => (result_code::OK, Reason::default()),
-                Err(refusal) => (refusal.code(), Reason::from_display(&refusal)),
-            };
-            let reply = LinkReply {
-                id: r.id,
-                cycle: r.cycle,
-                code,
-                reason,
-            };
-            if let Err(e) = replies_out.send_copy(reply) {
-                errors.note("passing a reply to the client services", &e);
-            }
-        }
-        while let Some(c) =
-            errors.received(commands_in.receive(), "a command from the client services")
-        {
-            let LinkCommand { id, request } = *c.payload();
-            // Checked by the client services already; checked again, since this process
-            // trusts nothing it did not check itself.
-            let refused = match crate::request::command(&request, &model) {
-                Ok(command) if !done => commands.push(Envelope { id, command }).err().map(|_| {
-                    (
-                        result_code::BUSY,
-                        format!("the daemon is busy: {PENDING} commands pending; nothing done"),
-                    )
-                }),
-                Ok(_) => Some((
-                    result_code::NOT_TAKEN,
-                    "the control loop ended before taking the command: not applied".into(),
-                )),
-                Err(refused) => Some((refused.code, refused.reason)),
-            };
-            if let Some((code, reason)) = refused {
-                let _ = replies_out.send_copy(LinkReply {
-                    id,
-                    cycle: 0,
-                    code,
-                    reason: Reason::new(&reason),
-                });
-            }
-        }
-        errors.note_truncations();
+        link.pass(done);
         if done {
-            // After every reply and cycle: the client services answer what is pending
-            // once they see it.
-            if let Some(s) = last_word.take()
-                && let Err(e) = snapshots_out.send_copy(s)
-            {
-                errors.note("passing the loop's last word to the client services", &e);
-            }
+            link.send_last_word();
             break;
         }
         // Not while stopping: a new child would miss the last word.
@@ -190,12 +82,190 @@ pub fn run(
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    blackbox_writer.send(blackbox.flush(|| last_fault.reason.clone()));
-    blackbox_writer.finish();
+    link.finish();
     // The loop's last word is on the link: the client services answer what is pending
     // and end.
     gate.finish(Duration::from_secs(2));
     Ok(())
+}
+
+/// The link's ports, and the plant's PlantInfo, in the loop's own root.
+struct Ports {
+    plant_info: Subscriber<Ipc, PlantInfo, ()>,
+    commands_in: Subscriber<Ipc, LinkCommand, ()>,
+    replies_out: Publisher<Ipc, LinkReply, ()>,
+    telemetry_out: Publisher<Ipc, Telemetry, ()>,
+    snapshots_out: Publisher<Ipc, Snapshot, ()>,
+    timings_out: Publisher<Ipc, CycleRecord, ()>,
+    cycles_out: Publisher<Ipc, Telemetry, ()>,
+    /// Last: dropped after its ports.
+    _node: Node<Ipc>,
+}
+
+impl Ports {
+    fn open(names: &ServiceNames) -> Result<Self, IpcError> {
+        let node = services::rt_node("steadyd-link")?;
+        let l = LinkNames::new(names);
+        Ok(Self {
+            plant_info: services::plant_info_subscriber(&node, names)?,
+            commands_in: services::subscriber(&link::commands(&node, &l)?, link::COMMANDS_BUFFER)?,
+            replies_out: services::publisher(&link::replies(&node, &l)?)?,
+            telemetry_out: services::publisher(&link::telemetry(&node, &l)?)?,
+            snapshots_out: services::publisher(&link::snapshots(&node, &l)?)?,
+            timings_out: services::publisher(&link::timings(&node, &l)?)?,
+            cycles_out: services::publisher(&link::cycles(&node, &l)?)?,
+            _node: node,
+        })
+    }
+}
+
+/// The link thread's state between passes.
+struct Link {
+    ports: Ports,
+    commands: rtrb::Producer<Envelope>,
+    offer: CalibrationOffer,
+    from_rt: FromRt,
+    blackbox_writer: Writer,
+    blackbox: BlackBox,
+    last_fault: LastFault,
+    /// The loop's last word, sent after everything else it sent.
+    last_word: Option<Snapshot>,
+    errors: ClientErrors,
+    model: PhantomModel,
+}
+
+impl Link {
+    fn new(ports: Ports, to_rt: ToRt, from_rt: FromRt, blackbox_writer: Writer) -> Self {
+        Self {
+            ports,
+            commands: to_rt.commands,
+            offer: CalibrationOffer {
+                to_rt: to_rt.calibrations,
+                pinned: to_rt.pinned_calibration_id,
+            },
+            from_rt,
+            blackbox_writer,
+            blackbox: BlackBox::new(),
+            last_fault: LastFault::default(),
+            last_word: None,
+            errors: ClientErrors::default(),
+            model: PhantomModel::default(),
+        }
+    }
+
+    /// Everything the RT thread queued onto the link and the black box, then the client
+    /// services' commands to the RT thread (none taken once it is `done`).
+    fn pass(&mut self, done: bool) {
+        match services::latest_plant_info(&self.ports.plant_info) {
+            Ok(Some(info)) => self.offer.consider(&info),
+            Ok(None) => {}
+            Err(e) => self.errors.note("reading the plant's calibration", &e),
+        }
+        self.pass_outbound();
+        while let Ok(record) = self.from_rt.timings.pop() {
+            let sent = self.ports.timings_out.send_copy(record);
+            self.errors
+                .check(sent, "passing a timing to the client services");
+        }
+        self.pass_cycles();
+        self.pass_replies();
+        self.take_commands(done);
+        self.errors.note_truncations();
+    }
+
+    /// Telemetry and snapshots; the loop's last word is held back (`send_last_word`).
+    fn pass_outbound(&mut self) {
+        while let Ok(msg) = self.from_rt.outbound.pop() {
+            let sent = match msg {
+                Outbound::Telemetry(t) => self.ports.telemetry_out.send_copy(t),
+                Outbound::Snapshot(s) if s.protocol_version == 0 => {
+                    self.last_word = Some(s);
+                    Ok(0)
+                }
+                Outbound::Snapshot(s) => {
+                    self.last_fault.observe(&s);
+                    self.ports.snapshots_out.send_copy(s)
+                }
+            };
+            self.errors
+                .check(sent, "passing the loop's state to the client services");
+        }
+    }
+
+    /// Every cycle to the black box and the link; then the black box's clock.
+    fn pass_cycles(&mut self) {
+        let reason = || self.last_fault.reason.clone();
+        while let Ok(t) = self.from_rt.cycles.pop() {
+            self.blackbox_writer.send(self.blackbox.record(t, reason));
+            let sent = self.ports.cycles_out.send_copy(t);
+            self.errors
+                .check(sent, "passing a cycle to the client services");
+        }
+        self.blackbox_writer.send(self.blackbox.tick(reason));
+    }
+
+    fn pass_replies(&mut self) {
+        while let Ok(r) = self.from_rt.replies.pop() {
+            let (code, reason) = match r.result {
+                Ok(()) => (result_code::OK, Reason::default()),
+                Err(refusal) => (refusal.code(), Reason::from_display(&refusal)),
+            };
+            let sent = self.ports.replies_out.send_copy(LinkReply {
+                id: r.id,
+                cycle: r.cycle,
+                code,
+                reason,
+            });
+            self.errors
+                .check(sent, "passing a reply to the client services");
+        }
+    }
+
+    /// Each command the client services took, to the RT thread, or refused at once.
+    fn take_commands(&mut self, done: bool) {
+        while let Some(c) = self.errors.received(
+            self.ports.commands_in.receive(),
+            "a command from the client services",
+        ) {
+            let LinkCommand { id, request } = *c.payload();
+            if let Err(refused) = self.hand_over(id, &request, done) {
+                let _ = self.ports.replies_out.send_copy(LinkReply {
+                    id,
+                    cycle: 0,
+                    code: refused.code,
+                    reason: Reason::new(&refused.reason),
+                });
+            }
+        }
+    }
+
+    /// Checked by the client services already; checked again, since this process trusts
+    /// nothing it did not check itself.
+    fn hand_over(&mut self, id: u64, request: &DaemonRequest, done: bool) -> Result<(), Refused> {
+        let command = crate::request::command(request, &self.model)?;
+        if done {
+            return Err(Refused::not_taken());
+        }
+        self.commands
+            .push(Envelope { id, command })
+            .map_err(|_| Refused::busy())
+    }
+
+    /// After every reply and cycle: the client services answer what is pending once they
+    /// see it.
+    fn send_last_word(&mut self) {
+        if let Some(s) = self.last_word.take() {
+            let sent = self.ports.snapshots_out.send_copy(s);
+            self.errors
+                .check(sent, "passing the loop's last word to the client services");
+        }
+    }
+
+    fn finish(mut self) {
+        let reason = || self.last_fault.reason.clone();
+        self.blackbox_writer.send(self.blackbox.flush(reason));
+        self.blackbox_writer.finish();
+    }
 }
 
 /// The last fault's sentence, kept past a reset: the black box closes 250 cycles after

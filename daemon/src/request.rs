@@ -18,6 +18,27 @@ pub struct Refused {
     pub reason: String,
 }
 
+impl Refused {
+    /// `link::PENDING` commands wait for the loop already.
+    pub fn busy() -> Self {
+        Self {
+            code: result_code::BUSY,
+            reason: format!(
+                "the daemon is busy: {} commands pending; nothing done",
+                crate::link::PENDING
+            ),
+        }
+    }
+
+    /// The loop ended before it took the command.
+    pub fn not_taken() -> Self {
+        Self {
+            code: result_code::NOT_TAKEN,
+            reason: "the control loop ended before taking the command: not applied".into(),
+        }
+    }
+}
+
 impl From<DecodeError> for Refused {
     fn from(e: DecodeError) -> Self {
         let code = match e {

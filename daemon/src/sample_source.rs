@@ -11,11 +11,12 @@
 //!
 //! docs/performance.md compares event and phase on this VM.
 
+use steady_ipc::IpcError;
 use steady_ipc::iceoryx2::port::subscriber::Subscriber;
-use steady_ipc::services::{BoxError, Ipc};
+use steady_ipc::services::Ipc;
 use steady_ipc::wakeup::WakeListener;
 use steady_ipc::{EncoderSample, PROTOCOL_VERSION};
-use steady_rt::{Pacer, now_ns};
+use steady_rt::{Pacer, PacerError, now_ns};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Sync {
@@ -70,7 +71,7 @@ impl SampleSource {
         wake_up: WakeListener,
         sync: Sync,
         period_ns: i64,
-    ) -> Result<Self, BoxError> {
+    ) -> Result<Self, PacerError> {
         Ok(Self {
             subscriber,
             wake_up,
@@ -90,7 +91,7 @@ impl SampleSource {
     }
 
     /// Blocks until this cycle may start, and says with what.
-    pub fn wait_for_cycle(&mut self) -> Result<Wake, BoxError> {
+    pub fn wait_for_cycle(&mut self) -> Result<Wake, IpcError> {
         let mut wake = match self.sync {
             Sync::Event => self.next_event()?,
             Sync::Phase { offset_ns } => self.next_phase(offset_ns)?,
@@ -126,7 +127,7 @@ impl SampleSource {
             .clamp(now - 10 * self.period_ns, now)
     }
 
-    fn next_event(&mut self) -> Result<Wake, BoxError> {
+    fn next_event(&mut self) -> Result<Wake, IpcError> {
         let give_up = match self.due_ns {
             Some(due) => due + self.period_ns,
             None => now_ns() + self.period_ns,
@@ -156,7 +157,7 @@ impl SampleSource {
         }
     }
 
-    fn next_phase(&mut self, offset_ns: i64) -> Result<Wake, BoxError> {
+    fn next_phase(&mut self, offset_ns: i64) -> Result<Wake, IpcError> {
         let tick = self.pacer.wait();
         let sample = self.newest()?;
         if let Some(s) = &sample {
@@ -174,7 +175,7 @@ impl SampleSource {
         })
     }
 
-    fn next_lockstep(&mut self, pacing: bool, wait_ns: i64) -> Result<Wake, BoxError> {
+    fn next_lockstep(&mut self, pacing: bool, wait_ns: i64) -> Result<Wake, IpcError> {
         let tick = pacing.then(|| self.pacer.wait());
         let give_up = now_ns() + wait_ns;
         loop {
@@ -201,9 +202,13 @@ impl SampleSource {
 
     /// The newest valid sample, if its seq differs from the last taken (a seq that went
     /// back is a new plant process: it counts from 1).
-    fn newest(&mut self) -> Result<Option<EncoderSample>, BoxError> {
+    fn newest(&mut self) -> Result<Option<EncoderSample>, IpcError> {
         let mut newest: Option<EncoderSample> = None;
-        while let Some(s) = self.subscriber.receive()? {
+        while let Some(s) = self
+            .subscriber
+            .receive()
+            .map_err(IpcError::receiving("an encoder sample"))?
+        {
             let s = *s.payload();
             if s.protocol_version != PROTOCOL_VERSION {
                 self.rejected += 1;

@@ -8,18 +8,25 @@
 //! is answered once the cycle that took it has answered, and every command taken is
 //! answered: applied, refused, or not taken because the loop ended.
 use crate::client_errors::ClientErrors;
+use crate::command::Command;
+use crate::error::DaemonError;
 use crate::link::PENDING;
 use crate::rate_limit::RateLimit;
 use crate::request::Refused;
 use crate::snapshot::Snapshot;
+use crate::view::Relayed;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::iceoryx2::active_request::ActiveRequest;
+use steady_ipc::iceoryx2::identifiers::UniqueClientId;
 use steady_ipc::iceoryx2::port::publisher::Publisher;
+use steady_ipc::iceoryx2::port::server::Server;
 use steady_ipc::iceoryx2::port::subscriber::Subscriber;
+use steady_ipc::iceoryx2::prelude::Node;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
-use steady_ipc::services::{self, BoxError, Ipc};
+use steady_ipc::services::{self, Ipc};
+use steady_ipc::timing::CycleRecord;
 use steady_ipc::*;
 use steady_model::PhantomModel;
 
@@ -104,83 +111,166 @@ pub fn run(
     outputs: Outputs,
     stop: Arc<AtomicBool>,
     ready: impl FnOnce(),
-) -> Result<(), BoxError> {
-    let Outputs { hdr_dir, mut view } = outputs;
-    let mut relay = |item| {
-        if let Some(view) = view.as_mut() {
-            let _ = view.push(item);
-        }
-    };
-    let node = services::node("steadyd-clients")?;
-    // The dead: a predecessor this process replaces left its ports behind.
-    node.try_cleanup_dead_nodes();
-    let rt_node = services::rt_node("steadyd-clients-link")?;
-    let l = LinkNames::new(&names);
-    let commands = services::publisher(&link::commands(&rt_node, &l)?)?;
-    let link_replies = services::subscriber(&link::replies(&rt_node, &l)?, link::REPLIES_BUFFER)?;
-    let link_telemetry =
-        services::subscriber(&link::telemetry(&rt_node, &l)?, link::TELEMETRY_BUFFER)?;
-    let link_snapshots =
-        services::subscriber(&link::snapshots(&rt_node, &l)?, link::SNAPSHOTS_BUFFER)?;
-    let link_timings = services::subscriber(&link::timings(&rt_node, &l)?, link::TIMINGS_BUFFER)?;
-    let link_cycles = services::subscriber(&link::cycles(&rt_node, &l)?, link::CYCLES_BUFFER)?;
-    let server = services::daemon_command(&node, &names)?
-        .server_builder()
-        .create()?;
-    let telemetry = services::publisher(&services::telemetry(&node, &names)?)?;
-    let cycles = services::publisher(&services::cycles(&node, &names)?)?;
-    let stats_server = services::loop_stats(&node, &names.daemon_stats)?
-        .server_builder()
-        .create()?;
+) -> Result<(), DaemonError> {
+    let mut service = Service::new(Ports::open(&names)?, outputs);
     // The operators' services shared with the root's group now, not at the keeper's
     // next pass (steady_ipc::access).
     services::share_now();
     ready();
-    let mut out = Replies {
-        latest: Snapshot::default(),
-        stats: steady_ipc::timing::LoopStatsCollector::default(),
-        rejected: 0,
-    };
-    let mut pending: Vec<Pending> = Vec::with_capacity(PENDING);
-    let mut command_limit = RateLimit::default();
-    let mut stats_limit = RateLimit::default();
-    // Ids this process hands out: distinct from a predecessor's whose replies may still
-    // be on the link.
-    let mut next_id = (u64::from(std::process::id()) << 32) | 1;
-    let model = PhantomModel::default();
-    let mut errors = ClientErrors::default();
-    let mut last_word = false;
     let mut stopping_since: Option<Instant> = None;
-
     loop {
         // The loop's last word came in an earlier pass: all it sent is in by now.
-        let done = last_word;
-        pass_on(&link_telemetry, &telemetry, "telemetry", &mut errors, |t| {
-            relay(crate::view::Relayed::Live(t))
-        });
-        while let Some(s) = errors.received(link_snapshots.receive(), "the loop's state") {
-            last_word |= out.snapshot(*s.payload());
+        let done = service.last_word;
+        service.pass(&stop, done);
+        if stop.load(Ordering::Relaxed) && stopping_since.is_none() {
+            stopping_since = Some(Instant::now());
         }
-        while let Some(r) = errors.received(link_timings.receive(), "a timing from the loop") {
-            out.stats.record(r.payload());
+        if done || stopping_since.is_some_and(|t| t.elapsed() > STOP_WAIT) {
+            break;
         }
-        pass_on(&link_cycles, &cycles, "cycles", &mut errors, |t| {
-            relay(crate::view::Relayed::Cycle(t))
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    service.answer_the_rest();
+    Ok(())
+}
+
+/// The link to the loop, in the loop's own root, and the operators' services.
+struct Ports {
+    commands: Publisher<Ipc, LinkCommand, ()>,
+    link_replies: Subscriber<Ipc, LinkReply, ()>,
+    link_telemetry: Subscriber<Ipc, Telemetry, ()>,
+    link_snapshots: Subscriber<Ipc, Snapshot, ()>,
+    link_timings: Subscriber<Ipc, CycleRecord, ()>,
+    link_cycles: Subscriber<Ipc, Telemetry, ()>,
+    server: Server<Ipc, DaemonRequest, (), DaemonStatus, ()>,
+    telemetry: Publisher<Ipc, Telemetry, ()>,
+    cycles: Publisher<Ipc, Telemetry, ()>,
+    stats_server: Server<Ipc, StatsRequest, (), LoopStats, ()>,
+    /// Last: dropped after their ports.
+    _rt_node: Node<Ipc>,
+    _node: Node<Ipc>,
+}
+
+impl Ports {
+    fn open(names: &ServiceNames) -> Result<Self, IpcError> {
+        let node = services::node("steadyd-clients")?;
+        // The dead: a predecessor this process replaces left its ports behind.
+        node.try_cleanup_dead_nodes();
+        let rt_node = services::rt_node("steadyd-clients-link")?;
+        let l = LinkNames::new(names);
+        Ok(Self {
+            commands: services::publisher(&link::commands(&rt_node, &l)?)?,
+            link_replies: services::subscriber(
+                &link::replies(&rt_node, &l)?,
+                link::REPLIES_BUFFER,
+            )?,
+            link_telemetry: services::subscriber(
+                &link::telemetry(&rt_node, &l)?,
+                link::TELEMETRY_BUFFER,
+            )?,
+            link_snapshots: services::subscriber(
+                &link::snapshots(&rt_node, &l)?,
+                link::SNAPSHOTS_BUFFER,
+            )?,
+            link_timings: services::subscriber(
+                &link::timings(&rt_node, &l)?,
+                link::TIMINGS_BUFFER,
+            )?,
+            link_cycles: services::subscriber(&link::cycles(&rt_node, &l)?, link::CYCLES_BUFFER)?,
+            server: services::server(&services::daemon_command(&node, names)?)?,
+            telemetry: services::publisher(&services::telemetry(&node, names)?)?,
+            cycles: services::publisher(&services::cycles(&node, names)?)?,
+            stats_server: services::server(&services::loop_stats(&node, &names.daemon_stats)?)?,
+            _rt_node: rt_node,
+            _node: node,
+        })
+    }
+}
+
+/// The client services' state between passes.
+struct Service {
+    /// First: each client's request answered or dropped before the server goes.
+    pending: Vec<Pending>,
+    ports: Ports,
+    out: Replies,
+    command_limit: RateLimit<UniqueClientId>,
+    stats_limit: RateLimit<UniqueClientId>,
+    /// Ids this process hands out: distinct from a predecessor's whose replies may still
+    /// be on the link.
+    next_id: u64,
+    model: PhantomModel,
+    errors: ClientErrors,
+    last_word: bool,
+    hdr_dir: steady_ipc::files::OutputDir,
+    view: Option<rtrb::Producer<Relayed>>,
+}
+
+impl Service {
+    fn new(ports: Ports, outputs: Outputs) -> Self {
+        Self {
+            pending: Vec::with_capacity(PENDING),
+            ports,
+            out: Replies {
+                latest: Snapshot::default(),
+                stats: steady_ipc::timing::LoopStatsCollector::default(),
+                rejected: 0,
+            },
+            command_limit: RateLimit::default(),
+            stats_limit: RateLimit::default(),
+            next_id: (u64::from(std::process::id()) << 32) | 1,
+            model: PhantomModel::default(),
+            errors: ClientErrors::default(),
+            last_word: false,
+            hdr_dir: outputs.hdr_dir,
+            view: outputs.view,
+        }
+    }
+
+    /// One pass: what the link brought, then the clients' requests, then the answers due.
+    fn pass(&mut self, stop: &AtomicBool, done: bool) {
+        let (ports, errors, view) = (&self.ports, &mut self.errors, &mut self.view);
+        pass_on(
+            &ports.link_telemetry,
+            &ports.telemetry,
+            "telemetry",
+            errors,
+            |t| relay(view, Relayed::Live(t)),
+        );
+        while let Some(s) = errors.received(ports.link_snapshots.receive(), "the loop's state") {
+            self.last_word |= self.out.snapshot(*s.payload());
+        }
+        while let Some(r) = errors.received(ports.link_timings.receive(), "a timing from the loop")
+        {
+            self.out.stats.record(r.payload());
+        }
+        pass_on(&ports.link_cycles, &ports.cycles, "cycles", errors, |t| {
+            relay(view, Relayed::Cycle(t))
         });
-        while let Some(r) = errors.received(link_replies.receive(), "a reply from the loop") {
+        while let Some(r) = errors.received(ports.link_replies.receive(), "a reply from the loop") {
             let r = *r.payload();
-            if let Some(p) = pending.iter_mut().find(|p| p.id == r.id) {
+            if let Some(p) = self.pending.iter_mut().find(|p| p.id == r.id) {
                 p.reply = Some((r, Instant::now()));
             }
         }
-        while let Some(request) = errors.received(stats_server.receive(), "a stats request") {
-            let r = *request.payload();
-            let answer = match stats_limit.admit(request.origin(), Instant::now()) {
+        self.answer_stats();
+        self.take_commands(stop);
+        self.answer_due(done);
+        self.errors.note_truncations();
+    }
+
+    fn answer_stats(&mut self) {
+        while let Some(request) = self
+            .errors
+            .received(self.ports.stats_server.receive(), "a stats request")
+        {
+            let answer = match self.stats_limit.admit(request.origin(), Instant::now()) {
                 Ok(()) => {
+                    let r = *request.payload();
                     if r.protocol_version != PROTOCOL_VERSION {
-                        out.rejected += 1;
+                        self.out.rejected += 1;
                     }
-                    steady_ipc::timing::answer(&mut out.stats, &r, "steadyd RT loop", &hdr_dir)
+                    let who = "steadyd RT loop";
+                    steady_ipc::timing::answer(&mut self.out.stats, &r, who, &self.hdr_dir)
                 }
                 Err(reason) => LoopStats {
                     protocol_version: PROTOCOL_VERSION,
@@ -191,90 +281,111 @@ pub fn run(
             };
             let _ = request.send_copy(answer);
         }
-        while let Some(request) = errors.received(server.receive(), "a command") {
-            let r = *request.payload();
-            let result = if let Err(reason) = command_limit.admit(request.origin(), Instant::now())
-            {
-                Err(Refused {
-                    code: result_code::RATE_LIMITED,
-                    reason: reason.to_string(),
-                })
-            } else {
-                match crate::request::command(&r, &model) {
-                    Err(refused) => {
-                        out.rejected += 1;
-                        Err(refused)
-                    }
-                    // The latest snapshot, in every mode (shutting down included).
-                    Ok(crate::command::Command::Status) => Ok(()),
-                    Ok(_) if stop.load(Ordering::Relaxed) || last_word => Err(Refused {
-                        code: result_code::SHUTTING_DOWN,
-                        reason: "the daemon is shutting down: nothing done".into(),
+    }
+
+    /// Each command a client sent: answered now, or passed to the loop and kept pending.
+    fn take_commands(&mut self, stop: &AtomicBool) {
+        while let Some(request) = self
+            .errors
+            .received(self.ports.server.receive(), "a command")
+        {
+            match self.admit(&request, stop) {
+                // The latest snapshot, in every mode (shutting down included).
+                Ok(Command::Status) => self.out.answer(&request, Ok(())),
+                Ok(_) => match self.pass_to_loop(*request.payload()) {
+                    Ok(id) => self.pending.push(Pending {
+                        id,
+                        request,
+                        sent: Instant::now(),
+                        reply: None,
                     }),
-                    Ok(_) if pending.len() >= PENDING => Err(busy()),
-                    Ok(_) => {
-                        let id = next_id;
-                        next_id += 1;
-                        match commands.send_copy(LinkCommand { id, request: r }) {
-                            Ok(_) => {
-                                pending.push(Pending {
-                                    id,
-                                    request,
-                                    sent: Instant::now(),
-                                    reply: None,
-                                });
-                                continue;
-                            }
-                            Err(e) => {
-                                errors.note("passing a command to the loop", &e);
-                                Err(busy())
-                            }
-                        }
-                    }
-                }
-            };
-            out.answer(&request, result);
-        }
-        // Answered once the snapshot of the cycle that took it is in (the reply shows the
-        // state the command left), or as it stands if that snapshot is late.
-        let mut k = 0;
-        while k < pending.len() {
-            match pending[k].reply {
-                Some((r, since))
-                    if out.latest.cycle >= r.cycle || since.elapsed() > SNAPSHOT_WAIT || done =>
-                {
-                    let p = pending.remove(k);
-                    out.answer(&p.request, refusal(&r));
-                }
-                None if pending[k].sent.elapsed() > REPLY_WAIT => {
-                    let p = pending.remove(k);
-                    out.answer(&p.request, Err(unanswered()));
-                }
-                _ => k += 1,
+                    Err(busy) => self.out.answer(&request, Err(busy)),
+                },
+                Err(refused) => self.out.answer(&request, Err(refused)),
             }
         }
-        errors.note_truncations();
-        if stop.load(Ordering::Relaxed) && stopping_since.is_none() {
-            stopping_since = Some(Instant::now());
-        }
-        if done || stopping_since.is_some_and(|t| t.elapsed() > STOP_WAIT) {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(1));
     }
-    // The loop has ended: a command it answered gets that answer; the others it did not
-    // take never will be.
-    for p in pending.drain(..) {
-        let result = match p.reply {
-            Some((r, _)) => refusal(&r),
-            None => Err(Refused {
-                code: result_code::NOT_TAKEN,
-                reason: "the control loop ended before taking the command: not applied".into(),
-            }),
-        };
-        out.answer(&p.request, result);
+
+    /// The command a request carries, if taken now: within its client's rate, valid, and
+    /// (but for status) neither while the daemon stops nor with every pending slot full.
+    fn admit(&mut self, request: &CommandRequest, stop: &AtomicBool) -> Result<Command, Refused> {
+        self.command_limit
+            .admit(request.origin(), Instant::now())
+            .map_err(|reason| Refused {
+                code: result_code::RATE_LIMITED,
+                reason: reason.to_string(),
+            })?;
+        let command = crate::request::command(request.payload(), &self.model)
+            .inspect_err(|_| self.out.rejected += 1)?;
+        if command == Command::Status {
+            Ok(command)
+        } else if stop.load(Ordering::Relaxed) || self.last_word {
+            Err(Refused {
+                code: result_code::SHUTTING_DOWN,
+                reason: "the daemon is shutting down: nothing done".into(),
+            })
+        } else if self.pending.len() >= PENDING {
+            Err(Refused::busy())
+        } else {
+            Ok(command)
+        }
     }
-    Ok(())
+
+    /// The request on the link to the loop, under a new id.
+    fn pass_to_loop(&mut self, request: DaemonRequest) -> Result<u64, Refused> {
+        let id = self.next_id;
+        self.next_id += 1;
+        match self.ports.commands.send_copy(LinkCommand { id, request }) {
+            Ok(_) => Ok(id),
+            Err(e) => {
+                self.errors.note("passing a command to the loop", &e);
+                Err(Refused::busy())
+            }
+        }
+    }
+
+    /// Answered once the snapshot of the cycle that took it is in (the reply shows the
+    /// state the command left), or as it stands if that snapshot is late.
+    fn answer_due(&mut self, done: bool) {
+        let mut k = 0;
+        while k < self.pending.len() {
+            let result = match self.pending[k].reply {
+                Some((r, since))
+                    if self.out.latest.cycle >= r.cycle
+                        || since.elapsed() > SNAPSHOT_WAIT
+                        || done =>
+                {
+                    refusal(&r)
+                }
+                None if self.pending[k].sent.elapsed() > REPLY_WAIT => Err(unanswered()),
+                _ => {
+                    k += 1;
+                    continue;
+                }
+            };
+            let p = self.pending.remove(k);
+            self.out.answer(&p.request, result);
+        }
+    }
+
+    /// The loop has ended: a command it answered gets that answer; the others it did not
+    /// take never will be.
+    fn answer_the_rest(mut self) {
+        for p in std::mem::take(&mut self.pending) {
+            let result = p
+                .reply
+                .map_or_else(|| Err(Refused::not_taken()), |(r, _)| refusal(&r));
+            self.out.answer(&p.request, result);
+        }
+    }
+}
+
+/// Hands a record to the telemetry view, if there is one; a full queue drops it for the
+/// view only.
+fn relay(view: &mut Option<rtrb::Producer<Relayed>>, item: Relayed) {
+    if let Some(view) = view.as_mut() {
+        let _ = view.push(item);
+    }
 }
 
 /// Every record the link brought, published on its service for clients and handed to the
@@ -302,13 +413,6 @@ fn unanswered() -> Refused {
             "the control loop did not answer within {} s: not known to be applied; ask status",
             REPLY_WAIT.as_secs()
         ),
-    }
-}
-
-fn busy() -> Refused {
-    Refused {
-        code: result_code::BUSY,
-        reason: format!("the daemon is busy: {PENDING} commands pending; nothing done"),
     }
 }
 

@@ -13,8 +13,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use steady_cli::FileError;
 use steady_ipc::access::{self, Admission, IpcRoot};
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::services;
 use steady_ipc::{ServiceNames, Telemetry};
 
 /// What the service thread hands the relay: each as it publishes it in the operator root.
@@ -78,7 +79,7 @@ fn relay(
     names: &ServiceNames,
     mut queue: rtrb::Consumer<Relayed>,
     done: &AtomicBool,
-) -> Result<(), BoxError> {
+) -> Result<(), DaemonError> {
     let _keeper = access::Keeper::start(&view.root, view.admission);
     let node = services::node_at("steadyd-view", &view.root)?;
     node.try_cleanup_dead_nodes();
@@ -112,13 +113,14 @@ fn relay(
 struct Marker(PathBuf);
 
 impl Marker {
-    fn write(root: &Path, names: &ServiceNames) -> Result<Self, BoxError> {
+    fn write(root: &Path, names: &ServiceNames) -> Result<Self, FileError> {
         let path = root.join(access::VIEW_MARKER);
+        let failed = |action, e| FileError::new(action, &path, e);
         // The view's group may write in its root: whatever is there (a link planted to
         // make this process write elsewhere) is removed, never followed, and made anew.
         match std::fs::remove_file(&path) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(format!("cannot replace {}: {e}", path.display()).into());
+                return Err(failed("replace", e));
             }
             _ => {}
         }
@@ -128,14 +130,15 @@ impl Marker {
             .mode(0o640)
             .custom_flags(libc::O_NOFOLLOW)
             .open(&path)
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            .map_err(|e| failed("write", e))?;
         writeln!(
             file,
             "{}\ntelemetry of prefix '{}', relayed read-only by steadyd (pid {})",
             access::ipc_root().path.display(),
             names.prefix,
             std::process::id()
-        )?;
+        )
+        .map_err(|e| failed("write", e))?;
         Ok(Self(path))
     }
 }

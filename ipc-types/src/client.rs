@@ -1,9 +1,10 @@
 //! A blocking client for the daemon's and the plant's command services, with a bound on
 //! every wait: no daemon running is an error within the timeout, never a hang.
 
+use crate::error::{IpcError, PortKind};
 use crate::messages::*;
 use crate::names::ServiceNames;
-use crate::services::{self, BoxError, Ipc};
+use crate::services::{self, Ipc};
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::prelude::*;
 use std::cell::RefCell;
@@ -13,7 +14,7 @@ use steady_control::cycle::Command;
 type Factory<Req, Resp> =
     iceoryx2::service::port_factory::request_response::PortFactory<Ipc, Req, (), Resp, ()>;
 type Port<Req, Resp> = IoxClient<Ipc, Req, (), Resp, ()>;
-type Opener<Req, Resp> = fn(&Node<Ipc>, &ServiceNames) -> Result<Factory<Req, Resp>, BoxError>;
+type Opener<Req, Resp> = fn(&Node<Ipc>, &ServiceNames) -> Result<Factory<Req, Resp>, IpcError>;
 
 /// A client port opened when first used, and again until its service exists: a client
 /// never makes a service (services::settle), so one started before the daemon or the
@@ -39,14 +40,20 @@ where
     }
 
     /// The port, opened now if its service exists; None while it does not.
-    fn ensure(&self, node: &Node<Ipc>, names: &ServiceNames) -> Result<bool, BoxError> {
+    fn ensure(&self, node: &Node<Ipc>, names: &ServiceNames) -> Result<bool, IpcError> {
         if self.port.borrow().is_some() {
             return Ok(true);
         }
         let Ok(factory) = (self.open)(node, names) else {
             return Ok(false);
         };
-        let port = factory.client_builder().create()?;
+        let port = factory
+            .client_builder()
+            .create()
+            .map_err(IpcError::creating(
+                PortKind::Client,
+                factory.name().as_str(),
+            ))?;
         crate::access::note_port(port.id().value());
         services::share_and_nudge(|| {
             let nudge = factory.client_builder().create().ok()?;
@@ -72,11 +79,11 @@ pub struct Clients {
 enum Unanswered {
     NotServed,
     Late,
-    Failed(BoxError),
+    Failed(IpcError),
 }
 
 impl Clients {
-    pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, BoxError> {
+    pub fn new(names: &ServiceNames, timeout: Duration) -> Result<Self, IpcError> {
         // A telemetry view serves none of these: said at once, not after the timeout.
         crate::access::ipc_root().refuse_view()?;
         let clients = Self {
@@ -114,11 +121,13 @@ impl Clients {
         let port = port.as_ref().ok_or(Unanswered::NotServed)?;
         let pending = port
             .send_copy(request)
-            .map_err(|e| Unanswered::Failed(e.into()))?;
+            .map_err(IpcError::sending("a request"))
+            .map_err(Unanswered::Failed)?;
         loop {
             if let Some(answer) = pending
                 .receive()
-                .map_err(|e| Unanswered::Failed(e.into()))?
+                .map_err(IpcError::receiving("an answer"))
+                .map_err(Unanswered::Failed)?
             {
                 return Ok(*answer.payload());
             }
@@ -129,51 +138,44 @@ impl Clients {
         }
     }
 
-    fn no_answer(&self, who: &str) -> BoxError {
-        format!(
-            "no answer from {who} within {} ms: is it running?",
-            self.timeout.as_millis()
-        )
-        .into()
-    }
-
     /// An answer, or the sentence for its absence.
     fn answered<Resp>(
         &self,
-        who: &str,
+        who: &'static str,
         answer: Result<Resp, Unanswered>,
-    ) -> Result<Resp, BoxError> {
+    ) -> Result<Resp, IpcError> {
         match answer {
             Ok(answer) => Ok(answer),
             Err(Unanswered::Failed(e)) => Err(e),
-            Err(_) => Err(self.no_answer(who)),
+            Err(_) => Err(IpcError::NoAnswer {
+                who,
+                ms: self.timeout.as_millis(),
+            }),
         }
     }
 
     /// Sends a request to the daemon and waits for its answer: the one to this request
     /// (iceoryx2 pairs each answer with its request), never another's.
-    pub fn request(&self, command: &Command) -> Result<DaemonStatus, BoxError> {
+    pub fn request(&self, command: &Command) -> Result<DaemonStatus, IpcError> {
         self.daemon_raw(DaemonRequest::encode(command))
     }
 
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).
-    pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, BoxError> {
+    pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, IpcError> {
         match self.ask(&self.daemon, request) {
             // The daemon answers every command it took; one the client gave up on may
             // still be applied: say so rather than "timed out".
             Err(Unanswered::Late) if request.kind != crate::messages::daemon_request::STATUS => {
-                Err(format!(
-                    "no reply from steadyd within {} ms; the command may have been applied: check status",
-                    self.timeout.as_millis()
-                )
-                .into())
+                Err(IpcError::NoReply {
+                    ms: self.timeout.as_millis(),
+                })
             }
             other => self.answered("steadyd", other),
         }
     }
 
     /// Sends a request to the plant and waits for its answer.
-    pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, BoxError> {
+    pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, IpcError> {
         let answer = self.ask(&self.plant, PlantRequest::new(kind, values));
         self.answered("steady-plant", answer)
     }
@@ -181,13 +183,13 @@ impl Clients {
     /// The daemon's timing histograms; `reset` clears them after answering; `hdr_name`
     /// asks the daemon to write them as an HdrHistogram interval log, a new file of that
     /// name in its hdr_dir.
-    pub fn stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, BoxError> {
+    pub fn stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, IpcError> {
         let answer = self.ask(&self.daemon_stats, StatsRequest::new(reset, hdr_name));
         self.answered("steadyd", answer)
     }
 
     /// The same for the plant's loop.
-    pub fn plant_stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, BoxError> {
+    pub fn plant_stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, IpcError> {
         let answer = self.ask(&self.plant_stats, StatsRequest::new(reset, hdr_name));
         self.answered("steady-plant", answer)
     }

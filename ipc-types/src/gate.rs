@@ -5,7 +5,6 @@
 //! core and never real-time, and ends when its parent does (it sets PR_SET_PDEATHSIG
 //! itself and checks `--parent-pid`).
 
-use crate::services::BoxError;
 use std::io::BufRead;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -19,6 +18,26 @@ const START_WAIT: Duration = Duration::from_secs(20);
 /// The least time between two restarts: a process that dies at once is not restarted in
 /// a tight loop.
 const RESTART_EVERY: Duration = Duration::from_secs(1);
+
+/// Why the client services could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum GateError {
+    #[error("cannot find the loop's own executable: {0}")]
+    OwnExecutable(std::io::Error),
+    #[error("cannot start the client services: {0}")]
+    Spawn(std::io::Error),
+    #[error("the client services have no stdout")]
+    NoStdout,
+    #[error("cannot start the client services' reader: {0}")]
+    Reader(std::io::Error),
+    /// The one line the client services said instead of `READY`.
+    #[error("{0}")]
+    Refused(String),
+    #[error("the client services ended before they served ({0})")]
+    Ended(String),
+    #[error("the client services did not start within {START_WAIT:?} ({0})")]
+    Slow(String),
+}
 
 /// What the client services are started with.
 #[derive(Debug, Clone)]
@@ -46,9 +65,8 @@ impl Gate {
         }
     }
 
-    fn spawn(&mut self) -> Result<std::sync::mpsc::Receiver<String>, BoxError> {
-        let exe = std::env::current_exe()
-            .map_err(|e| format!("cannot find the loop's own executable: {e}"))?;
+    fn spawn(&mut self) -> Result<std::sync::mpsc::Receiver<String>, GateError> {
+        let exe = std::env::current_exe().map_err(GateError::OwnExecutable)?;
         let mut c = Command::new(exe);
         c.arg(SERVE_CLIENTS)
             .args(&self.spec.args)
@@ -59,13 +77,8 @@ impl Gate {
         // memory-locked process, whose copy-on-write would stall the RT thread. The child
         // sets its own death signal and checks that this process is still its parent.
         c.args(["--parent-pid", &std::process::id().to_string()]);
-        let mut child = c
-            .spawn()
-            .map_err(|e| format!("cannot start the client services: {e}"))?;
-        let stdout = child
-            .stdout
-            .take()
-            .ok_or("the client services have no stdout")?;
+        let mut child = c.spawn().map_err(GateError::Spawn)?;
+        let stdout = child.stdout.take().ok_or(GateError::NoStdout)?;
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::Builder::new()
             .name("gate-out".into())
@@ -77,7 +90,7 @@ impl Gate {
                     let _ = tx.send(line);
                 }
             })
-            .map_err(|e| format!("cannot start the client services' reader: {e}"))?;
+            .map_err(GateError::Reader)?;
         self.child = Some(child);
         self.started = Instant::now();
         Ok(rx)
@@ -85,24 +98,19 @@ impl Gate {
 
     /// The first start: returns once the client services are serving, or with the one
     /// line that says why they could not.
-    pub fn start(&mut self) -> Result<(), BoxError> {
+    pub fn start(&mut self) -> Result<(), GateError> {
         let lines = self.spawn()?;
         match lines.recv_timeout(START_WAIT) {
             Ok(line) if line == READY => Ok(()),
             Ok(line) => {
                 self.finish(Duration::from_secs(1));
-                Err(line.into())
+                Err(GateError::Refused(line))
             }
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                let how = self.finish(Duration::from_secs(1));
-                Err(format!("the client services ended before they served ({how})").into())
+                Err(GateError::Ended(self.finish(Duration::from_secs(1))))
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                let how = self.finish(Duration::from_millis(100));
-                Err(
-                    format!("the client services did not start within {START_WAIT:?} ({how})")
-                        .into(),
-                )
+                Err(GateError::Slow(self.finish(Duration::from_millis(100))))
             }
         }
     }

@@ -6,6 +6,7 @@
 
 pub mod access;
 pub mod client;
+pub mod error;
 pub mod files;
 pub mod gate;
 pub mod layout;
@@ -20,6 +21,7 @@ pub mod timing;
 pub mod verdict;
 pub mod wakeup;
 
+pub use error::IpcError;
 pub use iceoryx2;
 pub use messages::*;
 pub use names::{DEFAULT_PREFIX, NameError, ServiceNames};

@@ -5,9 +5,10 @@
 //! The two talk only through these services, in the loop's own root (`access::rt_root`),
 //! which no client can open. One writer each.
 
+use crate::error::IpcError;
 use crate::messages::{DaemonRequest, DaemonStatus, Telemetry};
 use crate::names::ServiceNames;
-use crate::services::{BoxError, Ipc, Writers, pubsub};
+use crate::services::{Ipc, Writers, pubsub};
 use crate::text::Reason;
 use crate::timing::CycleRecord;
 use iceoryx2::prelude::*;
@@ -72,41 +73,41 @@ pub const CYCLES_BUFFER: usize = 4096;
 pub fn commands(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, LinkCommand, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, LinkCommand, ()>, IpcError> {
     pubsub(node, &l.commands, COMMANDS_BUFFER, 0, Writers::One)
 }
 
 pub fn replies(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, LinkReply, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, LinkReply, ()>, IpcError> {
     pubsub(node, &l.replies, REPLIES_BUFFER, 0, Writers::One)
 }
 
 pub fn telemetry(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(node, &l.telemetry, TELEMETRY_BUFFER, 0, Writers::One)
 }
 
 pub fn snapshots(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, DaemonStatus, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, DaemonStatus, ()>, IpcError> {
     pubsub(node, &l.snapshots, SNAPSHOTS_BUFFER, 1, Writers::One)
 }
 
 pub fn timings(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, CycleRecord, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, CycleRecord, ()>, IpcError> {
     pubsub(node, &l.timings, TIMINGS_BUFFER, 0, Writers::One)
 }
 
 pub fn cycles(
     node: &Node<Ipc>,
     l: &LinkNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(node, &l.cycles, CYCLES_BUFFER, 0, Writers::One)
 }

@@ -3,6 +3,7 @@
 //! buffer drops the oldest sample ("newest wins", what a control loop wants).
 
 use crate::access;
+use crate::error::{IpcError, PortKind};
 use crate::messages::*;
 use crate::names::ServiceNames;
 use iceoryx2::port::publisher::Publisher;
@@ -12,23 +13,25 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::service::port_factory::request_response::PortFactory as ReqResFactory;
 
 pub type Ipc = ipc::Service;
+/// For a tool that calls iceoryx2 directly (the ping-pong bench); steady's own IPC calls
+/// return `IpcError`.
 pub type BoxError = Box<dyn std::error::Error + Send + Sync>;
 
 /// A node with iceoryx2's own signal handling off: each process uses signal-hook.
 /// Its files live under steady's IPC root (`access`), checked first: a user the root does
 /// not admit is told which group would, instead of iceoryx2's "internal error".
-pub fn node(name: &str) -> Result<Node<Ipc>, BoxError> {
+pub fn node(name: &str) -> Result<Node<Ipc>, IpcError> {
     node_at(name, access::ipc_root())
 }
 
 /// A node under the loop's own root (`access::rt_root`): for the services between
 /// steadyd's RT thread and the plant, which no client may open.
-pub fn rt_node(name: &str) -> Result<Node<Ipc>, BoxError> {
+pub fn rt_node(name: &str) -> Result<Node<Ipc>, IpcError> {
     node_at(name, access::rt_root()?)
 }
 
 /// `node` under another root than the process's: steadyd's telemetry view.
-pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError> {
+pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, IpcError> {
     // iceoryx2 warns on every start that it found no config file: defaults are intended.
     set_log_level(LogLevel::Error);
     let admission = access::check_root_for_client(root)?;
@@ -43,16 +46,24 @@ pub fn node_at(name: &str, root: &access::IpcRoot) -> Result<Node<Ipc>, BoxError
         }
         .into());
     }
+    let root_path = root.path.display().to_string();
     let mut config = iceoryx2::config::Config::default();
-    config.global.set_root_path(&iceoryx2::prelude::Path::new(
-        root.path.as_os_str().as_encoded_bytes(),
-    )?);
-    config.global.prefix = FileName::new(root.file_prefix().as_bytes())?;
+    config.global.set_root_path(
+        &iceoryx2::prelude::Path::new(root.path.as_os_str().as_encoded_bytes())
+            .map_err(IpcError::name("root path", &root_path))?,
+    );
+    let prefix = root.file_prefix();
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(IpcError::name("file prefix", &prefix))?;
     let node = NodeBuilder::new()
-        .name(&NodeName::new(name)?)
+        .name(&NodeName::new(name).map_err(IpcError::name("node name", name))?)
         .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()?;
+        .create::<Ipc>()
+        .map_err(|e| IpcError::Node {
+            node: name.into(),
+            source: e.into(),
+        })?;
     access::note_root(root);
     access::share_everywhere();
     Ok(node)
@@ -90,8 +101,8 @@ pub(crate) fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
     buffer: usize,
     history: usize,
     writers: Writers,
-) -> Result<PubSubFactory<Ipc, T, ()>, BoxError> {
-    let service_name: ServiceName = name.try_into()?;
+) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
+    let service_name = service_name(name)?;
     let opener = || {
         node.service_builder(&service_name)
             .publish_subscribe::<T>()
@@ -114,32 +125,41 @@ pub(crate) fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
 /// `claim_instance`) make their services, or open their peer's, and refuse one another
 /// user made; every other process only opens, so that no client can make a service first
 /// with settings of its own (a telemetry buffer of 2 that steadyd could then not use).
-fn settle<F, C: std::fmt::Debug, O: std::fmt::Debug>(
+fn settle<F, C, O>(
     node: &Node<Ipc>,
     name: &str,
     open_or_create: impl FnOnce() -> Result<F, C>,
     open: impl FnOnce() -> Result<F, O>,
-) -> Result<F, BoxError> {
+) -> Result<F, IpcError>
+where
+    C: std::error::Error + Send + Sync + 'static,
+    O: std::error::Error + Send + Sync + 'static,
+{
     let root = root_of(node);
     if access::serving() {
-        let factory = open_or_create().map_err(|e| {
-            let by = access::service_creator(&root, name)
+        let factory = open_or_create().map_err(|e| IpcError::Settings {
+            service: name.into(),
+            made_by: access::service_creator(&root, name)
                 .map(|c| format!(", made by {c}"))
-                .unwrap_or_default();
-            format!(
-                "service {name} exists with other settings ({e:?}){by}: stop the process that made it (iceoryx2 removes a service with its last user), then start again"
-            )
+                .unwrap_or_default(),
+            source: e.into(),
         })?;
         access::refuse_foreign_service(&root, name)?;
         Ok(factory)
     } else {
-        open().map_err(|e| {
-            if let Err(view) = root.refuse_view() {
-                return view.into();
-            }
-            format!("cannot open {name} ({e:?}): is steadyd (and steady-plant) running under this prefix?").into()
+        open().map_err(|e| match root.refuse_view() {
+            Err(view) => view.into(),
+            Ok(()) => IpcError::Open {
+                service: name.into(),
+                source: e.into(),
+            },
         })
     }
+}
+
+/// `name` as iceoryx2's service name.
+fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(IpcError::name("service name", name))
 }
 
 /// Encoder samples: history 1 so a daemon that starts late sees the plant at once. One
@@ -147,7 +167,7 @@ fn settle<F, C: std::fmt::Debug, O: std::fmt::Debug>(
 pub fn encoder(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, EncoderSample, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, EncoderSample, ()>, IpcError> {
     pubsub(node, &names.encoder, 4, 1, Writers::One)
 }
 
@@ -159,7 +179,7 @@ pub fn encoder(
 pub fn plant_info(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, PlantInfo, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, PlantInfo, ()>, IpcError> {
     pubsub(node, &names.plant_info, 1, 1, Writers::Two)
 }
 
@@ -168,7 +188,7 @@ pub fn plant_info(
 pub fn plant_info_subscriber(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<Subscriber<Ipc, PlantInfo, ()>, BoxError> {
+) -> Result<Subscriber<Ipc, PlantInfo, ()>, IpcError> {
     subscriber(&plant_info(node, names)?, 1)
 }
 
@@ -177,9 +197,12 @@ pub fn plant_info_subscriber(
 /// `PlantInfo::calibration` checks it and gives the calibration.
 pub fn latest_plant_info(
     subscriber: &Subscriber<Ipc, PlantInfo, ()>,
-) -> Result<Option<PlantInfo>, BoxError> {
+) -> Result<Option<PlantInfo>, IpcError> {
     let mut latest = None;
-    while let Some(sample) = subscriber.receive()? {
+    while let Some(sample) = subscriber
+        .receive()
+        .map_err(IpcError::receiving("the plant's PlantInfo"))?
+    {
         latest = Some(*sample.payload());
     }
     Ok(latest)
@@ -189,7 +212,7 @@ pub fn latest_plant_info(
 pub fn dac(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, DacCommand, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, DacCommand, ()>, IpcError> {
     pubsub(node, &names.dac, 4, 1, Writers::One)
 }
 
@@ -197,7 +220,7 @@ pub fn dac(
 pub fn telemetry(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(node, &names.telemetry, 4096, 0, Writers::Two)
 }
 
@@ -207,7 +230,7 @@ pub fn telemetry(
 pub fn cycles(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(
         node,
         &names.cycles,
@@ -225,7 +248,7 @@ pub const CYCLES_HISTORY: usize = 256;
 pub fn view_telemetry(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(node, &names.telemetry, 4096, 0, Writers::One)
 }
 
@@ -233,7 +256,7 @@ pub fn view_telemetry(
 pub fn view_cycles(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<PubSubFactory<Ipc, Telemetry, ()>, BoxError> {
+) -> Result<PubSubFactory<Ipc, Telemetry, ()>, IpcError> {
     pubsub(
         node,
         &names.cycles,
@@ -249,35 +272,38 @@ pub const CYCLES_BUFFER: usize = 4096;
 pub fn daemon_command(
     node: &Node<Ipc>,
     names: &ServiceNames,
-) -> Result<ReqResFactory<Ipc, DaemonRequest, (), DaemonStatus, ()>, BoxError> {
-    let name: &str = names.daemon_command.as_str();
-    let service_name: ServiceName = name.try_into()?;
-    let builder = || {
-        node.service_builder(&service_name)
-            .request_response::<DaemonRequest, DaemonStatus>()
-            .max_clients(16)
-            // One server: the one steady process that serves it. A second would let a
-            // client take requests, or keep the real server from starting again.
-            .max_servers(1)
-    };
-    settle(
-        node,
-        name,
-        || builder().open_or_create(),
-        || builder().open(),
-    )
+) -> Result<ReqResFactory<Ipc, DaemonRequest, (), DaemonStatus, ()>, IpcError> {
+    request_response(node, &names.daemon_command)
 }
 
 /// A loop's timing statistics: `names.daemon_stats` or `names.plant_stats`.
 pub fn loop_stats(
     node: &Node<Ipc>,
     service_name: &str,
-) -> Result<ReqResFactory<Ipc, StatsRequest, (), LoopStats, ()>, BoxError> {
-    let name: &str = service_name;
-    let service_name: ServiceName = name.try_into()?;
+) -> Result<ReqResFactory<Ipc, StatsRequest, (), LoopStats, ()>, IpcError> {
+    request_response(node, service_name)
+}
+
+pub fn plant_command(
+    node: &Node<Ipc>,
+    names: &ServiceNames,
+) -> Result<ReqResFactory<Ipc, PlantRequest, (), PlantStatus, ()>, IpcError> {
+    request_response(node, &names.plant_command)
+}
+
+/// A command or stats service: up to 16 clients, one server.
+fn request_response<Req, Resp>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<ReqResFactory<Ipc, Req, (), Resp, ()>, IpcError>
+where
+    Req: std::fmt::Debug + ZeroCopySend,
+    Resp: std::fmt::Debug + ZeroCopySend,
+{
+    let service_name = service_name(name)?;
     let builder = || {
         node.service_builder(&service_name)
-            .request_response::<StatsRequest, LoopStats>()
+            .request_response::<Req, Resp>()
             .max_clients(16)
             // One server: the one steady process that serves it. A second would let a
             // client take requests, or keep the real server from starting again.
@@ -291,26 +317,21 @@ pub fn loop_stats(
     )
 }
 
-pub fn plant_command(
-    node: &Node<Ipc>,
-    names: &ServiceNames,
-) -> Result<ReqResFactory<Ipc, PlantRequest, (), PlantStatus, ()>, BoxError> {
-    let name: &str = names.plant_command.as_str();
-    let service_name: ServiceName = name.try_into()?;
-    let builder = || {
-        node.service_builder(&service_name)
-            .request_response::<PlantRequest, PlantStatus>()
-            .max_clients(16)
-            // One server: the one steady process that serves it. A second would let a
-            // client take requests, or keep the real server from starting again.
-            .max_servers(1)
-    };
-    settle(
-        node,
-        name,
-        || builder().open_or_create(),
-        || builder().open(),
-    )
+/// A server on a command or stats service.
+pub fn server<Req, Resp>(
+    factory: &ReqResFactory<Ipc, Req, (), Resp, ()>,
+) -> Result<iceoryx2::port::server::Server<Ipc, Req, (), Resp, ()>, IpcError>
+where
+    Req: std::fmt::Debug + ZeroCopySend,
+    Resp: std::fmt::Debug + ZeroCopySend,
+{
+    factory
+        .server_builder()
+        .create()
+        .map_err(IpcError::creating(
+            PortKind::Server,
+            factory.name().as_str(),
+        ))
 }
 
 /// Why a publisher could not be created, naming the service.
@@ -322,8 +343,11 @@ pub enum PublisherError {
         "{service} admits {max} publisher(s) and a live process holds it: refused (one publisher per service; is another daemon, plant or tool publishing under this prefix?)"
     )]
     Taken { service: String, max: usize },
-    #[error("cannot create a publisher on {service}: {reason}")]
-    Other { service: String, reason: String },
+    #[error("cannot create a publisher on {service}: {source}")]
+    Other {
+        service: String,
+        source: iceoryx2::port::publisher::PublisherCreateError,
+    },
 }
 
 pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
@@ -341,9 +365,9 @@ pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
                     max: factory.static_config().max_publishers(),
                 }
             }
-            other => PublisherError::Other {
+            source => PublisherError::Other {
                 service: service(),
-                reason: other.to_string(),
+                source,
             },
         })
 }
@@ -351,8 +375,15 @@ pub fn publisher<T: std::fmt::Debug + ZeroCopySend>(
 pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
     factory: &PubSubFactory<Ipc, T, ()>,
     buffer: usize,
-) -> Result<Subscriber<Ipc, T, ()>, BoxError> {
-    let subscriber = factory.subscriber_builder().buffer_size(buffer).create()?;
+) -> Result<Subscriber<Ipc, T, ()>, IpcError> {
+    let subscriber = factory
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(IpcError::creating(
+            PortKind::Subscriber,
+            factory.name().as_str(),
+        ))?;
     access::note_port(subscriber.id().value());
     share_and_nudge(|| {
         let nudge = factory.subscriber_builder().buffer_size(1).create().ok()?;
@@ -367,8 +398,8 @@ pub fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
 /// them to appear.
 pub fn open_within<F>(
     wait: std::time::Duration,
-    mut open: impl FnMut() -> Result<F, BoxError>,
-) -> Result<F, BoxError> {
+    mut open: impl FnMut() -> Result<F, IpcError>,
+) -> Result<F, IpcError> {
     let since = std::time::Instant::now();
     loop {
         match open() {
@@ -402,10 +433,8 @@ pub struct InstanceLock {
 }
 
 /// `{prefix}/{role}/instance`: the service whose one publisher is a running instance.
-fn instance_service_name(names: &ServiceNames, role: &str) -> Result<ServiceName, BoxError> {
-    Ok(format!("{}/{role}/instance", names.prefix)
-        .as_str()
-        .try_into()?)
+fn instance_service_name(names: &ServiceNames, role: &str) -> Result<ServiceName, IpcError> {
+    service_name(&format!("{}/{role}/instance", names.prefix))
 }
 
 /// Why `claim_instance` refused.
@@ -420,45 +449,45 @@ pub enum InstanceError {
         reason: String,
     },
     /// iceoryx2 refused the node or the service.
-    #[error("cannot claim the {role} instance under prefix '{prefix}': {reason}")]
+    #[error("cannot claim the {role} instance under prefix '{prefix}': {source}")]
     Ipc {
         role: String,
         prefix: String,
-        reason: String,
+        source: Box<IpcError>,
     },
 }
 
 pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, InstanceError> {
-    let ipc = |reason: String| InstanceError::Ipc {
+    let ipc = |e: IpcError| InstanceError::Ipc {
         role: role.into(),
         prefix: names.prefix.clone(),
-        reason,
+        source: Box::new(e),
     };
-    let admission =
-        access::prepare_root_for_service(access::ipc_root()).map_err(|e| ipc(e.to_string()))?;
+    let admission = access::prepare_root_for_service(access::ipc_root())
+        .map_err(|e| ipc(IpcError::Access(e)))?;
     access::declare_serving();
-    let node = node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
+    let node = node(&format!("{role}-instance")).map_err(ipc)?;
     let keeper = access::Keeper::start(access::ipc_root(), admission);
     let mut dead_nodes_cleaned = node.try_cleanup_dead_nodes().cleanups;
     // The lock itself in the loop's root: memory no client can reach, in the process that
     // drives the arm.
-    let lock_node = rt_node(&format!("{role}-instance")).map_err(|e| ipc(e.to_string()))?;
+    let lock_node = rt_node(&format!("{role}-instance")).map_err(ipc)?;
     dead_nodes_cleaned += lock_node.try_cleanup_dead_nodes().cleanups;
-    let name = format!("{}/{role}/instance", names.prefix);
+    let name = instance_service_name(names, role).map_err(ipc)?;
     let service = lock_node
-        .service_builder(
-            &name
-                .as_str()
-                .try_into()
-                .map_err(|e| ipc(format!("{e:?}")))?,
-        )
+        .service_builder(&name)
         .publish_subscribe::<u64>()
         .max_publishers(1)
         .max_subscribers(1)
         .history_size(0)
         .subscriber_max_buffer_size(1)
         .open_or_create()
-        .map_err(|e| ipc(e.to_string()))?;
+        .map_err(|e| {
+            ipc(IpcError::Service {
+                service: name.to_string(),
+                source: e.into(),
+            })
+        })?;
     let publisher = service
         .publisher_builder()
         .create()
@@ -480,7 +509,7 @@ pub fn claim_instance(names: &ServiceNames, role: &str) -> Result<InstanceLock, 
 /// `claim_instance` would refuse), asked without taking it: the service is opened, never
 /// created, and no publisher is made. Dead processes' ports are removed first, as
 /// `claim_instance` does, so a crashed instance does not count.
-pub fn instance_running(names: &ServiceNames, role: &str) -> Result<bool, BoxError> {
+pub fn instance_running(names: &ServiceNames, role: &str) -> Result<bool, IpcError> {
     use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
     // No loop's root yet: no instance has ever claimed under this IPC root.
     if !access::ipc_root().path.join(access::RT_DIR).is_dir() {
@@ -495,10 +524,10 @@ pub fn instance_running(names: &ServiceNames, role: &str) -> Result<bool, BoxErr
     {
         Ok(service) => Ok(service.dynamic_config().number_of_publishers() > 0),
         Err(PublishSubscribeOpenError::DoesNotExist) => Ok(false),
-        Err(e) => Err(format!(
-            "cannot tell whether a {role} is running under prefix '{}' ({e:?})",
-            names.prefix
-        )
-        .into()),
+        Err(e) => Err(IpcError::InstanceCheck {
+            role: role.into(),
+            prefix: names.prefix.clone(),
+            source: e.into(),
+        }),
     }
 }

@@ -7,7 +7,8 @@
 //! own waits round timeouts up to whole milliseconds (WaitSet) or toggle the socket's
 //! flags on every call (Listener::timed_wait); a 1 kHz loop can afford neither.
 
-use crate::services::{BoxError, Ipc};
+use crate::error::{IoxError, IpcError, PortKind};
+use crate::services::Ipc;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
@@ -15,31 +16,44 @@ use iceoryx2::prelude::*;
 fn event_service(
     node: &Node<Ipc>,
     name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, BoxError> {
-    Ok(node
-        .service_builder(&name.try_into()?)
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
+    let event = |e: IoxError| IpcError::Event {
+        service: name.into(),
+        source: e,
+    };
+    node.service_builder(&name.try_into().map_err(|e| event(Box::new(e)))?)
         .event()
         .max_notifiers(2)
         .max_listeners(2)
-        .open_or_create()?)
+        .open_or_create()
+        .map_err(|e| event(Box::new(e)))
 }
 
 /// The sending side: one per process that publishes on `name`.
 pub struct Waker {
     notifier: Notifier<Ipc>,
+    /// The event service, named in an error.
+    service: String,
 }
 
 impl Waker {
-    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, BoxError> {
+    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
         Ok(Self {
-            notifier: event_service(node, name)?.notifier_builder().create()?,
+            notifier: event_service(node, name)?
+                .notifier_builder()
+                .create()
+                .map_err(IpcError::creating(PortKind::Notifier, name))?,
+            service: name.into(),
         })
     }
 
     /// Wakes every listener; call after the message is published.
     #[inline]
-    pub fn wake(&self) -> Result<(), BoxError> {
-        self.notifier.notify()?;
+    pub fn wake(&self) -> Result<(), IpcError> {
+        self.notifier.notify().map_err(|e| IpcError::Notify {
+            service: self.service.clone(),
+            source: e.into(),
+        })?;
         Ok(())
     }
 }
@@ -48,25 +62,41 @@ impl Waker {
 pub struct WakeListener {
     listener: Listener<Ipc>,
     fd: i32,
+    /// The event service, named in an error.
+    service: String,
 }
 
 impl WakeListener {
-    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, BoxError> {
-        let listener = event_service(node, name)?.listener_builder().create()?;
+    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
+        let listener = event_service(node, name)?
+            .listener_builder()
+            .create()
+            .map_err(IpcError::creating(PortKind::Listener, name))?;
         // SAFETY: the descriptor stays valid as long as the listener, which we own.
         let fd = unsafe { listener.file_descriptor().native_handle() };
-        Ok(Self { listener, fd })
+        Ok(Self {
+            listener,
+            fd,
+            service: name.into(),
+        })
+    }
+
+    fn failed(&self, e: impl Into<IoxError>) -> IpcError {
+        IpcError::Wait {
+            service: self.service.clone(),
+            source: e.into(),
+        }
     }
 
     /// Sleeps until a wake-up or the absolute CLOCK_MONOTONIC `deadline_ns`, whichever
     /// comes first; true on a wake-up (consumed, with any others pending). A deadline
     /// already past only checks. Callers re-check their data and their deadline after a
     /// true: a wake-up says "look", nothing more.
-    pub fn wait_until(&self, deadline_ns: i64) -> Result<bool, BoxError> {
+    pub fn wait_until(&self, deadline_ns: i64) -> Result<bool, IpcError> {
         // iceoryx2's event can be left "notified" with its socket empty, when a notify
         // lands while the last wait drained it; later notifies then send nothing. Its own
         // try_wait clears that state, so it comes first (two recvfrom when nothing waits).
-        if self.listener.try_wait(|_| {})? > 0 {
+        if self.listener.try_wait(|_| {}).map_err(|e| self.failed(e))? > 0 {
             return Ok(true);
         }
         loop {
@@ -87,12 +117,12 @@ impl WakeListener {
                 if e.raw_os_error() == Some(libc::EINTR) {
                     continue;
                 }
-                return Err(format!("waiting for a wake-up failed: {e}").into());
+                return Err(self.failed(e));
             }
             if rc == 0 {
                 return Ok(false);
             }
-            let woken = self.listener.try_wait(|_| {})?;
+            let woken = self.listener.try_wait(|_| {}).map_err(|e| self.failed(e))?;
             // A readable socket whose byte another wait already took: wait on.
             if woken > 0 {
                 return Ok(true);

@@ -5,7 +5,6 @@ use crate::backend::BackendError;
 use crate::hw::backend::HwStartError;
 use crate::hw::board::BoardError;
 use crate::hw::calibration::CalibrationError;
-use steady_ipc::services::BoxError;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
@@ -47,9 +46,15 @@ pub enum PlantError {
     Instance(#[from] steady_ipc::services::InstanceError),
     #[error("cannot install the signal handlers: {0}")]
     Signals(std::io::Error),
-    /// iceoryx2 refused a port, or a send or receive failed.
-    #[error("{0}")]
-    Ipc(#[from] BoxError),
+    /// iceoryx2 refused a node, a service or a port, or a send, a receive or a wake-up
+    /// failed.
+    #[error(transparent)]
+    Ipc(#[from] steady_ipc::IpcError),
+    #[error(transparent)]
+    Publisher(#[from] steady_ipc::services::PublisherError),
+    /// A value out of range: the loop's period.
+    #[error(transparent)]
+    Invalid(#[from] steady_model::validate::InvalidValue),
     #[error(transparent)]
     Pacer(#[from] steady_rt::PacerError),
     #[error("period_ns = {0} must be above 0")]

@@ -10,8 +10,9 @@ use crate::error::PlantError;
 use crate::gate::{Admitted, CommandGate};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use steady_ipc::IpcError;
 use steady_ipc::iceoryx2::port::update_connections::UpdateConnections;
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::services;
 use steady_ipc::timing::CycleRecord;
 use steady_ipc::wakeup::{WakeListener, Waker};
 use steady_ipc::*;
@@ -176,7 +177,7 @@ impl<'a> Io<'a> {
         clients: &iceoryx2::prelude::Node<services::Ipc>,
         backend: &'a mut dyn Backend,
         cfg: &PlantConfig,
-    ) -> Result<Self, BoxError> {
+    ) -> Result<Self, PlantError> {
         Ok(Io {
             info: services::publisher(&services::plant_info(node, &cfg.names)?)?,
             info_failed: false,
@@ -186,9 +187,7 @@ impl<'a> Io<'a> {
             encoder_wake: Waker::new(node, &cfg.names.encoder)?,
             dac: services::subscriber(&services::dac(node, &cfg.names)?, 4)?,
             dac_wake: WakeListener::new(node, &cfg.names.dac)?,
-            server: services::plant_command(clients, &cfg.names)?
-                .server_builder()
-                .create()?,
+            server: services::server(&services::plant_command(clients, &cfg.names)?)?,
             backend,
             counts: Counters::default(),
             clock: cfg.clock,
@@ -235,7 +234,9 @@ impl<'a> Io<'a> {
             period_ns,
         );
         info.calibration()?;
-        self.info.send_copy(info).map_err(BoxError::from)?;
+        self.info
+            .send_copy(info)
+            .map_err(IpcError::sending("the plant's PlantInfo"))?;
         Ok(())
     }
 
@@ -284,18 +285,20 @@ impl<'a> Io<'a> {
 
     /// Publishes the current counts as sample `seq`, read at `t` (before the board was
     /// read, so sensor to actuator covers the read), and wakes the daemon for it.
-    fn publish(&mut self, t: i64) -> Result<(), BoxError> {
-        self.encoder.send_copy(EncoderSample {
-            protocol_version: PROTOCOL_VERSION,
-            status: self.status_bits(),
-            seq: self.seq,
-            applied_command_seq: self.applied,
-            plant_time_ns: self.plant_time_ns as u64,
-            counts: self.backend.read_counts(),
-            publish_time_ns: t as u64,
-            command_latency_ns: self.applied_latency_ns,
-            calibration_id: self.calibration_id,
-        })?;
+    fn publish(&mut self, t: i64) -> Result<(), IpcError> {
+        self.encoder
+            .send_copy(EncoderSample {
+                protocol_version: PROTOCOL_VERSION,
+                status: self.status_bits(),
+                seq: self.seq,
+                applied_command_seq: self.applied,
+                plant_time_ns: self.plant_time_ns as u64,
+                counts: self.backend.read_counts(),
+                publish_time_ns: t as u64,
+                command_latency_ns: self.applied_latency_ns,
+                calibration_id: self.calibration_id,
+            })
+            .map_err(IpcError::sending("an encoder sample"))?;
         self.encoder_wake.wake()?;
         self.counts.samples += 1;
         self.published.insert(self.seq, t);
@@ -307,11 +310,15 @@ impl<'a> Io<'a> {
     /// Applies the newest command the gate admits at once (one writer per plant: the
     /// bound daemon session, answering a sample sent). Returns the sensor-to-actuator time
     /// if it answers the current sample.
-    fn take_command(&mut self) -> Result<Option<i64>, BoxError> {
+    fn take_command(&mut self) -> Result<Option<i64>, IpcError> {
         let mut newest: Option<(DacCommand, Admitted)> = None;
         // Silent until a command is admitted: then its session is the one driving.
         let mut silent = self.tripped;
-        while let Some(sample) = self.dac.receive()? {
+        while let Some(sample) = self
+            .dac
+            .receive()
+            .map_err(IpcError::receiving("a DAC command"))?
+        {
             let c = *sample.payload();
             if c.protocol_version != PROTOCOL_VERSION {
                 self.counts.rejected += 1;

@@ -5,8 +5,9 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
+use steady_ipc::IpcError;
 use steady_ipc::ServiceNames;
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::services;
 use steady_ipc::timing::{CycleRecord, LoopStatsCollector, answer};
 
 /// Ten seconds of records at 1 kHz: the thread drains them every millisecond.
@@ -21,7 +22,7 @@ pub fn spawn(
     stop: Arc<AtomicBool>,
     loop_core: Option<usize>,
     hdr_dir: steady_ipc::files::OutputDir,
-) -> std::io::Result<std::thread::JoinHandle<Result<(), BoxError>>> {
+) -> std::io::Result<std::thread::JoinHandle<Result<(), IpcError>>> {
     let service_name = names.plant_stats.clone();
     std::thread::Builder::new()
         .name("steady-plant-stats".into())
@@ -30,9 +31,7 @@ pub fn spawn(
                 steady_rt::keep_off_core(core);
             }
             let node = services::node("steady-plant-stats")?;
-            let server = services::loop_stats(&node, &service_name)?
-                .server_builder()
-                .create()?;
+            let server = services::server(&services::loop_stats(&node, &service_name)?)?;
             services::share_now();
             let mut stats = LoopStatsCollector::default();
             while !stop.load(Ordering::Relaxed) {

@@ -2,7 +2,6 @@
 //! daemon's and the plant's refusals carry their own reason.
 
 use crate::tools::ToolError;
-use steady_ipc::services::BoxError;
 use steady_rig::{LaunchError, RigError};
 
 #[derive(Debug, thiserror::Error)]
@@ -12,8 +11,8 @@ pub enum CtlError {
     #[error(transparent)]
     Foxglove(#[from] steady_foxglove::FoxgloveError),
     /// No answer, or iceoryx2 refused a port.
-    #[error("{0}")]
-    Ipc(#[from] BoxError),
+    #[error(transparent)]
+    Ipc(#[from] steady_ipc::IpcError),
     /// The daemon's or the plant's answer to a request it did not carry out.
     #[error("refused: {0}")]
     Refused(String),

@@ -20,8 +20,9 @@ use server::{Hub, Server, Site};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use steady_ipc::IpcError;
 use steady_ipc::client::Clients;
-use steady_ipc::services::{self, BoxError};
+use steady_ipc::services;
 use steady_ipc::{Command, PROTOCOL_VERSION, ServiceNames, Telemetry};
 use steady_record::channels::{self as ch, CycleEncoder};
 use steady_record::{arm, urdf};
@@ -43,12 +44,9 @@ pub enum FoxgloveError {
     NoDaemon { prefix: String, wait_s: f64 },
     #[error("{0}")]
     Ipc(String),
-}
-
-impl From<BoxError> for FoxgloveError {
-    fn from(e: BoxError) -> Self {
-        Self::Ipc(e.to_string())
-    }
+    /// A step on the IPC path (a node, a port, a receive) failed.
+    #[error(transparent)]
+    Iceoryx(#[from] IpcError),
 }
 
 pub struct Options {

@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 use steady_cli::FileError;
-use steady_ipc::services::BoxError;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
@@ -26,8 +25,8 @@ pub enum RecordError {
     #[error("cycle {cycle} after cycle {last}: a new daemon")]
     Restart { cycle: u64, last: u64 },
     /// The iceoryx2 subscription to the daemon's cycles.
-    #[error("{0}")]
-    Ipc(#[from] BoxError),
+    #[error(transparent)]
+    Ipc(#[from] steady_ipc::IpcError),
     #[error("no cycles from steadyd under prefix '{prefix}' within {wait_s:.1} s: is it running?")]
     NoCycles { prefix: String, wait_s: f64 },
     #[error("the recorder thread panicked")]

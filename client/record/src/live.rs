@@ -122,7 +122,10 @@ pub fn record(
         // What arrived before the stop is still written.
         let stopping = stop.load(Ordering::Relaxed);
         let mut got = false;
-        while let Some(sample) = cycles.receive().map_err(services::BoxError::from)? {
+        while let Some(sample) = cycles
+            .receive()
+            .map_err(steady_ipc::IpcError::receiving("a cycle"))?
+        {
             let t = *sample.payload();
             drop(sample);
             if t.protocol_version != PROTOCOL_VERSION {

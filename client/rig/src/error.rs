@@ -3,7 +3,6 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitStatus;
 use steady_cli::FileError;
-use steady_ipc::services::BoxError;
 
 /// Why the plant or the daemon could not be started, or how one ended.
 #[derive(Debug, thiserror::Error)]
@@ -100,8 +99,8 @@ pub enum RigError {
     #[error(transparent)]
     Prefix(#[from] steady_ipc::NameError),
     /// iceoryx2 refused a port, or a request went unanswered.
-    #[error("{0}")]
-    Ipc(#[from] BoxError),
+    #[error(transparent)]
+    Ipc(#[from] steady_ipc::IpcError),
     #[error(transparent)]
     Launch(#[from] LaunchError),
     #[error(transparent)]

@@ -14,8 +14,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use steady_cli::FileError;
+use steady_ipc::IpcError;
 use steady_ipc::client::Clients;
-use steady_ipc::services::BoxError;
 use steady_ipc::verdict::FaultVerdict;
 use steady_ipc::*;
 
@@ -250,13 +250,13 @@ fn watch(
     names: &ServiceNames,
     watching: &AtomicBool,
     counts: &TelemetryCounts,
-) -> Result<(), BoxError> {
+) -> Result<(), IpcError> {
     let node = services::node("steadyctl-soak-watch")?;
     let sub = services::open_within(Duration::from_secs(10), || {
         services::subscriber(&services::telemetry(&node, names)?, 4096)
     })?;
     while watching.load(Ordering::Relaxed) {
-        while let Some(t) = sub.receive()? {
+        while let Some(t) = sub.receive().map_err(IpcError::receiving("telemetry"))? {
             let t = t.payload();
             let fields = [t.q_rad, t.x_m, t.x_d_m, t.tau_nm, t.learned_force_n];
             let finite =
@@ -440,7 +440,7 @@ fn wait_for(
 }
 
 /// One random client action; a refusal is counted, not an error (the daemon validates).
-fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, BoxError> {
+fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, IpcError> {
     let answered = |r: u32, tally: &mut Tally| {
         if r != RESULT_OK {
             tally.refused += 1;

@@ -10,8 +10,8 @@ use std::collections::VecDeque;
 use std::process::ExitStatus;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use steady_ipc::IpcError;
 use steady_ipc::client::Clients;
-use steady_ipc::services::BoxError;
 use steady_ipc::{
     Command, DaemonStatus, Mode, PlantStatus, ServiceNames, fault_bits, plant_request, services,
 };
@@ -37,7 +37,7 @@ const CHECK: Duration = Duration::from_millis(10);
 /// One round of the poller's requests.
 struct Polled {
     plant: Option<PlantStatus>,
-    daemon: Result<DaemonStatus, BoxError>,
+    daemon: Result<DaemonStatus, IpcError>,
 }
 
 /// Asks the plant and the daemon for their status every `POLL`, on a thread of its own

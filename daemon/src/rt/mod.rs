@@ -9,14 +9,17 @@ mod alloc_account;
 mod outlets;
 
 use crate::command::Envelope;
-use crate::sample_source::{SampleSource, Sync};
+use crate::error::{ConfigError, DaemonError};
+use crate::sample_source::{SampleSource, Sync, Wake};
 use crate::snapshot::Outbound;
 use alloc_account::AllocAccount;
 use outlets::{Outlets, Seen};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use steady_control::cycle::{ControlCycle, CycleConfig, CycleInput};
-use steady_ipc::services::{self, BoxError};
+use steady_control::cycle::{Actuation, ControlCycle, CycleConfig, CycleInput, CycleOutput};
+use steady_ipc::iceoryx2::port::publisher::Publisher;
+use steady_ipc::iceoryx2::prelude::Node;
+use steady_ipc::services::{self, Ipc};
 use steady_ipc::timing::{self as timing_hist, CycleRecord, LoopTiming};
 use steady_ipc::wakeup::{WakeListener, Waker};
 use steady_ipc::*;
@@ -65,126 +68,220 @@ pub struct Queues {
     pub blackbox: rtrb::Producer<Telemetry>,
 }
 
-pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSummary, BoxError> {
-    let period_ns = steady_model::Period::from_s(cfg.cycle.controller.period_s)?.ns();
+pub fn run(cfg: RtConfig, queues: Queues, stop: Arc<AtomicBool>) -> Result<RtSummary, DaemonError> {
+    let period_ns = steady_model::Period::from_s(cfg.cycle.controller.period_s)
+        .map_err(ConfigError::from)?
+        .ns();
     // From here on this thread's blocks come from the fixed pool, the ports' own included:
     // a port's connection state is freed on this thread when a plant goes, and a block
     // the system allocated would then be a call into it (a 40 s soak with the pool started
     // after the set-up counted one).
     crate::alloc_count::use_rt_pool();
-    // Ports are created on the thread that uses them (ipc::Service ports are not Send).
-    // The plant's services live in the loop's own root, which no client can open.
-    let node = services::rt_node("steadyd-rt")?;
-    let mut source = SampleSource::new(
-        services::subscriber(&services::encoder(&node, &cfg.names)?, 4)?,
-        WakeListener::new(&node, &cfg.names.encoder)?,
-        cfg.sync,
-        period_ns,
-    )?;
-    let dac = services::publisher(&services::dac(&node, &cfg.names)?)?;
-    let dac_wake = Waker::new(&node, &cfg.names.dac)?;
-    let mut cycle = ControlCycle::new(cfg.cycle)?;
-    let Queues {
-        mut commands,
-        mut calibrations,
-        out,
-        replies,
-        timings,
-        blackbox,
-    } = queues;
-    let mut outlets = Outlets::new(out, replies, timings, blackbox, cfg.telemetry_every);
-    let daemon_flags = if cfg.sched_fifo {
-        status_flags::SCHED_FIFO
-    } else {
-        0
-    } | if cfg.memory_locked {
-        status_flags::MEMORY_LOCKED
-    } else {
-        0
-    };
-    let mut timing = LoopTiming::default();
-    let mut allocs = AllocAccount::default();
-    let mut overruns = 0u64;
-    let mut offered: Option<(u64, Calibration)> = None;
-    let mut deferred: Option<EncoderSample> = None;
-    let final_command_zero;
-
+    let ports = Ports::open(&cfg.names, cfg.sync, period_ns)?;
+    let mut rt = Loop::new(cfg, queues, ports)?;
     loop {
-        allocs.tick(cycle.status().cycles);
-        // Pace and receive.
-        let wake = allocs.ipc(|| source.wait_for_cycle())?;
+        let wake = rt.pace()?;
         let received_ns = now_ns();
-        overruns += wake.missed;
-        let envelope = commands.pop().ok();
-        while let Ok(c) = calibrations.pop() {
-            offered = Some(c);
-        }
-        let sample = adopt(&mut cycle, wake.sample, &mut deferred, offered);
-        // The pure cycle.
-        let output = cycle.step(&CycleInput {
+        let (envelope, sample) = rt.receive(&wake);
+        let output = rt.cycle.step(&CycleInput {
             now_ns: wake.wake_ns,
             sample: sample.as_ref().map(crate::wire::plant_sample),
             command: envelope.map(|e| e.command),
             stop: stop.load(Ordering::Relaxed),
         });
         let step_ns = now_ns() - received_ns;
-        // Send.
-        if let Some(a) = output.actuation {
-            let flags = if a.last {
-                dac_flags::FINAL
-            } else if a.driving {
-                dac_flags::ENABLE | dac_flags::DRIVING
-            } else {
-                dac_flags::ENABLE
-            };
-            let session = cfg.session_id;
-            allocs.ipc(|| send(&dac, &dac_wake, session, a.answers_seq, &a.dac_codes, flags))?;
-        }
+        rt.send(output.actuation)?;
         let compute_ns = if output.record.stale {
             0
         } else {
             now_ns() - received_ns
         };
-
-        record_timing(&mut timing, &wake, &output.record, compute_ns, step_ns);
-        if let (Some(e), Some(result)) = (envelope, output.reply) {
-            outlets.reply(e.id, result, output.record.cycle);
-        }
-        outlets.cycle(
-            &cycle,
-            &output,
-            &Seen {
-                wake: &wake,
-                compute_ns,
-                step_ns,
-                flags: daemon_flags,
-                overruns,
-                rejected: source.rejected,
-                allocations: allocs.since_warm_up(),
-            },
-            envelope.is_some(),
-        );
+        rt.account(&wake, &output, envelope, compute_ns, step_ns);
         if output.finished {
-            final_command_zero = output.actuation.is_some_and(|a| a.dac_codes == [0; 3]);
-            break;
+            let final_zero = output.actuation.is_some_and(|a| a.dac_codes == [0; 3]);
+            return Ok(rt.finish(final_zero));
         }
     }
-    let cycles = cycle.status().cycles;
-    outlets.finish(cycles);
-    let (system_allocator_calls, pool_allocations) = allocs.since_warm_up();
-    let (project_allocations, measured_cycles) = allocs.project(cycles);
-    Ok(RtSummary {
-        cycles,
-        project_allocations,
-        ipc_allocations: allocs.ipc,
-        system_allocator_calls,
-        pool_allocations,
-        measured_cycles,
-        overruns,
-        stale_samples: cycle.status().stale_cycles,
-        timing,
-        final_command_zero,
-    })
+}
+
+/// The loop's ports, made on the thread that uses them (ipc::Service ports are not Send).
+/// The plant's services live in the loop's own root, which no client can open.
+struct Ports {
+    source: SampleSource,
+    dac: Publisher<Ipc, DacCommand, ()>,
+    dac_wake: Waker,
+    /// Last: dropped after its ports.
+    _node: Node<Ipc>,
+}
+
+impl Ports {
+    fn open(names: &ServiceNames, sync: Sync, period_ns: i64) -> Result<Self, DaemonError> {
+        let node = services::rt_node("steadyd-rt")?;
+        let source = SampleSource::new(
+            services::subscriber(&services::encoder(&node, names)?, 4)?,
+            WakeListener::new(&node, &names.encoder)?,
+            sync,
+            period_ns,
+        )?;
+        Ok(Self {
+            source,
+            dac: services::publisher(&services::dac(&node, names)?)?,
+            dac_wake: Waker::new(&node, &names.dac)?,
+            _node: node,
+        })
+    }
+}
+
+/// What the loop carries from one cycle to the next.
+struct Loop {
+    ports: Ports,
+    cycle: ControlCycle,
+    commands: rtrb::Consumer<Envelope>,
+    calibrations: rtrb::Consumer<(u64, Calibration)>,
+    outlets: Outlets,
+    /// `status_flags` the daemon adds to every snapshot.
+    flags: u32,
+    session_id: u64,
+    timing: LoopTiming,
+    allocs: AllocAccount,
+    overruns: u64,
+    /// The newest calibration the plant published, checked.
+    offered: Option<(u64, Calibration)>,
+    /// A sample kept until its calibration comes (`adopt`).
+    deferred: Option<EncoderSample>,
+}
+
+impl Loop {
+    fn new(cfg: RtConfig, queues: Queues, ports: Ports) -> Result<Self, DaemonError> {
+        let Queues {
+            commands,
+            calibrations,
+            out,
+            replies,
+            timings,
+            blackbox,
+        } = queues;
+        let mut flags = 0;
+        if cfg.sched_fifo {
+            flags |= status_flags::SCHED_FIFO;
+        }
+        if cfg.memory_locked {
+            flags |= status_flags::MEMORY_LOCKED;
+        }
+        Ok(Self {
+            ports,
+            cycle: ControlCycle::new(cfg.cycle)?,
+            commands,
+            calibrations,
+            outlets: Outlets::new(out, replies, timings, blackbox, cfg.telemetry_every),
+            flags,
+            session_id: cfg.session_id,
+            timing: LoopTiming::default(),
+            allocs: AllocAccount::default(),
+            overruns: 0,
+            offered: None,
+            deferred: None,
+        })
+    }
+
+    /// Waits for this cycle's start: the plant's sample, or its deadline.
+    fn pace(&mut self) -> Result<Wake, IpcError> {
+        self.allocs.tick(self.cycle.status().cycles);
+        let wake = self.allocs.ipc(|| self.ports.source.wait_for_cycle())?;
+        self.overruns += wake.missed;
+        Ok(wake)
+    }
+
+    /// One pending command, the newest calibration offered, and the sample to read.
+    fn receive(&mut self, wake: &Wake) -> (Option<Envelope>, Option<EncoderSample>) {
+        let envelope = self.commands.pop().ok();
+        while let Ok(c) = self.calibrations.pop() {
+            self.offered = Some(c);
+        }
+        let sample = adopt(
+            &mut self.cycle,
+            wake.sample,
+            &mut self.deferred,
+            self.offered,
+        );
+        (envelope, sample)
+    }
+
+    /// Publishes the cycle's command, if it has one, and wakes the plant for it.
+    fn send(&mut self, actuation: Option<Actuation>) -> Result<(), IpcError> {
+        let Some(a) = actuation else {
+            return Ok(());
+        };
+        let flags = if a.last {
+            dac_flags::FINAL
+        } else if a.driving {
+            dac_flags::ENABLE | dac_flags::DRIVING
+        } else {
+            dac_flags::ENABLE
+        };
+        let (ports, session_id) = (&self.ports, self.session_id);
+        self.allocs.ipc(|| {
+            ports
+                .dac
+                .send_copy(DacCommand {
+                    protocol_version: PROTOCOL_VERSION,
+                    flags,
+                    answers_seq: a.answers_seq,
+                    daemon_time_ns: now_ns() as u64,
+                    dac: a.dac_codes,
+                    reserved: 0,
+                    session_id,
+                })
+                .map_err(IpcError::sending("a DAC command"))?;
+            ports.dac_wake.wake()
+        })
+    }
+
+    /// The cycle's timings into the run's histograms, and its results onto the queues.
+    fn account(
+        &mut self,
+        wake: &Wake,
+        output: &CycleOutput,
+        envelope: Option<Envelope>,
+        compute_ns: i64,
+        step_ns: i64,
+    ) {
+        record_timing(&mut self.timing, wake, &output.record, compute_ns, step_ns);
+        if let (Some(e), Some(result)) = (envelope, output.reply) {
+            self.outlets.reply(e.id, result, output.record.cycle);
+        }
+        let seen = Seen {
+            wake,
+            compute_ns,
+            step_ns,
+            flags: self.flags,
+            overruns: self.overruns,
+            rejected: self.ports.source.rejected,
+            allocations: self.allocs.since_warm_up(),
+        };
+        self.outlets
+            .cycle(&self.cycle, output, &seen, envelope.is_some());
+    }
+
+    /// The loop's last word on the queues, and the run's summary.
+    fn finish(mut self, final_command_zero: bool) -> RtSummary {
+        let cycles = self.cycle.status().cycles;
+        self.outlets.finish(cycles);
+        let (system_allocator_calls, pool_allocations) = self.allocs.since_warm_up();
+        let (project_allocations, measured_cycles) = self.allocs.project(cycles);
+        RtSummary {
+            cycles,
+            project_allocations,
+            ipc_allocations: self.allocs.ipc,
+            system_allocator_calls,
+            pool_allocations,
+            measured_cycles,
+            overruns: self.overruns,
+            stale_samples: self.cycle.status().stale_cycles,
+            timing: self.timing,
+            final_command_zero,
+        }
+    }
 }
 
 /// The sample this cycle reads. One in a calibration not yet adopted is read with the
@@ -222,7 +319,7 @@ fn adopt(
 /// The run's own histograms, for the summary line at exit.
 fn record_timing(
     t: &mut LoopTiming,
-    wake: &crate::sample_source::Wake,
+    wake: &Wake,
     r: &steady_control::cycle::Record,
     compute_ns: i64,
     step_ns: i64,
@@ -240,25 +337,4 @@ fn record_timing(
         timing_hist::record(&mut t.compute, compute_ns);
         timing_hist::record(&mut t.step, step_ns);
     }
-}
-
-/// Publishes a command, then wakes the plant for it.
-fn send(
-    dac: &iceoryx2::port::publisher::Publisher<services::Ipc, DacCommand, ()>,
-    wake: &Waker,
-    session_id: u64,
-    answers_seq: u64,
-    codes: &[i32; 3],
-    flags: u32,
-) -> Result<(), BoxError> {
-    dac.send_copy(DacCommand {
-        protocol_version: PROTOCOL_VERSION,
-        flags,
-        answers_seq,
-        daemon_time_ns: now_ns() as u64,
-        dac: *codes,
-        reserved: 0,
-        session_id,
-    })?;
-    wake.wake()
 }

@@ -6,6 +6,7 @@ use crate::RigError;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
+use steady_ipc::IpcError;
 use steady_ipc::iceoryx2::prelude::*;
 use steady_ipc::services;
 
@@ -53,7 +54,7 @@ pub struct Load {
     stop: Arc<AtomicBool>,
     /// Sweeps (cpu) or messages received (ipc) so far.
     pub work: Arc<AtomicU64>,
-    threads: Vec<JoinHandle<Result<(), services::BoxError>>>,
+    threads: Vec<JoinHandle<Result<(), IpcError>>>,
 }
 
 impl Load {
@@ -91,7 +92,7 @@ impl Load {
     fn spawn(
         &mut self,
         name: &str,
-        f: impl FnOnce() -> Result<(), services::BoxError> + Send + 'static,
+        f: impl FnOnce() -> Result<(), IpcError> + Send + 'static,
     ) -> Result<(), RigError> {
         let t = std::thread::Builder::new()
             .name(name.into())
@@ -140,34 +141,40 @@ fn factory(
         Block,
         (),
     >,
-    services::BoxError,
+    IpcError,
 > {
-    Ok(node
-        .service_builder(&name.try_into()?)
+    node.service_builder(&name.try_into().map_err(IpcError::opening(name))?)
         .publish_subscribe::<Block>()
         .subscriber_max_buffer_size(8)
         .enable_safe_overflow(true)
-        .open_or_create()?)
+        .open_or_create()
+        .map_err(IpcError::opening(name))
 }
 
-fn publish(name: &str, stop: &AtomicBool) -> Result<(), services::BoxError> {
+fn publish(name: &str, stop: &AtomicBool) -> Result<(), IpcError> {
     let node = services::node("steadyctl-load-pub")?;
     let publisher = services::publisher(&factory(&node, name)?)?;
     let mut n = 0u8;
     while !stop.load(Ordering::Relaxed) {
-        let sample = publisher.loan_uninit()?;
+        let sample = publisher
+            .loan_uninit()
+            .map_err(IpcError::loaning("a load block"))?;
         n = n.wrapping_add(1);
-        sample.write_payload([n; IPC_BYTES]).send()?;
+        let sent = sample.write_payload([n; IPC_BYTES]).send();
+        sent.map_err(IpcError::sending("a load block"))?;
     }
     Ok(())
 }
 
-fn subscribe(name: &str, stop: &AtomicBool, work: &AtomicU64) -> Result<(), services::BoxError> {
+fn subscribe(name: &str, stop: &AtomicBool, work: &AtomicU64) -> Result<(), IpcError> {
     let node = services::node("steadyctl-load-sub")?;
     let subscriber = services::subscriber(&factory(&node, name)?, 8)?;
     while !stop.load(Ordering::Relaxed) {
         let mut any = false;
-        while let Some(sample) = subscriber.receive()? {
+        while let Some(sample) = subscriber
+            .receive()
+            .map_err(IpcError::receiving("a load block"))?
+        {
             let sum: u64 = sample.payload().iter().map(|&b| u64::from(b)).sum();
             std::hint::black_box(sum);
             work.fetch_add(1, Ordering::Relaxed);

@@ -325,7 +325,7 @@ fn measure_live(
 
 fn answered(
     who: &'static str,
-    r: Result<LoopStats, steady_ipc::services::BoxError>,
+    r: Result<LoopStats, steady_ipc::IpcError>,
 ) -> Result<LoopStats, RigError> {
     let s = r?;
     if s.result != RESULT_OK {
