@@ -36,7 +36,8 @@ fn sample(seq: u64) -> EncoderSample {
 }
 
 /// The daemon's side, reduced to answering: each new sample gets its DacCommand at once.
-fn echo(prefix: &str, core: usize) -> Result<(), services::BoxError> {
+/// It calls iceoryx2 directly, so any error ends it with its message.
+fn echo(prefix: &str, core: usize) -> Result<(), Box<dyn std::error::Error>> {
     steady_rt::pin_to_core(core);
     let names = ServiceNames::new(prefix)?;
     let node = services::node("pingpong-echo")?;

@@ -178,7 +178,10 @@ impl Session<'_> {
         cycles: &Subscriber<services::Ipc, Telemetry, ()>,
     ) -> Result<Option<bool>, RecordError> {
         let mut got = false;
-        while let Some(sample) = cycles.receive().map_err(services::BoxError::from)? {
+        while let Some(sample) = cycles
+            .receive()
+            .map_err(steady_ipc::IpcError::receiving("a cycle"))?
+        {
             let t = *sample.payload();
             drop(sample);
             if t.protocol_version != PROTOCOL_VERSION {

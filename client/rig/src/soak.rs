@@ -14,8 +14,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use steady_cli::FileError;
+use steady_ipc::IpcError;
 use steady_ipc::client::Clients;
-use steady_ipc::services::BoxError;
 use steady_ipc::verdict::FaultVerdict;
 use steady_ipc::*;
 
@@ -247,13 +247,13 @@ fn watch(
     names: &ServiceNames,
     watching: &AtomicBool,
     counts: &TelemetryCounts,
-) -> Result<(), BoxError> {
+) -> Result<(), IpcError> {
     let node = services::node("steadyctl-soak-watch")?;
     let sub = services::open_within(Duration::from_secs(10), || {
         services::subscriber(&services::telemetry(&node, names)?, 4096)
     })?;
     while watching.load(Ordering::Relaxed) {
-        while let Some(t) = sub.receive()? {
+        while let Some(t) = sub.receive().map_err(IpcError::receiving("telemetry"))? {
             let t = t.payload();
             let fields = [t.q_rad, t.x_m, t.x_d_m, t.tau_nm, t.learned_force_n];
             let finite =
@@ -374,9 +374,8 @@ fn soak(
             next_kill += o.kill_plant_every_s;
             s.kill_plant()?;
         } else {
-            if random_action(&s.c, &mut s.rng, &mut s.tally)? {
-                s.tally.actions += 1;
-            }
+            random_action(&s.c, &mut s.rng, &mut s.tally)?;
+            s.tally.actions += 1;
             std::thread::sleep(Duration::from_secs_f64(s.rng.uniform(0.3, 1.5)));
         }
     }
@@ -490,7 +489,7 @@ fn wait_for(
 }
 
 /// One random client action; a refusal is counted, not an error (the daemon validates).
-fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, BoxError> {
+fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<(), RigError> {
     let action: Action = match rng.uniform(0.0, 1.0) {
         p if p < 0.2 => change_payload,
         p if p < 0.4 => push,
@@ -501,8 +500,7 @@ fn random_action(c: &Clients, rng: &mut Rng, tally: &mut Tally) -> Result<bool, 
         p if p < 0.92 => set_random_gains,
         _ => hold,
     };
-    action(c, rng, tally)?;
-    Ok(true)
+    action(c, rng, tally)
 }
 
 type Action = fn(&Clients, &mut Rng, &mut Tally) -> Result<(), RigError>;
