@@ -5,6 +5,7 @@
 //! test checks it against these definitions).
 
 pub use steady_access as access;
+mod bytes;
 pub mod client;
 pub mod error;
 pub mod files;
@@ -21,6 +22,7 @@ pub mod timing;
 pub mod verdict;
 pub mod wakeup;
 
+pub use bytes::WrongSize;
 pub use error::IpcError;
 pub use iceoryx2;
 pub use messages::*;

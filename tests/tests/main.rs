@@ -15,6 +15,7 @@ mod ipc_doc;
 mod one_clock;
 mod python;
 mod recording;
+mod remote;
 mod service_load;
 mod signals;
 mod soak;

@@ -20,6 +20,16 @@ pub struct Cli {
     /// How long to wait for an answer, ms.
     #[arg(long, global = true, default_value_t = 2000)]
     pub timeout_ms: u64,
+    /// Talk to a remote bridge (`steadyctl remote serve`) instead of the local daemon:
+    /// tcp/HOST:PORT (loopback, read-only) or tls/HOST:PORT (mutual TLS, --tls-dir).
+    #[arg(long, global = true)]
+    pub remote: Option<String>,
+    /// The arm's name in the bridge's keys (steady/ARM/...).
+    #[arg(long, global = true, default_value = "arm")]
+    pub arm: String,
+    /// ca.pem, cert.pem, key.pem (and for a client, name: its certificate's name).
+    #[arg(long, global = true)]
+    pub tls_dir: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Cmd,
 }
@@ -124,6 +134,9 @@ pub enum Cmd {
     /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1 or
     /// foxglove.websocket.v1): the recording's channels and the arm in 3D. On loopback only
     /// users the IPC root admits may connect. Read-only unless --allow-commands.
+    /// steady beyond this machine over Zenoh: `remote serve` runs the bridge beside steadyd.
+    #[command(subcommand)]
+    Remote(RemoteCmd),
     Foxglove {
         #[arg(long, default_value_t = 8765)]
         port: u16,
@@ -213,4 +226,26 @@ pub struct SoakArgs {
     /// Kill the plant and start a new one this often, s (0: never).
     #[arg(long, default_value_t = 300.0)]
     pub kill_plant_every: f64,
+}
+
+#[derive(Subcommand)]
+pub enum RemoteCmd {
+    /// Publish the telemetry and answer status (and with --allow-commands, commands) over
+    /// Zenoh, until Ctrl-C. Beyond loopback only with mutual TLS (a tls/ endpoint and
+    /// --tls-dir); commands only with mutual TLS and an access-control file.
+    Serve {
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        listen: String,
+        /// Zenoh's access_control block (JSON5): which certificate names may do what.
+        #[arg(long)]
+        acl: Option<PathBuf>,
+        #[arg(long)]
+        allow_commands: bool,
+        /// Every cycle, not the 100 Hz telemetry.
+        #[arg(long)]
+        every_cycle: bool,
+        /// How long to wait for the daemon's telemetry, s.
+        #[arg(long, default_value_t = 5.0)]
+        wait: f64,
+    },
 }

@@ -10,6 +10,8 @@ pub enum CtlError {
     Prefix(#[from] steady_ipc::NameError),
     #[error(transparent)]
     Foxglove(#[from] steady_foxglove::FoxgloveError),
+    #[error(transparent)]
+    Remote(#[from] steady_remote::RemoteError),
     /// No answer, or iceoryx2 refused a port.
     #[error(transparent)]
     Ipc(#[from] steady_ipc::IpcError),

@@ -59,6 +59,7 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
         } => recording::foxglove(cli, bind, *port, *allow_commands, *wait),
         Cmd::Export { file, csv } => recording::export(file, csv, cli.json),
         Cmd::Plot { file, out } => recording::plot(file, out, cli.json),
+        Cmd::Remote(r) => commands::remote::remote(cli, r),
         Cmd::Demo { out } => runs::demo(cli, out),
     }
 }

@@ -5,6 +5,7 @@ pub mod daemon;
 pub mod learn;
 pub mod plant;
 pub mod recording;
+pub mod remote;
 pub mod runs;
 pub mod stats;
 pub mod up;
@@ -53,8 +54,12 @@ fn refusal_line(s: &DaemonStatus) -> String {
     }
 }
 
-/// Connects, sends one request and reports the answer.
+/// Connects (to the local daemon, or with --remote to a bridge), sends one request and
+/// reports the answer.
 pub fn request(cli: &Cli, request: &Command, done: &str) -> Result<(), CtlError> {
+    if cli.remote.is_some() {
+        return report(cli, remote::connect(cli)?.request(request)?, done);
+    }
     let c = connect(cli)?;
     report(cli, ask(&c, request)?, done)
 }

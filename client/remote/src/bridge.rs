@@ -1,0 +1,283 @@
+//! `steadyctl remote serve`: steadyd beyond this machine. Beside steadyd, as a client of
+//! its iceoryx2 services: the telemetry is published per recording channel, the status
+//! answered to every admitted name, commands (with `--allow-commands`) answered with the
+//! daemon's own reply after the daemon's own validation. The loop never waits on it: the
+//! bridge reads the telemetry service's buffer and asks the command service as any client.
+
+use crate::RemoteError;
+use crate::endpoint::Endpoint;
+use crate::keys::Keys;
+use crate::session::{self, TlsDir};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use steady_ipc::client::Clients;
+use steady_ipc::{
+    Command, DaemonRequest, DaemonStatus, PROTOCOL_VERSION, ServiceNames, Telemetry, services,
+};
+use steady_record::channels::{self, CycleEncoder};
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
+
+pub struct Options {
+    pub names: ServiceNames,
+    pub arm: String,
+    pub listen: Endpoint,
+    pub tls_dir: Option<PathBuf>,
+    /// Zenoh's `access_control` block (JSON5).
+    pub acl: Option<PathBuf>,
+    pub allow_commands: bool,
+    /// Every cycle (the `cycles` service) instead of the 100 Hz telemetry.
+    pub every_cycle: bool,
+    pub timeout: Duration,
+    pub wait_for_daemon: Duration,
+}
+
+/// What a serve did, for its last line.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Served {
+    pub cycles: u64,
+    pub status_queries: u64,
+    pub commands: u64,
+}
+
+/// The schema each status and command reply is in: the daemon's own `DaemonStatus`, its
+/// bytes as docs/ipc.md lays them out.
+pub fn status_encoding() -> Encoding {
+    Encoding::APPLICATION_OCTET_STREAM
+        .with_schema(format!("steady.DaemonStatus/{PROTOCOL_VERSION}"))
+}
+
+/// Refuses, before anything is opened, a door that would let the network in unchecked.
+fn check(o: &Options) -> Result<Option<TlsDir>, RemoteError> {
+    let endpoint = o.listen.zenoh();
+    let tls = match (&o.tls_dir, o.listen.tls) {
+        (Some(dir), true) => Some(TlsDir::new(dir)?),
+        (None, true) => return Err(RemoteError::NeedsTls { endpoint }),
+        (Some(_), false) => {
+            return Err(RemoteError::Endpoint {
+                endpoint,
+                reason: "--tls-dir is for a tls/ endpoint",
+            });
+        }
+        (None, false) => None,
+    };
+    if !o.listen.is_loopback() && tls.is_none() {
+        return Err(RemoteError::NeedsTls { endpoint });
+    }
+    // Over plain TCP nothing names the sender, and any local user reaches loopback.
+    if o.allow_commands && (tls.is_none() || o.acl.is_none()) {
+        return Err(RemoteError::CommandsNeedAcl { endpoint });
+    }
+    Ok(tls)
+}
+
+pub fn serve(
+    o: &Options,
+    stop: &AtomicBool,
+    on_ready: impl FnOnce(),
+) -> Result<Served, RemoteError> {
+    let tls = check(o)?;
+    let keys = Keys::new(&o.arm)?;
+    let acl = match &o.acl {
+        Some(path) => Some(
+            std::fs::read_to_string(path).map_err(|e| RemoteError::File {
+                path: path.display().to_string(),
+                reason: e.to_string(),
+            })?,
+        ),
+        None => None,
+    };
+    let node = services::node("steadyctl-remote")?;
+    let telemetry = services::open_within(o.wait_for_daemon, || {
+        let factory = if o.every_cycle {
+            services::cycles(&node, &o.names)?
+        } else {
+            services::telemetry(&node, &o.names)?
+        };
+        services::subscriber(&factory, 4096)
+    })?;
+    if tls.is_none() {
+        eprintln!(
+            "steadyctl remote: serving read-only on {}: any user of this machine sees the arm's telemetry and status",
+            o.listen.zenoh()
+        );
+    }
+    let session = session::listening(&o.listen, tls.as_ref(), acl.as_deref())?;
+    let served = std::thread::scope(|scope| {
+        let requests = scope.spawn(|| answer(o, &session, &keys, stop));
+        on_ready();
+        let cycles = relay(o, &session, &keys, &telemetry, stop);
+        stop.store(true, Ordering::Relaxed);
+        let (status_queries, commands) = requests.join().unwrap_or(Ok((0, 0)))?;
+        Ok::<_, RemoteError>(Served {
+            cycles: cycles?,
+            status_queries,
+            commands,
+        })
+    })?;
+    let _ = session.close().wait();
+    Ok(served)
+}
+
+type TelemetrySubscriber =
+    steady_ipc::iceoryx2::port::subscriber::Subscriber<services::Ipc, Telemetry, ()>;
+
+/// Publishes each cycle's channels until `stop`; the cycles relayed. A publisher drops
+/// what a slow subscriber cannot take, so no reader holds the bridge up.
+fn relay(
+    o: &Options,
+    session: &zenoh::Session,
+    keys: &Keys,
+    telemetry: &TelemetrySubscriber,
+    stop: &AtomicBool,
+) -> Result<u64, RemoteError> {
+    let mut publishers = HashMap::new();
+    for (topic, schema) in channels::TOPICS {
+        let encoding = if topic == channels::ROBOT_DESCRIPTION {
+            Encoding::APPLICATION_JSON.with_schema(schema)
+        } else {
+            Encoding::APPLICATION_PROTOBUF.with_schema(schema)
+        };
+        let publisher = session
+            .declare_publisher(keys.channel(topic))
+            .encoding(encoding)
+            .congestion_control(CongestionControl::Drop)
+            .wait()?;
+        publishers.insert(topic, publisher);
+    }
+    let mut encoder = CycleEncoder::default();
+    let mut clients = None;
+    let realtime_offset_ns = realtime_offset_ns();
+    let mut cycles = 0;
+    while !stop.load(Ordering::Relaxed) {
+        let Some(sample) = telemetry
+            .receive()
+            .map_err(steady_ipc::IpcError::receiving("a cycle's telemetry"))?
+        else {
+            std::thread::sleep(Duration::from_millis(1));
+            continue;
+        };
+        let t = *sample.payload();
+        drop(sample);
+        if t.protocol_version != PROTOCOL_VERSION {
+            continue;
+        }
+        let log_time_ns = (t.time_ns as i64 + realtime_offset_ns).max(0) as u64;
+        // The cycle number rides along, so a subscriber sees order and gaps unopened.
+        let cycle = t.cycle.to_le_bytes();
+        encoder.encode(
+            &t,
+            log_time_ns,
+            || fault_reason(o, &mut clients),
+            |topic, bytes| {
+                publishers[topic]
+                    .put(bytes.to_vec())
+                    .attachment(cycle.to_vec())
+                    .wait()
+            },
+        )?;
+        cycles += 1;
+    }
+    Ok(cycles)
+}
+
+fn realtime_offset_ns() -> i64 {
+    let realtime = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64);
+    realtime - steady_rt::now_ns()
+}
+
+/// The daemon's sentence for a fault that just latched.
+fn fault_reason(o: &Options, clients: &mut Option<Clients>) -> String {
+    if clients.is_none() {
+        *clients = Clients::new(&o.names, o.timeout).ok();
+    }
+    match clients.as_ref().map(|c| c.request(&Command::Status)) {
+        Some(Ok(s)) => s.fault_reason.text(),
+        _ => String::from("(the daemon did not say why)"),
+    }
+}
+
+/// Answers status queries, and commands when allowed, until `stop`: each from the
+/// daemon's command service, as any local client asks it. Every command is logged with
+/// the certificate name its key carries (access control lets only that name query it).
+fn answer(
+    o: &Options,
+    session: &zenoh::Session,
+    keys: &Keys,
+    stop: &AtomicBool,
+) -> Result<(u64, u64), RemoteError> {
+    let clients = Clients::new(&o.names, o.timeout)?;
+    let status = session.declare_queryable(keys.status()).wait()?;
+    let commands = if o.allow_commands {
+        Some(session.declare_queryable(keys.commands()).wait()?)
+    } else {
+        None
+    };
+    let (mut status_queries, mut served_commands) = (0, 0);
+    while !stop.load(Ordering::Relaxed) {
+        let mut idle = true;
+        while let Ok(Some(query)) = status.try_recv() {
+            idle = false;
+            status_queries += 1;
+            let reply = clients.request(&Command::Status);
+            reply_with(&query, reply);
+        }
+        if let Some(commands) = &commands {
+            while let Ok(Some(query)) = commands.try_recv() {
+                idle = false;
+                served_commands += 1;
+                command(keys, &clients, &query);
+            }
+        }
+        if idle {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+    Ok((status_queries, served_commands))
+}
+
+fn command(keys: &Keys, clients: &Clients, query: &zenoh::query::Query) {
+    let key = query.key_expr().to_string();
+    let sender = keys.sender(&key).unwrap_or("?").to_string();
+    let bytes = query
+        .payload()
+        .map(|p| p.to_bytes().into_owned())
+        .unwrap_or_default();
+    let request = match DaemonRequest::read_bytes(&bytes) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("steadyctl remote: a command from {sender} refused: {e}");
+            let _ = query.reply_err(e.to_string()).wait();
+            return;
+        }
+    };
+    let reply = clients.daemon_raw(request);
+    match &reply {
+        Ok(s) => eprintln!(
+            "steadyctl remote: command kind {} from {sender}: result {} {}",
+            request.kind,
+            s.result,
+            s.reason.text()
+        ),
+        Err(e) => eprintln!(
+            "steadyctl remote: command kind {} from {sender}: {e}",
+            request.kind
+        ),
+    }
+    reply_with(query, reply);
+}
+
+fn reply_with(query: &zenoh::query::Query, reply: Result<DaemonStatus, steady_ipc::IpcError>) {
+    let _ = match reply {
+        Ok(s) => query
+            .reply(query.key_expr().clone(), s.as_bytes().to_vec())
+            .encoding(status_encoding())
+            .wait(),
+        Err(e) => query.reply_err(e.to_string()).wait(),
+    };
+}

@@ -1,0 +1,39 @@
+use steady_ipc::IpcError;
+
+/// Why the bridge or a remote client could not do what it was asked; each names the value.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteError {
+    #[error("endpoint {endpoint:?}: {reason}")]
+    Endpoint {
+        endpoint: String,
+        reason: &'static str,
+    },
+    #[error("arm name {name:?}: {reason}")]
+    ArmName { name: String, reason: &'static str },
+    #[error(
+        "{endpoint} is not loopback: a bridge beyond this machine needs mutual TLS (a tls/ endpoint and --tls-dir with ca.pem, cert.pem, key.pem)"
+    )]
+    NeedsTls { endpoint: String },
+    #[error(
+        "commands on {endpoint} need an access-control file (--acl) that names the certificates allowed them"
+    )]
+    CommandsNeedAcl { endpoint: String },
+    #[error("{path}: {reason}")]
+    File { path: String, reason: String },
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("no answer from {key} within {timeout_ms} ms (no bridge there, or not allowed)")]
+    NoAnswer { key: String, timeout_ms: u64 },
+    #[error("{key}: {reason}")]
+    Refused { key: String, reason: String },
+    #[error(transparent)]
+    Bytes(#[from] steady_ipc::WrongSize),
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+}
+
+impl From<zenoh::Error> for RemoteError {
+    fn from(e: zenoh::Error) -> Self {
+        Self::Zenoh(e.to_string())
+    }
+}

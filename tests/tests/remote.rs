@@ -1,0 +1,300 @@
+//! The remote bridge (`steadyctl remote serve`) beside a real daemon, and clients over
+//! Zenoh: on loopback TCP read-only, and over mutual TLS with access control, where only
+//! a listed certificate commands and every other name gets nothing.
+
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Stdio};
+use std::time::{Duration, Instant};
+use steady_remote::client::Remote;
+use steady_remote::endpoint::Endpoint;
+use steady_tests::{Rig, command};
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The bridge, once it says it serves.
+struct Bridge(Child);
+
+impl Bridge {
+    fn start(prefix: &str, args: &[&str]) -> Self {
+        let mut child = command("steadyctl")
+            .args(["--prefix", prefix])
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        assert!(line.starts_with("serving steady/"), "bridge said {line:?}");
+        Self(child)
+    }
+
+    /// Stops it; what it wrote to stderr.
+    fn stop(self) -> String {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+        let out = self.0.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    }
+}
+
+fn steadyctl(args: &[&str]) -> std::process::Output {
+    command("steadyctl").args(args).output().unwrap()
+}
+
+#[test]
+fn a_loopback_bridge_serves_the_status_and_every_telemetry_sample_in_order() {
+    let rig = Rig::start("remote", &[], &["--clock", "lockstep"]);
+    let port = free_port().to_string();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bridge = Bridge::start(
+        &rig.names.prefix,
+        &["--arm", "a1", "remote", "serve", "--listen", &endpoint],
+    );
+    let remote = Remote::connect(
+        &Endpoint::parse(&endpoint).unwrap(),
+        "a1",
+        None,
+        Duration::from_secs(2),
+    )
+    .unwrap();
+    let timing = remote.subscribe("/timing").unwrap();
+    let mut cycles = Vec::new();
+    let since = Instant::now();
+    while cycles.len() < 200 && since.elapsed() < Duration::from_secs(20) {
+        if let Ok(Some(sample)) = timing.recv_timeout(Duration::from_millis(500)) {
+            assert_eq!(
+                sample.encoding().to_string(),
+                "application/protobuf;timing.Timing"
+            );
+            let at = sample.attachment().expect("the cycle number").to_bytes();
+            cycles.push(u64::from_le_bytes(at[..8].try_into().unwrap()));
+        }
+    }
+    assert_eq!(cycles.len(), 200, "telemetry samples in 20 s");
+    // The 100 Hz telemetry of a 1 kHz loop: every tenth cycle, none lost, none reordered.
+    let steps: Vec<u64> = cycles.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(steps.iter().all(|&d| d == 10), "cycle steps {steps:?}");
+
+    let local = rig.status();
+    let out = steadyctl(&["--remote", &endpoint, "--arm", "a1", "--json", "status"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let remote_status: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(remote_status["mode"], local_mode(&rig), "{remote_status}");
+    assert!(remote_status["cycle"].as_u64().unwrap() >= local.cycle);
+    // Read-only: a command is not even sent without a certificate.
+    let out = steadyctl(&["--remote", &endpoint, "--arm", "a1", "hold"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("mutual TLS"));
+    let said = bridge.stop();
+    assert!(said.contains("any user of this machine sees"), "{said}");
+    assert!(said.contains("0 commands"), "{said}");
+}
+
+fn local_mode(rig: &Rig) -> serde_json::Value {
+    let out = steadyctl(&["--prefix", &rig.names.prefix, "--json", "status"]);
+    serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["mode"].clone()
+}
+
+#[test]
+fn a_bridge_refuses_a_door_it_cannot_guard_in_one_line() {
+    let port = free_port().to_string();
+    for (args, needle) in [
+        (
+            vec!["remote", "serve", "--listen", "tcp/0.0.0.0:PORT"],
+            "needs mutual TLS",
+        ),
+        (
+            vec!["remote", "serve", "--listen", "tls/127.0.0.1:PORT"],
+            "needs mutual TLS",
+        ),
+        (
+            vec![
+                "remote",
+                "serve",
+                "--listen",
+                "tcp/127.0.0.1:PORT",
+                "--allow-commands",
+            ],
+            "need an access-control file",
+        ),
+    ] {
+        let args: Vec<String> = args.iter().map(|a| a.replace("PORT", &port)).collect();
+        let out = command("steadyctl").args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// A CA, the bridge's certificate and clients' ones, made as docs/remote.md makes them.
+fn certificates(dir: &Path) -> PathBuf {
+    let sh = |script: &str| {
+        let out = std::process::Command::new("sh")
+            .arg("-ec")
+            .arg(script)
+            .current_dir(dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let ca = |name: &str| {
+        format!(
+            "openssl req -x509 -newkey rsa:2048 -nodes -keyout {name}.key -out {name}.pem -days 30 \
+             -subj /CN={name} -addext basicConstraints=critical,CA:TRUE \
+             -addext keyUsage=critical,keyCertSign,cRLSign 2>/dev/null"
+        )
+    };
+    // cert NAME CA DIR [SAN]: a key and a certificate signed by CA, in DIR with the CA.
+    let cert = |name: &str, ca: &str, out: &str, usage: &str| {
+        format!(
+            "mkdir -p {out}\n\
+             openssl req -newkey rsa:2048 -nodes -keyout {out}/key.pem -out {out}.csr -subj /CN={name} 2>/dev/null\n\
+             printf '{usage}\\nbasicConstraints=CA:FALSE\\n' > {out}.ext\n\
+             openssl x509 -req -in {out}.csr -CA {ca}.pem -CAkey {ca}.key -CAcreateserial \
+               -out {out}/cert.pem -days 30 -extfile {out}.ext 2>/dev/null\n\
+             cp lab-ca.pem {out}/ca.pem\n\
+             echo {name} > {out}/name"
+        )
+    };
+    sh(&ca("lab-ca"));
+    sh(&ca("rogue-ca"));
+    sh(&cert(
+        "bridge",
+        "lab-ca",
+        "bridge",
+        "subjectAltName=IP:127.0.0.1\\nextendedKeyUsage=serverAuth,clientAuth",
+    ));
+    for name in ["operator", "viewer"] {
+        sh(&cert(name, "lab-ca", name, "extendedKeyUsage=clientAuth"));
+    }
+    sh(&cert(
+        "operator",
+        "rogue-ca",
+        "rogue",
+        "extendedKeyUsage=clientAuth",
+    ));
+    // A viewer that claims the operator's name in its key.
+    sh("cp -r viewer impostor && echo operator > impostor/name");
+    dir.to_path_buf()
+}
+
+const ACL: &str = r#"{
+  enabled: true,
+  default_permission: "deny",
+  rules: [
+    { id: "telemetry_in", messages: ["declare_subscriber"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/telemetry/**"] },
+    { id: "telemetry_out", messages: ["put"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/telemetry/**"] },
+    { id: "status_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/status"] },
+    { id: "status_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/status"] },
+    { id: "queryables_out", messages: ["declare_queryable"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/status", "steady/a2/command/*"] },
+    { id: "operator_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/command/operator"] },
+    { id: "operator_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/command/operator"] },
+  ],
+  subjects: [
+    { id: "operator", cert_common_names: ["operator"] },
+    { id: "viewer", cert_common_names: ["viewer"] },
+  ],
+  policies: [
+    { subjects: ["operator"], rules: ["telemetry_in", "telemetry_out", "status_in", "status_out", "queryables_out", "operator_in", "operator_out"] },
+    { subjects: ["viewer"], rules: ["telemetry_in", "telemetry_out"] },
+  ],
+}"#;
+
+#[test]
+fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() {
+    let dir = std::env::temp_dir().join(format!("steady-remote-tls-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let certs = certificates(&dir);
+    let acl = dir.join("acl.json5");
+    std::fs::write(&acl, ACL).unwrap();
+    let rig = Rig::start("remote-tls", &[], &["--clock", "lockstep"]);
+    let endpoint = format!("tls/127.0.0.1:{}", free_port());
+    let tls = |who: &str| certs.join(who).to_string_lossy().into_owned();
+    let bridge = Bridge::start(
+        &rig.names.prefix,
+        &[
+            "--arm",
+            "a2",
+            "--tls-dir",
+            &tls("bridge"),
+            "remote",
+            "serve",
+            "--listen",
+            &endpoint,
+            "--acl",
+            acl.to_str().unwrap(),
+            "--allow-commands",
+        ],
+    );
+    let ctl = |who: &str, what: &str| {
+        let out = steadyctl(&[
+            "--remote",
+            &endpoint,
+            "--arm",
+            "a2",
+            "--tls-dir",
+            &tls(who),
+            "--timeout-ms",
+            "1000",
+            what,
+        ]);
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned()
+                + &String::from_utf8_lossy(&out.stderr),
+        )
+    };
+    let (ok, said) = ctl("operator", "hold");
+    assert!(ok, "{said}");
+    assert!(said.contains("holding the current pose"), "{said}");
+    let (ok, said) = ctl("operator", "status");
+    assert!(ok && said.contains("set-point"), "{said}");
+    // Read-only: neither the status nor a command reaches the daemon.
+    for (who, what) in [
+        ("viewer", "status"),
+        ("viewer", "hold"),
+        ("impostor", "hold"),
+    ] {
+        let (ok, said) = ctl(who, what);
+        assert!(!ok, "{who} {what}: {said}");
+        assert!(said.contains("no answer"), "{who} {what}: {said}");
+    }
+    // Without a certificate of the lab's CA there is no connection at all.
+    let (ok, said) = ctl("rogue", "status");
+    assert!(!ok && said.contains("cannot reach a bridge"), "{said}");
+    let out = steadyctl(&["--remote", &endpoint, "--arm", "a2", "status"]);
+    assert!(!out.status.success());
+    let said = bridge.stop();
+    assert!(said.contains("from operator: result 0"), "{said}");
+    assert!(
+        !said.contains("from viewer") && !said.contains("impostor"),
+        "{said}"
+    );
+    assert!(said.contains("1 commands"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
