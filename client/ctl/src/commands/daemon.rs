@@ -1,7 +1,7 @@
 //! The commands that change what the daemon does: status, pHRI, hold, reset, set-point,
 //! trajectory and gains. Each is one request, validated by the daemon itself.
 
-use super::{ask, connect, report, request};
+use super::request;
 use crate::cli::{Cli, OnOff, Trajectory};
 use crate::error::CtlError;
 use nalgebra::Vector3;
@@ -63,9 +63,8 @@ pub fn track(
 
 /// `set km=V dm=V ...`: any subset of the gains; the others stay.
 pub fn set_gains(cli: &Cli, assignments: &[String]) -> Result<(), CtlError> {
-    let c = connect(cli)?;
     let gains = parse_gains(assignments)?;
-    report(cli, ask(&c, &gains)?, "gains applied at the next cycle")
+    request(cli, &gains, "gains applied at the next cycle")
 }
 
 /// The gains given, each once; the ones not given are left out of the request (unchanged).
