@@ -106,8 +106,22 @@ pub fn serve(
         );
     }
     let session = session::listening(&o.listen, tls.as_ref(), acl.as_deref())?;
+    // Declared before the bridge says it serves, so that a client it tells finds them.
+    let queryables = Queryables {
+        status: session.declare_queryable(keys.status()).wait()?,
+        commands: if o.allow_commands {
+            Some(session.declare_queryable(keys.commands()).wait()?)
+        } else {
+            None
+        },
+    };
     let served = std::thread::scope(|scope| {
-        let requests = scope.spawn(|| answer(o, &session, &keys, stop));
+        let requests = scope.spawn(|| {
+            let answered = answer(o, &queryables, &keys, stop);
+            // Without its queries the bridge is not what it said it serves: end it all.
+            stop.store(true, Ordering::Relaxed);
+            answered
+        });
         on_ready();
         let cycles = relay(o, &session, &keys, &telemetry, stop);
         stop.store(true, Ordering::Relaxed);
@@ -205,19 +219,22 @@ fn fault_reason(o: &Options, clients: &mut Option<Clients>) -> String {
 /// Answers status queries, and commands when allowed, until `stop`: each from the
 /// daemon's command service, as any local client asks it. Every command is logged with
 /// the certificate name its key carries (access control lets only that name query it).
+type Queryable = zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>;
+
+struct Queryables {
+    status: Queryable,
+    /// Only with `--allow-commands`.
+    commands: Option<Queryable>,
+}
+
 fn answer(
     o: &Options,
-    session: &zenoh::Session,
+    queryables: &Queryables,
     keys: &Keys,
     stop: &AtomicBool,
 ) -> Result<(u64, u64), RemoteError> {
     let clients = Clients::new(&o.names, o.timeout)?;
-    let status = session.declare_queryable(keys.status()).wait()?;
-    let commands = if o.allow_commands {
-        Some(session.declare_queryable(keys.commands()).wait()?)
-    } else {
-        None
-    };
+    let Queryables { status, commands } = queryables;
     let (mut status_queries, mut served_commands) = (0, 0);
     while !stop.load(Ordering::Relaxed) {
         let mut idle = true;
