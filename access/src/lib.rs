@@ -376,6 +376,14 @@ pub fn check_root_for_client(root: &IpcRoot) -> Result<Admission, AccessError> {
     }
 }
 
+/// Whether a host (a host address, an endpoint's host) keeps a port to this machine.
+pub fn is_loopback(host: &str) -> bool {
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

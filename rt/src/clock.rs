@@ -36,3 +36,11 @@ pub fn sleep_until_ns(deadline_ns: i64) {
         }
     }
 }
+/// CLOCK_REALTIME minus CLOCK_MONOTONIC, ns: a monotonic stamp plus this is wall time
+/// (for files and tools that want dates). 0 for a clock before 1970.
+pub fn realtime_offset_ns() -> i64 {
+    let realtime = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64);
+    realtime - now_ns()
+}

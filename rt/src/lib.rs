@@ -10,7 +10,7 @@ pub mod profile;
 pub mod setup;
 pub mod sigbus;
 
-pub use clock::{now_ns, sleep_until_ns};
+pub use clock::{now_ns, realtime_offset_ns, sleep_until_ns};
 pub use pacer::{Pacer, PacerError, Tick};
 pub use pm_qos::{PmQosError, PmQosGuard, hold_cpu_dma_latency};
 pub use profile::TimingProfile;

@@ -108,20 +108,7 @@ impl Live {
     }
 }
 
-fn realtime_offset_ns() -> i64 {
-    let realtime = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i64);
-    realtime - steady_rt::now_ns()
-}
-
-/// Whether `bind` keeps the port to this machine.
-pub fn is_loopback(bind: &str) -> bool {
-    bind == "localhost"
-        || bind
-            .parse::<std::net::IpAddr>()
-            .is_ok_and(|ip| ip.is_loopback())
-}
+pub use steady_ipc::access::is_loopback;
 
 /// Serves until `stop` is set. `on_listening` is told the port once clients may connect.
 pub fn serve(
@@ -145,7 +132,7 @@ pub fn serve(
     let live = Live {
         channel_ids: channels.iter().map(|c| (c.topic, c.id)).collect(),
         encoder: CycleEncoder::default(),
-        realtime_offset_ns: realtime_offset_ns(),
+        realtime_offset_ns: steady_rt::realtime_offset_ns(),
     };
     // The daemon's telemetry first: without it there is nothing to serve.
     let node = services::node("steadyctl-foxglove")?;

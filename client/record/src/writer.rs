@@ -97,7 +97,8 @@ impl Recorder {
             file: file.to_path_buf(),
             channel_ids,
             encoder: CycleEncoder::default(),
-            realtime_offset_ns: realtime_offset_ns(),
+            // The daemon stamps cycles on the monotonic clock; Foxglove shows wall time.
+            realtime_offset_ns: steady_rt::realtime_offset_ns(),
             first_cycle: None,
             last_cycle: 0,
             cycles: 0,
@@ -213,16 +214,6 @@ impl Recorder {
         let bytes = std::fs::metadata(&self.file).map(|m| m.len()).unwrap_or(0);
         Ok(RecordSummary { bytes, ..summary })
     }
-}
-
-/// CLOCK_REALTIME minus CLOCK_MONOTONIC, now: the daemon stamps cycles on the monotonic
-/// clock, Foxglove shows wall-clock time.
-fn realtime_offset_ns() -> i64 {
-    let wall = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as i64)
-        .unwrap_or(0);
-    wall - steady_rt::now_ns()
 }
 
 #[cfg(test)]

@@ -55,7 +55,7 @@ fn check(o: &Options) -> Result<Option<TlsDir>, RemoteError> {
     let endpoint = o.listen.zenoh();
     let tls = match (&o.tls_dir, o.listen.tls) {
         (Some(dir), true) => Some(TlsDir::new(dir)?),
-        (None, true) => return Err(RemoteError::NeedsTls { endpoint }),
+        (None, true) => return Err(RemoteError::NeedsTlsDir { endpoint }),
         (Some(_), false) => {
             return Err(RemoteError::Endpoint {
                 endpoint,
@@ -125,7 +125,8 @@ pub fn serve(
         on_ready();
         let cycles = relay(o, &session, &keys, &telemetry, stop);
         stop.store(true, Ordering::Relaxed);
-        let (status_queries, commands) = requests.join().unwrap_or(Ok((0, 0)))?;
+        let (status_queries, commands) =
+            requests.join().map_err(|_| RemoteError::QueryThread)??;
         Ok::<_, RemoteError>(Served {
             cycles: cycles?,
             status_queries,
@@ -164,7 +165,7 @@ fn relay(
     }
     let mut encoder = CycleEncoder::default();
     let mut clients = None;
-    let realtime_offset_ns = realtime_offset_ns();
+    let realtime_offset_ns = steady_rt::realtime_offset_ns();
     let mut cycles = 0;
     while !stop.load(Ordering::Relaxed) {
         let Some(sample) = telemetry
@@ -185,7 +186,7 @@ fn relay(
         encoder.encode(
             &t,
             log_time_ns,
-            || fault_reason(o, &mut clients),
+            || fault_reason(o, &mut clients, t.fault_bits),
             |topic, bytes| {
                 publishers[topic]
                     .put(bytes.to_vec())
@@ -198,21 +199,15 @@ fn relay(
     Ok(cycles)
 }
 
-fn realtime_offset_ns() -> i64 {
-    let realtime = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i64);
-    realtime - steady_rt::now_ns()
-}
-
-/// The daemon's sentence for a fault that just latched.
-fn fault_reason(o: &Options, clients: &mut Option<Clients>) -> String {
+/// The daemon's sentence for the fault `bits` that just latched, if its status already
+/// carries them (one request: the telemetry thread does not wait longer for it).
+fn fault_reason(o: &Options, clients: &mut Option<Clients>, bits: u32) -> String {
     if clients.is_none() {
         *clients = Clients::new(&o.names, o.timeout).ok();
     }
     match clients.as_ref().map(|c| c.request(&Command::Status)) {
-        Some(Ok(s)) => s.fault_reason.text(),
-        _ => String::from("(the daemon did not say why)"),
+        Some(Ok(s)) if s.fault_bits & bits == bits => s.fault_reason.text(),
+        _ => String::from("(the daemon did not say why in time)"),
     }
 }
 

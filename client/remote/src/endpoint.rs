@@ -42,11 +42,7 @@ impl Endpoint {
 
     /// Whether the endpoint keeps the port to this machine.
     pub fn is_loopback(&self) -> bool {
-        self.host == "localhost"
-            || self
-                .host
-                .parse::<std::net::IpAddr>()
-                .is_ok_and(|ip| ip.is_loopback())
+        steady_ipc::access::is_loopback(&self.host)
     }
 
     /// As Zenoh writes it.

@@ -8,8 +8,12 @@ pub enum RemoteError {
         endpoint: String,
         reason: &'static str,
     },
-    #[error("arm name {name:?}: {reason}")]
-    ArmName { name: String, reason: &'static str },
+    #[error("name {name:?} in a key: {reason}")]
+    Name { name: String, reason: &'static str },
+    #[error("{endpoint} is a tls/ endpoint: give --tls-dir with ca.pem, cert.pem, key.pem")]
+    NeedsTlsDir { endpoint: String },
+    #[error("the bridge's query thread ended by a panic")]
+    QueryThread,
     #[error(
         "{endpoint} is not loopback: a bridge beyond this machine needs mutual TLS (a tls/ endpoint and --tls-dir with ca.pem, cert.pem, key.pem)"
     )]

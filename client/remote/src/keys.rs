@@ -8,18 +8,8 @@ pub struct Keys {
 }
 
 impl Keys {
-    /// An arm name is one key chunk: letters, digits, `-` and `_`.
     pub fn new(arm: &str) -> Result<Self, RemoteError> {
-        if arm.is_empty()
-            || !arm
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(RemoteError::ArmName {
-                name: arm.to_string(),
-                reason: "must be letters, digits, - and _ only",
-            });
-        }
+        one_chunk(arm)?;
         Ok(Self {
             root: format!("steady/{arm}"),
         })
@@ -28,10 +18,6 @@ impl Keys {
     /// A recording channel's topic (`/joint_states`) under `telemetry`.
     pub fn channel(&self, topic: &str) -> String {
         format!("{}/telemetry{topic}", self.root)
-    }
-
-    pub fn telemetry(&self) -> String {
-        format!("{}/telemetry/**", self.root)
     }
 
     /// Queryable: the daemon's status, for every name the access control admits.
@@ -53,4 +39,20 @@ impl Keys {
     pub fn sender<'k>(&self, key: &'k str) -> Option<&'k str> {
         key.strip_prefix(&self.root)?.strip_prefix("/command/")
     }
+}
+
+/// An arm's or a certificate's name in a key is one chunk: letters, digits, `-` and `_`
+/// (no `/`, `*` or `$` that would make it another key or a wildcard).
+pub fn one_chunk(name: &str) -> Result<(), RemoteError> {
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(RemoteError::Name {
+            name: name.to_string(),
+            reason: "must be letters, digits, - and _ only",
+        });
+    }
+    Ok(())
 }

@@ -41,7 +41,9 @@ impl TlsDir {
                 "{e}: it names this client's certificate (its common name), for the command key"
             ),
         })?;
-        Ok(text.trim().to_string())
+        let name = text.trim();
+        crate::keys::one_chunk(name)?;
+        Ok(name.to_string())
     }
 }
 
