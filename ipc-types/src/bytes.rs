@@ -1,9 +1,9 @@
-//! The daemon's request and status as bytes, for a transport beyond shared memory (the
+//! The daemon's and the plant's requests, statuses, telemetry and stats as bytes, for a transport beyond shared memory (the
 //! remote bridge): each is plain data without padding (tested against the layouts), every
 //! field an integer, a float or an array of them, so its bytes are its value and every
 //! bit pattern of the right length is one.
 
-use crate::messages::{DaemonRequest, DaemonStatus};
+use crate::messages::{DaemonRequest, DaemonStatus, LoopStats, PlantRequest, PlantStatus, Telemetry};
 
 /// Bytes that are not one message: the length names what was expected.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
@@ -46,6 +46,10 @@ macro_rules! plain_bytes {
 
 plain_bytes!(DaemonRequest, "DaemonRequest");
 plain_bytes!(DaemonStatus, "DaemonStatus");
+plain_bytes!(Telemetry, "Telemetry");
+plain_bytes!(LoopStats, "LoopStats");
+plain_bytes!(PlantRequest, "PlantRequest");
+plain_bytes!(PlantStatus, "PlantStatus");
 
 #[cfg(test)]
 mod tests {
@@ -54,7 +58,14 @@ mod tests {
 
     #[test]
     fn layouts_have_no_padding() {
-        for name in ["DaemonRequest", "DaemonStatus"] {
+        for name in [
+            "DaemonRequest",
+            "DaemonStatus",
+            "Telemetry",
+            "LoopStats",
+            "PlantRequest",
+            "PlantStatus",
+        ] {
             let l = layouts().into_iter().find(|l| l.name == name).unwrap();
             let fields: usize = l.fields.iter().map(|f| f.2).sum();
             assert_eq!(

@@ -176,7 +176,12 @@ impl Clients {
 
     /// Sends a request to the plant and waits for its answer.
     pub fn plant(&self, kind: u32, values: [f64; 6]) -> Result<PlantStatus, IpcError> {
-        let answer = self.ask(&self.plant, PlantRequest::new(kind, values));
+        self.plant_raw(PlantRequest::new(kind, values))
+    }
+
+    /// Sends a plant request exactly as given (a foreign sender's, for the plant to judge).
+    pub fn plant_raw(&self, request: PlantRequest) -> Result<PlantStatus, IpcError> {
+        let answer = self.ask(&self.plant, request);
         self.answered("steady-plant", answer)
     }
 

@@ -1,4 +1,5 @@
-"""`steady.connect(prefix)`: the daemon's and the plant's services, from Python.
+"""`steady.connect(prefix)`: the daemon's and the plant's services, from Python, over
+iceoryx2 on this machine (`connect(remote=...)` hands over to remote.py).
 
 Every command goes through the daemon's own validation and comes back as its
 DaemonStatus; a refusal raises `Refused` with the daemon's code and sentence. Nothing
@@ -7,15 +8,16 @@ here makes a service: a client only opens what steadyd and steady-plant made
 """
 
 import ctypes
-import math
 import time
-from typing import Iterator, Optional, Sequence
+from typing import Iterator, Optional
 
 import iceoryx2 as iox2
 
 from . import messages as m
-from .errors import NotRunning, Refused, SteadyError, ViewOnly
+from .connection import Connection
+from .errors import NotRunning, SteadyError, ViewOnly
 from .ipc import Root, view_of
+from .remote import DEFAULT_ARM, Remote
 
 DEFAULT_PREFIX = "steady"
 #: As docs/ipc.md gives them: the buffers a reader may ask for.
@@ -42,8 +44,9 @@ def _open_reqres(node, name: str, request, response):
     )
 
 
-class Steady:
-    """A connection to one steady instance (a prefix) under one IPC root."""
+class Steady(Connection):
+    """A connection to one steady instance (a prefix) under one IPC root: the calls of
+    `Connection`, carried by iceoryx2."""
 
     def __init__(self, prefix: str = DEFAULT_PREFIX, timeout_s: float = 2.0, root: Optional[str] = None):
         self.prefix = prefix
@@ -104,71 +107,17 @@ class Steady:
                 raise NotRunning(f"no answer from {who} within {self.timeout_s * 1e3:.0f} ms: is it running?")
             time.sleep(0.0005)
 
-    # -- the daemon ----------------------------------------------------------------------
+    # -- the requests, as iceoryx2 carries them ------------------------------------------
 
-    def _daemon(self, kind: int, values: Sequence[Optional[float]] = (), what: str = "") -> m.DaemonStatus:
-        request = m.DaemonRequest()
-        request.protocol_version = m.PROTOCOL_VERSION
-        request.kind = kind
-        for i, value in enumerate(values):
-            if value is None:
-                continue
-            if not math.isfinite(value):
-                raise SteadyError(f"{what}: value {i} = {value} is not a finite number")
-            request.values[i] = float(value)
-            request.given |= 1 << i
+    def _exchange_daemon(self, request: m.DaemonRequest) -> m.DaemonStatus:
         port = self._client("daemon", f"{self.prefix}/daemon/command", m.DaemonRequest, m.DaemonStatus, "steadyd")
-        status = self._ask(port, request, "steadyd")
-        if status.result != 0:
-            raise Refused(what or f"request {kind}", status.result, status.reason_text)
-        return status
+        return self._ask(port, request, "steadyd")
 
-    def status(self) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.STATUS, what="status")
+    def _exchange_plant(self, request: m.PlantRequest) -> m.PlantStatus:
+        port = self._client("plant", f"{self.prefix}/plant/command", m.PlantRequest, m.PlantStatus, "steady-plant")
+        return self._ask(port, request, "steady-plant")
 
-    def phri(self, on: bool) -> m.DaemonStatus:
-        """Physical human-robot interaction on (the surgeon moves the tool) or off (the
-        pose at that moment becomes the set-point)."""
-        kind = m.DaemonKind.PHRI_ON if on else m.DaemonKind.PHRI_OFF
-        return self._daemon(kind, what="phri on" if on else "phri off")
-
-    def hold(self) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.HOLD, what="hold")
-
-    def set_point(self, x_m: float, y_m: float, z_m: float, over_s: Optional[float] = None) -> m.DaemonStatus:
-        """Moves the set-point, in the paper's frame (y up), as a step or over `over_s`."""
-        return self._daemon(m.DaemonKind.SET_POINT, (x_m, y_m, z_m, over_s), "set_point")
-
-    def track_concave_square(self, radius_m: float, period_s: float) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.TRACK_CONCAVE_SQUARE, (radius_m, period_s), "track")
-
-    def gains(
-        self,
-        stiffness_n_per_m: Optional[float] = None,
-        damping_n_s_per_m: Optional[float] = None,
-        eta: Optional[float] = None,
-        gamma: Optional[float] = None,
-        t_it_s: Optional[float] = None,
-    ) -> m.DaemonStatus:
-        """Changes the gains given; the others stay as they are."""
-        values = (stiffness_n_per_m, damping_n_s_per_m, eta, gamma, t_it_s)
-        return self._daemon(m.DaemonKind.SET_GAINS, values, "set_gains")
-
-    def learning(self, on: bool) -> m.DaemonStatus:
-        kind = m.DaemonKind.LEARN_ON if on else m.DaemonKind.LEARN_OFF
-        return self._daemon(kind, what="learn on" if on else "learn off")
-
-    def learning_reset(self) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.LEARN_RESET, what="learn reset")
-
-    def learning_load(self, learned_force_n: Sequence[float]) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.LEARN_LOAD, tuple(learned_force_n), "learn load")
-
-    def reset_fault(self) -> m.DaemonStatus:
-        return self._daemon(m.DaemonKind.RESET_FAULT, what="reset")
-
-    def stats(self, reset: bool = False, hdr_name: str = "", plant: bool = False) -> m.LoopStats:
-        """The loop's timing (the daemon's RT loop, or the plant's)."""
+    def _loop_stats(self, reset: bool, hdr_name: str, plant: bool) -> m.LoopStats:
         request = m.StatsRequest()
         request.protocol_version = m.PROTOCOL_VERSION
         request.reset = 1 if reset else 0
@@ -179,43 +128,7 @@ class Steady:
         who = "steady-plant" if plant else "steadyd"
         service = f"{self.prefix}/{'plant' if plant else 'daemon'}/stats"
         port = self._client("plant_stats" if plant else "daemon_stats", service, m.StatsRequest, m.LoopStats, who)
-        stats = self._ask(port, request, who)
-        if stats.result != 0:
-            raise Refused("stats", stats.result, stats.reason_text)
-        return stats
-
-    # -- the simulated plant -------------------------------------------------------------
-
-    def _plant(self, kind: int, values: Sequence[float], what: str) -> m.PlantStatus:
-        request = m.PlantRequest()
-        request.protocol_version = m.PROTOCOL_VERSION
-        request.kind = kind
-        for i, value in enumerate(values):
-            request.values[i] = float(value)
-        port = self._client("plant", f"{self.prefix}/plant/command", m.PlantRequest, m.PlantStatus, "steady-plant")
-        status = self._ask(port, request, "steady-plant")
-        if status.result != 0:
-            raise Refused(what, status.result, status.reason_text)
-        return status
-
-    def plant_status(self) -> m.PlantStatus:
-        return self._plant(m.PlantKind.STATUS, (), "plant status")
-
-    def payload(self, total_kg: float) -> m.PlantStatus:
-        """Simulation: the tool now carries `total_kg` (0 detaches)."""
-        if total_kg == 0:
-            return self._plant(m.PlantKind.DETACH_PAYLOAD, (), "detach")
-        return self._plant(m.PlantKind.ATTACH_PAYLOAD, (total_kg,), "payload")
-
-    def push(self, force_n: Sequence[float], duration_s: float) -> m.PlantStatus:
-        """Simulation: a hand pushes the tool with `force_n` for `duration_s`."""
-        fx, fy, fz = force_n
-        return self._plant(m.PlantKind.PUSH, (fx, fy, fz, duration_s), "push")
-
-    def guide(self, target_m: Sequence[float], duration_s: float, stiffness_n_per_m: float) -> m.PlantStatus:
-        """Simulation: a hand leads the tool to `target_m` over `duration_s`."""
-        x, y, z = target_m
-        return self._plant(m.PlantKind.GUIDE, (x, y, z, duration_s, stiffness_n_per_m), "guide")
+        return self._ask(port, request, who)
 
     # -- telemetry -----------------------------------------------------------------------
 
@@ -265,13 +178,26 @@ class Steady:
         self.root.remove_connections(self._port_ids)
         self._port_ids.clear()
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, *exc):
-        self.close()
-
-
-def connect(prefix: str = DEFAULT_PREFIX, timeout_s: float = 2.0, root: Optional[str] = None) -> Steady:
-    """A connection to the steady instance under `prefix` (steadyd's `--prefix`)."""
-    return Steady(prefix, timeout_s, root)
+def connect(
+    prefix: str = DEFAULT_PREFIX,
+    timeout_s: float = 2.0,
+    root: Optional[str] = None,
+    *,
+    remote: Optional[str] = None,
+    arm: Optional[str] = None,
+    tls_dir: Optional[str] = None,
+) -> Connection:
+    """A connection to the steady instance under `prefix` (steadyd's `--prefix`) on this
+    machine or, with `remote` (`tcp/HOST:PORT` or `tls/HOST:PORT`), to the arm `arm`
+    through its bridge (docs/remote.md; `tls_dir` for mutual TLS). Both offer the same
+    calls and raise the same errors."""
+    if remote is None:
+        if arm is not None or tls_dir is not None:
+            raise SteadyError("arm and tls_dir are for a remote connection: give remote='tls/HOST:PORT' too")
+        return Steady(prefix, timeout_s, root)
+    if prefix != DEFAULT_PREFIX or root is not None:
+        raise SteadyError(
+            f"prefix and root are for a local connection: the bridge at {remote} serves its own prefix; name its arm"
+        )
+    return Remote(remote, DEFAULT_ARM if arm is None else arm, tls_dir, timeout_s)

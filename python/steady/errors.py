@@ -28,3 +28,10 @@ class Refused(SteadyError):
         self.what = what
         self.code = code
         self.reason = reason
+
+
+class RemoteError(SteadyError):
+    """A remote connection cannot do what was asked: no bridge reached (none at the
+    endpoint, or a certificate the other side refuses), a TLS directory or a name not
+    usable, a reply that is not steady's, a call a remote client is not served (commands
+    without mutual TLS, stats' reset), or zenoh not installed (docs/remote.md)."""

@@ -1,8 +1,9 @@
 //! The Python package (python/) against the real binaries: it installs with
-//! `pip install ./python` into a virtual environment of its own (target/python-venv, made
-//! on the first run, with iceoryx2==0.10.0 and matplotlib from PyPI), its message
-//! declarations match the Rust layouts, and its client drives a real steadyd and
-//! steady-plant. The tests themselves are python/tests/ (unittest).
+//! `pip install './python[plot,remote]'` into a virtual environment of its own
+//! (target/python-venv, made on the first run, with iceoryx2==0.10.0, matplotlib and
+//! eclipse-zenoh from PyPI), its message declarations match the Rust layouts, and its
+//! client drives a real steadyd and steady-plant, locally and through the remote bridge
+//! (`steadyctl remote serve`). The tests themselves are python/tests/ (unittest).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -64,7 +65,7 @@ fn venv() -> PathBuf {
     run(Command::new(&python).args(["-m", "pip", "install", "-q", "--upgrade", "pip"]));
     run(Command::new(&python)
         .args(["-m", "pip", "install", "-q"])
-        .arg(format!("{}[plot]", package.display())));
+        .arg(format!("{}[plot,remote]", package.display())));
     venv
 }
 

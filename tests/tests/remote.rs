@@ -10,7 +10,7 @@ use steady_remote::client::Remote;
 use steady_remote::endpoint::Endpoint;
 use steady_tests::{Rig, command};
 
-fn free_port() -> u16 {
+pub fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
@@ -19,13 +19,16 @@ fn free_port() -> u16 {
 }
 
 /// The bridge, once it says it serves.
-struct Bridge(Child);
+pub struct Bridge(pub Child);
 
 impl Bridge {
-    fn start(prefix: &str, args: &[&str]) -> Self {
-        let mut child = command("steadyctl")
-            .args(["--prefix", prefix])
-            .args(args)
+    pub fn start(prefix: &str, args: &[&str]) -> Self {
+        Self::start_with(command("steadyctl").args(["--prefix", prefix]).args(args))
+    }
+
+    /// The bridge `cmd` starts (in a network namespace of its own, say).
+    pub fn start_with(cmd: &mut std::process::Command) -> Self {
+        let mut child = cmd
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -39,7 +42,7 @@ impl Bridge {
     }
 
     /// Stops it; what it wrote to stderr.
-    fn stop(self) -> String {
+    pub fn stop(self) -> String {
         // SAFETY: kill(2) on our own child's pid.
         unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
         let out = self.0.wait_with_output().unwrap();
@@ -52,7 +55,7 @@ impl Bridge {
     }
 }
 
-fn steadyctl(args: &[&str]) -> std::process::Output {
+pub fn steadyctl(args: &[&str]) -> std::process::Output {
     command("steadyctl").args(args).output().unwrap()
 }
 
@@ -100,13 +103,65 @@ fn a_loopback_bridge_serves_the_status_and_every_telemetry_sample_in_order() {
     let remote_status: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(remote_status["mode"], local_mode(&rig), "{remote_status}");
     assert!(remote_status["cycle"].as_u64().unwrap() >= local.cycle);
+    let out = steadyctl(&["--remote", &endpoint, "--arm", "a1", "--json", "stats"]);
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(stats["cycles"].as_u64().unwrap() >= 2000, "{stats}");
+    let out = steadyctl(&["--remote", &endpoint, "--arm", "a1", "watch", "--once"]);
+    let frame = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && frame.contains("holding"), "{frame}");
     // Read-only: a command is not even sent without a certificate.
     let out = steadyctl(&["--remote", &endpoint, "--arm", "a1", "hold"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("mutual TLS"));
     let said = bridge.stop();
     assert!(said.contains("any user of this machine sees"), "{said}");
-    assert!(said.contains("queries, 0 commands"), "{said}");
+    assert!(said.contains("queries, 0 of them commands"), "{said}");
+}
+
+#[test]
+fn a_remote_recording_of_an_every_cycle_bridge_holds_every_cycle_in_order() {
+    let rig = Rig::start("remote-rec", &[], &["--clock", "lockstep"]);
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let bridge = Bridge::start(
+        &rig.names.prefix,
+        &[
+            "--arm",
+            "a3",
+            "remote",
+            "serve",
+            "--listen",
+            &endpoint,
+            "--every-cycle",
+        ],
+    );
+    let dir = std::env::temp_dir().join(format!("steady-remote-rec-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("remote.mcap");
+    let file = file.to_str().unwrap();
+    let args = ["--remote", &endpoint, "--arm", "a3", "--json", "record", file];
+    let out = steadyctl(&[&args[..], &["--for", "2"]].concat());
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{said}");
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = &summary["recording"];
+    assert_eq!(summary["ended"], "duration_reached", "{summary}");
+    assert_eq!(r["dropped_cycles"], 0, "{summary}");
+    let cycles = r["cycles"].as_u64().unwrap();
+    assert!(cycles >= 1000, "{summary}");
+    assert_eq!(
+        r["last_cycle"].as_u64().unwrap() - r["first_cycle"].as_u64().unwrap() + 1,
+        cycles,
+        "{summary}"
+    );
+    // The same file a local recording is: its CSV export has a row per cycle.
+    let csv = dir.join("csv");
+    let out = steadyctl(&["--json", "export", file, "--csv", csv.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let exported: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(exported["csv"]["/joint_states"]["rows"], cycles, "{exported}");
+    bridge.stop();
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn local_mode(rig: &Rig) -> serde_json::Value {
@@ -147,7 +202,7 @@ fn a_bridge_refuses_a_door_it_cannot_guard_in_one_line() {
 }
 
 /// A CA, the bridge's certificate and clients' ones, made as docs/remote.md makes them.
-fn certificates(dir: &Path) -> PathBuf {
+pub fn certificates(dir: &Path) -> PathBuf {
     let sh = |script: &str| {
         let out = std::process::Command::new("sh")
             .arg("-ec")
@@ -202,17 +257,20 @@ fn certificates(dir: &Path) -> PathBuf {
     dir.to_path_buf()
 }
 
-const ACL: &str = r#"{
+/// Deny by default: the operator sees and commands arm `arm`, the viewer sees its
+/// telemetry only (as docs/remote.md's example).
+pub fn acl(arm: &str) -> String {
+    r#"{
   enabled: true,
   default_permission: "deny",
   rules: [
-    { id: "telemetry_in", messages: ["declare_subscriber"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/telemetry/**"] },
-    { id: "telemetry_out", messages: ["put"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/telemetry/**"] },
-    { id: "status_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/status"] },
-    { id: "status_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/status"] },
-    { id: "queryables_out", messages: ["declare_queryable"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/status", "steady/a2/command/*"] },
-    { id: "operator_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/a2/command/operator"] },
-    { id: "operator_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/a2/command/operator"] },
+    { id: "telemetry_in", messages: ["declare_subscriber"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle"] },
+    { id: "telemetry_out", messages: ["put"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle"] },
+    { id: "status_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status"] },
+    { id: "status_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status"] },
+    { id: "queryables_out", messages: ["declare_queryable"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status", "steady/ARM/command/*", "steady/ARM/plant/command/*"] },
+    { id: "operator_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/command/operator", "steady/ARM/plant/command/operator"] },
+    { id: "operator_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/command/operator", "steady/ARM/plant/command/operator"] },
   ],
   subjects: [
     { id: "operator", cert_common_names: ["operator"] },
@@ -222,7 +280,9 @@ const ACL: &str = r#"{
     { subjects: ["operator"], rules: ["telemetry_in", "telemetry_out", "status_in", "status_out", "queryables_out", "operator_in", "operator_out"] },
     { subjects: ["viewer"], rules: ["telemetry_in", "telemetry_out"] },
   ],
-}"#;
+}"#
+    .replace("ARM", arm)
+}
 
 #[test]
 fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() {
@@ -230,8 +290,8 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let certs = certificates(&dir);
-    let acl = dir.join("acl.json5");
-    std::fs::write(&acl, ACL).unwrap();
+    let acl_file = dir.join("acl.json5");
+    std::fs::write(&acl_file, acl("a2")).unwrap();
     let rig = Rig::start("remote-tls", &[], &["--clock", "lockstep"]);
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
     let tls = |who: &str| certs.join(who).to_string_lossy().into_owned();
@@ -247,22 +307,24 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
             "--listen",
             &endpoint,
             "--acl",
-            acl.to_str().unwrap(),
+            acl_file.to_str().unwrap(),
             "--allow-commands",
         ],
     );
     let ctl = |who: &str, what: &str| {
-        let out = steadyctl(&[
+        let tls = tls(who);
+        let mut args = vec![
             "--remote",
             &endpoint,
             "--arm",
             "a2",
             "--tls-dir",
-            &tls(who),
+            &tls,
             "--timeout-ms",
             "1000",
-            what,
-        ]);
+        ];
+        args.extend(what.split(' '));
+        let out = steadyctl(&args);
         (
             out.status.success(),
             String::from_utf8_lossy(&out.stdout).into_owned()
@@ -274,11 +336,24 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
     assert!(said.contains("holding the current pose"), "{said}");
     let (ok, said) = ctl("operator", "status");
     assert!(ok && said.contains("set-point"), "{said}");
+    // A simulation event goes to the plant, which applies it.
+    let (ok, said) = ctl("operator", "payload attach 0.02");
+    assert!(ok && said.contains("payload 20.0 g"), "{said}");
+    let (ok, said) = ctl("operator", "--json stats");
+    assert!(ok, "{said}");
+    let stats: serde_json::Value = serde_json::from_str(said.trim()).unwrap();
+    assert!(stats["cycles"].as_u64().unwrap() > 0, "{stats}");
+    // What changes the arm's host is not served to the network at all.
+    let (ok, said) = ctl("operator", "stats --reset");
+    assert!(!ok && said.contains("not served over --remote"), "{said}");
     // Read-only: neither the status nor a command reaches the daemon.
     for (who, what) in [
         ("viewer", "status"),
+        ("viewer", "stats"),
         ("viewer", "hold"),
+        ("viewer", "payload detach"),
         ("impostor", "hold"),
+        ("impostor", "payload detach"),
     ] {
         let (ok, said) = ctl(who, what);
         assert!(!ok, "{who} {what}: {said}");
@@ -290,9 +365,10 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
     let out = steadyctl(&["--remote", &endpoint, "--arm", "a2", "status"]);
     assert!(!out.status.success());
     let said = bridge.stop();
-    assert!(said.contains("from operator: result 0"), "{said}");
+    assert!(said.contains("command kind 4 from operator: result 0"), "{said}");
+    assert!(said.contains("plant command kind 2 from operator: result 0"), "{said}");
     // The viewer's and the impostor's queries never reached the bridge.
     assert!(!said.contains("from viewer"), "{said}");
-    assert!(said.contains("queries, 1 commands"), "{said}");
+    assert!(said.contains("queries, 2 of them commands"), "{said}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -34,6 +34,10 @@ pub enum CtlError {
     PayloadUsage(String),
     #[error("the plant is hardware: payloads and pushes exist only in simulation")]
     HardwarePlant,
+    #[error(
+        "stats --reset and --hdr change the arm's host and are not served over --remote: run them there"
+    )]
+    RemoteStatsReadOnly,
     #[error("--hdr name is longer than 96 bytes")]
     HdrTooLong,
     #[error(

@@ -50,7 +50,7 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
             force,
             for_s,
             wait,
-        } => recording::record(&cli.prefix, file, *force, *for_s, *wait, cli.json),
+        } => recording::record(cli, file, *force, *for_s, *wait),
         Cmd::Foxglove {
             port,
             bind,

@@ -13,7 +13,7 @@ use ratatui::widgets::{Block, Borders, Paragraph, Sparkline};
 use ratatui::{DefaultTerminal, Terminal};
 use std::collections::VecDeque;
 use std::time::Duration;
-use steady_ipc::client::Clients;
+use crate::commands::arm::Arm;
 use steady_ipc::{Command, DaemonStatus, fault_bits, status_flags};
 
 const HISTORY: usize = 200;
@@ -145,7 +145,7 @@ fn faults_line(bits: u32) -> Line<'static> {
 }
 
 /// Runs the live view until q or Esc.
-pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlError> {
+pub fn run(terminal: &mut DefaultTerminal, clients: &Arm) -> Result<(), CtlError> {
     let mut view = View::new();
     loop {
         match clients.request(&Command::Status) {
@@ -187,7 +187,7 @@ pub fn run(terminal: &mut DefaultTerminal, clients: &Clients) -> Result<(), CtlE
 }
 
 /// One frame rendered to text (for `watch --once` and the tests).
-pub fn snapshot(clients: &Clients, width: u16, height: u16) -> Result<String, CtlError> {
+pub fn snapshot(clients: &Arm, width: u16, height: u16) -> Result<String, CtlError> {
     let mut view = View::new();
     view.update(clients.request(&Command::Status)?);
     // The test backend cannot fail (its error type has no values).

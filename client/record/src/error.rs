@@ -27,8 +27,11 @@ pub enum RecordError {
     /// The iceoryx2 subscription to the daemon's cycles.
     #[error(transparent)]
     Ipc(#[from] steady_ipc::IpcError),
-    #[error("no cycles from steadyd under prefix '{prefix}' within {wait_s:.1} s: is it running?")]
-    NoCycles { prefix: String, wait_s: f64 },
+    #[error("no cycles from {origin} within {wait_s:.1} s: is it running?")]
+    NoCycles { origin: String, wait_s: f64 },
+    /// The source beyond this machine failed (a remote bridge's session).
+    #[error("{origin}: {reason}")]
+    Source { origin: String, reason: String },
     #[error("the recorder thread panicked")]
     Panicked,
     // Reading a recording back.

@@ -13,5 +13,5 @@ pub mod urdf;
 mod writer;
 
 pub use error::RecordError;
-pub use live::{Background, Ended, RecordOptions, record};
+pub use live::{Background, CycleSource, Ended, RecordOptions, record, record_from};
 pub use writer::{RecordSummary, Recorder};

@@ -1,6 +1,7 @@
-//! Recording the live stream: subscribe to the daemon's every-cycle telemetry and write it
-//! with the `Recorder` until stopped, a duration, or the daemon ends; in the foreground
-//! (`steadyctl record`) or on a thread of its own (`Background`, for a run folder).
+//! Recording the live stream: the daemon's every-cycle telemetry (or a remote bridge's
+//! relayed cycles, a `CycleSource`) written with the `Recorder` until stopped, a duration,
+//! or the daemon ends; in the foreground (`steadyctl record`) or on a thread of its own
+//! (`Background`, for a run folder).
 
 use crate::RecordError;
 use crate::writer::{RecordSummary, Recorder};
@@ -18,7 +19,6 @@ use steady_ipc::{Command, Mode, PROTOCOL_VERSION, RESULT_OK, ServiceNames, Telem
 const SILENCE: Duration = Duration::from_secs(2);
 
 pub struct RecordOptions<'a> {
-    pub names: &'a ServiceNames,
     pub file: &'a Path,
     /// Overwrite an existing file (else it is refused).
     pub force: bool,
@@ -64,8 +64,8 @@ impl Background {
         let (names, flag, run) = (names.clone(), std::sync::Arc::clone(&stop), run.to_string());
         let thread = std::thread::spawn(move || {
             record(
+                &names,
                 &RecordOptions {
-                    names: &names,
                     file: &file,
                     // The session's own file in its run folder: a rerun replaces it.
                     force: true,
@@ -88,31 +88,97 @@ impl Background {
     }
 }
 
-/// Records until `stop` is set, the duration is reached, or the daemon ends. Cycles that
-/// arrive with a wrong protocol version are counted in `rejected`, not written.
+/// Where a recording's cycles come from: the daemon's every-cycle service on this
+/// machine, or a remote bridge's relayed cycles.
+pub trait CycleSource {
+    /// Where the cycles come from, for the summary and the errors.
+    fn origin(&self) -> String;
+    /// The next cycle that has arrived, if any, without waiting.
+    fn try_next(&mut self) -> Result<Option<Telemetry>, RecordError>;
+    /// The daemon's sentence for the fault `bits` a cycle just showed.
+    fn fault_reason(&mut self, bits: u32) -> String;
+}
+
+/// The daemon's every-cycle service under a prefix.
+struct DaemonCycles<'a> {
+    names: &'a ServiceNames,
+    cycles: Subscriber<services::Ipc, Telemetry, ()>,
+    /// Opened at the first fault, to ask the daemon for its sentence.
+    clients: Option<Clients>,
+    _node: steady_ipc::iceoryx2::prelude::Node<services::Ipc>,
+}
+
+impl CycleSource for DaemonCycles<'_> {
+    fn origin(&self) -> String {
+        format!("steadyd under prefix '{}'", self.names.prefix)
+    }
+
+    fn try_next(&mut self) -> Result<Option<Telemetry>, RecordError> {
+        let sample = self
+            .cycles
+            .receive()
+            .map_err(steady_ipc::IpcError::receiving("a cycle"))?;
+        Ok(sample.map(|s| *s.payload()))
+    }
+
+    fn fault_reason(&mut self, bits: u32) -> String {
+        fault_reason(self.names, &mut self.clients, bits)
+    }
+}
+
+/// Records `names`' daemon until `stop` is set, the duration is reached, or the daemon
+/// ends. Cycles that arrive with a wrong protocol version are counted in `rejected`, not
+/// written.
 pub fn record(
+    names: &ServiceNames,
     o: &RecordOptions,
     stop: &AtomicBool,
 ) -> Result<(RecordSummary, Ended, u64), RecordError> {
     if let Some(core) = o.keep_off_core {
         steady_rt::keep_off_core(core);
     }
-    // Said at once rather than after waiting for the daemon; Recorder::create refuses it
-    // again, atomically, if the file appears meanwhile.
+    refuse_existing(o)?;
+    let node = services::node("steadyctl-recorder")?;
+    let origin = format!("steadyd under prefix '{}'", names.prefix);
+    let cycles = services::open_within(o.wait_for_daemon, || {
+        services::subscriber(&services::cycles(&node, names)?, services::CYCLES_BUFFER)
+    })
+    .map_err(|_| no_cycles(origin, o))?;
+    let mut source = DaemonCycles {
+        names,
+        cycles,
+        clients: None,
+        _node: node,
+    };
+    let mut o = RecordOptions {
+        session: o.session.clone(),
+        ..*o
+    };
+    o.session.insert("prefix".into(), names.prefix.clone());
+    record_from(&mut source, &o, stop)
+}
+
+/// Said at once rather than after waiting for the daemon; Recorder::create refuses it
+/// again, atomically, if the file appears meanwhile.
+fn refuse_existing(o: &RecordOptions) -> Result<(), RecordError> {
     if !o.force && std::fs::symlink_metadata(o.file).is_ok() {
         return Err(RecordError::Exists {
             path: o.file.to_path_buf(),
         });
     }
-    let node = services::node("steadyctl-recorder")?;
-    let cycles = services::open_within(o.wait_for_daemon, || {
-        services::subscriber(&services::cycles(&node, o.names)?, services::CYCLES_BUFFER)
-    })
-    .map_err(|_| no_cycles(o))?;
+    Ok(())
+}
+
+/// Records the cycles `source` brings, as `record` does the daemon's.
+pub fn record_from(
+    source: &mut dyn CycleSource,
+    o: &RecordOptions,
+    stop: &AtomicBool,
+) -> Result<(RecordSummary, Ended, u64), RecordError> {
+    refuse_existing(o)?;
     let mut session = Session {
-        o,
+        source,
         recorder: Recorder::create(o.file, o.force)?,
-        clients: None,
         first_at: None,
         last_at: Instant::now(),
         shutting_down: false,
@@ -122,7 +188,7 @@ pub fn record(
     let ended = loop {
         // What arrived before the stop is still written.
         let stopping = stop.load(Ordering::Relaxed);
-        let Some(got) = session.write_arrived(&cycles)? else {
+        let Some(got) = session.write_arrived()? else {
             break Ended::DaemonRestarted;
         };
         if stopping {
@@ -134,11 +200,12 @@ pub fn record(
             session.first_at.get_or_insert(now);
         }
         if session.first_at.is_none() && now - since > o.wait_for_daemon {
+            let origin = session.source.origin();
             drop(session);
             let _ = std::fs::remove_file(o.file);
-            return Err(no_cycles(o));
+            return Err(no_cycles(origin, o));
         }
-        if let Some(ended) = session.ended(now) {
+        if let Some(ended) = session.ended(now, o.duration) {
             break ended;
         }
         if !got {
@@ -146,25 +213,23 @@ pub fn record(
         }
     };
     let mut summary = o.session.clone();
-    summary.insert("prefix".into(), o.names.prefix.clone());
+    summary.insert("source".into(), session.source.origin());
     summary.insert("ended".into(), format!("{ended:?}"));
     summary.insert("rejected_messages".into(), session.rejected.to_string());
     Ok((session.recorder.finish(summary)?, ended, session.rejected))
 }
 
-fn no_cycles(o: &RecordOptions) -> RecordError {
+fn no_cycles(origin: String, o: &RecordOptions) -> RecordError {
     RecordError::NoCycles {
-        prefix: o.names.prefix.clone(),
+        origin,
         wait_s: o.wait_for_daemon.as_secs_f64(),
     }
 }
 
 /// A recording under way: its file, and what the daemon's cycles have shown so far.
 struct Session<'a> {
-    o: &'a RecordOptions<'a>,
+    source: &'a mut dyn CycleSource,
     recorder: Recorder,
-    /// Opened at the first fault, to ask the daemon for its sentence.
-    clients: Option<Clients>,
     first_at: Option<Instant>,
     last_at: Instant,
     shutting_down: bool,
@@ -173,17 +238,9 @@ struct Session<'a> {
 
 impl Session<'_> {
     /// Writes every cycle that has arrived: whether any did, None if a new daemon started.
-    fn write_arrived(
-        &mut self,
-        cycles: &Subscriber<services::Ipc, Telemetry, ()>,
-    ) -> Result<Option<bool>, RecordError> {
+    fn write_arrived(&mut self) -> Result<Option<bool>, RecordError> {
         let mut got = false;
-        while let Some(sample) = cycles
-            .receive()
-            .map_err(steady_ipc::IpcError::receiving("a cycle"))?
-        {
-            let t = *sample.payload();
-            drop(sample);
+        while let Some(t) = self.source.try_next()? {
             if t.protocol_version != PROTOCOL_VERSION {
                 self.rejected += 1;
                 continue;
@@ -194,7 +251,7 @@ impl Session<'_> {
             got = true;
             self.shutting_down |= t.mode == Mode::ShuttingDown as u32;
             let reason = if self.recorder.fault_changed(&t) && t.fault_bits != 0 {
-                fault_reason(self.o.names, &mut self.clients, t.fault_bits)
+                self.source.fault_reason(t.fault_bits)
             } else {
                 String::new()
             };
@@ -204,12 +261,12 @@ impl Session<'_> {
     }
 
     /// Why the recording ends at `now`, once it has begun.
-    fn ended(&self, now: Instant) -> Option<Ended> {
+    fn ended(&self, now: Instant, duration: Option<Duration>) -> Option<Ended> {
         let first = self.first_at?;
         let quiet = now - self.last_at;
         // After its last cycles a stopping daemon goes quiet at once.
         let shut_down = self.shutting_down && quiet > Duration::from_millis(200);
-        if self.o.duration.is_some_and(|d| now - first >= d) {
+        if duration.is_some_and(|d| now - first >= d) {
             Some(Ended::DurationReached)
         } else if shut_down {
             Some(Ended::DaemonShutDown)

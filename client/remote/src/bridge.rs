@@ -5,6 +5,7 @@
 //! bridge reads the telemetry service's buffer and asks the command service as any client.
 
 use crate::RemoteError;
+use crate::answer::{self, Queryables};
 use crate::endpoint::Endpoint;
 use crate::keys::Keys;
 use crate::session::{self, TlsDir};
@@ -13,9 +14,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use steady_ipc::client::Clients;
-use steady_ipc::{
-    Command, DaemonRequest, DaemonStatus, PROTOCOL_VERSION, ServiceNames, Telemetry, services,
-};
+use steady_ipc::{Command, PROTOCOL_VERSION, ServiceNames, Telemetry, services};
 use steady_record::channels::{self, CycleEncoder};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -39,15 +38,9 @@ pub struct Options {
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Served {
     pub cycles: u64,
-    pub status_queries: u64,
+    /// Every query answered, commands included.
+    pub queries: u64,
     pub commands: u64,
-}
-
-/// The schema each status and command reply is in: the daemon's own `DaemonStatus`, its
-/// bytes as docs/ipc.md lays them out.
-pub fn status_encoding() -> Encoding {
-    Encoding::APPLICATION_OCTET_STREAM
-        .with_schema(format!("steady.DaemonStatus/{PROTOCOL_VERSION}"))
 }
 
 /// Refuses, before anything is opened, a door that would let the network in unchecked.
@@ -107,30 +100,23 @@ pub fn serve(
     }
     let session = session::listening(&o.listen, tls.as_ref(), acl.as_deref())?;
     // Declared before the bridge says it serves, so that a client it tells finds them.
-    let queryables = Queryables {
-        status: session.declare_queryable(keys.status()).wait()?,
-        commands: if o.allow_commands {
-            Some(session.declare_queryable(keys.commands()).wait()?)
-        } else {
-            None
-        },
-    };
+    let queryables = Queryables::declare(&session, &keys, o.allow_commands)?;
     let served = std::thread::scope(|scope| {
-        let requests = scope.spawn(|| {
-            let answered = answer(o, &queryables, &keys, stop);
+        let keys = &keys;
+        let requests = scope.spawn(move || {
+            let answered = queryables.answer(&o.names, o.timeout, keys, stop);
             // Without its queries the bridge is not what it said it serves: end it all.
             stop.store(true, Ordering::Relaxed);
             answered
         });
         on_ready();
-        let cycles = relay(o, &session, &keys, &telemetry, stop);
+        let cycles = relay(o, &session, keys, &telemetry, stop);
         stop.store(true, Ordering::Relaxed);
-        let (status_queries, commands) =
-            requests.join().map_err(|_| RemoteError::QueryThread)??;
+        let answered = requests.join().map_err(|_| RemoteError::QueryThread)??;
         Ok::<_, RemoteError>(Served {
             cycles: cycles?,
-            status_queries,
-            commands,
+            queries: answered.queries,
+            commands: answered.commands,
         })
     })?;
     let _ = session.close().wait();
@@ -163,6 +149,11 @@ fn relay(
             .wait()?;
         publishers.insert(topic, publisher);
     }
+    let raw = session
+        .declare_publisher(keys.cycle())
+        .encoding(answer::encoding("Telemetry"))
+        .congestion_control(CongestionControl::Drop)
+        .wait()?;
     let mut encoder = CycleEncoder::default();
     let mut clients = None;
     let realtime_offset_ns = steady_rt::realtime_offset_ns();
@@ -183,6 +174,9 @@ fn relay(
         let log_time_ns = (t.time_ns as i64 + realtime_offset_ns).max(0) as u64;
         // The cycle number rides along, so a subscriber sees order and gaps unopened.
         let cycle = t.cycle.to_le_bytes();
+        raw.put(t.as_bytes().to_vec())
+            .attachment(cycle.to_vec())
+            .wait()?;
         encoder.encode(
             &t,
             log_time_ns,
@@ -209,87 +203,4 @@ fn fault_reason(o: &Options, clients: &mut Option<Clients>, bits: u32) -> String
         Some(Ok(s)) if s.fault_bits & bits == bits => s.fault_reason.text(),
         _ => String::from("(the daemon did not say why in time)"),
     }
-}
-
-/// Answers status queries, and commands when allowed, until `stop`: each from the
-/// daemon's command service, as any local client asks it. Every command is logged with
-/// the certificate name its key carries (access control lets only that name query it).
-type Queryable = zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>;
-
-struct Queryables {
-    status: Queryable,
-    /// Only with `--allow-commands`.
-    commands: Option<Queryable>,
-}
-
-fn answer(
-    o: &Options,
-    queryables: &Queryables,
-    keys: &Keys,
-    stop: &AtomicBool,
-) -> Result<(u64, u64), RemoteError> {
-    let clients = Clients::new(&o.names, o.timeout)?;
-    let Queryables { status, commands } = queryables;
-    let (mut status_queries, mut served_commands) = (0, 0);
-    while !stop.load(Ordering::Relaxed) {
-        let mut idle = true;
-        while let Ok(Some(query)) = status.try_recv() {
-            idle = false;
-            status_queries += 1;
-            let reply = clients.request(&Command::Status);
-            reply_with(&query, reply);
-        }
-        if let Some(commands) = &commands {
-            while let Ok(Some(query)) = commands.try_recv() {
-                idle = false;
-                served_commands += 1;
-                command(keys, &clients, &query);
-            }
-        }
-        if idle {
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    }
-    Ok((status_queries, served_commands))
-}
-
-fn command(keys: &Keys, clients: &Clients, query: &zenoh::query::Query) {
-    let key = query.key_expr().to_string();
-    let sender = keys.sender(&key).unwrap_or("?").to_string();
-    let bytes = query
-        .payload()
-        .map(|p| p.to_bytes().into_owned())
-        .unwrap_or_default();
-    let request = match DaemonRequest::read_bytes(&bytes) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("steadyctl remote: a command from {sender} refused: {e}");
-            let _ = query.reply_err(e.to_string()).wait();
-            return;
-        }
-    };
-    let reply = clients.daemon_raw(request);
-    match &reply {
-        Ok(s) => eprintln!(
-            "steadyctl remote: command kind {} from {sender}: result {} {}",
-            request.kind,
-            s.result,
-            s.reason.text()
-        ),
-        Err(e) => eprintln!(
-            "steadyctl remote: command kind {} from {sender}: {e}",
-            request.kind
-        ),
-    }
-    reply_with(query, reply);
-}
-
-fn reply_with(query: &zenoh::query::Query, reply: Result<DaemonStatus, steady_ipc::IpcError>) {
-    let _ = match reply {
-        Ok(s) => query
-            .reply(query.key_expr().clone(), s.as_bytes().to_vec())
-            .encoding(status_encoding())
-            .wait(),
-        Err(e) => query.reply_err(e.to_string()).wait(),
-    };
 }

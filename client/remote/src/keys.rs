@@ -20,9 +20,37 @@ impl Keys {
         format!("{}/telemetry{topic}", self.root)
     }
 
+    /// Publisher: each relayed cycle's `Telemetry`, its bytes as docs/ipc.md lays them out.
+    pub fn cycle(&self) -> String {
+        format!("{}/cycle", self.root)
+    }
+
     /// Queryable: the daemon's status, for every name the access control admits.
     pub fn status(&self) -> String {
         format!("{}/status", self.root)
+    }
+
+    /// Queryable: a loop's timing statistics, read-only (`daemon` or `plant`).
+    pub fn stats(&self, plant: bool) -> String {
+        format!(
+            "{}/stats/{}",
+            self.root,
+            if plant { "plant" } else { "daemon" }
+        )
+    }
+
+    /// Queryable: the plant's status.
+    pub fn plant_status(&self) -> String {
+        format!("{}/plant/status", self.root)
+    }
+
+    /// Queryable: a simulation event (payload, push, guide) from the certificate `name`.
+    pub fn plant_command(&self, name: &str) -> String {
+        format!("{}/plant/command/{name}", self.root)
+    }
+
+    pub fn plant_commands(&self) -> String {
+        format!("{}/plant/command/*", self.root)
     }
 
     /// Queryable: a command from the certificate `name`; access control lets only that
@@ -35,9 +63,11 @@ impl Keys {
         format!("{}/command/*", self.root)
     }
 
-    /// The sender's name in a command key.
+    /// The sender's name in a command or plant command key.
     pub fn sender<'k>(&self, key: &'k str) -> Option<&'k str> {
-        key.strip_prefix(&self.root)?.strip_prefix("/command/")
+        let rest = key.strip_prefix(&self.root)?;
+        rest.strip_prefix("/command/")
+            .or_else(|| rest.strip_prefix("/plant/command/"))
     }
 }
 

@@ -4,11 +4,13 @@
 //! steadyd through the same iceoryx2 services as any local client, so the loop never
 //! waits on the network. Key expressions, encodings and security: docs/remote.md.
 
+mod answer;
 pub mod bridge;
 pub mod client;
 pub mod endpoint;
 mod error;
 pub mod keys;
+pub mod record;
 mod session;
 
 pub use error::RemoteError;

@@ -1,6 +1,7 @@
 //! The subcommands, one module per kind, and what the ones that talk to a running daemon
 //! share: connecting under `--prefix` and printing its answer.
 
+pub mod arm;
 pub mod daemon;
 pub mod learn;
 pub mod plant;
@@ -14,18 +15,17 @@ pub mod watch;
 use crate::cli::Cli;
 use crate::error::CtlError;
 use crate::status;
-use std::time::Duration;
-use steady_ipc::client::Clients;
-use steady_ipc::{Command, DaemonStatus, RESULT_OK, ServiceNames, result_code};
+use arm::Arm;
+use steady_ipc::{Command, DaemonStatus, RESULT_OK, result_code};
 
-pub fn connect(cli: &Cli) -> Result<Clients, CtlError> {
-    let names = ServiceNames::new(&cli.prefix)?;
-    Ok(Clients::new(&names, Duration::from_millis(cli.timeout_ms))?)
+/// The local daemon, or with --remote a bridge.
+pub fn connect(cli: &Cli) -> Result<Arm, CtlError> {
+    Arm::open(cli)
 }
 
 /// One request to the daemon; its status comes back, refused or not.
-pub fn ask(c: &Clients, request: &Command) -> Result<DaemonStatus, CtlError> {
-    Ok(c.request(request)?)
+pub fn ask(c: &Arm, request: &Command) -> Result<DaemonStatus, CtlError> {
+    c.request(request)
 }
 
 /// Prints the daemon's answer: `done` (or the status when `done` is empty), or the status as
@@ -57,9 +57,6 @@ fn refusal_line(s: &DaemonStatus) -> String {
 /// Connects (to the local daemon, or with --remote to a bridge), sends one request and
 /// reports the answer.
 pub fn request(cli: &Cli, request: &Command, done: &str) -> Result<(), CtlError> {
-    if cli.remote.is_some() {
-        return report(cli, remote::connect(cli)?.request(request)?, done);
-    }
     let c = connect(cli)?;
     report(cli, ask(&c, request)?, done)
 }

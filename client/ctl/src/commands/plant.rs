@@ -5,7 +5,7 @@ use super::connect;
 use crate::cli::Cli;
 use crate::error::CtlError;
 use serde_json::json;
-use steady_ipc::client::Clients;
+use super::arm::Arm;
 use steady_ipc::{RESULT_OK, plant_request as pr};
 
 /// `payload attach KG` (the total payload) or `payload detach`.
@@ -32,7 +32,7 @@ pub fn push(cli: &Cli, force_n: &[f64; 3], for_s: f64) -> Result<(), CtlError> {
     )
 }
 
-fn send(cli: &Cli, c: &Clients, (kind, values): (u32, [f64; 6])) -> Result<(), CtlError> {
+fn send(cli: &Cli, c: &Arm, (kind, values): (u32, [f64; 6])) -> Result<(), CtlError> {
     let s = c.plant(pr::STATUS, [0.0; 6])?;
     if s.backend != steady_ipc::plant_backend::SIMULATION {
         return Err(CtlError::HardwarePlant);

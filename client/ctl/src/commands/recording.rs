@@ -11,14 +11,12 @@ use steady_ipc::ServiceNames;
 use steady_record::{Ended, RecordOptions, RecordSummary};
 
 pub fn record(
-    prefix: &str,
+    cli: &crate::cli::Cli,
     file: &Path,
     force: bool,
     for_s: Option<f64>,
     wait_s: f64,
-    json: bool,
 ) -> Result<(), CtlError> {
-    let names = ServiceNames::new(prefix)?;
     let duration = for_s
         .map(|s| steady_rig::args::seconds("--for", s))
         .transpose()?;
@@ -27,19 +25,35 @@ pub fn record(
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
-    let (summary, ended, rejected) = steady_record::record(
-        &RecordOptions {
-            names: &names,
-            file,
-            force,
-            duration,
-            wait_for_daemon,
-            keep_off_core: None,
-            session: BTreeMap::new(),
-        },
-        &stop,
-    )?;
-    print_summary(&summary, ended, rejected, json);
+    let options = RecordOptions {
+        file,
+        force,
+        duration,
+        wait_for_daemon,
+        keep_off_core: None,
+        session: BTreeMap::new(),
+    };
+    let (summary, ended, rejected) = if cli.remote.is_some() {
+        let remote = super::remote::connect(cli)?;
+        let origin = format!(
+            "the bridge at {} (arm {})",
+            cli.remote.as_deref().unwrap_or_default(),
+            cli.arm
+        );
+        let mut source = steady_remote::record::RemoteCycles::subscribe(&remote, origin)?;
+        steady_record::record_from(&mut source, &options, &stop)?
+    } else {
+        let names = ServiceNames::new(&cli.prefix)?;
+        steady_record::record(&names, &options, &stop)?
+    };
+    if cli.remote.is_some() && summary.dropped_cycles > 0 {
+        eprintln!(
+            "steadyctl: {} of {} cycles were not relayed: a bridge relays 100 Hz unless served with --every-cycle",
+            summary.dropped_cycles,
+            summary.last_cycle.saturating_sub(summary.first_cycle) + 1
+        );
+    }
+    print_summary(&summary, ended, rejected, cli.json);
     Ok(())
 }
 

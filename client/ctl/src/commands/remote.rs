@@ -59,8 +59,8 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
         let _ = std::io::stdout().flush();
     })?;
     eprintln!(
-        "steadyctl remote: served {} cycles, {} status queries, {} commands",
-        served.cycles, served.status_queries, served.commands
+        "steadyctl remote: served {} cycles, {} queries, {} of them commands",
+        served.cycles, served.queries, served.commands
     );
     Ok(())
 }

@@ -27,11 +27,7 @@ pub fn stats(cli: &Cli, plant: bool, reset: bool, hdr: Option<&Path>) -> Result<
         return Err(CtlError::HdrTooLong);
     }
     let path = name;
-    let st = if plant {
-        c.plant_stats(reset, path.as_deref())
-    } else {
-        c.stats(reset, path.as_deref())
-    }?;
+    let st = c.stats(plant, reset, path.as_deref())?;
     if st.result != RESULT_OK {
         return Err(CtlError::Refused(st.reason.text()));
     }
