@@ -21,6 +21,7 @@ use steady_ipc::iceoryx2::prelude::Node;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
 use steady_ipc::services::{self, Ipc};
 use steady_ipc::timing::CycleRecord;
+use steady_ipc::wakeup::{self, Fanout, WakeListener, Waker};
 use steady_ipc::*;
 use steady_model::{Calibration, PhantomModel};
 
@@ -80,7 +81,7 @@ pub fn run(
         if !stop.load(Ordering::Relaxed) {
             gate.keep_running();
         }
-        std::thread::sleep(Duration::from_millis(1));
+        link.wait();
     }
     link.finish();
     // The loop's last word is on the link: the client services answer what is pending
@@ -98,6 +99,12 @@ struct Ports {
     snapshots_out: Publisher<Ipc, Snapshot, ()>,
     timings_out: Publisher<Ipc, CycleRecord, ()>,
     cycles_out: Publisher<Ipc, Telemetry, ()>,
+    /// The client services put a command on the link.
+    commands_wake: WakeListener,
+    /// The RT thread answered a command.
+    replied: WakeListener,
+    /// Tells the client services replies and their snapshots are on the link.
+    replies_wake: Waker,
     /// Last: dropped after its ports.
     _node: Node<Ipc>,
 }
@@ -114,6 +121,15 @@ impl Ports {
             snapshots_out: services::publisher(&link::snapshots(&node, &l)?)?,
             timings_out: services::publisher(&link::timings(&node, &l)?)?,
             cycles_out: services::publisher(&link::cycles(&node, &l)?)?,
+            commands_wake: WakeListener::on(
+                &wakeup::served_event(&node, &l.commands, Fanout::PAIR)?,
+                &l.commands,
+            )?,
+            replied: WakeListener::new(&node, &l.replied)?,
+            replies_wake: Waker::on(
+                &wakeup::served_event(&node, &l.replies, Fanout::PAIR)?,
+                &l.replies,
+            )?,
             _node: node,
         })
     }
@@ -132,7 +148,16 @@ struct Link {
     last_word: Option<Snapshot>,
     errors: ClientErrors,
     model: PhantomModel,
+    /// The cycle of the last reply passed, until its snapshot is passed too (the client
+    /// services answer once they have both).
+    reply_cycle: Option<u64>,
+    /// Replies or their snapshots passed since the client services were last told.
+    to_tell: bool,
 }
+
+/// The longest this thread sleeps with nothing woken: the telemetry and the black box
+/// are passed on within it.
+const PASS_EVERY: Duration = Duration::from_millis(1);
 
 impl Link {
     fn new(ports: Ports, to_rt: ToRt, from_rt: FromRt, blackbox_writer: Writer) -> Self {
@@ -150,6 +175,28 @@ impl Link {
             last_word: None,
             errors: ClientErrors::default(),
             model: PhantomModel::default(),
+            reply_cycle: None,
+            to_tell: false,
+        }
+    }
+
+    /// Sleeps until the client services send a command or the RT thread answers one, or
+    /// for one period at most.
+    fn wait(&mut self) {
+        let deadline = steady_rt::now_ns() + PASS_EVERY.as_nanos() as i64;
+        let ports = &self.ports;
+        if let Err(e) = wakeup::wait_any(&[&ports.commands_wake, &ports.replied], deadline) {
+            self.errors.note("waiting for a command", &e);
+            std::thread::sleep(PASS_EVERY);
+        }
+    }
+
+    /// One wake-up for the replies and snapshots of a pass.
+    fn tell_client_services(&mut self) {
+        if std::mem::take(&mut self.to_tell)
+            && let Err(e) = self.ports.replies_wake.wake()
+        {
+            self.errors.note("waking the client services", &e);
         }
     }
 
@@ -170,6 +217,7 @@ impl Link {
         self.pass_cycles();
         self.pass_replies();
         self.take_commands(done);
+        self.tell_client_services();
         self.errors.note_truncations();
     }
 
@@ -184,6 +232,10 @@ impl Link {
                 }
                 Outbound::Snapshot(s) => {
                     self.last_fault.observe(&s);
+                    if self.reply_cycle.is_some_and(|c| s.cycle >= c) {
+                        self.reply_cycle = None;
+                        self.to_tell = true;
+                    }
                     self.ports.snapshots_out.send_copy(s)
                 }
             };
@@ -206,6 +258,8 @@ impl Link {
 
     fn pass_replies(&mut self) {
         while let Ok(r) = self.from_rt.replies.pop() {
+            self.reply_cycle = self.reply_cycle.max(Some(r.cycle));
+            self.to_tell = true;
             let (code, reason) = match r.result {
                 Ok(()) => (result_code::OK, Reason::default()),
                 Err(refusal) => (refusal.code(), Reason::from_display(&refusal)),
@@ -229,6 +283,7 @@ impl Link {
         ) {
             let LinkCommand { id, request } = *c.payload();
             if let Err(refused) = self.hand_over(id, &request, done) {
+                self.to_tell = true;
                 let _ = self.ports.replies_out.send_copy(LinkReply {
                     id,
                     cycle: 0,

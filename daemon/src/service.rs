@@ -26,7 +26,8 @@ use steady_ipc::iceoryx2::port::subscriber::Subscriber;
 use steady_ipc::iceoryx2::prelude::Node;
 use steady_ipc::link::{self, LinkCommand, LinkNames, LinkReply};
 use steady_ipc::services::{self, Ipc};
-use steady_ipc::timing::CycleRecord;
+use steady_ipc::timing::{CycleRecord, percentiles};
+use steady_ipc::wakeup::{self, Fanout, WakeListener, Waker};
 use steady_ipc::*;
 use steady_model::PhantomModel;
 
@@ -36,6 +37,9 @@ const SNAPSHOT_WAIT: Duration = Duration::from_millis(100);
 /// not taken: a link that lost it (the loop's root replaced, a loop gone) must not hold
 /// the client's request, or the pending slots, for ever.
 const REPLY_WAIT: Duration = Duration::from_secs(5);
+/// The longest the services sleep between passes with nothing woken: the link's telemetry
+/// is passed on within it.
+const PASS_EVERY: Duration = Duration::from_millis(1);
 /// After SIGTERM, how long the services wait for the loop's last word (steadyd's stop
 /// ramp is at most 0.5 s), answering as they go.
 const STOP_WAIT: Duration = Duration::from_secs(3);
@@ -56,23 +60,37 @@ struct Replies {
     latest: Snapshot,
     stats: steady_ipc::timing::LoopStatsCollector,
     rejected: u64,
+    /// Answers sent since the clients were last told.
+    sent: bool,
+    /// The status's wake-latency and compute figures, and when they were read.
+    timing: ([i64; 4], [i64; 4]),
+    timing_at: Option<Instant>,
 }
+
+/// The oldest a status's timing figures may be.
+const TIMING_AGE: Duration = Duration::from_millis(20);
 
 impl Replies {
     fn status(&mut self, result: Result<(), Refused>) -> DaemonStatus {
-        let LoopStats {
-            wake_latency: wake,
-            compute,
-            ..
-        } = self.stats.stats();
-        self.latest.wake_latency_ns = [wake.p50, wake.p99, wake.p999, wake.max];
-        self.latest.compute_ns = [compute.p50, compute.p99, compute.p999, compute.max];
+        // Reading percentiles walks the histograms (tens of microseconds): a status shows
+        // figures at most TIMING_AGE old rather than making every client wait for them.
+        if self.timing_at.is_none_or(|t| t.elapsed() > TIMING_AGE) {
+            let t = &self.stats.timing;
+            let (wake, compute) = (percentiles(&t.wake_latency), percentiles(&t.compute));
+            self.timing = (
+                [wake.p50, wake.p99, wake.p999, wake.max],
+                [compute.p50, compute.p99, compute.p999, compute.max],
+            );
+            self.timing_at = Some(Instant::now());
+        }
+        (self.latest.wake_latency_ns, self.latest.compute_ns) = self.timing;
         status(&self.latest, result, self.rejected)
     }
 
     /// Sends the answer; a client gone before it is not this process's failure.
     fn answer(&mut self, request: &CommandRequest, result: Result<(), Refused>) {
         let _ = request.send_copy(self.status(result));
+        self.sent = true;
     }
 
     /// Returns whether it is the loop's last word (which carries only the final cycle).
@@ -128,7 +146,7 @@ pub fn run(
         if done || stopping_since.is_some_and(|t| t.elapsed() > STOP_WAIT) {
             break;
         }
-        std::thread::sleep(Duration::from_millis(1));
+        service.wait();
     }
     service.answer_the_rest();
     Ok(())
@@ -146,6 +164,14 @@ struct Ports {
     telemetry: Publisher<Ipc, Telemetry, ()>,
     cycles: Publisher<Ipc, Telemetry, ()>,
     stats_server: Server<Ipc, StatsRequest, (), LoopStats, ()>,
+    /// A client sent a request.
+    requests: WakeListener,
+    /// The loop's process passed replies and their snapshots.
+    link_out: WakeListener,
+    /// Tells the loop's process a command is on the link.
+    link_in: Waker,
+    /// Tells the clients answers were sent.
+    answers: Waker,
     /// Last: dropped after their ports.
     _rt_node: Node<Ipc>,
     _node: Node<Ipc>,
@@ -158,7 +184,18 @@ impl Ports {
         node.try_cleanup_dead_nodes();
         let rt_node = services::rt_node("steadyd-clients-link")?;
         let l = LinkNames::new(names);
+        let event = |node, name: &str, fanout| wakeup::served_event(node, name, fanout);
         Ok(Self {
+            requests: WakeListener::on(
+                &event(&node, &names.daemon_command, Fanout::TO_SERVER)?,
+                &names.daemon_command,
+            )?,
+            answers: Waker::on(
+                &event(&node, &names.daemon_answers, Fanout::TO_CLIENTS)?,
+                &names.daemon_answers,
+            )?,
+            link_out: WakeListener::on(&event(&rt_node, &l.replies, Fanout::PAIR)?, &l.replies)?,
+            link_in: Waker::on(&event(&rt_node, &l.commands, Fanout::PAIR)?, &l.commands)?,
             commands: services::publisher(&link::commands(&rt_node, &l)?)?,
             link_replies: services::subscriber(
                 &link::replies(&rt_node, &l)?,
@@ -214,6 +251,9 @@ impl Service {
                 latest: Snapshot::default(),
                 stats: steady_ipc::timing::LoopStatsCollector::default(),
                 rejected: 0,
+                sent: false,
+                timing: ([0; 4], [0; 4]),
+                timing_at: None,
             },
             command_limit: RateLimit::default(),
             stats_limit: RateLimit::default(),
@@ -228,6 +268,10 @@ impl Service {
 
     /// One pass: what the link brought, then the clients' requests, then the answers due.
     fn pass(&mut self, stop: &AtomicBool, done: bool) {
+        // The clients' requests first: a status waits for nothing the link brings.
+        self.answer_stats();
+        self.take_commands(stop);
+        self.tell_clients();
         let (ports, errors, view) = (&self.ports, &mut self.errors, &mut self.view);
         pass_on(
             &ports.link_telemetry,
@@ -252,10 +296,29 @@ impl Service {
                 p.reply = Some((r, Instant::now()));
             }
         }
-        self.answer_stats();
-        self.take_commands(stop);
         self.answer_due(done);
+        self.tell_clients();
         self.errors.note_truncations();
+    }
+
+    /// Sleeps until a client's request or the loop's reply, or for one period at most
+    /// (the link's telemetry is passed on at least that often).
+    fn wait(&mut self) {
+        let deadline = steady_rt::now_ns() + PASS_EVERY.as_nanos() as i64;
+        let ports = &self.ports;
+        if let Err(e) = wakeup::wait_any(&[&ports.requests, &ports.link_out], deadline) {
+            self.errors.note("waiting for a request", &e);
+            std::thread::sleep(PASS_EVERY);
+        }
+    }
+
+    /// One wake-up for every answer of the pass: each client looks for its own.
+    fn tell_clients(&mut self) {
+        if std::mem::take(&mut self.out.sent)
+            && let Err(e) = self.ports.answers.wake()
+        {
+            self.errors.note("waking the clients", &e);
+        }
     }
 
     fn answer_stats(&mut self) {
@@ -280,6 +343,7 @@ impl Service {
                 },
             };
             let _ = request.send_copy(answer);
+            self.out.sent = true;
         }
     }
 
@@ -336,7 +400,12 @@ impl Service {
         let id = self.next_id;
         self.next_id += 1;
         match self.ports.commands.send_copy(LinkCommand { id, request }) {
-            Ok(_) => Ok(id),
+            Ok(_) => {
+                if let Err(e) = self.ports.link_in.wake() {
+                    self.errors.note("waking the loop's link", &e);
+                }
+                Ok(id)
+            }
             Err(e) => {
                 self.errors.note("passing a command to the loop", &e);
                 Err(Refused::busy())

@@ -3,7 +3,9 @@
 //! field an integer, a float or an array of them, so its bytes are its value and every
 //! bit pattern of the right length is one.
 
-use crate::messages::{DaemonRequest, DaemonStatus, LoopStats, PlantRequest, PlantStatus, Telemetry};
+use crate::messages::{
+    DaemonRequest, DaemonStatus, LoopStats, PlantRequest, PlantStatus, Telemetry,
+};
 
 /// Bytes that are not one message: the length names what was expected.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]

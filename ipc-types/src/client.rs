@@ -5,6 +5,7 @@ use crate::error::{IpcError, PortKind};
 use crate::messages::*;
 use crate::names::ServiceNames;
 use crate::services::{self, Ipc};
+use crate::wakeup::{self, Fanout, WakeListener, Waker};
 use iceoryx2::port::client::Client as IoxClient;
 use iceoryx2::prelude::*;
 use std::cell::RefCell;
@@ -65,8 +66,41 @@ where
     }
 }
 
+/// The daemon's wake-ups: a request sent wakes its server, and the server's answers wake
+/// this client. Either missing (its slots taken, or no server yet), the client looks for
+/// its answer every 0.5 ms instead.
+#[derive(Default)]
+struct Wakes {
+    requests: Option<Waker>,
+    answers: Option<WakeListener>,
+}
+
+impl Wakes {
+    fn open(node: &Node<Ipc>, names: &ServiceNames) -> Self {
+        let event = |name: &str, fanout| wakeup::served_event(node, name, fanout).ok();
+        let requests = event(&names.daemon_command, Fanout::TO_SERVER)
+            .and_then(|e| Waker::on(&e, &names.daemon_command).ok());
+        let answers = event(&names.daemon_answers, Fanout::TO_CLIENTS)
+            .and_then(|e| WakeListener::on(&e, &names.daemon_answers).ok());
+        if answers.is_some() {
+            // The server notifies this listener's socket: shared as the ports are.
+            services::share_now();
+        }
+        Self { requests, answers }
+    }
+
+    fn complete(&self) -> bool {
+        self.requests.is_some() && self.answers.is_some()
+    }
+}
+
+/// How long a client waits on its listener before it looks again anyway: a wake-up the
+/// server could not deliver costs at most this.
+const LOOK_AGAIN: Duration = Duration::from_millis(1);
+
 pub struct Clients {
     node: Node<Ipc>,
+    wakes: RefCell<Wakes>,
     names: ServiceNames,
     daemon: Lazy<DaemonRequest, DaemonStatus>,
     plant: Lazy<PlantRequest, PlantStatus>,
@@ -87,6 +121,7 @@ impl Clients {
         // A telemetry view serves none of these: said at once, not after the timeout.
         crate::access::ipc_root().refuse_view()?;
         let clients = Self {
+            wakes: RefCell::default(),
             node: services::node("steady-client")?,
             names: names.clone(),
             daemon: Lazy::new(services::daemon_command),
@@ -102,7 +137,20 @@ impl Clients {
 
     /// Sends `request` once its service exists and waits for the answer to it (iceoryx2
     /// pairs each answer with its request), all within the timeout.
-    fn ask<Req, Resp>(&self, lazy: &Lazy<Req, Resp>, request: Req) -> Result<Resp, Unanswered>
+    /// The daemon's wake-ups, opened when first needed and again until both are there.
+    fn daemon_wakes(&self) -> std::cell::Ref<'_, Wakes> {
+        if !self.wakes.borrow().complete() {
+            *self.wakes.borrow_mut() = Wakes::open(&self.node, &self.names);
+        }
+        self.wakes.borrow()
+    }
+
+    fn ask<Req, Resp>(
+        &self,
+        lazy: &Lazy<Req, Resp>,
+        request: Req,
+        daemon: bool,
+    ) -> Result<Resp, Unanswered>
     where
         Req: std::fmt::Debug + ZeroCopySend + Copy + 'static,
         Resp: std::fmt::Debug + ZeroCopySend + Copy + 'static,
@@ -123,6 +171,13 @@ impl Clients {
             .send_copy(request)
             .map_err(IpcError::sending("a request"))
             .map_err(Unanswered::Failed)?;
+        // The plant's services have none.
+        let wakes = daemon.then(|| self.daemon_wakes());
+        let wakes = wakes.as_deref();
+        if let Some(w) = wakes.and_then(|w| w.requests.as_ref()) {
+            // Undelivered, the server finds the request on its next look.
+            let _ = w.wake();
+        }
         loop {
             if let Some(answer) = pending
                 .receive()
@@ -134,7 +189,14 @@ impl Clients {
             if since.elapsed() > self.timeout {
                 return Err(Unanswered::Late);
             }
-            std::thread::sleep(Duration::from_micros(500));
+            match wakes.and_then(|w| w.answers.as_ref()) {
+                Some(l) => {
+                    let left = self.timeout.saturating_sub(since.elapsed()).min(LOOK_AGAIN);
+                    let deadline = steady_rt::now_ns() + left.as_nanos() as i64;
+                    l.wait_until(deadline).map_err(Unanswered::Failed)?;
+                }
+                None => std::thread::sleep(Duration::from_micros(500)),
+            }
         }
     }
 
@@ -162,7 +224,7 @@ impl Clients {
 
     /// Sends a request exactly as given (a foreign sender's, wrong version and all).
     pub fn daemon_raw(&self, request: DaemonRequest) -> Result<DaemonStatus, IpcError> {
-        match self.ask(&self.daemon, request) {
+        match self.ask(&self.daemon, request, true) {
             // The daemon answers every command it took; one the client gave up on may
             // still be applied: say so rather than "timed out".
             Err(Unanswered::Late) if request.kind != crate::messages::daemon_request::STATUS => {
@@ -181,7 +243,7 @@ impl Clients {
 
     /// Sends a plant request exactly as given (a foreign sender's, for the plant to judge).
     pub fn plant_raw(&self, request: PlantRequest) -> Result<PlantStatus, IpcError> {
-        let answer = self.ask(&self.plant, request);
+        let answer = self.ask(&self.plant, request, false);
         self.answered("steady-plant", answer)
     }
 
@@ -189,13 +251,13 @@ impl Clients {
     /// asks the daemon to write them as an HdrHistogram interval log, a new file of that
     /// name in its hdr_dir.
     pub fn stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, IpcError> {
-        let answer = self.ask(&self.daemon_stats, StatsRequest::new(reset, hdr_name));
+        let answer = self.ask(&self.daemon_stats, StatsRequest::new(reset, hdr_name), true);
         self.answered("steadyd", answer)
     }
 
     /// The same for the plant's loop.
     pub fn plant_stats(&self, reset: bool, hdr_name: Option<&str>) -> Result<LoopStats, IpcError> {
-        let answer = self.ask(&self.plant_stats, StatsRequest::new(reset, hdr_name));
+        let answer = self.ask(&self.plant_stats, StatsRequest::new(reset, hdr_name), false);
         self.answered("steady-plant", answer)
     }
 }

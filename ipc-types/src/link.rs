@@ -45,6 +45,9 @@ pub struct LinkNames {
     pub snapshots: String,
     pub timings: String,
     pub cycles: String,
+    /// Event, in steadyd: the RT thread answered a command (its reply and snapshot are
+    /// queued for the link thread).
+    pub replied: String,
 }
 
 impl LinkNames {
@@ -57,6 +60,7 @@ impl LinkNames {
             snapshots: format!("{p}/link/snapshots"),
             timings: format!("{p}/link/timings"),
             cycles: format!("{p}/link/cycles"),
+            replied: format!("{p}/link/replied"),
         }
     }
 }

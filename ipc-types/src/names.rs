@@ -26,8 +26,11 @@ pub struct ServiceNames {
     pub telemetry: String,
     /// Telemetry, daemon -> anyone, every cycle including stale ones (for recorders).
     pub cycles: String,
-    /// DaemonRequest -> DaemonStatus.
+    /// DaemonRequest -> DaemonStatus. An event service of the same name wakes the server
+    /// when a client has sent a command or stats request.
     pub daemon_command: String,
+    /// Event: the server has sent answers (each client then looks for its own).
+    pub daemon_answers: String,
     /// StatsRequest -> LoopStats, the daemon's RT loop.
     pub daemon_stats: String,
     /// StatsRequest -> LoopStats, the plant's loop.
@@ -62,6 +65,7 @@ impl ServiceNames {
             telemetry: format!("{prefix}/daemon/telemetry"),
             cycles: format!("{prefix}/daemon/cycles"),
             daemon_command: format!("{prefix}/daemon/command"),
+            daemon_answers: format!("{prefix}/daemon/answers"),
             daemon_stats: format!("{prefix}/daemon/stats"),
             plant_command: format!("{prefix}/plant/command"),
             plant_stats: format!("{prefix}/plant/stats"),

@@ -122,7 +122,7 @@ pub(crate) fn pubsub<T: std::fmt::Debug + ZeroCopySend>(
 /// `claim_instance`) make their services, or open their peer's, and refuse one another
 /// user made; every other process only opens, so that no client can make a service first
 /// with settings of its own (a telemetry buffer of 2 that steadyd could then not use).
-fn settle<F, C, O>(
+pub(crate) fn settle<F, C, O>(
     node: &Node<Ipc>,
     name: &str,
     open_or_create: impl FnOnce() -> Result<F, C>,

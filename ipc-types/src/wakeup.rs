@@ -13,20 +13,71 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 
-fn event_service(
-    node: &Node<Ipc>,
-    name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
+type EventFactory = iceoryx2::service::port_factory::event::PortFactory<Ipc>;
+
+/// How many ports may notify and listen on an event service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fanout {
+    pub notifiers: usize,
+    pub listeners: usize,
+}
+
+impl Fanout {
+    /// Between the two loops, or the loop and its client services: one each, and a
+    /// successor's while one is replaced.
+    pub const PAIR: Self = Self {
+        notifiers: 2,
+        listeners: 2,
+    };
+    /// Clients to the one server that serves them (and its successor).
+    pub const TO_SERVER: Self = Self {
+        notifiers: 32,
+        listeners: 2,
+    };
+    /// The server to its clients.
+    pub const TO_CLIENTS: Self = Self {
+        notifiers: 2,
+        listeners: 32,
+    };
+}
+
+fn event_service(node: &Node<Ipc>, name: &str) -> Result<EventFactory, IpcError> {
     let event = |e: IoxError| IpcError::Event {
         service: name.into(),
         source: e,
     };
     node.service_builder(&name.try_into().map_err(|e| event(Box::new(e)))?)
         .event()
-        .max_notifiers(2)
-        .max_listeners(2)
+        .max_notifiers(Fanout::PAIR.notifiers)
+        .max_listeners(Fanout::PAIR.listeners)
         .open_or_create()
         .map_err(|e| event(Box::new(e)))
+}
+
+/// An event service a serving process makes and every other process only opens (as
+/// `services::settle` does the others), so no client makes it with slots of its own.
+pub fn served_event(
+    node: &Node<Ipc>,
+    name: &str,
+    fanout: Fanout,
+) -> Result<EventFactory, IpcError> {
+    let service_name: iceoryx2::prelude::ServiceName =
+        name.try_into().map_err(|e| IpcError::Event {
+            service: name.into(),
+            source: Box::new(e),
+        })?;
+    let builder = || node.service_builder(&service_name).event();
+    crate::services::settle(
+        node,
+        name,
+        || {
+            builder()
+                .max_notifiers(fanout.notifiers)
+                .max_listeners(fanout.listeners)
+                .open_or_create()
+        },
+        || builder().open(),
+    )
 }
 
 /// The sending side: one per process that publishes on `name`.
@@ -38,8 +89,13 @@ pub struct Waker {
 
 impl Waker {
     pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
+        Self::on(&event_service(node, name)?, name)
+    }
+
+    /// A waker on an event service already made or opened (`served_event`).
+    pub fn on(event: &EventFactory, name: &str) -> Result<Self, IpcError> {
         Ok(Self {
-            notifier: event_service(node, name)?
+            notifier: event
                 .notifier_builder()
                 .create()
                 .map_err(IpcError::creating(PortKind::Notifier, name))?,
@@ -68,7 +124,12 @@ pub struct WakeListener {
 
 impl WakeListener {
     pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
-        let listener = event_service(node, name)?
+        Self::on(&event_service(node, name)?, name)
+    }
+
+    /// A listener on an event service already made or opened (`served_event`).
+    pub fn on(event: &EventFactory, name: &str) -> Result<Self, IpcError> {
+        let listener = event
             .listener_builder()
             .create()
             .map_err(IpcError::creating(PortKind::Listener, name))?;
@@ -93,43 +154,78 @@ impl WakeListener {
     /// already past only checks. Callers re-check their data and their deadline after a
     /// true: a wake-up says "look", nothing more.
     pub fn wait_until(&self, deadline_ns: i64) -> Result<bool, IpcError> {
-        // iceoryx2's event can be left "notified" with its socket empty, when a notify
-        // lands while the last wait drained it; later notifies then send nothing. Its own
-        // try_wait clears that state, so it comes first (two recvfrom when nothing waits).
-        if self.listener.try_wait(|_| {}).map_err(|e| self.failed(e))? > 0 {
+        wait_any(&[self], deadline_ns)
+    }
+
+    /// Consumes the wake-ups pending, without waiting: whether there were any.
+    fn take(&self) -> Result<bool, IpcError> {
+        Ok(self.listener.try_wait(|_| {}).map_err(|e| self.failed(e))? > 0)
+    }
+}
+
+/// `wait_until` on several listeners at once (a server woken by its clients or by the
+/// loop): true once any of them is woken, each one's wake-ups consumed.
+pub fn wait_any(listeners: &[&WakeListener], deadline_ns: i64) -> Result<bool, IpcError> {
+    const MAX: usize = 4;
+    // iceoryx2's event can be left "notified" with its socket empty, when a notify lands
+    // while the last wait drained it; later notifies then send nothing. Its own try_wait
+    // clears that state, so it comes first (two recvfrom when nothing waits).
+    let Some(first) = listeners.first() else {
+        return Ok(false);
+    };
+    let mut woken = false;
+    for l in listeners {
+        woken |= l.take()?;
+    }
+    if woken {
+        return Ok(true);
+    }
+    let mut fds = [libc::pollfd {
+        fd: -1,
+        events: libc::POLLIN,
+        revents: 0,
+    }; MAX];
+    let n = listeners.len().min(MAX);
+    for (pfd, l) in fds.iter_mut().zip(listeners) {
+        pfd.fd = l.fd;
+    }
+    loop {
+        let remaining = (deadline_ns - steady_rt::now_ns()).max(0);
+        let timeout = libc::timespec {
+            tv_sec: remaining / 1_000_000_000,
+            tv_nsec: remaining % 1_000_000_000,
+        };
+        for pfd in &mut fds[..n] {
+            pfd.revents = 0;
+        }
+        // SAFETY: `n` valid pollfds and a valid timeout; no signal mask change.
+        let rc = unsafe {
+            libc::ppoll(
+                fds.as_mut_ptr(),
+                n as libc::nfds_t,
+                &timeout,
+                std::ptr::null(),
+            )
+        };
+        if rc < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.raw_os_error() == Some(libc::EINTR) {
+                continue;
+            }
+            return Err(first.failed(e));
+        }
+        if rc == 0 {
+            return Ok(false);
+        }
+        for l in listeners {
+            woken |= l.take()?;
+        }
+        // A readable socket whose byte another wait already took: wait on.
+        if woken {
             return Ok(true);
         }
-        loop {
-            let remaining = (deadline_ns - steady_rt::now_ns()).max(0);
-            let timeout = libc::timespec {
-                tv_sec: remaining / 1_000_000_000,
-                tv_nsec: remaining % 1_000_000_000,
-            };
-            let mut pfd = libc::pollfd {
-                fd: self.fd,
-                events: libc::POLLIN,
-                revents: 0,
-            };
-            // SAFETY: one valid pollfd and a valid timeout; no signal mask change.
-            let rc = unsafe { libc::ppoll(&mut pfd, 1, &timeout, std::ptr::null()) };
-            if rc < 0 {
-                let e = std::io::Error::last_os_error();
-                if e.raw_os_error() == Some(libc::EINTR) {
-                    continue;
-                }
-                return Err(self.failed(e));
-            }
-            if rc == 0 {
-                return Ok(false);
-            }
-            let woken = self.listener.try_wait(|_| {}).map_err(|e| self.failed(e))?;
-            // A readable socket whose byte another wait already took: wait on.
-            if woken > 0 {
-                return Ok(true);
-            }
-            if remaining == 0 {
-                return Ok(false);
-            }
+        if remaining == 0 {
+            return Ok(false);
         }
     }
 }

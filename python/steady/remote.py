@@ -136,7 +136,17 @@ def decode(cls, payload: bytes, key: str):
     return value
 
 
+def _timed_out(reply) -> bool:
+    """Whether `reply` is Zenoh's own word that the query's time ran out (an error reply
+    "Timeout", from this session or from the peer that routed the query; a bridge's errors
+    are sentences): a queryable got the query and never answered, as a bridge's access
+    control keeps a denied one."""
+    err = reply.err
+    return err is not None and _text(err.payload) == "Timeout"
+
+
 def _text(zbytes) -> str:
+    """An error reply's sentence, whatever bytes it came in."""
     try:
         return zbytes.to_string()
     except Exception:  # not UTF-8
@@ -153,6 +163,7 @@ class Remote(Connection):
 
     def __init__(self, endpoint: str, arm: str = DEFAULT_ARM, tls_dir: Optional[str] = None, timeout_s: float = 2.0):
         zenoh = _zenoh()
+        tls_dir = None if tls_dir is None else os.path.expanduser(tls_dir)
         tls, self.endpoint = parse_endpoint(endpoint)
         if tls and tls_dir is None:
             raise RemoteError(f"{self.endpoint} is a tls/ endpoint: give tls_dir with ca.pem, cert.pem, key.pem and name")
@@ -180,7 +191,7 @@ class Remote(Connection):
         with _zenoh_errors(key):
             replies = self._live().get(key, payload=payload, timeout=self.timeout_s)
             reply = next(iter(replies), None)
-        if reply is None:
+        if reply is None or _timed_out(reply):
             raise NotRunning(
                 f"no answer from {key} within {self.timeout_s * 1e3:.0f} ms (no bridge there, or not allowed)"
             )

@@ -6,6 +6,7 @@ target/debug); STEADY_LAYOUTS the `layouts` example's binary.
 """
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -123,4 +124,5 @@ class Bridge:
         said = self.said()
         self.stdout.close()
         self.stderr.close()
+        shutil.rmtree(self.work, ignore_errors=True)
         return said

@@ -6,6 +6,7 @@ import ctypes
 import json
 import math
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -334,30 +335,33 @@ class Loopback(unittest.TestCase):
 def certificates(folder: str) -> str:
     """A lab CA, the bridge's certificate (for 127.0.0.1) and clients' ones, made with
     openssl as docs/remote.md makes them; an impostor is the viewer claiming the operator's
-    name in its `name` file."""
+    name in its `name` file, a rogue the operator's name signed by another CA."""
 
     def sh(script: str):
         done = subprocess.run(["sh", "-ec", script], cwd=folder, capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
 
-    sh(
-        "openssl req -x509 -newkey rsa:2048 -nodes -keyout lab-ca.key -out lab-ca.pem -days 30 "
-        "-subj /CN=lab-ca -addext basicConstraints=critical,CA:TRUE "
-        "-addext keyUsage=critical,keyCertSign,cRLSign 2>/dev/null"
-    )
-    for name, usage in [
-        ("bridge", "subjectAltName=IP:127.0.0.1\\nextendedKeyUsage=serverAuth,clientAuth"),
-        ("operator", "extendedKeyUsage=clientAuth"),
-        ("viewer", "extendedKeyUsage=clientAuth"),
+    for ca in ("lab-ca", "rogue-ca"):
+        sh(
+            f"openssl req -x509 -newkey rsa:2048 -nodes -keyout {ca}.key -out {ca}.pem -days 30 "
+            f"-subj /CN={ca} -addext basicConstraints=critical,CA:TRUE "
+            "-addext keyUsage=critical,keyCertSign,cRLSign 2>/dev/null"
+        )
+    for out, name, ca, usage in [
+        ("bridge", "bridge", "lab-ca", "subjectAltName=IP:127.0.0.1\\nextendedKeyUsage=serverAuth,clientAuth"),
+        ("operator", "operator", "lab-ca", "extendedKeyUsage=clientAuth"),
+        ("viewer", "viewer", "lab-ca", "extendedKeyUsage=clientAuth"),
+        # The operator's name, signed by a CA the bridge does not trust.
+        ("rogue", "operator", "rogue-ca", "extendedKeyUsage=clientAuth"),
     ]:
         sh(
-            f"mkdir -p {name}\n"
-            f"openssl req -newkey rsa:2048 -nodes -keyout {name}/key.pem -out {name}.csr -subj /CN={name} 2>/dev/null\n"
-            f"printf '{usage}\\nbasicConstraints=CA:FALSE\\n' > {name}.ext\n"
-            f"openssl x509 -req -in {name}.csr -CA lab-ca.pem -CAkey lab-ca.key -CAcreateserial "
-            f"-out {name}/cert.pem -days 30 -extfile {name}.ext 2>/dev/null\n"
-            f"cp lab-ca.pem {name}/ca.pem\n"
-            f"echo {name} > {name}/name"
+            f"mkdir -p {out}\n"
+            f"openssl req -newkey rsa:2048 -nodes -keyout {out}/key.pem -out {out}.csr -subj /CN={name} 2>/dev/null\n"
+            f"printf '{usage}\\nbasicConstraints=CA:FALSE\\n' > {out}.ext\n"
+            f"openssl x509 -req -in {out}.csr -CA {ca}.pem -CAkey {ca}.key -CAcreateserial "
+            f"-out {out}/cert.pem -days 30 -extfile {out}.ext 2>/dev/null\n"
+            f"cp lab-ca.pem {out}/ca.pem\n"
+            f"echo {name} > {out}/name"
         )
     sh("cp -r viewer impostor && echo operator > impostor/name")
     return folder
@@ -422,6 +426,7 @@ class MutualTls(unittest.TestCase):
         except BaseException:
             cls.local.close()
             cls.rig.stop()
+            shutil.rmtree(cls.certs, ignore_errors=True)
             raise
 
     @classmethod
@@ -438,6 +443,7 @@ class MutualTls(unittest.TestCase):
         said = cls.bridge.stop()
         cls.local.close()
         cls.rig.stop()
+        shutil.rmtree(cls.certs, ignore_errors=True)
         assert cls.bridge.proc.returncode == 0, said
 
     def settled(self):
@@ -487,10 +493,23 @@ class MutualTls(unittest.TestCase):
         finally:
             self.arm.payload(0)
         wait_for("the payload off", lambda: self.local.plant_status().payload_kg == 0.0)
-        stats = self.arm.stats(plant=True)
-        self.assertGreater(stats.cycles, 100)
-        cycles = [t.cycle for t, _ in zip(self.arm.telemetry(), range(20))]
-        self.assertEqual(set(b - a for a, b in zip(cycles, cycles[1:])), {10}, cycles)
+        # A 0.5 N push along x for 0.3 s against 38.44 N/m: the tool gives way by ~8 mm.
+        telemetry = self.arm.telemetry()
+        next(telemetry)
+        self.assertEqual(self.arm.push((0.5, 0.0, 0.0), 0.3).result, 0)
+        given = max(t.x_m[0] - t.x_d_m[0] for t, _ in zip(telemetry, range(100)))
+        self.assertGreater(given, 0.004)
+        self.assertLess(given, 0.015)
+        # A hand of 200 N/m leads it toward a target 14 mm away: it comes within 4 mm.
+        target = (self.local.status().x_d_m[0] + 0.01, self.local.status().x_d_m[1] + 0.01, 0.0)
+        self.assertEqual(self.arm.guide(target, 1.0, 200.0).result, 0)
+        nearest = min(math.dist(t.x_m, target) for t, _ in zip(telemetry, range(100)))
+        self.assertLess(nearest, 0.004)
+        telemetry.close()
+        said = self.bridge.said()
+        for kind in (m.PlantKind.ATTACH_PAYLOAD, m.PlantKind.DETACH_PAYLOAD, m.PlantKind.PUSH, m.PlantKind.GUIDE):
+            self.assertIn(f"plant command kind {kind} from operator: result 0", said)
+        self.assertGreater(self.arm.stats(plant=True).cycles, 100)
 
     def test_a_viewer_sees_the_telemetry_and_gets_silence_for_the_rest(self):
         with self.client("viewer", timeout_s=0.7) as viewer:
@@ -519,6 +538,19 @@ class MutualTls(unittest.TestCase):
         self.assertFalse(self.local.status().flags & m.StatusFlags.PHRI_ENABLED)
         self.assertEqual(self.local.plant_status().payload_kg, 0.0)
         self.assertNotIn("from viewer", self.bridge.said())
+
+    def test_a_certificate_of_another_ca_or_none_does_not_connect(self):
+        plain = self.endpoint.replace("tls/", "tcp/")
+        for who, connect, needles in [
+            ("rogue", lambda: self.client("rogue", 1.0), [f"cannot reach a bridge at {self.endpoint}", "UnknownCA"]),
+            ("no certificate", lambda: steady.connect(remote=plain, arm="a2"), [f"cannot reach a bridge at {plain}"]),
+        ]:
+            since = time.monotonic()
+            with self.assertRaises(steady.RemoteError, msg=who) as e:
+                connect()
+            self.assertLess(time.monotonic() - since, 2.0, who)
+            for needle in needles:
+                self.assertIn(needle, str(e.exception), who)
 
 
 if __name__ == "__main__":

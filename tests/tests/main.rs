@@ -16,6 +16,7 @@ mod one_clock;
 mod python;
 mod recording;
 mod remote;
+mod remote_hosts;
 mod service_load;
 mod signals;
 mod soak;

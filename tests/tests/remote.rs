@@ -18,8 +18,17 @@ pub fn free_port() -> u16 {
         .port()
 }
 
-/// The bridge, once it says it serves.
-pub struct Bridge(pub Child);
+/// The bridge, once it says it serves; killed if a failed test drops it running.
+pub struct Bridge(pub Option<Child>);
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.0.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
 
 impl Bridge {
     pub fn start(prefix: &str, args: &[&str]) -> Self {
@@ -38,14 +47,37 @@ impl Bridge {
             .read_line(&mut line)
             .unwrap();
         assert!(line.starts_with("serving steady/"), "bridge said {line:?}");
-        Self(child)
+        Self(Some(child))
     }
 
     /// Stops it; what it wrote to stderr.
-    pub fn stop(self) -> String {
+    /// Over mutual TLS with `certs`'s bridge certificate, commands allowed to what the
+    /// access control `acl_file` lists.
+    pub fn commanding(
+        prefix: &str,
+        arm: &str,
+        certs: &Path,
+        endpoint: &str,
+        acl_file: &Path,
+        more: &[&str],
+    ) -> Self {
+        let tls = certs.join("bridge").to_string_lossy().into_owned();
+        let acl = acl_file.to_string_lossy().into_owned();
+        let mut args = vec!["--arm", arm, "--tls-dir", &tls, "remote", "serve"];
+        args.extend(["--listen", endpoint, "--acl", &acl, "--allow-commands"]);
+        args.extend_from_slice(more);
+        Self::start(prefix, &args)
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.0.as_ref().map_or(0, Child::id)
+    }
+
+    pub fn stop(mut self) -> String {
+        let child = self.0.take().expect("running");
         // SAFETY: kill(2) on our own child's pid.
-        unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
-        let out = self.0.wait_with_output().unwrap();
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let out = child.wait_with_output().unwrap();
         assert!(
             out.status.success(),
             "{}",
@@ -139,7 +171,9 @@ fn a_remote_recording_of_an_every_cycle_bridge_holds_every_cycle_in_order() {
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("remote.mcap");
     let file = file.to_str().unwrap();
-    let args = ["--remote", &endpoint, "--arm", "a3", "--json", "record", file];
+    let args = [
+        "--remote", &endpoint, "--arm", "a3", "--json", "record", file,
+    ];
     let out = steadyctl(&[&args[..], &["--for", "2"]].concat());
     let said = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{said}");
@@ -157,9 +191,16 @@ fn a_remote_recording_of_an_every_cycle_bridge_holds_every_cycle_in_order() {
     // The same file a local recording is: its CSV export has a row per cycle.
     let csv = dir.join("csv");
     let out = steadyctl(&["--json", "export", file, "--csv", csv.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let exported: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(exported["csv"]["/joint_states"]["rows"], cycles, "{exported}");
+    assert_eq!(
+        exported["csv"]["/joint_states"]["rows"], cycles,
+        "{exported}"
+    );
     bridge.stop();
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -203,6 +244,12 @@ fn a_bridge_refuses_a_door_it_cannot_guard_in_one_line() {
 
 /// A CA, the bridge's certificate and clients' ones, made as docs/remote.md makes them.
 pub fn certificates(dir: &Path) -> PathBuf {
+    certificates_for(dir, "127.0.0.1")
+}
+
+/// As `certificates`, the bridge's for `bridge_ip`; with an operator's certificate that
+/// expired in 2020 (`expired`).
+pub fn certificates_for(dir: &Path, bridge_ip: &str) -> PathBuf {
     let sh = |script: &str| {
         let out = std::process::Command::new("sh")
             .arg("-ec")
@@ -241,7 +288,7 @@ pub fn certificates(dir: &Path) -> PathBuf {
         "bridge",
         "lab-ca",
         "bridge",
-        "subjectAltName=IP:127.0.0.1\\nextendedKeyUsage=serverAuth,clientAuth",
+        &format!("subjectAltName=IP:{bridge_ip}\\nextendedKeyUsage=serverAuth,clientAuth"),
     ));
     for name in ["operator", "viewer"] {
         sh(&cert(name, "lab-ca", name, "extendedKeyUsage=clientAuth"));
@@ -254,6 +301,21 @@ pub fn certificates(dir: &Path) -> PathBuf {
     ));
     // A viewer that claims the operator's name in its key.
     sh("cp -r viewer impostor && echo operator > impostor/name");
+    // The operator's name, signed by the lab's CA, valid only in January 2020.
+    sh(
+        "printf '[ca]\\ndefault_ca = lab\\n[lab]\\ndatabase = index.txt\\nnew_certs_dir = .\\n\
+        serial = serial.txt\\ndefault_md = sha256\\npolicy = any\\n[any]\\ncommonName = supplied\\n' > ca.cnf\n\
+        : > index.txt\n\
+        echo 1000 > serial.txt\n\
+        mkdir -p expired\n\
+        openssl req -newkey rsa:2048 -nodes -keyout expired/key.pem -out expired.csr -subj /CN=operator 2>/dev/null\n\
+        printf 'extendedKeyUsage=clientAuth\\nbasicConstraints=CA:FALSE\\n' > expired.ext\n\
+        openssl ca -batch -config ca.cnf -cert lab-ca.pem -keyfile lab-ca.key -in expired.csr \
+          -out expired/cert.pem -startdate 20200101000000Z -enddate 20200201000000Z \
+          -extfile expired.ext -notext 2>/dev/null\n\
+        cp lab-ca.pem expired/ca.pem\n\
+        echo operator > expired/name",
+    );
     dir.to_path_buf()
 }
 
@@ -295,22 +357,7 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
     let rig = Rig::start("remote-tls", &[], &["--clock", "lockstep"]);
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
     let tls = |who: &str| certs.join(who).to_string_lossy().into_owned();
-    let bridge = Bridge::start(
-        &rig.names.prefix,
-        &[
-            "--arm",
-            "a2",
-            "--tls-dir",
-            &tls("bridge"),
-            "remote",
-            "serve",
-            "--listen",
-            &endpoint,
-            "--acl",
-            acl_file.to_str().unwrap(),
-            "--allow-commands",
-        ],
-    );
+    let bridge = Bridge::commanding(&rig.names.prefix, "a2", &certs, &endpoint, &acl_file, &[]);
     let ctl = |who: &str, what: &str| {
         let tls = tls(who);
         let mut args = vec![
@@ -365,8 +412,14 @@ fn over_mutual_tls_only_the_listed_certificate_commands_and_is_logged_by_name() 
     let out = steadyctl(&["--remote", &endpoint, "--arm", "a2", "status"]);
     assert!(!out.status.success());
     let said = bridge.stop();
-    assert!(said.contains("command kind 4 from operator: result 0"), "{said}");
-    assert!(said.contains("plant command kind 2 from operator: result 0"), "{said}");
+    assert!(
+        said.contains("command kind 4 from operator: result 0"),
+        "{said}"
+    );
+    assert!(
+        said.contains("plant command kind 2 from operator: result 0"),
+        "{said}"
+    );
     // The viewer's and the impostor's queries never reached the bridge.
     assert!(!said.contains("from viewer"), "{said}");
     assert!(said.contains("queries, 2 of them commands"), "{said}");

@@ -115,6 +115,18 @@ pub enum Cmd {
     /// Timing: steadyd and the plant pinned for --seconds, against the OS limit (a bare
     /// clock_nanosleep loop on the daemon's core and priority) before and after.
     Bench(BenchArgs),
+    /// Times requests from send to answer against the running daemon (or --remote
+    /// bridge): a status, and with --hold a hold (taken by the loop's next cycle).
+    RoundTrip {
+        #[arg(long, default_value_t = 1000)]
+        count: u32,
+        /// The pause between requests, ms.
+        #[arg(long, default_value_t = 5.0)]
+        every_ms: f64,
+        /// Also time HOLD (it changes the arm's mode to holding).
+        #[arg(long)]
+        hold: bool,
+    },
     /// Reliability: daemon and plant free-running under random commands, payloads, pushes
     /// and injected plant crashes; checks faults, RSS, RT allocations and NaN (exit 1 if not).
     Soak(SoakArgs),

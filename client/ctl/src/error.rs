@@ -48,6 +48,8 @@ pub enum CtlError {
     PlantKind(String),
     #[error("--clock {0}: use free or lockstep")]
     ClockKind(String),
+    #[error("a histogram: {0}")]
+    Histogram(String),
     #[error("cannot install the signal handlers: {0}")]
     Signals(std::io::Error),
     #[error("cannot open the terminal: {0}")]

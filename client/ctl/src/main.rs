@@ -45,6 +45,11 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
         Cmd::Up(a) => up::up(cli, a),
         Cmd::Bench(a) => runs::bench(cli, a),
         Cmd::Soak(a) => runs::soak(cli, a),
+        Cmd::RoundTrip {
+            count,
+            every_ms,
+            hold,
+        } => commands::round_trip::round_trip(cli, *count, *every_ms, *hold),
         Cmd::Record {
             file,
             force,

@@ -2,6 +2,7 @@
 //! learned force and payload estimate, mode, faults, timing. Keys: p toggles pHRI,
 //! h holds, q quits.
 
+use crate::commands::arm::Arm;
 use crate::error::CtlError;
 use crate::status::mode_name;
 use crossterm::event::{self, Event, KeyCode};
@@ -13,7 +14,6 @@ use ratatui::widgets::{Block, Borders, Paragraph, Sparkline};
 use ratatui::{DefaultTerminal, Terminal};
 use std::collections::VecDeque;
 use std::time::Duration;
-use crate::commands::arm::Arm;
 use steady_ipc::{Command, DaemonStatus, fault_bits, status_flags};
 
 const HISTORY: usize = 200;

@@ -97,6 +97,11 @@ pub trait CycleSource {
     fn try_next(&mut self) -> Result<Option<Telemetry>, RecordError>;
     /// The daemon's sentence for the fault `bits` a cycle just showed.
     fn fault_reason(&mut self, bits: u32) -> String;
+    /// With no cycle for this long the daemon has stopped (here it publishes one every
+    /// period, stale or not; across a network a link may also be cut for a while).
+    fn silence(&self) -> Duration {
+        SILENCE
+    }
 }
 
 /// The daemon's every-cycle service under a prefix.
@@ -205,7 +210,7 @@ pub fn record_from(
             let _ = std::fs::remove_file(o.file);
             return Err(no_cycles(origin, o));
         }
-        if let Some(ended) = session.ended(now, o.duration) {
+        if let Some(ended) = session.ended(now, o.duration, session.source.silence()) {
             break ended;
         }
         if !got {
@@ -261,7 +266,7 @@ impl Session<'_> {
     }
 
     /// Why the recording ends at `now`, once it has begun.
-    fn ended(&self, now: Instant, duration: Option<Duration>) -> Option<Ended> {
+    fn ended(&self, now: Instant, duration: Option<Duration>, silence: Duration) -> Option<Ended> {
         let first = self.first_at?;
         let quiet = now - self.last_at;
         // After its last cycles a stopping daemon goes quiet at once.
@@ -270,7 +275,7 @@ impl Session<'_> {
             Some(Ended::DurationReached)
         } else if shut_down {
             Some(Ended::DaemonShutDown)
-        } else if quiet > SILENCE {
+        } else if quiet > silence {
             Some(Ended::DaemonSilent)
         } else {
             None

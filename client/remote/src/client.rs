@@ -32,7 +32,7 @@ impl Remote {
         let tls = tls_dir.map(TlsDir::new).transpose()?;
         let name = tls.as_ref().map(TlsDir::name).transpose()?;
         Ok(Self {
-            session: session::connected(endpoint, tls.as_ref())?,
+            session: session::connected(endpoint, tls.as_ref(), timeout)?,
             keys,
             name,
             timeout,

@@ -36,6 +36,12 @@ impl CycleSource for RemoteCycles<'_> {
         })
     }
 
+    /// Zenoh keeps a session through a cut link for its lease (10 s): the recording waits
+    /// as long, and counts what the cut lost as dropped.
+    fn silence(&self) -> Duration {
+        Duration::from_secs(12)
+    }
+
     /// As a local recording asks: the status again until it shows the bits, for 2 s.
     fn fault_reason(&mut self, bits: u32) -> String {
         const PATIENCE: Duration = Duration::from_secs(2);

@@ -64,13 +64,18 @@ pub fn listening(
     let mut config = base();
     config["listen"] = json!({ "endpoints": [endpoint.zenoh()] });
     config["connect"] = json!({ "endpoints": [] });
+    // Batches leave every millisecond; Zenoh's 2 queued for the data priority are 2 ms of
+    // telemetry, and a tokio thread held off its core longer on a busy host dropped a
+    // cycle. 16 (Zenoh's most) ride out 16 ms; a subscriber that stops reading still
+    // only costs the 1 ms wait before each drop.
+    config["transport"] = json!({ "link": { "tx": { "queue": { "size": { "data": 16 } } } } });
     if let Some(tls) = tls {
-        config["transport"] = json!({ "link": { "tls": {
+        config["transport"]["link"]["tls"] = json!({
             "root_ca_certificate": tls.file("ca.pem"),
             "listen_certificate": tls.file("cert.pem"),
             "listen_private_key": tls.file("key.pem"),
             "enable_mtls": true,
-        }}});
+        });
     }
     let mut config = zenoh::Config::from_json5(&config.to_string())?;
     if let Some(acl) = acl {
@@ -81,7 +86,11 @@ pub fn listening(
 
 /// A client's session, connected to the bridge at `endpoint` or failing at once (a wrong
 /// certificate or no bridge is an error, not a silent retry).
-pub fn connected(endpoint: &Endpoint, tls: Option<&TlsDir>) -> Result<zenoh::Session, RemoteError> {
+pub fn connected(
+    endpoint: &Endpoint,
+    tls: Option<&TlsDir>,
+    timeout: std::time::Duration,
+) -> Result<zenoh::Session, RemoteError> {
     let mut config = base();
     config["connect"] = json!({
         "endpoints": [endpoint.zenoh()],
@@ -89,13 +98,17 @@ pub fn connected(endpoint: &Endpoint, tls: Option<&TlsDir>) -> Result<zenoh::Ses
         "timeout_ms": 0,
     });
     config["listen"] = json!({ "endpoints": [] });
+    // A port that accepts but never speaks Zenoh is an error within the timeout (Zenoh's
+    // own handshake wait is 10 s).
+    let open_ms = timeout.as_millis().max(1) as u64;
+    config["transport"] = json!({ "unicast": { "open_timeout": open_ms } });
     if let Some(tls) = tls {
-        config["transport"] = json!({ "link": { "tls": {
+        config["transport"]["link"] = json!({ "tls": {
             "root_ca_certificate": tls.file("ca.pem"),
             "connect_certificate": tls.file("cert.pem"),
             "connect_private_key": tls.file("key.pem"),
             "enable_mtls": true,
-        }}});
+        }});
     }
     let config = zenoh::Config::from_json5(&config.to_string())?;
     zenoh::open(config).wait().map_err(|e| {

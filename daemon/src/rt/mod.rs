@@ -110,6 +110,8 @@ struct Ports {
     source: SampleSource,
     dac: Publisher<Ipc, DacCommand, ()>,
     dac_wake: Waker,
+    /// Wakes the link thread after a cycle that answered a command.
+    replied_wake: Waker,
     /// Last: dropped after its ports.
     _node: Node<Ipc>,
 }
@@ -127,6 +129,7 @@ impl Ports {
             source,
             dac: services::publisher(&services::dac(&node, names)?)?,
             dac_wake: Waker::new(&node, &names.dac)?,
+            replied_wake: Waker::new(&node, &steady_ipc::link::LinkNames::new(names).replied)?,
             _node: node,
         })
     }
@@ -261,6 +264,12 @@ impl Loop {
         };
         self.outlets
             .cycle(&self.cycle, output, &seen, envelope.is_some());
+        if envelope.is_some() {
+            // One notify in a cycle that took a command, so its client is answered now
+            // rather than at the link thread's next pass; undelivered, it is that pass.
+            let wake = &self.ports.replied_wake;
+            let _ = self.allocs.ipc(|| wake.wake());
+        }
     }
 
     /// The loop's last word on the queues, and the run's summary.

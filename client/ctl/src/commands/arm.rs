@@ -10,7 +10,8 @@ use steady_ipc::{Command, DaemonStatus, LoopStats, PlantStatus, ServiceNames};
 use steady_remote::client::Remote;
 
 pub enum Arm {
-    Local(Clients),
+    /// Boxed: its ports are kilobytes, the remote's session a handle.
+    Local(Box<Clients>),
     Remote(Remote),
 }
 
@@ -20,10 +21,10 @@ impl Arm {
             return Ok(Self::Remote(super::remote::connect(cli)?));
         }
         let names = ServiceNames::new(&cli.prefix)?;
-        Ok(Self::Local(Clients::new(
+        Ok(Self::Local(Box::new(Clients::new(
             &names,
             Duration::from_millis(cli.timeout_ms),
-        )?))
+        )?)))
     }
 
     /// One request to the daemon; its status comes back, refused or not.

@@ -7,6 +7,7 @@ pub mod learn;
 pub mod plant;
 pub mod recording;
 pub mod remote;
+pub mod round_trip;
 pub mod runs;
 pub mod stats;
 pub mod up;

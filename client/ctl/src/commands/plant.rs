@@ -1,11 +1,11 @@
 //! The simulation's events, sent to the plant and only to a simulated one: payloads and
 //! pushes.
 
+use super::arm::Arm;
 use super::connect;
 use crate::cli::Cli;
 use crate::error::CtlError;
 use serde_json::json;
-use super::arm::Arm;
 use steady_ipc::{RESULT_OK, plant_request as pr};
 
 /// `payload attach KG` (the total payload) or `payload detach`.
