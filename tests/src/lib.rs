@@ -112,6 +112,20 @@ pub fn assert_contiguous_recording(summary: &serde_json::Value) {
     );
 }
 
+/// A `steadyctl --remote … record --json` summary of a bridge's relayed cycles: in order,
+/// every cycle between the first and the last either written or counted as dropped, and
+/// dropped ones (Zenoh drops what it cannot send, by design: a slow subscriber must not
+/// hold the bridge) at most one in 200, which a test host under the whole suite's load
+/// still meets and a bridge that loses cycles steadily does not.
+pub fn assert_relayed_in_order(summary: &serde_json::Value) {
+    let r = &summary["recording"];
+    let count = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("{k}: {summary}"));
+    let span = count("last_cycle") - count("first_cycle") + 1;
+    assert!(count("cycles") >= 1000, "{summary}");
+    assert_eq!(count("cycles") + count("dropped_cycles"), span, "{summary}");
+    assert!(count("dropped_cycles") * 200 <= span, "{summary}");
+}
+
 /// A prefix no other test of this process uses, under the process's own root.
 pub fn unique_prefix(test: &str) -> String {
     ipc_root();

@@ -18,9 +18,9 @@ use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
-type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
+pub(crate) type Socket = WebSocket<MaybeTlsStream<TcpStream>>;
 
-struct Server(Child);
+pub(crate) struct Server(Child);
 impl Drop for Server {
     fn drop(&mut self) {
         let _ = self.0.kill();
@@ -30,9 +30,16 @@ impl Drop for Server {
 
 /// `steadyctl foxglove` on a free port, once it says it listens: (server, port).
 fn start_server(prefix: &str, extra: &[&str]) -> (Server, u16) {
+    let mut args = vec!["foxglove", "--prefix", prefix, "--port", "0"];
+    args.extend_from_slice(extra);
+    start_steadyctl(&args)
+}
+
+/// `steadyctl ARGS` serving Foxglove (its args say where from), once it says it listens:
+/// (server, port).
+pub(crate) fn start_steadyctl(args: &[&str]) -> (Server, u16) {
     let mut child = command("steadyctl")
-        .args(["foxglove", "--prefix", prefix, "--port", "0"])
-        .args(extra)
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -41,7 +48,7 @@ fn start_server(prefix: &str, extra: &[&str]) -> (Server, u16) {
     (Server(child), port)
 }
 
-fn connect(port: u16) -> Socket {
+pub(crate) fn connect(port: u16) -> Socket {
     let mut request = format!("ws://127.0.0.1:{port}")
         .into_client_request()
         .unwrap();
@@ -62,7 +69,7 @@ fn connect(port: u16) -> Socket {
 }
 
 /// Text messages until `op` has been seen (serverInfo, advertise, ...), by op.
-fn read_until(socket: &mut Socket, op: &str) -> BTreeMap<String, Value> {
+pub(crate) fn read_until(socket: &mut Socket, op: &str) -> BTreeMap<String, Value> {
     let mut seen = BTreeMap::new();
     let since = Instant::now();
     while !seen.contains_key(op) {
@@ -79,7 +86,7 @@ fn read_until(socket: &mut Socket, op: &str) -> BTreeMap<String, Value> {
 }
 
 /// One data message: (subscription, log time, payload).
-fn data(bytes: &[u8]) -> Option<(u32, u64, Vec<u8>)> {
+pub(crate) fn data(bytes: &[u8]) -> Option<(u32, u64, Vec<u8>)> {
     (bytes.first() == Some(&1)).then(|| {
         (
             u32::from_le_bytes(bytes[1..5].try_into().unwrap()),
@@ -90,7 +97,7 @@ fn data(bytes: &[u8]) -> Option<(u32, u64, Vec<u8>)> {
 }
 
 /// Topic -> (channel id, message encoding, schema name, schema bytes).
-fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String, Vec<u8>)> {
+pub(crate) fn channel_ids(advertise: &Value) -> Channels {
     advertise["channels"]
         .as_array()
         .unwrap()
@@ -114,6 +121,22 @@ fn channel_ids(advertise: &Value) -> BTreeMap<String, (u64, String, String, Vec<
             )
         })
         .collect()
+}
+
+/// Channels, as `channel_ids` read them.
+pub(crate) type Channels = BTreeMap<String, (u64, String, String, Vec<u8>)>;
+
+/// Subscribes to each (subscription id, topic).
+pub(crate) fn subscribe(socket: &mut Socket, channels: &Channels, subs: &[(u32, &str)]) {
+    let subscriptions: Vec<Value> = subs
+        .iter()
+        .map(|(id, topic)| json!({"id": id, "channelId": channels[*topic].0}))
+        .collect();
+    socket
+        .send(Message::text(
+            json!({"op": "subscribe", "subscriptions": subscriptions}).to_string(),
+        ))
+        .unwrap();
 }
 
 /// Every topic a layout names: message paths ("/pose.pose.position.x"), topic paths and
@@ -221,19 +244,9 @@ fn a_foxglove_client_lists_subscribes_decodes_and_fetches_the_arm() {
         );
     }
 
-    let subscribe = |socket: &mut Socket, subs: &[(u32, &str)]| {
-        let subscriptions: Vec<Value> = subs
-            .iter()
-            .map(|(id, topic)| json!({"id": id, "channelId": channels[*topic].0}))
-            .collect();
-        socket
-            .send(Message::text(
-                json!({"op": "subscribe", "subscriptions": subscriptions}).to_string(),
-            ))
-            .unwrap();
-    };
     subscribe(
         &mut socket,
+        &channels,
         &[
             (1, "/pose"),
             (2, "/tf"),

@@ -2,13 +2,19 @@
 //! Zenoh: on loopback TCP read-only, and over mutual TLS with access control, where only
 //! a listed certificate commands and every other name gets nothing.
 
+use crate::foxglove as fox;
+use ::foxglove::Decode;
+use ::foxglove::messages::JointStates;
+use std::collections::BTreeMap;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
+use steady_ipc::Mode;
 use steady_remote::client::Remote;
 use steady_remote::endpoint::Endpoint;
 use steady_tests::{Rig, command};
+use tungstenite::Message;
 
 pub fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
@@ -180,14 +186,8 @@ fn a_remote_recording_of_an_every_cycle_bridge_holds_every_cycle_in_order() {
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &summary["recording"];
     assert_eq!(summary["ended"], "duration_reached", "{summary}");
-    assert_eq!(r["dropped_cycles"], 0, "{summary}");
+    steady_tests::assert_relayed_in_order(&summary);
     let cycles = r["cycles"].as_u64().unwrap();
-    assert!(cycles >= 1000, "{summary}");
-    assert_eq!(
-        r["last_cycle"].as_u64().unwrap() - r["first_cycle"].as_u64().unwrap() + 1,
-        cycles,
-        "{summary}"
-    );
     // The same file a local recording is: its CSV export has a row per cycle.
     let csv = dir.join("csv");
     let out = steadyctl(&["--json", "export", file, "--csv", csv.to_str().unwrap()]);
@@ -203,6 +203,177 @@ fn a_remote_recording_of_an_every_cycle_bridge_holds_every_cycle_in_order() {
     );
     bridge.stop();
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `steadyctl --remote … foxglove`: a Foxglove client of this machine's port is served the
+/// local server's channels from a loopback bridge's relayed cycles: `/joint_states`
+/// decoded, in order, at this host's wall time; `/timing` every tenth cycle (the bridge's
+/// 100 Hz); `/pose` where the daemon holds the arm. An arm the bridge does not serve is
+/// said in one line.
+#[test]
+fn foxglove_from_a_bridge_serves_the_local_channels_from_the_relayed_cycles() {
+    let rig = Rig::start("remote-fox", &[], &["--clock", "lockstep"]);
+    rig.wait_until(Duration::from_secs(20), |s| s.mode == Mode::Holding as u32);
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let bridge = Bridge::start(
+        &rig.names.prefix,
+        &["--arm", "a5", "remote", "serve", "--listen", &endpoint],
+    );
+    // No --prefix: no daemon runs under the default one, so all it serves is the bridge's.
+    let (server, port) = fox::start_steadyctl(&[
+        "--remote", &endpoint, "--arm", "a5", "foxglove", "--port", "0",
+    ]);
+    let mut socket = fox::connect(port);
+    let seen = fox::read_until(&mut socket, "advertise");
+    let info = &seen["serverInfo"];
+    let name = info["name"].as_str().unwrap();
+    assert!(
+        name.contains(&format!("the bridge at {endpoint} (arm a5)")),
+        "{name}"
+    );
+    let capabilities = info["capabilities"].as_array().unwrap();
+    assert!(
+        !capabilities.iter().any(|c| c == "services"),
+        "{capabilities:?}"
+    );
+    let channels = fox::channel_ids(&seen["advertise"]);
+    assert_eq!(channels.len(), steady_record::channels::TOPICS.len());
+    for (topic, schema) in steady_record::channels::TOPICS {
+        assert_eq!(channels[topic].2, schema, "{topic}");
+    }
+    let timing_type = prost_reflect::DescriptorPool::decode(&channels["/timing"].3[..])
+        .unwrap()
+        .get_message_by_name("timing.Timing")
+        .unwrap();
+    fox::subscribe(
+        &mut socket,
+        &channels,
+        &[(1, "/joint_states"), (2, "/timing"), (3, "/pose")],
+    );
+    let (mut joints, mut cycles) = (Vec::new(), BTreeMap::new());
+    let mut last_pose = None;
+    let since = Instant::now();
+    while joints.len() < 100 || cycles.len() < 100 || last_pose.is_none() {
+        assert!(
+            since.elapsed() < Duration::from_secs(20),
+            "{} /joint_states, {} /timing in 20 s",
+            joints.len(),
+            cycles.len()
+        );
+        let Message::Binary(bytes) = socket.read().unwrap() else {
+            continue;
+        };
+        let Some((sub, log_time, payload)) = fox::data(&bytes) else {
+            continue;
+        };
+        match sub {
+            1 => joints.push((log_time, joint_positions(&payload, log_time))),
+            2 => {
+                let timing =
+                    prost_reflect::DynamicMessage::decode(timing_type.clone(), payload.as_slice())
+                        .unwrap();
+                let cycle = timing.get_field_by_name("cycle").unwrap().as_u64().unwrap();
+                cycles.insert(log_time, cycle);
+            }
+            3 => {
+                let pose = ::foxglove::messages::PoseInFrame::decode(payload.as_slice()).unwrap();
+                let p = pose.pose.unwrap().position.unwrap();
+                last_pose = Some([p.x, p.y, p.z]);
+            }
+            other => panic!("subscription {other}"),
+        }
+    }
+    let wall = since.elapsed();
+    // In order, at this host's wall time (one host: the arm's clock is this one).
+    let stamps: Vec<u64> = joints.iter().map(|(t, _)| *t).collect();
+    assert!(stamps.windows(2).all(|w| w[1] > w[0]), "{stamps:?}");
+    let now_ns = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let last = *stamps.last().unwrap();
+    assert!(
+        now_ns.abs_diff(last) < 2_000_000_000,
+        "{last} against {now_ns}"
+    );
+    assert!(
+        last - stamps[0] <= wall.as_nanos() as u64 + 100_000_000,
+        "{} ns of log time in {wall:?}",
+        last - stamps[0]
+    );
+    // The bridge's 100 Hz: every tenth cycle, none lost, each with its /joint_states.
+    let numbers: Vec<u64> = cycles.values().copied().collect();
+    let steps: Vec<u64> = numbers.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(steps.iter().all(|&d| d == 10), "cycle steps {steps:?}");
+    let paired = cycles.keys().filter(|t| stamps.contains(t)).count();
+    assert!(paired >= 90, "{paired} of {} cycles on both", cycles.len());
+    for (_, q) in &joints {
+        assert!(q.iter().all(|a| a.is_finite() && a.abs() < 3.2), "{q:?}");
+    }
+    let held = rig.status().x_m;
+    let served = last_pose.unwrap();
+    for (h, s) in held.iter().zip(&served) {
+        assert!((s - h).abs() < 0.002, "{served:?} against {held:?}");
+    }
+    drop(server);
+
+    // An arm the bridge does not serve: silence, said in one line after --wait.
+    let out = steadyctl(&[
+        "--remote", &endpoint, "--arm", "zz", "foxglove", "--port", "0", "--wait", "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "no telemetry from the bridge at {endpoint} (arm zz) within 1 s"
+        )),
+        "{err}"
+    );
+    bridge.stop();
+}
+
+/// A `/joint_states` message's three joint angles; its stamp is the frame's log time.
+fn joint_positions(payload: &[u8], log_time: u64) -> [f64; 3] {
+    let message = JointStates::decode(payload).unwrap();
+    let stamp = message.timestamp.unwrap();
+    assert_eq!(
+        u64::from(stamp.sec()) * 1_000_000_000 + u64::from(stamp.nsec()),
+        log_time
+    );
+    let names: Vec<&str> = message.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["joint_1", "joint_2", "joint_3"]);
+    let q: Vec<f64> = message.joints.iter().map(|j| j.position.unwrap()).collect();
+    [q[0], q[1], q[2]]
+}
+
+/// Commands through Foxglove would be a second door to the arm beside the bridge's
+/// access control: refused before anything is opened (no bridge is needed to see it).
+#[test]
+fn foxglove_over_remote_refuses_allow_commands_in_one_line() {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let out = steadyctl(&[
+        "--remote",
+        &endpoint,
+        "foxglove",
+        "--port",
+        "0",
+        "--allow-commands",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("--allow-commands is refused with --remote")
+            && err.contains("with the operator's certificate"),
+        "{err}"
+    );
+    assert_eq!(
+        out.stdout.len(),
+        0,
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
 }
 
 fn local_mode(rig: &Rig) -> serde_json::Value {
@@ -231,6 +402,11 @@ fn a_bridge_refuses_a_door_it_cannot_guard_in_one_line() {
                 "--allow-commands",
             ],
             "need an access-control file",
+        ),
+        // What runs on the arm's host takes no bridge (it would start a local daemon).
+        (
+            vec!["--remote", "tcp/127.0.0.1:PORT", "up"],
+            "takes no bridge",
         ),
     ] {
         let args: Vec<String> = args.iter().map(|a| a.replace("PORT", &port)).collect();

@@ -1,6 +1,6 @@
 //! Two hosts: the arm's (plant, daemon and bridge, in this network namespace) and a
 //! client machine (a network namespace of its own), joined by a veth pair with addresses
-//! of their own. Across it: every relayed cycle arrives in order; only the listed
+//! of their own. Across it: the relayed cycles arrive in order, none lost on a quiet host; only the listed
 //! certificate commands; none, a rogue CA's, an expired and a read-only one are refused;
 //! the link cut for 2 s and restored leaves the loop unaffected, and the bridge and a
 //! client recover by themselves with nothing leaked. Needs root (namespaces); the same

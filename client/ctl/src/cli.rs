@@ -143,12 +143,13 @@ pub enum Cmd {
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
     },
-    /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1 or
-    /// foxglove.websocket.v1): the recording's channels and the arm in 3D. On loopback only
-    /// users the IPC root admits may connect. Read-only unless --allow-commands.
     /// steady beyond this machine over Zenoh: `remote serve` runs the bridge beside steadyd.
     #[command(subcommand)]
     Remote(RemoteCmd),
+    /// Serve the running daemon live to the Foxglove app (WebSocket, foxglove.sdk.v1 or
+    /// foxglove.websocket.v1): the recording's channels and the arm in 3D. On loopback only
+    /// users the IPC root admits may connect. Read-only unless --allow-commands. With
+    /// --remote, a bridge's relayed telemetry, read-only, to this user only on loopback.
     Foxglove {
         #[arg(long, default_value_t = 8765)]
         port: u16,
@@ -157,10 +158,10 @@ pub enum Cmd {
         #[arg(long, default_value = "127.0.0.1")]
         bind: String,
         /// Expose pHRI, hold, set-point and gains as Foxglove services (each validated by
-        /// the daemon, as steadyctl's commands are).
+        /// the daemon, as steadyctl's commands are); refused with --remote.
         #[arg(long)]
         allow_commands: bool,
-        /// How long to wait for the daemon's telemetry, s.
+        /// How long to wait for the daemon's (or the bridge's) telemetry, s.
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
     },
@@ -259,5 +260,14 @@ pub enum RemoteCmd {
         /// How long to wait for the daemon's telemetry, s.
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
+    },
+    /// A subscriber of a bridge (--remote): for --for seconds, the relayed cycles it got
+    /// (gaps, order), their latency from the cycle's sample (same host clock), and the
+    /// bytes per second of every key; with --stall it subscribes and never reads.
+    Probe {
+        #[arg(long = "for", default_value_t = 10.0)]
+        for_s: f64,
+        #[arg(long)]
+        stall: bool,
     },
 }

@@ -38,6 +38,10 @@ pub enum CtlError {
         "stats --reset and --hdr change the arm's host and are not served over --remote: run them there"
     )]
     RemoteStatsReadOnly,
+    #[error(
+        "foxglove --allow-commands is refused with --remote: commands over the network go through `steadyctl --remote ... <command>` with the operator's certificate, not through a second door on this machine's port"
+    )]
+    RemoteFoxgloveCommands,
     #[error("--hdr name is longer than 96 bytes")]
     HdrTooLong,
     #[error(
@@ -48,6 +52,13 @@ pub enum CtlError {
     PlantKind(String),
     #[error("--clock {0}: use free or lockstep")]
     ClockKind(String),
+    #[error(
+        "{command} runs on this machine and takes no bridge: drop --remote {endpoint} (run it on the arm's host)"
+    )]
+    NotRemote {
+        command: &'static str,
+        endpoint: String,
+    },
     #[error("a histogram: {0}")]
     Histogram(String),
     #[error("cannot install the signal handlers: {0}")]

@@ -24,7 +24,28 @@ fn main() -> ExitCode {
     })
 }
 
+/// The subcommands that start or serve the arm's own processes, or read files: they run
+/// on the arm's host (or anywhere, for files) and take no bridge.
+fn host_only(command: &Cmd) -> Option<&'static str> {
+    match command {
+        Cmd::Up(_) => Some("up"),
+        Cmd::Bench(_) => Some("bench"),
+        Cmd::Soak(_) => Some("soak"),
+        Cmd::Demo { .. } => Some("demo"),
+        Cmd::Export { .. } => Some("export"),
+        Cmd::Plot { .. } => Some("plot"),
+        Cmd::Remote(cli::RemoteCmd::Serve { .. }) => Some("remote serve"),
+        _ => None,
+    }
+}
+
 fn run(cli: &Cli) -> Result<(), CtlError> {
+    if let (Some(endpoint), Some(name)) = (&cli.remote, host_only(&cli.command)) {
+        return Err(CtlError::NotRemote {
+            command: name,
+            endpoint: endpoint.clone(),
+        });
+    }
     match &cli.command {
         Cmd::Status => daemon::status(cli),
         Cmd::Phri { state } => daemon::phri(cli, *state),

@@ -6,7 +6,9 @@
 //! (steady_record::channels: topics, protobuf schemas, messages), the arm in 3D among them:
 //! `/tf` (a frame per link, the set-point) and `/scene` (the learned force as an arrow, the
 //! set-point as a sphere), and the PHANTOM's URDF on `/robot_description` (also served as
-//! an asset). Read-only unless `allow_commands` (commands.rs). docs/foxglove.md.
+//! an asset). Read-only unless `allow_commands` (commands.rs). The telemetry is the
+//! daemon's here (`serve`) or any `TelemetrySource`'s, a remote bridge's say, read-only
+//! (`serve_from`; source.rs). docs/foxglove.md.
 
 pub mod commands;
 mod deadline;
@@ -14,17 +16,18 @@ pub mod peer;
 pub mod protocol;
 pub mod server;
 mod session;
+mod source;
 
 use protocol::ChannelInfo;
 use server::{Hub, Server, Site};
+use source::DaemonTelemetry;
+pub use source::TelemetrySource;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use steady_ipc::IpcError;
-use steady_ipc::client::Clients;
-use steady_ipc::iceoryx2::port::subscriber::Subscriber;
 use steady_ipc::services;
-use steady_ipc::{Command, PROTOCOL_VERSION, ServiceNames, Telemetry};
+use steady_ipc::{PROTOCOL_VERSION, ServiceNames, Telemetry};
 use steady_record::channels::{self as ch, CycleEncoder};
 use steady_record::{arm, urdf};
 
@@ -43,6 +46,11 @@ pub enum FoxgloveError {
     CommandsBeyondLoopback { bind: String },
     #[error("no telemetry under prefix '{prefix}' within {wait_s} s: is steadyd running?")]
     NoDaemon { prefix: String, wait_s: f64 },
+    #[error("no telemetry from {origin} within {wait_s} s: does it serve that arm?")]
+    NoTelemetry { origin: String, wait_s: f64 },
+    /// A source other than the daemon's service (a bridge) failed.
+    #[error("{origin}: {reason}")]
+    Source { origin: String, reason: String },
     #[error("{0}")]
     Ipc(String),
     /// A step on the IPC path (a node, a port, a receive) failed.
@@ -117,23 +125,12 @@ pub fn serve(
     on_listening: impl FnOnce(u16),
 ) -> Result<Served, FoxgloveError> {
     // Checked before anything is opened.
-    if !is_loopback(&o.bind) {
-        if o.allow_commands {
-            return Err(FoxgloveError::CommandsBeyondLoopback {
-                bind: o.bind.clone(),
-            });
-        }
-        eprintln!(
-            "steadyctl foxglove: serving read-only on {}: anyone who reaches this port sees the arm's telemetry and its faults",
-            o.bind
-        );
+    if !is_loopback(&o.bind) && o.allow_commands {
+        return Err(FoxgloveError::CommandsBeyondLoopback {
+            bind: o.bind.clone(),
+        });
     }
-    let channels = recording_channels();
-    let live = Live {
-        channel_ids: channels.iter().map(|c| (c.topic, c.id)).collect(),
-        encoder: CycleEncoder::default(),
-        realtime_offset_ns: steady_rt::realtime_offset_ns(),
-    };
+    say_if_beyond_loopback(&o.bind);
     // The daemon's telemetry first: without it there is nothing to serve.
     let node = services::node("steadyctl-foxglove")?;
     let telemetry = services::open_within(o.wait_for_daemon, || {
@@ -143,6 +140,12 @@ pub fn serve(
         prefix: o.names.prefix.clone(),
         wait_s: o.wait_for_daemon.as_secs_f64(),
     })?;
+    let mut source = DaemonTelemetry {
+        names: &o.names,
+        telemetry,
+        status: None,
+        _node: node,
+    };
     let door = door(&o.bind)?;
     let sender = if o.allow_commands {
         Some(
@@ -152,32 +155,114 @@ pub fn serve(
     } else {
         None
     };
-    let site = Site {
-        name: format!("steady (prefix '{}')", o.names.prefix),
-        channels,
-        services: if o.allow_commands {
-            commands::service_infos()
-        } else {
-            Vec::new()
-        },
-        commands: sender.as_ref().map(|(s, _)| s.clone()),
-        urdf: urdf::phantom(&arm::Links::of_the_model()),
-        door,
-        session_id: steady_rt::now_ns().to_string(),
-    };
-    let server = Server::start(&o.bind, o.port, site).map_err(|e| FoxgloveError::Bind {
-        bind: o.bind.clone(),
-        port: o.port,
-        reason: e.to_string(),
-    })?;
-    on_listening(server.port);
-    let served = relay(o, stop, &telemetry, &server.hub, live)?;
-    server.stop();
+    let mut site = read_only_site(format!("steady (prefix '{}')", o.names.prefix), door);
+    if let Some((sender, _)) = &sender {
+        site.services = commands::service_infos();
+        site.commands = Some(sender.clone());
+    }
+    let served = serve_site(&mut source, site, &o.bind, o.port, stop, on_listening);
     if let Some((sender, thread)) = sender {
         drop(sender);
         let _ = thread.join();
     }
-    Ok(served)
+    served
+}
+
+/// Where `serve_from` listens, and how long it waits for the source's first record.
+pub struct ViewOptions {
+    pub bind: String,
+    /// 0: any free port (the one taken is passed to `on_listening`).
+    pub port: u16,
+    pub wait_for_telemetry: Duration,
+}
+
+/// Serves what `source` brings (a remote bridge's cycles), read-only, until `stop` is
+/// set; as `serve` does the daemon's. On loopback the port admits only this user (and
+/// root): what the source brings is this user's, fetched with this user's certificate.
+pub fn serve_from(
+    source: &mut dyn TelemetrySource,
+    o: &ViewOptions,
+    stop: &AtomicBool,
+    on_listening: impl FnOnce(u16),
+) -> Result<Served, FoxgloveError> {
+    say_if_beyond_loopback(&o.bind);
+    if !first_within(source, o.wait_for_telemetry, stop)? {
+        return Ok(Served::default());
+    }
+    let origin = source.origin();
+    let door = is_loopback(&o.bind).then(|| peer::Door::this_user(format!("the view of {origin}")));
+    let site = read_only_site(format!("steady ({origin})"), door);
+    serve_site(source, site, &o.bind, o.port, stop, on_listening)
+}
+
+/// Beyond loopback no door guards the port: said at start, as the operator's only warning.
+fn say_if_beyond_loopback(bind: &str) {
+    if !is_loopback(bind) {
+        eprintln!(
+            "steadyctl foxglove: serving read-only on {bind}: anyone who reaches this port sees the arm's telemetry and its faults"
+        );
+    }
+}
+
+/// Waits for the source's first record (dropped: no client is connected yet); false if
+/// stopped meanwhile. A bridge that serves no such arm is silent, not refused.
+fn first_within(
+    source: &mut dyn TelemetrySource,
+    wait: Duration,
+    stop: &AtomicBool,
+) -> Result<bool, FoxgloveError> {
+    let since = Instant::now();
+    while !stop.load(Ordering::Relaxed) {
+        if source.try_next()?.is_some() {
+            return Ok(true);
+        }
+        if since.elapsed() > wait {
+            return Err(FoxgloveError::NoTelemetry {
+                origin: source.origin(),
+                wait_s: wait.as_secs_f64(),
+            });
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    Ok(false)
+}
+
+/// What every session serves, no services yet.
+fn read_only_site(name: String, door: Option<peer::Door>) -> Site {
+    Site {
+        name,
+        channels: recording_channels(),
+        services: Vec::new(),
+        commands: None,
+        urdf: urdf::phantom(&arm::Links::of_the_model()),
+        door,
+        session_id: steady_rt::now_ns().to_string(),
+    }
+}
+
+/// Opens the port for `site` and relays `source` to it until `stop` is set.
+fn serve_site(
+    source: &mut dyn TelemetrySource,
+    site: Site,
+    bind: &str,
+    port: u16,
+    stop: &AtomicBool,
+    on_listening: impl FnOnce(u16),
+) -> Result<Served, FoxgloveError> {
+    let live = Live {
+        channel_ids: site.channels.iter().map(|c| (c.topic, c.id)).collect(),
+        encoder: CycleEncoder::default(),
+        realtime_offset_ns: steady_rt::realtime_offset_ns(),
+    };
+    let server = Server::start(bind, port, site).map_err(|e| FoxgloveError::Bind {
+        bind: bind.to_string(),
+        port,
+        reason: e.to_string(),
+    })?;
+    on_listening(server.port);
+    let served = relay(source, stop, &server.hub, live);
+    server.stop();
+    served
 }
 
 /// On loopback, whom the IPC root admits; beyond it, whoever reaches the port (said at
@@ -192,26 +277,18 @@ fn door(bind: &str) -> Result<Option<peer::Door>, FoxgloveError> {
         .map_err(|e| FoxgloveError::Ipc(format!("{}: {e}", root.path.display())))
 }
 
-/// Passes the daemon's telemetry on to the clients until `stop` is set; encoded only
+/// Passes the source's telemetry on to the clients until `stop` is set; encoded only
 /// while some client subscribes.
 fn relay(
-    o: &Options,
+    source: &mut dyn TelemetrySource,
     stop: &AtomicBool,
-    telemetry: &Subscriber<services::Ipc, Telemetry, ()>,
     hub: &Hub,
     mut live: Live,
 ) -> Result<Served, FoxgloveError> {
-    // The fault's sentence comes from the daemon's status (telemetry has the bits).
-    let mut status_client: Option<Clients> = None;
     let mut served = Served::default();
     while !stop.load(Ordering::Relaxed) {
         let mut got = false;
-        while let Some(sample) = telemetry
-            .receive()
-            .map_err(|e| FoxgloveError::Ipc(e.to_string()))?
-        {
-            let t = *sample.payload();
-            drop(sample);
+        while let Some(t) = source.try_next()? {
             if t.protocol_version != PROTOCOL_VERSION {
                 served.rejected += 1;
                 continue;
@@ -219,7 +296,7 @@ fn relay(
             got = true;
             served.records += 1;
             if hub.any_subscription() {
-                live.publish(hub, &t, || fault_reason(&o.names, &mut status_client));
+                live.publish(hub, &t, || source.fault_reason());
             }
         }
         if !got {
@@ -227,21 +304,6 @@ fn relay(
         }
     }
     Ok(served)
-}
-
-/// The daemon's sentence for the fault just seen, asked once (a live view does not wait).
-fn fault_reason(names: &ServiceNames, client: &mut Option<Clients>) -> String {
-    if client.is_none() {
-        *client = Clients::new(names, Duration::from_millis(500)).ok();
-    }
-    let since = Instant::now();
-    match client.as_ref().map(|c| c.request(&Command::Status)) {
-        Some(Ok(s)) if s.fault_bits != 0 => s.fault_reason.text(),
-        _ => format!(
-            "(no fault sentence from the daemon within {} ms)",
-            since.elapsed().as_millis()
-        ),
-    }
 }
 
 #[cfg(test)]

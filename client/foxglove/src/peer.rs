@@ -67,10 +67,12 @@ fn same_end(a: SocketAddr, b: SocketAddr) -> bool {
     a.port() == b.port() && plain(a.ip()) == plain(b.ip())
 }
 
-/// Whom the port admits: whom the IPC root admits.
+/// Whom the port admits: whom the IPC root admits (or, serving a remote bridge's data,
+/// this user).
 #[derive(Debug, Clone)]
 pub struct Door {
-    root_path: String,
+    /// What admits them, for the refusals' sentences: the root's path, or the view.
+    guards: String,
     owner: u32,
     /// The root's group when it admits one (mode 2770), else only its owner.
     group: Option<u32>,
@@ -106,12 +108,25 @@ impl Door {
     pub fn of(root: &IpcRoot) -> std::io::Result<Self> {
         let meta = std::fs::metadata(&root.path)?;
         Ok(Self {
-            root_path: root.path.display().to_string(),
+            guards: root.path.display().to_string(),
             owner: meta.uid(),
             group: (meta.mode() & 0o070 == 0o070).then_some(meta.gid()),
             // SAFETY: geteuid has no preconditions.
             me: unsafe { libc::geteuid() },
         })
+    }
+
+    /// The door of what this user fetched (a remote bridge's data, with this user's
+    /// certificate): this user and root only. `guards` names it in the refusals.
+    pub fn this_user(guards: String) -> Self {
+        // SAFETY: geteuid has no preconditions.
+        let me = unsafe { libc::geteuid() };
+        Self {
+            guards,
+            owner: me,
+            group: None,
+            me,
+        }
     }
 
     /// Ok when `uid` may use what the root serves; else why not, the sentence the peer
@@ -128,12 +143,12 @@ impl Door {
             Some(gid) => Err(NotServed::NotInGroup {
                 user: user_name(uid),
                 group: group_name(gid),
-                root: self.root_path.clone(),
+                root: self.guards.clone(),
             }),
             None => Err(NotServed::NotOwner {
                 user: user_name(uid),
                 owner: user_name(self.owner),
-                root: self.root_path.clone(),
+                root: self.guards.clone(),
             }),
         }
     }
@@ -219,9 +234,26 @@ mod tests {
     }
 
     #[test]
+    fn a_remote_views_door_admits_this_user_and_root_only() {
+        let door = Door::this_user("the view of the bridge at tcp/127.0.0.1:7447".into());
+        // SAFETY: geteuid has no preconditions.
+        let me = unsafe { libc::geteuid() };
+        for uid in [0, me] {
+            assert!(door.admit(Some(uid)).is_ok(), "{uid}");
+        }
+        let other = if me == 4245 { 4246 } else { 4245 };
+        let refused = door.admit(Some(other)).unwrap_err().to_string();
+        assert!(
+            refused.contains("the only user the view of the bridge at tcp/127.0.0.1:7447 admits"),
+            "{refused}"
+        );
+        assert_eq!(door.admit(None), Err(NotServed::NotLocal));
+    }
+
+    #[test]
     fn the_door_admits_the_roots_owner_its_group_and_root_and_tells_others_why() {
         let door = Door {
-            root_path: "/run/steady".into(),
+            guards: "/run/steady".into(),
             owner: 4242,
             group: Some(4243),
             me: 4244,

@@ -14,8 +14,8 @@ use steady_ipc::{
 use zenoh::Wait;
 
 pub struct Remote {
-    session: zenoh::Session,
-    keys: Keys,
+    pub(crate) session: zenoh::Session,
+    pub(crate) keys: Keys,
     /// The certificate's name, for the command key; none over plain TCP.
     name: Option<String>,
     timeout: Duration,

@@ -20,6 +20,11 @@ impl Keys {
         format!("{}/telemetry{topic}", self.root)
     }
 
+    /// Every key of the arm.
+    pub fn all(&self) -> String {
+        format!("{}/**", self.root)
+    }
+
     /// Publisher: each relayed cycle's `Telemetry`, its bytes as docs/ipc.md lays them out.
     pub fn cycle(&self) -> String {
         format!("{}/cycle", self.root)

@@ -9,7 +9,9 @@ pub mod bridge;
 pub mod client;
 pub mod endpoint;
 mod error;
+pub mod foxglove;
 pub mod keys;
+pub mod probe;
 pub mod record;
 mod session;
 

@@ -68,7 +68,13 @@ pub fn listening(
     // telemetry, and a tokio thread held off its core longer on a busy host dropped a
     // cycle. 16 (Zenoh's most) ride out 16 ms; a subscriber that stops reading still
     // only costs the 1 ms wait before each drop.
-    config["transport"] = json!({ "link": { "tx": { "queue": { "size": { "data": 16 } } } } });
+    // A sample waits up to 10 ms (Zenoh: 1) for a batch before it is dropped; a queue
+    // once congested drops at once until it drains, so a subscriber that stops reading
+    // costs one such wait, not one a sample.
+    config["transport"] = json!({ "link": { "tx": { "queue": {
+        "size": { "data": 16 },
+        "congestion_control": { "drop": { "wait_before_drop": 10_000 } },
+    } } } });
     if let Some(tls) = tls {
         config["transport"]["link"]["tls"] = json!({
             "root_ca_certificate": tls.file("ca.pem"),

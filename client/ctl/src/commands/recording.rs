@@ -35,12 +35,8 @@ pub fn record(
     };
     let (summary, ended, rejected) = if cli.remote.is_some() {
         let remote = super::remote::connect(cli)?;
-        let origin = format!(
-            "the bridge at {} (arm {})",
-            cli.remote.as_deref().unwrap_or_default(),
-            cli.arm
-        );
-        let mut source = steady_remote::record::RemoteCycles::subscribe(&remote, origin)?;
+        let mut source =
+            steady_remote::record::RemoteCycles::subscribe(&remote, remote_origin(cli))?;
         steady_record::record_from(&mut source, &options, &stop)?
     } else {
         let names = ServiceNames::new(&cli.prefix)?;
@@ -57,7 +53,8 @@ pub fn record(
     Ok(())
 }
 
-/// `foxglove`: serves until Ctrl-C; says where once it listens.
+/// `foxglove`: serves until Ctrl-C (the local daemon, or with --remote a bridge's
+/// relayed cycles); says where once it listens.
 pub fn foxglove(
     cli: &crate::cli::Cli,
     bind: &str,
@@ -65,37 +62,79 @@ pub fn foxglove(
     allow_commands: bool,
     wait_s: f64,
 ) -> Result<(), CtlError> {
-    let names = ServiceNames::new(&cli.prefix)?;
-    let wait_for_daemon = steady_rig::args::seconds("--wait", wait_s)?;
+    // Before anything is opened: a remote view is read-only.
+    if cli.remote.is_some() && allow_commands {
+        return Err(CtlError::RemoteFoxgloveCommands);
+    }
+    let wait = steady_rig::args::seconds("--wait", wait_s)?;
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
-    let options = steady_foxglove::Options {
-        names,
-        bind: bind.to_string(),
-        port,
-        allow_commands,
-        timeout: std::time::Duration::from_millis(cli.timeout_ms),
-        wait_for_daemon,
+    let mode = match (&cli.remote, allow_commands) {
+        (Some(endpoint), _) => format!("read-only, from the bridge at {endpoint}, arm {}", cli.arm),
+        (None, true) => "commands allowed".to_string(),
+        (None, false) => "read-only".to_string(),
     };
-    let served = steady_foxglove::serve(&options, &stop, |port| {
-        let mode = if allow_commands {
-            "commands allowed"
-        } else {
-            "read-only"
-        };
+    let on_listening = |port| {
         println!(
             "serving ws://{bind}:{port} ({mode}): open it in Foxglove, layout docs/foxglove/steady.json"
         );
         use std::io::Write as _;
         let _ = std::io::stdout().flush();
-    })?;
+    };
+    let served = if cli.remote.is_some() {
+        foxglove_remote(cli, bind, port, wait, &stop, on_listening)?
+    } else {
+        let options = steady_foxglove::Options {
+            names: ServiceNames::new(&cli.prefix)?,
+            bind: bind.to_string(),
+            port,
+            allow_commands,
+            timeout: std::time::Duration::from_millis(cli.timeout_ms),
+            wait_for_daemon: wait,
+        };
+        steady_foxglove::serve(&options, &stop, on_listening)?
+    };
     eprintln!(
         "steadyctl foxglove: served {} telemetry records ({} of another version refused)",
         served.records, served.rejected
     );
     Ok(())
+}
+
+/// The bridge's relayed cycles, served as the local daemon's telemetry is.
+fn foxglove_remote(
+    cli: &crate::cli::Cli,
+    bind: &str,
+    port: u16,
+    wait: std::time::Duration,
+    stop: &AtomicBool,
+    on_listening: impl FnOnce(u16),
+) -> Result<steady_foxglove::Served, CtlError> {
+    let remote = super::remote::connect(cli)?;
+    let mut source =
+        steady_remote::foxglove::RemoteTelemetry::subscribe(&remote, remote_origin(cli))?;
+    let options = steady_foxglove::ViewOptions {
+        bind: bind.to_string(),
+        port,
+        wait_for_telemetry: wait,
+    };
+    Ok(steady_foxglove::serve_from(
+        &mut source,
+        &options,
+        stop,
+        on_listening,
+    )?)
+}
+
+/// A remote source as the summaries and errors name it.
+fn remote_origin(cli: &crate::cli::Cli) -> String {
+    format!(
+        "the bridge at {} (arm {})",
+        cli.remote.as_deref().unwrap_or_default(),
+        cli.arm
+    )
 }
 
 pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool) {

@@ -22,30 +22,79 @@ pub fn connect(cli: &Cli) -> Result<Remote, CtlError> {
 }
 
 pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
-    let RemoteCmd::Serve {
-        listen,
-        acl,
-        allow_commands,
-        every_cycle,
-        wait,
-    } = command;
+    match command {
+        RemoteCmd::Serve {
+            listen,
+            acl,
+            allow_commands,
+            every_cycle,
+            wait,
+        } => serve(cli, listen, acl, *allow_commands, *every_cycle, *wait),
+        RemoteCmd::Probe { for_s, stall } => probe(cli, *for_s, *stall),
+    }
+}
+
+/// One subscriber measured, as one JSON object (for scripts/bench-remote) or a line.
+fn probe(cli: &Cli, for_s: f64, stall: bool) -> Result<(), CtlError> {
+    let for_ = steady_rig::args::seconds("--for", for_s)?;
+    let remote = connect(cli)?;
+    let p = steady_remote::probe::probe(&remote, for_, stall)?;
+    let q = |x: f64| p.latency_ns.value_at_quantile(x);
+    if cli.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "seconds": p.seconds,
+                "cycles": p.cycles,
+                "missing": p.missing,
+                "reordered": p.reordered,
+                "samples": p.samples,
+                "bytes": p.bytes,
+                "bytes_per_s": p.bytes as f64 / p.seconds,
+                "latency_ns": {"p50": q(0.5), "p90": q(0.9), "p99": q(0.99), "max": p.latency_ns.max()},
+            })
+        );
+    } else {
+        println!(
+            "{} cycles ({} missing, {} out of order), {:.0} kB/s in {} samples; latency p50 {:.0} us, p99 {:.0} us, max {:.0} us",
+            p.cycles,
+            p.missing,
+            p.reordered,
+            p.bytes as f64 / p.seconds / 1e3,
+            p.samples,
+            q(0.5) as f64 / 1e3,
+            q(0.99) as f64 / 1e3,
+            p.latency_ns.max() as f64 / 1e3
+        );
+    }
+    Ok(())
+}
+
+fn serve(
+    cli: &Cli,
+    listen: &str,
+    acl: &Option<std::path::PathBuf>,
+    allow_commands: bool,
+    every_cycle: bool,
+    wait: f64,
+) -> Result<(), CtlError> {
     let options = Options {
         names: ServiceNames::new(&cli.prefix)?,
         arm: cli.arm.clone(),
         listen: Endpoint::parse(listen)?,
         tls_dir: cli.tls_dir.clone(),
         acl: acl.clone(),
-        allow_commands: *allow_commands,
-        every_cycle: *every_cycle,
+        allow_commands,
+        every_cycle,
         timeout: Duration::from_millis(cli.timeout_ms),
-        wait_for_daemon: steady_rig::args::seconds("--wait", *wait)?,
+        wait_for_daemon: steady_rig::args::seconds("--wait", wait)?,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
     let served = bridge::serve(&options, &stop, || {
-        let mode = if *allow_commands {
+        let mode = if allow_commands {
             "commands allowed"
         } else {
             "read-only"

@@ -1,0 +1,100 @@
+//! `steadyctl --remote EP remote probe`: one subscriber of a bridge, measured. It counts
+//! the relayed cycles (gaps and order by their cycle numbers), their latency from the
+//! cycle's own clock reading to their arrival (meaningful on the arm's host or one whose
+//! CLOCK_MONOTONIC is the same: a network namespace of it), and the bytes of every key.
+//! With `stall` it subscribes and never reads, as a client that hangs would.
+
+use crate::RemoteError;
+use crate::client::Remote;
+use hdrhistogram::Histogram;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use steady_ipc::Telemetry;
+use zenoh::Wait;
+
+/// What a probe saw.
+#[derive(Debug, Clone)]
+pub struct Probed {
+    pub seconds: f64,
+    /// Relayed cycles received, and the cycle numbers missing between them.
+    pub cycles: u64,
+    pub missing: u64,
+    /// Cycles that came after a later one.
+    pub reordered: u64,
+    /// Samples and payload bytes of every key under the arm.
+    pub samples: u64,
+    pub bytes: u64,
+    /// From the cycle's clock reading to its arrival here, ns.
+    pub latency_ns: Histogram<u64>,
+}
+
+impl Probed {
+    fn new() -> Result<Self, RemoteError> {
+        Ok(Self {
+            seconds: 0.0,
+            cycles: 0,
+            missing: 0,
+            reordered: 0,
+            samples: 0,
+            bytes: 0,
+            latency_ns: Histogram::new_with_bounds(1, 60_000_000_000, 3)
+                .map_err(|e| RemoteError::Zenoh(format!("a histogram: {e}")))?,
+        })
+    }
+
+    fn cycle(&mut self, t: &Telemetry, last: &mut Option<u64>) {
+        let now = steady_rt::now_ns() as u64;
+        let _ = self.latency_ns.record(now.saturating_sub(t.time_ns).max(1));
+        self.cycles += 1;
+        match *last {
+            Some(l) if t.cycle <= l => self.reordered += 1,
+            Some(l) => self.missing += t.cycle - l - 1,
+            None => {}
+        }
+        *last = Some(last.map_or(t.cycle, |l| l.max(t.cycle)));
+    }
+}
+
+/// Subscribes to every key of the arm for `for_`, measuring what arrives (or, with
+/// `stall`, reading nothing).
+pub fn probe(remote: &Remote, for_: Duration, stall: bool) -> Result<Probed, RemoteError> {
+    let all = remote.keys.all();
+    if stall {
+        // Zenoh's channel fills and is never emptied: the bridge's link to this
+        // subscriber backs up, as to a client that hangs.
+        let _subscriber = remote.session.declare_subscriber(all).wait()?;
+        std::thread::sleep(for_);
+        let mut p = Probed::new()?;
+        p.seconds = for_.as_secs_f64();
+        return Ok(p);
+    }
+    let probed = Arc::new(Mutex::new((Probed::new()?, None::<u64>)));
+    let cycle_key = remote.keys.cycle();
+    let seen = Arc::clone(&probed);
+    let subscriber = remote
+        .session
+        .declare_subscriber(all)
+        .callback(move |sample| {
+            let bytes = sample.payload().to_bytes();
+            let Ok(mut guard) = seen.lock() else { return };
+            let (p, last) = &mut *guard;
+            p.samples += 1;
+            p.bytes += bytes.len() as u64;
+            if sample.key_expr().as_str() == cycle_key
+                && let Ok(t) = Telemetry::read_bytes(&bytes)
+            {
+                p.cycle(&t, last);
+            }
+        })
+        .wait()?;
+    let since = Instant::now();
+    std::thread::sleep(for_);
+    subscriber.undeclare().wait()?;
+    let mut p = probed
+        .lock()
+        .map_err(|_| RemoteError::Zenoh("the probe's callback panicked".into()))?
+        .0
+        .clone();
+    p.seconds = since.elapsed().as_secs_f64();
+    Ok(p)
+}
