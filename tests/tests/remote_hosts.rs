@@ -193,11 +193,7 @@ fn across_a_veth_commands_need_the_listed_certificate_and_a_cut_link_recovers_by
         "viewer",
         &["--json", "record", file.to_str().unwrap(), "--for", "2"],
     ));
-    steady_tests::assert_contiguous_recording(&summary);
-    assert!(
-        summary["recording"]["cycles"].as_u64().unwrap() >= 1000,
-        "{summary}"
-    );
+    steady_tests::assert_relayed_in_order(&summary);
 
     // The link cut for 2 s while a client records, then restored.
     let long = dir.join("through-the-cut.mcap");
