@@ -66,6 +66,8 @@ fn venv() -> PathBuf {
     run(Command::new(&python)
         .args(["-m", "pip", "install", "-q"])
         .arg(format!("{}[plot,remote]", package.display())));
+    // A CDR decoder and ROS 2 message definitions steady did not write, for test_ros2.py.
+    run(Command::new(&python).args(["-m", "pip", "install", "-q", "rosbags==0.11.9"]));
     venv
 }
 

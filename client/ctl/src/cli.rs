@@ -260,6 +260,16 @@ pub enum RemoteCmd {
         /// How long to wait for the daemon's telemetry, s.
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
+        /// Also a ROS 2 node over rmw_zenoh: /<namespace>/joint_states
+        /// (sensor_msgs/msg/JointState) for `ros2 topic echo` (docs/ros2.md).
+        #[arg(long)]
+        ros2: bool,
+        /// ROS_DOMAIN_ID of the ROS 2 node.
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=232))]
+        ros_domain: u32,
+        /// The ROS 2 node's namespace.
+        #[arg(long, default_value = "/steady")]
+        namespace: String,
     },
     /// A subscriber of a bridge (--remote): for --for seconds, the relayed cycles it got
     /// (gaps, order), their latency from the cycle's sample (same host clock), and the

@@ -32,6 +32,8 @@ pub struct Options {
     pub every_cycle: bool,
     pub timeout: Duration,
     pub wait_for_daemon: Duration,
+    /// Also a ROS 2 node over rmw_zenoh.
+    pub ros2: Option<crate::ros2::Ros2Options>,
 }
 
 /// What a serve did, for its last line.
@@ -74,6 +76,9 @@ pub fn serve(
 ) -> Result<Served, RemoteError> {
     let tls = check(o)?;
     let keys = Keys::new(&o.arm)?;
+    if let Some(r) = &o.ros2 {
+        crate::ros2::check_namespace(&r.namespace)?;
+    }
     let acl = match &o.acl {
         Some(path) => Some(
             std::fs::read_to_string(path).map_err(|e| RemoteError::File {
@@ -154,6 +159,11 @@ fn relay(
         .encoding(answer::encoding("Telemetry"))
         .congestion_control(CongestionControl::Drop)
         .wait()?;
+    let mut ros2 = o
+        .ros2
+        .as_ref()
+        .map(|r| crate::ros2::Ros2Node::declare(session, r))
+        .transpose()?;
     let mut encoder = CycleEncoder::default();
     let mut clients = None;
     let realtime_offset_ns = steady_rt::realtime_offset_ns();
@@ -177,6 +187,9 @@ fn relay(
         raw.put(t.as_bytes().to_vec())
             .attachment(cycle.to_vec())
             .wait()?;
+        if let Some(node) = ros2.as_mut() {
+            node.publish(&t, log_time_ns)?;
+        }
         encoder.encode(
             &t,
             log_time_ns,

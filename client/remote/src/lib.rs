@@ -13,6 +13,7 @@ pub mod foxglove;
 pub mod keys;
 pub mod probe;
 pub mod record;
+pub mod ros2;
 mod session;
 
 pub use error::RemoteError;

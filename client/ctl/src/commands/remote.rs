@@ -10,6 +10,7 @@ use steady_ipc::ServiceNames;
 use steady_remote::bridge::{self, Options};
 use steady_remote::client::Remote;
 use steady_remote::endpoint::Endpoint;
+use steady_remote::ros2::Ros2Options;
 
 pub fn connect(cli: &Cli) -> Result<Remote, CtlError> {
     let endpoint = Endpoint::parse(cli.remote.as_deref().unwrap_or_default())?;
@@ -29,7 +30,24 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             allow_commands,
             every_cycle,
             wait,
-        } => serve(cli, listen, acl, *allow_commands, *every_cycle, *wait),
+            ros2,
+            ros_domain,
+            namespace,
+        } => {
+            let ros2 = ros2.then(|| Ros2Options {
+                domain: *ros_domain,
+                namespace: namespace.clone(),
+                arm: cli.arm.clone(),
+            });
+            serve(
+                cli,
+                listen,
+                acl,
+                (*allow_commands, *every_cycle),
+                *wait,
+                ros2,
+            )
+        }
         RemoteCmd::Probe { for_s, stall } => probe(cli, *for_s, *stall),
     }
 }
@@ -74,9 +92,9 @@ fn serve(
     cli: &Cli,
     listen: &str,
     acl: &Option<std::path::PathBuf>,
-    allow_commands: bool,
-    every_cycle: bool,
+    (allow_commands, every_cycle): (bool, bool),
     wait: f64,
+    ros2: Option<Ros2Options>,
 ) -> Result<(), CtlError> {
     let options = Options {
         names: ServiceNames::new(&cli.prefix)?,
@@ -88,6 +106,7 @@ fn serve(
         every_cycle,
         timeout: Duration::from_millis(cli.timeout_ms),
         wait_for_daemon: steady_rig::args::seconds("--wait", wait)?,
+        ros2,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
