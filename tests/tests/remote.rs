@@ -496,14 +496,15 @@ pub fn certificates_for(dir: &Path, bridge_ip: &str) -> PathBuf {
 }
 
 /// Deny by default: the operator sees and commands arm `arm`, the viewer sees its
-/// telemetry only (as docs/remote.md's example).
+/// telemetry only, steady's keys and the ROS 2 node's `/steady` topics (as
+/// docs/remote.md's example).
 pub fn acl(arm: &str) -> String {
     r#"{
   enabled: true,
   default_permission: "deny",
   rules: [
-    { id: "telemetry_in", messages: ["declare_subscriber"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle"] },
-    { id: "telemetry_out", messages: ["put"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle"] },
+    { id: "telemetry_in", messages: ["declare_subscriber"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle", "0/steady/**"] },
+    { id: "telemetry_out", messages: ["put"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/telemetry/**", "steady/ARM/cycle", "0/steady/**"] },
     { id: "status_in", messages: ["query"], flows: ["ingress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status"] },
     { id: "status_out", messages: ["reply"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status"] },
     { id: "queryables_out", messages: ["declare_queryable"], flows: ["egress"], permission: "allow", key_exprs: ["steady/ARM/status", "steady/ARM/stats/*", "steady/ARM/plant/status", "steady/ARM/command/*", "steady/ARM/plant/command/*"] },

@@ -1,6 +1,7 @@
 //! Two hosts: the arm's (plant, daemon and bridge, in this network namespace) and a
 //! client machine (a network namespace of its own), joined by a veth pair with addresses
-//! of their own. Across it: the relayed cycles arrive in order, none lost on a quiet host; only the listed
+//! of their own. Across it: the relayed cycles and the ROS 2 node's joint states arrive in
+//! order, none lost on a quiet host; only the listed
 //! certificate commands; none, a rogue CA's, an expired and a read-only one are refused;
 //! the link cut for 2 s and restored leaves the loop unaffected, and the bridge and a
 //! client recover by themselves with nothing leaked. Needs root (namespaces); the same
@@ -133,7 +134,7 @@ fn across_a_veth_commands_need_the_listed_certificate_and_a_cut_link_recovers_by
         &certs,
         &endpoint,
         &acl_file,
-        &["--every-cycle"],
+        &["--every-cycle", "--ros2"],
     );
     let remote = |who: &str, args: &[&str]| -> Command {
         let tls = tls(who);
@@ -194,6 +195,22 @@ fn across_a_veth_commands_need_the_listed_certificate_and_a_cut_link_recovers_by
         &["--json", "record", file.to_str().unwrap(), "--for", "2"],
     ));
     steady_tests::assert_relayed_in_order(&summary);
+
+    // The ROS 2 node's joint states, every cycle, to the read-only name: in order, and no
+    // more lost than the relayed cycles may be.
+    let out = run(
+        "viewer",
+        &["--json", "remote", "probe", "--ros2", "--for", "2"],
+    );
+    assert!(out.status.success(), "{}", said(&out));
+    let p: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (got, missing) = (
+        p["cycles"].as_u64().unwrap(),
+        p["missing"].as_u64().unwrap(),
+    );
+    assert!(got >= 1000, "JointState samples in 2 s at 1 kHz: {p}");
+    assert_eq!(p["reordered"], 0, "{p}");
+    assert!(missing * 200 <= got + missing, "{p}");
 
     // The link cut for 2 s while a client records, then restored.
     let long = dir.join("through-the-cut.mcap");

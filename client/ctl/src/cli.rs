@@ -279,5 +279,13 @@ pub enum RemoteCmd {
         for_s: f64,
         #[arg(long)]
         stall: bool,
+        /// The ROS 2 node's joint_states instead (`remote serve --ros2`): its samples,
+        /// the sequence numbers missing, the latency from their source time.
+        #[arg(long)]
+        ros2: bool,
+        #[arg(long, default_value_t = 0)]
+        ros_domain: u32,
+        #[arg(long, default_value = "/steady")]
+        namespace: String,
     },
 }

@@ -45,14 +45,66 @@ impl Probed {
     fn cycle(&mut self, t: &Telemetry, last: &mut Option<u64>) {
         let now = steady_rt::now_ns() as u64;
         let _ = self.latency_ns.record(now.saturating_sub(t.time_ns).max(1));
+        self.count(t.cycle, last);
+    }
+
+    /// One numbered sample (a cycle, a sequence number): counted, with the numbers missing
+    /// before it or whether it came late.
+    fn count(&mut self, n: u64, last: &mut Option<u64>) {
         self.cycles += 1;
         match *last {
-            Some(l) if t.cycle <= l => self.reordered += 1,
-            Some(l) => self.missing += t.cycle - l - 1,
+            Some(l) if n <= l => self.reordered += 1,
+            Some(l) => self.missing += n - l - 1,
             None => {}
         }
-        *last = Some(last.map_or(t.cycle, |l| l.max(t.cycle)));
+        *last = Some(last.map_or(n, |l| l.max(n)));
     }
+}
+
+/// The ROS 2 node's joint states (`remote serve --ros2`) for `for_`: their count, the
+/// sequence numbers missing from their attachments, and their latency from the source
+/// time in the attachment (the arm's system clock) to their arrival here.
+pub fn probe_ros2(
+    remote: &Remote,
+    o: &crate::ros2::Ros2Options,
+    for_: Duration,
+) -> Result<Probed, RemoteError> {
+    let key = crate::ros2::joint_states_key(o)?;
+    let probed = Arc::new(Mutex::new((Probed::new()?, None::<u64>)));
+    let seen = Arc::clone(&probed);
+    let subscriber = remote
+        .session
+        .declare_subscriber(key)
+        .callback(move |sample| {
+            let now_ns = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as i64);
+            let bytes = sample.payload().len() as u64;
+            let attachment = sample.attachment().map(|a| a.to_bytes().into_owned());
+            let Ok(mut guard) = seen.lock() else { return };
+            let (p, last) = &mut *guard;
+            p.samples += 1;
+            p.bytes += bytes;
+            if let Some((seq, source_ns)) =
+                attachment.as_deref().and_then(crate::ros2::read_attachment)
+            {
+                let _ = p
+                    .latency_ns
+                    .record(now_ns.saturating_sub(source_ns).max(1) as u64);
+                p.count(seq as u64, last);
+            }
+        })
+        .wait()?;
+    let since = Instant::now();
+    std::thread::sleep(for_);
+    subscriber.undeclare().wait()?;
+    let mut p = probed
+        .lock()
+        .map_err(|_| RemoteError::Zenoh("the probe's callback panicked".into()))?
+        .0
+        .clone();
+    p.seconds = since.elapsed().as_secs_f64();
+    Ok(p)
 }
 
 /// Subscribes to every key of the arm for `for_`, measuring what arrives (or, with

@@ -48,15 +48,31 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
                 ros2,
             )
         }
-        RemoteCmd::Probe { for_s, stall } => probe(cli, *for_s, *stall),
+        RemoteCmd::Probe {
+            for_s,
+            stall,
+            ros2,
+            ros_domain,
+            namespace,
+        } => {
+            let ros2 = ros2.then(|| Ros2Options {
+                domain: *ros_domain,
+                namespace: namespace.clone(),
+                arm: cli.arm.clone(),
+            });
+            probe(cli, *for_s, *stall, ros2.as_ref())
+        }
     }
 }
 
 /// One subscriber measured, as one JSON object (for scripts/bench-remote) or a line.
-fn probe(cli: &Cli, for_s: f64, stall: bool) -> Result<(), CtlError> {
+fn probe(cli: &Cli, for_s: f64, stall: bool, ros2: Option<&Ros2Options>) -> Result<(), CtlError> {
     let for_ = steady_rig::args::seconds("--for", for_s)?;
     let remote = connect(cli)?;
-    let p = steady_remote::probe::probe(&remote, for_, stall)?;
+    let p = match ros2 {
+        Some(o) => steady_remote::probe::probe_ros2(&remote, o, for_)?,
+        None => steady_remote::probe::probe(&remote, for_, stall)?,
+    };
     let q = |x: f64| p.latency_ns.value_at_quantile(x);
     if cli.json {
         println!(

@@ -17,6 +17,23 @@ use zenoh::qos::CongestionControl;
 pub use graph::check_namespace;
 pub use messages::RosType;
 
+/// The key `<ns>/joint_states` is published on: for a subscriber of it (`remote probe
+/// --ros2`).
+pub fn joint_states_key(o: &Ros2Options) -> Result<String, RemoteError> {
+    Ok(Graph::new(o.domain, &o.namespace, "-")?.data_key(&graph::JOINT_STATES))
+}
+
+/// The sequence number and source time (ns since the Unix epoch) of an rmw_zenoh
+/// attachment, if it is one.
+pub fn read_attachment(a: &[u8]) -> Option<(i64, i64)> {
+    if a.len() != 33 || a[16] != 16 {
+        return None;
+    }
+    let seq = i64::from_le_bytes(a[..8].try_into().ok()?);
+    let time = i64::from_le_bytes(a[8..16].try_into().ok()?);
+    Some((seq, time))
+}
+
 /// The diagnostics at least this often, and at once when the mode or the faults change.
 const DIAGNOSTICS_EVERY_CYCLES: u64 = 1000;
 
