@@ -352,3 +352,28 @@ fn stats_report_histograms_write_hdr_logs_and_reset() {
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_file(&victim).ok();
 }
+
+/// `steadyctl status | head -0`: a reader that closed its end. Printing to it panicked
+/// ("failed printing to stdout: Broken pipe", exit 101); a one-shot command now ends as
+/// Unix tools do, by SIGPIPE, saying nothing.
+#[test]
+fn a_closed_stdout_ends_a_one_shot_command_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let rig = Rig::start("closed-stdout", &[], &["--clock", "lockstep"]);
+    let mut child = command("steadyctl")
+        .args(["--prefix", &rig.names.prefix, "status"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(!said.contains("panicked"), "{said}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {said}",
+        out.status
+    );
+}

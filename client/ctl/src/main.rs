@@ -39,7 +39,30 @@ fn host_only(command: &Cmd) -> Option<&'static str> {
     }
 }
 
+/// The subcommands that run until stopped and own children, sessions or files: a reader
+/// that goes away must not end them mid-way (they keep Rust's ignored SIGPIPE, and their
+/// writes to it fail instead).
+fn long_running(command: &Cmd) -> bool {
+    matches!(
+        command,
+        Cmd::Up(_)
+            | Cmd::Demo { .. }
+            | Cmd::Bench(_)
+            | Cmd::Soak(_)
+            | Cmd::Record { .. }
+            | Cmd::Foxglove { .. }
+            | Cmd::Watch { .. }
+            | Cmd::Remote(_)
+    )
+}
+
 fn run(cli: &Cli) -> Result<(), CtlError> {
+    if !long_running(&cli.command) {
+        // A one-shot command whose reader has closed its end (`| head`) ends as Unix
+        // tools do, by SIGPIPE, instead of panicking on the failed print.
+        // SAFETY: signal(2) restoring the default action; no handler is installed.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
     if let (Some(endpoint), Some(name)) = (&cli.remote, host_only(&cli.command)) {
         return Err(CtlError::NotRemote {
             command: name,
