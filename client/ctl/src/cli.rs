@@ -283,7 +283,7 @@ pub enum RemoteCmd {
         /// the sequence numbers missing, the latency from their source time.
         #[arg(long)]
         ros2: bool,
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=232))]
         ros_domain: u32,
         #[arg(long, default_value = "/steady")]
         namespace: String,

@@ -13,5 +13,7 @@ pub mod urdf;
 mod writer;
 
 pub use error::RecordError;
-pub use live::{Background, CycleSource, Ended, RecordOptions, record, record_from};
+pub use live::{
+    Background, CycleSource, Ended, RecordOptions, fault_sentence, record, record_from,
+};
 pub use writer::{RecordSummary, Recorder};

@@ -287,7 +287,6 @@ impl Session<'_> {
 /// thread sends a moment after the cycle itself, so it is asked again until it shows these
 /// bits; after 2 s (2000 cycles, half the buffer) the recording goes on without it.
 fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) -> String {
-    const PATIENCE: Duration = Duration::from_secs(2);
     // A telemetry view carries the cycles, not the daemon's status.
     if steady_ipc::access::ipc_root().view_of().is_some() {
         return "(recorded from a read-only telemetry view: the fault's sentence is served to operators only)".into();
@@ -295,9 +294,25 @@ fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) 
     if clients.is_none() {
         *clients = Clients::new(names, Duration::from_millis(500)).ok();
     }
+    let clients = clients.as_ref();
+    fault_sentence(bits, "daemon", || {
+        clients.and_then(|c| c.request(&Command::Status).ok())
+    })
+}
+
+/// The daemon's sentence for the fault `bits`, asking `status` again every 20 ms until
+/// it shows them: its status comes from a snapshot sent a moment after the cycle. After
+/// 2 s (2000 cycles, half a recording's buffer) the recording goes on without it; `who`
+/// names the one that did not say.
+pub fn fault_sentence(
+    bits: u32,
+    who: &str,
+    mut status: impl FnMut() -> Option<steady_ipc::DaemonStatus>,
+) -> String {
+    const PATIENCE: Duration = Duration::from_secs(2);
     let since = Instant::now();
     while since.elapsed() < PATIENCE {
-        if let Some(Ok(s)) = clients.as_ref().map(|c| c.request(&Command::Status))
+        if let Some(s) = status()
             && s.result == RESULT_OK
             && s.fault_bits & bits == bits
         {
@@ -305,5 +320,5 @@ fn fault_reason(names: &ServiceNames, clients: &mut Option<Clients>, bits: u32) 
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    "(the daemon's status did not show this fault within 2 s)".into()
+    format!("(the {who}'s status did not show this fault within 2 s)")
 }

@@ -2,38 +2,19 @@
 //! so `steadyctl --remote … foxglove` serves the channels and the 3D scene a local one
 //! does, at the bridge's rate (100 Hz, or every cycle with `--every-cycle`).
 
-use crate::client::{Cycles, Remote};
+use crate::record::RelayedCycles;
 use std::time::Instant;
 use steady_foxglove::{FoxgloveError, TelemetrySource};
 use steady_ipc::{Command, RESULT_OK, Telemetry};
 
-pub struct RemoteTelemetry<'a> {
-    remote: &'a Remote,
-    cycles: Cycles,
-    origin: String,
-}
-
-impl<'a> RemoteTelemetry<'a> {
-    /// Subscribes now: cycles relayed from here on are served.
-    pub fn subscribe(remote: &'a Remote, origin: String) -> Result<Self, crate::RemoteError> {
-        Ok(Self {
-            remote,
-            cycles: remote.cycles()?,
-            origin,
-        })
-    }
-}
-
-impl TelemetrySource for RemoteTelemetry<'_> {
+impl TelemetrySource for RelayedCycles<'_> {
     fn origin(&self) -> String {
         self.origin.clone()
     }
 
     fn try_next(&mut self) -> Result<Option<Telemetry>, FoxgloveError> {
-        self.cycles.try_next().map_err(|e| FoxgloveError::Source {
-            origin: self.origin.clone(),
-            reason: e.to_string(),
-        })
+        self.next()
+            .map_err(|(origin, reason)| FoxgloveError::Source { origin, reason })
     }
 
     /// The bridge's status, asked once as the local view asks the daemon's; the cycles

@@ -70,7 +70,7 @@ pub fn probe_ros2(
     for_: Duration,
 ) -> Result<Probed, RemoteError> {
     let key = crate::ros2::joint_states_key(o)?;
-    let probed = Arc::new(Mutex::new((Probed::new()?, None::<u64>)));
+    let probed: Counted = Arc::new(Mutex::new((Probed::new()?, None)));
     let seen = Arc::clone(&probed);
     let subscriber = remote
         .session
@@ -95,16 +95,7 @@ pub fn probe_ros2(
             }
         })
         .wait()?;
-    let since = Instant::now();
-    std::thread::sleep(for_);
-    subscriber.undeclare().wait()?;
-    let mut p = probed
-        .lock()
-        .map_err(|_| RemoteError::Zenoh("the probe's callback panicked".into()))?
-        .0
-        .clone();
-    p.seconds = since.elapsed().as_secs_f64();
-    Ok(p)
+    listen(subscriber, &probed, for_)
 }
 
 /// Subscribes to every key of the arm for `for_`, measuring what arrives (or, with
@@ -120,7 +111,7 @@ pub fn probe(remote: &Remote, for_: Duration, stall: bool) -> Result<Probed, Rem
         p.seconds = for_.as_secs_f64();
         return Ok(p);
     }
-    let probed = Arc::new(Mutex::new((Probed::new()?, None::<u64>)));
+    let probed: Counted = Arc::new(Mutex::new((Probed::new()?, None)));
     let cycle_key = remote.keys.cycle();
     let seen = Arc::clone(&probed);
     let subscriber = remote
@@ -139,6 +130,18 @@ pub fn probe(remote: &Remote, for_: Duration, stall: bool) -> Result<Probed, Rem
             }
         })
         .wait()?;
+    listen(subscriber, &probed, for_)
+}
+
+/// What a probe's callback counted, and the last number it saw.
+type Counted = Arc<Mutex<(Probed, Option<u64>)>>;
+
+/// Lets `subscriber`'s callback count into `probed` for `for_`, then what it counted.
+fn listen(
+    subscriber: zenoh::pubsub::Subscriber<()>,
+    probed: &Counted,
+    for_: Duration,
+) -> Result<Probed, RemoteError> {
     let since = Instant::now();
     std::thread::sleep(for_);
     subscriber.undeclare().wait()?;

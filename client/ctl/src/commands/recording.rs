@@ -36,7 +36,7 @@ pub fn record(
     let (summary, ended, rejected) = if cli.remote.is_some() {
         let remote = super::remote::connect(cli)?;
         let mut source =
-            steady_remote::record::RemoteCycles::subscribe(&remote, remote_origin(cli))?;
+            steady_remote::record::RelayedCycles::subscribe(&remote, remote_origin(cli))?;
         steady_record::record_from(&mut source, &options, &stop)?
     } else {
         let names = ServiceNames::new(&cli.prefix)?;
@@ -113,8 +113,7 @@ fn foxglove_remote(
     on_listening: impl FnOnce(u16),
 ) -> Result<steady_foxglove::Served, CtlError> {
     let remote = super::remote::connect(cli)?;
-    let mut source =
-        steady_remote::foxglove::RemoteTelemetry::subscribe(&remote, remote_origin(cli))?;
+    let mut source = steady_remote::record::RelayedCycles::subscribe(&remote, remote_origin(cli))?;
     let options = steady_foxglove::ViewOptions {
         bind: bind.to_string(),
         port,

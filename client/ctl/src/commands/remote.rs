@@ -34,11 +34,7 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             ros_domain,
             namespace,
         } => {
-            let ros2 = ros2.then(|| Ros2Options {
-                domain: *ros_domain,
-                namespace: namespace.clone(),
-                arm: cli.arm.clone(),
-            });
+            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace);
             serve(
                 cli,
                 listen,
@@ -55,14 +51,19 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             ros_domain,
             namespace,
         } => {
-            let ros2 = ros2.then(|| Ros2Options {
-                domain: *ros_domain,
-                namespace: namespace.clone(),
-                arm: cli.arm.clone(),
-            });
+            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace);
             probe(cli, *for_s, *stall, ros2.as_ref())
         }
     }
+}
+
+/// The ROS 2 node's options, with --ros2.
+fn ros2_options(cli: &Cli, on: bool, domain: u32, namespace: &str) -> Option<Ros2Options> {
+    on.then(|| Ros2Options {
+        domain,
+        namespace: namespace.to_string(),
+        arm: cli.arm.clone(),
+    })
 }
 
 /// One subscriber measured, as one JSON object (for scripts/bench-remote) or a line.
