@@ -34,6 +34,8 @@ pub enum RemoteError {
     Bytes(#[from] steady_ipc::WrongSize),
     #[error(transparent)]
     Ipc(#[from] IpcError),
+    #[error(transparent)]
+    Ros2(#[from] steady_ros2::Ros2Error),
 }
 
 impl From<zenoh::Error> for RemoteError {

@@ -2,8 +2,8 @@
 //! tokens that put the node and its publishers in the ROS graph (rmw_zenoh's
 //! docs/design.md, "Topic and Service name mapping" and "Graph Cache").
 
-use super::messages::{self, RosType};
 use crate::RemoteError;
+use steady_ros2::messages::{self, RosType};
 
 /// The node's name in the graph.
 const NODE: &str = "steady";

@@ -5,7 +5,6 @@
 //! The formats are rmw_zenoh's for Jazzy (0.2.5 on), Kilted and Rolling.
 
 mod graph;
-mod messages;
 
 use crate::RemoteError;
 use graph::{Entity, Graph};
@@ -15,7 +14,8 @@ use zenoh::Wait;
 use zenoh::qos::CongestionControl;
 
 pub use graph::check_namespace;
-pub use messages::RosType;
+pub use steady_ros2::RosType;
+use steady_ros2::messages;
 
 /// The key `<ns>/joint_states` is published on: for a subscriber of it (`remote probe
 /// --ros2`).

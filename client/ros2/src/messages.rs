@@ -3,7 +3,7 @@
 //! Field order and types are the ROS 2 definitions'; a test outside Rust decodes them
 //! with the `rosbags` package's own definitions (python/tests/test_ros2.py).
 
-use crate::RemoteError;
+use crate::Ros2Error;
 use serde::Serialize;
 use steady_ipc::Telemetry;
 use steady_record::arm::{self, FRAME_ID, Links, link_frames};
@@ -183,14 +183,16 @@ fn xyz(v: &[f64; 3]) -> Xyz {
     }
 }
 
-fn cdr<T: Serialize>(message: &T, name: &str) -> Result<Vec<u8>, RemoteError> {
-    cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite)
-        .map_err(|e| RemoteError::Zenoh(format!("{name} in CDR: {e}")))
+pub(crate) fn cdr<T: Serialize>(message: &T, name: &'static str) -> Result<Vec<u8>, Ros2Error> {
+    cdr::serialize::<_, _, cdr::CdrLe>(message, cdr::Infinite).map_err(|e| Ros2Error::Cdr {
+        message: name,
+        cause: e.to_string(),
+    })
 }
 
 /// The joints' angles and torques (the loop measures no velocity: none is sent, as the
 /// message allows).
-pub fn joint_state(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn joint_state(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let message = JointState {
         header: header(log_time_ns, ""),
         name: JOINT_NAMES.iter().map(|n| n.to_string()).collect(),
@@ -202,7 +204,7 @@ pub fn joint_state(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteErr
 }
 
 /// The tool's position in the model's frame (a 3-DOF arm: no orientation of its own).
-pub fn pose(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn pose(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let message = PoseStamped {
         header: header(log_time_ns, FRAME_ID),
         pose: Pose {
@@ -218,7 +220,7 @@ pub fn pose(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
     cdr(&message, "geometry_msgs/msg/PoseStamped")
 }
 
-pub fn set_point(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn set_point(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let message = PointStamped {
         header: header(log_time_ns, FRAME_ID),
         point: xyz(&t.x_d_m),
@@ -227,7 +229,7 @@ pub fn set_point(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError
 }
 
 /// The learned gravity compensation u, a force at the tool.
-pub fn learned_force(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn learned_force(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let message = WrenchStamped {
         header: header(log_time_ns, FRAME_ID),
         wrench: Wrench {
@@ -240,7 +242,7 @@ pub fn learned_force(t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteE
 
 /// The arm's frames, as Foxglove's `/tf` (steady_record::arm): every link's and the
 /// set-point's.
-pub fn tf(links: &Links, t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn tf(links: &Links, t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let transforms = link_frames(links, &t.q_rad)
         .into_iter()
         .map(|(parent, child, translation, rotation)| {
@@ -268,7 +270,7 @@ pub fn tf(links: &Links, t: &Telemetry, log_time_ns: u64) -> Result<Vec<u8>, Rem
 }
 
 /// The mode and the faults: level OK, or ERROR with the faults named while any is latched.
-pub fn diagnostics(t: &Telemetry, arm: &str, log_time_ns: u64) -> Result<Vec<u8>, RemoteError> {
+pub fn diagnostics(t: &Telemetry, arm: &str, log_time_ns: u64) -> Result<Vec<u8>, Ros2Error> {
     let mode = steady_ipc::Mode::from_u32(t.mode).map_or("unknown", steady_ipc::Mode::name);
     let faults = steady_ipc::fault_bits::describe(t.fault_bits);
     let message = if faults.is_empty() {
