@@ -11,6 +11,7 @@ import time
 import unittest
 
 import zenoh
+import zenoh.ext
 from rosbags.typesys import Stores, get_typestore
 
 import steady
@@ -28,6 +29,9 @@ TOPICS = {
     "/tf": "tf2_msgs/msg/TFMessage",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
+# Published once, transient local: a late subscriber gets it from the publisher's cache.
+LATCHED = {"/robot_description": "std_msgs/msg/String"}
+ANNOUNCED = {**TOPICS, **LATCHED}
 
 
 def rmw_zenoh_key(domain: int, topic: str, ros_type: str) -> str:
@@ -203,13 +207,13 @@ class AsARos2Node(unittest.TestCase):
         nodes = [t.split("/") for t in tokens if "/NN/" in t]
         pubs = [t.split("/") for t in tokens if "/MP/" in t]
         self.assertEqual(len(nodes), 1, tokens)
-        self.assertEqual(len(pubs), len(TOPICS), tokens)
+        self.assertEqual(len(pubs), len(ANNOUNCED), tokens)
         # Every topic once, with its standard type and that type's hash.
         announced = {p[9].replace("%", "/"): (p[10], p[11]) for p in pubs}
-        for topic, ros_type in TOPICS.items():
+        for topic, ros_type in ANNOUNCED.items():
             package, kind, name = ros_type.split("/")
             self.assertEqual(announced[topic], (f"{package}::{kind}::dds_::{name}_", TYPESTORE.hash_rihs01(ros_type)))
-        self.assertEqual(len({p[4] for p in pubs} | {nodes[0][4]}), len(TOPICS) + 1, "entity ids")
+        self.assertEqual(len({p[4] for p in pubs} | {nodes[0][4]}), len(ANNOUNCED) + 1, "entity ids")
         node = nodes[0]
         pub = next(p for p in pubs if p[9] == "%lab%steady%joint_states")
         # @ros2_lv/<domain>/<zid>/<nid>/<id>/NN/<enclave>/<namespace>/<name>
@@ -227,6 +231,37 @@ class AsARos2Node(unittest.TestCase):
         qos = pub[12].split(":")
         self.assertEqual(len(qos), 6)
         self.assertEqual(qos[2], ",10")
+        # The description's: transient local (1), keep-last 1, as robot_state_publisher's.
+        description = next(p for p in pubs if p[9] == "%robot_description")
+        self.assertEqual(description[12].split(":")[1:3], ["1", ",1"])
+
+    def test_a_late_subscriber_gets_the_robot_description_from_the_cache(self):
+        # Long after the bridge published it once: a transient-local subscriber as
+        # rmw_zenoh declares one (zenoh-ext's advanced subscriber, late publishers detected).
+        key = rmw_zenoh_key(3, "/robot_description", LATCHED["/robot_description"])
+        sub = zenoh.ext.declare_advanced_subscriber(
+            self.zenoh, key, history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=1))
+        try:
+            since = time.monotonic()
+            got = None
+            while got is None and time.monotonic() - since < 10:
+                got = sub.try_recv()
+                time.sleep(0.01)
+        finally:
+            sub.undeclare()
+        self.assertIsNotNone(got, "the robot description from the cache in 10 s")
+        self.assertEqual(len(bytes(got.attachment.to_bytes())), 33)
+        urdf = TYPESTORE.deserialize_cdr(bytes(got.payload.to_bytes()), "std_msgs/msg/String").data
+        self.assertTrue(urdf.startswith("<?xml"), urdf[:80])
+        for joint in ("joint_1", "joint_2", "joint_3"):
+            self.assertIn(f'<joint name="{joint}"', urdf)
+        # A plain subscriber, volatile, gets nothing: it was sent once, before it came.
+        plain = self.zenoh.declare_subscriber(key)
+        try:
+            time.sleep(1.0)
+            self.assertIsNone(plain.try_recv())
+        finally:
+            plain.undeclare()
 
     def test_a_namespace_ros_would_refuse_is_refused_in_one_line(self):
         out = subprocess.run([binary("steadyctl"), "--prefix", self.rig.prefix, "remote", "serve",

@@ -1,9 +1,10 @@
 //! The Python package (python/) against the real binaries: it installs with
 //! `pip install './python[plot,remote]'` into a virtual environment of its own
 //! (target/python-venv, made on the first run, with iceoryx2==0.10.0, matplotlib and
-//! eclipse-zenoh from PyPI), its message declarations match the Rust layouts, and its
-//! client drives a real steadyd and steady-plant, locally and through the remote bridge
-//! (`steadyctl remote serve`). The tests themselves are python/tests/ (unittest).
+//! eclipse-zenoh from PyPI; rosbags, mcap and mcap-ros2-support for the ROS 2 tests), its
+//! message declarations match the Rust layouts, and its client drives a real steadyd and
+//! steady-plant, locally and through the remote bridge (`steadyctl remote serve`). The
+//! tests themselves are python/tests/ (unittest).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -66,8 +67,17 @@ fn venv() -> PathBuf {
     run(Command::new(&python)
         .args(["-m", "pip", "install", "-q"])
         .arg(format!("{}[plot,remote]", package.display())));
-    // A CDR decoder and ROS 2 message definitions steady did not write, for test_ros2.py.
-    run(Command::new(&python).args(["-m", "pip", "install", "-q", "rosbags==0.11.9"]));
+    // A CDR decoder and ROS 2 message definitions steady did not write, for test_ros2.py;
+    // an MCAP reader and a decoder from a file's own ros2msg schemas, for test_ros2_bag.py.
+    run(Command::new(&python).args([
+        "-m",
+        "pip",
+        "install",
+        "-q",
+        "rosbags==0.11.9",
+        "mcap==1.6.0",
+        "mcap-ros2-support==0.6.0",
+    ]));
     venv
 }
 

@@ -130,8 +130,8 @@ pub enum Cmd {
     /// Reliability: daemon and plant free-running under random commands, payloads, pushes
     /// and injected plant crashes; checks faults, RSS, RT allocations and NaN (exit 1 if not).
     Soak(SoakArgs),
-    /// Record every cycle of the daemon's telemetry to MCAP (for Foxglove), until Ctrl-C,
-    /// --for seconds, or the daemon stops.
+    /// Record every cycle of the daemon's telemetry to MCAP (for Foxglove, or with --ros2
+    /// a ROS 2 bag), until Ctrl-C, --for seconds, or the daemon stops.
     Record {
         file: PathBuf,
         /// Overwrite FILE if it exists (without it, an existing file is refused).
@@ -142,6 +142,14 @@ pub enum Cmd {
         /// How long to wait for the daemon's first cycle, s.
         #[arg(long, default_value_t = 5.0)]
         wait: f64,
+        /// A ROS 2 bag instead (MCAP of profile ros2, the bridge's topics and CDR
+        /// messages) for `ros2 bag info` and `ros2 bag play` (docs/ros2.md).
+        #[arg(long)]
+        ros2: bool,
+        /// The namespace of the bag's topics (beside /tf, /diagnostics and
+        /// /robot_description).
+        #[arg(long, default_value = steady_ros2::topics::DEFAULT_NAMESPACE, requires = "ros2")]
+        namespace: String,
     },
     /// steady beyond this machine over Zenoh: `remote serve` runs the bridge beside steadyd.
     #[command(subcommand)]
@@ -270,6 +278,11 @@ pub enum RemoteCmd {
         /// The ROS 2 node's namespace.
         #[arg(long, default_value = "/steady")]
         namespace: String,
+        /// With --ros2 and --allow-commands: this certificate name's commands as ROS 2
+        /// services under <namespace>/<NAME>/ (phri, learning, hold, reset_fault,
+        /// reset_learning) and a set_point_goal topic; repeat for each name.
+        #[arg(long, value_name = "NAME")]
+        ros2_caller: Vec<String>,
     },
     /// A subscriber of a bridge (--remote): for --for seconds, the relayed cycles it got
     /// (gaps, order), their latency from the cycle's sample (same host clock), and the

@@ -12,6 +12,9 @@ pub enum CtlError {
     Foxglove(#[from] steady_foxglove::FoxgloveError),
     #[error(transparent)]
     Remote(#[from] steady_remote::RemoteError),
+    /// A ROS 2 bag's namespace refused.
+    #[error("--namespace: {0}")]
+    Ros2(#[from] steady_ros2::Ros2Error),
     /// No answer, or iceoryx2 refused a port.
     #[error(transparent)]
     Ipc(#[from] steady_ipc::IpcError),
@@ -42,6 +45,8 @@ pub enum CtlError {
         "foxglove --allow-commands is refused with --remote: commands over the network go through `steadyctl --remote ... <command>` with the operator's certificate, not through a second door on this machine's port"
     )]
     RemoteFoxgloveCommands,
+    #[error("--ros2-caller names the callers of the ROS 2 node's services: it needs --ros2")]
+    CallersNeedRos2,
     #[error("--hdr name is longer than 96 bytes")]
     HdrTooLong,
     #[error(

@@ -99,7 +99,12 @@ fn run(cli: &Cli) -> Result<(), CtlError> {
             force,
             for_s,
             wait,
-        } => recording::record(cli, file, *force, *for_s, *wait),
+            ros2,
+            namespace,
+        } => {
+            let ros2 = ros2.then_some(namespace.as_str());
+            recording::record(cli, file, *force, *for_s, *wait, ros2)
+        }
         Cmd::Foxglove {
             port,
             bind,

@@ -21,7 +21,13 @@ pub enum RecordError {
     #[error("cannot add schema {name}: {cause}")]
     Schema { name: String, cause: String },
     #[error("cannot add channel {topic}: {cause}")]
-    Channel { topic: &'static str, cause: String },
+    Channel { topic: String, cause: String },
+    /// A format wrote to a topic it did not declare among its channels.
+    #[error("no channel {topic} was declared for a message written to it")]
+    NoChannel { topic: String },
+    /// A format could not encode a cycle's message (`cause` names the message type).
+    #[error("cannot encode the message for {topic}: {cause}")]
+    Encode { topic: String, cause: String },
     #[error("cycle {cycle} after cycle {last}: a new daemon")]
     Restart { cycle: u64, last: u64 },
     /// The iceoryx2 subscription to the daemon's cycles.

@@ -6,6 +6,7 @@ pub mod arm;
 pub mod channels;
 mod error;
 pub mod export;
+pub mod format;
 mod live;
 pub mod plot;
 pub mod read;
@@ -13,6 +14,7 @@ pub mod urdf;
 mod writer;
 
 pub use error::RecordError;
+pub use format::{CycleFormat, FormatChannel, foxglove_format};
 pub use live::{
     Background, CycleSource, Ended, RecordOptions, fault_sentence, record, record_from,
 };

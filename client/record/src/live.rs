@@ -4,6 +4,7 @@
 //! (`Background`, for a run folder).
 
 use crate::RecordError;
+use crate::format::{CycleFormat, foxglove_format};
 use crate::writer::{RecordSummary, Recorder};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -30,6 +31,9 @@ pub struct RecordOptions<'a> {
     pub keep_off_core: Option<usize>,
     /// Extra entries for the "steady.session" metadata record.
     pub session: BTreeMap<String, String>,
+    /// Makes the format the file is written in: `foxglove_format` for Foxglove's
+    /// channels, or a ROS 2 bag's (steady-ros2).
+    pub format: &'a dyn Fn() -> Box<dyn CycleFormat>,
 }
 
 /// Why a recording ended, for the summary.
@@ -73,6 +77,7 @@ impl Background {
                     wait_for_daemon: wait,
                     keep_off_core: Some(daemon_core),
                     session: [("run".to_string(), run)].into(),
+                    format: &foxglove_format,
                 },
                 &flag,
             )
@@ -183,7 +188,7 @@ pub fn record_from(
     refuse_existing(o)?;
     let mut session = Session {
         source,
-        recorder: Recorder::create(o.file, o.force)?,
+        recorder: Recorder::create_as(o.file, o.force, (o.format)())?,
         first_at: None,
         last_at: Instant::now(),
         shutting_down: false,
@@ -255,7 +260,7 @@ impl Session<'_> {
             }
             got = true;
             self.shutting_down |= t.mode == Mode::ShuttingDown as u32;
-            let reason = if self.recorder.fault_changed(&t) && t.fault_bits != 0 {
+            let reason = if self.recorder.wants_fault_reason(&t) {
                 self.source.fault_reason(t.fault_bits)
             } else {
                 String::new()

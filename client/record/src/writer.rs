@@ -1,9 +1,9 @@
-//! Writes the daemon's per-cycle telemetry to MCAP, one protobuf message per channel per
-//! cycle (mode and fault on change only; channels.rs), and counts the cycles that never
-//! arrived.
+//! Writes the daemon's per-cycle telemetry to MCAP in a format (format.rs: Foxglove's
+//! protobuf channels by default, mode and fault on change only; or a ROS 2 bag's), and
+//! counts the cycles that never arrived.
 
 use crate::RecordError;
-use crate::channels::{self as ch, CycleEncoder};
+use crate::format::{CycleFormat, FormatChannel, foxglove_format};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -34,8 +34,8 @@ pub const CHUNK_CYCLES: u64 = 1000;
 pub struct Recorder {
     mcap: mcap::Writer<BufWriter<File>>,
     file: PathBuf,
-    channel_ids: BTreeMap<&'static str, u16>,
-    encoder: CycleEncoder,
+    channel_ids: BTreeMap<String, u16>,
+    format: Box<dyn CycleFormat>,
     /// Added to the daemon's CLOCK_MONOTONIC stamps to give wall-clock log times.
     realtime_offset_ns: i64,
     first_cycle: Option<u64>,
@@ -49,8 +49,18 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A new file; an existing one only with `force` (never through a symbolic link).
+    /// A new file of Foxglove's channels; an existing one only with `force` (never
+    /// through a symbolic link).
     pub fn create(file: &Path, force: bool) -> Result<Self, RecordError> {
+        Self::create_as(file, force, foxglove_format())
+    }
+
+    /// A new file in `format`, as `create`.
+    pub fn create_as(
+        file: &Path,
+        force: bool,
+        format: Box<dyn CycleFormat>,
+    ) -> Result<Self, RecordError> {
         use std::os::unix::fs::OpenOptionsExt;
         let mut options = std::fs::OpenOptions::new();
         options.write(true).custom_flags(libc::O_NOFOLLOW);
@@ -66,28 +76,31 @@ impl Recorder {
             _ => FileError::new("create", file, e).into(),
         })?;
         let mut mcap = mcap::WriteOptions::new()
-            .profile("")
+            .profile(format.profile())
             .library(concat!("steadyctl ", env!("CARGO_PKG_VERSION")))
             .compression(Some(mcap::Compression::Zstd))
             .create(BufWriter::new(out))
             .map_err(|e| RecordError::mcap("start", file, e))?;
         let mut channel_ids = BTreeMap::new();
-        for ch::Channel {
-            topic,
-            message_encoding,
-            schema,
-        } in ch::channels()
-        {
+        for c in format.channels() {
+            let FormatChannel {
+                topic,
+                message_encoding,
+                schema_name,
+                schema_encoding,
+                schema_data,
+                metadata,
+            } = c;
             let schema_id = mcap
-                .add_schema(&schema.name, &schema.encoding, &schema.data)
+                .add_schema(&schema_name, &schema_encoding, &schema_data)
                 .map_err(|e| RecordError::Schema {
-                    name: schema.name.clone(),
+                    name: schema_name.clone(),
                     cause: crate::error::cause(&e),
                 })?;
             let id = mcap
-                .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
+                .add_channel(schema_id, &topic, message_encoding, &metadata)
                 .map_err(|e| RecordError::Channel {
-                    topic,
+                    topic: topic.clone(),
                     cause: crate::error::cause(&e),
                 })?;
             channel_ids.insert(topic, id);
@@ -96,7 +109,7 @@ impl Recorder {
             mcap,
             file: file.to_path_buf(),
             channel_ids,
-            encoder: CycleEncoder::default(),
+            format,
             // The daemon stamps cycles on the monotonic clock; Foxglove shows wall time.
             realtime_offset_ns: steady_rt::realtime_offset_ns(),
             first_cycle: None,
@@ -110,10 +123,11 @@ impl Recorder {
         })
     }
 
-    /// Whether this cycle's fault bits differ from the last written: the caller then asks
-    /// the daemon for the reason before calling `write`.
-    pub fn fault_changed(&self, t: &Telemetry) -> bool {
-        self.encoder.fault_changed(t)
+    /// Whether this cycle writes the daemon's sentence for its faults (they changed to
+    /// non-zero, and the format writes it): the caller then asks the daemon for it before
+    /// calling `write`.
+    pub fn wants_fault_reason(&self, t: &Telemetry) -> bool {
+        self.format.wants_fault_reason(t)
     }
 
     /// A cycle number at or below the last one: a new daemon under the same prefix (it
@@ -122,8 +136,8 @@ impl Recorder {
         self.first_cycle.is_some() && t.cycle <= self.last_cycle
     }
 
-    /// One cycle (not a restart: see `is_restart`). `fault_reason` is used only when the
-    /// fault bits changed.
+    /// One cycle (not a restart: see `is_restart`). `fault_reason` is used only when
+    /// `wants_fault_reason`.
     pub fn write(&mut self, t: &Telemetry, fault_reason: &str) -> Result<(), RecordError> {
         if self.is_restart(t) {
             return Err(RecordError::Restart {
@@ -142,15 +156,20 @@ impl Recorder {
         let log_time = (t.time_ns as i64 + self.realtime_offset_ns).max(0) as u64;
         let (mcap, channel_ids, sequence) = (&mut self.mcap, &self.channel_ids, &mut self.sequence);
         let file = &self.file;
-        let written = self.encoder.encode(
+        let written = self.format.encode(
             t,
             log_time,
-            || fault_reason.to_string(),
-            |topic, data| {
+            &mut || fault_reason.to_string(),
+            &mut |topic, data| {
+                let channel_id = *channel_ids
+                    .get(topic)
+                    .ok_or_else(|| RecordError::NoChannel {
+                        topic: topic.to_string(),
+                    })?;
                 *sequence = sequence.wrapping_add(1);
                 mcap.write_to_known_channel(
                     &mcap::records::MessageHeader {
-                        channel_id: channel_ids[topic],
+                        channel_id,
                         sequence: *sequence,
                         log_time,
                         publish_time: log_time,
@@ -219,6 +238,7 @@ impl Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::channels as ch;
     use crate::read::Recording;
     use steady_ipc::{Mode, fault_bits, status_flags};
 

@@ -4,8 +4,9 @@
 
 use crate::RemoteError;
 use crate::keys::Keys;
+use crate::ros2::services::{self as ros2_services, Incoming, Ros2Request};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::time::Duration;
 use steady_ipc::client::Clients;
 use steady_ipc::{
@@ -20,7 +21,7 @@ const STOP_CHECK: Duration = Duration::from_millis(100);
 
 /// What a query asks, by the key it came on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Asked {
+pub enum Asked {
     Status,
     Stats { plant: bool },
     PlantStatus,
@@ -28,10 +29,19 @@ enum Asked {
     PlantCommand,
 }
 
-/// The declared queryables (undeclared when dropped) and the channel their queries come on.
+/// A request as it comes to the answering thread: a query on one of steady's keys, or
+/// a ROS 2 service call or goal (ros2/services.rs).
+pub enum Request {
+    Native(Asked, Query),
+    Ros2(Ros2Request, String, Incoming),
+}
+
+/// The declared queryables (undeclared when dropped) and the channel their queries come
+/// on, where the ROS 2 services' come too.
 pub struct Queryables {
     _declared: Vec<Queryable<()>>,
-    queries: Receiver<(Asked, Query)>,
+    requests: Sender<Request>,
+    queries: Receiver<Request>,
 }
 
 /// What the queries asked, for the bridge's last line.
@@ -73,15 +83,21 @@ impl Queryables {
                     .declare_queryable(key)
                     .callback(move |query| {
                         // The receiver gone: the bridge is ending, the query goes unanswered.
-                        let _ = sender.send((what, query));
+                        let _ = sender.send(Request::Native(what, query));
                     })
                     .wait()?,
             );
         }
         Ok(Self {
             _declared: declared,
+            requests: sender,
             queries,
         })
+    }
+
+    /// Where other requests join these, to be answered on the same thread.
+    pub fn requests(&self) -> Sender<Request> {
+        self.requests.clone()
     }
 
     /// Answers every query until `stop`.
@@ -96,7 +112,13 @@ impl Queryables {
         let mut answered = Answered::default();
         while !stop.load(Ordering::Relaxed) {
             let (what, query) = match self.queries.recv_timeout(STOP_CHECK) {
-                Ok(q) => q,
+                Ok(Request::Native(what, query)) => (what, query),
+                Ok(Request::Ros2(request, caller, incoming)) => {
+                    answered.queries += 1;
+                    answered.commands += 1;
+                    ros2_services::answer(&clients, request, &caller, incoming);
+                    continue;
+                }
                 Err(RecvTimeoutError::Timeout) => continue,
                 Err(RecvTimeoutError::Disconnected) => break,
             };

@@ -78,6 +78,12 @@ pub fn serve(
     let keys = Keys::new(&o.arm)?;
     if let Some(r) = &o.ros2 {
         crate::ros2::check_namespace(&r.namespace)?;
+        for caller in &r.callers {
+            crate::ros2::services::check_caller(caller)?;
+        }
+        if !r.callers.is_empty() && !o.allow_commands {
+            return Err(RemoteError::CallersNeedCommands);
+        }
     }
     let acl = match &o.acl {
         Some(path) => Some(
@@ -106,6 +112,14 @@ pub fn serve(
     let session = session::listening(&o.listen, tls.as_ref(), acl.as_deref())?;
     // Declared before the bridge says it serves, so that a client it tells finds them.
     let queryables = Queryables::declare(&session, &keys, o.allow_commands)?;
+    let _ros2_services = match &o.ros2 {
+        Some(r) if o.allow_commands => Some(crate::ros2::services::Ros2Services::declare(
+            &session,
+            r,
+            &queryables.requests(),
+        )?),
+        _ => None,
+    };
     let served = std::thread::scope(|scope| {
         let keys = &keys;
         let requests = scope.spawn(move || {

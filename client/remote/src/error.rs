@@ -22,6 +22,8 @@ pub enum RemoteError {
         "commands on {endpoint} need an access-control file (--acl) that names the certificates allowed them"
     )]
     CommandsNeedAcl { endpoint: String },
+    #[error("--ros2-caller gives ROS 2 services, which are commands: it needs --allow-commands")]
+    CallersNeedCommands,
     #[error("{path}: {reason}")]
     File { path: String, reason: String },
     #[error("zenoh: {0}")]

@@ -38,6 +38,10 @@ pub const TF_MESSAGE: RosType = RosType {
     name: "tf2_msgs::msg::dds_::TFMessage_",
     hash: "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
 };
+pub const STRING: RosType = RosType {
+    name: "std_msgs::msg::dds_::String_",
+    hash: "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+};
 pub const DIAGNOSTIC_ARRAY: RosType = RosType {
     name: "diagnostic_msgs::msg::dds_::DiagnosticArray_",
     hash: "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
@@ -305,16 +309,87 @@ pub fn diagnostics(t: &Telemetry, arm: &str, log_time_ns: u64) -> Result<Vec<u8>
     cdr(&message, "diagnostic_msgs/msg/DiagnosticArray")
 }
 
-/// rmw_zenoh's attachment on every sample (a subscriber drops one without it): the
-/// publisher's sequence number and the source time, i64 little-endian each, then its
-/// 16-byte GID after the length 16 as a one-byte varint.
+/// std_msgs/msg/String.
+#[derive(Serialize)]
+struct StringMessage<'a> {
+    data: &'a str,
+}
+
+/// The arm's URDF on `/robot_description`, as robot_state_publisher gives it.
+pub fn robot_description(urdf: &str) -> Result<Vec<u8>, Ros2Error> {
+    cdr(&StringMessage { data: urdf }, "std_msgs/msg/String")
+}
+
+/// The diagnostics at least this often, and at once when the mode or the faults change.
+pub const DIAGNOSTICS_EVERY_CYCLES: u64 = 1000;
+
+/// When `/diagnostics` is due: the first cycle, a change of the mode or the fault bits,
+/// and `DIAGNOSTICS_EVERY_CYCLES` after the last said.
+#[derive(Debug, Clone, Default)]
+pub struct DiagnosticsDue {
+    /// The mode and fault bits last said, and at which cycle.
+    said: Option<((u32, u32), u64)>,
+}
+
+impl DiagnosticsDue {
+    /// Whether cycle `t` says its diagnostics; if so, it is remembered as said.
+    pub fn due(&mut self, t: &Telemetry) -> bool {
+        let state = (t.mode, t.fault_bits);
+        let due = match self.said {
+            Some((said, cycle)) => {
+                said != state || t.cycle >= cycle.saturating_add(DIAGNOSTICS_EVERY_CYCLES)
+            }
+            None => true,
+        };
+        if due {
+            self.said = Some((state, t.cycle));
+        }
+        due
+    }
+}
+
+/// rmw_zenoh's attachment on every sample, request and reply (a receiver drops one
+/// without it): the sender's sequence number and the source time, i64 little-endian
+/// each, then the 16-byte GID after the length 16 as a one-byte varint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Attachment {
+    pub sequence: i64,
+    pub source_time_ns: i64,
+    pub gid: [u8; 16],
+}
+
+impl Attachment {
+    pub const LEN: usize = 33;
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut a = Vec::with_capacity(Self::LEN);
+        a.extend_from_slice(&self.sequence.to_le_bytes());
+        a.extend_from_slice(&self.source_time_ns.to_le_bytes());
+        a.push(16);
+        a.extend_from_slice(&self.gid);
+        a
+    }
+
+    /// None for bytes that are not one (another length, or not a 16-byte GID).
+    pub fn read(a: &[u8]) -> Option<Self> {
+        if a.len() != Self::LEN || a[16] != 16 {
+            return None;
+        }
+        Some(Self {
+            sequence: i64::from_le_bytes(a[..8].try_into().ok()?),
+            source_time_ns: i64::from_le_bytes(a[8..16].try_into().ok()?),
+            gid: a[17..].try_into().ok()?,
+        })
+    }
+}
+
 pub fn attachment(sequence: i64, source_time_ns: i64, gid: &[u8; 16]) -> Vec<u8> {
-    let mut a = Vec::with_capacity(33);
-    a.extend_from_slice(&sequence.to_le_bytes());
-    a.extend_from_slice(&source_time_ns.to_le_bytes());
-    a.push(16);
-    a.extend_from_slice(gid);
-    a
+    Attachment {
+        sequence,
+        source_time_ns,
+        gid: *gid,
+    }
+    .to_bytes()
 }
 
 #[cfg(test)]
@@ -330,6 +405,9 @@ mod tests {
         assert_eq!(&a[8..16], &1_700_000_000_123_456_789i64.to_le_bytes());
         assert_eq!(a[16], 0x10);
         assert_eq!(&a[17..], &gid);
+        let read = Attachment::read(&a).unwrap();
+        assert_eq!((read.sequence, read.gid), (1, gid));
+        assert_eq!(Attachment::read(&a[..32]), None);
     }
 
     #[test]

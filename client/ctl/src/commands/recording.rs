@@ -10,17 +10,29 @@ use std::sync::atomic::AtomicBool;
 use steady_ipc::ServiceNames;
 use steady_record::{Ended, RecordOptions, RecordSummary};
 
+/// `record`: Foxglove's channels, or with `ros2` (the namespace) a ROS 2 bag.
 pub fn record(
     cli: &crate::cli::Cli,
     file: &Path,
     force: bool,
     for_s: Option<f64>,
     wait_s: f64,
+    ros2: Option<&str>,
 ) -> Result<(), CtlError> {
     let duration = for_s
         .map(|s| steady_rig::args::seconds("--for", s))
         .transpose()?;
     let wait_for_daemon = steady_rig::args::seconds("--wait", wait_s)?;
+    // The namespace checked before anything is opened or waited for.
+    let bag = ros2
+        .map(|namespace| steady_ros2::Bag::new(namespace, &cli.arm))
+        .transpose()?;
+    let format = || -> Box<dyn steady_record::CycleFormat> {
+        match &bag {
+            Some(bag) => Box::new(bag.clone()),
+            None => steady_record::foxglove_format(),
+        }
+    };
     let stop = Arc::new(AtomicBool::new(false));
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
@@ -31,7 +43,12 @@ pub fn record(
         duration,
         wait_for_daemon,
         keep_off_core: None,
-        session: BTreeMap::new(),
+        session: ros2
+            .map(|namespace| {
+                BTreeMap::from([("ros2_namespace".to_string(), namespace.to_string())])
+            })
+            .unwrap_or_default(),
+        format: &format,
     };
     let (summary, ended, rejected) = if cli.remote.is_some() {
         let remote = super::remote::connect(cli)?;
@@ -49,7 +66,10 @@ pub fn record(
             summary.last_cycle.saturating_sub(summary.first_cycle) + 1
         );
     }
-    print_summary(&summary, ended, rejected, cli.json);
+    match ros2 {
+        Some(namespace) => print_bag_summary(&summary, ended, rejected, namespace, cli.json),
+        None => print_summary(&summary, ended, rejected, cli.json),
+    }
     Ok(())
 }
 
@@ -134,6 +154,22 @@ fn remote_origin(cli: &crate::cli::Cli) -> String {
         cli.remote.as_deref().unwrap_or_default(),
         cli.arm
     )
+}
+
+/// A ROS 2 bag's summary: said to be one, with its namespace, then as any recording's.
+fn print_bag_summary(s: &RecordSummary, ended: Ended, rejected: u64, namespace: &str, json: bool) {
+    if json {
+        println!(
+            "{}",
+            json!({"recording": s, "ended": ended, "rejected_messages": rejected,
+                   "format": "ros2", "namespace": namespace})
+        );
+    } else {
+        print!(
+            "ROS 2 bag (MCAP profile ros2, topics under {namespace}, /tf, /diagnostics, /robot_description): "
+        );
+        print_summary(s, ended, rejected, false);
+    }
 }
 
 pub fn print_summary(s: &RecordSummary, ended: Ended, rejected: u64, json: bool) {

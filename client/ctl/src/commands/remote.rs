@@ -33,8 +33,12 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             ros2,
             ros_domain,
             namespace,
+            ros2_caller,
         } => {
-            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace);
+            if !*ros2 && !ros2_caller.is_empty() {
+                return Err(CtlError::CallersNeedRos2);
+            }
+            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace, ros2_caller);
             serve(
                 cli,
                 listen,
@@ -51,18 +55,25 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             ros_domain,
             namespace,
         } => {
-            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace);
+            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace, &[]);
             probe(cli, *for_s, *stall, ros2.as_ref())
         }
     }
 }
 
 /// The ROS 2 node's options, with --ros2.
-fn ros2_options(cli: &Cli, on: bool, domain: u32, namespace: &str) -> Option<Ros2Options> {
+fn ros2_options(
+    cli: &Cli,
+    on: bool,
+    domain: u32,
+    namespace: &str,
+    callers: &[String],
+) -> Option<Ros2Options> {
     on.then(|| Ros2Options {
         domain,
         namespace: namespace.to_string(),
         arm: cli.arm.clone(),
+        callers: callers.to_vec(),
     })
 }
 
@@ -129,6 +140,15 @@ fn serve(
     for s in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(s, Arc::clone(&stop)).map_err(CtlError::Signals)?;
     }
+    let ros2_said = match &options.ros2 {
+        Some(r) if allow_commands && !r.callers.is_empty() => format!(
+            "; a ROS 2 node in {} with services for {}",
+            r.namespace,
+            r.callers.join(", ")
+        ),
+        Some(r) => format!("; a ROS 2 node in {}", r.namespace),
+        None => String::new(),
+    };
     let served = bridge::serve(&options, &stop, || {
         let mode = if allow_commands {
             "commands allowed"
@@ -136,7 +156,7 @@ fn serve(
             "read-only"
         };
         println!(
-            "serving steady/{}/** on {} ({mode})",
+            "serving steady/{}/** on {} ({mode}{ros2_said})",
             cli.arm,
             options.listen.zenoh()
         );

@@ -10,8 +10,10 @@ const NODE: &str = "steady";
 /// rcl's default enclave, `/`.
 const ENCLAVE: &str = "/";
 /// RELIABLE, VOLATILE, KEEP_LAST 10, the rest rmw_zenoh's defaults (each field left empty
-/// when it is rmw_zenoh's default, as it writes them).
-const QOS_RELIABLE_DEPTH_10: &str = "::,10:,:,:,,";
+/// when it is rmw_zenoh's default, as it writes them): topics' and services' default.
+pub const QOS_RELIABLE_DEPTH_10: &str = "::,10:,:,:,,";
+/// RELIABLE, TRANSIENT_LOCAL (1), KEEP_LAST 1: robot_state_publisher's for the description.
+const QOS_TRANSIENT_LOCAL_DEPTH_1: &str = ":1:,1:,:,:,,";
 
 /// A publisher of the node.
 #[derive(Debug, Clone, Copy)]
@@ -21,6 +23,15 @@ pub struct Entity {
     pub ros_type: RosType,
     /// Distinct from the node's (0) and every other entity's.
     pub id: u32,
+    /// As the token says it; a late subscriber is given the last sample only when it is
+    /// transient local.
+    pub qos: &'static str,
+}
+
+impl Entity {
+    pub fn transient_local(&self) -> bool {
+        self.qos == QOS_TRANSIENT_LOCAL_DEPTH_1
+    }
 }
 
 /// What steady publishes: the namespace's topics, and the ROS-wide `/tf` and
@@ -29,32 +40,63 @@ pub const JOINT_STATES: Entity = Entity {
     topic: "joint_states",
     ros_type: messages::JOINT_STATE,
     id: 1,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const POSE: Entity = Entity {
     topic: "pose",
     ros_type: messages::POSE_STAMPED,
     id: 2,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const SET_POINT: Entity = Entity {
     topic: "set_point",
     ros_type: messages::POINT_STAMPED,
     id: 3,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const LEARNED_FORCE: Entity = Entity {
     topic: "learned_force",
     ros_type: messages::WRENCH_STAMPED,
     id: 4,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const TF: Entity = Entity {
     topic: "/tf",
     ros_type: messages::TF_MESSAGE,
     id: 5,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const DIAGNOSTICS: Entity = Entity {
     topic: "/diagnostics",
     ros_type: messages::DIAGNOSTIC_ARRAY,
     id: 6,
+    qos: QOS_RELIABLE_DEPTH_10,
 };
+/// The URDF, once: a late subscriber (rviz2's RobotModel) gets it from the cache.
+pub const ROBOT_DESCRIPTION: Entity = Entity {
+    topic: "/robot_description",
+    ros_type: messages::STRING,
+    id: 7,
+    qos: QOS_TRANSIENT_LOCAL_DEPTH_1,
+};
+
+/// What an entity is, as its token says (`MP`, `MS`, `SS`).
+#[derive(Debug, Clone, Copy)]
+pub enum Kind {
+    Publisher,
+    Subscriber,
+    Service,
+}
+
+impl Kind {
+    fn tag(self) -> &'static str {
+        match self {
+            Self::Publisher => "MP",
+            Self::Subscriber => "MS",
+            Self::Service => "SS",
+        }
+    }
+}
 
 pub struct Graph {
     domain: u32,
@@ -63,31 +105,9 @@ pub struct Graph {
     zid: String,
 }
 
-/// A ROS namespace: `/`, or `/` then names of letters, digits and `_` that do not start
-/// with a digit, joined by `/`, no trailing `/`.
+/// A ROS namespace, or why not (steady-ros2's rule, which the recorder shares).
 pub fn check_namespace(namespace: &str) -> Result<(), RemoteError> {
-    let bad = |reason| RemoteError::Name {
-        name: namespace.to_string(),
-        reason,
-    };
-    let Some(rest) = namespace.strip_prefix('/') else {
-        return Err(bad("a ROS namespace starts with /"));
-    };
-    if rest.is_empty() {
-        return Ok(());
-    }
-    for part in rest.split('/') {
-        let first_ok = part
-            .chars()
-            .next()
-            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
-        if !first_ok || !part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(bad(
-                "each name in a ROS namespace is letters, digits and _, not starting with a digit, and none is empty",
-            ));
-        }
-    }
-    Ok(())
+    Ok(steady_ros2::check_namespace(namespace)?)
 }
 
 /// rmw_zenoh's mangling inside a liveliness token: each `/` becomes `%`.
@@ -105,24 +125,28 @@ impl Graph {
         })
     }
 
-    /// The topic's fully qualified name: `/steady/joint_states`, `/tf`.
-    fn fqn(&self, e: &Entity) -> String {
-        if e.topic.starts_with('/') {
-            e.topic.to_string()
-        } else {
-            format!("{}/{}", self.namespace.trim_end_matches('/'), e.topic)
-        }
+    /// A name's fully qualified form: `/steady/joint_states`, `/tf`.
+    pub fn qualified(&self, name: &str) -> String {
+        steady_ros2::topics::qualified(&self.namespace, name)
     }
 
-    /// `<domain>/<fqn without its leading />/<type>/<hash>`.
-    pub fn data_key(&self, e: &Entity) -> String {
+    fn fqn(&self, e: &Entity) -> String {
+        self.qualified(e.topic)
+    }
+
+    /// `<domain>/<fqn without its leading />/<type>/<hash>`: a topic's or a service's.
+    pub fn key(&self, fqn: &str, t: &RosType) -> String {
         format!(
             "{}/{}/{}/{}",
             self.domain,
-            self.fqn(e).trim_start_matches('/'),
-            e.ros_type.name,
-            e.ros_type.hash
+            fqn.trim_start_matches('/'),
+            t.name,
+            t.hash
         )
+    }
+
+    pub fn data_key(&self, e: &Entity) -> String {
+        self.key(&self.fqn(e), &e.ros_type)
     }
 
     fn node_part(&self) -> String {
@@ -141,16 +165,20 @@ impl Graph {
 
     /// The publisher's token: the node's, its id, `MP`, then topic, type, hash and QoS.
     pub fn entity_token(&self, e: &Entity) -> String {
+        self.token(Kind::Publisher, e.id, &self.fqn(e), &e.ros_type, e.qos)
+    }
+
+    /// An entity's token: the node's part, its id and kind, then name, type, hash, QoS.
+    pub fn token(&self, kind: Kind, id: u32, fqn: &str, t: &RosType, qos: &str) -> String {
         format!(
-            "@ros2_lv/{}/{}/0/{}/MP/{}/{}/{}/{}/{}",
+            "@ros2_lv/{}/{}/0/{id}/{}/{}/{}/{}/{}/{qos}",
             self.domain,
             self.zid,
-            e.id,
+            kind.tag(),
             self.node_part(),
-            mangle(&self.fqn(e)),
-            e.ros_type.name,
-            e.ros_type.hash,
-            QOS_RELIABLE_DEPTH_10
+            mangle(fqn),
+            t.name,
+            t.hash,
         )
     }
 
@@ -195,6 +223,37 @@ mod tests {
                 .starts_with("0/tf/tf2_msgs::msg::dds_::TFMessage_/RIHS01_")
         );
         assert!(g.entity_token(&TF).contains("/MP/%/%steady/steady/%tf/"));
+    }
+
+    #[test]
+    fn a_service_and_the_latched_description_have_rmw_zenohs_tokens() {
+        let g = Graph::new(0, "/steady", "ab").unwrap();
+        let fqn = g.qualified("operator/hold");
+        assert_eq!(fqn, "/steady/operator/hold");
+        let trigger = steady_ros2::services::TRIGGER;
+        assert_eq!(
+            g.key(&fqn, &trigger),
+            format!(
+                "0/steady/operator/hold/std_srvs::srv::dds_::Trigger_/{}",
+                trigger.hash
+            )
+        );
+        assert_eq!(
+            g.token(Kind::Service, 100, &fqn, &trigger, QOS_RELIABLE_DEPTH_10),
+            format!(
+                "@ros2_lv/0/ab/0/100/SS/%/%steady/steady/%steady%operator%hold/std_srvs::srv::dds_::Trigger_/{}/::,10:,:,:,,",
+                trigger.hash
+            )
+        );
+        assert!(ROBOT_DESCRIPTION.transient_local() && !JOINT_STATES.transient_local());
+        assert!(
+            g.entity_token(&ROBOT_DESCRIPTION)
+                .ends_with("/:1:,1:,:,:,,")
+        );
+        assert!(
+            g.data_key(&ROBOT_DESCRIPTION)
+                .starts_with("0/robot_description/std_msgs::msg::dds_::String_/")
+        );
     }
 
     #[test]

@@ -5,13 +5,16 @@
 //! The formats are rmw_zenoh's for Jazzy (0.2.5 on), Kilted and Rolling.
 
 mod graph;
+pub mod services;
 
 use crate::RemoteError;
 use graph::{Entity, Graph};
+use std::time::Duration;
 use steady_ipc::Telemetry;
 use steady_record::arm::Links;
 use zenoh::Wait;
 use zenoh::qos::CongestionControl;
+use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
 
 pub use graph::check_namespace;
 pub use steady_ros2::RosType;
@@ -26,16 +29,12 @@ pub fn joint_states_key(o: &Ros2Options) -> Result<String, RemoteError> {
 /// The sequence number and source time (ns since the Unix epoch) of an rmw_zenoh
 /// attachment, if it is one.
 pub fn read_attachment(a: &[u8]) -> Option<(i64, i64)> {
-    if a.len() != 33 || a[16] != 16 {
-        return None;
-    }
-    let seq = i64::from_le_bytes(a[..8].try_into().ok()?);
-    let time = i64::from_le_bytes(a[8..16].try_into().ok()?);
-    Some((seq, time))
+    messages::Attachment::read(a).map(|a| (a.sequence, a.source_time_ns))
 }
 
-/// The diagnostics at least this often, and at once when the mode or the faults change.
-const DIAGNOSTICS_EVERY_CYCLES: u64 = 1000;
+/// rmw_zenoh's heartbeat for a reliable transient-local publisher, by which a subscriber
+/// learns it missed the last sample and asks the cache for it.
+const TRANSIENT_LOCAL_HEARTBEAT: Duration = Duration::from_millis(500);
 
 #[derive(Debug, Clone)]
 pub struct Ros2Options {
@@ -45,6 +44,9 @@ pub struct Ros2Options {
     pub namespace: String,
     /// The arm's name, the diagnostics' hardware id.
     pub arm: String,
+    /// The certificate names given the commands as services, each under `<ns>/<name>/`
+    /// (with `--allow-commands`; services.rs).
+    pub callers: Vec<String>,
 }
 
 /// The node `steady` and its publishers, announced while it lives.
@@ -55,8 +57,10 @@ pub struct Ros2Node {
     learned_force: Publication,
     tf: Publication,
     diagnostics: Publication,
-    /// The mode and fault bits last said on `/diagnostics`, and when.
-    said: Option<((u32, u32), u64)>,
+    /// Sent once; its cache gives it to every late subscriber.
+    _robot_description: Publication,
+    /// When `/diagnostics` is next said (the recorder's rule too).
+    diagnostics_due: messages::DiagnosticsDue,
     links: Links,
     arm: String,
     _node_token: zenoh::liveliness::LivelinessToken,
@@ -64,7 +68,7 @@ pub struct Ros2Node {
 
 /// One publisher as rmw_zenoh makes it: its key, its token, and the attachment's count.
 struct Publication {
-    publisher: zenoh::pubsub::Publisher<'static>,
+    publisher: AdvancedPublisher<'static>,
     _token: zenoh::liveliness::LivelinessToken,
     sequence: i64,
     gid: [u8; 16],
@@ -76,12 +80,25 @@ impl Publication {
         graph: &Graph,
         entity: &Entity,
     ) -> Result<Self, RemoteError> {
+        // rmw_zenoh: a RELIABLE, KEEP_LAST publisher drops what it cannot send; a
+        // transient-local one keeps its last `depth` samples for subscribers that come
+        // later, and says it exists so that they ask it.
+        let builder = session
+            .declare_publisher(graph.data_key(entity))
+            .congestion_control(CongestionControl::Drop)
+            .advanced();
+        let builder = if entity.transient_local() {
+            builder
+                .cache(CacheConfig::default().max_samples(1))
+                .publisher_detection()
+                .sample_miss_detection(
+                    MissDetectionConfig::default().sporadic_heartbeat(TRANSIENT_LOCAL_HEARTBEAT),
+                )
+        } else {
+            builder
+        };
         Ok(Self {
-            // rmw_zenoh: a RELIABLE, KEEP_LAST publisher drops what it cannot send.
-            publisher: session
-                .declare_publisher(graph.data_key(entity))
-                .congestion_control(CongestionControl::Drop)
-                .wait()?,
+            publisher: builder.wait()?,
             _token: session
                 .liveliness()
                 .declare_token(graph.entity_token(entity))
@@ -106,6 +123,9 @@ impl Ros2Node {
             .declare_token(graph.node_token())
             .wait()?;
         let declare = |e: &Entity| Publication::declare(session, &graph, e);
+        let mut robot_description = declare(&graph::ROBOT_DESCRIPTION)?;
+        let urdf = steady_record::urdf::phantom(&Links::of_the_model());
+        robot_description.put(messages::robot_description(&urdf)?, now_ns())?;
         Ok(Self {
             joint_states: declare(&graph::JOINT_STATES)?,
             pose: declare(&graph::POSE)?,
@@ -113,7 +133,8 @@ impl Ros2Node {
             learned_force: declare(&graph::LEARNED_FORCE)?,
             tf: declare(&graph::TF)?,
             diagnostics: declare(&graph::DIAGNOSTICS)?,
-            said: None,
+            _robot_description: robot_description,
+            diagnostics_due: messages::DiagnosticsDue::default(),
             links: Links::of_the_model(),
             arm: o.arm.clone(),
             _node_token: node_token,
@@ -133,16 +154,17 @@ impl Ros2Node {
             .put(messages::learned_force(t, log_time_ns)?, at)?;
         self.tf
             .put(messages::tf(&self.links, t, log_time_ns)?, at)?;
-        let state = (t.mode, t.fault_bits);
-        let due = match self.said {
-            Some((said, cycle)) => said != state || t.cycle >= cycle + DIAGNOSTICS_EVERY_CYCLES,
-            None => true,
-        };
-        if due {
+        if self.diagnostics_due.due(t) {
             let d = messages::diagnostics(t, &self.arm, log_time_ns)?;
             self.diagnostics.put(d, at)?;
-            self.said = Some((state, t.cycle));
         }
         Ok(())
     }
+}
+
+/// The system clock, ns since the Unix epoch: rmw_zenoh's source time.
+fn now_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64)
 }
