@@ -49,7 +49,8 @@ def ros_acl(arm: str) -> str:
         return {"id": id_, "messages": messages, "flows": [flow], "permission": "allow", "key_exprs": keys}
 
     config["rules"] += [
-        rule("ros_calls_in", ["query", "put"], "ingress", own),
+        rule("ros_calls_in", ["query"], "ingress", own),
+        rule("ros_goals_in", ["put"], "ingress", [f"{DOMAIN}/{NAMESPACE}/operator/set_point_goal/**"]),
         rule("ros_calls_out", ["reply", "declare_queryable", "declare_subscriber"], "egress", own),
         rule("ros_graph_in", ["liveliness_query", "declare_liveliness_subscriber"], "ingress", [f"@ros2_lv/{DOMAIN}/**"]),
         rule("ros_graph_out", ["liveliness_token", "reply"], "egress", [f"@ros2_lv/{DOMAIN}/**"]),
@@ -61,7 +62,7 @@ def ros_acl(arm: str) -> str:
     ]
     for policy in config["policies"]:
         graph = ["ros_graph_in", "ros_graph_out", "ros_description_in", "ros_description_out"]
-        policy["rules"] += graph + (["ros_calls_in", "ros_calls_out"] if policy["subjects"] == ["operator"] else [])
+        policy["rules"] += graph + (["ros_calls_in", "ros_goals_in", "ros_calls_out"] if policy["subjects"] == ["operator"] else [])
     return json.dumps(config, indent=1)
 
 
@@ -106,21 +107,23 @@ class Ros2Services(unittest.TestCase):
 
     sequence = 0
 
-    def call(self, session, service: str, request, caller: str = "operator", payload=None):
-        """rmw_zenoh's client: the response, and the reply's attachment; None without one."""
+    def call(self, session, service: str, request, caller: str = "operator", payload=None, key=None,
+             attached=True, target=zenoh.QueryTarget.ALL_COMPLETE):
+        """rmw_zenoh's client: the response, its attachment checked; None without one, or
+        the error's text when the bridge answers with one."""
         type_name, type_hash = SERVICES[service]
-        key = f"{DOMAIN}/{NAMESPACE}/{caller}/{service}/{type_name}/{type_hash}"
+        key = key or f"{DOMAIN}/{NAMESPACE}/{caller}/{service}/{type_name}/{type_hash}"
         Ros2Services.sequence += 1
         gid = bytes(range(0x40, 0x50))
-        attachment = struct.pack("<qqB", self.sequence, time.time_ns(), 16) + gid
+        attachment = struct.pack("<qqB", self.sequence, time.time_ns(), 16) + gid if attached else None
         if payload is None:
             kind = "SetBool_Request" if type_name.endswith("SetBool_") else "Trigger_Request"
             payload = bytes(TYPESTORE.serialize_cdr(request, f"std_srvs/msg/{kind}"))
         replies = session.get(key, payload=payload, attachment=attachment, timeout=3.0,
-                              target=zenoh.QueryTarget.ALL_COMPLETE)
+                              target=target)
         for reply in replies:
             if reply.ok is None:
-                return None
+                return reply.err.payload.to_string()
             back = bytes(reply.ok.attachment.to_bytes())
             self.assertEqual(len(back), 33)
             sequence, _ = struct.unpack_from("<qq", back)
@@ -163,17 +166,43 @@ class Ros2Services(unittest.TestCase):
         self.assertTrue(on.success, on.message)
         self.assertTrue(self.local.status().flags & m.StatusFlags.LEARNING_ENABLED)
 
+    def learning_on(self) -> bool:
+        return bool(self.local.status().flags & m.StatusFlags.LEARNING_ENABLED)
+
     def test_a_request_that_is_not_one_is_refused_with_why(self):
-        refused = self.call(self.operator, "phri", None, payload=b"\x00\x01")
-        self.assertFalse(refused.success)
-        self.assertIn("SetBool_Request", refused.message)
-        self.assertFalse(self.local.status().flags & m.StatusFlags.PHRI_ENABLED)
+        # Learning is on, and a learning-off that is not a SetBool request leaves it on.
+        self.assertTrue(self.learning_on())
+        for payload, why in [(b"\x00\x01", "2 bytes"), (b"\x00\x01\x00\x00\x07", "data 7")]:
+            refused = self.call(self.operator, "learning", None, payload=payload)
+            self.assertFalse(refused.success)
+            self.assertIn("SetBool_Request", refused.message)
+            self.assertIn(why, refused.message)
+        self.assertTrue(self.learning_on())
+
+    def test_a_call_without_rmw_zenohs_attachment_does_nothing(self):
+        self.assertTrue(self.learning_on())
+        said = self.call(self.operator, "learning", self.set_bool(False), attached=False)
+        self.assertIn("nothing was done", said)
+        self.assertTrue(self.learning_on())
+
+    def test_a_wildcard_call_reaches_no_service(self):
+        # One query on the operator's `**` would otherwise be learning off, hold, both
+        # resets and pHRI off at once (the same five bytes are both requests).
+        self.assertTrue(self.learning_on())
+        carried_out = self.bridge.said().count("from operator: result")
+        said = self.call(self.operator, "learning", None, payload=b"\x00\x01\x00\x00\x00",
+                         key=f"{DOMAIN}/{NAMESPACE}/operator/**", target=zenoh.QueryTarget.ALL)
+        self.assertIn("called on its own key", said)
+        time.sleep(0.2)
+        self.assertTrue(self.learning_on())
+        self.assertEqual(self.bridge.said().count("from operator: result"), carried_out)
 
     def test_no_other_certificate_is_answered(self):
         # The viewer on the operator's service, and on a name the bridge serves nothing for.
-        self.assertIsNone(self.call(self.viewer, "phri", self.set_bool(True)))
-        self.assertIsNone(self.call(self.viewer, "hold", self.trigger(), caller="viewer"))
-        self.assertFalse(self.local.status().flags & m.StatusFlags.PHRI_ENABLED)
+        self.assertTrue(self.learning_on())
+        self.assertIsNone(self.call(self.viewer, "learning", self.set_bool(False)))
+        self.assertIsNone(self.call(self.viewer, "learning", self.set_bool(False), caller="viewer"))
+        self.assertTrue(self.learning_on())
 
     def test_a_set_point_goal_moves_the_set_point_and_a_wrong_frame_is_refused(self):
         start = self.local.status().set_point_m
@@ -196,7 +225,8 @@ class Ros2Services(unittest.TestCase):
                           attachment=attachment)
         wait_for("the set-point at the goal",
                  lambda: math.dist(self.local.status().set_point_m, target) < 1e-6, within_s=10)
-        self.assertIn("ROS 2 SetPointGoal (set_point) from operator: result 0", self.bridge.said())
+        self.assertIn(f"ROS 2 SetPointGoal (set_point to ({target[0]:.4f}, {target[1]:.4f}, {target[2]:.4f}) m)"
+                      " from operator: result 0", self.bridge.said())
         self.call(self.operator, "hold", self.trigger())
 
     def test_callers_without_commands_or_not_ros_names_are_refused_in_one_line(self):

@@ -12,8 +12,8 @@ pub enum CtlError {
     Foxglove(#[from] steady_foxglove::FoxgloveError),
     #[error(transparent)]
     Remote(#[from] steady_remote::RemoteError),
-    /// A ROS 2 bag's namespace refused.
-    #[error("--namespace: {0}")]
+    /// A ROS 2 bag refused (its namespace, named in the message).
+    #[error(transparent)]
     Ros2(#[from] steady_ros2::Ros2Error),
     /// No answer, or iceoryx2 refused a port.
     #[error(transparent)]

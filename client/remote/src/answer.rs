@@ -6,7 +6,7 @@ use crate::RemoteError;
 use crate::keys::Keys;
 use crate::ros2::services::{self as ros2_services, Incoming, Ros2Request};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::time::Duration;
 use steady_ipc::client::Clients;
 use steady_ipc::{
@@ -18,6 +18,10 @@ use zenoh::query::{Query, Queryable};
 
 /// How often the answering thread looks at `stop` while no query comes.
 const STOP_CHECK: Duration = Duration::from_millis(100);
+
+/// Requests waiting for the daemon at most: each takes a round trip, so a flood is
+/// answered "busy" at once rather than queued to be carried out seconds late.
+pub const REQUESTS_WAITING: usize = 64;
 
 /// What a query asks, by the key it came on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,8 +44,28 @@ pub enum Request {
 /// on, where the ROS 2 services' come too.
 pub struct Queryables {
     _declared: Vec<Queryable<()>>,
-    requests: Sender<Request>,
+    requests: SyncSender<Request>,
     queries: Receiver<Request>,
+}
+
+/// Hands a request to the answering thread, or refuses it at once when
+/// `REQUESTS_WAITING` already wait (a goal, which has no reply, is dropped and logged).
+pub fn enqueue(sender: &SyncSender<Request>, request: Request) {
+    let full = match sender.try_send(request) {
+        Ok(()) => return,
+        // The receiver gone: the bridge is ending, the request goes unanswered.
+        Err(TrySendError::Disconnected(_)) => return,
+        Err(TrySendError::Full(r)) => r,
+    };
+    let busy = format!("the bridge is busy: {REQUESTS_WAITING} requests wait for the daemon");
+    match full {
+        Request::Native(_, query) | Request::Ros2(_, _, Incoming::Call(query)) => {
+            let _ = query.reply_err(busy).wait();
+        }
+        Request::Ros2(_, caller, Incoming::Goal(_)) => {
+            eprintln!("steadyctl remote: a set-point goal from {caller} dropped: {busy}");
+        }
+    }
 }
 
 /// What the queries asked, for the bridge's last line.
@@ -64,7 +88,7 @@ impl Queryables {
         keys: &Keys,
         allow_commands: bool,
     ) -> Result<Self, RemoteError> {
-        let (sender, queries) = mpsc::channel();
+        let (sender, queries) = mpsc::sync_channel(REQUESTS_WAITING);
         let mut asked = vec![
             (keys.status(), Asked::Status),
             (keys.stats(false), Asked::Stats { plant: false }),
@@ -81,10 +105,7 @@ impl Queryables {
             declared.push(
                 session
                     .declare_queryable(key)
-                    .callback(move |query| {
-                        // The receiver gone: the bridge is ending, the query goes unanswered.
-                        let _ = sender.send(Request::Native(what, query));
-                    })
+                    .callback(move |query| enqueue(&sender, Request::Native(what, query)))
                     .wait()?,
             );
         }
@@ -96,7 +117,7 @@ impl Queryables {
     }
 
     /// Where other requests join these, to be answered on the same thread.
-    pub fn requests(&self) -> Sender<Request> {
+    pub fn requests(&self) -> SyncSender<Request> {
         self.requests.clone()
     }
 

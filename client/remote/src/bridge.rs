@@ -78,9 +78,7 @@ pub fn serve(
     let keys = Keys::new(&o.arm)?;
     if let Some(r) = &o.ros2 {
         crate::ros2::check_namespace(&r.namespace)?;
-        for caller in &r.callers {
-            crate::ros2::services::check_caller(caller)?;
-        }
+        crate::ros2::services::check_callers(&r.callers)?;
         if !r.callers.is_empty() && !o.allow_commands {
             return Err(RemoteError::CallersNeedCommands);
         }

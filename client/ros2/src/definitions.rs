@@ -182,6 +182,7 @@ mod tests {
         let parts = parse(&msg.schema());
         let defined: Vec<String> = parts.iter().skip(1).map(|(n, _)| n.clone()).collect();
         let mut unique = defined.clone();
+        unique.sort();
         unique.dedup();
         assert_eq!(unique.len(), defined.len(), "{}", msg.name);
         for (i, (name, lines)) in parts.iter().enumerate() {

@@ -337,7 +337,10 @@ impl DiagnosticsDue {
         let state = (t.mode, t.fault_bits);
         let due = match self.said {
             Some((said, cycle)) => {
-                said != state || t.cycle >= cycle.saturating_add(DIAGNOSTICS_EVERY_CYCLES)
+                // A cycle number below the last said: a new daemon, counting from 1.
+                said != state
+                    || t.cycle < cycle
+                    || t.cycle >= cycle.saturating_add(DIAGNOSTICS_EVERY_CYCLES)
             }
             None => true,
         };
@@ -395,6 +398,24 @@ pub fn attachment(sequence: i64, source_time_ns: i64, gid: &[u8; 16]) -> Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diagnostics_are_due_first_on_change_each_second_and_after_a_restart() {
+        let at = |cycle, mode| Telemetry {
+            cycle,
+            mode,
+            ..Telemetry::default()
+        };
+        let mut due = DiagnosticsDue::default();
+        let said: Vec<u64> = [1, 2, 999, 1001, 1500, 1501, 2000, 5, 6, 1005]
+            .into_iter()
+            .map(|c| at(c, if c == 1500 { 3 } else { 2 }))
+            .filter(|t| due.due(t))
+            .map(|t| t.cycle)
+            .collect();
+        // 1500 changes the mode and 1501 changes it back; 5 is a new daemon's.
+        assert_eq!(said, [1, 1001, 1500, 1501, 5, 1005]);
+    }
 
     #[test]
     fn the_attachment_is_33_bytes_in_rmw_zenohs_order() {

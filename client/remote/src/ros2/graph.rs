@@ -4,6 +4,7 @@
 
 use crate::RemoteError;
 use steady_ros2::messages::{self, RosType};
+use steady_ros2::topics;
 
 /// The node's name in the graph.
 const NODE: &str = "steady";
@@ -37,44 +38,44 @@ impl Entity {
 /// What steady publishes: the namespace's topics, and the ROS-wide `/tf` and
 /// `/diagnostics`.
 pub const JOINT_STATES: Entity = Entity {
-    topic: "joint_states",
+    topic: topics::JOINT_STATES,
     ros_type: messages::JOINT_STATE,
     id: 1,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const POSE: Entity = Entity {
-    topic: "pose",
+    topic: topics::POSE,
     ros_type: messages::POSE_STAMPED,
     id: 2,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const SET_POINT: Entity = Entity {
-    topic: "set_point",
+    topic: topics::SET_POINT,
     ros_type: messages::POINT_STAMPED,
     id: 3,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const LEARNED_FORCE: Entity = Entity {
-    topic: "learned_force",
+    topic: topics::LEARNED_FORCE,
     ros_type: messages::WRENCH_STAMPED,
     id: 4,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const TF: Entity = Entity {
-    topic: "/tf",
+    topic: topics::TF,
     ros_type: messages::TF_MESSAGE,
     id: 5,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 pub const DIAGNOSTICS: Entity = Entity {
-    topic: "/diagnostics",
+    topic: topics::DIAGNOSTICS,
     ros_type: messages::DIAGNOSTIC_ARRAY,
     id: 6,
     qos: QOS_RELIABLE_DEPTH_10,
 };
 /// The URDF, once: a late subscriber (rviz2's RobotModel) gets it from the cache.
 pub const ROBOT_DESCRIPTION: Entity = Entity {
-    topic: "/robot_description",
+    topic: topics::ROBOT_DESCRIPTION,
     ros_type: messages::STRING,
     id: 7,
     qos: QOS_TRANSIENT_LOCAL_DEPTH_1,

@@ -11,15 +11,14 @@
 
 use super::graph::{Graph, Kind, QOS_RELIABLE_DEPTH_10};
 use crate::RemoteError;
-use crate::answer::Request;
-use crate::keys::one_chunk;
+use crate::answer::{Request, enqueue};
 use nalgebra::Vector3;
 use steady_ipc::client::Clients;
 use steady_ipc::{Command, RESULT_OK};
 use steady_record::arm::FRAME_ID;
 use steady_ros2::messages::Attachment;
 use steady_ros2::services::{self as srv, SET_BOOL, TRIGGER};
-use steady_ros2::{RosType, messages};
+use steady_ros2::{RosType, messages, topics};
 use zenoh::Wait;
 use zenoh::query::Query;
 use zenoh::sample::Sample;
@@ -58,17 +57,56 @@ pub enum Incoming {
 }
 
 /// Where each request goes: the bridge's answering thread.
-pub type Requests = std::sync::mpsc::Sender<crate::answer::Request>;
+pub type Requests = std::sync::mpsc::SyncSender<crate::answer::Request>;
 
-/// A caller's name is a certificate's (one key chunk) and a ROS name (no `-`, not a
-/// leading digit), since it is both.
+/// A caller's name is a certificate's and one ROS name: letters, digits and `_`, not
+/// starting with a digit (so a key chunk with no wildcard). It may not be a topic's name,
+/// or the access control's `<ns>/<name>/**` would let it publish on that topic.
 pub fn check_caller(name: &str) -> Result<(), RemoteError> {
-    one_chunk(name)?;
-    steady_ros2::check_namespace(&format!("/{name}")).map_err(|_| RemoteError::Name {
+    let bad = |reason| RemoteError::Name {
         name: name.to_string(),
-        reason: "a ROS 2 caller's name is letters, digits and _, not starting with a digit",
-    })
+        reason,
+    };
+    if name.is_empty()
+        || name.contains('/')
+        || steady_ros2::check_namespace(&format!("/{name}")).is_err()
+    {
+        return Err(bad(
+            "a ROS 2 caller's name is letters, digits and _, not starting with a digit",
+        ));
+    }
+    if TOPIC_NAMES.contains(&name) {
+        return Err(bad(
+            "a ROS 2 caller's name may not be one of the node's topics",
+        ));
+    }
+    Ok(())
 }
+
+/// Every callers' list once, each name a caller's.
+pub fn check_callers(callers: &[String]) -> Result<(), RemoteError> {
+    for (i, caller) in callers.iter().enumerate() {
+        check_caller(caller)?;
+        if callers[..i].contains(caller) {
+            return Err(RemoteError::Name {
+                name: caller.clone(),
+                reason: "given twice as --ros2-caller (each call would be carried out twice)",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The node's topics' last names, under the namespace or (with namespace `/`) beside it.
+const TOPIC_NAMES: [&str; 7] = [
+    topics::JOINT_STATES,
+    topics::POSE,
+    topics::SET_POINT,
+    topics::LEARNED_FORCE,
+    "tf",
+    "diagnostics",
+    "robot_description",
+];
 
 /// The declared services, goal subscribers and their tokens, undeclared when dropped.
 pub struct Ros2Services {
@@ -89,23 +127,33 @@ impl Ros2Services {
             _subscribers: Vec::new(),
             _tokens: Vec::new(),
         };
+        check_callers(&o.callers)?;
         for (index, caller) in o.callers.iter().enumerate() {
-            check_caller(caller)?;
             let mut id = FIRST_ID + 10 * index as u32;
             for (name, ros_type, request) in SERVICES {
                 let fqn = graph.qualified(&format!("{caller}/{name}"));
+                let key = graph.key(&fqn, &ros_type);
                 let sender = requests.clone();
                 let caller = caller.clone();
+                let own = key.clone();
                 declared._queryables.push(
                     session
-                        .declare_queryable(graph.key(&fqn, &ros_type))
+                        .declare_queryable(key)
                         .complete(true)
                         .callback(move |q| {
-                            let _ = sender.send(Request::Ros2(
-                                request,
-                                caller.clone(),
-                                Incoming::Call(q),
-                            ));
+                            // A wildcard that the ACL's `<name>/**` admits would reach
+                            // every service at once: a call is on its service's own key.
+                            if q.key_expr().as_str() != own {
+                                let _ = q
+                                    .reply_err(format!(
+                                        "a ROS 2 service is called on its own key {own}, not {}",
+                                        q.key_expr()
+                                    ))
+                                    .wait();
+                                return;
+                            }
+                            let call = Request::Ros2(request, caller.clone(), Incoming::Call(q));
+                            enqueue(&sender, call);
                         })
                         .wait()?,
                 );
@@ -122,11 +170,10 @@ impl Ros2Services {
                     .declare_subscriber(graph.key(&fqn, &messages::POINT_STAMPED))
                     .callback(move |s| {
                         let goal = Incoming::Goal(s);
-                        let _ = sender.send(Request::Ros2(
-                            Ros2Request::SetPointGoal,
-                            caller.clone(),
-                            goal,
-                        ));
+                        enqueue(
+                            &sender,
+                            Request::Ros2(Ros2Request::SetPointGoal, caller.clone(), goal),
+                        );
                     })
                     .wait()?,
             );
@@ -159,11 +206,11 @@ fn token(
 
 /// The daemon's command for a request, or why the request is refused before it.
 fn command(request: Ros2Request, incoming: &Incoming) -> Result<Command, String> {
-    let payload = |i: &Incoming| match i {
+    let bytes = match incoming {
         Incoming::Call(q) => q.payload().map(|p| p.to_bytes().into_owned()),
         Incoming::Goal(s) => Some(s.payload().to_bytes().into_owned()),
-    };
-    let bytes = payload(incoming).unwrap_or_default();
+    }
+    .unwrap_or_default();
     let refused = |e: steady_ros2::Ros2Error| e.to_string();
     Ok(match request {
         Ros2Request::Phri => match srv::read_set_bool(&bytes).map_err(refused)? {
@@ -203,13 +250,33 @@ fn command(request: Ros2Request, incoming: &Incoming) -> Result<Command, String>
 /// sequence number and the client's GID in the attachment.
 pub fn answer(clients: &Clients, request: Ros2Request, caller: &str, incoming: Incoming) {
     let what = format!("ROS 2 {request:?}");
+    // Without rmw_zenoh's attachment the caller is no ROS client and could not match a
+    // reply: refused before anything reaches the daemon.
+    let asked = match &incoming {
+        Incoming::Call(query) => {
+            let Some(asked) = query
+                .attachment()
+                .and_then(|a| Attachment::read(&a.to_bytes()))
+            else {
+                eprintln!(
+                    "steadyctl remote: {what} from {caller} refused: no rmw_zenoh attachment"
+                );
+                let _ = query
+                    .reply_err("a ROS 2 service call carries rmw_zenoh's 33-byte attachment: nothing was done")
+                    .wait();
+                return;
+            };
+            Some(asked)
+        }
+        Incoming::Goal(_) => None,
+    };
     let (success, message) = match command(request, &incoming) {
         Ok(c) => match clients.request(&c) {
             Ok(s) => {
                 let reason = s.reason.text();
                 eprintln!(
                     "steadyctl remote: {what} ({}) from {caller}: result {} {reason}",
-                    c.name(),
+                    said_command(&c),
                     s.result
                 );
                 let ok = s.result == RESULT_OK;
@@ -226,17 +293,7 @@ pub fn answer(clients: &Clients, request: Ros2Request, caller: &str, incoming: I
             (false, why)
         }
     };
-    let Incoming::Call(query) = incoming else {
-        return;
-    };
-    // Without rmw_zenoh's attachment the caller is no ROS client and cannot match a reply.
-    let Some(asked) = query
-        .attachment()
-        .and_then(|a| Attachment::read(&a.to_bytes()))
-    else {
-        let _ = query
-            .reply_err("a ROS 2 service call carries rmw_zenoh's 33-byte attachment")
-            .wait();
+    let (Incoming::Call(query), Some(asked)) = (incoming, asked) else {
         return;
     };
     let reply = Attachment {
@@ -244,13 +301,29 @@ pub fn answer(clients: &Clients, request: Ros2Request, caller: &str, incoming: I
         source_time_ns: super::now_ns(),
         gid: asked.gid,
     };
-    let _ = match srv::response(success, &message) {
+    let ros_type = if matches!(request, Ros2Request::Phri | Ros2Request::Learning) {
+        SET_BOOL
+    } else {
+        TRIGGER
+    };
+    let _ = match srv::response(&ros_type, success, &message) {
         Ok(bytes) => query
             .reply(query.key_expr().clone(), bytes)
             .attachment(reply.to_bytes())
             .wait(),
         Err(e) => query.reply_err(e.to_string()).wait(),
     };
+}
+
+/// The command as the log says it: a set-point goal with its target.
+fn said_command(c: &Command) -> String {
+    match c {
+        Command::SetPoint { target_m, .. } => format!(
+            "set_point to ({:.4}, {:.4}, {:.4}) m",
+            target_m.x, target_m.y, target_m.z
+        ),
+        other => other.name().to_string(),
+    }
 }
 
 #[cfg(test)]
@@ -262,9 +335,20 @@ mod tests {
         for ok in ["operator", "surgeon_2", "_lab"] {
             assert!(check_caller(ok).is_ok(), "{ok}");
         }
-        for bad in ["", "op-1", "2nd", "a/b", "*", "a b"] {
+        for bad in ["", "op-1", "2nd", "a/b", "*", "a b", "**", "$*"] {
             let e = check_caller(bad).unwrap_err().to_string();
-            assert!(e.contains(&format!("{bad:?}")), "{e}");
+            assert!(
+                e.contains(&format!("{bad:?}")) && e.contains("letters"),
+                "{e}"
+            );
         }
+        for topic in TOPIC_NAMES {
+            let e = check_caller(topic).unwrap_err().to_string();
+            assert!(e.contains("topics"), "{e}");
+        }
+        let twice = ["a".to_string(), "b".to_string(), "a".to_string()];
+        let e = check_callers(&twice).unwrap_err().to_string();
+        assert!(e.contains("\"a\"") && e.contains("twice"), "{e}");
+        assert!(check_callers(&twice[..2]).is_ok());
     }
 }
