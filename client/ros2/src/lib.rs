@@ -3,6 +3,7 @@
 //! `ros2`) and for recordings that `ros2 bag` reads (`bag`). No ROS installation is needed
 //! to build or use it (docs/ros2.md).
 
+pub mod attachment;
 pub mod bag;
 pub mod definitions;
 mod error;

@@ -18,7 +18,7 @@ use zenoh_ext::{AdvancedPublisher, AdvancedPublisherBuilderExt, CacheConfig, Mis
 
 pub use graph::check_namespace;
 pub use steady_ros2::RosType;
-use steady_ros2::messages;
+use steady_ros2::{attachment, messages};
 
 /// The key `<ns>/joint_states` is published on: for a subscriber of it (`remote probe
 /// --ros2`).
@@ -29,7 +29,7 @@ pub fn joint_states_key(o: &Ros2Options) -> Result<String, RemoteError> {
 /// The sequence number and source time (ns since the Unix epoch) of an rmw_zenoh
 /// attachment, if it is one.
 pub fn read_attachment(a: &[u8]) -> Option<(i64, i64)> {
-    messages::Attachment::read(a).map(|a| (a.sequence, a.source_time_ns))
+    attachment::Attachment::read(a).map(|a| (a.sequence, a.source_time_ns))
 }
 
 /// rmw_zenoh's heartbeat for a reliable transient-local publisher, by which a subscriber
@@ -110,7 +110,7 @@ impl Publication {
 
     fn put(&mut self, cdr: Vec<u8>, source_time_ns: i64) -> Result<(), RemoteError> {
         self.sequence += 1;
-        let attachment = messages::attachment(self.sequence, source_time_ns, &self.gid);
+        let attachment = attachment::attachment(self.sequence, source_time_ns, &self.gid);
         Ok(self.publisher.put(cdr).attachment(attachment).wait()?)
     }
 }

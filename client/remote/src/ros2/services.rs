@@ -16,7 +16,7 @@ use nalgebra::Vector3;
 use steady_ipc::client::Clients;
 use steady_ipc::{Command, RESULT_OK};
 use steady_record::arm::FRAME_ID;
-use steady_ros2::messages::Attachment;
+use steady_ros2::attachment::Attachment;
 use steady_ros2::services::{self as srv, SET_BOOL, TRIGGER};
 use steady_ros2::{RosType, messages, topics};
 use zenoh::Wait;
