@@ -299,6 +299,44 @@ pub fn mode_key(t: &Telemetry) -> (u32, u32) {
     (t.mode, t.flags & !status_flags::STALE_CYCLE)
 }
 
+/// What a recording writes on change only, or once a second: when the robot description
+/// is due, and whether the mode or the faults changed since the last cycle noted. One
+/// rule for every format (Foxglove's channels here, the ROS 2 bag in steady-ros2).
+#[derive(Debug, Clone, Default)]
+pub struct CycleChanges {
+    /// `cycle / DESCRIPTION_EVERY_CYCLES` when the description was last written.
+    described_in: Option<u64>,
+    last_mode: Option<(u32, u32)>,
+    last_fault_bits: u32,
+}
+
+impl CycleChanges {
+    /// Whether cycle `t` writes the description: the first cycle, and each one whose
+    /// number has passed a multiple of `DESCRIPTION_EVERY_CYCLES` since the last.
+    pub fn description_due(&mut self, t: &Telemetry) -> bool {
+        let period = t.cycle / DESCRIPTION_EVERY_CYCLES;
+        self.described_in.replace(period) != Some(period)
+    }
+
+    /// Whether the fault bits differ from the last noted (before `note_faults`).
+    pub fn fault_changed(&self, t: &Telemetry) -> bool {
+        t.fault_bits != self.last_fault_bits
+    }
+
+    /// Notes the mode and the switches: whether they changed.
+    pub fn note_mode(&mut self, t: &Telemetry) -> bool {
+        let key = mode_key(t);
+        self.last_mode.replace(key) != Some(key)
+    }
+
+    /// Notes the fault bits: whether they changed.
+    pub fn note_faults(&mut self, t: &Telemetry) -> bool {
+        let changed = self.fault_changed(t);
+        self.last_fault_bits = t.fault_bits;
+        changed
+    }
+}
+
 /// What one cycle wrote besides the every-cycle channels.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Written {
@@ -313,10 +351,7 @@ pub struct Written {
 pub struct CycleEncoder {
     links: arm::Links,
     description: Vec<u8>,
-    /// `cycle / DESCRIPTION_EVERY_CYCLES` when the description was last written.
-    described_in: Option<u64>,
-    last_mode: Option<(u32, u32)>,
-    last_fault_bits: u32,
+    changes: CycleChanges,
     buf: Vec<u8>,
 }
 
@@ -326,9 +361,7 @@ impl Default for CycleEncoder {
         Self {
             description: robot_description(&links),
             links,
-            described_in: None,
-            last_mode: None,
-            last_fault_bits: 0,
+            changes: CycleChanges::default(),
             buf: Vec::with_capacity(1024),
         }
     }
@@ -338,7 +371,7 @@ impl CycleEncoder {
     /// Whether this cycle's fault bits differ from the last written: the caller then has
     /// the daemon's sentence for them ready.
     pub fn fault_changed(&self, t: &Telemetry) -> bool {
-        t.fault_bits != self.last_fault_bits
+        self.changes.fault_changed(t)
     }
 
     /// Hands `out` each channel's message for cycle `t`, logged at `log_time_ns` (since
@@ -353,9 +386,7 @@ impl CycleEncoder {
     ) -> Result<Written, E> {
         let at = timestamp(log_time_ns);
         let mut written = Written::default();
-        let period = t.cycle / DESCRIPTION_EVERY_CYCLES;
-        if self.described_in != Some(period) {
-            self.described_in = Some(period);
+        if self.changes.description_due(t) {
             out(ROBOT_DESCRIPTION, &self.description)?;
             written.messages += 1;
         }
@@ -374,14 +405,11 @@ impl CycleEncoder {
         put!(TIMING, &timing(t, at));
         put!(TF, &arm::transforms(&self.links, t, at));
         put!(SCENE, &arm::scene(t, at));
-        let key = mode_key(t);
-        if self.last_mode != Some(key) {
-            self.last_mode = Some(key);
+        if self.changes.note_mode(t) {
             written.mode_changed = true;
             put!(MODE, &mode(t, at));
         }
-        if self.fault_changed(t) {
-            self.last_fault_bits = t.fault_bits;
+        if self.changes.note_faults(t) {
             written.fault_changed = true;
             let reason = if t.fault_bits == 0 {
                 String::new()

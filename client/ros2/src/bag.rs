@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use steady_ipc::Telemetry;
 use steady_record::RecordError;
 use steady_record::arm::Links;
-use steady_record::channels::{DESCRIPTION_EVERY_CYCLES, Written, mode_key};
+use steady_record::channels::{CycleChanges, Written};
 use steady_record::format::{CycleFormat, Emit, FormatChannel};
 
 /// The MCAP profile rosbag2's mcap storage writes and expects.
@@ -73,11 +73,10 @@ pub struct Bag {
     /// Each topic's fully qualified name, in `CHANNELS` order.
     names: Vec<String>,
     description: Vec<u8>,
-    /// `cycle / DESCRIPTION_EVERY_CYCLES` when the description was last written.
-    described_in: Option<u64>,
+    /// The description's schedule and the mode and fault changes, as the Foxglove
+    /// recording keeps them (so the summaries count the same).
+    changes: CycleChanges,
     diagnostics: DiagnosticsDue,
-    last_mode: Option<(u32, u32)>,
-    last_fault_bits: u32,
 }
 
 impl Bag {
@@ -95,10 +94,8 @@ impl Bag {
                 .collect(),
             links,
             description,
-            described_in: None,
+            changes: CycleChanges::default(),
             diagnostics: DiagnosticsDue::default(),
-            last_mode: None,
-            last_fault_bits: 0,
         })
     }
 }
@@ -159,9 +156,7 @@ impl CycleFormat for Bag {
             written.messages += 1;
             Ok::<(), RecordError>(())
         };
-        let period = t.cycle / DESCRIPTION_EVERY_CYCLES;
-        if self.described_in != Some(period) {
-            self.described_in = Some(period);
+        if self.changes.description_due(t) {
             put(description, Ok(self.description.clone()))?;
         }
         put(joint_states, messages::joint_state(t, log_time_ns))?;
@@ -176,10 +171,8 @@ impl CycleFormat for Bag {
             )?;
         }
         // Counted as the Foxglove recording counts them, for the same summary.
-        let key = mode_key(t);
-        written.mode_changed = self.last_mode.replace(key) != Some(key);
-        written.fault_changed = t.fault_bits != self.last_fault_bits;
-        self.last_fault_bits = t.fault_bits;
+        written.mode_changed = self.changes.note_mode(t);
+        written.fault_changed = self.changes.note_faults(t);
         Ok(written)
     }
 }
