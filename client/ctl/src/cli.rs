@@ -272,12 +272,8 @@ pub enum RemoteCmd {
         /// (sensor_msgs/msg/JointState) for `ros2 topic echo` (docs/ros2.md).
         #[arg(long)]
         ros2: bool,
-        /// ROS_DOMAIN_ID of the ROS 2 node.
-        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=232))]
-        ros_domain: u32,
-        /// The ROS 2 node's namespace.
-        #[arg(long, default_value = "/steady")]
-        namespace: String,
+        #[command(flatten)]
+        node: RosNodeArgs,
         /// With --ros2 and --allow-commands: this certificate name's commands as ROS 2
         /// services under <namespace>/<NAME>/ (phri, learning, hold, reset_fault,
         /// reset_learning) and a set_point_goal topic; repeat for each name.
@@ -296,9 +292,18 @@ pub enum RemoteCmd {
         /// the sequence numbers missing, the latency from their source time.
         #[arg(long)]
         ros2: bool,
-        #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=232))]
-        ros_domain: u32,
-        #[arg(long, default_value = "/steady")]
-        namespace: String,
+        #[command(flatten)]
+        node: RosNodeArgs,
     },
+}
+
+/// Where the ROS 2 node is, for the bridge that is one and the probe that listens to it.
+#[derive(Args)]
+pub struct RosNodeArgs {
+    /// ROS_DOMAIN_ID of the ROS 2 node.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=232))]
+    pub ros_domain: u32,
+    /// The ROS 2 node's namespace.
+    #[arg(long, default_value = steady_ros2::topics::DEFAULT_NAMESPACE)]
+    pub namespace: String,
 }

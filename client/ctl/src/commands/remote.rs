@@ -1,7 +1,7 @@
 //! `steadyctl remote serve`, and the remote client the other subcommands use with
 //! --remote.
 
-use crate::cli::{Cli, RemoteCmd};
+use crate::cli::{Cli, RemoteCmd, RosNodeArgs};
 use crate::error::CtlError;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -31,14 +31,13 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             every_cycle,
             wait,
             ros2,
-            ros_domain,
-            namespace,
+            node,
             ros2_caller,
         } => {
             if !*ros2 && !ros2_caller.is_empty() {
                 return Err(CtlError::CallersNeedRos2);
             }
-            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace, ros2_caller);
+            let ros2 = ros2_options(cli, *ros2, node, ros2_caller);
             serve(
                 cli,
                 listen,
@@ -52,10 +51,9 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
             for_s,
             stall,
             ros2,
-            ros_domain,
-            namespace,
+            node,
         } => {
-            let ros2 = ros2_options(cli, *ros2, *ros_domain, namespace, &[]);
+            let ros2 = ros2_options(cli, *ros2, node, &[]);
             probe(cli, *for_s, *stall, ros2.as_ref())
         }
     }
@@ -65,13 +63,12 @@ pub fn remote(cli: &Cli, command: &RemoteCmd) -> Result<(), CtlError> {
 fn ros2_options(
     cli: &Cli,
     on: bool,
-    domain: u32,
-    namespace: &str,
+    node: &RosNodeArgs,
     callers: &[String],
 ) -> Option<Ros2Options> {
     on.then(|| Ros2Options {
-        domain,
-        namespace: namespace.to_string(),
+        domain: node.ros_domain,
+        namespace: node.namespace.clone(),
         arm: cli.arm.clone(),
         callers: callers.to_vec(),
     })
