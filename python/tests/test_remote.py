@@ -404,6 +404,39 @@ def acl(arm: str) -> str:
     )
 
 
+def start_commanding_bridge(cls, acl_text: str, serve_args=(), tmp_prefix="steady-remote-tls-"):
+    """On `cls`: a lab CA's certificates (`cls.certs`), a real steadyd and plant holding
+    (`cls.rig`, with `cls.local` its local client), and the bridge of arm a2 over mutual
+    TLS on `cls.endpoint`, with `acl_text` and --allow-commands (`cls.bridge`); what was
+    started is stopped again if a step fails."""
+    cls.certs = certificates(tempfile.mkdtemp(prefix=tmp_prefix))
+    acl_file = os.path.join(cls.certs, "acl.json5")
+    with open(acl_file, "w") as f:
+        f.write(acl_text)
+    cls.rig = Rig()
+    cls.local = steady.connect(cls.rig.prefix, timeout_s=2.0)
+    try:
+        cls.rig.wait_holding(cls.local)
+        cls.endpoint = f"tls/127.0.0.1:{free_port()}"
+        args = ["--arm", "a2", "--tls-dir", os.path.join(cls.certs, "bridge"), "remote", "serve",
+                "--listen", cls.endpoint, "--acl", acl_file, "--allow-commands", *serve_args]
+        cls.bridge = Bridge(cls.rig.prefix, args)
+    except BaseException:
+        cls.local.close()
+        cls.rig.stop()
+        shutil.rmtree(cls.certs, ignore_errors=True)
+        raise
+
+
+def stop_commanding_bridge(cls):
+    """Stops what `start_commanding_bridge` started; the bridge must have ended cleanly."""
+    said = cls.bridge.stop()
+    cls.local.close()
+    cls.rig.stop()
+    shutil.rmtree(cls.certs, ignore_errors=True)
+    assert cls.bridge.proc.returncode == 0, said
+
+
 class MutualTls(unittest.TestCase):
     """The real bridge over mutual TLS with access control and --allow-commands: the
     operator's commands are applied, or refused in the daemon's words; every other name
@@ -411,22 +444,11 @@ class MutualTls(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.certs = certificates(tempfile.mkdtemp(prefix="steady-remote-tls-"))
-        acl_file = os.path.join(cls.certs, "acl.json5")
-        with open(acl_file, "w") as f:
-            f.write(acl("a2"))
-        cls.rig = Rig()
-        cls.local = steady.connect(cls.rig.prefix, timeout_s=2.0)
+        start_commanding_bridge(cls, acl("a2"))
         try:
-            cls.rig.wait_holding(cls.local)
-            cls.endpoint = f"tls/127.0.0.1:{free_port()}"
-            args = ["--arm", "a2", "--tls-dir", cls.tls("bridge"), "remote", "serve", "--listen", cls.endpoint]
-            cls.bridge = Bridge(cls.rig.prefix, [*args, "--acl", acl_file, "--allow-commands"])
             cls.arm = cls.client("operator")
         except BaseException:
-            cls.local.close()
-            cls.rig.stop()
-            shutil.rmtree(cls.certs, ignore_errors=True)
+            stop_commanding_bridge(cls)
             raise
 
     @classmethod
@@ -440,11 +462,7 @@ class MutualTls(unittest.TestCase):
     @classmethod
     def tearDownClass(cls):
         cls.arm.close()
-        said = cls.bridge.stop()
-        cls.local.close()
-        cls.rig.stop()
-        shutil.rmtree(cls.certs, ignore_errors=True)
-        assert cls.bridge.proc.returncode == 0, said
+        stop_commanding_bridge(cls)
 
     def settled(self):
         s = self.arm.status()

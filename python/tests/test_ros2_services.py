@@ -7,10 +7,8 @@ back by rosbags. The daemon's own validation decides; its words are the message.
 import json
 import math
 import os
-import shutil
 import struct
 import subprocess
-import tempfile
 import time
 import unittest
 
@@ -22,8 +20,8 @@ import steady
 from steady import messages as m
 from steady.remote import session_config
 
-from rig import Bridge, Rig, binary, free_port
-from test_remote import acl, certificates, wait_for
+from rig import binary, free_port
+from test_remote import acl, start_commanding_bridge, stop_commanding_bridge, wait_for
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 # std_srvs' definitions (rosbags' store has no services); a message name of rosbags' form.
@@ -69,25 +67,13 @@ def ros_acl(arm: str) -> str:
 class Ros2Services(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.certs = certificates(tempfile.mkdtemp(prefix="steady-ros2-services-"))
-        acl_file = os.path.join(cls.certs, "acl.json5")
-        with open(acl_file, "w") as f:
-            f.write(ros_acl("a2"))
-        cls.rig = Rig()
-        cls.local = steady.connect(cls.rig.prefix, timeout_s=2.0)
+        start_commanding_bridge(cls, ros_acl("a2"), tmp_prefix="steady-ros2-services-", serve_args=[
+            "--ros2", "--ros-domain", str(DOMAIN), "--namespace", f"/{NAMESPACE}", "--ros2-caller", "operator"])
         try:
-            cls.rig.wait_holding(cls.local)
-            cls.endpoint = f"tls/127.0.0.1:{free_port()}"
-            cls.bridge = Bridge(cls.rig.prefix, [
-                "--arm", "a2", "--tls-dir", os.path.join(cls.certs, "bridge"), "remote", "serve",
-                "--listen", cls.endpoint, "--acl", acl_file, "--allow-commands",
-                "--ros2", "--ros-domain", str(DOMAIN), "--namespace", f"/{NAMESPACE}", "--ros2-caller", "operator"])
             cls.operator = cls.session("operator")
             cls.viewer = cls.session("viewer")
         except BaseException:
-            cls.local.close()
-            cls.rig.stop()
-            shutil.rmtree(cls.certs, ignore_errors=True)
+            stop_commanding_bridge(cls)
             raise
 
     @classmethod
@@ -99,11 +85,7 @@ class Ros2Services(unittest.TestCase):
     def tearDownClass(cls):
         cls.operator.close()
         cls.viewer.close()
-        said = cls.bridge.stop()
-        cls.local.close()
-        cls.rig.stop()
-        shutil.rmtree(cls.certs, ignore_errors=True)
-        assert cls.bridge.proc.returncode == 0, said
+        stop_commanding_bridge(cls)
 
     sequence = 0
 
